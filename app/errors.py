@@ -1,0 +1,51 @@
+"""The project's own errors: each message says what was wrong, where, and what is valid."""
+
+from __future__ import annotations
+
+
+class DressingError(Exception):
+    """Base class of every error this project raises on purpose."""
+
+
+class InvalidInputError(DressingError, ValueError):
+    """Input from a user, a file or a stream is malformed or out of range."""
+
+
+class ConfigError(InvalidInputError):
+    """A settings, template, profile or model file is invalid.
+
+    Carries the file, the field and what would be valid, so the message can
+    name all three.
+    """
+
+    def __init__(self, file: str | None, field: str | None, problem: str, valid: str | None = None):
+        self.file = file
+        self.field = field
+        self.problem = problem
+        self.valid = valid
+        where = ", ".join(p for p in (file, f"field '{field}'" if field else None) if p)
+        msg = f"{where}: {problem}" if where else problem
+        if valid:
+            msg += f" (valid: {valid})"
+        super().__init__(msg)
+
+
+class UnknownNameError(InvalidInputError, KeyError):
+    """A name (frame, joint, body part, arm, ...) that does not exist."""
+
+    def __init__(self, kind: str, name: object, valid: list[str] | tuple[str, ...]):
+        self.kind = kind
+        self.name = name
+        self.valid = tuple(valid)
+        super().__init__(f"unknown {kind} {name!r} (valid: {', '.join(map(str, valid))})")
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return self.args[0]
+
+
+class PlanningError(DressingError):
+    """The planner or its worker failed (crash, overrun, internal error)."""
+
+
+class StorageError(DressingError):
+    """The database cannot be reached or refused an operation."""
