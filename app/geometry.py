@@ -50,24 +50,16 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0:
         s = 2.0 * np.sqrt(tr + 1.0)
-        q = np.array(
-            [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s]
-        )
+        q = np.array([(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s])
     elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
         s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = np.array(
-            [0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s]
-        )
+        q = np.array([0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s])
     elif R[1, 1] > R[2, 2]:
         s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = np.array(
-            [(R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s]
-        )
+        q = np.array([(R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s])
     else:
         s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = np.array(
-            [(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s]
-        )
+        q = np.array([(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s])
     q = q / np.linalg.norm(q)
     return -q if q[3] < 0 else q
 
@@ -140,9 +132,7 @@ class Pose:
     def __post_init__(self) -> None:
         p = np.asarray(self.position, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise InvalidInputError(
-                f"pose position must be 3 finite numbers; got {self.position!r}"
-            )
+            raise InvalidInputError(f"pose position must be 3 finite numbers; got {self.position!r}")
         object.__setattr__(self, "position", _readonly(p))
         object.__setattr__(self, "quat", _readonly(quat_normalize(self.quat)))
 
@@ -167,9 +157,7 @@ class Pose:
 
     def compose(self, other: Pose) -> Pose:
         """self * other: T_a_b.compose(T_b_c) = T_a_c."""
-        return Pose(
-            self.position + self.rotation @ other.position, quat_multiply(self.quat, other.quat)
-        )
+        return Pose(self.position + self.rotation @ other.position, quat_multiply(self.quat, other.quat))
 
     def inverse(self) -> Pose:
         R = self.rotation

@@ -83,9 +83,7 @@ class SkeletonFrame:
         if c.shape != (N_JOINTS,):
             raise InvalidInputError(f"skeleton confidence must have shape (15,); got {c.shape}")
         if self.frame not in ("camera", "world"):
-            raise InvalidInputError(
-                f"skeleton frame must be 'camera' or 'world'; got {self.frame!r}"
-            )
+            raise InvalidInputError(f"skeleton frame must be 'camera' or 'world'; got {self.frame!r}")
         j.setflags(write=False)
         c.setflags(write=False)
         object.__setattr__(self, "joints", j)

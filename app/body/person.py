@@ -172,9 +172,7 @@ class PersonModel:
         return placement.to_world(self.skeleton_person_frame(left_arm, right_arm))
 
 
-def _arm_joints(
-    shoulder: np.ndarray, arm: ArmPose, sign: float, H: float
-) -> tuple[np.ndarray, np.ndarray]:
+def _arm_joints(shoulder: np.ndarray, arm: ArmPose, sign: float, H: float) -> tuple[np.ndarray, np.ndarray]:
     """Elbow and palm positions; ``sign`` is -1 for the left arm (towards -y)."""
     f, a = arm.flexion, arm.abduction
     upper = np.array([-np.sin(f) * np.cos(a), sign * np.sin(a), -np.cos(f) * np.cos(a)])

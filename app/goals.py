@@ -1,0 +1,48 @@
+"""Pose goals P_i = <x, y, z, qx, qy, qz, qw, TOL> (paper section 3.2).
+
+A template holds goals relative to a body part; instantiation gives a
+:class:`PoseGoal` in world, which IK and the planner take.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.errors import InvalidInputError
+from app.geometry import Pose, quat_align_sign
+from app.robot.model import check_arm
+
+
+@dataclass(frozen=True)
+class PoseGoal:
+    """A world-frame goal for one arm's gripper, with a tolerance per dimension."""
+
+    arm: str
+    """"left" or "right": whose gripper frame (``{arm}_gripper``) must reach it."""
+    pose: Pose
+    """``T_world_gripper`` wanted."""
+    tolerance: np.ndarray
+    """(7,) |P_d - P*_d| allowed for x, y, z [m] and qx, qy, qz, qw."""
+    name: str = ""
+    """Label from the template ("hat", "left strap 1", ...)."""
+
+    def __post_init__(self) -> None:
+        check_arm(self.arm)
+        tol = np.array(self.tolerance, dtype=float)
+        if tol.shape != (7,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
+            raise InvalidInputError(
+                f"goal tolerance must be 7 positive finite numbers (x y z qx qy qz qw); got {tol!r}"
+            )
+        tol.setflags(write=False)
+        object.__setattr__(self, "tolerance", tol)
+
+    def errors(self, achieved: Pose) -> np.ndarray:
+        """(7,) |P_d - P*_d| per dimension, quaternion sign chosen so q == -q."""
+        q = quat_align_sign(achieved.quat, self.pose.quat)
+        return np.abs(np.concatenate([self.pose.position - achieved.position, self.pose.quat - q]))
+
+    def is_satisfied_by(self, achieved: Pose) -> bool:
+        """The paper's test: every dimension within its tolerance."""
+        return bool(np.all(self.errors(achieved) <= self.tolerance))
