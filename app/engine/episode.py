@@ -1,0 +1,519 @@
+"""One dressing episode: Algorithms 1 and 2 of the paper as a state machine.
+
+Each phase executes one line of the algorithms and names it in its events:
+
+==================  =======  ===============================================
+phase               line     what happens
+==================  =======  ===============================================
+WAIT_STILL          A1.3     wait until the tracked user is stopped
+INSTANTIATE         A1.3     goals <- vision.instantiate(template)
+PLAN                A2.3     plan <- motion.rrt(P_i); infeasible -> A2.4/5
+EXECUTE             A2.6/7   arm moves while the user stays stopped
+HALTED              A2.8/9   user moved: halt, wait until stopped, re-plan
+SELECT              A1.6     newPose <- feasiblePosition(..., constraints)
+PLAN_INTERACTIONS   A1.7     interactions <- planInteractions(newPose)
+REQUEST             A1.8     show one request on Baxter's screen
+AWAIT_RESPONSE      A1.8     watch the user move and stop
+CHECK               A1.8     verify the expectation; learn or relax
+DONE                A1.2     all goals reached, or an outcome that ends it
+==================  =======  ===============================================
+
+Turn-taking (DESIGN section 3): the arm moves only while the user is
+stopped; whenever vision reports the user moving or the tracker lost, the arm
+halts at once, whatever the phase. Modes: ``auto`` runs phases as far as they
+can go; ``step`` runs one phase per :meth:`Episode.step_once`; ``paused``
+halts the arm and holds; ``aborted`` halts and ends the episode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from app.body.parts import BodyState
+from app.engine import events as ev
+from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
+from app.goals import PoseGoal
+from app.learning.feasible import estimate_body_size
+from app.learning.selection import SelectionSettings, select_placement
+from app.planning.types import PlanRequest
+from app.requests import RepositioningRequest
+from app.skeleton import SkeletonFrame
+from app.tasks.template import Template, instantiate
+
+
+class Phase(StrEnum):
+    WAIT_STILL = "wait_still"
+    INSTANTIATE = "instantiate"
+    PLAN = "plan"
+    EXECUTE = "execute"
+    HALTED = "halted"
+    SELECT = "select"
+    PLAN_INTERACTIONS = "plan_interactions"
+    REQUEST = "request"
+    AWAIT_RESPONSE = "await_response"
+    CHECK = "check"
+    DONE = "done"
+
+
+LINES = {
+    Phase.WAIT_STILL: "A1.3",
+    Phase.INSTANTIATE: "A1.3",
+    Phase.PLAN: "A2.3",
+    Phase.EXECUTE: "A2.6",
+    Phase.HALTED: "A2.8",
+    Phase.SELECT: "A1.6",
+    Phase.PLAN_INTERACTIONS: "A1.7",
+    Phase.REQUEST: "A1.8",
+    Phase.AWAIT_RESPONSE: "A1.8",
+    Phase.CHECK: "A1.8",
+    Phase.DONE: "A1.2",
+}
+MODES = ("auto", "step", "paused", "aborted")
+
+
+@dataclass(frozen=True)
+class EpisodeSettings:
+    policy: str = "fewest-requests"
+    seed: int = 0
+    initial_confidence: float = 1.0  # the paper's starting confidence
+    max_rounds: int = 6  # pose selections before the episode gives up
+    max_duration_s: float = 600.0  # [s] episode time limit
+    response_timeout_s: float = 15.0  # [s] no movement after a request: ask again, then judge
+    plan_budget_s: float = 0.5  # [s] RRT-Connect budget per goal
+    planner_retries: int = 1  # a crashed or overrun planner is retried this often
+    relax_margin_m: float = 0.03  # [m] beyond a bound before the user counts as having passed it
+    relax_margin_rad: float = 0.06
+
+
+class Episode:
+    """Runs one template for one user; feed it time with :meth:`tick`."""
+
+    def __init__(
+        self,
+        template: Template,
+        user: UserSide,
+        robot: RobotSide,
+        planner: PlannerPort,
+        vision,
+        feasible_sets: FeasibleSets,
+        constraints,
+        settings: EpisodeSettings = EpisodeSettings(),
+        *,
+        user_name: str = "",
+        sinks: tuple[Callable[[ev.EpisodeEvent], None], ...] = (),
+    ):
+        self.template = template
+        self.user, self.robot, self.planner, self.vision = user, robot, planner, vision
+        self.feasible_sets = feasible_sets
+        self.constraints = constraints
+        self.settings = settings
+        self.sinks = list(sinks)
+        self.rng = np.random.default_rng(settings.seed)
+        self.selection = SelectionSettings(policy=settings.policy)  # type: ignore[arg-type]
+        self.events: list[ev.EpisodeEvent] = []
+        self.phase = Phase.WAIT_STILL
+        self.mode = "auto"
+        self.outcome: str | None = None
+        self.t = 0.0
+        self.t_start: float | None = None
+        self.body: BodyState | None = None
+        self.frame: SkeletonFrame | None = None
+        self.user_stopped = False
+        self.tracker_ok = False
+        self.goals: tuple[PoseGoal, ...] = ()
+        self.goal_index = 0
+        self.grid = None
+        self.replan = False
+        self.rounds = 0
+        self.requests: tuple[RepositioningRequest, ...] = ()
+        self.request_index = 0
+        self.n_requests = 0
+        self.request_t = 0.0
+        self.moved_since_request = False
+        self.repeated = False
+        self.planner_failures = 0
+        self._steps_allowed = 0
+        self._user_name = user_name
+
+    # ------------------------------------------------------------------ plumbing
+    def emit(self, event: ev.EpisodeEvent) -> None:
+        self.events.append(event)
+        for sink in self.sinks:
+            sink(event)
+
+    def _rel(self) -> float:
+        return self.t - (self.t_start if self.t_start is not None else self.t)
+
+    def _line(self) -> str:
+        return LINES[self.phase]
+
+    @property
+    def done(self) -> bool:
+        return self.phase is Phase.DONE
+
+    def command(self, mode: str) -> None:
+        """Operator command: "auto", "step", "paused" or "aborted" (handed over by the UI)."""
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r} (valid: {', '.join(MODES)})")
+        if self.done or mode == self.mode:
+            return
+        self.mode = mode
+        self.emit(ev.ModeChanged(self._rel(), self._line(), mode=mode))
+        if mode in ("paused", "aborted") and self.robot.is_moving(self.t):
+            self._halt("operator_pause" if mode == "paused" else "operator_stop")
+        if mode == "aborted":
+            self._finish("aborted", "stopped by the operator")
+
+    def step_once(self) -> None:
+        """In step mode, allow one more phase to run."""
+        self._steps_allowed += 1
+
+    # ------------------------------------------------------------------ main loop
+    def tick(self, t: float) -> None:
+        """Advance to time t [s]: take the tracker's frames, keep turn-taking safe, run phases."""
+        self.t = t
+        if self.t_start is None:
+            self.t_start = t
+            self.emit(
+                ev.EpisodeStarted(
+                    0.0,
+                    "A1.1",
+                    user=self._user_name,
+                    task=self.template.name,
+                    policy=self.settings.policy,
+                    seed=self.settings.seed,
+                    constraints=[c.text for c in self.constraints.constraints],
+                )
+            )
+        if self.done:
+            return
+        self._take_frames(t)
+        self.robot.settle(t)
+        self.user.robot_state(self.robot.is_moving(t), self.robot.gripper_positions(t))
+        if self._rel() > self.settings.max_duration_s:
+            self._halt("time_limit") if self.robot.is_moving(t) else None
+            self._finish("time_limit", f"no success within {self.settings.max_duration_s:.0f} s")
+            return
+        for _ in range(32):  # phases that need no waiting run back to back
+            if self.done or self.mode in ("paused", "aborted"):
+                return
+            if self.mode == "step" and self._steps_allowed <= 0:
+                return
+            before = (self.phase, self.request_index, self.goal_index)
+            progressed = self._run_phase()
+            if self.mode == "step" and progressed:
+                self._steps_allowed -= 1
+            if not progressed or before == (self.phase, self.request_index, self.goal_index):
+                return
+
+    def _take_frames(self, t: float) -> None:
+        for raw in self.user.frames_until(t):
+            upd = self.vision.process(raw)
+            if upd.body is not None:
+                self.body, self.frame = upd.body, upd.frame
+            for tr in upd.transitions:
+                if tr.part == "user":
+                    self._on_user_transition(tr.state == "stopped")
+            self._tracker_events(upd.tracker_events)
+        self._tracker_events(self.vision.tick(t))
+
+    def _tracker_events(self, names) -> None:
+        for name in names:
+            if name == "tracker_lost":
+                self.tracker_ok = False
+                self.emit(ev.TrackerLost(self._rel(), self._line()))
+                if self.robot.is_moving(self.t):
+                    self._halt("tracker_lost")
+            elif name == "tracker_back":
+                self.tracker_ok = True
+                self.emit(ev.TrackerBack(self._rel(), self._line()))
+
+    def _on_user_transition(self, stopped: bool) -> None:
+        self.user_stopped = stopped
+        if not stopped:
+            self.moved_since_request = True
+            self.emit(ev.UserMoving(self._rel(), self._line()))
+            if self.robot.is_moving(self.t):
+                self._halt("user_moving")  # A2.7: the robot halts at once
+            return
+        assert self.body is not None
+        parts = {p: [*map(float, bp.position), bp.yaw] for p, bp in self.body.parts.items()}
+        self.emit(ev.UserStopped(self._rel(), self._line(), parts=parts))
+        self._relax_constraints()
+
+    def _halt(self, why: str) -> None:
+        self.robot.halt_all(self.t)
+        goal = self.goals[self.goal_index].name if self.goal_index < len(self.goals) else ""
+        arm = self.goals[self.goal_index].arm if self.goal_index < len(self.goals) else "right"
+        self.emit(
+            ev.ExecutionHalted(self._rel(), "A2.8", goal=goal, why=why, q=self.robot.q(arm, self.t).tolist())
+        )
+        if self.phase is Phase.EXECUTE:
+            self.phase = Phase.HALTED
+
+    def _finish(self, outcome: str, message: str) -> None:
+        self.outcome = outcome
+        self.phase = Phase.DONE
+        self.user.show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
+        self.emit(
+            ev.EpisodeFinished(
+                self._rel(),
+                "A1.2",
+                outcome=outcome,
+                message=message,
+                requests=self.n_requests,
+                duration_s=self._rel(),
+            )
+        )
+
+    def _ready(self) -> bool:
+        return self.tracker_ok and self.user_stopped and self.body is not None
+
+    # ------------------------------------------------------------------ phases
+    def _run_phase(self) -> bool:
+        return getattr(self, f"_phase_{self.phase.value}")()
+
+    def _phase_wait_still(self) -> bool:
+        if not self._ready() or self.robot.is_moving(self.t):
+            return False
+        self.phase = Phase.INSTANTIATE
+        return True
+
+    def _phase_instantiate(self) -> bool:  # A1.3
+        if not self._ready():
+            self.phase = Phase.WAIT_STILL
+            return True
+        self._instantiate("A1.3")
+        self.phase = Phase.PLAN
+        return True
+
+    def _instantiate(self, line: str) -> None:
+        assert self.body is not None and self.frame is not None
+        self.goals = instantiate(self.template, self.body)
+        self.grid = self.user.occupancy_grid(self.frame)
+        self.emit(
+            ev.GoalsInstantiated(
+                self._rel(),
+                line,
+                goals=[{"name": g.name, "arm": g.arm, "pose": g.pose.as_list()} for g in self.goals],
+            )
+        )
+
+    def _phase_plan(self) -> bool:  # A2.3
+        if not self._ready():
+            self.phase = Phase.WAIT_STILL
+            return True
+        goal = self.goals[self.goal_index]
+        req = PlanRequest(
+            goal.arm,
+            self.robot.q(goal.arm, self.t),
+            goal,
+            self.grid,
+            seed=int(self.rng.integers(2**31)),
+            time_budget_s=self.settings.plan_budget_s,
+        )
+        res = self.planner.plan(req)
+        self.emit(
+            ev.PlanAttempted(
+                self._rel(),
+                "A2.3",
+                goal=goal.name,
+                status=res.status,
+                reason=res.reason,
+                timings_ms=dict(res.timings_ms),
+                replan=self.replan,
+            )
+        )
+        if res.status in ("error", "timeout"):
+            self.planner_failures += 1
+            if self.planner_failures > self.settings.planner_retries:
+                self._finish("planner_error", f"the planner failed: {res.reason}")
+            return True
+        if not res.ok:  # A2.4-5: infeasible -> break, ask the user to reposition
+            self.emit(ev.GoalInfeasible(self._rel(), "A2.4", goal=goal.name, reason=res.reason))
+            self.phase = Phase.SELECT
+            return True
+        assert res.trajectory is not None
+        self.robot.execute(goal.arm, res.trajectory, self.t)
+        event = ev.ExecutionResumed if self.replan else ev.ExecutionStarted
+        if event is ev.ExecutionStarted:
+            self.emit(
+                ev.ExecutionStarted(
+                    self._rel(),
+                    "A2.6",
+                    goal=goal.name,
+                    arm=goal.arm,
+                    duration_s=res.trajectory.duration,
+                    waypoints=res.path.tolist(),
+                )
+            )
+        else:
+            self.emit(ev.ExecutionResumed(self._rel(), "A2.9", goal=goal.name))
+        self.replan = False
+        self.phase = Phase.EXECUTE
+        return True
+
+    def _phase_execute(self) -> bool:  # A2.6
+        if self.robot.is_moving(self.t):
+            return False
+        goal = self.goals[self.goal_index]
+        self.emit(
+            ev.GoalReached(self._rel(), "A2.6", goal=goal.name, q=self.robot.q(goal.arm, self.t).tolist())
+        )
+        self.goal_index += 1
+        if self.goal_index >= len(self.goals):
+            self._finish("success", f"{self.template.name}: every goal reached")
+        else:
+            self.phase = Phase.PLAN
+        return True
+
+    def _phase_halted(self) -> bool:  # A2.8-9
+        if self.robot.is_moving(self.t) or not self._ready():
+            return False
+        self._instantiate("A2.9")
+        self.replan = True
+        self.phase = Phase.PLAN
+        return True
+
+    def _phase_select(self) -> bool:  # A1.6
+        assert self.body is not None and self.frame is not None
+        self.rounds += 1
+        if self.rounds > self.settings.max_rounds:
+            self._finish("round_limit", f"gave up after {self.settings.max_rounds} repositioning rounds")
+            return True
+        active = self.constraints.active(self.rng, self.settings.initial_confidence)
+        ignored = [c for c in self.constraints.constraints if c not in active]
+        P = self.feasible_sets(self.template.name, estimate_body_size(self.frame))
+        current = self._placement_now()
+        sel = select_placement(P, current, active, self.selection, self.rng)
+        if sel.placement is None:
+            self.emit(
+                ev.NoPlacement(
+                    self._rel(),
+                    "A1.6",
+                    active_constraints=[c.text for c in active],
+                    advice="No placement the robot can reach satisfies this user's limits: "
+                    "please ask a therapist to review them.",
+                )
+            )
+            self._finish("no_placement", "no feasible placement satisfies the active constraints")
+            return True
+        self.target = sel.placement
+        self.emit(
+            ev.PlacementChosen(
+                self._rel(),
+                "A1.6",
+                placement=list(sel.placement),
+                policy=self.settings.policy,
+                active_constraints=[c.text for c in active],
+                ignored_constraints=[c.text for c in ignored],
+                candidates=sel.candidates,
+            )
+        )
+        self.phase = Phase.PLAN_INTERACTIONS
+        return True
+
+    def _placement_now(self) -> tuple[float, float, float]:
+        assert self.body is not None
+        torso = self.body["torso"].position
+        return float(torso[0]), float(torso[1]), float(self.body.user_yaw)
+
+    def _phase_plan_interactions(self) -> bool:  # A1.7
+        from app.interaction.planner import plan_interactions
+
+        assert self.body is not None
+        self.requests = plan_interactions(self.body, self.target)
+        self.request_index = 0
+        if not self.requests:  # already there (within tolerance) but infeasible: select again
+            self.phase = Phase.SELECT
+            return True
+        self.phase = Phase.REQUEST
+        return True
+
+    def _phase_request(self) -> bool:  # A1.8
+        if self.robot.is_moving(self.t):
+            return False
+        r = self.requests[self.request_index]
+        self.user.show(r, r.text)
+        self.n_requests += 1
+        self.request_t = self.t
+        self.moved_since_request = False
+        self.emit(
+            ev.RequestShown(
+                self._rel(),
+                "A1.8",
+                action=r.action,
+                amount=r.amount,
+                part=r.part,
+                text=r.text,
+                index=self.request_index + 1,
+                of=len(self.requests),
+            )
+        )
+        self.phase = Phase.AWAIT_RESPONSE
+        return True
+
+    def _phase_await_response(self) -> bool:  # A1.8: the user moves, then stops
+        if self.moved_since_request and self._ready():
+            self.phase = Phase.CHECK
+            return True
+        if self.t - self.request_t < self.settings.response_timeout_s:
+            return False
+        if not self.repeated:  # no reaction: ask once more before judging
+            self.repeated = True
+            self.phase = Phase.REQUEST
+            return True
+        if self._ready():
+            self.phase = Phase.CHECK
+            return True
+        return False
+
+    def _phase_check(self) -> bool:  # A1.8: verify_expectation, infer constraints
+        from app.vision.expectation import verify_expectation
+
+        assert self.body is not None
+        r = self.requests[self.request_index]
+        self.repeated = False
+        result = verify_expectation(r.expectations, self.body)
+        shortfall = {p: dict(c.shortfall) for p, c in result.parts.items() if not c.met}
+        self.emit(
+            ev.ExpectationChecked(self._rel(), "A1.8", action=r.action, met=result.met, shortfall=shortfall)
+        )
+        if result.met:
+            self.request_index += 1
+            if self.request_index < len(self.requests):
+                self.phase = Phase.REQUEST
+                return True
+        else:
+            self._learn(self.constraints.infer(r, result, self.body))
+        self.user.show(None, "Thank you. Please stay still.")
+        self.phase = Phase.WAIT_STILL  # back to A1.3: re-instantiate where the user is
+        return True
+
+    # ------------------------------------------------------------------ learning
+    def _relax_constraints(self) -> None:
+        if self.body is None or self.phase in (Phase.EXECUTE, Phase.HALTED):
+            return
+        self._learn(
+            self.constraints.relax(self.body, self.settings.relax_margin_m, self.settings.relax_margin_rad)
+        )
+
+    def _learn(self, update) -> None:
+        model, changes = update
+        self.constraints = model
+        for ch in changes:
+            self.emit(
+                ev.ConstraintChanged(
+                    self._rel(),
+                    "A1.8",
+                    change=ch.kind,
+                    constraint=ch.text,
+                    before=ch.before_dict,
+                    after=ch.after_dict,
+                    reason=ch.reason,
+                )
+            )

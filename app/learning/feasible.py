@@ -1,0 +1,345 @@
+"""The feasible set P of user placements for a template (paper sections 3.3-3.4).
+
+P holds the placements (x, y, yaw on the floor; posture from the body size)
+for which every goal of a template has a collision-free IK solution, with the
+person's own occupancy grid in the way. It is computed ahead of time per
+template, robot model and body size, cached on disk, and sampled at run time,
+keeping the placements that satisfy every active constraint.
+
+How it is built: one occupancy grid of the person in the person frame, moved
+rigidly to each candidate placement (``CollisionChecker.set_environment_pose``)
+rather than rebuilt; candidates are visited in lattice order with the last
+solution as the IK hint, so neighbouring placements converge in a few steps.
+Besides ``feasible``, each candidate gets ``robust``: feasible with every
+lattice neighbour feasible too, so that a user who stops a little off the
+requested spot is still reachable (used by the fewest-requests policy).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app.body.parts import AXES, BODY_PARTS
+from app.body.person import PersonModel, Placement, wheelchair
+from app.errors import InvalidInputError
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+FORMAT_VERSION = 1  # bump when the meaning of a cached set changes
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("DRESSING_CACHE_DIR", PROJECT_ROOT / ".cache"))
+
+
+@dataclass(frozen=True)
+class BodySize:
+    """What of a person changes the feasible set: height (binned) and posture."""
+
+    height_m: float
+    seated: bool
+
+    @staticmethod
+    def binned(height_m: float, seated: bool, step: float = 0.05) -> BodySize:
+        """Height rounded to ``step`` [m] so that sets can be shared and cached."""
+        return BodySize(round(round(height_m / step) * step, 3), bool(seated))
+
+
+@dataclass(frozen=True)
+class FeasibleSetParams:
+    """The lattice of candidate placements and how each is checked."""
+
+    x_range: tuple[float, float] = (0.30, 1.40)  # [m]
+    y_range: tuple[float, float] = (-0.70, 0.70)  # [m]
+    yaw_range_deg: tuple[float, float] = (-45.0, 45.0)
+    n_x: int = 23
+    n_y: int = 29
+    n_yaw: int = 15
+    grid_resolution: float = 0.02  # [m]
+    grid_margin: float = 0.05  # [m] safety margin of the person's capsules
+    ik_seed: int = 7
+
+    @property
+    def n_candidates(self) -> int:
+        return self.n_x * self.n_y * self.n_yaw
+
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (
+            np.linspace(*self.x_range, self.n_x),
+            np.linspace(*self.y_range, self.n_y),
+            np.radians(np.linspace(*self.yaw_range_deg, self.n_yaw)),
+        )
+
+    def candidates(self) -> np.ndarray:
+        """(N, 3) placements [x, y, yaw] in lattice order (yaw fastest, then y, then x)."""
+        xs, ys, yaws = self.axes()
+        X, Y, W = np.meshgrid(xs, ys, yaws, indexing="ij")
+        return np.stack([X.ravel(), Y.ravel(), W.ravel()], axis=1)
+
+
+@dataclass(frozen=True)
+class FeasibleSet:
+    """P for one template and body size over a lattice of candidate placements."""
+
+    template: str
+    body: BodySize
+    params: FeasibleSetParams
+    placements: np.ndarray
+    """(N, 3) candidate placements [x, y, yaw] ([m], [m], [rad])."""
+    feasible: np.ndarray
+    """(N,) bool: every goal has a collision-free IK solution."""
+    robust: np.ndarray
+    """(N,) bool: feasible, and so is every lattice neighbour."""
+    part_values: np.ndarray
+    """(N, 4, 4) value of (part, axis) at each placement, parts in BODY_PARTS, axes in AXES."""
+    key: str = ""
+
+    def __len__(self) -> int:
+        return int(self.feasible.sum())
+
+    def values(self, part: str, axis: str) -> np.ndarray:
+        return self.part_values[:, BODY_PARTS.index(part), AXES.index(axis)]
+
+    def nearest(self, x: float, y: float, yaw: float) -> int:
+        """Index of the candidate nearest a placement (yaw weighted 0.5 m/rad)."""
+        d = self.placements - np.array([x, y, yaw])
+        d[:, 2] *= 0.5
+        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+
+    def save(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        meta = json.dumps(
+            {
+                "template": self.template,
+                "body": asdict(self.body),
+                "params": asdict(self.params),
+                "key": self.key,
+            }
+        )
+        np.savez_compressed(
+            tmp,
+            placements=self.placements,
+            feasible=self.feasible,
+            robust=self.robust,
+            part_values=self.part_values,
+            meta=np.array(meta),
+        )
+        os.replace(tmp, path)  # atomic: a killed build never leaves half a file
+
+    @staticmethod
+    def load(path: Path) -> FeasibleSet:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            p = meta["params"]
+            params = FeasibleSetParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in p.items()})
+            return FeasibleSet(
+                meta["template"],
+                BodySize(**meta["body"]),
+                params,
+                z["placements"],
+                z["feasible"],
+                z["robust"],
+                z["part_values"],
+                meta["key"],
+            )
+
+
+def robust_mask(feasible: np.ndarray, params: FeasibleSetParams) -> np.ndarray:
+    """Feasible cells whose 6 lattice neighbours (x, y, yaw; edges excluded) are feasible too."""
+    f = feasible.reshape(params.n_x, params.n_y, params.n_yaw)
+    r = f.copy()
+    for axis in range(3):
+        for shift in (1, -1):
+            nb = np.roll(f, shift, axis=axis)
+            edge = [slice(None)] * 3
+            edge[axis] = 0 if shift == 1 else -1
+            nb[tuple(edge)] = False  # off the lattice counts as infeasible
+            r &= nb
+    return r.ravel()
+
+
+def part_values_at(person: PersonModel, placements: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) body-part coordinates at each placement, by the vision module's own rule."""
+    from app.skeleton import SkeletonFrame
+    from app.vision.body_parts import body_state
+
+    out = np.empty((len(placements), len(BODY_PARTS), len(AXES)))
+    for i, (x, y, yaw) in enumerate(placements):
+        state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(x, y, yaw))))
+        for j, part in enumerate(BODY_PARTS):
+            out[i, j] = [state.value(part, a) for a in AXES]
+    return out
+
+
+def set_key(template_text: str, body: BodySize, params: FeasibleSetParams) -> str:
+    """Cache key: the template's content, the robot model, the parameters and the body size."""
+    from app.robot.assets import baxter_assets
+    from app.robot.model import ROBOT_CONFIG
+
+    h = hashlib.sha256()
+    assets = baxter_assets()
+    for blob in (
+        template_text.encode(),
+        assets.urdf.read_bytes(),
+        assets.srdf.read_bytes(),
+        ROBOT_CONFIG.read_bytes(),
+    ):
+        h.update(hashlib.sha256(blob).digest())
+    h.update(json.dumps([asdict(body), asdict(params), FORMAT_VERSION], sort_keys=True).encode())
+    return h.hexdigest()[:20]
+
+
+ProgressFn = Callable[[int, int], None]
+
+
+def _tqdm_progress(total: int, desc: str) -> tuple[ProgressFn, Callable[[], None]]:
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=total,
+        desc=desc,
+        unit="placement",
+        file=sys.stderr,
+        leave=False,
+        disable=not sys.stderr.isatty() and os.environ.get("DRESSING_PROGRESS") != "1",
+    )
+
+    def update(done: int, _total: int) -> None:
+        bar.update(done - bar.n)
+
+    return update, bar.close
+
+
+def build_feasible_set(
+    template_name: str,
+    body: BodySize,
+    params: FeasibleSetParams | None = None,
+    progress: ProgressFn | None = None,
+) -> FeasibleSet:
+    """Check every candidate placement of the lattice (slow: seconds; use :func:`feasible_set`)."""
+    from app.tasks.loader import load_template
+
+    params = params or FeasibleSetParams()
+    template = load_template(template_name)
+    person = PersonModel(body.height_m, body.seated)
+    placements = params.candidates()
+    feasible = _check_placements(template, person, placements, params, progress)
+    values = part_values_at(person, placements)
+    key = set_key(_template_text(template_name), body, params)
+    return FeasibleSet(
+        template.name, body, params, placements, feasible, robust_mask(feasible, params), values, key
+    )
+
+
+def _template_text(name: str) -> str:
+    from app.tasks.loader import template_path
+
+    return template_path(name).read_text()
+
+
+def _check_placements(
+    template,
+    person: PersonModel,
+    placements: np.ndarray,
+    params: FeasibleSetParams,
+    progress: ProgressFn | None,
+) -> np.ndarray:
+    from app.body.capsules import skeleton_grid
+    from app.body.occupancy import OccupancyGrid
+    from app.geometry import Pose, quat_from_yaw
+    from app.robot.collision import CollisionChecker
+    from app.robot.ik import IKSolver
+    from app.robot.model import default_baxter
+    from app.skeleton import SkeletonFrame
+    from app.tasks.template import instantiate
+    from app.vision.body_parts import body_state
+
+    baxter = default_baxter()
+    boxes = wheelchair().boxes if person.seated else ()
+    local = skeleton_grid(person.skeleton_person_frame(), params.grid_resolution, params.grid_margin, boxes)
+    grid = OccupancyGrid(local.points, local.resolution, frame="person")
+    arms = sorted({g.arm for g in template.goals})
+    checkers, solvers = {}, {}
+    for arm in arms:
+        checkers[arm] = CollisionChecker(baxter, arm)
+        checkers[arm].set_environment(grid, Pose())
+        solvers[arm] = IKSolver(baxter.arm(arm), checkers[arm])
+    hints: dict[str, np.ndarray | None] = {a: None for a in arms}
+    ok = np.zeros(len(placements), dtype=bool)
+    for i, (x, y, yaw) in enumerate(placements):
+        T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
+        for c in checkers.values():
+            c.set_environment_pose(T)
+        state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(x, y, yaw))))
+        ok[i] = True
+        for goal in instantiate(template, state):
+            res = solvers[goal.arm].solve(goal, seed=params.ik_seed, q_hint=hints[goal.arm])
+            if res.status != "ok":
+                ok[i] = False
+                break
+            hints[goal.arm] = res.q
+        if progress and (i % 200 == 0 or i == len(placements) - 1):
+            progress(i + 1, len(placements))
+    return ok
+
+
+def feasible_set(
+    template_name: str,
+    body: BodySize,
+    params: FeasibleSetParams | None = None,
+    *,
+    use_cache: bool = True,
+    show_progress: bool = True,
+) -> FeasibleSet:
+    """P for a template and body size: from the disk cache, or built (with a progress bar) and cached."""
+    if not (0.3 <= body.height_m <= 2.5):
+        raise InvalidInputError(f"body height must be in [0.3, 2.5] m; got {body.height_m}")
+    params = params or FeasibleSetParams()
+    key = set_key(_template_text(template_name), body, params)
+    path = cache_dir() / "feasible" / f"{template_name}-{key}.npz"
+    if use_cache and path.is_file():
+        try:
+            return FeasibleSet.load(path)
+        except (OSError, ValueError, KeyError):
+            pass  # a corrupt cache entry is rebuilt
+    progress, close = (None, lambda: None)
+    if show_progress:
+        progress, close = _tqdm_progress(
+            params.n_candidates, f"feasible set {template_name} {body.height_m} m"
+        )
+    try:
+        fs = build_feasible_set(template_name, body, params, progress)
+    finally:
+        close()
+    if use_cache:
+        fs.save(path)
+    return fs
+
+
+def estimate_body_size(frame_world) -> BodySize:
+    """Height and posture of a tracked person from one world-frame skeleton frame.
+
+    Seated when the thighs are closer to horizontal than vertical; height from
+    the head joint's height (standing) or from the trunk's length (seated),
+    with the ratios of ``app.body.person``.
+    """
+    from app.body import person as anthro
+
+    j = frame_world.as_dict()
+    hip = (j["left_hip"] + j["right_hip"]) / 2.0
+    knee = (j["left_knee"] + j["right_knee"]) / 2.0
+    thigh = knee - hip
+    seated = bool(abs(thigh[2]) < np.linalg.norm(thigh[:2]))
+    if seated:
+        height = (j["head"][2] - hip[2]) / (anthro.HEAD_CENTRE - anthro.HIP)
+    else:
+        height = j["head"][2] / anthro.HEAD_CENTRE
+    return BodySize.binned(float(np.clip(height, 1.0, 2.3)), seated)
