@@ -1,0 +1,40 @@
+"""Events turn into (kind, payload) for storage and back for replay, unchanged."""
+
+import json
+
+import numpy as np
+import pytest
+
+from app.engine import events as ev
+
+
+def test_every_event_kind_round_trips_through_json():
+    samples = [
+        ev.EpisodeStarted(
+            0.0, "A1.1", user="ann", task="hat", policy="paper", seed=3, constraints=["head.x > 0.9"]
+        ),
+        ev.PlanAttempted(1.5, "A2.3", goal="hat", status="ok", timings_ms={"ik": 0.4}, replan=True),
+        ev.ExecutionHalted(2.0, "A2.8", goal="hat", why="user_moving", q=np.zeros(7)),
+        ev.PlacementChosen(3.0, "A1.6", placement=np.array([0.7, 0.1, 0.0]), policy="paper", candidates=12),
+        ev.EpisodeFinished(9.0, "A1.2", outcome="success", requests=2, duration_s=9.0),
+    ]
+    for e in samples:
+        payload = json.loads(json.dumps(e.to_payload()))
+        back = ev.event_from_payload(e.kind, payload)
+        assert type(back) is type(e)
+        assert back.to_payload() == payload
+
+
+def test_numpy_values_become_plain_lists():
+    e = ev.ExecutionHalted(2.0, "A2.8", q=np.arange(7.0))
+    assert e.to_payload()["q"] == list(range(7))
+
+
+def test_unknown_kind_names_the_valid_ones():
+    with pytest.raises(KeyError, match="goal_reached"):
+        ev.event_from_payload("no_such_event", {})
+
+
+def test_kinds_are_unique():
+    kinds = [cls.kind for cls in ev.EVENT_TYPES.values()]
+    assert len(kinds) == len(set(kinds))
