@@ -1,0 +1,100 @@
+"""A table of IK seeds: forward kinematics of many self-collision-free configurations.
+
+IK starts from the stored configurations whose gripper pose is nearest the
+goal (a KD-tree on position and two axes of the orientation), so that a few
+Newton steps suffice. The table is built once per arm and robot model and
+cached on disk under ``$DRESSING_CACHE_DIR`` (default ``<project>/.cache``),
+keyed by a hash of the URDF, the SRDF and the home configuration of the
+other arm (the self-collision filter depends on it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from scipy.spatial import cKDTree
+
+from app.robot.model import ArmModel, BaxterModel
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+SEED_TABLE_VERSION = 1  # bump when the table's content or features change
+ORIENTATION_WEIGHT = 0.25  # [m] feature distance of a unit change of a gripper axis
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("DRESSING_CACHE_DIR", PROJECT_ROOT / ".cache"))
+
+
+def pose_features(p: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """(9,) features of a gripper pose in base: position [m], weighted x and z axes."""
+    return np.concatenate([p, ORIENTATION_WEIGHT * R[:, 0], ORIENTATION_WEIGHT * R[:, 2]])
+
+
+@dataclass
+class SeedTable:
+    """Configurations ``q`` (N, 7) [rad] and their gripper features (N, 9) in the base frame."""
+
+    q: np.ndarray
+    features: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.tree = cKDTree(self.features)
+
+    def nearest(self, features: np.ndarray, k: int) -> np.ndarray:
+        """(k, 7) configurations whose gripper pose is nearest ``features``, nearest first."""
+        _, idx = self.tree.query(features, k=k)
+        return self.q[np.atleast_1d(idx)]
+
+
+def _key(baxter: BaxterModel, arm: ArmModel, n: int, seed: int) -> str:
+    h = hashlib.sha256()
+    h.update(baxter.assets.urdf.read_bytes())
+    h.update(baxter.assets.srdf.read_bytes())
+    other = "left" if arm.arm == "right" else "right"
+    h.update(np.asarray(baxter.config.home[other], dtype=float).tobytes())
+    h.update(f"{arm.arm}:{n}:{seed}:{SEED_TABLE_VERSION}:{ORIENTATION_WEIGHT}".encode())
+    return h.hexdigest()[:16]
+
+
+def build_seed_table(baxter: BaxterModel, arm: ArmModel, n: int, seed: int = 12345) -> SeedTable:
+    """Sample n self-collision-free configurations uniformly within the limits (slow: seconds)."""
+    from app.robot.collision import CollisionChecker  # local: collision imports model only
+
+    checker = CollisionChecker(baxter, arm.arm)
+    rng = np.random.default_rng(seed)
+    qs, feats = [], []
+    model, data, fid = arm.model, arm.model.createData(), arm.gripper_frame_id
+    while len(qs) < n:
+        q = rng.uniform(arm.lower, arm.upper)
+        if not checker.is_valid(q):
+            continue
+        pin.framesForwardKinematics(model, data, q)
+        M = data.oMf[fid]
+        qs.append(q)
+        feats.append(pose_features(M.translation, M.rotation))
+    return SeedTable(np.array(qs), np.array(feats))
+
+
+def load_seed_table(baxter: BaxterModel, arm: ArmModel, n: int = 20000) -> SeedTable:
+    """The cached table, built and saved on first use."""
+    path = cache_dir() / f"ik_seeds_{arm.arm}_{_key(baxter, arm, n, 12345)}.npz"
+    if path.is_file():
+        try:
+            with np.load(path) as z:
+                return SeedTable(z["q"], z["features"])
+        except (OSError, ValueError, KeyError):
+            pass  # corrupt cache: rebuild
+    table = build_seed_table(baxter, arm, n)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, q=table.q, features=table.features)
+        os.replace(tmp, path)
+    except OSError:
+        pass  # read-only location: keep the table in memory only
+    return table
