@@ -1,0 +1,264 @@
+"""The 3D scene in viser: Baxter, the person, the grid, goals, path, constraints, screen.
+
+The only module with viser drawing code for the scene. Every method takes
+plain values (joint angles, skeleton joints, grids, goals, text), so the live
+view and replay draw the same way. Quaternions arrive as (qx, qy, qz, qw) and
+are converted to viser's wxyz here and nowhere else (DESIGN section 2).
+
+Calls may come from any thread; each ``set_*`` replaces what it drew before.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import viser
+import yourdfpy
+from viser.extras import ViserUrdf
+
+from app.body.capsules import capsule_body
+from app.body.occupancy import OccupancyGrid
+from app.errors import InvalidInputError, UnknownNameError
+from app.geometry import Pose, quat_from_axis_angle, quat_multiply
+from app.goals import PoseGoal
+from app.robot.assets import baxter_assets
+from app.robot.model import RobotConfig
+from app.skeleton import JOINT_INDEX, N_JOINTS
+from app.ui import shapes
+from app.ui.screen import SCREEN_HEIGHT, SCREEN_WIDTH, render_prompt
+
+ROBOT_ROOT = "/robot"
+DISPLAY_LINK = "display"
+DISPLAY_WIDTH = 0.205  # [m] drawn width of the screen image (the display box is 0.218 x 0.16)
+DISPLAY_TILT = np.deg2rad(15.0)  # the URDF tilts the display's visual 15 deg about x
+DISPLAY_OFFSET = 0.003  # [m] image in front of the display's surface
+PERSON_COLOUR = (222, 184, 150)
+GRID_COLOUR = (255, 120, 40)
+GOAL_COLOUR = (40, 200, 90)
+PATH_COLOUR = (250, 210, 0)
+CONSTRAINT_COLOUR = (200, 60, 200)
+PART_JOINT = {"head": "head", "torso": "torso", "left_arm": "left_elbow", "right_arm": "right_elbow"}
+DEFAULT_ANCHOR = np.array([0.9, 0.0, 1.0])  # [m] where constraint planes centre with no person drawn
+
+
+def wxyz(quat_xyzw: np.ndarray) -> np.ndarray:
+    """viser's (w, x, y, z) from the project's (qx, qy, qz, qw)."""
+    q = np.asarray(quat_xyzw, dtype=float)
+    return np.array([q[3], q[0], q[1], q[2]])
+
+
+def _display_node(urdf: yourdfpy.URDF, root: str) -> str:
+    """viser node name of the display link, as ViserUrdf names frames (parent/child/...)."""
+    graph = urdf.scene.graph
+    names, frame = [], DISPLAY_LINK
+    while frame != graph.base_frame:
+        names.append(frame)
+        frame = graph.transforms.parents[frame]
+    return "/".join([root, *names[::-1]])
+
+
+class SceneView:
+    """Draws the dressing scene into a viser server (or one client's scene)."""
+
+    def __init__(self, server: viser.ViserServer, config: RobotConfig | None = None, load_robot: bool = True):
+        self.server = server
+        self.config = config or RobotConfig.load()
+        self._joints: dict[str, float] = {}
+        self._screen_text: str | None = None
+        self._person_joints: np.ndarray | None = None
+        self._grid_visible = True
+        self._grid: viser.PointCloudHandle | None = None
+        self._urdf: ViserUrdf | None = None
+        self._names: tuple[str, ...] = ()
+        self._display: str | None = None
+        scene = server.scene
+        scene.set_up_direction("+z")
+        scene.add_grid("/floor", width=4.0, height=4.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
+        T = self.config.T_world_base
+        scene.add_frame(ROBOT_ROOT, show_axes=False, position=T.position, wxyz=wxyz(T.quat))
+        if load_robot:
+            self._load_robot()
+
+    def _load_robot(self) -> None:
+        assets = baxter_assets()
+        urdf = yourdfpy.URDF.load(
+            assets.urdf,
+            build_scene_graph=True,
+            load_meshes=True,
+            filename_handler=lambda fname: yourdfpy.filename_handler_magic(fname, dir=assets.urdf.parent),
+        )
+        self._urdf = ViserUrdf(self.server, urdf, root_node_name=ROBOT_ROOT)
+        self._names = self._urdf.get_actuated_joint_names()
+        self._display = _display_node(urdf, f"{ROBOT_ROOT}/visual")
+        self.set_robot({a: q for a, q in self.config.home.items()})
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The viewer's actuated joints, in its own order."""
+        return self._names
+
+    # --- the robot -------------------------------------------------------------------------
+
+    def set_robot(self, q: object, full_names: Sequence[str] | None = None) -> None:
+        """Move Baxter's joints [rad], matched by name; joints not given keep their last value.
+
+        ``q`` is per arm {"right": (7,), "left": (7,)}, {joint name: angle}, or a full
+        configuration in ``full_names`` order (e.g. pinocchio's ``model.names[1:]``).
+        """
+        values = shapes.joint_values(q, full_names)
+        unknown = [
+            n for n in values if self._names and n not in self._names and not n.endswith("finger_joint")
+        ]
+        if unknown:
+            raise UnknownNameError("joint", unknown[0], self._names)
+        self._joints.update(values)
+        if self._urdf is not None:
+            with self.server.atomic():
+                self._urdf.update_cfg(shapes.ordered_configuration(self._names, self._joints))
+
+    # --- the person ------------------------------------------------------------------------
+
+    def set_person(self, joints: np.ndarray | None, colour: tuple[int, int, int] = PERSON_COLOUR) -> None:
+        """Draw a (15, 3) world skeleton [m] as capsules (the body without safety margin); None hides it."""
+        if joints is None:
+            self._person_joints = None
+            self.server.scene.remove_by_name("/person")
+            return
+        j = np.asarray(joints, dtype=float)
+        if j.shape != (N_JOINTS, 3) or not np.all(np.isfinite(j)):
+            raise InvalidInputError(
+                f"person joints must be (15, 3) finite positions [m]; got shape {j.shape}"
+            )
+        body = capsule_body(j, margin=0.0)
+        vertices, faces = shapes.capsules_mesh(body.p0, body.p1, body.radius)
+        self._person_joints = j
+        self.server.scene.add_mesh_simple("/person", vertices, faces, color=colour, flat_shading=False)
+
+    def set_grid(self, grid: OccupancyGrid | None, colour: tuple[int, int, int] = GRID_COLOUR) -> None:
+        """Draw the occupancy grid's voxel centres (world frame) as points; None removes it."""
+        if grid is None or grid.is_empty:
+            self.server.scene.remove_by_name("/grid")
+            self._grid = None
+            return
+        if grid.frame != "world":
+            raise InvalidInputError(f"the scene draws world-frame grids; this one is in {grid.frame!r}")
+        self._grid = self.server.scene.add_point_cloud(
+            "/grid",
+            points=grid.points.astype(np.float32),
+            colors=colour,
+            point_size=grid.resolution * 0.35,
+            point_shape="square",
+            point_shading="flat",
+            visible=self._grid_visible,
+        )
+
+    @property
+    def grid_visible(self) -> bool:
+        return self._grid_visible
+
+    @grid_visible.setter
+    def grid_visible(self, visible: bool) -> None:
+        self._grid_visible = bool(visible)
+        if self._grid is not None:
+            self._grid.visible = self._grid_visible
+
+    # --- goals, path, constraints ----------------------------------------------------------
+
+    def set_goals(self, goals: Sequence[PoseGoal | Pose]) -> None:
+        """Draw each goal pose as axes (x red, y green, z blue) with its name and position tolerance box."""
+        scene = self.server.scene
+        scene.remove_by_name("/goals")
+        scene.add_frame("/goals", show_axes=False)
+        for i, g in enumerate(goals):
+            pose = g.pose if isinstance(g, PoseGoal) else g
+            if not isinstance(pose, Pose):
+                raise InvalidInputError(f"goals must be PoseGoal or Pose values; got {type(g).__name__}")
+            node = f"/goals/{i}"
+            scene.add_frame(
+                node, axes_length=0.12, axes_radius=0.006, position=pose.position, wxyz=wxyz(pose.quat)
+            )
+            if isinstance(g, PoseGoal):
+                scene.add_box(f"{node}/tolerance", GOAL_COLOUR, 2 * g.tolerance[:3], wireframe=True)
+                scene.add_label(f"{node}/label", g.name or f"{g.arm} goal", position=(0.0, 0.0, 0.08))
+
+    def set_path(self, positions: np.ndarray | None) -> None:
+        """Draw a gripper path: (N, 3) world positions [m] joined by a line; None or N < 2 removes it."""
+        if positions is None or len(positions) < 2:
+            self.server.scene.remove_by_name("/path")
+            return
+        segments = shapes.polyline_segments(positions)
+        self.server.scene.add_line_segments(
+            "/path", segments.astype(np.float32), PATH_COLOUR, thickness=0.008
+        )
+
+    def set_constraints(
+        self, constraints: Sequence[object], anchors: Mapping[str, np.ndarray] | None = None
+    ) -> None:
+        """Draw constraints as semi-transparent planes: ``head.x > 0.9`` is the plane x = 0.9.
+
+        Each constraint is (part, axis, op, bound), an object with those fields, or its text.
+        Planes centre on the part (``anchors`` part -> (3,) [m], else the drawn person); a yaw
+        bound is a ray on the floor along the heading it allows at most.
+        """
+        scene = self.server.scene
+        scene.remove_by_name("/constraints")
+        scene.add_frame("/constraints", show_axes=False)
+        for i, c in enumerate(constraints):
+            part = shapes.parse_constraint(c)[0]
+            shape = shapes.constraint_shape(c, self._anchor(part, anchors))
+            node = f"/constraints/{i}"
+            if shape.ray_end is None:
+                scene.add_box(
+                    node,
+                    CONSTRAINT_COLOUR,
+                    shape.dimensions,
+                    opacity=0.25,
+                    side="double",
+                    position=shape.centre,
+                )
+                label_at = np.array([0.0, 0.0, shape.dimensions[2] / 2 + 0.05])  # above the plane
+            else:
+                seg = np.stack([shape.centre, shape.ray_end])[None].astype(np.float32)
+                scene.add_line_segments(node, seg, CONSTRAINT_COLOUR, thickness=0.015)
+                label_at = shape.ray_end
+            scene.add_label(f"{node}/label", shape.label, position=label_at)
+
+    def _anchor(self, part: str, anchors: Mapping[str, np.ndarray] | None) -> np.ndarray:
+        if anchors and part in anchors:
+            return np.asarray(anchors[part], dtype=float)
+        if self._person_joints is not None:
+            return self._person_joints[JOINT_INDEX[PART_JOINT[part]]]
+        return DEFAULT_ANCHOR
+
+    # --- Baxter's screen -------------------------------------------------------------------
+
+    def set_screen(self, text: str) -> np.ndarray:
+        """Show ``text`` on Baxter's head display; returns the rendered RGB image (1024 x 600)."""
+        image = render_prompt(text, SCREEN_WIDTH, SCREEN_HEIGHT)
+        if text == self._screen_text or self._display is None:
+            return image
+        self._screen_text = text
+        # The display's front is its +z; viser images face -z with rows going down +y:
+        # turn pi about x, then the URDF's 15 deg tilt.
+        q = quat_multiply(
+            quat_from_axis_angle([1, 0, 0], DISPLAY_TILT), quat_from_axis_angle([1, 0, 0], np.pi)
+        )
+        offset = Pose(np.zeros(3), quat_from_axis_angle([1, 0, 0], DISPLAY_TILT)).rotation @ [
+            0,
+            0,
+            DISPLAY_OFFSET,
+        ]
+        self.server.scene.add_image(
+            f"{self._display}/prompt",
+            image,
+            render_width=DISPLAY_WIDTH,
+            render_height=DISPLAY_WIDTH * SCREEN_HEIGHT / SCREEN_WIDTH,
+            format="jpeg",
+            jpeg_quality=85,
+            cast_shadow=False,
+            receive_shadow=False,
+            wxyz=wxyz(q),
+            position=offset,
+        )
+        return image
