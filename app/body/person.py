@@ -18,6 +18,7 @@ world: rotation ``yaw`` about +z, then translation ``(x, y, 0)``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -185,3 +186,81 @@ def _arm_joints(shoulder: np.ndarray, arm: ArmPose, sign: float, H: float) -> tu
     fore = np.cos(arm.elbow) * upper + np.sin(arm.elbow) * perp
     elbow = shoulder + UPPER_ARM * H * upper
     return elbow, elbow + FOREARM_TO_PALM * H * fore
+
+
+# --- Vectorised skeletons (the simulated user makes thousands per second) ---
+
+ARM_ANGLES = 3  # flexion, abduction, elbow: the columns of an arm-angle array
+
+
+def arm_angles(arm: ArmPose) -> np.ndarray:
+    """(3,) [rad] flexion, abduction, elbow of an arm pose."""
+    return np.array([arm.flexion, arm.abduction, arm.elbow])
+
+
+def _arm_joints_batch(shoulder: np.ndarray, ang: np.ndarray, sign: float, H: float):
+    """Vectorised :func:`_arm_joints`: shoulder (N, 3), ang (N, 3) -> elbow, palm (N, 3)."""
+    f, a, e = ang[:, 0], ang[:, 1], ang[:, 2]
+    ca = np.cos(a)
+    upper = np.stack([-np.sin(f) * ca, sign * np.sin(a), -np.cos(f) * ca], axis=1)  # unit already
+    # perp = ahead - upper (ahead . upper), ahead = -x, normalised; degenerate -> +z
+    perp = -upper * (-upper[:, :1])
+    perp[:, 0] -= 1.0
+    n = np.linalg.norm(perp, axis=1)
+    bad = n < 1e-6
+    perp[bad] = (0.0, 0.0, 1.0)
+    n[bad] = 1.0
+    perp /= n[:, None]
+    fore = np.cos(e)[:, None] * upper + np.sin(e)[:, None] * perp
+    elbow = shoulder + UPPER_ARM * H * upper
+    return elbow, elbow + FOREARM_TO_PALM * H * fore
+
+
+@functools.lru_cache(maxsize=64)
+def _rest_skeleton(height_m: float, seated: bool) -> np.ndarray:
+    j = PersonModel(height_m, seated).skeleton_person_frame(HANGING, HANGING)
+    j.setflags(write=False)
+    return j
+
+
+def skeletons_person_frame(
+    model: PersonModel, left: np.ndarray, right: np.ndarray, body_dz: np.ndarray | None = None
+) -> np.ndarray:
+    """(N, 15, 3) joints [m] in the person frame for N postures at once.
+
+    ``left``, ``right``: (N, 3) arm angles (see :func:`arm_angles`). ``body_dz``
+    (N,) [m] lowers (< 0) or raises (> 0) the body above the knees: a standing
+    person bends the knees or rises on the toes, a seated one slumps or sits
+    up. The knees move by half of it, the feet stay. With ``body_dz = 0`` row i
+    equals ``model.skeleton_person_frame(ArmPose(*left[i]), ArmPose(*right[i]))``.
+    """
+    left = np.atleast_2d(np.asarray(left, dtype=float))
+    right = np.atleast_2d(np.asarray(right, dtype=float))
+    n = left.shape[0]
+    j = np.broadcast_to(_rest_skeleton(model.height_m, model.seated), (n, N_JOINTS, 3)).copy()
+    for side, sign, ang in (("left", -1.0, left), ("right", 1.0, right)):
+        shoulder = j[:, JOINT_INDEX[f"{side}_shoulder"]]
+        elbow, hand = _arm_joints_batch(shoulder, ang, sign, model.height_m)
+        j[:, JOINT_INDEX[f"{side}_elbow"]] = elbow
+        j[:, JOINT_INDEX[f"{side}_hand"]] = hand
+    if body_dz is not None:
+        dz = np.broadcast_to(np.asarray(body_dz, dtype=float), (n,))
+        j[:, :, 2] += dz[:, None] * BODY_DZ_SHARE
+    return j
+
+
+BODY_DZ_SHARE = np.array(
+    [0.0 if n.endswith("foot") else 0.5 if n.endswith("knee") else 1.0 for n in JOINT_INDEX]
+)
+"""How much of a body height change each joint takes (feet 0, knees 1/2, the rest 1)."""
+
+
+def placements_to_world(pts_person: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Vectorised :meth:`Placement.to_world`: (N, J, 3) points and (N,) placements -> world."""
+    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    px, py = pts_person[:, :, 0], pts_person[:, :, 1]
+    out = np.empty_like(pts_person)
+    out[:, :, 0] = c * px - s * py + np.asarray(x)[:, None]
+    out[:, :, 1] = s * px + c * py + np.asarray(y)[:, None]
+    out[:, :, 2] = pts_person[:, :, 2]
+    return out

@@ -1,0 +1,106 @@
+"""Where the simulated user's numbers come from.
+
+Target (Klee et al. 2015, Table 1, 40 trials, two people):
+
+    column                 A            B             C      D
+    execution time [s]     11.6 +- 1.8  32.0 +- 12.3  53.0   78.0
+    interactions           0            2.1           3.3    3.5
+
+Column A is the robot alone (instantiate, plan, move at speed ratio 0.3). So
+one repositioning interaction costs about (32.0 - 11.6) / 2.1 = 9.7 s in
+column B, of which the robot's side (re-instantiating, a failed plan, the
+vision module waiting gamma ~1 s for the user to be stopped, the next pose
+selection) takes ~2-3 s. The person's side is then ~7 s per request:
+
+- **reaction** (screen shown -> first motion), mean 3.0 s, sd 1.0 s: noticing
+  the screen changed (~0.5-1 s, the person is watching the robot's arm),
+  reading a prompt of 6-9 words at ~150-200 words per minute, the usual rate
+  for older readers of short text (~2-3 s), and gait initiation: the
+  anticipatory postural adjustment before the first step takes ~0.4-0.6 s
+  (e.g. Halliday et al. 1998, Gait & Posture 8:8-14). The paper notes its
+  two people "took different times to respond" (bimodal C and D; section 4.2:
+  34.2 +- 29.4 s for the shorter person against 36.5 +- 8.5 s for the taller),
+  so the shipped "short" profiles react later and more variably (4.0 +- 1.8 s)
+  than the "tall" ones (2.8 +- 0.8 s).
+- **moving**: a request moves 0.1-0.6 m, one or two careful steps, never steady
+  gait. Comfortable steady gait of adults 60-79 is ~1.3 m/s (Bohannon 1997,
+  Age and Ageing 26:15-19), but a single short step of 0.3 m takes ~0.7-1 s
+  including the weight shift, so the mean speed of a repositioning step is
+  taken as 0.3 m/s (min-jerk profile: peak 1.875 x mean) and no voluntary move
+  is shorter than 1.2 s. Wheelchair users' steady speed is ~0.8-1 m/s in the
+  community, but short manoeuvres in place (grasping the rims, a half push,
+  braking) are slower: the wheelchair profiles use 0.22 m/s and turn slower.
+- **turning** in place: 45 deg/s mean when standing (a careful 90 degree turn in
+  ~2 s, older adults' 180 degree turns take 2-3 s), 30 deg/s in a wheelchair.
+- **arm**: raising an arm part by 0.1-0.3 m, mean 0.35 m/s (slow deliberate reach).
+
+Resulting person-side time of one 0.4 m request: 3.0 s + max(1.2, 0.4 / 0.3)
+s = 4.3 s, plus gamma and the robot's re-planning: ~7-8 s, i.e. 2.1 requests
+add ~16 s to column A's 11.6 s, near B's 32 s once the failed first plan and the
+request planning are counted. ``tests/test_simuser_calibration.py`` checks the
+person-side numbers of the shipped profiles with the vision module in the loop.
+
+Sensor and body noise (the vision module's stop threshold epsilon must stay
+above these):
+
+- **tracker noise**: the paper's sensor is a Kinect v1 with OpenNI/NITE. The
+  Kinect v2 recordings in ``shared/data/kinect2`` (a person standing while
+  gesturing, 2.7 m away) show still trunk joints wandering with sd 2-10 mm and
+  under 1 mm frame to frame (strongly smoothed, temporally correlated); the
+  Kinect v1 tracker is noisier than v2 (Wang et al. 2015, "Evaluation of pose
+  tracking accuracy in the first and second generations of Microsoft Kinect",
+  ICHI), and hands and feet are the worst tracked joints. Chosen: sd per axis
+  8 mm for head, neck, torso, shoulders and hips; 12 mm for elbows and knees;
+  20 mm for hands and feet; first-order autoregressive in time with a 0.2 s
+  time constant (the tracker's smoothing), independent per joint and axis.
+- **tremor**: quiet-standing postural sway is a few mm (centre of pressure sd
+  ~3-6 mm in healthy older adults); physiological hand tremor is below 1 mm.
+  Chosen: 3 mm sd whole-body sway (1 s time constant) and the same sd on the
+  hands (0.1 s time constant).
+- **fidgets**: 2 per minute while the robot moves, 0.12 m each (an arm raised
+  and lowered again, or a shift of the body and back): larger than a stop
+  epsilon of 5-10 cm, so each one exercises turn-taking. Chosen, not measured.
+- **dropouts**: the paper reports tracking "problems when the robot arms
+  occluded the field of view"; chosen: an occlusion of the head or torso by
+  the robot's arm loses the person with probability 0.3, for 1.0 +- 0.5 s.
+"""
+
+from __future__ import annotations
+
+START_X = 1.4  # [m] a default start too far for Baxter to reach the head (cases B-D)
+
+REACTION_MEAN_S = 3.0  # [s] screen -> first motion (notice + read + gait initiation)
+REACTION_SD_S = 1.0  # [s]
+REACTION_MIN_S = 0.4  # [s] nobody reacts faster than a simple reaction time plus a glance
+
+WALKING_MPS = 0.3  # [m/s] mean speed of a short repositioning step
+TURNING_DPS = 45.0  # [deg/s] mean turning speed in place
+ARM_MPS = 0.35  # [m/s] mean speed of an arm part
+MIN_MOVE_S = 1.2  # [s] the shortest voluntary move (one careful step)
+ACCURACY_SD = 0.05  # relative sd of the distance moved versus the requested one
+
+WHEELCHAIR_MPS = 0.22  # [m/s] short manoeuvres in a wheelchair
+WHEELCHAIR_TURNING_DPS = 30.0  # [deg/s]
+
+TREMOR_M = 0.003  # [m] sd of postural sway and hand tremor
+SWAY_TAU_S = 1.0  # [s] time constant of postural sway
+HAND_TREMOR_TAU_S = 0.1  # [s] time constant of hand tremor
+
+FIDGET_RATE = 2.0  # fidgets per minute of robot motion
+FIDGET_AMPLITUDE_M = 0.12  # [m]
+FIDGET_HOLD_S = (0.5, 1.5)  # [s] uniform range of the pause before moving back
+
+NOISE_SD_M = 0.008  # [m] head, neck, torso, shoulders, hips
+LIMB_NOISE_SD_M = 0.012  # [m] elbows, knees
+HAND_NOISE_SD_M = 0.020  # [m] hands, feet
+NOISE_TAU_S = 0.2  # [s] time constant of the tracker's (smoothed) noise
+
+DROPOUT_PROBABILITY = 0.3  # per occlusion of head or torso by the robot's arm
+DROPOUT_MEAN_S = 1.0  # [s]
+DROPOUT_SD_S = 0.5  # [s]
+DROPOUT_MIN_S = 0.2  # [s]
+OCCLUSION_RADIUS_M = 0.10  # [m] how close to the line of sight the arm must pass
+
+ROBOT_CLEARANCE_M = 0.35  # [m] no part of the trunk, legs or wheelchair comes closer to the base axis
+
+FPS = 30.0  # [Hz] the Kinect's skeleton rate

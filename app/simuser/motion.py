@@ -1,0 +1,122 @@
+"""The simulated user's posture as a state vector, moved along min-jerk segments.
+
+State vector (``STATE_SIZE`` = 10): placement ``x, y`` [m] and ``yaw`` [rad],
+``dz`` [m] (knees bent < 0, on the toes > 0), then the left and the right
+arm's flexion, abduction, elbow [rad] (``app.body.person.ArmPose``).
+
+A :class:`Timeline` is a piecewise trajectory of that vector: each segment
+moves from one state to another along a straight line in state space with the
+minimum-jerk time law s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 (Flash & Hogan
+1985, the classic model of smooth voluntary point-to-point motion; zero
+velocity and acceleration at both ends, peak speed 1.875 x mean). A new segment
+starts from wherever the timeline is at its start time and replaces every
+later one, so a person interrupted mid-move carries on from where they are.
+Evaluation is vectorised over many times at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.body.person import ArmPose, Placement, arm_angles
+
+STATE_SIZE = 10
+X, Y, YAW, DZ = 0, 1, 2, 3
+ARM_SLICE = {"left": slice(4, 7), "right": slice(7, 10)}
+FLEXION = {"left": 4, "right": 7}
+
+
+def make_state(placement: Placement, left: ArmPose, right: ArmPose, dz: float = 0.0) -> np.ndarray:
+    s = np.empty(STATE_SIZE)
+    s[:4] = (placement.x, placement.y, placement.yaw, dz)
+    s[ARM_SLICE["left"]] = arm_angles(left)
+    s[ARM_SLICE["right"]] = arm_angles(right)
+    return s
+
+
+def placement_of(state: np.ndarray) -> Placement:
+    return Placement(float(state[X]), float(state[Y]), float(state[YAW]))
+
+
+def arm_of(state: np.ndarray, side: str) -> ArmPose:
+    return ArmPose(*map(float, state[ARM_SLICE[side]]))
+
+
+def min_jerk(tau: np.ndarray) -> np.ndarray:
+    """Minimum-jerk progress s in [0, 1] for normalised time tau (clipped to [0, 1])."""
+    t = np.clip(tau, 0.0, 1.0)
+    return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+
+
+class Timeline:
+    """Piecewise min-jerk trajectory of a state vector (see the module docstring)."""
+
+    def __init__(self, initial: np.ndarray) -> None:
+        self._initial = np.array(initial, dtype=float)
+        self._t0 = np.empty(0)
+        self._t1 = np.empty(0)
+        self._from = np.empty((0, self._initial.size))
+        self._to = np.empty((0, self._initial.size))
+
+    def add(self, t_start: float, duration: float, target: np.ndarray) -> None:
+        """Move to ``target`` over [t_start, t_start + duration]; later segments are dropped."""
+        start = self.at(t_start)
+        keep = self._t0 < t_start
+        self._t0 = np.append(self._t0[keep], t_start)
+        self._t1 = np.append(self._t1[keep], t_start + max(duration, 1e-6))
+        self._from = np.vstack([self._from[keep], start])
+        self._to = np.vstack([self._to[keep], np.asarray(target, dtype=float)])
+
+    def jump(self, t: float, state: np.ndarray) -> None:
+        """Be at ``state`` from time t on (an instantaneous change)."""
+        self.add(t, 1e-6, state)
+
+    def values(self, ts: np.ndarray) -> np.ndarray:
+        """(N, STATE_SIZE) states at the times ``ts`` (N,)."""
+        ts = np.asarray(ts, dtype=float)
+        if self._t0.size == 0:
+            return np.broadcast_to(self._initial, (ts.size, self._initial.size)).copy()
+        i = np.searchsorted(self._t0, ts, side="right") - 1
+        before = i < 0
+        i = np.maximum(i, 0)
+        t0, t1 = self._t0[i], self._t1[i]
+        s = min_jerk((ts - t0) / (t1 - t0))
+        out = self._from[i] + (self._to[i] - self._from[i]) * s[:, None]
+        if before.any():
+            out[before] = self._initial
+        return out
+
+    def at(self, t: float) -> np.ndarray:
+        """(STATE_SIZE,) state at time t."""
+        return self.values(np.array([t]))[0]
+
+    def end_state(self) -> np.ndarray:
+        """Where the timeline rests once every segment is done."""
+        return self._to[-1].copy() if self._t0.size else self._initial.copy()
+
+    def moving(self, t: float) -> bool:
+        """True while a segment that changes the state is under way at t."""
+        i = int(np.searchsorted(self._t0, t, side="right")) - 1
+        if i < 0 or t >= self._t1[i]:
+            return False
+        return bool(np.any(self._to[i] != self._from[i]))
+
+    def busy_until(self) -> float:
+        """End time [s] of the last segment (-inf when there is none)."""
+        return float(self._t1[-1]) if self._t0.size else -np.inf
+
+    def static_between(self, ta: float, tb: float) -> bool:
+        """True when no segment changes the state anywhere in [ta, tb]."""
+        if self._t0.size == 0:
+            return True
+        overlap = (self._t0 <= tb) & (self._t1 > ta)
+        moves = np.any(self._to != self._from, axis=1)
+        return not bool(np.any(overlap & moves))
+
+    def prune(self, t: float) -> None:
+        """Forget segments that ended before the one under way at t (keeps memory bounded)."""
+        i = int(np.searchsorted(self._t0, t, side="right")) - 1
+        if i > 0:
+            self._initial = self._to[i - 1].copy()
+            self._t0, self._t1 = self._t0[i:], self._t1[i:]
+            self._from, self._to = self._from[i:], self._to[i:]
