@@ -1,0 +1,1 @@
+"""Repositioning requests: planning them (paper section 3.4) and the words Baxter's screen shows."""

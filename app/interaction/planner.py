@@ -1,0 +1,146 @@
+"""planInteractions (Algorithm 1 line 7): the requests that take the user to a new placement.
+
+The paper's order (section 3.4): x first, then y, then z, then the rotation,
+skipping every axis already within tolerance. x and y are asked of the whole
+user (forwards/backwards/left/right on the torso); z of the parts that have a
+height target (``up(0.2)`` on the left arm lifts only that arm); the rotation
+of the whole user, about the vertical axis through the torso.
+
+Each request carries expectations <b, L, TOL> for the parts it moves: the
+torso moves every part, any other part only itself. The expected poses chain:
+request k expects what the user should look like after requests 1..k, shifted
+(or turned) from the current body. :func:`rebase_request` re-anchors a request
+on the body where the user actually stopped, if the caller prefers that.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.body.parts import BODY_PARTS, BodyPartPose, BodyState, check_part
+from app.errors import InvalidInputError
+from app.geometry import Pose, quat_from_yaw, quat_multiply, rot_z, wrap_angle
+from app.interaction.phrasing import phrase
+from app.requests import ACTION_AXIS, ACTION_SIGN, Expectation, RepositioningRequest, check_action
+
+DEFAULT_TOLERANCE = (0.06, 0.06, 0.06, 0.08, 0.08, 0.08, 0.08)
+"""Expectation TOL: x, y, z [m] (a person places themselves to a few cm) and
+qx..qw (0.08 on qz is about 9 degrees of yaw)."""
+
+
+@dataclass(frozen=True)
+class InteractionSettings:
+    """When an axis needs a request, and how closely the user must comply."""
+
+    skip_m: float = 0.05
+    """[m] an x, y or z offset this small needs no request."""
+    skip_rad: float = float(np.radians(5.0))
+    """[rad] a yaw offset this small needs no request."""
+    tolerance: tuple[float, ...] = field(default=DEFAULT_TOLERANCE)
+    """(7,) expectation tolerance of every request."""
+
+    def __post_init__(self) -> None:
+        if not (self.skip_m > 0 and self.skip_rad > 0):
+            raise InvalidInputError(f"skip tolerances must be positive; got {self.skip_m}, {self.skip_rad}")
+        tol = np.asarray(self.tolerance, dtype=float)
+        if tol.shape != (7,) or np.any(~np.isfinite(tol)) or np.any(tol <= 0):
+            raise InvalidInputError(f"expectation tolerance must be 7 positive numbers; got {self.tolerance}")
+
+
+def parts_moved(part: str) -> tuple[str, ...]:
+    """The body parts a request on ``part`` moves: the torso carries every part."""
+    return BODY_PARTS if check_part(part) == "torso" else (part,)
+
+
+def current_placement(body: BodyState) -> tuple[float, float, float]:
+    """(x, y, yaw) of the user: the torso's floor position and the user's yaw."""
+    torso = body["torso"].position
+    return float(torso[0]), float(torso[1]), float(body.user_yaw)
+
+
+def expected_body(current: BodyState, action: str, amount: float, part: str = "torso") -> BodyState:
+    """The body after ``action(amount)`` on ``part``: moved parts shifted or turned, others unchanged."""
+    check_action(action)
+    moved = parts_moved(part)
+    delta = ACTION_SIGN[action] * amount
+    axis = ACTION_AXIS[action]
+    pivot = current["torso"].position if part == "torso" else current[part].position
+    parts: dict[str, BodyPartPose] = {}
+    for name, bp in current.parts.items():
+        if name not in moved:
+            parts[name] = bp
+        elif axis == "yaw":
+            p = pivot + rot_z(delta) @ (bp.position - pivot)
+            parts[name] = BodyPartPose(name, Pose(p, quat_multiply(quat_from_yaw(delta), bp.quat)))
+        else:
+            step = np.zeros(3)
+            step["xyz".index(axis)] = delta
+            parts[name] = BodyPartPose(name, Pose(bp.position + step, bp.quat))
+    turned = axis == "yaw" and part == "torso"
+    user_yaw = wrap_angle(current.user_yaw + delta) if turned else current.user_yaw
+    return BodyState(t=current.t, parts=parts, user_yaw=user_yaw)
+
+
+def make_request(
+    action: str,
+    amount: float,
+    part: str,
+    current: BodyState,
+    tolerance: Sequence[float] | np.ndarray = DEFAULT_TOLERANCE,
+) -> RepositioningRequest:
+    """One request, ``action(amount)`` on ``part`` [m or rad], with expectations from ``current``."""
+    after = expected_body(current, action, amount, part)
+    tol = np.asarray(tolerance, dtype=float)
+    expectations = tuple(Expectation(after[p], tol) for p in parts_moved(part))
+    return RepositioningRequest(
+        check_action(action), float(amount), part, expectations, phrase(action, amount, part)
+    )
+
+
+def rebase_request(request: RepositioningRequest, current: BodyState) -> RepositioningRequest:
+    """The same request with expectations recomputed from ``current`` (where the user is now)."""
+    tol = request.expectations[0].tolerance if request.expectations else DEFAULT_TOLERANCE
+    return make_request(request.action, request.amount, request.part, current, tol)
+
+
+def plan_interactions(
+    current: BodyState,
+    target_placement: Sequence[float],
+    placement: Sequence[float] | None = None,
+    settings: InteractionSettings = InteractionSettings(),
+    z_targets: Mapping[str, float] | None = None,
+) -> tuple[RepositioningRequest, ...]:
+    """Requests from the user's current placement to ``target_placement`` (x [m], y [m], yaw [rad]).
+
+    ``placement`` is the current (x, y, yaw), derived from the torso if None;
+    ``z_targets`` maps parts to wanted heights [m] (their z requests come
+    after x and y, before the turn).
+    """
+    tx, ty, tyaw = _triple(target_placement, "target placement")
+    cx, cy, cyaw = _triple(placement, "placement") if placement is not None else current_placement(current)
+    steps: list[tuple[str, float, str]] = []
+    for d, (neg, pos) in ((tx - cx, ("forwards", "backwards")), (ty - cy, ("left", "right"))):
+        if abs(d) > settings.skip_m:
+            steps.append((neg if d < 0 else pos, abs(d), "torso"))
+    for part, z in (z_targets or {}).items():
+        d = float(z) - current.value(part, "z")
+        if abs(d) > settings.skip_m:
+            steps.append(("down" if d < 0 else "up", abs(d), part))
+    dyaw = wrap_angle(tyaw - cyaw)
+    if abs(dyaw) > settings.skip_rad:
+        steps.append(("turn_right" if dyaw < 0 else "turn_left", abs(dyaw), "torso"))
+    requests, body = [], current
+    for action, amount, part in steps:
+        requests.append(make_request(action, amount, part, body, settings.tolerance))
+        body = expected_body(body, action, amount, part)
+    return tuple(requests)
+
+
+def _triple(v: Sequence[float], what: str) -> tuple[float, float, float]:
+    a = np.asarray(v, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise InvalidInputError(f"{what} must be 3 finite numbers (x [m], y [m], yaw [rad]); got {v!r}")
+    return float(a[0]), float(a[1]), float(a[2])
