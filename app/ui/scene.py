@@ -48,10 +48,12 @@ def wxyz(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.array([q[3], q[0], q[1], q[2]])
 
 
-def _display_node(urdf: yourdfpy.URDF, root: str) -> str:
-    """viser node name of the display link, as ViserUrdf names frames (parent/child/...)."""
+def _link_node(urdf: yourdfpy.URDF, root: str, link: str) -> str:
+    """viser node name of a URDF link, as ViserUrdf names frames (root/parent/child/...)."""
     graph = urdf.scene.graph
-    names, frame = [], DISPLAY_LINK
+    if link not in urdf.link_map:
+        raise UnknownNameError("link", link, sorted(urdf.link_map))
+    names, frame = [], link
     while frame != graph.base_frame:
         names.append(frame)
         frame = graph.transforms.parents[frame]
@@ -72,6 +74,7 @@ class SceneView:
         self._urdf: ViserUrdf | None = None
         self._names: tuple[str, ...] = ()
         self._display: str | None = None
+        self._yourdf: yourdfpy.URDF | None = None
         scene = server.scene
         scene.set_up_direction("+z")
         scene.add_grid("/floor", width=4.0, height=4.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
@@ -89,14 +92,21 @@ class SceneView:
             filename_handler=lambda fname: yourdfpy.filename_handler_magic(fname, dir=assets.urdf.parent),
         )
         self._urdf = ViserUrdf(self.server, urdf, root_node_name=ROBOT_ROOT)
+        self._yourdf = urdf
         self._names = self._urdf.get_actuated_joint_names()
-        self._display = _display_node(urdf, f"{ROBOT_ROOT}/visual")
+        self._display = self.link_node(DISPLAY_LINK)
         self.set_robot({a: q for a, q in self.config.home.items()})
 
     @property
     def joint_names(self) -> tuple[str, ...]:
         """The viewer's actuated joints, in its own order."""
         return self._names
+
+    def link_node(self, link: str) -> str:
+        """Scene node of one of Baxter's links (e.g. "right_gripper"), to attach things to it."""
+        if self._yourdf is None:
+            raise InvalidInputError("the robot model is not loaded in this scene (load_robot=False)")
+        return _link_node(self._yourdf, f"{ROBOT_ROOT}/visual", link)
 
     # --- the robot -------------------------------------------------------------------------
 

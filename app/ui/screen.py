@@ -41,6 +41,13 @@ _ASCII_FORMS = {
     "\u00d7": "x",
     "\u2192": "->",
     "\u2190": "<-",
+    "\u00f8": "o",
+    "\u00d8": "O",
+    "\u00e6": "ae",
+    "\u00c6": "AE",
+    "\u00df": "ss",
+    "\u0153": "oe",
+    "\u0142": "l",
 }
 
 
@@ -78,12 +85,17 @@ def _break_word(word: str, scale: float, max_w: int) -> list[str]:
     return [*pieces, cur] if cur else pieces
 
 
-def wrap_text(text: str, scale: float, max_w: int) -> list[str]:
-    """Greedy word wrap of ASCII ``text`` to lines at most ``max_w`` px wide; newlines kept."""
+def wrap_text(text: str, scale: float, max_w: int, max_lines: int | None = None) -> list[str]:
+    """Greedy word wrap of ASCII ``text`` to lines at most ``max_w`` px wide; newlines kept.
+
+    With ``max_lines``, stops once more than that many lines are made (the rest cannot fit).
+    """
     lines: list[str] = []
     for paragraph in text.split("\n"):
         cur = ""
         for word in paragraph.split():
+            if max_lines is not None and len(lines) > max_lines:
+                return lines
             pieces = _break_word(word, scale, max_w) if _width(word, scale) > max_w else [word]
             for piece in pieces:
                 trial = f"{cur} {piece}" if cur else piece
@@ -111,7 +123,7 @@ def _layout(text: str, width: int, height: int) -> tuple[list[str], float]:
     smallest = MIN_SCALE * min(width / SCREEN_WIDTH, height / SCREEN_HEIGHT)
     step = SCALE_STEP * min(width / SCREEN_WIDTH, height / SCREEN_HEIGHT)
     while True:
-        lines = wrap_text(text, scale, max_w)
+        lines = wrap_text(text, scale, max_w, max_h // _line_pitch(scale))
         if len(lines) * _line_pitch(scale) <= max_h or scale - step < smallest:
             break
         scale -= step

@@ -1,0 +1,101 @@
+"""SceneView smoke test: a real viser server on a free port, everything drawn, then closed."""
+
+from __future__ import annotations
+
+import socket
+
+import numpy as np
+import pytest
+
+from app.body.capsules import skeleton_grid
+from app.body.person import PersonModel, Placement
+from app.errors import InvalidInputError, UnknownNameError
+from app.geometry import Pose
+from app.goals import PoseGoal
+
+viser = pytest.importorskip("viser")
+from app.ui.scene import SceneView, wxyz  # noqa: E402
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def view():
+    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    try:
+        yield SceneView(server)
+    finally:
+        server.stop()
+
+
+def _node(view, name):
+    return view.server.scene.get_handle_by_name(name)
+
+
+def test_quaternions_become_wxyz():
+    assert wxyz(np.array([0.1, 0.2, 0.3, 0.9])).tolist() == [0.9, 0.1, 0.2, 0.3]
+
+
+def test_robot_stands_on_its_pedestal_and_moves_by_joint_name(view):
+    assert _node(view, "/robot").position[2] == pytest.approx(0.924)
+    assert "right_s0" in view.joint_names and "head_pan" in view.joint_names
+    shoulder = _node(view, view.link_node("right_upper_shoulder"))
+    before = np.array(shoulder.wxyz)
+    view.set_robot({"right": [0.9, -0.55, 0.0, 1.2, 0.0, 0.9, 0.0]})
+    assert not np.allclose(before, shoulder.wxyz)  # right_s0 turned the shoulder link
+    view.set_robot({"head_pan": 0.2})  # other joints keep their values
+    with pytest.raises(UnknownNameError, match="right_s0"):
+        view.set_robot({"elbow": 1.0})
+    with pytest.raises(UnknownNameError, match="link"):
+        view.link_node("no_such_link")
+
+
+def test_person_grid_goals_path_constraints_and_screen_are_drawn(view):
+    joints = PersonModel(1.75).skeleton(Placement(0.65, 0.0, 0.0))
+    view.set_person(joints)
+    grid = skeleton_grid(joints)
+    view.set_grid(grid)
+    head = joints[0]
+    hat = Pose(head + [0, 0, 0.1], [0, 0.70710678, 0, 0.70710678])
+    goal = PoseGoal("right", hat, [0.02] * 3 + [0.05] * 4, "hat")
+    view.set_goals([goal, Pose(head, [0, 0, 0, 1])])
+    view.set_path(np.array([[0.4, -0.5, 1.0], [0.6, -0.2, 1.6], head + [0, 0, 0.1]]))
+    view.set_constraints(["head.x > 0.9", ("head", "z", "<", 1.2), ("torso", "yaw", "<", 0.5)])
+    image = view.set_screen("Please move 0.3 m towards me")
+    for name in ("/person", "/grid", "/goals/0", "/goals/1", "/goals/0/label", "/path", "/constraints/2"):
+        assert _node(view, name) is not None, name
+    assert _node(view, "/constraints/0").position[0] == pytest.approx(0.9)  # the plane x = 0.9
+    assert _node(view, "/goals/0").position[2] == pytest.approx(head[2] + 0.1)
+    assert _node(view, f"{view.link_node('display')}/prompt") is not None
+    assert image.shape == (600, 1024, 3)
+
+
+def test_grid_toggles_and_things_can_be_removed(view):
+    joints = PersonModel(1.6, seated=True).skeleton(Placement(0.9, 0.1, 0.3))
+    view.set_grid(skeleton_grid(joints))
+    view.grid_visible = False
+    assert _node(view, "/grid").visible is False
+    view.set_grid(skeleton_grid(joints))  # a new grid keeps the toggle
+    assert _node(view, "/grid").visible is False
+    view.grid_visible = True
+    for clear in (view.set_person, view.set_grid, view.set_path):
+        clear(None)
+    view.set_goals([])
+    view.set_constraints([])
+    for name in ("/person", "/grid", "/path", "/goals/0", "/constraints/0"):
+        assert _node(view, name) is None, name
+
+
+def test_bad_input_is_refused_with_the_reason(view):
+    with pytest.raises(InvalidInputError, match=r"\(15, 3\)"):
+        view.set_person(np.zeros((14, 3)))
+    with pytest.raises(InvalidInputError, match="PoseGoal or Pose"):
+        view.set_goals([(0, 0, 1)])
+    with pytest.raises(InvalidInputError, match="path"):
+        view.set_path(np.zeros((3, 2)))
+    with pytest.raises(UnknownNameError, match="head"):
+        view.set_constraints([("nose", "x", ">", 1.0)])
