@@ -1,0 +1,108 @@
+"""The per-frame vision pipeline: validate -> world -> body parts -> stop detection.
+
+Rejected frames stop at the first step: they are counted by reason
+(``rejected``) and never reach the body parts, the stop detector, planning
+or learning. Valid frames also feed the watchdog; ``tick(now)`` lets it
+report a lost tracker when frames stop coming.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from app.body.parts import BodyState
+from app.skeleton import SkeletonFrame
+from app.vision.body_parts import MIN_CONFIDENCE, body_state
+from app.vision.camera import CameraModel, load_camera
+from app.vision.frames import FrameRejected, FrameValidator, TrackerRange
+from app.vision.stop import USER, StopDetector, StopTransition
+from app.vision.watchdog import TrackerEvent, Watchdog
+
+RawFrame = dict | str | bytes | SkeletonFrame
+"""A frame as a source delivers it: parsed JSON, JSON text, or an already built frame."""
+
+
+@dataclass(frozen=True)
+class VisionSettings:
+    """The vision module's knobs (see app.vision.stop for the defaults' reasons)."""
+
+    gamma_s: float = 0.6
+    """Stop window gamma [s]."""
+    epsilon_m: float = 0.04
+    """Stop threshold on positions [m]."""
+    epsilon_rad: float = math.radians(10.0)
+    """Stop threshold on orientations [rad]."""
+    confirm_s: float = 0.1
+    """How long the stop condition must hold before "stopped" [s]."""
+    max_gap_s: float = 0.2
+    """Longest gap between samples inside a stop window [s]."""
+    min_confidence: float = MIN_CONFIDENCE
+    """Joints below this confidence are not trusted by the body parts."""
+    watchdog_timeout_s: float = 0.1
+    """No valid frame for this long [s] -> "tracker_lost"."""
+    tracker_range: TrackerRange = field(default_factory=TrackerRange)
+    """Where joints may be, per frame."""
+
+    def stop_detector(self) -> StopDetector:
+        return StopDetector(self.gamma_s, self.epsilon_m, self.epsilon_rad, self.max_gap_s, self.confirm_s)
+
+
+@dataclass(frozen=True)
+class VisionUpdate:
+    """What one raw frame changed."""
+
+    frame: SkeletonFrame | None
+    """The accepted frame, in world; None if rejected."""
+    rejected: str | None
+    """Rejection reason (app.vision.frames.REASONS), or None."""
+    detail: str | None
+    """Why it was rejected, for people."""
+    body: BodyState | None
+    """Body parts of the accepted frame; None if rejected."""
+    transitions: tuple[StopTransition, ...] = ()
+    """Stopped/moving changes this frame caused."""
+    tracker_events: tuple[TrackerEvent, ...] = ()
+    """"tracker_back" when this frame ended a loss."""
+
+
+class VisionPipeline:
+    """One skeleton stream's vision state."""
+
+    def __init__(self, camera: CameraModel | None = None, settings: VisionSettings | None = None):
+        self.camera = camera if camera is not None else load_camera()
+        self.settings = settings or VisionSettings()
+        self.validator = FrameValidator(self.settings.tracker_range)
+        self.stop = self.settings.stop_detector()
+        self.watchdog = Watchdog(self.settings.watchdog_timeout_s)
+        self.frame: SkeletonFrame | None = None
+        self.body: BodyState | None = None
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Rejected frames by reason."""
+        return self.validator.rejected
+
+    @property
+    def accepted(self) -> int:
+        return self.validator.accepted
+
+    def is_stopped(self, part: str = USER) -> bool:
+        return self.stop.is_stopped(part)
+
+    def process(self, raw: RawFrame, t_received: float | None = None) -> VisionUpdate:
+        """Run one frame through the pipeline; ``t_received`` [s] is the watchdog's clock (default: t)."""
+        try:
+            frame = self.validator.validate(raw)
+        except FrameRejected as e:
+            return VisionUpdate(None, e.reason, e.detail, None)
+        world = self.camera.to_world(frame)
+        body = body_state(world, self.body, self.settings.min_confidence)
+        transitions = self.stop.update(body)
+        events = self.watchdog.feed(world.t if t_received is None else t_received)
+        self.frame, self.body = world, body
+        return VisionUpdate(world, None, None, body, tuple(transitions), tuple(events))
+
+    def tick(self, now: float) -> list[TrackerEvent]:
+        """The clock reached ``now`` [s]: the watchdog's events."""
+        return self.watchdog.tick(now)

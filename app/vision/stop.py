@@ -1,0 +1,250 @@
+"""Is the user stopped or moving? (paper section 3.1, DESIGN section 3)
+
+A body part is **stopped** at t when every sample in [t - gamma, t] lies
+within epsilon of the sample at t: position by Euclidean distance
+(< ``epsilon_m``), orientation by the rotation angle between the two
+quaternions (< ``epsilon_rad``, q == -q). The **user** is stopped when all
+four parts are. Two more rules make it safe on a real stream: the window
+must be covered (a sample at or before t - gamma has been seen) and have no
+gap between samples longer than ``max_gap_s``; otherwise the part counts as
+moving (after a tracker dropout the robot waits a full gamma again).
+
+Constant time per frame. The window is a queue made of two stacks, each
+entry a vector of all parts' 7 pose dimensions (position, and the
+quaternion sign-aligned with the part's previous sample) and the time gap
+to the previous sample. The stacks carry running element-wise maxima and
+minima, so the window's per-dimension extent is known in amortised O(1),
+vectorised over all dimensions. Per part, the largest per-dimension
+deviation from the sample at t is a lower bound of the largest distance,
+and the norm of those deviations an upper bound: below epsilon -> stopped,
+lower bound at or above -> moving. Only in the band between (a part moving
+at about epsilon) is the window scanned exactly, one vectorised pass over
+<= gamma x 30 samples; ``exact_checks`` counts those.
+
+One addition to the paper: a part is reported stopped once its condition
+has held for ``confirm_s`` (0.1 s, 3 frames at 30 Hz). Without it a slow
+start (1 cm per frame) is briefly "stopped" a frame after it was first seen
+moving, as the new sample lies within epsilon of the whole still past;
+``confirm_s=0`` is the paper's rule exactly. Going from stopped to moving is
+never delayed.
+
+Defaults, set on the Kinect v2 recordings of ``data/kinect2`` (tests in
+tests/test_vision_stop.py): gamma 0.6 s (18 frames at 30 Hz: long enough
+that the slow turn of a waving hand does not look stopped, short enough for
+turn-taking), epsilon 4 cm (a Kinect v2 wrist jitters by 1-2 cm at 2.7 m;
+inferred joints more), 10 degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from app.body.parts import BODY_PARTS, BodyState
+from app.errors import InvalidInputError, UnknownNameError
+
+StopState = Literal["stopped", "moving"]
+USER = "user"
+STOP_PARTS: tuple[str, ...] = (*BODY_PARTS, USER)
+_NP = len(BODY_PARTS)
+_D = 7 * _NP + 1  # pose dimensions of every part, then the gap to the previous sample
+_GROUP_STARTS = np.array([k for i in range(_NP) for k in (7 * i, 7 * i + 3)] + [7 * _NP])
+_GROUP_SUMS = np.zeros((_D, 2 * _NP))  # dev^2 @ this: squared norm per (part, position|quat) group
+_QUAT_DOTS = np.zeros((_D, _NP))  # (v * last) @ this: quaternion dot product per part
+for _i in range(_NP):
+    _GROUP_SUMS[7 * _i : 7 * _i + 3, 2 * _i] = 1.0
+    _GROUP_SUMS[7 * _i + 3 : 7 * _i + 7, 2 * _i + 1] = 1.0
+    _QUAT_DOTS[7 * _i + 3 : 7 * _i + 7, _i] = 1.0
+
+
+@dataclass(frozen=True)
+class StopTransition:
+    """A part (or the whole user) changed between stopped and moving."""
+
+    part: str
+    """A body part name, or "user" for all parts together."""
+    t: float
+    """Time [s] of the sample at which the change was detected."""
+    state: StopState
+    """The new state."""
+
+
+class _ExtremaQueue:
+    """FIFO of (t, vector) with the element-wise max and min of its contents in O(1) amortised.
+
+    A queue made of two stacks. Every vector lives in one growing buffer;
+    the window is ``buf[start:n]``, the back stack ``buf[back:n]`` carries
+    running extrema, the front stack ``buf[start:back]`` suffix extrema made
+    when the back stack is moved over. The buffer is compacted (the window
+    moved to its start) when full: O(window) once per ``capacity`` pushes.
+    """
+
+    def __init__(self, capacity: int = 256) -> None:
+        self.buf = np.zeros((capacity, _D))
+        self.t = np.zeros(capacity)
+        self.start = self.back = self.n = 0
+        self.back_max = self.back_min = np.zeros(_D)
+        self.front_max = self.front_min = np.zeros((0, _D))
+        self.front0 = 0
+
+    def __len__(self) -> int:
+        return self.n - self.start
+
+    def push(self, t: float, v: np.ndarray) -> None:
+        if self.n == len(self.t):
+            self._compact()
+        self.buf[self.n] = v
+        self.t[self.n] = t
+        if self.n == self.back:
+            self.back_max, self.back_min = v, v
+        else:
+            self.back_max = np.maximum(self.back_max, v)
+            self.back_min = np.minimum(self.back_min, v)
+        self.n += 1
+
+    def oldest_t(self) -> float:
+        return float(self.t[self.start])
+
+    def pop(self) -> None:
+        if self.start == self.back:  # move the back stack over, with suffix extrema
+            v = self.buf[self.back : self.n]
+            self.front_max = np.maximum.accumulate(v[::-1], axis=0)[::-1]
+            self.front_min = np.minimum.accumulate(v[::-1], axis=0)[::-1]
+            self.front0, self.back = self.back, self.n
+        self.start += 1
+
+    def extrema(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.start == self.back:
+            return self.back_max, self.back_min
+        fmax, fmin = self.front_max[self.start - self.front0], self.front_min[self.start - self.front0]
+        if self.back == self.n:
+            return fmax, fmin
+        return np.maximum(fmax, self.back_max), np.minimum(fmin, self.back_min)
+
+    def samples(self) -> np.ndarray:
+        """(n, D) view of every vector in the window, oldest first."""
+        return self.buf[self.start : self.n]
+
+    def _compact(self) -> None:
+        live = self.n - self.start
+        if live * 2 > len(self.t):  # mostly full of live samples: grow
+            self.buf = np.concatenate([self.buf, np.zeros_like(self.buf)])
+            self.t = np.concatenate([self.t, np.zeros_like(self.t)])
+        shift = self.start
+        self.buf[:live] = self.buf[self.start : self.n].copy()
+        self.t[:live] = self.t[self.start : self.n].copy()
+        self.start, self.back, self.n = 0, self.back - shift, live
+        self.front0 -= shift
+
+
+class StopDetector:
+    """Stopped / moving per body part and for the user, fed one BodyState per frame."""
+
+    def __init__(
+        self,
+        gamma_s: float = 0.6,
+        epsilon_m: float = 0.04,
+        epsilon_rad: float = math.radians(10.0),
+        max_gap_s: float = 0.2,
+        confirm_s: float = 0.1,
+    ):
+        for name, v in (("gamma_s", gamma_s), ("epsilon_m", epsilon_m), ("epsilon_rad", epsilon_rad)):
+            if not (math.isfinite(v) and v > 0):
+                raise InvalidInputError(f"stop detector {name} must be positive; got {v!r}")
+        if not (math.isfinite(max_gap_s) and max_gap_s > 0):
+            raise InvalidInputError(f"stop detector max_gap_s must be positive; got {max_gap_s!r}")
+        if not (math.isfinite(confirm_s) and 0 <= confirm_s < gamma_s):
+            raise InvalidInputError(f"stop detector confirm_s must be in [0, gamma_s); got {confirm_s!r}")
+        if epsilon_rad >= math.pi:
+            raise InvalidInputError(f"stop detector epsilon_rad must be < pi; got {epsilon_rad!r}")
+        self.gamma_s, self.epsilon_m, self.epsilon_rad = gamma_s, epsilon_m, epsilon_rad
+        self.max_gap_s, self.confirm_s = max_gap_s, confirm_s
+        self._chord = 2.0 * math.sin(epsilon_rad / 4.0)  # |q_k - q_t| at angle epsilon, signs aligned
+        self._flip = math.sqrt(2.0 + 2.0 * math.cos(epsilon_rad / 2.0))  # ... with opposite signs
+        self._thr = np.tile([epsilon_m, self._chord], _NP)  # per (part, position|quat) group
+        self._thr2 = self._thr**2
+        self._flip2 = np.tile([np.inf, self._flip**2], _NP)
+        self.exact_checks = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history: every part is moving until gamma of stillness is seen again."""
+        self._queue = _ExtremaQueue()
+        self._last: np.ndarray | None = None
+        self._last_t: float | None = None
+        self._covered = False
+        self._stopped = dict.fromkeys(STOP_PARTS, False)
+        self._since = np.full(_NP, np.nan)  # since when each part's condition has held [s]
+
+    def is_stopped(self, part: str = USER) -> bool:
+        if part not in self._stopped:
+            raise UnknownNameError("stop part", part, STOP_PARTS)
+        return self._stopped[part]
+
+    def update(self, state: BodyState) -> list[StopTransition]:
+        """Add one sample; the transitions it causes (empty most of the time)."""
+        t = float(state.t)
+        if self._last_t is not None and not t > self._last_t:
+            raise InvalidInputError(f"stop detector: t must increase; got {t} after {self._last_t}")
+        v = self._vector(state, t)
+        q = self._queue
+        q.push(t, v)
+        while q.oldest_t() < t - self.gamma_s:
+            q.pop()
+            self._covered = True
+        holds = self._decide(v) if self._covered else np.zeros(_NP, dtype=bool)
+        self._since = np.where(holds, np.fmin(self._since, t), np.nan)  # fmin: NaN -> t
+        stopped = holds & (t - self._since >= self.confirm_s - 1e-9)
+        return self._transitions(t, stopped.tolist())
+
+    def _vector(self, state: BodyState, t: float) -> np.ndarray:
+        arrays = []
+        for name in BODY_PARTS:
+            p = state.parts[name]
+            arrays += [p.position, p.quat]
+        arrays.append(np.array([0.0 if self._last_t is None else t - self._last_t]))
+        v = np.concatenate(arrays)
+        if self._last is not None:  # sign continuity of each quaternion (q == -q)
+            dots = (v * self._last) @ _QUAT_DOTS
+            if dots.min() < 0:
+                for i in np.flatnonzero(dots < 0):
+                    v[7 * i + 3 : 7 * i + 7] *= -1.0
+        self._last, self._last_t = v, t
+        return v
+
+    def _decide(self, v: np.ndarray) -> np.ndarray:
+        hi, lo = self._queue.extrema()
+        if hi[-1] > self.max_gap_s:  # a dropout inside the window
+            return np.zeros(_NP, dtype=bool)
+        dev = np.maximum(hi - v, v - lo)
+        lower = np.maximum.reduceat(dev, _GROUP_STARTS)[:-1]  # per (part, position|quat) group
+        upper2 = (dev * dev) @ _GROUP_SUMS
+        stopped = (upper2 < self._thr2).reshape(_NP, 2).all(axis=1)
+        moving = ((lower >= self._thr) & (upper2 < self._flip2)).reshape(_NP, 2).any(axis=1)
+        if not (stopped | moving).all():
+            for i in np.flatnonzero(~stopped & ~moving):
+                stopped[i] = self._exact(v, i)
+        return stopped
+
+    def _exact(self, v: np.ndarray, i: int) -> bool:
+        """The paper's test by a scan of the window, for part i."""
+        self.exact_checks += 1
+        w = self._queue.samples()[:, 7 * i : 7 * i + 7]
+        d = w[:, :3] - v[7 * i : 7 * i + 3]
+        if float((d * d).sum(axis=1).max()) >= self.epsilon_m**2:
+            return False
+        dots = np.abs(w[:, 3:] @ v[7 * i + 3 : 7 * i + 7])
+        return bool(dots.min() > math.cos(self.epsilon_rad / 2.0))
+
+    def _transitions(self, t: float, stopped: list[bool]) -> list[StopTransition]:
+        out: list[StopTransition] = []
+        now = dict(zip(BODY_PARTS, stopped, strict=True))
+        now[USER] = all(stopped)
+        for part in STOP_PARTS:
+            if now[part] != self._stopped[part]:
+                out.append(StopTransition(part, t, "stopped" if now[part] else "moving"))
+                self._stopped[part] = now[part]
+        return out
