@@ -1,0 +1,9 @@
+"""The vision module (paper section 3.1): skeleton frames in, body parts, stops and expectations out.
+
+Modules: ``frames`` (wire format, validation), ``joint_sets`` (Kinect v2 /
+Azure Kinect -> OpenNI), ``camera`` (T_world_camera, projection),
+``body_parts``, ``stop``, ``expectation``, ``depth`` (depth image -> occupancy
+grid), ``pipeline`` (per-frame chain), ``watchdog``, ``sources`` (files, UDP,
+WebSocket, recording), ``analyze`` (``python -m app vision analyze``).
+Submodules are imported where used; this package imports nothing heavy.
+"""
