@@ -1,0 +1,84 @@
+"""Accounts of the people who log in (operator, therapist, admin), with scrypt password hashes.
+
+Hash format: ``scrypt$<n>$<r>$<p>$<salt hex>$<hash hex>`` (hashlib.scrypt,
+16-byte random salt, 32-byte key), compared in constant time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import secrets
+
+from sqlalchemy.exc import IntegrityError
+from sqlmodel import Session, select
+
+from app.errors import InvalidInputError, UnknownNameError
+from app.storage.models import Account
+from app.storage.repository import storage_op
+
+ROLES: tuple[str, ...] = ("operator", "therapist", "admin")
+SCRYPT_N, SCRYPT_R, SCRYPT_P = 2**14, 8, 1  # ~16 MB and tens of ms per hash
+MIN_PASSWORD = 8
+
+
+def hash_password(password: str, *, n: int = SCRYPT_N, r: int = SCRYPT_R, p: int = SCRYPT_P) -> str:
+    if len(password) < MIN_PASSWORD:
+        raise InvalidInputError(f"a password needs at least {MIN_PASSWORD} characters")
+    salt = secrets.token_bytes(16)
+    key = hashlib.scrypt(password.encode(), salt=salt, n=n, r=r, p=p, dklen=32)
+    return f"scrypt${n}${r}${p}${salt.hex()}${key.hex()}"
+
+
+def verify_password(password: str, stored: str) -> bool:
+    """True if ``password`` matches the stored hash (False for any malformed hash)."""
+    try:
+        scheme, n, r, p, salt, key = stored.split("$")
+        if scheme != "scrypt":
+            return False
+        got = hashlib.scrypt(
+            password.encode(), salt=bytes.fromhex(salt), n=int(n), r=int(r), p=int(p), dklen=len(key) // 2
+        )
+    except (ValueError, TypeError):
+        return False
+    return hmac.compare_digest(got.hex(), key)
+
+
+@storage_op("creating an account")
+def create_account(session: Session, username: str, password: str, role: str = "operator") -> Account:
+    if role not in ROLES:
+        raise UnknownNameError("role", role, ROLES)
+    if not username or not username.strip():
+        raise InvalidInputError("an account needs a non-empty username")
+    account = Account(username=username, password_hash=hash_password(password), role=role)
+    session.add(account)
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        raise InvalidInputError(f"an account named {username!r} already exists") from None
+    session.refresh(account)
+    return account
+
+
+@storage_op("logging in")
+def authenticate(session: Session, username: str, password: str) -> Account | None:
+    """The active account if the password matches, else None (same answer for unknown names)."""
+    account = session.exec(select(Account).where(Account.username == username)).first()
+    if account is None or not account.active:
+        verify_password(password, _DUMMY)  # same work either way: no timing hint of which names exist
+        return None
+    return account if verify_password(password, account.password_hash) else None
+
+
+@storage_op("changing a password")
+def set_password(session: Session, username: str, password: str) -> None:
+    account = session.exec(select(Account).where(Account.username == username)).first()
+    if account is None:
+        raise UnknownNameError("account", username, [])
+    account.password_hash = hash_password(password)
+    session.add(account)
+    session.commit()
+
+
+_DUMMY = hash_password("not-a-real-password")

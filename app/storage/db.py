@@ -1,0 +1,151 @@
+"""Database engines and the schema migration (DESIGN section 4).
+
+SQLite under ``db/`` by default, in WAL mode with ``synchronous=NORMAL`` and
+foreign keys on (set on every new connection), so that a killed process never
+corrupts the file and loses at most an uncommitted transaction. ``sqlite://``
+gives an in-memory database on one shared connection (tests, batch runs). The
+same code takes a PostgreSQL URL (``postgresql+psycopg2://user:pw@host/db``),
+for several robots sharing one clinic's records.
+
+The schema is Alembic's (``db/migrations``); :func:`init_db` upgrades to head
+on the engine's own connection, which also works for in-memory SQLite.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import Engine, create_engine, event, text
+from sqlalchemy.engine import URL, make_url
+from sqlalchemy.exc import ArgumentError, SQLAlchemyError
+from sqlalchemy.pool import StaticPool
+from sqlmodel import Session
+
+from app.errors import StorageError
+
+PROJECT_DIR = Path(__file__).resolve().parents[2]
+DB_DIR = PROJECT_DIR / "db"
+DEFAULT_PATH = DB_DIR / "dressing.sqlite"
+ALEMBIC_INI = DB_DIR / "alembic.ini"
+MIGRATIONS_DIR = DB_DIR / "migrations"
+SQLITE_BUSY_TIMEOUT_S = 30.0  # writers wait this long for each other's locks
+CONNECT_TIMEOUT_S = 5  # [s] a PostgreSQL server that does not answer in time is unreachable
+
+
+def default_url() -> str:
+    return f"sqlite:///{DEFAULT_PATH}"
+
+
+def safe_url(url: URL | str) -> str:
+    """The URL as text with any password hidden, for messages."""
+    try:
+        return make_url(url).render_as_string(hide_password=True)
+    except ArgumentError:
+        return "<unreadable URL>"
+
+
+def create_engine_for(url: str | None = None, *, echo: bool = False) -> Engine:
+    """An engine for ``url`` (default: the SQLite file ``db/dressing.sqlite``).
+
+    Raises StorageError for a URL that cannot be used (the message hides the
+    password). Connecting happens lazily; :func:`check_connection` or
+    :func:`init_db` find an unreachable server.
+    """
+    raw = default_url() if url is None else url
+    try:
+        u = make_url(raw)
+    except ArgumentError:
+        raise StorageError(
+            "invalid database URL (valid: sqlite:///path/file.sqlite, sqlite:// for memory, "
+            "postgresql+psycopg2://user:password@host/dbname)"
+        ) from None
+    try:
+        if u.get_backend_name() == "sqlite":
+            return _sqlite_engine(u, echo)
+        connect_args = {"connect_timeout": CONNECT_TIMEOUT_S} if u.get_backend_name() == "postgresql" else {}
+        return create_engine(u, echo=echo, pool_pre_ping=True, connect_args=connect_args)
+    except (SQLAlchemyError, ImportError, OSError) as e:
+        raise StorageError(f"cannot use database {safe_url(u)}: {e}") from None
+
+
+def _sqlite_engine(u: URL, echo: bool) -> Engine:
+    memory = u.database in (None, "", ":memory:")
+    if memory:
+        engine = create_engine(
+            "sqlite://", echo=echo, poolclass=StaticPool, connect_args={"check_same_thread": False}
+        )
+    else:
+        path = Path(u.database)  # type: ignore[arg-type]
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise StorageError(f"cannot create the folder of database {safe_url(u)}: {e.strerror}") from None
+        engine = create_engine(
+            u, echo=echo, connect_args={"check_same_thread": False, "timeout": SQLITE_BUSY_TIMEOUT_S}
+        )
+
+    @event.listens_for(engine, "connect")
+    def _pragmas(dbapi_conn: Any, _record: Any) -> None:
+        cur = dbapi_conn.cursor()
+        if not memory:
+            cur.execute("PRAGMA journal_mode=WAL")
+        cur.execute("PRAGMA synchronous=NORMAL")
+        cur.execute("PRAGMA foreign_keys=ON")
+        cur.execute(f"PRAGMA busy_timeout={int(SQLITE_BUSY_TIMEOUT_S * 1000)}")
+        cur.close()
+
+    return engine
+
+
+def check_connection(engine: Engine) -> None:
+    """Connect once; StorageError naming the database (password hidden) and what failed."""
+    try:
+        with engine.connect() as conn:
+            conn.execute(text("SELECT 1"))
+    except SQLAlchemyError as e:
+        raise StorageError(f"cannot reach database {safe_url(engine.url)}: {_reason(e)}") from None
+
+
+def init_db(engine: Engine) -> None:
+    """Create or upgrade the schema to the newest migration (``alembic upgrade head``)."""
+    from alembic import command
+    from alembic.config import Config
+    from alembic.util.exc import CommandError
+
+    check_connection(engine)
+    cfg = Config(str(ALEMBIC_INI))
+    cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+    try:
+        with engine.begin() as conn:
+            cfg.attributes["connection"] = conn
+            command.upgrade(cfg, "head")
+    except (SQLAlchemyError, CommandError) as e:
+        raise StorageError(f"cannot migrate database {safe_url(engine.url)}: {_reason(e)}") from None
+
+
+def memory_engine() -> Engine:
+    """A fresh in-memory database with the schema: for tests and batch runs."""
+    engine = create_engine_for("sqlite://")
+    init_db(engine)
+    return engine
+
+
+@contextmanager
+def session_scope(engine: Engine) -> Iterator[Session]:
+    """A session whose database errors become StorageError naming the database."""
+    session = Session(engine, expire_on_commit=False)
+    try:
+        yield session
+    except SQLAlchemyError as e:
+        session.rollback()
+        raise StorageError(f"database {safe_url(engine.url)}: {_reason(e)}") from None
+    finally:
+        session.close()
+
+
+def _reason(e: SQLAlchemyError) -> str:
+    orig = getattr(e, "orig", None)
+    return str(orig if orig is not None else e).strip().splitlines()[0]

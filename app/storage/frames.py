@@ -1,0 +1,153 @@
+"""Recorded skeleton frames, compact and chunked (encoding ``frm1``).
+
+A chunk holds up to a few hundred consecutive frames of one episode. Each is
+stored losslessly to the precision a tracker has: times as integer
+microseconds, joints as integer millimetres (int16, +-32.7 m), confidences as
+1/255 steps (uint8). Every series is delta-coded along time (modulo 2^16 or
+2^8, which is exact) and the whole chunk zlib-compressed: a still or slowly
+moving person costs about one byte per joint coordinate. Ten minutes at
+30 Hz take well under 2 MB. Non-finite coordinates are kept as NaN.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from sqlmodel import Session, col, select
+
+from app.errors import InvalidInputError, StorageError
+from app.skeleton import N_JOINTS, SkeletonFrame
+from app.storage.models import FrameChunk
+
+ENCODING = "frm1"
+_HEADER = struct.Struct("<4sId")  # magic, n frames, t0 [s]
+_MISSING = np.int16(-32768)  # a non-finite coordinate
+CHUNK_FRAMES = 300  # 10 s at 30 Hz
+
+
+def encode_frames(frames: Sequence[SkeletonFrame]) -> bytes:
+    """One chunk's bytes for frames of a single ``frame`` (camera or world), in time order."""
+    if not frames:
+        raise InvalidInputError("a frame chunk needs at least one frame")
+    if len({f.frame for f in frames}) != 1:
+        raise InvalidInputError("a frame chunk holds frames of one coordinate frame only")
+    n = len(frames)
+    t0 = frames[0].t
+    us = np.round((np.array([f.t for f in frames]) - t0) * 1e6)
+    if np.any(np.diff(us) < 0) or us[-1] >= 2**32:
+        raise InvalidInputError("frames of a chunk must be in time order and span less than an hour")
+    joints = np.stack([f.joints for f in frames]).reshape(n, N_JOINTS * 3)  # (n, 45) [m]
+    mm = np.where(np.isfinite(joints), np.clip(np.round(joints * 1000.0), -32767, 32767), _MISSING)
+    conf = np.round(np.clip(np.stack([f.confidence for f in frames]), 0.0, 1.0) * 255.0)
+    body = b"".join(
+        (
+            _delta(us.astype(np.uint32)).tobytes(),
+            _delta(mm.astype(np.int16).T.view(np.uint16)).tobytes(),  # time-contiguous per coordinate
+            _delta(conf.astype(np.uint8).T).tobytes(),
+        )
+    )
+    return _HEADER.pack(ENCODING.encode(), n, t0) + zlib.compress(body, 6)
+
+
+def decode_frames(data: bytes, frame: str = "world") -> list[SkeletonFrame]:
+    """The frames of one chunk (inverse of :func:`encode_frames`)."""
+    try:
+        magic, n, t0 = _HEADER.unpack_from(data)
+        if magic != ENCODING.encode():
+            raise ValueError(f"unknown encoding {magic!r}")
+        body = zlib.decompress(data[_HEADER.size :])
+        us = _undelta(np.frombuffer(body, np.uint32, n, 0))
+        off = 4 * n
+        mm = _undelta(np.frombuffer(body, np.uint16, n * N_JOINTS * 3, off).reshape(N_JOINTS * 3, n))
+        off += 2 * n * N_JOINTS * 3
+        conf = _undelta(np.frombuffer(body, np.uint8, n * N_JOINTS, off).reshape(N_JOINTS, n))
+    except (ValueError, struct.error, zlib.error) as e:
+        raise StorageError(f"a recorded frame chunk is damaged: {e}") from None
+    mm = mm.view(np.int16).T.astype(float)
+    joints = np.where(mm == _MISSING, np.nan, mm / 1000.0).reshape(n, N_JOINTS, 3)
+    t = t0 + us.astype(float) / 1e6
+    c = conf.T.astype(float) / 255.0
+    return [SkeletonFrame(float(t[i]), joints[i], frame, c[i]) for i in range(n)]  # type: ignore[arg-type]
+
+
+def _delta(a: np.ndarray) -> np.ndarray:
+    """Differences along the last axis, modulo the dtype's range (exact with :func:`_undelta`)."""
+    out = a.copy()
+    out[..., 1:] = a[..., 1:] - a[..., :-1]  # unsigned arithmetic wraps
+    return out
+
+
+def _undelta(d: np.ndarray) -> np.ndarray:
+    return np.cumsum(d, axis=-1, dtype=d.dtype)
+
+
+class FrameRecorder:
+    """Buffers an episode's frames and writes a chunk every ``chunk_frames`` (and on flush).
+
+    ``session_factory`` makes a short-lived Session per write (e.g.
+    ``lambda: Session(engine)``), so a recorder can live as long as an episode.
+    """
+
+    def __init__(
+        self, session_factory: Callable[[], Session], episode_id: int, chunk_frames: int = CHUNK_FRAMES
+    ):
+        if chunk_frames < 1:
+            raise InvalidInputError(f"chunk_frames must be >= 1; got {chunk_frames}")
+        self.session_factory = session_factory
+        self.episode_id = episode_id
+        self.chunk_frames = chunk_frames
+        self._buffer: list[SkeletonFrame] = []
+        self._seq = 0
+        self.frames_written = 0
+        self.bytes_written = 0
+
+    def add(self, frame: SkeletonFrame) -> None:
+        if self._buffer and frame.frame != self._buffer[-1].frame:
+            self.flush()  # a chunk holds one coordinate frame
+        self._buffer.append(frame)
+        if len(self._buffer) >= self.chunk_frames:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self._buffer:
+            return
+        frames, self._buffer = self._buffer, []
+        data = encode_frames(frames)
+        chunk = FrameChunk(
+            episode_id=self.episode_id,
+            seq=self._seq,
+            t0=frames[0].t,
+            t1=frames[-1].t,
+            n_frames=len(frames),
+            frame=frames[0].frame,
+            encoding=ENCODING,
+            data=data,
+        )
+        with self.session_factory() as session:
+            session.add(chunk)
+            session.commit()
+        self._seq += 1
+        self.frames_written += len(frames)
+        self.bytes_written += len(data)
+
+    close = flush
+
+
+def read_frames(
+    session: Session, episode_id: int, t0: float | None = None, t1: float | None = None
+) -> list[SkeletonFrame]:
+    """An episode's recorded frames in time order, optionally only those in [t0, t1] [s]."""
+    q = select(FrameChunk).where(FrameChunk.episode_id == episode_id)
+    if t0 is not None:
+        q = q.where(FrameChunk.t1 >= t0)
+    if t1 is not None:
+        q = q.where(FrameChunk.t0 <= t1)
+    frames: list[SkeletonFrame] = []
+    for chunk in session.exec(q.order_by(col(FrameChunk.seq))):
+        frames += decode_frames(chunk.data, chunk.frame)
+    lo = -np.inf if t0 is None else t0
+    hi = np.inf if t1 is None else t1
+    return [f for f in frames if lo <= f.t <= hi]

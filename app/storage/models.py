@@ -1,0 +1,157 @@
+"""Database tables (SQLModel): users, their constraints and the audit of every edit,
+episodes with their events and recorded skeleton frames, and accounts.
+
+Times are UTC. The schema is created by the Alembic migration under
+``db/migrations`` (``init_db``), which a test keeps identical to these tables.
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    CheckConstraint,
+    Column,
+    DateTime,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    UniqueConstraint,
+)
+from sqlmodel import Field, SQLModel
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+def _when(nullable: bool = False) -> Any:
+    if nullable:
+        return Field(default=None, sa_type=DateTime(timezone=True), nullable=True)
+    return Field(default_factory=utcnow, sa_type=DateTime(timezone=True), nullable=False)
+
+
+def _fk(target: str, nullable: bool = False, ondelete: str = "CASCADE") -> Any:
+    return Field(
+        default=None,
+        sa_column=Column(Integer, ForeignKey(target, ondelete=ondelete), nullable=nullable, index=True),
+    )
+
+
+class User(SQLModel, table=True):
+    """A person the robot dresses."""
+
+    __tablename__ = "users"
+    id: int | None = Field(default=None, primary_key=True)
+    name: str = Field(unique=True, index=True, min_length=1)
+    height_m: float | None = None  # [m], for the feasible set's body size
+    seated: bool = False  # uses a wheelchair
+    notes: str = ""
+    created: datetime = _when()
+
+
+class ConstraintRow(SQLModel, table=True):
+    """One constraint of one user (app.learning.constraints.Constraint)."""
+
+    __tablename__ = "constraints"
+    __table_args__ = (
+        CheckConstraint("ns >= 0 AND nf >= 0", name="ck_constraints_counts"),
+        CheckConstraint("op IN ('>', '<')", name="ck_constraints_op"),
+        CheckConstraint("axis IN ('x', 'y', 'z', 'yaw')", name="ck_constraints_axis"),
+        CheckConstraint("source IN ('learned', 'therapist')", name="ck_constraints_source"),
+        CheckConstraint("version >= 1", name="ck_constraints_version"),
+    )
+    id: int | None = Field(default=None, primary_key=True)
+    uid: str = Field(unique=True, index=True)
+    user_id: int = _fk("users.id")
+    part: str
+    axis: str
+    op: str
+    bound: float  # [m] or [rad]
+    ns: int = 0
+    nf: int = 0
+    source: str = "learned"
+    locked: bool = False
+    version: int = 1
+    note: str = ""
+    created: datetime = _when()
+    updated: datetime = _when()
+    deleted: datetime | None = _when(nullable=True)  # set when a therapist removes it
+
+
+class ConstraintEdit(SQLModel, table=True):
+    """Audit record: who changed a constraint, when, from what to what, and why."""
+
+    __tablename__ = "constraint_edits"
+    id: int | None = Field(default=None, primary_key=True)
+    constraint_id: int = _fk("constraints.id")
+    episode_id: int | None = _fk("episodes.id", nullable=True, ondelete="SET NULL")
+    who: str  # "learner" or an account's username
+    when: datetime = _when()
+    before: dict | None = Field(default=None, sa_column=Column(JSON, nullable=True))
+    after: dict | None = Field(default=None, sa_column=Column(JSON, nullable=True))
+    why: str = ""
+
+
+class Episode(SQLModel, table=True):
+    """One dressing episode (Algorithm 1 run) of one user."""
+
+    __tablename__ = "episodes"
+    id: int | None = Field(default=None, primary_key=True)
+    user_id: int = _fk("users.id")
+    task: str
+    policy: str
+    seed: int = 0
+    simulated: bool = True  # episode time is simulated time
+    started: datetime = _when()  # wall clock
+    finished: datetime | None = _when(nullable=True)
+    outcome: str | None = None
+    n_requests: int = 0
+    duration_s: float | None = None  # [s] episode time
+    info: dict = Field(
+        default_factory=dict, sa_column=Column(JSON, nullable=False)
+    )  # robot, models, settings
+
+
+class EventRow(SQLModel, table=True):
+    """One engine event: its kind and its payload, in episode order."""
+
+    __tablename__ = "events"
+    __table_args__ = (UniqueConstraint("episode_id", "seq", name="uq_events_episode_seq"),)
+    id: int | None = Field(default=None, primary_key=True)
+    episode_id: int = _fk("episodes.id")
+    seq: int
+    t: float  # [s] episode time
+    kind: str
+    payload: dict = Field(default_factory=dict, sa_column=Column(JSON, nullable=False))
+
+
+class FrameChunk(SQLModel, table=True):
+    """A run of recorded skeleton frames, compressed (app.storage.frames)."""
+
+    __tablename__ = "frame_chunks"
+    __table_args__ = (UniqueConstraint("episode_id", "seq", name="uq_frame_chunks_episode_seq"),)
+    id: int | None = Field(default=None, primary_key=True)
+    episode_id: int = _fk("episodes.id")
+    seq: int
+    t0: float  # [s] first frame's time
+    t1: float  # [s] last frame's time
+    n_frames: int
+    frame: str = "world"  # "world" or "camera"
+    encoding: str = "frm1"
+    data: bytes = Field(sa_column=Column(LargeBinary, nullable=False))
+
+
+class Account(SQLModel, table=True):
+    """Someone who logs in to the app."""
+
+    __tablename__ = "accounts"
+    __table_args__ = (CheckConstraint("role IN ('operator', 'therapist', 'admin')", name="ck_accounts_role"),)
+    id: int | None = Field(default=None, primary_key=True)
+    username: str = Field(unique=True, index=True)
+    password_hash: str  # "scrypt$n$r$p$salt$hash" (app.storage.accounts)
+    role: str = "operator"
+    active: bool = True
+    created: datetime = _when()

@@ -1,0 +1,326 @@
+"""Users and their constraints in the database, with every edit audited.
+
+Every function takes a Session (never a global engine) and each write is one
+transaction, committed before it returns. Counters are updated in SQL
+(``SET ns = ns + :d``), never read-modify-write, so that two writers (threads,
+processes, robots on one PostgreSQL server) lose no counts. A change of bound,
+op, lock or note goes through an optimistic lock on ``version``: the row is
+updated only if its version is still the one the writer read; otherwise
+:class:`ConstraintConflictError` says who should reload.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from functools import wraps
+from typing import Any, Literal, ParamSpec, TypeVar
+
+from sqlalchemy import update
+from sqlalchemy.exc import IntegrityError, SQLAlchemyError
+from sqlmodel import Session, col, select
+
+from app.errors import InvalidInputError, StorageError, UnknownNameError
+from app.learning.constraints import Constraint, ConstraintChange, ConstraintModel
+from app.storage.db import safe_url
+from app.storage.models import ConstraintEdit, ConstraintRow, User, utcnow
+
+P = ParamSpec("P")
+R = TypeVar("R")
+EDITABLE = ("part", "axis", "op", "bound", "source", "locked", "note")
+LEARNER = "learner"
+
+
+class ConstraintConflictError(StorageError):
+    """Someone else changed the constraint since it was read: reload and try again."""
+
+
+def storage_op(what: str) -> Callable[[Callable[P, R]], Callable[P, R]]:
+    """Turn database failures inside a repository function into StorageError naming ``what``."""
+
+    def deco(fn: Callable[P, R]) -> Callable[P, R]:
+        @wraps(fn)
+        def run(*args: P.args, **kwargs: P.kwargs) -> R:
+            session = args[0]
+            try:
+                return fn(*args, **kwargs)
+            except SQLAlchemyError as e:
+                session.rollback()  # type: ignore[attr-defined]
+                url = safe_url(session.get_bind().url)  # type: ignore[attr-defined]
+                reason = str(getattr(e, "orig", None) or e).strip().splitlines()[0]
+                raise StorageError(f"{what} failed on {url}: {reason}") from None
+
+        return run
+
+    return deco
+
+
+# ---------------------------------------------------------------------- users
+@storage_op("creating a user")
+def create_user(
+    session: Session, name: str, height_m: float | None = None, seated: bool = False, notes: str = ""
+) -> User:
+    if not name or not name.strip():
+        raise InvalidInputError("a user needs a non-empty name")
+    if height_m is not None and not 0.5 <= height_m <= 2.5:
+        raise InvalidInputError(f"height_m must be in [0.5, 2.5] m; got {height_m!r}")
+    if find_user(session, name) is not None:
+        raise InvalidInputError(f"a user named {name!r} already exists")
+    user = User(name=name, height_m=height_m, seated=seated, notes=notes)
+    session.add(user)
+    try:
+        session.commit()
+    except IntegrityError:  # created by another writer in between
+        session.rollback()
+        raise InvalidInputError(f"a user named {name!r} already exists") from None
+    session.refresh(user)
+    return user
+
+
+@storage_op("reading users")
+def find_user(session: Session, name: str) -> User | None:
+    return session.exec(select(User).where(User.name == name)).first()
+
+
+@storage_op("reading users")
+def get_user(session: Session, name_or_id: str | int) -> User:
+    """The user by name or id; UnknownNameError lists some known names."""
+    user = session.get(User, name_or_id) if isinstance(name_or_id, int) else find_user(session, name_or_id)
+    if user is None:
+        names = [u.name for u in session.exec(select(User).order_by(User.name).limit(20))]
+        raise UnknownNameError("user", name_or_id, names)
+    return user
+
+
+@storage_op("reading users")
+def list_users(session: Session) -> list[User]:
+    return list(session.exec(select(User).order_by(User.name)))
+
+
+@storage_op("updating a user")
+def update_user(session: Session, user: User | int | str, **fields: Any) -> User:
+    u = _user(session, user)
+    allowed = ("name", "height_m", "seated", "notes")
+    for k, v in fields.items():
+        if k not in allowed:
+            raise InvalidInputError(f"unknown user field {k!r} (valid: {', '.join(allowed)})")
+        setattr(u, k, v)
+    session.add(u)
+    session.commit()
+    session.refresh(u)
+    return u
+
+
+@storage_op("deleting a user")
+def delete_user(session: Session, user: User | int | str) -> None:
+    """Remove a user with their constraints, edits, episodes, events and frames."""
+    session.delete(_user(session, user))
+    session.commit()
+
+
+def _user(session: Session, user: User | int | str) -> User:
+    return user if isinstance(user, User) else get_user(session, user)
+
+
+# ---------------------------------------------------------------- constraints
+def to_constraint(row: ConstraintRow) -> Constraint:
+    return Constraint(
+        part=row.part,
+        axis=row.axis,
+        op=row.op,  # type: ignore[arg-type]
+        bound=row.bound,
+        ns=row.ns,
+        nf=row.nf,
+        source=row.source,  # type: ignore[arg-type]
+        locked=row.locked,
+        version=row.version,
+        note=row.note,
+        id=row.id,
+        uid=row.uid,
+    )
+
+
+@storage_op("loading constraints")
+def load_constraint_model(session: Session, user: User | int | str) -> ConstraintModel:
+    """The user's current constraints (removed ones left out), oldest first."""
+    uid = _user(session, user).id
+    rows = session.exec(
+        select(ConstraintRow)
+        .where(ConstraintRow.user_id == uid, col(ConstraintRow.deleted).is_(None))
+        .order_by(col(ConstraintRow.id))
+        .execution_options(populate_existing=True)  # counters may have moved: read what the database holds
+    )
+    return ConstraintModel(tuple(to_constraint(r) for r in rows))
+
+
+@storage_op("adding a constraint")
+def add_constraint(
+    session: Session,
+    user: User | int | str,
+    c: Constraint,
+    who: str,
+    why: str = "",
+    episode_id: int | None = None,
+) -> Constraint:
+    """Store a new constraint (a therapist's, or one the learner inferred) with its audit record."""
+    row = _insert(session, _user(session, user).id, c)  # type: ignore[arg-type]
+    stored = to_constraint(row)
+    session.add(
+        ConstraintEdit(
+            constraint_id=row.id, who=who, before=None, after=_audit(stored), why=why, episode_id=episode_id
+        )
+    )  # type: ignore[arg-type]
+    session.commit()
+    return stored
+
+
+def _insert(session: Session, user_id: int, c: Constraint) -> ConstraintRow:
+    fields = {k: getattr(c, k) for k in (*EDITABLE, "ns", "nf", "version", "uid")}
+    row = ConstraintRow(user_id=user_id, **fields)
+    session.add(row)
+    session.flush()
+    return row
+
+
+@storage_op("counting a constraint")
+def increment_counters(session: Session, uid: str, ns: int = 0, nf: int = 0) -> None:
+    """Atomic Ns/Nf increments in SQL: concurrent writers lose no counts."""
+    if ns < 0 or nf < 0:
+        raise InvalidInputError(f"counter increments must be >= 0; got ns={ns}, nf={nf}")
+    _bump(session, uid, ns, nf)
+    session.commit()
+
+
+def _bump(session: Session, uid: str, ns: int, nf: int) -> None:
+    stmt = (
+        update(ConstraintRow)
+        .where(col(ConstraintRow.uid) == uid)
+        .values(ns=ConstraintRow.ns + ns, nf=ConstraintRow.nf + nf, updated=utcnow())
+    )
+    if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]
+        raise UnknownNameError("constraint", uid, [])
+
+
+@storage_op("editing a constraint")
+def edit_constraint(
+    session: Session, uid: str, expected_version: int, who: str, why: str, **fields: Any
+) -> Constraint:
+    """A person's edit (bound, op, lock, note, ...), audited; a stale ``expected_version`` conflicts."""
+    for k in fields:
+        if k not in EDITABLE:
+            raise InvalidInputError(f"cannot edit constraint field {k!r} (valid: {', '.join(EDITABLE)})")
+    row = _row(session, uid)
+    before = to_constraint(row)  # a snapshot: the row object reloads after the update
+    probe = before.replace(**fields)  # validates the new values
+    _versioned_update(session, row, expected_version, {k: getattr(probe, k) for k in fields}, rollback=True)
+    after = _row(session, uid)
+    edit = ConstraintEdit(
+        constraint_id=after.id, who=who, before=_audit(before), after=_audit(to_constraint(after)), why=why
+    )  # type: ignore[arg-type]
+    session.add(edit)
+    session.commit()
+    return to_constraint(after)
+
+
+@storage_op("removing a constraint")
+def delete_constraint(session: Session, uid: str, expected_version: int, who: str, why: str) -> None:
+    """Remove a constraint from the model; the row and its history stay for the audit."""
+    row = _row(session, uid)
+    before = _audit(to_constraint(row))
+    _versioned_update(session, row, expected_version, {"deleted": utcnow()}, rollback=True)
+    session.add(ConstraintEdit(constraint_id=row.id, who=who, before=before, after=None, why=why))  # type: ignore[arg-type]
+    session.commit()
+
+
+def _row(session: Session, uid: str) -> ConstraintRow:
+    row = session.exec(select(ConstraintRow).where(ConstraintRow.uid == uid)).first()
+    if row is None:
+        raise UnknownNameError("constraint", uid, [])
+    session.refresh(row)
+    return row
+
+
+def _versioned_update(
+    session: Session, row: ConstraintRow, expected: int, values: dict[str, Any], rollback: bool
+) -> None:
+    """UPDATE ... WHERE version = expected; ConstraintConflictError (after a rollback if asked) if stale."""
+    what = f"constraint {row.part}.{row.axis} {row.op} {row.bound:.3f}"
+    stmt = (
+        update(ConstraintRow)
+        .where(col(ConstraintRow.uid) == row.uid, col(ConstraintRow.version) == expected)
+        .values(**values, version=expected + 1, updated=utcnow())
+    )
+    if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]
+        now = session.exec(select(ConstraintRow.version).where(ConstraintRow.uid == row.uid)).first()
+        if rollback:
+            session.rollback()
+        raise ConstraintConflictError(
+            f"{what} was changed by someone else (version {now}, expected {expected}): "
+            "reload the user's constraints and try again"
+        )
+    session.expire(row)
+
+
+@storage_op("reading constraint history")
+def constraint_history(session: Session, uid: str) -> list[ConstraintEdit]:
+    """Every edit of one constraint, oldest first."""
+    row = _row(session, uid)
+    q = select(ConstraintEdit).where(ConstraintEdit.constraint_id == row.id).order_by(col(ConstraintEdit.id))
+    return list(session.exec(q))
+
+
+@storage_op("saving learned constraints")
+def save_constraint_changes(
+    session: Session,
+    user: User | int | str,
+    changes: Iterable[ConstraintChange],
+    who: str = LEARNER,
+    episode_id: int | None = None,
+    on_conflict: Literal["raise", "keep_theirs"] = "raise",
+) -> ConstraintModel:
+    """Store the learner's changes in one transaction and return the model as stored.
+
+    Counter deltas (after - before) are added atomically. A bound change is
+    version-checked: on conflict, ``raise`` rolls everything back and raises
+    ConstraintConflictError; ``keep_theirs`` keeps the other writer's bound
+    (a therapist's edit wins) but still adds the counts.
+    """
+    u = _user(session, user)
+    for ch in changes:
+        if ch.before is None:
+            row = _insert(session, u.id, ch.after)  # type: ignore[arg-type]
+            before = None
+        else:
+            row = _row(session, ch.after.uid)
+            before = _audit(to_constraint(row))
+            _apply(session, row, ch, on_conflict)
+        after = _audit(to_constraint(_row(session, ch.after.uid)))
+        session.add(
+            ConstraintEdit(
+                constraint_id=row.id,
+                who=who,
+                before=before,
+                after=after,
+                why=f"{ch.kind}: {ch.reason}",
+                episode_id=episode_id,
+            )
+        )  # type: ignore[arg-type]
+    session.commit()
+    return load_constraint_model(session, u)
+
+
+def _apply(session: Session, row: ConstraintRow, ch: ConstraintChange, on_conflict: str) -> None:
+    assert ch.before is not None
+    dns, dnf = ch.after.ns - ch.before.ns, ch.after.nf - ch.before.nf
+    moved = {k: getattr(ch.after, k) for k in EDITABLE if getattr(ch.after, k) != getattr(ch.before, k)}
+    if moved:
+        try:
+            _versioned_update(session, row, ch.before.version, moved, rollback=on_conflict != "keep_theirs")
+        except ConstraintConflictError:
+            if on_conflict != "keep_theirs":
+                raise  # the whole batch was rolled back
+    if dns or dnf:
+        _bump(session, ch.after.uid, max(dns, 0), max(dnf, 0))
+
+
+def _audit(c: Constraint) -> dict[str, Any]:
+    return {k: getattr(c, k) for k in (*EDITABLE, "ns", "nf", "version", "uid")}
