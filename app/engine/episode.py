@@ -105,6 +105,7 @@ class Episode:
         *,
         user_name: str = "",
         sinks: tuple[Callable[[ev.EpisodeEvent], None], ...] = (),
+        frame_sinks: tuple[Callable[[SkeletonFrame], None], ...] = (),
     ):
         self.template = template
         self.user, self.robot, self.planner, self.vision = user, robot, planner, vision
@@ -112,9 +113,11 @@ class Episode:
         self.constraints = constraints
         self.settings = settings
         self.sinks = list(sinks)
+        self.frame_sinks = list(frame_sinks)
         self.rng = np.random.default_rng(settings.seed)
         self.selection = SelectionSettings(policy=settings.policy)  # type: ignore[arg-type]
         self.events: list[ev.EpisodeEvent] = []
+        self.changes: list = []  # ConstraintChange records, in order, for storage
         self.phase = Phase.WAIT_STILL
         self.mode = "auto"
         self.outcome: str | None = None
@@ -136,6 +139,7 @@ class Episode:
         self.moved_since_request = False
         self.repeated = False
         self.planner_failures = 0
+        self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
         self._steps_allowed = 0
         self._user_name = user_name
 
@@ -215,6 +219,9 @@ class Episode:
             upd = self.vision.process(raw)
             if upd.body is not None:
                 self.body, self.frame = upd.body, upd.frame
+                self.tracker_ok = True  # a valid frame: tracked (a loss comes as an event)
+                for sink in self.frame_sinks:
+                    sink(upd.frame)
             for tr in upd.transitions:
                 if tr.part == "user":
                     self._on_user_transition(tr.state == "stopped")
@@ -335,6 +342,7 @@ class Episode:
             return True
         if not res.ok:  # A2.4-5: infeasible -> break, ask the user to reposition
             self.emit(ev.GoalInfeasible(self._rel(), "A2.4", goal=goal.name, reason=res.reason))
+            self.excluded.append(self._placement_now())  # P was wrong here: do not ask for it again
             self.phase = Phase.SELECT
             return True
         assert res.trajectory is not None
@@ -389,7 +397,7 @@ class Episode:
         ignored = [c for c in self.constraints.constraints if c not in active]
         P = self.feasible_sets(self.template.name, estimate_body_size(self.frame))
         current = self._placement_now()
-        sel = select_placement(P, current, active, self.selection, self.rng)
+        sel = select_placement(P, current, active, self.selection, self.rng, self.excluded)
         if sel.placement is None:
             self.emit(
                 ev.NoPlacement(
@@ -505,6 +513,7 @@ class Episode:
     def _learn(self, update) -> None:
         model, changes = update
         self.constraints = model
+        self.changes += changes
         for ch in changes:
             self.emit(
                 ev.ConstraintChanged(

@@ -21,6 +21,7 @@ class _ArmMotion:
     q_rest: np.ndarray
     trajectory: JointTrajectory | None = None
     t0: float = 0.0
+    halted: bool = False
 
 
 class SimulatedBaxter:
@@ -49,7 +50,7 @@ class SimulatedBaxter:
         m = self._arms[check_arm(arm)]
         here = self.q(arm, t)
         assert np.allclose(trajectory.start_q, here, atol=1e-6), "trajectory must start at the arm's state"
-        m.q_rest, m.trajectory, m.t0 = here, trajectory, t
+        m.q_rest, m.trajectory, m.t0, m.halted = here, trajectory, t, False
 
     def halt(self, arm: str, t: float) -> float:
         """Stop smoothly on the path; returns the time [s] at which the arm is at rest."""
@@ -57,6 +58,7 @@ class SimulatedBaxter:
         if m.trajectory is None:
             return t
         m.trajectory = m.trajectory.halt(t - m.t0)
+        m.halted = True
         return m.t0 + m.trajectory.duration
 
     def halt_all(self, t: float) -> float:
@@ -69,6 +71,10 @@ class SimulatedBaxter:
             if m.trajectory is not None and t - m.t0 < m.trajectory.duration:
                 return True
         return False
+
+    def is_halting(self, t: float) -> bool:
+        """True while every moving arm is decelerating to a halt (no motion is being pursued)."""
+        return all(self._arms[a].halted for a in ARMS if self.is_moving(t, a))
 
     def settle(self, t: float) -> None:
         """Forget finished trajectories (the arm rests at their end)."""

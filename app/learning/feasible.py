@@ -30,6 +30,7 @@ import numpy as np
 from app.body.parts import AXES, BODY_PARTS
 from app.body.person import PersonModel, Placement, wheelchair
 from app.errors import InvalidInputError
+from app.geometry import Pose, quat_from_yaw
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 FORMAT_VERSION = 1  # bump when the meaning of a cached set changes
@@ -56,7 +57,7 @@ class BodySize:
 class FeasibleSetParams:
     """The lattice of candidate placements and how each is checked."""
 
-    x_range: tuple[float, float] = (0.30, 1.40)  # [m]
+    x_range: tuple[float, float] = (0.40, 1.40)  # [m]
     y_range: tuple[float, float] = (-0.70, 0.70)  # [m]
     yaw_range_deg: tuple[float, float] = (-45.0, 45.0)
     n_x: int = 23
@@ -65,6 +66,8 @@ class FeasibleSetParams:
     grid_resolution: float = 0.02  # [m]
     grid_margin: float = 0.05  # [m] safety margin of the person's capsules
     ik_seed: int = 7
+    ik_restarts: int = 12  # restarts per goal: fewer than a live query, neighbours give good hints
+    ik_budget_s: float = 0.03  # [s] per goal
 
     @property
     def n_candidates(self) -> int:
@@ -245,6 +248,69 @@ def _template_text(name: str) -> str:
     return template_path(name).read_text()
 
 
+class _PlacementChecker:
+    """Checks one candidate placement: every goal has a collision-free IK solution."""
+
+    def __init__(self, template, person: PersonModel, placements: np.ndarray, params: FeasibleSetParams):
+        from app.body.capsules import skeleton_grid
+        from app.body.occupancy import OccupancyGrid
+        from app.robot.collision import CollisionChecker
+        from app.robot.ik import IKSettings, IKSolver
+        from app.robot.model import default_baxter
+
+        baxter = default_baxter()
+        boxes = wheelchair().boxes if person.seated else ()
+        local = skeleton_grid(
+            person.skeleton_person_frame(), params.grid_resolution, params.grid_margin, boxes
+        )
+        grid = OccupancyGrid(local.points, local.resolution, frame="person")
+        self.template, self.person, self.placements, self.params = template, person, placements, params
+        self.checkers, self.quick, self.thorough = {}, {}, {}
+        for arm in sorted({g.arm for g in template.goals}):
+            c = CollisionChecker(baxter, arm)
+            c.set_environment(grid, Pose())
+            self.checkers[arm] = c
+            self.quick[arm] = IKSolver(
+                baxter.arm(arm), c, IKSettings(max_restarts=2, time_budget_s=params.ik_budget_s)
+            )
+            ik = IKSettings(max_restarts=params.ik_restarts, time_budget_s=params.ik_budget_s)
+            self.thorough[arm] = IKSolver(baxter.arm(arm), c, ik)
+        self.solutions: dict[int, list[np.ndarray]] = {}
+
+    def check(self, i: int, thorough: bool, hint: list[np.ndarray] | None) -> bool:
+        from app.skeleton import SkeletonFrame
+        from app.tasks.template import instantiate
+        from app.vision.body_parts import body_state
+
+        x, y, yaw = self.placements[i]
+        T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
+        for c in self.checkers.values():
+            c.set_environment_pose(T)
+        state = body_state(SkeletonFrame(0.0, self.person.skeleton(Placement(x, y, yaw))))
+        solvers = self.thorough if thorough else self.quick
+        qs = []
+        for k, goal in enumerate(instantiate(self.template, state)):
+            q_hint = hint[k] if hint is not None and k < len(hint) else None
+            res = solvers[goal.arm].solve(goal, seed=self.params.ik_seed, q_hint=q_hint)
+            if res.status != "ok":
+                return False
+            qs.append(res.q)
+        self.solutions[i] = qs
+        return True
+
+
+def _neighbours(i: int, shape: tuple[int, int, int]) -> list[int]:
+    idx = np.unravel_index(i, shape)
+    out = []
+    for axis in range(3):
+        for d in (-1, 1):
+            j = list(idx)
+            j[axis] += d
+            if 0 <= j[axis] < shape[axis]:
+                out.append(int(np.ravel_multi_index(j, shape)))
+    return out
+
+
 def _check_placements(
     template,
     person: PersonModel,
@@ -252,42 +318,34 @@ def _check_placements(
     params: FeasibleSetParams,
     progress: ProgressFn | None,
 ) -> np.ndarray:
-    from app.body.capsules import skeleton_grid
-    from app.body.occupancy import OccupancyGrid
-    from app.geometry import Pose, quat_from_yaw
-    from app.robot.collision import CollisionChecker
-    from app.robot.ik import IKSolver
-    from app.robot.model import default_baxter
-    from app.skeleton import SkeletonFrame
-    from app.tasks.template import instantiate
-    from app.vision.body_parts import body_state
-
-    baxter = default_baxter()
-    boxes = wheelchair().boxes if person.seated else ()
-    local = skeleton_grid(person.skeleton_person_frame(), params.grid_resolution, params.grid_margin, boxes)
-    grid = OccupancyGrid(local.points, local.resolution, frame="person")
-    arms = sorted({g.arm for g in template.goals})
-    checkers, solvers = {}, {}
-    for arm in arms:
-        checkers[arm] = CollisionChecker(baxter, arm)
-        checkers[arm].set_environment(grid, Pose())
-        solvers[arm] = IKSolver(baxter.arm(arm), checkers[arm])
-    hints: dict[str, np.ndarray | None] = {a: None for a in arms}
-    ok = np.zeros(len(placements), dtype=bool)
-    for i, (x, y, yaw) in enumerate(placements):
-        T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
-        for c in checkers.values():
-            c.set_environment_pose(T)
-        state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(x, y, yaw))))
-        ok[i] = True
-        for goal in instantiate(template, state):
-            res = solvers[goal.arm].solve(goal, seed=params.ik_seed, q_hint=hints[goal.arm])
-            if res.status != "ok":
-                ok[i] = False
-                break
-            hints[goal.arm] = res.q
-        if progress and (i % 200 == 0 or i == len(placements) - 1):
-            progress(i + 1, len(placements))
+    """Two passes: a quick IK everywhere (hinted by the last solution), then thorough
+    retries only on the frontier (failed cells next to feasible ones) until it stops growing."""
+    checker = _PlacementChecker(template, person, placements, params)
+    shape = (params.n_x, params.n_y, params.n_yaw)
+    n = len(placements)
+    ok = np.zeros(n, dtype=bool)
+    last: list[np.ndarray] | None = None
+    for i in range(n):
+        ok[i] = checker.check(i, thorough=False, hint=last)
+        if ok[i]:
+            last = checker.solutions[i]
+        if progress and (i % 200 == 0 or i == n - 1):
+            progress(i + 1, n)
+    tried: set[int] = set()
+    for _ in range(4):
+        frontier = [
+            i
+            for i in np.flatnonzero(~ok)
+            if i not in tried and any(ok[j] for j in _neighbours(int(i), shape))
+        ]
+        grown = False
+        for i in frontier:
+            tried.add(int(i))
+            hint = next(checker.solutions[j] for j in _neighbours(int(i), shape) if ok[j])
+            if checker.check(int(i), thorough=True, hint=hint):
+                ok[i] = grown = True
+        if not grown:
+            break
     return ok
 
 

@@ -66,6 +66,18 @@ def constraint_mask(
     return mask
 
 
+def near_any(
+    P: FeasibleSet, placements: Sequence[Sequence[float]], settings: SelectionSettings
+) -> np.ndarray:
+    """(N,) candidates within the request tolerance (skip_m, skip_rad) of any of ``placements``."""
+    near = np.zeros(len(P.placements), dtype=bool)
+    for p in placements:
+        d = np.abs(P.placements - np.asarray(p, dtype=float))
+        d[:, 2] = np.abs((d[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+        near |= (d[:, 0] <= settings.skip_m) & (d[:, 1] <= settings.skip_m) & (d[:, 2] <= settings.skip_rad)
+    return near
+
+
 def request_count(
     P: FeasibleSet, current: np.ndarray, settings: SelectionSettings
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -88,10 +100,15 @@ def select_placement(
     active: Sequence,
     settings: SelectionSettings,
     rng: np.random.Generator,
+    excluded: Sequence[Sequence[float]] = (),
 ) -> Selection:
-    """Choose where to ask the user to go; ``current`` is their [x, y, yaw] now."""
+    """Choose where to ask the user to go; ``current`` is their [x, y, yaw] now.
+
+    ``excluded`` placements (where this episode's planner already failed) rule out
+    the candidates within the request tolerance of them.
+    """
     cur = np.asarray(current, dtype=float)
-    satisfying = P.feasible & constraint_mask(P, active, False, settings)
+    satisfying = P.feasible & constraint_mask(P, active, False, settings) & ~near_any(P, excluded, settings)
     n_sat = int(satisfying.sum())
     if n_sat == 0:
         return Selection(None, 0, notes=("no placement of P satisfies the active constraints",))

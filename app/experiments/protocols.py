@@ -1,0 +1,173 @@
+"""The paper's experiments (section 4) re-run with the simulated user.
+
+``table1`` (section 4.1): the two people (1.83 m and 1.62 m), four cases:
+A starts at a feasible placement; B starts out of reach with no limits; C is
+seated in a wheelchair with ``head.x > 0.9``; D adds ``head.y > -0.2``. Every
+trial starts with no learned constraints (the robot learns within the
+episode, as in the paper's Table 1).
+
+``learning`` (section 4.2): for each person with both limits, episodes are
+run with the constraints carried over (stored in the database and loaded
+back, as the live app does) until the limits are learned, then 5 trials per
+person with the learned model.
+
+Start placements are explicit: A at the robust placement of P nearest a
+comfortable spot in front of the right arm; B-D at (1.35, 0, 0), out of
+reach straight in front of the robot. Each trial jitters its start by a few
+centimetres and degrees with its own seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from app.body.person import Placement
+from app.experiments.trial import SimWorld, TrialResult, TrialSpec, run_trial
+from app.learning.constraints import ConstraintModel
+from app.learning.feasible import BodySize
+from app.simuser.profile import UserProfile, load_profile
+
+PAPER_TABLE1 = {
+    "A": {"time_mean_s": 11.6, "time_sd_s": 1.8, "requests_mean": 0.0},
+    "B": {"time_mean_s": 32.0, "time_sd_s": 12.3, "requests_mean": 2.1},
+    "C": {"time_mean_s": 53.0, "time_sd_s": None, "requests_mean": 3.3},
+    "D": {"time_mean_s": 78.0, "time_sd_s": None, "requests_mean": 3.5},
+}
+PAPER_LEARNED = {
+    "time_mean_s": 35.35,
+    "time_sd_s": None,
+    "requests_mean": 2.6,
+    "note": "34.2 +- 29.4 s (shorter user), 36.5 +- 8.5 s (taller user), 2.6 interactions",
+}
+CASE_PROFILES = {
+    "A": ("tall", "short"),
+    "B": ("tall", "short"),
+    "C": ("tall_wheelchair", "short_wheelchair"),
+    "D": ("tall_wheelchair_left", "short_wheelchair_left"),
+}
+LEARNING_PROFILES = ("tall_wheelchair_left", "short_wheelchair_left")
+FAR_START = Placement(1.35, 0.0, 0.0)  # [m, m, rad] out of reach, in front of the robot
+COMFORT = (0.65, -0.25, 0.0)  # where case A looks for its feasible start
+
+
+@dataclass(frozen=True)
+class ProtocolSettings:
+    trials: int = 40
+    seed: int = 0
+    policy: str = "fewest-requests"
+    template: str = "hat"
+    learning_trials: int = 5
+    max_learning_episodes: int = 12
+
+
+def jitter(p: Placement, rng: np.random.Generator, d_m: float = 0.03, d_deg: float = 4.0) -> Placement:
+    return Placement(
+        p.x + rng.uniform(-d_m, d_m),
+        p.y + rng.uniform(-d_m, d_m),
+        p.yaw + np.radians(rng.uniform(-d_deg, d_deg)),
+    )
+
+
+def feasible_start(world: SimWorld, profile: UserProfile, template: str) -> Placement:
+    """A robust placement of P near the comfortable spot: case A starts reachable."""
+    P = world.feasible_sets(template, BodySize.binned(profile.height_m, profile.seated))
+    idx = np.flatnonzero(P.robust) if P.robust.any() else np.flatnonzero(P.feasible)
+    if len(idx) == 0:
+        raise RuntimeError(f"{profile.name}: the {template} task has no feasible placement at all")
+    d = P.placements[idx] - np.array(COMFORT)
+    x, y, yaw = P.placements[idx[int(np.argmin(np.einsum("ij,ij->i", d, d)))]]
+    return Placement(float(x), float(y), float(yaw))
+
+
+def table1_specs(world: SimWorld, s: ProtocolSettings, user: UserProfile | None = None) -> list[TrialSpec]:
+    """Every trial of Table 1 (or, with ``user``, cases A and B for that profile and its own limits)."""
+    rng = np.random.default_rng(s.seed)
+    cases: dict[str, Sequence[UserProfile]]
+    if user is None:
+        cases = {c: [load_profile(n) for n in names] for c, names in CASE_PROFILES.items()}
+    else:
+        cases = {"A": [user], "B": [user]}
+    specs = []
+    for case, profiles in cases.items():
+        for profile in profiles:
+            base = feasible_start(world, profile, s.template) if case == "A" else FAR_START
+            for _ in range(s.trials):
+                seed = int(rng.integers(2**31))
+                start = jitter(base, np.random.default_rng(seed), 0.02 if case == "A" else 0.05)
+                specs.append(TrialSpec(case, profile, start, seed, s.policy, s.template))
+    return specs
+
+
+def run_specs(
+    world: SimWorld,
+    specs: Sequence[TrialSpec],
+    workers: int = 1,
+    on_result: Callable[[TrialResult], None] | None = None,
+) -> list[TrialResult]:
+    """Run independent trials, in ``workers`` forked processes when more than one."""
+    results: list[TrialResult] = []
+    if workers <= 1 or len(specs) < 4:
+        for spec in specs:
+            results.append(run_trial(world, spec))
+            if on_result:
+                on_result(results[-1])
+        return results
+    import multiprocessing as mp
+
+    global _WORLD
+    _WORLD = world
+    with mp.get_context("fork").Pool(workers) as pool:
+        for r in pool.imap(_run_in_worker, specs, chunksize=2):
+            results.append(r)
+            if on_result:
+                on_result(r)
+    return results
+
+
+_WORLD: SimWorld | None = None
+
+
+def _run_in_worker(spec: TrialSpec) -> TrialResult:
+    assert _WORLD is not None
+    return run_trial(_WORLD, spec)
+
+
+def learned(model: ConstraintModel, profile: UserProfile, tol_m: float = 0.06, tol_rad: float = 0.1) -> bool:
+    """Every true limit has a learned constraint on its part, axis and side, close to its bound."""
+    for lim in profile.limits:
+        tol = tol_rad if lim.axis == "yaw" else tol_m
+        if not any(abs(c.bound - lim.bound) <= tol for c in model.find(lim.part, lim.axis, lim.op)):
+            return False
+    return True
+
+
+def summarize(results: Iterable[TrialResult]) -> dict:
+    rs = list(results)
+    ok = [r for r in rs if r.success]
+    times = np.array([r.duration_s for r in ok]) if ok else np.array([np.nan])
+    reqs = np.array([r.requests for r in rs], dtype=float)
+    return {
+        "trials": len(rs),
+        "success_rate": len(ok) / len(rs) if rs else 0.0,
+        "time_mean_s": float(np.mean(times)),
+        "time_sd_s": float(np.std(times, ddof=1)) if len(ok) > 1 else 0.0,
+        "requests_mean": float(np.mean(reqs)) if rs else 0.0,
+        "requests_sd": float(np.std(reqs, ddof=1)) if len(rs) > 1 else 0.0,
+        "outcomes": {o: sum(r.outcome == o for r in rs) for o in sorted({r.outcome for r in rs})},
+    }
+
+
+def safety(results: Iterable[TrialResult]) -> dict:
+    rs = list(results)
+    return {
+        "arm_moved_while_user_moving": int(sum(r.arm_moved_while_user_moving for r in rs)),
+        "collisions": int(sum(r.collisions for r in rs)),
+        "episodes": len(rs),
+    }
+
+
+def with_constraints(spec: TrialSpec, model: ConstraintModel) -> TrialSpec:
+    return replace(spec, constraints=model)

@@ -1,0 +1,184 @@
+"""One simulated dressing episode, start to finish, with its safety audit.
+
+A trial puts a :class:`~app.simuser.user.SimulatedUser` in front of a
+:class:`~app.engine.simulated_robot.SimulatedBaxter`, runs the episode
+engine on a simulated clock at the tracker's 30 Hz, and audits turn-taking
+and collisions against the simulated person's ground truth:
+
+- ``arm_moved_while_user_moving``: ticks at which the arm was moving on a
+  trajectory that had not been halted while the vision module reported the
+  user moving, or at which a motion *started* while the true user was moving.
+- ``collisions``: ticks at which the arm, at its true joint state, was in
+  collision with the true (un-inflated) body and wheelchair.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.body.capsules import skeleton_grid
+from app.body.person import Placement, wheelchair
+from app.clock import SimulatedClock
+from app.engine.episode import Episode, EpisodeSettings
+from app.engine.simulated_robot import SimulatedBaxter
+from app.learning.constraints import ConstraintModel
+from app.learning.feasible import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
+from app.planning.planner import Planner
+from app.robot.collision import CollisionChecker
+from app.robot.model import default_baxter
+from app.simuser.profile import UserProfile
+from app.simuser.user import SimulatedUser
+from app.tasks.loader import load_template
+from app.vision.camera import load_camera
+from app.vision.pipeline import VisionPipeline
+
+FPS = 30.0  # [Hz] the tracker's rate: the engine ticks once per frame
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    case: str
+    profile: UserProfile
+    start: Placement
+    seed: int
+    policy: str = "fewest-requests"
+    template: str = "hat"
+    constraints: ConstraintModel = field(default_factory=ConstraintModel)
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    case: str
+    user: str
+    seed: int
+    outcome: str
+    duration_s: float
+    """Simulated episode time [s] from the start to the outcome."""
+    requests: int
+    arm_moved_while_user_moving: int
+    collisions: int
+    events: tuple[tuple[str, float, dict], ...]
+    """(kind, t, payload) of every event, for storage."""
+    constraints: ConstraintModel
+    """The user's constraints after the episode."""
+    changes: tuple = ()
+    """ConstraintChange records the episode made, in order."""
+    frames: tuple = ()
+    """Accepted skeleton frames (world), as the live app records them."""
+    wall_s: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "success"
+
+
+class SimWorld:
+    """What trials share within one process: the robot, the planner, feasible sets."""
+
+    def __init__(self, params: FeasibleSetParams | None = None, show_progress: bool = False):
+        self.baxter = default_baxter()
+        self.planner = Planner(self.baxter)
+        self.camera = load_camera()
+        self.params = params or FeasibleSetParams()
+        self.show_progress = show_progress
+        self._sets: dict[tuple[str, BodySize], FeasibleSet] = {}
+        self._audit: dict[str, CollisionChecker] = {}
+
+    def feasible_sets(self, template: str, body: BodySize) -> FeasibleSet:
+        key = (template, body)
+        if key not in self._sets:
+            self._sets[key] = feasible_set(template, body, self.params, show_progress=self.show_progress)
+        return self._sets[key]
+
+    def audit_checker(self, arm: str) -> CollisionChecker:
+        if arm not in self._audit:
+            self._audit[arm] = CollisionChecker(self.baxter, arm)
+        return self._audit[arm]
+
+
+class _Audit:
+    """Turn-taking and collision audit against the simulated person's truth."""
+
+    def __init__(self, world: SimWorld, user: SimulatedUser, robot: SimulatedBaxter, seated: bool):
+        self.world, self.user, self.robot, self.seated = world, user, robot, seated
+        self.unsafe = 0
+        self.collisions = 0
+        self._grid_joints: np.ndarray | None = None
+        self._was_moving = False
+
+    def check(self, episode: Episode, t: float) -> None:
+        moving = self.robot.is_moving(t)
+        started = moving and not self._was_moving
+        self._was_moving = moving
+        if not moving:
+            return
+        truth = self.user.ground_truth()
+        halting = self.robot.is_halting(t)
+        if (not halting and not episode.user_stopped) or (started and truth.moving):
+            self.unsafe += 1
+        self._refresh_grid(truth)
+        for arm in ("left", "right"):
+            if self.robot.is_moving(t, arm) and not self.world.audit_checker(arm).is_valid(
+                self.robot.q(arm, t)
+            ):
+                self.collisions += 1
+
+    def _refresh_grid(self, truth) -> None:
+        j = truth.joints_world
+        if self._grid_joints is not None and np.max(np.abs(j - self._grid_joints)) < 0.01:
+            return
+        boxes = wheelchair().boxes if self.seated else ()
+        grid = skeleton_grid(j, 0.02, margin=0.0, boxes=boxes, box_frame=truth.placement if boxes else None)
+        for arm in ("left", "right"):
+            self.world.audit_checker(arm).set_environment(grid)
+        self._grid_joints = j.copy()
+
+
+def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -> TrialResult:
+    """Run one episode to its outcome on a simulated clock."""
+    wall0 = time.perf_counter()
+    clock = SimulatedClock()
+    user = SimulatedUser(spec.profile, world.camera, seed=spec.seed, clock=clock, start=spec.start)
+    robot = SimulatedBaxter(world.baxter)
+    vision = VisionPipeline(world.camera)
+    events: list[tuple[str, float, dict]] = []
+    frames: list = []
+    episode = Episode(
+        load_template(spec.template),
+        user,
+        robot,
+        world.planner,
+        vision,
+        world.feasible_sets,
+        spec.constraints,
+        EpisodeSettings(policy=spec.policy, seed=spec.seed, max_duration_s=max_duration_s),
+        user_name=spec.profile.name,
+        sinks=(lambda e: events.append((e.kind, e.t, e.to_payload())),),
+        frame_sinks=(frames.append,),
+    )
+    audit = _Audit(world, user, robot, spec.profile.seated)
+    dt = 1.0 / FPS
+    k = 0
+    while not episode.done:
+        k += 1
+        clock.advance_to(k * dt)
+        episode.tick(clock.now())
+        audit.check(episode, clock.now())
+    return TrialResult(
+        case=spec.case,
+        user=spec.profile.name,
+        seed=spec.seed,
+        outcome=episode.outcome or "",
+        duration_s=episode.events[-1].t,
+        requests=episode.n_requests,
+        arm_moved_while_user_moving=audit.unsafe,
+        collisions=audit.collisions,
+        events=tuple(events),
+        constraints=episode.constraints,
+        changes=tuple(episode.changes),
+        frames=tuple(frames),
+        wall_s=time.perf_counter() - wall0,
+    )
