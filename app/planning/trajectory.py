@@ -92,8 +92,11 @@ class JointTrajectory:
 
     def sample_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, 7) positions and (N, 7) velocities at times ts (N,)."""
-        qs, qds = zip(*(self.sample(t) for t in np.asarray(ts, dtype=float)), strict=True)
-        return np.array(qs), np.array(qds)
+        ts = np.asarray(ts, dtype=float).reshape(-1)
+        q, qd = np.zeros((len(ts), 7)), np.zeros((len(ts), 7))
+        for i, t in enumerate(ts):
+            q[i], qd[i] = self.sample(t)
+        return q, qd
 
     def halt(self, t: float) -> JointTrajectory:
         """This trajectory up to time t, then a stop on the path at the segment's deceleration limit.

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 PlanStatus = Literal["ok", "unreachable", "no_path", "error", "timeout"]
 PLAN_STATUSES: tuple[str, ...] = ("ok", "unreachable", "no_path", "error", "timeout")
 PlanMethod = Literal["none", "direct", "rrt_connect"]
-TIMING_KEYS: tuple[str, ...] = ("ik", "plan", "simplify", "recheck", "timing", "total")
+TIMING_KEYS: tuple[str, ...] = ("environment", "ik", "plan", "simplify", "recheck", "timing", "total")
 
 
 def joint_vector(name: str, q: object) -> np.ndarray:
@@ -141,7 +141,8 @@ class PlanResult:
     trajectory: JointTrajectory | None = None
     """The timed path, when ok."""
     timings_ms: dict[str, float] = field(default_factory=dict)
-    """Wall-clock [ms] of "ik", "plan", "simplify", "recheck", "timing", "total" (0 when skipped)."""
+    """Wall-clock [ms] of "environment" (octree of a new grid), "ik", "plan", "simplify", "recheck",
+    "timing" and "total" (all of them, environment included); 0 when skipped."""
     ik_status: str = ""
     """The IK's own status ("ok", "out_of_reach", "joint_limits", "in_collision", "invalid_goal"), or ""."""
     plan_method: PlanMethod = "none"

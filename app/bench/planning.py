@@ -1,0 +1,253 @@
+"""``python -m app bench planning [--json] [--quick] [--seed N]``: the planner's official benchmark.
+
+Problems: :mod:`app.bench.planning_problems` (the hat goal for people of 1.55
+to 1.95 m, standing and seated, at placements in front of Baxter, each with
+its own occupancy grid; start at the right arm's home). Problems whose start
+(home) is already in collision with the person are counted and left out.
+
+Phases, all seeded:
+
+1. in process, per reachable problem (grid already set): IK alone; RRT-Connect
+   alone from home to the IK solution (the direct segment is not tried, so
+   this is the tree search's own time); shortcutting of that path; a loop
+   of validity checks for ``collision_checks_per_s``;
+2. through a :class:`PlannerWorker`, the whole request (IK, direct segment or
+   RRT-Connect, shortcutting, dense re-check, timing) timed in the caller,
+   messages included: ``end_to_end`` with the grid sent ahead
+   (``PlannerWorker.set_grid``, as the app does when the person stops) and
+   ``end_to_end_new_grid`` with a grid the worker has not seen (its octree is
+   built inside the request); ``infeasible``: the same for unreachable goals;
+3. every returned path is re-checked here, independently, at twice the
+   planner's density (0.005 rad, 5 mm) and its trajectory sampled every 2 ms
+   against the velocity and acceleration limits.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.bench.planning_problems import GENEROUS_IK, Problem, reachability, suite
+from app.body.occupancy import OccupancyGrid
+from app.planning.ompl_rrt import rrt_connect
+from app.planning.planner import Planner
+from app.planning.recheck import RecheckSettings, SegmentChecker, dense_recheck, gripper_position_fn
+from app.planning.simplify import shortcut_path
+from app.planning.types import PlanRequest, PlanResult
+from app.planning.worker import PlannerWorker
+
+ARM = "right"
+VERIFY = RecheckSettings(max_step_rad=0.005, max_gripper_step_m=0.005)
+
+
+@dataclass
+class _Samples:
+    ms: dict[str, list[float]] = field(default_factory=dict)
+    count: dict[str, int] = field(default_factory=dict)
+
+    def add(self, key: str, value: float) -> None:
+        self.ms.setdefault(key, []).append(value)
+
+    def inc(self, key: str, n: int = 1) -> None:
+        self.count[key] = self.count.get(key, 0) + n
+
+
+def _stats(values: list[float]) -> dict[str, float | int]:
+    if not values:
+        return {"median_ms": None, "p95_ms": None, "n": 0}  # type: ignore[dict-item]
+    a = np.asarray(values)
+    return {
+        "median_ms": round(float(np.median(a)), 3),
+        "p95_ms": round(float(np.percentile(a, 95)), 3),
+        "n": len(a),
+    }
+
+
+def _rate(ok: int, n: int) -> float | None:
+    return round(ok / n, 4) if n else None
+
+
+def _in_process(planner: Planner, problems: list[Problem], seed: int, s: _Samples) -> None:
+    checker = planner.checker(ARM)
+    arm = planner.baxter.arm(ARM)
+    fk = gripper_position_fn(arm)
+    settings = planner.settings
+    for p in problems:
+        planner.set_environment(ARM, p.grid, None)
+        t = time.perf_counter()
+        ik = planner.ik_solver(ARM).solve(p.goal, seed=seed + p.index, q_hint=arm.home)
+        s.add("ik", (time.perf_counter() - t) * 1e3)
+        s.inc("ik_ok", ik.status == "ok")
+        if ik.status != "ok":
+            continue
+        s.inc("plan_n")
+        rrt = rrt_connect(
+            arm.lower, arm.upper, checker.is_valid, arm.home, ik.q, 0.5, seed + p.index,
+            settings.rrt_resolution_rad, settings.rrt_range_rad,
+        )  # fmt: skip
+        s.add("plan", rrt.elapsed_ms)
+        s.inc("plan_ok", rrt.solved)
+        if not rrt.solved:
+            continue
+        seg = SegmentChecker(checker.is_valid, fk, settings.recheck)
+        simple = shortcut_path(rrt.path, seg.segment_free, 0.05, seed + p.index)
+        s.add("simplify", simple.elapsed_ms)
+        qs = np.linspace(arm.home, ik.q, 100)
+        t = time.perf_counter()
+        for q in qs:
+            checker.is_valid(q)
+        s.add("check_s", time.perf_counter() - t)
+        s.inc("checks", len(qs))
+
+
+def _verify(planner: Planner, p: Problem, res: PlanResult, s: _Samples) -> None:
+    """Independent checks of a returned path and trajectory (this process's own checker)."""
+    planner.set_environment(ARM, p.grid, None)
+    arm = planner.baxter.arm(ARM)
+    checker = planner.checker(ARM)
+    if not dense_recheck(res.path, checker.is_valid, gripper_position_fn(arm), VERIFY).ok:
+        s.inc("returned_path_collisions")
+    if not p.goal.is_satisfied_by(arm.gripper_pose(res.path[-1])):
+        s.inc("goal_misses")
+    traj = res.trajectory
+    assert traj is not None
+    dt = 0.002
+    q, qd = traj.sample_many(np.arange(0.0, traj.duration + dt, dt))
+    over_v = np.any(np.abs(qd) > traj.velocity_limits * (1 + 1e-6) + 1e-9)
+    over_a = np.any(np.abs(np.diff(qd, axis=0)) / dt > traj.acceleration_limits * (1 + 1e-6) + 1e-6)
+    if over_v or over_a or traj.velocity_limits[0] > arm.velocity_limits[0] + 1e-12:
+        s.inc("trajectory_limit_violations")
+    s.add("motion_s", traj.duration * 1e3)
+
+
+def _request(p: Problem, home: np.ndarray, seed: int, grid: OccupancyGrid | None = None) -> PlanRequest:
+    return PlanRequest(ARM, home, p.goal, grid or p.grid, seed=seed + p.index)
+
+
+def _through_worker(
+    planner: Planner, reach: list[Problem], unreach: list[Problem], seed: int, s: _Samples
+) -> dict:
+    home = planner.baxter.arm(ARM).home
+    with PlannerWorker() as w:
+        w.warm_up()
+        if reach:  # one untimed request: first-call costs inside the worker
+            w.plan(_request(reach[0], home, seed))
+        for p in reach:
+            w.set_grid(p.grid)
+            t = time.perf_counter()
+            res = w.plan(_request(p, home, seed))
+            s.add("end_to_end", (time.perf_counter() - t) * 1e3)
+            s.inc("e2e_ok", res.ok)
+            s.inc(f"method_{res.plan_method}")
+            s.inc("dense_recheck_failures", res.recheck_failures)
+            if res.ok:
+                _verify(planner, p, res, s)
+            else:
+                s.inc(f"e2e_{res.status}")
+            fresh = OccupancyGrid(p.grid.points.copy(), p.grid.resolution)
+            t = time.perf_counter()
+            res2 = w.plan(_request(p, home, seed, fresh))
+            s.add("end_to_end_new_grid", (time.perf_counter() - t) * 1e3)
+            s.add("environment", res2.timings_ms.get("environment", 0.0))
+        for p in unreach:
+            w.set_grid(p.grid)
+            t = time.perf_counter()
+            res = w.plan(_request(p, home, seed))
+            s.add("infeasible", (time.perf_counter() - t) * 1e3)
+            s.inc("infeasible_answered_unreachable", res.status == "unreachable")
+        return w.stats()
+
+
+def run(quick: bool = False, seed: int = 1) -> dict:
+    """Run the suite; returns the report (see the module docstring)."""
+    t0 = time.perf_counter()
+    problems = suite(quick)
+    planner = Planner()
+    planner.warm_up((ARM,))
+    ik_status, how = reachability(problems, planner)
+    checker, home = planner.checker(ARM), planner.baxter.arm(ARM).home
+    start_ok = {}
+    for p in problems:
+        planner.set_environment(ARM, p.grid, None)
+        start_ok[p.index] = checker.is_valid(home)
+    usable = [p for p in problems if start_ok[p.index]]
+    reach = [p for p in usable if ik_status[p.index] == "ok"]
+    unreach = [p for p in usable if ik_status[p.index] != "ok"]
+    s = _Samples()
+    _in_process(planner, reach, seed, s)
+    worker = _through_worker(planner, reach, unreach, seed, s)
+    c = s.count.get
+    own_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return {
+        "problems": len(usable),
+        "problems_detail": {
+            "total": len(problems), "reachable": len(reach), "unreachable": len(unreach),
+            "start_in_collision": len(problems) - len(usable),
+            "reachability": f"generous IK {GENEROUS_IK}, {how}",
+        },
+        "ik": {**_stats(s.ms.get("ik", [])), "success_rate": _rate(c("ik_ok", 0), len(reach))},
+        "plan": {**_stats(s.ms.get("plan", [])), "success_rate": _rate(c("plan_ok", 0), c("plan_n", 0))},
+        "simplify": _stats(s.ms.get("simplify", [])),
+        "end_to_end": {
+            **_stats(s.ms.get("end_to_end", [])), "success_rate": _rate(c("e2e_ok", 0), len(reach)),
+        },
+        "end_to_end_new_grid": _stats(s.ms.get("end_to_end_new_grid", [])),
+        "environment_build": _stats(s.ms.get("environment", [])),
+        "infeasible": {
+            **_stats(s.ms.get("infeasible", [])),
+            "answered_unreachable_rate": _rate(c("infeasible_answered_unreachable", 0), len(unreach)),
+        },
+        "plan_methods": {m: c(f"method_{m}", 0) for m in ("direct", "rrt_connect", "none")},
+        "collision_checks_per_s": round(c("checks", 0) / max(sum(s.ms.get("check_s", [])), 1e-9)),
+        "dense_recheck_failures": c("dense_recheck_failures", 0),
+        "returned_path_collisions": c("returned_path_collisions", 0),
+        "goal_misses": c("goal_misses", 0),
+        "trajectory_limit_violations": c("trajectory_limit_violations", 0),
+        "motion_duration": _stats(s.ms.get("motion_s", [])),
+        "peak_rss_mb": round(max(own_rss, worker["peak_rss_mb"]), 1),
+        "seed": seed,
+        "quick": quick,
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }  # fmt: skip
+
+
+def _table(r: dict) -> str:
+    rows = [("phase", "median ms", "p95 ms", "n", "success")]
+    for key in (
+        "ik",
+        "plan",
+        "simplify",
+        "end_to_end",
+        "end_to_end_new_grid",
+        "environment_build",
+        "infeasible",
+    ):
+        v = r[key]
+        ok = v.get("success_rate", v.get("answered_unreachable_rate", ""))
+        rows.append((key, str(v["median_ms"]), str(v["p95_ms"]), str(v["n"]), "" if ok is None else str(ok)))
+    widths = [max(len(row[i]) for row in rows) for i in range(5)]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in rows]
+    d = r["problems_detail"]
+    lines += [
+        "",
+        f"problems: {r['problems']} used of {d['total']} ({d['reachable']} reachable, {d['unreachable']} "
+        f"unreachable, {d['start_in_collision']} with the start in collision)",
+        f"reachability: {d['reachability']}",
+        f"plan methods (end to end): {r['plan_methods']}",
+        f"collision checks/s: {r['collision_checks_per_s']}   peak RSS: {r['peak_rss_mb']} MB",
+        f"dense re-check failures: {r['dense_recheck_failures']}   returned paths colliding: "
+        f"{r['returned_path_collisions']}   goal misses: {r['goal_misses']}   "
+        f"trajectory limit violations: {r['trajectory_limit_violations']}",
+        f"motion duration: median {r['motion_duration']['median_ms']} ms   wall: {r['wall_s']} s",
+    ]
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    report = run(quick=bool(getattr(args, "quick", False)), seed=int(getattr(args, "seed", 1)))
+    print(json.dumps(report) if getattr(args, "json", False) else _table(report))
+    return 0

@@ -1,0 +1,137 @@
+"""RRT-Connect in a 7-D joint space: the only module that imports OMPL.
+
+OMPL's Python bindings (nanobind, OMPL 2.0) have traps (see LIBRARY_NOTES):
+states read from a path dangle once the problem is cleared, and nanobind
+prints "leaked" warnings at exit unless every OMPL object has been released.
+So every OMPL object lives inside :func:`rrt_connect` and only numpy arrays
+leave it; they form no reference cycles (measured: nothing left for the
+cycle collector after a solve), so they are freed on return. A full
+``gc.collect()`` per call would cost 6-9 ms in a process holding the robot
+model; one runs at interpreter exit instead, before nanobind's leak check.
+OMPL's log level is set to WARN once per process, so its debug and info
+lines never reach the terminal.
+"""
+
+from __future__ import annotations
+
+import atexit
+import gc
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
+import ompl.util as ou
+
+ou.setLogLevel(ou.LOG_WARN)
+atexit.register(gc.collect)
+
+
+@dataclass(frozen=True)
+class RRTResult:
+    """What RRT-Connect found, as plain numpy values."""
+
+    solved: bool
+    """An exact solution was found within the budget."""
+    path: np.ndarray
+    """(K, 7) joint waypoints [rad] from start to goal; (0, 7) unless solved."""
+    status: str
+    """OMPL's planner status, in words ("Exact solution", "Timeout", ...)."""
+    elapsed_ms: float
+    """Wall-clock time of ``solve`` [ms]."""
+    checks: int
+    """Validity checks OMPL asked for."""
+
+
+def _reseed(seed: int) -> None:
+    """Seed OMPL's seed generator, from which every RNG made afterwards draws its seed.
+
+    OMPL logs an error when this happens after the first RNG was made ("changing seed now will
+    not lead to deterministic sampling"), but it does reseed the generator: the planner and
+    sampler made next get seeds that depend only on ``seed``. The message is silenced.
+    """
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
+        ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL ignores seed 0
+    finally:
+        ou.setLogLevel(ou.LOG_WARN)
+
+
+def _space_information(lower: np.ndarray, upper: np.ndarray, resolution_rad: float) -> ob.SpaceInformation:
+    n = len(lower)
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for i in range(n):
+        bounds.setLow(i, float(lower[i]))
+        bounds.setHigh(i, float(upper[i]))
+    space.setBounds(bounds)
+    si = ob.SpaceInformation(space)
+    # OMPL's resolution is a fraction of the space's extent (its diagonal): the default 1% steps
+    # ~0.12 rad for a Baxter arm, too coarse near a person; ask for resolution_rad per step instead.
+    si.setStateValidityCheckingResolution(resolution_rad / space.getMaximumExtent())
+    return si
+
+
+def _to_state(si: ob.SpaceInformation, q: np.ndarray) -> ob.State:
+    s = si.allocState()  # owned by Python: never si.freeState it
+    for i, v in enumerate(q):
+        s[i] = float(v)
+    return s
+
+
+def rrt_connect(
+    lower: np.ndarray,
+    upper: np.ndarray,
+    is_valid: Callable[[np.ndarray], bool],
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    time_budget_s: float,
+    seed: int,
+    resolution_rad: float = 0.02,
+    range_rad: float | None = None,
+) -> RRTResult:
+    """Plan from ``q_start`` to ``q_goal`` with RRT-Connect, checking states with ``is_valid``.
+
+    ``resolution_rad`` is the joint-space (L2) step at which OMPL checks motions [rad]; the caller
+    re-checks the returned path densely. ``seed`` seeds OMPL's random numbers (reproducible
+    in one process for the same inputs, up to the time budget cutting the search).
+    """
+    return _solve(lower, upper, is_valid, q_start, q_goal, time_budget_s, seed, resolution_rad, range_rad)
+
+
+def _solve(
+    lower, upper, is_valid, q_start, q_goal, time_budget_s, seed, resolution_rad, range_rad
+) -> RRTResult:
+    _reseed(seed)
+    n = len(lower)
+    si = _space_information(lower, upper, resolution_rad)
+    checks = [0]
+
+    def valid(state: ob.State) -> bool:
+        checks[0] += 1
+        return bool(is_valid(np.array([state[i] for i in range(n)])))
+
+    si.setStateValidityChecker(valid)
+    si.setup()
+    pdef = ob.ProblemDefinition(si)
+    pdef.setStartAndGoalStates(_to_state(si, q_start), _to_state(si, q_goal))
+    planner = og.RRTConnect(si)
+    if range_rad is not None:
+        planner.setRange(float(range_rad))
+    planner.setProblemDefinition(pdef)
+    planner.setup()
+    t0 = time.perf_counter()
+    status = planner.solve(float(time_budget_s))
+    elapsed = (time.perf_counter() - t0) * 1e3
+    word = str(status)
+    solved = bool(pdef.hasExactSolution())
+    path = np.zeros((0, n))
+    if solved:
+        sol = pdef.getSolutionPath()
+        path = np.array([[sol.getState(k)[i] for i in range(n)] for k in range(sol.getStateCount())])
+        del sol
+    planner.clear()
+    del planner, pdef, si, valid
+    return RRTResult(solved, path, word, elapsed, checks[0])

@@ -1,0 +1,233 @@
+"""The in-process motion planner: PoseGoal -> IK -> joint path -> dense re-check -> timed trajectory.
+
+Order (DESIGN section 3, "Motion"):
+
+1. environment: the request's grid is set on the arm's collision checker,
+   unless it is the grid already set (same object and placement);
+2. IK, seeded, with ``q_start`` as the first seed. No valid goal
+   configuration -> "unreachable" at once with the IK's reason (no planner
+   runs to a timeout on an unreachable goal);
+3. the direct joint-space segment start -> goal, checked at the re-check
+   density; if free, it is the path (``plan_method="direct"``, no tree; the
+   re-check is that same check, so ``timings_ms["recheck"]`` is 0);
+4. otherwise RRT-Connect (OMPL) within ``time_budget_s``, shortcutting within
+   ``simplify_budget_s``, then the dense re-check of the final path; if the
+   simplified path fails it, the unsimplified one is re-checked, then one
+   re-plan at the re-check resolution; a path failing the re-check is never
+   returned;
+5. time parameterisation within the velocity and acceleration limits.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from app.body.occupancy import OccupancyGrid
+from app.errors import InvalidInputError
+from app.geometry import Pose
+from app.goals import PoseGoal
+from app.planning.ompl_rrt import rrt_connect
+from app.planning.recheck import RecheckSettings, SegmentChecker, gripper_position_fn
+from app.planning.simplify import shortcut_path
+from app.planning.trajectory import time_arm_path
+from app.planning.types import TIMING_KEYS, PlanRequest, PlanResult
+from app.robot.collision import CollisionChecker
+from app.robot.ik import IKSettings, IKSolver
+from app.robot.model import BaxterModel, default_baxter
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """How the planner searches and checks."""
+
+    rrt_resolution_rad: float = 0.03
+    """Joint-space (L2) step at which RRT-Connect checks its motions [rad]; the re-check is denser."""
+    rrt_range_rad: float | None = None
+    """Longest RRT-Connect extension [rad]; None: OMPL's default (a fifth of the space's extent)."""
+    recheck: RecheckSettings = field(default_factory=RecheckSettings)
+    """Density of the direct-segment check, of shortcuts and of the final re-check."""
+    try_direct: bool = True
+    """Try the straight joint-space segment before building trees."""
+    ik: IKSettings = field(default_factory=IKSettings)
+    """IK restarts and budget."""
+
+
+class _Clock:
+    def __init__(self) -> None:
+        self.t0 = time.perf_counter()
+        self.ms = dict.fromkeys(TIMING_KEYS, 0.0)
+
+    def add(self, key: str, since: float) -> float:
+        now = time.perf_counter()
+        self.ms[key] += (now - since) * 1e3
+        return now
+
+    def done(self) -> dict[str, float]:
+        self.ms["total"] = (time.perf_counter() - self.t0) * 1e3
+        return dict(self.ms)
+
+
+@dataclass
+class _Env:
+    grid: OccupancyGrid | None = None
+    pose: tuple[float, ...] | None = None
+
+
+class Planner:
+    """Plans one arm at a time; caches a collision checker and an IK solver per arm."""
+
+    def __init__(self, baxter: BaxterModel | None = None, settings: PlannerSettings | None = None):
+        self.baxter = baxter or default_baxter()
+        self.settings = settings or PlannerSettings()
+        self._checkers: dict[str, CollisionChecker] = {}
+        self._ik: dict[str, IKSolver] = {}
+        self._env: dict[str, _Env] = {}
+        self.environment_builds = 0
+        """How many times a grid was turned into an octree (cache misses)."""
+
+    # --- per-arm objects -----------------------------------------------------------------------
+
+    def checker(self, arm: str) -> CollisionChecker:
+        if arm not in self._checkers:
+            self._checkers[arm] = CollisionChecker(self.baxter, arm)
+            self._env[arm] = _Env()
+        return self._checkers[arm]
+
+    def ik_solver(self, arm: str) -> IKSolver:
+        if arm not in self._ik:
+            self._ik[arm] = IKSolver(self.baxter.arm(arm), self.checker(arm), self.settings.ik)
+        return self._ik[arm]
+
+    def set_environment(self, arm: str, grid: OccupancyGrid | None, T_world_grid: Pose | None) -> bool:
+        """Put the grid on the arm's checker; False when it was already there (no rebuild)."""
+        checker = self.checker(arm)
+        env = self._env[arm]
+        pose = None if T_world_grid is None else tuple(T_world_grid.as_list())
+        if grid is env.grid:
+            if pose != env.pose:
+                checker.set_environment_pose(T_world_grid or Pose())
+                env.pose = pose
+            return False
+        checker.set_environment(grid, T_world_grid)
+        env.grid, env.pose = grid, pose
+        self.environment_builds += 1
+        return True
+
+    def warm_up(self, arms: tuple[str, ...] = ("right", "left")) -> None:
+        """Build each arm's checker and IK solver (seed table included) and run one IK and check."""
+        for arm in arms:
+            solver = self.ik_solver(arm)
+            model = self.baxter.arm(arm)
+            self.checker(arm).is_valid(model.home)
+            goal = PoseGoal(arm, model.gripper_pose(model.home), np.full(7, 0.01), "warm-up")
+            solver.solve(goal, seed=0, q_hint=model.home)
+
+    # --- planning ------------------------------------------------------------------------------
+
+    def plan(self, request: PlanRequest, try_direct: bool | None = None) -> PlanResult:
+        """Answer one request (raises :class:`InvalidInputError` for a start outside the joint limits)."""
+        if not isinstance(request, PlanRequest):
+            raise InvalidInputError(f"plan() needs a PlanRequest; got {type(request).__name__}")
+        arm = self.baxter.arm(request.arm)
+        _check_limits(arm, request.q_start)
+        clock = _Clock()
+        checker = self.checker(request.arm)
+        t = time.perf_counter()
+        self.set_environment(request.arm, request.grid, request.T_world_grid)
+        clock.add("environment", t)
+        checks0 = checker.checks
+        result = self._plan(request, clock, self.settings.try_direct if try_direct is None else try_direct)
+        return _with(result, timings_ms=clock.done(), collision_checks=checker.checks - checks0)
+
+    def _plan(self, req: PlanRequest, clock: _Clock, try_direct: bool) -> PlanResult:
+        checker = self.checker(req.arm)
+        if not checker.is_valid(req.q_start):
+            pairs = ", ".join("/".join(p) for p in checker.collisions(req.q_start)[:4])
+            return PlanResult.failure("no_path", f"the start configuration is in collision ({pairs})")
+        t = time.perf_counter()
+        ik = self.ik_solver(req.arm).solve(req.goal, seed=req.seed, q_hint=req.q_start)
+        clock.add("ik", t)
+        if ik.status != "ok":
+            return PlanResult.failure(
+                "unreachable", f"goal {req.goal.name!r}: {ik.message}", ik_status=ik.status
+            )
+        q_goal = np.array(ik.q, dtype=float)
+        seg = self._segments(req.arm)
+        result = self._direct(req, q_goal, seg, clock) if try_direct else None
+        if result is None:
+            result = self._rrt(req, q_goal, seg, clock)
+        if not result.ok:
+            return _with(result, q_goal=q_goal, ik_status=ik.status)
+        t = time.perf_counter()
+        ratio = req.speed_ratio if req.speed_ratio is not None else self.baxter.config.speed_ratio
+        traj = time_arm_path(self.baxter.arm(req.arm), result.path, ratio)
+        clock.add("timing", t)
+        return _with(result, q_goal=q_goal, ik_status=ik.status, trajectory=traj)
+
+    def _segments(self, arm: str) -> SegmentChecker:
+        fk = gripper_position_fn(self.baxter.arm(arm))
+        return SegmentChecker(self.checker(arm).is_valid, fk, self.settings.recheck)
+
+    def _direct(self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock):
+        t = time.perf_counter()
+        free = seg.segment_free(req.q_start, q_goal)
+        clock.add("plan", t)
+        if not free:
+            return None
+        return PlanResult("ok", "", path=np.vstack([req.q_start, q_goal]), plan_method="direct")
+
+    def _rrt(self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock) -> PlanResult:
+        arm = self.baxter.arm(req.arm)
+        is_valid = self.checker(req.arm).is_valid
+        deadline = time.perf_counter() + req.time_budget_s
+        failures = 0
+        for resolution in (self.settings.rrt_resolution_rad, self.settings.recheck.max_step_rad):
+            budget = deadline - time.perf_counter()
+            if budget <= 0:
+                break
+            t = time.perf_counter()
+            rrt = rrt_connect(
+                arm.lower, arm.upper, is_valid, req.q_start, q_goal, budget, req.seed,
+                resolution, self.settings.rrt_range_rad,
+            )  # fmt: skip
+            t = clock.add("plan", t)
+            if not rrt.solved:
+                return PlanResult.failure(
+                    "no_path",
+                    f"RRT-Connect found no collision-free path in {req.time_budget_s:g} s ({rrt.status})",
+                    plan_method="rrt_connect",
+                    recheck_failures=failures,
+                )
+            simple = shortcut_path(rrt.path, seg.segment_free, req.simplify_budget_s, req.seed)
+            t = clock.add("simplify", t)
+            for candidate in (simple.path, rrt.path):
+                ok = seg.recheck(candidate).ok
+                t = clock.add("recheck", t)
+                if ok:
+                    return PlanResult(
+                        "ok", "", path=candidate, plan_method="rrt_connect", recheck_failures=failures
+                    )
+                failures += 1
+        return PlanResult.failure(
+            "no_path",
+            "every path found failed the dense re-check (it passes too close to an obstacle)",
+            plan_method="rrt_connect",
+            recheck_failures=failures,
+        )
+
+
+def _check_limits(arm, q: np.ndarray) -> None:
+    bad = [
+        f"{name} = {v:.3f} (limits [{lo:.3f}, {hi:.3f}])"
+        for name, v, lo, hi in zip(arm.joint_names, q, arm.lower, arm.upper, strict=True)
+        if not lo - 1e-9 <= v <= hi + 1e-9
+    ]
+    if bad:
+        raise InvalidInputError(f"q_start is outside the {arm.arm} arm's joint limits: {'; '.join(bad)}")
+
+
+def _with(result: PlanResult, **changes: object) -> PlanResult:
+    return replace(result, **changes)  # type: ignore[arg-type]

@@ -1,0 +1,170 @@
+"""Dense checking of joint-space segments: the guarantee that no returned path collides.
+
+A segment qa -> qb is sampled so that consecutive samples differ by at most
+``max_step_rad`` in every joint (max-norm) AND the gripper moves at most
+``max_gripper_step_m`` between them (distance between the gripper positions
+at consecutive samples, from forward kinematics; refined until it holds).
+Samples are visited coarse to fine (every 2^k-th first), so a colliding
+segment is usually rejected after a few checks, while a free one costs all.
+
+:class:`SegmentChecker` remembers, for one request (one environment), which
+segments it has already checked at this density: the shortcutter and the
+direct-path test check their segments with it, and the final re-check then
+checks only the segments that were not (those RRT-Connect produced at its
+coarser resolution). The check done is the same function on the same
+samples; it is just not repeated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+Validity = Callable[[np.ndarray], bool]
+GripperPosition = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class RecheckSettings:
+    """Density of the final check (issue 2: 0.01 rad and 1 cm)."""
+
+    max_step_rad: float = 0.01
+    """Largest joint change between consecutive checked configurations [rad] (max-norm)."""
+    max_gripper_step_m: float = 0.01
+    """Largest gripper displacement between consecutive checked configurations [m]."""
+
+
+@dataclass(frozen=True)
+class RecheckResult:
+    """Outcome of checking a whole path."""
+
+    ok: bool
+    """Every sample of every segment is valid."""
+    checks: int
+    """Configurations checked."""
+    bad_segment: int = -1
+    """Index of the first failing segment (-1 when ok)."""
+    bad_q: np.ndarray | None = None
+    """(7,) first invalid configuration found [rad], when not ok."""
+
+
+def gripper_position_fn(arm_model: object) -> GripperPosition:
+    """Gripper position in world [m] of an ``ArmModel`` at q (forward kinematics)."""
+
+    def position(q: np.ndarray) -> np.ndarray:
+        return np.array(arm_model.gripper_se3(q).translation)  # type: ignore[attr-defined]
+
+    return position
+
+
+def segment_samples(
+    qa: np.ndarray, qb: np.ndarray, gripper_position: GripperPosition, settings: RecheckSettings
+) -> np.ndarray:
+    """(N + 1, 7) configurations from qa to qb (both included) meeting both step bounds."""
+    d = np.asarray(qb, dtype=float) - np.asarray(qa, dtype=float)
+    n = max(1, int(np.ceil(np.max(np.abs(d)) / settings.max_step_rad - 1e-9)))
+    for _ in range(8):
+        s = np.linspace(0.0, 1.0, n + 1)
+        Q = qa + s[:, None] * d
+        P = np.array([gripper_position(q) for q in Q])
+        worst = float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+        if worst <= settings.max_gripper_step_m:
+            return Q
+        n = int(np.ceil(n * worst / settings.max_gripper_step_m * 1.05)) + 1
+    raise AssertionError("gripper step bound not met after refinement")  # FK is smooth: unreachable
+
+
+def coarse_to_fine(n: int) -> np.ndarray:
+    """Indices 0..n, the endpoints first and then every 2^k-th sample, halving k."""
+    seen = np.zeros(n + 1, dtype=bool)
+    order = [0, n] if n > 0 else [0]
+    seen[order] = True
+    stride = 1 << max(0, (n - 1).bit_length())
+    while stride >= 1:
+        idx = np.arange(stride, n, stride)
+        new = idx[~seen[idx]]
+        seen[new] = True
+        order.extend(new.tolist())
+        stride //= 2
+    return np.array(order, dtype=int)
+
+
+def check_segment(
+    qa: np.ndarray,
+    qb: np.ndarray,
+    is_valid: Validity,
+    gripper_position: GripperPosition,
+    settings: RecheckSettings,
+    skip_start: bool = False,
+) -> tuple[bool, int, np.ndarray | None]:
+    """(free, checks made, first invalid q) of the segment qa -> qb at the dense resolution."""
+    Q = segment_samples(qa, qb, gripper_position, settings)
+    checks = 0
+    for i in coarse_to_fine(len(Q) - 1):
+        if skip_start and i == 0:
+            continue
+        checks += 1
+        if not is_valid(Q[i]):
+            return False, checks, Q[i]
+    return True, checks, None
+
+
+def dense_recheck(
+    path: np.ndarray,
+    is_valid: Validity,
+    gripper_position: GripperPosition,
+    settings: RecheckSettings = RecheckSettings(),
+) -> RecheckResult:
+    """Check every segment of a (K, 7) path densely; a single waypoint is checked alone."""
+    path = np.asarray(path, dtype=float)
+    if len(path) == 1:
+        ok = bool(is_valid(path[0]))
+        return RecheckResult(ok, 1, -1 if ok else 0, None if ok else path[0].copy())
+    total = 0
+    for k in range(len(path) - 1):
+        free, n, bad = check_segment(
+            path[k], path[k + 1], is_valid, gripper_position, settings, skip_start=k > 0
+        )
+        total += n
+        if not free:
+            return RecheckResult(False, total, k, bad)
+    return RecheckResult(True, total)
+
+
+class SegmentChecker:
+    """Dense segment checks for one arm in one environment, each segment checked at most once."""
+
+    def __init__(self, is_valid: Validity, gripper_position: GripperPosition, settings: RecheckSettings):
+        self.is_valid = is_valid
+        self.gripper_position = gripper_position
+        self.settings = settings
+        self._known: dict[bytes, np.ndarray | None] = {}  # segment -> None (free) or first invalid q
+        self.checks = 0
+        """Configurations checked so far."""
+        self.reused = 0
+        """Segments answered from an earlier check of the same segment."""
+
+    def _check(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray | None:
+        key = np.concatenate([qa, qb]).tobytes()
+        if key in self._known:
+            self.reused += 1
+            return self._known[key]
+        free, n, bad = check_segment(qa, qb, self.is_valid, self.gripper_position, self.settings)
+        self.checks += n
+        self._known[key] = None if free else bad
+        return self._known[key]
+
+    def segment_free(self, qa: np.ndarray, qb: np.ndarray) -> bool:
+        return self._check(np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)) is None
+
+    def recheck(self, path: np.ndarray) -> RecheckResult:
+        """:func:`dense_recheck` of a (K >= 2, 7) path, reusing segments already checked."""
+        path = np.asarray(path, dtype=float)
+        n0 = self.checks
+        for k in range(len(path) - 1):
+            bad = self._check(path[k], path[k + 1])
+            if bad is not None:
+                return RecheckResult(False, self.checks - n0, k, bad)
+        return RecheckResult(True, self.checks - n0)

@@ -1,0 +1,159 @@
+"""The in-process planner: around obstacles, within limits, halted and re-planned, quiet, reproducible."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _planning import ball, goal_at, shared_planner
+
+from app.errors import InvalidInputError
+from app.geometry import Pose
+from app.goals import PoseGoal
+from app.planning.recheck import RecheckSettings, dense_recheck, gripper_position_fn
+from app.planning.types import PlanRequest, PlanResult
+
+ARM = "right"
+Q_FAR = np.array([0.5, -1.1, 0.0, 1.0, 0.0, 1.0, 0.0])  # gripper 0.5 m from home's
+FINE = RecheckSettings(max_step_rad=0.005, max_gripper_step_m=0.005)
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return shared_planner()
+
+
+@pytest.fixture(scope="module")
+def home(planner):
+    return planner.baxter.arm(ARM).home
+
+
+@pytest.fixture(scope="module")
+def blocked(planner, home):
+    """A ball of voxels around the gripper half-way along the straight joint-space line to Q_FAR's pose."""
+    planner.set_environment(ARM, None, None)
+    q_ik = planner.ik_solver(ARM).solve(goal_at(Q_FAR), seed=0, q_hint=home).q
+    mid = planner.baxter.arm(ARM).gripper_pose(0.5 * (home + q_ik)).position
+    return ball(mid, 0.06)
+
+
+def _assert_valid_and_within_limits(planner, res: PlanResult, grid, start):
+    assert res.ok, res.reason
+    arm = planner.baxter.arm(ARM)
+    planner.set_environment(ARM, grid, None)
+    checker = planner.checker(ARM)
+    np.testing.assert_allclose(res.path[0], start)
+    assert dense_recheck(res.path, checker.is_valid, gripper_position_fn(arm), FINE).ok
+    traj = res.trajectory
+    dt = 1e-3
+    q, qd = traj.sample_many(np.arange(0.0, traj.duration + dt, dt))
+    ratio = planner.baxter.config.speed_ratio
+    assert np.all(np.abs(qd) <= arm.velocity_limits * ratio * (1 + 1e-9))
+    assert np.all(np.abs(np.diff(qd, axis=0)) / dt <= arm.acceleration_limits * ratio * (1 + 1e-6))
+    assert all(checker.is_valid(x) for x in q[::20])  # the timed motion, not just the waypoints
+
+
+def test_free_straight_line_is_used_directly(planner, home):
+    goal = goal_at(home + np.array([0.2, -0.2, 0.0, 0.1, 0.0, 0.1, 0.0]))
+    res = planner.plan(PlanRequest(ARM, home, goal, seed=1))
+    assert res.ok and res.plan_method == "direct" and len(res.path) == 2
+    assert res.ik_status == "ok" and res.timings_ms["simplify"] == 0.0
+    assert goal.is_satisfied_by(planner.baxter.arm(ARM).gripper_pose(res.trajectory.end_q))
+    _assert_valid_and_within_limits(planner, res, None, home)
+
+
+def test_plan_goes_around_an_obstacle_on_the_straight_line(planner, home, blocked):
+    goal = goal_at(Q_FAR)
+    res = planner.plan(PlanRequest(ARM, home, goal, blocked, seed=2))
+    assert res.plan_method == "rrt_connect"
+    assert len(res.path) >= 3  # it had to leave the straight line
+    assert goal.is_satisfied_by(planner.baxter.arm(ARM).gripper_pose(res.path[-1]))
+    assert set(res.timings_ms) >= {"ik", "plan", "simplify", "recheck", "timing", "total"}
+    assert res.recheck_failures == 0
+    _assert_valid_and_within_limits(planner, res, blocked, home)
+
+
+def test_same_seed_same_path(planner, home, blocked):
+    req = PlanRequest(ARM, home, goal_at(Q_FAR), blocked, seed=7, time_budget_s=5.0)
+    a, b = planner.plan(req, try_direct=False), planner.plan(req, try_direct=False)
+    assert a.ok and b.ok
+    np.testing.assert_allclose(a.path, b.path)
+
+
+def test_halt_then_replan_from_where_the_arm_stopped(planner, home, blocked):
+    res = planner.plan(PlanRequest(ARM, home, goal_at(Q_FAR), blocked, seed=3))
+    assert res.ok
+    halted = res.trajectory.halt(0.4 * res.trajectory.duration)
+    q_stop = halted.end_q
+    assert planner.checker(ARM).is_valid(q_stop)  # on the checked path
+    again = planner.plan(PlanRequest(ARM, q_stop, goal_at(Q_FAR), blocked, seed=4))
+    _assert_valid_and_within_limits(planner, again, blocked, q_stop)
+
+
+def test_unreachable_goal_is_answered_by_ik_without_planning(planner, home):
+    far = PoseGoal(ARM, Pose(np.array([2.5, -0.3, 1.5])), np.full(7, 0.02), "too far")
+    res = planner.plan(PlanRequest(ARM, home, far, seed=1))
+    assert res.status == "unreachable" and res.ik_status == "out_of_reach"
+    assert "too far" in res.reason and res.trajectory is None
+    assert res.timings_ms["plan"] == 0.0 and res.plan_method == "none"
+
+
+def test_goal_inside_the_person_is_unreachable_in_collision(planner, home):
+    q = Q_FAR
+    grid = ball(planner.baxter.arm(ARM).gripper_pose(q).position, 0.08)
+    res = planner.plan(PlanRequest(ARM, home, goal_at(q), grid, seed=1))
+    assert res.status == "unreachable" and res.ik_status == "in_collision"
+
+
+def test_start_in_collision_is_reported(planner, home):
+    grid = ball(planner.baxter.arm(ARM).gripper_pose(home).position, 0.08)
+    res = planner.plan(PlanRequest(ARM, home, goal_at(Q_FAR), grid, seed=1))
+    assert res.status == "no_path" and "start configuration is in collision" in res.reason
+
+
+def test_start_outside_joint_limits_names_the_joint(planner, home):
+    q = home.copy()
+    q[3] = 3.5  # e1 upper limit is 2.618
+    with pytest.raises(InvalidInputError, match="right_e1 = 3.500"):
+        planner.plan(PlanRequest(ARM, q, goal_at(Q_FAR), seed=1))
+
+
+def test_same_grid_is_not_rebuilt(planner, home, blocked):
+    planner.plan(PlanRequest(ARM, home, goal_at(Q_FAR), blocked, seed=5))
+    builds = planner.environment_builds
+    planner.plan(PlanRequest(ARM, home, goal_at(Q_FAR), blocked, seed=6))
+    assert planner.environment_builds == builds
+
+
+def test_planning_prints_nothing(planner, home, blocked, capfd):
+    capfd.readouterr()
+    planner.plan(PlanRequest(ARM, home, goal_at(Q_FAR), blocked, seed=8), try_direct=False)
+    planner.plan(PlanRequest(ARM, home, goal_at(Q_FAR), blocked, seed=9), try_direct=False)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
+SCRIPT = """
+import numpy as np
+from app.planning.ompl_rrt import rrt_connect
+lo, hi = -np.ones(7), np.ones(7)
+for seed in (1, 2):
+    r = rrt_connect(lo, hi, lambda q: abs(q[0]) > 0.2 or q[1] > 0.5, np.r_[-0.8, np.zeros(6)],
+                    np.r_[0.8, np.zeros(6)], 1.0, seed)
+    assert r.solved
+print("done")
+"""
+
+
+@pytest.mark.slow
+def test_no_ompl_or_nanobind_output_reaches_the_terminal_even_at_exit():
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, "-c", SCRIPT], capture_output=True, text=True, cwd=root, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "done"
+    assert out.stderr == ""  # no OMPL log lines, no "nanobind: leaked ..." at exit
