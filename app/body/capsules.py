@@ -257,53 +257,59 @@ def _capsule_columns(body: CapsuleBody, res: float) -> tuple[np.ndarray, ...]:
     local = np.arange(cap.size) - np.repeat(np.cumsum(counts) - counts, counts)
     ix = kx0[cap] + local // ny[cap]
     iy = ky0[cap] + local % ny[cap]
-    zlo, zhi = _capsule_z_interval(ix * res, iy * res, a[cap], b[cap], r[cap])
+    zlo, zhi = _capsule_z_interval(ix * res, iy * res, cap, body)
     klo, khi = np.ceil(zlo / res), np.floor(zhi / res)
-    keep = khi >= klo  # also drops the NaN of columns that miss
+    keep = khi >= klo
     return ix[keep], iy[keep], klo[keep].astype(np.int64), khi[keep].astype(np.int64)
 
 
 def _capsule_z_interval(
-    x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray, r: np.ndarray
+    x: np.ndarray, y: np.ndarray, cap: np.ndarray, body: CapsuleBody
 ) -> tuple[np.ndarray, np.ndarray]:
-    """z range [m] where the vertical line (x, y) is inside capsule a-b (NaN if it misses).
+    """z range [m] where the vertical line (x, y) is inside capsule ``cap`` (lo > hi if it misses).
 
-    Per element: (N,) x, y; (N, 3) a, b; (N,) r. The capsule is the union of
+    Per element: (N,) x, y and capsule index. The capsule is the union of
     two end spheres and a cylinder part; being convex, its cut with a line is
-    one interval: the hull of the three cuts.
+    one interval: the hull of the three cuts. Per-capsule constants are
+    computed once per capsule, then spread to the columns.
     """
-    lo = np.full(x.shape, np.inf)
-    hi = np.full(x.shape, -np.inf)
-    r2 = r * r
-    for c in (a, b):
-        q = (x - c[:, 0]) ** 2 + (y - c[:, 1]) ** 2
-        s = np.sqrt(np.maximum(r2 - q, 0.0))
-        hit = q <= r2
-        lo = np.where(hit, np.minimum(lo, c[:, 2] - s), lo)
-        hi = np.where(hit, np.maximum(hi, c[:, 2] + s), hi)
+    a, b, radius = body.p0, body.p1, body.radius
     v = b - a
     length = np.sqrt(np.einsum("ni,ni->n", v, v))
     u = v / np.maximum(length, 1e-9)[:, None]
-    # Line point (x, y, a_z + w): perpendicular distance^2 <= r^2 is A w^2 + B w + C <= 0 ...
-    dx, dy = x - a[:, 0], y - a[:, 1]
-    h = dx * u[:, 0] + dy * u[:, 1]
-    A = np.maximum(1.0 - u[:, 2] ** 2, 1e-12)
-    B = -2.0 * h * u[:, 2]
-    disc = B * B - 4 * A * (dx * dx + dy * dy - h * h - r2)
-    sq = np.sqrt(np.maximum(disc, 0.0))
-    w0, w1 = (-B - sq) / (2 * A), (-B + sq) / (2 * A)
-    # ... and the projection on the axis, h + w u_z, must lie in [0, length].
     tilted = np.abs(u[:, 2]) > 1e-9
     uz = np.where(tilted, u[:, 2], 1.0)
-    s0, s1 = -h / uz, (length - h) / uz
-    w0 = np.where(tilted, np.maximum(w0, np.minimum(s0, s1)), w0)
-    w1 = np.where(tilted, np.minimum(w1, np.maximum(s0, s1)), w1)
-    ok = (disc >= 0) & (length > 1e-9) & (w1 >= w0) & (tilted | ((h >= 0) & (h <= length)))
-    lo = np.where(ok, np.minimum(lo, a[:, 2] + w0), lo)
-    hi = np.where(ok, np.maximum(hi, a[:, 2] + w1), hi)
-    miss = ~np.isfinite(lo)
-    lo[miss] = np.nan
-    hi[miss] = np.nan
+    A = np.maximum(1.0 - u[:, 2] ** 2, 1e-12)
+    r2 = (radius * radius)[cap]
+    az, bz = a[cap, 2], b[cap, 2]
+    dx, dy = x - a[cap, 0], y - a[cap, 1]
+    q = dx * dx + dy * dy
+    # the end spheres
+    sa = np.sqrt(np.maximum(r2 - q, 0.0))
+    hit_a = q <= r2
+    lo = np.where(hit_a, az - sa, np.inf)
+    hi = np.where(hit_a, az + sa, -np.inf)
+    ex, ey = x - b[cap, 0], y - b[cap, 1]
+    qb = ex * ex + ey * ey
+    sb = np.sqrt(np.maximum(r2 - qb, 0.0))
+    hit_b = qb <= r2
+    lo = np.where(hit_b, np.minimum(lo, bz - sb), lo)
+    hi = np.where(hit_b, np.maximum(hi, bz + sb), hi)
+    # the side: line point (x, y, a_z + w) at perpendicular distance^2 <= r^2, A w^2 + B w + C <= 0 ...
+    h = dx * u[cap, 0] + dy * u[cap, 1]
+    Ac, uzc = A[cap], u[cap, 2]
+    B = -2.0 * h * uzc
+    disc = B * B - 4.0 * Ac * (q - h * h - r2)
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    w0, w1 = (-B - sq) / (2.0 * Ac), (-B + sq) / (2.0 * Ac)
+    # ... whose projection on the axis, h + w u_z, lies in [0, length]
+    tc, lc = tilted[cap], length[cap]
+    s0, s1 = -h / uz[cap], (lc - h) / uz[cap]
+    w0 = np.where(tc, np.maximum(w0, np.minimum(s0, s1)), w0)
+    w1 = np.where(tc, np.minimum(w1, np.maximum(s0, s1)), w1)
+    ok = (disc >= 0) & (lc > 1e-9) & (w1 >= w0) & (tc | ((h >= 0) & (h <= lc)))
+    lo = np.where(ok, np.minimum(lo, az + w0), lo)
+    hi = np.where(ok, np.maximum(hi, az + w1), hi)
     return lo, hi
 
 

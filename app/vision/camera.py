@@ -23,6 +23,7 @@ import numpy as np
 from app.errors import ConfigError, InvalidInputError
 from app.geometry import Pose, matrix_to_quat
 from app.skeleton import SkeletonFrame
+from app.vision.frames import checked_frame
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 DEFAULT_CAMERA = MODELS_DIR / "camera" / "kinect_head.toml"
@@ -82,13 +83,13 @@ class CameraModel:
         """A camera-frame skeleton in world (a world one is returned as is)."""
         if frame.frame == "world":
             return frame
-        return SkeletonFrame(frame.t, self.to_world_points(frame.joints), "world", frame.confidence)
+        return checked_frame(frame.t, self.to_world_points(frame.joints), "world", frame.confidence)
 
     def to_camera(self, frame: SkeletonFrame) -> SkeletonFrame:
         """A world-frame skeleton in camera space (a camera one is returned as is)."""
         if frame.frame == "camera":
             return frame
-        return SkeletonFrame(frame.t, self.to_camera_points(frame.joints), "camera", frame.confidence)
+        return checked_frame(frame.t, self.to_camera_points(frame.joints), "camera", frame.confidence)
 
     def project(self, points: np.ndarray, frame: str = "camera") -> np.ndarray:
         """(N, 2) pixel coordinates (u, v) of (N, 3) points; NaN for points behind the camera."""

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.body.parts import BodyState
+from app.body.parts import BodyPartPose, BodyState
 from app.errors import InvalidInputError, UnknownNameError
 from app.requests import Expectation
 
@@ -84,19 +84,20 @@ def _tolerances(expected: Sequence[Expectation], tolerances: np.ndarray | None) 
     return list(tol)
 
 
-def _check(e: Expectation, actual, tol: np.ndarray) -> PartCheck:
-    exp_p, exp_q = e.expected.position, e.expected.quat
-    q = actual.quat
-    if float(q @ exp_q) < 0:
-        q = -q
-    errors = np.concatenate([actual.position - exp_p, q - exp_q])
-    within = np.abs(errors) <= tol
-    shortfall = {axis: float(-errors[i]) for i, axis in enumerate("xyz") if not within[i]}
-    if not within[3:].all():
+def _check(e: Expectation, actual: BodyPartPose, tol: np.ndarray) -> PartCheck:
+    exp = e.expected.pose.as_list()
+    act = actual.pose.as_list()
+    if sum(a * b for a, b in zip(act[3:], exp[3:], strict=True)) < 0:  # q == -q
+        act[3:] = [-v for v in act[3:]]
+    err = [a - b for a, b in zip(act, exp, strict=True)]
+    ok = [abs(v) <= t for v, t in zip(err, tol.tolist(), strict=True)]
+    shortfall = {axis: -err[i] for i, axis in enumerate("xyz") if not ok[i]}
+    if not all(ok[3:]):
         shortfall["yaw"] = _wrap(e.expected.yaw - actual.yaw)
+    errors, within = np.array(err), np.array(ok)
     errors.setflags(write=False)
     within.setflags(write=False)
-    return PartCheck(bool(within.all()), errors, within, shortfall)
+    return PartCheck(all(ok), errors, within, shortfall)
 
 
 def _wrap(a: float) -> float:

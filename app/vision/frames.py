@@ -138,14 +138,16 @@ class FrameValidator:
             obj = _parse(obj)
             t, frame = _time(obj), _frame_name(obj)
             joints, conf = _joints(obj)
-            joints = joints * self._scale(obj.get("units"), joints)
+            scale = self._scale(obj.get("units"), joints)
+            if scale != 1.0:
+                joints = joints * scale
         if self.last_t is not None and not t > self.last_t:
             raise FrameRejected("time_not_increasing", f"t = {t!r} s is not after {self.last_t!r} s")
         self._check_range(joints, frame)
         _check_bones(joints)
         if isinstance(obj, SkeletonFrame):
             return obj
-        return SkeletonFrame(t, joints, frame, conf)
+        return checked_frame(t, joints, frame, conf)
 
     def _scale(self, units: Any, joints: np.ndarray) -> float:
         """1 for metres, 1e-3 for millimetres."""
@@ -166,18 +168,25 @@ class FrameValidator:
 
     def _check_range(self, joints: np.ndarray, frame: str) -> None:
         r = self.range
+        (x0, y0, z0), (x1, y1, z1) = joints.min(axis=0).tolist(), joints.max(axis=0).tolist()
+        lateral = max(-x0, x1, -y0, y1)
+        if frame == "camera":
+            ok = r.camera_depth[0] <= z0 and z1 <= r.camera_depth[1] and lateral <= r.camera_lateral
+        else:
+            ok = r.world_z[0] <= z0 and z1 <= r.world_z[1] and lateral <= r.world_xy
+        if not ok:
+            self._range_error(joints, frame)
+
+    def _range_error(self, joints: np.ndarray, frame: str) -> None:
+        r = self.range
         z = joints[:, 2]
         lateral = np.abs(joints[:, :2]).max(axis=1)
         if frame == "camera":
             bad = (z < r.camera_depth[0]) | (z > r.camera_depth[1]) | (lateral > r.camera_lateral)
-        else:
-            bad = (lateral > r.world_xy) | (z < r.world_z[0]) | (z > r.world_z[1])
-        if not bad.any():
-            return
-        if frame == "camera":
             lo, hi = r.camera_depth
             where = f"camera depth in [{lo}, {hi}] m, |x|, |y| <= {r.camera_lateral} m"
         else:
+            bad = (lateral > r.world_xy) | (z < r.world_z[0]) | (z > r.world_z[1])
             where = f"world |x|, |y| <= {r.world_xy} m, z in [{r.world_z[0]}, {r.world_z[1]}] m"
         i = int(np.argmax(bad))
         raise FrameRejected(
@@ -254,7 +263,7 @@ def _named_values(
         raise FrameRejected("bad_field", f"{what} values must be numbers, [x, y, z] per joint") from None
     if a.shape != (len(names), *shape):
         raise FrameRejected("bad_field", f"{what} values must be {'[x, y, z]' if shape else 'numbers'}")
-    if not np.all(np.isfinite(a)):
+    if not math.isfinite(float(a.sum())):  # a NaN or inf anywhere makes the sum one
         i = int(np.argmax(~np.isfinite(a).reshape(len(names), -1).all(axis=1)))
         raise FrameRejected("non_finite", f"{what} of {names[i]} is {a[i].tolist()}")
     return a
@@ -271,6 +280,24 @@ def _check_bones(joints: np.ndarray) -> None:
         raise FrameRejected(
             "implausible_bone", f"{a}-{b} is {np.sqrt(length2[i]):.3f} m (valid: {lo:.2f} to {hi:.2f} m)"
         )
+
+
+def checked_frame(t: float, joints: np.ndarray, frame: str, confidence: np.ndarray) -> SkeletonFrame:
+    """A SkeletonFrame of values already checked here (shapes, finiteness): skips re-checking.
+
+    SkeletonFrame's own checks cost as much as the rest of validation; the
+    per-frame pipeline builds two frames per sample (camera, then world).
+    """
+    assert joints.shape == (15, 3) and confidence.shape == (15,)
+    out = object.__new__(SkeletonFrame)
+    for a in (joints, confidence):
+        if a.flags.writeable:
+            a.setflags(write=False)
+    object.__setattr__(out, "t", float(t))
+    object.__setattr__(out, "joints", joints)
+    object.__setattr__(out, "frame", frame)
+    object.__setattr__(out, "confidence", confidence)
+    return out
 
 
 def frame_to_json(frame: SkeletonFrame) -> dict:
