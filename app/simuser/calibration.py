@@ -46,13 +46,25 @@ above these):
 - **tracker noise**: the paper's sensor is a Kinect v1 with OpenNI/NITE. The
   Kinect v2 recordings in ``shared/data/kinect2`` (a person standing while
   gesturing, 2.7 m away) show still trunk joints wandering with sd 2-10 mm and
-  under 1 mm frame to frame (strongly smoothed, temporally correlated); the
-  Kinect v1 tracker is noisier than v2 (Wang et al. 2015, "Evaluation of pose
-  tracking accuracy in the first and second generations of Microsoft Kinect",
-  ICHI), and hands and feet are the worst tracked joints. Chosen: sd per axis
-  8 mm for head, neck, torso, shoulders and hips; 12 mm for elbows and knees;
-  20 mm for hands and feet; first-order autoregressive in time with a 0.2 s
-  time constant (the tracker's smoothing), independent per joint and axis.
+  under 1 mm frame to frame (smoothed, temporally correlated); over a
+  0.6 s window (the stop detector's gamma) the calmest one (Ges02) moves a
+  trunk joint by 5 mm (median) and 10-17 mm (99th percentile) from the
+  window's last sample. The Kinect v1 tracker is noisier than v2 (Wang et al.
+  2015, "Evaluation of pose tracking accuracy in the first and second
+  generations of Microsoft Kinect", ICHI) and hands and feet are the worst
+  tracked joints. Chosen: sd per axis 6 mm for head, neck, torso, shoulders
+  and hips; 8 mm for elbows and knees; 15 mm for hands and feet, so that the
+  same 0.6 s window statistic is about twice the v2 one (11 mm median, 23 mm
+  99th percentile for head and torso, 6 degrees at most for the orientations),
+  and a still person shows no spurious "moving" in 30 simulated minutes with
+  the vision defaults (gamma 0.6 s, epsilon 4 cm and 10 degrees; checked by
+  ``tests/test_simuser_user.py``). First-order
+  autoregressive in time. Three quarters of the trunk's variance is common to
+  the whole skeleton (1.5 s time constant: the tracker fits the whole body at
+  once, so neighbouring joints err together; independent errors on neck and
+  head, 18 cm apart, would tilt the head by degrees per frame); the rest is
+  independent per joint and axis (0.4 s time constant, the tracker's
+  smoothing).
 - **tremor**: quiet-standing postural sway is a few mm (centre of pressure sd
   ~3-6 mm in healthy older adults); physiological hand tremor is below 1 mm.
   Chosen: 3 mm sd whole-body sway (1 s time constant) and the same sd on the
@@ -90,10 +102,12 @@ FIDGET_RATE = 2.0  # fidgets per minute of robot motion
 FIDGET_AMPLITUDE_M = 0.12  # [m]
 FIDGET_HOLD_S = (0.5, 1.5)  # [s] uniform range of the pause before moving back
 
-NOISE_SD_M = 0.008  # [m] head, neck, torso, shoulders, hips
-LIMB_NOISE_SD_M = 0.012  # [m] elbows, knees
-HAND_NOISE_SD_M = 0.020  # [m] hands, feet
-NOISE_TAU_S = 0.2  # [s] time constant of the tracker's (smoothed) noise
+NOISE_SD_M = 0.006  # [m] head, neck, torso, shoulders, hips
+LIMB_NOISE_SD_M = 0.008  # [m] elbows, knees
+HAND_NOISE_SD_M = 0.015  # [m] hands, feet
+NOISE_TAU_S = 0.4  # [s] time constant of the tracker's (smoothed) noise, per joint
+NOISE_COMMON_SHARE = 0.75  # share of the trunk's noise variance common to all joints
+NOISE_COMMON_TAU_S = 1.5  # [s] time constant of the common part
 
 DROPOUT_PROBABILITY = 0.3  # per occlusion of head or torso by the robot's arm
 DROPOUT_MEAN_S = 1.0  # [s]

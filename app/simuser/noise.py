@@ -15,7 +15,6 @@ noise whatever chunks the caller asks for: a seed fixes the whole stream.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import lfilter
 
 from app.body.person import BODY_DZ_SHARE
 from app.simuser import calibration as cal
@@ -40,48 +39,84 @@ _HANDS = np.array([JOINT_NAMES.index("left_hand"), JOINT_NAMES.index("right_hand
 
 
 class _AR1:
-    """Vectorised AR(1) processes of a given shape, continued block after block."""
+    """Independent AR(1) processes (one per element of a flat vector), continued block after block.
 
-    def __init__(self, rng: np.random.Generator, shape: tuple[int, ...], sd: np.ndarray | float, tau: float):
-        self.rng, self.shape = rng, shape
-        self.a = float(np.exp(-1.0 / (cal.FPS * tau)))
-        self.sd = np.broadcast_to(np.asarray(sd, dtype=float), shape)
-        self.last: np.ndarray | None = None  # unit-variance state after the last block
+    Vectorised over time in chunks of ``_CHUNK`` steps with the closed form
+    x[k] = a^k (a x[-1] + sum_{j <= k} a^-j w[j]) (a^-j stays small over a chunk).
+    """
+
+    _CHUNK = 32
+
+    def __init__(self, rng: np.random.Generator, sd: np.ndarray, tau: np.ndarray):
+        self.rng = rng
+        self.a = np.exp(-1.0 / (cal.FPS * np.asarray(tau, dtype=float)))
+        self.b = np.sqrt(1.0 - self.a * self.a)
+        self.sd = np.asarray(sd, dtype=float)
+        self.last = rng.standard_normal(self.sd.shape)  # a stationary virtual sample before the first
+        k = np.arange(self._CHUNK)[:, None]
+        self._pow = self.a[None, :] ** k  # (CHUNK, size) a^k
+        self._inv = 1.0 / self._pow
 
     def draw(self, n: int) -> np.ndarray:
-        if self.last is None:  # a stationary virtual sample before the first one
-            self.last = self.rng.standard_normal(self.shape)
-        w = self.rng.standard_normal((n, *self.shape))
-        b = np.sqrt(1.0 - self.a * self.a)
-        x, _ = lfilter([b], [1.0, -self.a], w, axis=0, zi=(self.a * self.last)[None])
-        self.last = x[-1].copy()
+        """(n, size) next n samples; n a multiple of the chunk length."""
+        w = self.rng.standard_normal((n, self.sd.size)) * self.b
+        x = np.empty_like(w)
+        prev, L = self.last, self._CHUNK
+        for c in range(0, n, L):
+            x[c : c + L] = self._pow * (self.a * prev + np.cumsum(w[c : c + L] * self._inv, axis=0))
+            prev = x[c + L - 1]
+        self.last = prev.copy()
         return x * self.sd
 
 
 class NoiseStream:
-    """Noise per frame k: tracker noise per joint + body sway + hand tremor, world axes [m]."""
+    """Noise per frame k: tracker noise + body sway + hand tremor, world axes [m].
+
+    Tracker noise has a part common to the whole skeleton (a skeleton tracker
+    fits the whole body at once, so its errors are largely shared between
+    joints: ``NOISE_COMMON_SHARE`` of the smallest joint variance) and an
+    independent part per joint making up the rest of each joint's variance.
+    Only the independent part tilts the body-part orientations vision
+    computes from pairs of joints.
+    """
+
+    # Layout of the flat vector: per-joint (45), common (3), sway (2), hand tremor (6).
+    _J, _C, _S, _T = slice(0, 45), slice(45, 48), slice(48, 50), slice(50, 56)
 
     def __init__(self, rng: np.random.Generator, joint_sd: np.ndarray, tremor_m: float) -> None:
-        self._tracker = _AR1(rng, (N_JOINTS, 3), np.asarray(joint_sd)[:, None], cal.NOISE_TAU_S)
-        self._sway = _AR1(rng, (2,), tremor_m, cal.SWAY_TAU_S)
-        self._tremor = _AR1(rng, (2, 3), tremor_m, cal.HAND_TREMOR_TAU_S)
+        sd = np.asarray(joint_sd, dtype=float)
+        common = float(np.sqrt(cal.NOISE_COMMON_SHARE) * sd.min())
+        own = np.sqrt(np.maximum(sd * sd - common * common, 0.0))
+        sds = np.concatenate([np.repeat(own, 3), np.full(3, common), np.full(8, tremor_m)])
+        taus = np.concatenate(
+            [
+                np.full(45, cal.NOISE_TAU_S),
+                np.full(3, cal.NOISE_COMMON_TAU_S),
+                np.full(2, cal.SWAY_TAU_S),
+                np.full(6, cal.HAND_TREMOR_TAU_S),
+            ]
+        )
+        self._ar = _AR1(rng, sds, taus)
         self._k0 = 0  # frame index of self._buf[0]
         self._buf = np.empty((0, N_JOINTS, 3))
 
     def _block(self) -> np.ndarray:
-        n = BLOCK
-        out = self._tracker.draw(n)
-        sway = self._sway.draw(n)
-        out[:, :, :2] += sway[:, None, :] * _SWAY_SHARE[None, :, None]
-        out[:, _HANDS] += self._tremor.draw(n)
+        x = self._ar.draw(BLOCK)
+        out = x[:, self._J].reshape(BLOCK, N_JOINTS, 3) + x[:, None, self._C]
+        out[:, :, :2] += x[:, None, self._S] * _SWAY_SHARE[None, :, None]
+        out[:, _HANDS] += x[:, self._T].reshape(BLOCK, 2, 3)
         return out
 
     def frames(self, k0: int, n: int) -> np.ndarray:
-        """(n, 15, 3) noise of frames k0 .. k0 + n - 1; k0 must not go back below an earlier k0."""
+        """(n, 15, 3) noise of frames k0 .. k0 + n - 1 (not before the last :meth:`release`)."""
         if k0 < self._k0:
-            raise ValueError(f"noise for frame {k0} was already discarded (oldest kept: {self._k0})")
+            raise ValueError(f"noise for frame {k0} was already released (oldest kept: {self._k0})")
         while self._k0 + self._buf.shape[0] < k0 + n:
             self._buf = np.concatenate([self._buf, self._block()])
-        drop = k0 - self._k0
-        self._buf, self._k0 = self._buf[drop:], k0
-        return self._buf[:n]
+        return self._buf[k0 - self._k0 : k0 - self._k0 + n]
+
+    def release(self, k: int) -> None:
+        """Frames before k will not be asked for again."""
+        drop = min(max(0, k - self._k0), self._buf.shape[0])
+        if drop:
+            self._buf, self._k0 = self._buf[drop:], self._k0 + drop

@@ -1,0 +1,98 @@
+"""Fidgeting while the robot moves: the reason turn-taking exists.
+
+Fidgets arrive as a Poisson process at ``fidget_rate_per_min`` while the
+robot's arms move (none otherwise). Each one is, at random, a raise of the
+left or the right arm part by ``fidget_amplitude_m`` or a shift of the whole
+body by that much in a random horizontal direction; a pause of 0.5-1.5 s;
+then back. Larger than a stop epsilon of 5-10 cm, it flips the vision
+module's "stopped" to "moving". Fidgets are offsets on a second
+:class:`~app.simuser.motion.Timeline` added to the posture the person holds,
+so they never shift where a request leaves the person; they respect the
+hidden limits and the robot's base like any other move.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app.simuser import calibration as cal
+from app.simuser.motion import STATE_SIZE, Timeline, X, Y
+from app.simuser.reach import BodyKinematics, arm_state_for_height, furthest_allowed
+
+_LOOKAHEAD_S = 4.0  # [s] a fidget needs the held posture to stay still this long
+_KINDS = ("left_arm", "right_arm", "shift")
+
+
+class Fidgets:
+    """The fidget offsets of one person, drawn from the behaviour random stream."""
+
+    def __init__(self, rng: np.random.Generator, kin: BodyKinematics, profile) -> None:
+        self.rng, self.kin, self.profile = rng, kin, profile
+        self.timeline = Timeline(np.zeros(STATE_SIZE))
+        self.robot_moving = False
+        self.next_t: float | None = None
+        self.changed_from = math.inf
+        self.count = 0
+        """Fidgets made so far."""
+
+    def _gap(self) -> float:
+        return float(self.rng.exponential(60.0 / self.profile.fidget_rate_per_min))
+
+    def set_robot_moving(self, t: float, moving: bool) -> bool:
+        """Returns True when the future schedule changed."""
+        if moving == self.robot_moving:
+            return False
+        self.robot_moving = moving
+        if moving and self.profile.fidget_rate_per_min > 0 and self.profile.fidget_amplitude_m > 0:
+            self.next_t = t + self._gap()
+        else:
+            self.next_t = None
+        return False  # fidgets are realised lazily in realise(): nothing scheduled changed yet
+
+    def realise(self, t: float, base: Timeline) -> bool:
+        """Start every fidget due up to t; True if any started (then see ``changed_from``)."""
+        started = False
+        self.changed_from = math.inf
+        while self.next_t is not None and self.next_t <= t:
+            tf = self.next_t
+            self.next_t = tf + self._gap()
+            if tf < self.timeline.busy_until() or not base.static_between(tf, tf + _LOOKAHEAD_S):
+                continue  # busy fidgeting, or moving on request: no fidget now
+            if self._start(tf, base.at(tf)):
+                started = True
+                self.changed_from = min(self.changed_from, tf)
+        return started
+
+    def _start(self, tf: float, held: np.ndarray) -> bool:
+        p = self.profile
+        amp = p.fidget_amplitude_m
+        kind = _KINDS[int(self.rng.integers(len(_KINDS)))]
+        if kind == "shift":
+            phi = float(self.rng.uniform(0.0, 2.0 * np.pi))
+            target = held.copy()
+            target[[X, Y]] += amp * np.array([np.cos(phi), np.sin(phi)])
+            speed = p.walking_mps
+        else:
+            target = arm_state_for_height(self.kin, held, kind.removesuffix("_arm"), amp)
+            speed = p.arm_mps
+        stop = furthest_allowed(self.kin, held, self.kin.clamp(target), p.limits)
+        offset = stop.fraction * (self.kin.clamp(target) - held)
+        if not np.any(np.abs(offset) > 1e-6):
+            return False
+        out = max(0.6, amp / speed)  # [s] quick and small: faster than a requested move
+        hold = float(self.rng.uniform(*cal.FIDGET_HOLD_S))
+        self.timeline.add(tf, out, offset)
+        self.timeline.add(tf + out + hold, out, np.zeros(STATE_SIZE))
+        self.count += 1
+        return True
+
+    def values(self, ts: np.ndarray) -> np.ndarray:
+        return self.timeline.values(ts)
+
+    def moving(self, t: float) -> bool:
+        return self.timeline.moving(t)
+
+    def prune(self, t: float) -> None:
+        self.timeline.prune(t)

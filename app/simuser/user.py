@@ -1,0 +1,327 @@
+"""The simulated user: reads Baxter's screen, moves, stops at hidden limits, is tracked.
+
+What it does (DESIGN section 6; numbers in ``app.simuser.calibration``):
+
+- :meth:`SimulatedUser.show_request` puts a request on the screen. With
+  probability ``compliance`` the person follows it: after a reaction time
+  (normal, mean and sd from the profile) they move the requested amount
+  (with a small relative error) along a min-jerk profile at their speeds.
+  forwards/backwards/left/right move the whole body (for any part), turns
+  rotate it about the point below the pelvis, up/down on an arm raise or lower
+  that arm (shoulder flexion), up/down on head or torso bend or stretch the
+  knees. A hidden limit or the robot's base in the way ends the move short,
+  where the person then stays (``app.simuser.reach``).
+- While the robot moves (:meth:`set_robot_moving`) the person fidgets now and
+  then (Poisson, ``fidget_rate_per_min``): an arm raised by
+  ``fidget_amplitude_m`` or a shift of the body, a pause, and back.
+- :meth:`set_robot_gripper_positions`: the robot's arm between the camera and
+  head or torso may lose tracking for a while (``app.simuser.occlusion``).
+- :meth:`frames_until` returns 30 Hz tracker frames in the camera frame, as
+  the raw dicts of DESIGN section 4, with tracker noise, sway and tremor
+  (``app.simuser.noise``) and none during dropouts; a real tracker's frames
+  would go through the same vision pipeline. :meth:`world_frames_until` is
+  the fast path that skips the camera (batch runs that do not test vision).
+
+Time comes from a :class:`~app.clock.Clock`: events happen at ``clock.now()``
+(never before the last frame already handed out). Frames are computed in
+blocks ahead and cached until the schedule changes, so a frame costs a few
+microseconds however the caller slices time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app.body.person import HANGING, ON_ARMRESTS, ArmPose, PersonModel, Placement, arm_angles, wheelchair
+from app.clock import Clock, SimulatedClock
+from app.errors import InvalidInputError
+from app.geometry import Pose
+from app.requests import RepositioningRequest
+from app.simuser import calibration as cal
+from app.simuser.fidget import Fidgets
+from app.simuser.motion import ARM_SLICE, DZ, YAW, Timeline, X, Y, make_state
+from app.simuser.noise import NoiseStream, joint_noise_sd
+from app.simuser.occlusion import Dropouts, occludes
+from app.simuser.reach import BodyKinematics, Stop, arm_state_for_height, furthest_allowed
+from app.simuser.truth import GroundTruth, Response, ground_truth_of
+from app.skeleton import JOINT_INDEX, JOINT_NAMES, N_JOINTS, SkeletonFrame
+
+BLOCK = 32  # frames computed ahead at once
+_CONFIDENCE = dict.fromkeys(JOINT_NAMES, 1.0)
+_LOS_TARGETS = np.array([JOINT_INDEX["head"], JOINT_INDEX["torso"]])
+
+
+def camera_pose(camera) -> Pose:
+    """T_world_camera of a CameraModel (``.T_world_camera``) or a Pose."""
+    if isinstance(camera, Pose):
+        return camera
+    pose = getattr(camera, "T_world_camera", None)
+    if not isinstance(pose, Pose):
+        raise InvalidInputError(f"camera must be a CameraModel or a Pose T_world_camera; got {camera!r}")
+    return pose
+
+
+class SimulatedUser:
+    """A person in front of Baxter, driven by screen requests, the operator and time."""
+
+    def __init__(self, profile, camera=None, seed: int = 0, clock: Clock | None = None, start=None) -> None:
+        if camera is None:
+            from app.vision.camera import load_camera
+
+            camera = load_camera()
+        self.profile = profile
+        self.model = PersonModel(profile.height_m, profile.seated)
+        self.kin = BodyKinematics(self.model)
+        self.clock: Clock = clock if clock is not None else SimulatedClock()
+        self.T_world_camera = camera_pose(camera)
+        self._R_cw = self.T_world_camera.rotation.T  # world -> camera
+        self._p_cw = -self._R_cw @ self.T_world_camera.position
+        self._camera_xyz = tuple(self.T_world_camera.position.tolist())
+        behaviour, noise, dropouts = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
+        self._rng = behaviour
+        sd = joint_noise_sd(profile.noise_sd_m, profile.limb_noise_sd_m, profile.hand_noise_sd_m)
+        self._noise = NoiseStream(noise, sd, profile.tremor_m)
+        self._dropouts = Dropouts(
+            dropouts, profile.dropout_probability, profile.dropout_mean_s, profile.dropout_sd_s
+        )
+        arm = ON_ARMRESTS if profile.seated else HANGING
+        self._base = Timeline(make_state(start or profile.start, arm, arm))
+        self._fidgets = Fidgets(behaviour, self.kin, profile)
+        self._t0 = self.clock.now()
+        self._next_k = 0  # next frame index to hand out
+        self._cache_k0 = 0
+        self._cache_cam = np.empty((0, N_JOINTS, 3))
+        self._cache_world = np.empty((0, N_JOINTS, 3))
+        self._last_world = self.kin.joints(self._base.at(self._t0))[0]
+        self._screen: tuple[RepositioningRequest | None, str] = (None, "")
+        self._responding: tuple[RepositioningRequest | None, float] = (None, -math.inf)
+        self.responses: list[Response] = []
+        """Every request shown and what the person did with it."""
+
+    # ------------------------------------------------------------------ time
+    def frame_time(self, k: int) -> float:
+        return self._t0 + k / cal.FPS
+
+    def _now(self) -> float:
+        """Event time: the clock, but never before a frame already handed out."""
+        last = self.frame_time(self._next_k - 1) + 1e-9 if self._next_k else -math.inf
+        return max(self.clock.now(), last)
+
+    # ------------------------------------------------------------------ screen
+    def show_request(self, request: RepositioningRequest | None, text: str | None = None) -> None:
+        """Baxter's screen now shows ``request`` (None: a plain message or nothing)."""
+        t = self._now()
+        self._screen = (request, text if text is not None else (request.text if request else ""))
+        if request is None:
+            return
+        current, until = self._responding
+        if current is request and t < until:
+            return  # already on it: the same prompt still on the screen
+        followed = bool(self._rng.random() < self.profile.compliance)
+        reaction = max(
+            cal.REACTION_MIN_S, self._rng.normal(self.profile.reaction_mean_s, self.profile.reaction_sd_s)
+        )
+        t_start = t + reaction
+        stop, duration = Stop(0.0, None), 0.0
+        if followed:
+            start = self._base.at(t_start)
+            factor = float(np.clip(1.0 + self.profile.accuracy_sd * self._rng.standard_normal(), 0.5, 1.5))
+            wanted = self._requested_state(request, start, request.signed_delta * factor)
+            target = self.kin.clamp(wanted)
+            stop = furthest_allowed(self.kin, start, target, self.profile.limits)
+            if stop.blocked_by is None and not np.allclose(target, wanted):
+                stop = Stop(1.0, "range of motion")
+            end = start + stop.fraction * (target - start)
+            duration = self._duration(start, end)
+            self._schedule(t_start, duration, end)
+        self._responding = (request, t_start + duration)
+        self.responses.append(
+            Response(t, request.action, request.part, request.amount, followed, t_start, duration, stop)
+        )
+
+    def show(self, request: RepositioningRequest | None, text: str) -> None:
+        """The episode engine's UserSide port: same as :meth:`show_request`."""
+        self.show_request(request, text)
+
+    def _requested_state(self, request: RepositioningRequest, start: np.ndarray, delta: float) -> np.ndarray:
+        """The posture the person aims for: ``delta`` [m or rad] along the request's axis."""
+        if request.axis == "z" and request.part.endswith("_arm"):
+            return arm_state_for_height(self.kin, start, request.part.removesuffix("_arm"), delta)
+        s = start.copy()
+        s[{"x": X, "y": Y, "z": DZ, "yaw": YAW}[request.axis]] += delta
+        return s
+
+    # ------------------------------------------------------------------ operator
+    def set_placement(self, placement: Placement, smooth: bool = True) -> None:
+        """Operator: move the person to ``placement`` (hidden limits ignored, the robot not)."""
+        t = self._now()
+        start = self._base.at(t)
+        target = self._base.end_state()  # keeps an operator's arm move under way
+        target[[X, Y, YAW]] = (placement.x, placement.y, placement.yaw)
+        self._operator_move(t, start, target, smooth)
+
+    def set_arm_pose(self, side: str, arm: ArmPose, smooth: bool = True) -> None:
+        """Operator: put one arm ("left" or "right") in ``arm``."""
+        if side not in ARM_SLICE:
+            raise InvalidInputError(f"unknown arm side {side!r} (valid: left, right)")
+        t = self._now()
+        start = self._base.at(t)
+        target = self._base.end_state()  # keeps an operator's placement move under way
+        target[ARM_SLICE[side]] = arm_angles(arm)
+        self._operator_move(t, start, self.kin.clamp(target), smooth)
+
+    def _operator_move(self, t: float, start: np.ndarray, target: np.ndarray, smooth: bool) -> None:
+        stop = furthest_allowed(self.kin, start, target, ())
+        end = start + stop.fraction * (target - start)
+        self._schedule(t, self._duration(start, end) if smooth else 0.0, end)
+
+    # ------------------------------------------------------------------ robot
+    def set_robot_moving(self, moving: bool) -> None:
+        """The robot's arms are moving (fidgets happen only then)."""
+        if self._fidgets.set_robot_moving(self._now(), bool(moving)):
+            self._invalidate(self._now())
+
+    def set_robot_gripper_positions(self, points: np.ndarray) -> None:
+        """World points [m] (N, 3) on the robot's arms: an occluded head or torso may drop tracking."""
+        blocked = occludes(self._camera_xyz, self._last_world[_LOS_TARGETS], points, cal.OCCLUSION_RADIUS_M)
+        self._dropouts.update(self._now(), blocked)
+
+    def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
+        """The episode engine's UserSide port: both of the above."""
+        self.set_robot_moving(moving)
+        self.set_robot_gripper_positions(gripper_positions)
+
+    # ------------------------------------------------------------------ frames
+    def frames_until(self, t: float) -> list[dict]:
+        """Tracker frames (DESIGN section 4 dicts, camera frame, metres) with times in (last, t]."""
+        return self._emit(t, camera=True)
+
+    def world_frames_until(self, t: float) -> list[SkeletonFrame]:
+        """Fast path for batch runs: the same noisy frames as SkeletonFrames in world."""
+        return self._emit(t, camera=False)
+
+    def stream(self):
+        """Frames one by one in real (WallClock) or simulated time, sleeping on the clock between them."""
+        while True:
+            self.clock.sleep_until(self.frame_time(self._next_k))
+            yield from self.frames_until(self.frame_time(self._next_k))
+
+    def _emit(self, t: float, camera: bool) -> list:
+        k0, k_end = self._next_k, math.floor((t - self._t0) * cal.FPS + 1e-6)
+        if k_end < k0:
+            return []
+        if self._fidgets.next_t is not None and self._fidgets.realise(self.frame_time(k_end), self._base):
+            self._invalidate(self._fidgets.changed_from)
+        self._ensure(k_end)
+        i0, n = k0 - self._cache_k0, k_end - k0 + 1
+        if camera:
+            rows = self._cache_cam[i0 : i0 + n].tolist()
+        else:
+            noisy = self._cache_world[i0 : i0 + n] + self._noise.frames(k0, n)
+        lost = self._dropouts.lost
+        out: list = []
+        for j in range(n):  # plain Python: numpy per-call overhead would dominate for 1-2 frames
+            tj = self._t0 + (k0 + j) / cal.FPS
+            if lost(tj):
+                continue
+            if camera:
+                joints = dict(zip(JOINT_NAMES, rows[j], strict=True))
+                out.append(
+                    {
+                        "t": tj,
+                        "frame": "camera",
+                        "units": "m",
+                        "joints": joints,
+                        "confidence": dict(_CONFIDENCE),
+                    }
+                )
+            else:
+                out.append(SkeletonFrame(tj, noisy[j], "world"))
+        self._last_world = self._cache_world[i0 + n - 1]
+        self._next_k = k_end + 1
+        if self._next_k - self._cache_k0 >= BLOCK:
+            self._trim()
+        return out
+
+    def _ensure(self, k_end: int) -> None:
+        """Cache frames up to k_end (and a block ahead)."""
+        have = self._cache_k0 + len(self._cache_cam)
+        if have > k_end:
+            return
+        ks = np.arange(have, max(k_end + 1, have + BLOCK))
+        ts = self._t0 + ks / cal.FPS
+        if self._base.static_between(ts[0], ts[-1]) and self._fidgets.timeline.static_between(ts[0], ts[-1]):
+            world = np.broadcast_to(self.kin.joints(self.state_at(ts[0]))[0], (len(ks), N_JOINTS, 3))
+        else:
+            world = self.kin.joints(self._base.values(ts) + self._fidgets.values(ts))
+        cam = (world + self._noise.frames(have, len(ks))) @ self._R_cw.T + self._p_cw
+        self._cache_world = np.concatenate([self._cache_world, world])
+        self._cache_cam = np.concatenate([self._cache_cam, cam])
+
+    def _invalidate(self, t: float) -> None:
+        """The schedule changed from time t on: drop cached frames at or after t."""
+        keep = max(0, math.ceil((t - self._t0) * cal.FPS - 1e-6) - self._cache_k0)
+        keep = max(keep, self._next_k - self._cache_k0)  # handed-out frames stay
+        self._cache_cam, self._cache_world = self._cache_cam[:keep], self._cache_world[:keep]
+
+    def _trim(self) -> None:
+        drop = self._next_k - self._cache_k0
+        if drop > 0:
+            self._cache_cam, self._cache_world = self._cache_cam[drop:], self._cache_world[drop:]
+            self._cache_k0 = self._next_k
+        self._noise.release(self._next_k)
+        t = self.frame_time(self._next_k - 1)
+        self._base.prune(t)
+        self._fidgets.prune(t)
+
+    def _schedule(self, t_start: float, duration: float, end: np.ndarray) -> None:
+        self._base.add(t_start, duration, end)
+        self._invalidate(t_start)
+
+    def _duration(self, start: np.ndarray, end: np.ndarray) -> float:
+        """Time [s] of a voluntary move at the person's mean speeds (at least ``min_move_s``)."""
+        p = self.profile
+        if np.allclose(start, end):
+            return 0.0
+        elbows = [JOINT_INDEX["left_elbow"], JOINT_INDEX["right_elbow"]]  # near each arm's centre of mass
+        j = self.kin.joints(np.stack([start, end]))
+        arm_d = float(np.max(np.linalg.norm(j[1, elbows] - j[0, elbows], axis=1)))
+        walk = math.hypot(end[X] - start[X], end[Y] - start[Y]) / p.walking_mps
+        turn = math.degrees(abs(end[YAW] - start[YAW])) / p.turning_dps
+        limbs = max(abs(end[DZ] - start[DZ]), 0.0 if walk or turn else arm_d) / p.arm_mps
+        return max(p.min_move_s, walk, turn, limbs)
+
+    # ------------------------------------------------------------------ truth
+    def state_at(self, t: float) -> np.ndarray:
+        """(STATE_SIZE,) true posture at t (requests, operator and fidgets)."""
+        return self._base.at(t) + self._fidgets.values(np.array([t]))[0]
+
+    def ground_truth(self) -> GroundTruth:
+        """The truth at clock.now(), for tests and evaluation."""
+        t = self.clock.now()
+        return ground_truth_of(
+            t,
+            self.state_at(t),
+            self.kin,
+            self.profile,
+            moving=self._base.moving(t) or self._fidgets.moving(t),
+            fidgeting=self._fidgets.moving(t),
+            tracked=not self._dropouts.active(t),
+            screen_text=self._screen[1],
+            responses=tuple(self.responses),
+        )
+
+    def occupancy_grid(self, frame: SkeletonFrame | None = None, resolution: float = 0.02):
+        """Voxels of the person (a world ``frame`` as tracked, or the truth) plus the wheelchair."""
+        from app.body.capsules import skeleton_grid
+
+        if frame is not None and frame.frame != "world":
+            raise InvalidInputError(
+                "occupancy_grid needs a frame in world (convert it with the camera model)"
+            )
+        truth = self.ground_truth()
+        joints = truth.joints_world if frame is None else frame.joints
+        boxes = wheelchair().boxes if self.model.seated else ()
+        return skeleton_grid(joints, resolution, boxes=boxes, box_frame=truth.placement if boxes else None)
