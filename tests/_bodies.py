@@ -1,26 +1,22 @@
-"""Test helper: a BodyState for a person model at a placement (upright parts).
+"""Test helper: the BodyState of a person model at a placement.
 
-Stands in for the vision module's body-part rule in tests of templates,
-constraints and interactions: head and torso at their joints, each arm at its
-elbow (about half-way from shoulder to hand); every part frame is the user's
-yaw about +z.
+Uses the vision module's body-part rule (``app.vision.body_parts``) on the
+person model's skeleton, so templates and requests are tested against the
+parts the tracker really reports.
 """
 
 from __future__ import annotations
 
 from app.body.parts import BodyPartPose, BodyState
 from app.body.person import PersonModel, Placement
-from app.geometry import Pose, quat_from_yaw
-from app.skeleton import JOINT_INDEX
-
-PART_JOINT = {"head": "head", "torso": "torso", "left_arm": "left_elbow", "right_arm": "right_elbow"}
+from app.geometry import Pose
+from app.skeleton import SkeletonFrame
+from app.vision.body_parts import body_state as vision_body_state
 
 
 def body_state(height: float = 1.7, x: float = 0.65, y: float = 0.0, yaw: float = 0.0, seated=False, t=0.0):
     joints = PersonModel(height, seated).skeleton(Placement(x, y, yaw))
-    q = quat_from_yaw(yaw)
-    parts = {p: BodyPartPose(p, Pose(joints[JOINT_INDEX[j]], q)) for p, j in PART_JOINT.items()}
-    return BodyState(t=t, parts=parts, user_yaw=yaw)
+    return vision_body_state(SkeletonFrame(t, joints, "world"))
 
 
 def moved(body: BodyState, dx=0.0, dy=0.0, dz=0.0, parts=None, t=None) -> BodyState:

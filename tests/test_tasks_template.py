@@ -36,7 +36,8 @@ def test_shipped_templates_load_with_the_paper_hat():
     assert len(hat.goals) == 1
     g = hat.goals[0]
     assert (g.arm, g.part) == ("right", "head")
-    np.testing.assert_allclose(g.T_part_gripper.position, [0, 0, 0.10])
+    x, y, z = g.T_part_gripper.position
+    assert x == 0 and y == 0 and 0.18 <= z <= 0.25  # 10 cm above the crown: the head joint is its centre
     # pointing straight out: the gripper's z axis along +x (towards the user), fingers' x axis down
     R = g.T_part_gripper.rotation
     np.testing.assert_allclose(R[:, 2], [1, 0, 0], atol=1e-6)
@@ -54,11 +55,12 @@ def test_backpack_has_both_straps_and_sleeve_follows_one_arm():
     assert heights == sorted(heights)
 
 
-def test_hat_instantiated_10cm_above_the_head_of_a_1_8m_person():
-    body = body_state(height=1.8, x=0.7)
+def test_hat_instantiated_about_1_9m_high_for_a_1_8m_person():
+    body = body_state(height=1.8, x=0.7)  # the paper's example (section 1): 1.9 m from the ground
     (goal,) = instantiate(load_template("hat"), body)
     head = body["head"].position
-    np.testing.assert_allclose(goal.pose.position, head + [0, 0, 0.10], atol=1e-9)
+    np.testing.assert_allclose(goal.pose.position[:2], head[:2], atol=1e-9)
+    assert 1.87 <= goal.pose.position[2] <= 1.93
     assert goal.arm == "right" and goal.name == "above the head"
     np.testing.assert_allclose(goal.tolerance, [0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 0.05])
 
@@ -158,3 +160,24 @@ def test_values_reject_bad_input_directly():
         TemplateGoal("g", "right", "head", Pose(), np.zeros(7))
     with pytest.raises(UnknownNameError):
         TemplateGoal("g", "right", "hip", Pose(), np.ones(7))
+
+
+@pytest.mark.parametrize(
+    ("task", "x", "y"), [("hat", 0.75, 0.0), ("backpack", 0.75, 0.0), ("jacket_sleeve", 0.85, -0.1)]
+)
+def test_shipped_goals_are_reachable_by_baxter_for_a_1_7m_user(task, x, y):
+    """Collision-aware IK (the robot's own solver) reaches every goal at a comfortable placement."""
+    ik = pytest.importorskip("app.robot.ik")
+    from app.body.capsules import skeleton_grid
+    from app.body.person import PersonModel, Placement
+    from app.robot.collision import CollisionChecker
+    from app.robot.model import default_baxter
+
+    baxter = default_baxter()
+    grid = skeleton_grid(PersonModel(1.7).skeleton(Placement(x, y)))
+    for goal in instantiate(load_template(task), body_state(1.7, x, y)):
+        checker = CollisionChecker(baxter, goal.arm)
+        checker.set_environment(grid)
+        result = ik.IKSolver(baxter.arm(goal.arm), checker).solve(goal, seed=1)
+        assert result.ok, f"{task}: {goal.name}: {result.status} {result.message}"
+        assert goal.is_satisfied_by(baxter.arm(goal.arm).gripper_pose(result.q))
