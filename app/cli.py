@@ -20,6 +20,13 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--port", type=int, default=8080, help="port of the web UI")
     p.add_argument("--task", default="hat", help="dressing task template under models/tasks/")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated user and planner")
+    p.add_argument(
+        "--headless-seconds",
+        type=float,
+        default=None,
+        metavar="N",
+        help="run N seconds, then exit 0 (for tests; default: until Ctrl-C)",
+    )
     p.set_defaults(_impl="app.ui.run:main")
 
 
@@ -69,7 +76,12 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--user", default=None, help="a user profile TOML instead of the paper's two")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, help="write the learning curve to this PNG")
-    p.add_argument("--db", default=None, help="database URL (default: in-memory SQLite)")
+    p.add_argument(
+        "--db",
+        default=None,
+        help="database URL to store the episodes in (default: an in-memory SQLite database)",
+    )
+    p.add_argument("--workers", type=int, default=2, help="processes running trials in parallel (table1)")
     p.set_defaults(_impl="app.experiments.cli:main")
 
 

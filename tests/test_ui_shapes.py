@@ -10,7 +10,6 @@ from app.ui.shapes import (
     capsules_mesh,
     constraint_shape,
     joint_values,
-    ordered_configuration,
     parse_constraint,
     polyline_segments,
 )
@@ -103,8 +102,6 @@ def test_joint_values_by_arm_by_name_and_full_configuration():
     assert v["right_s0"] == 0.0 and v["right_w2"] == 6.0
     assert joint_values({"head_pan": 0.3}) == {"head_pan": 0.3}
     assert joint_values(np.array([0.1, 0.2]), ["a", "b"]) == {"a": 0.1, "b": 0.2}
-    order = ordered_configuration(["head_pan", "right_s0", "left_s0"], v | {"head_pan": 0.5})
-    assert order.tolist() == [0.5, 0.0, 0.0]
 
 
 @pytest.mark.parametrize(

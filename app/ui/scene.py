@@ -20,7 +20,7 @@ from viser.extras import ViserUrdf
 from app.body.capsules import capsule_body
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError, UnknownNameError
-from app.geometry import Pose, quat_from_axis_angle, quat_multiply
+from app.geometry import Pose, matrix_to_quat, quat_from_axis_angle, quat_multiply
 from app.goals import PoseGoal
 from app.robot.assets import baxter_assets
 from app.robot.model import RobotConfig
@@ -60,6 +60,18 @@ def _link_node(urdf: yourdfpy.URDF, root: str, link: str) -> str:
     return "/".join([root, *names[::-1]])
 
 
+def _joint_motion(joint: yourdfpy.Joint, q: float) -> np.ndarray:
+    """T_parent_child (4, 4) of a revolute or prismatic URDF joint at q, as yourdfpy computes it."""
+    origin = np.eye(4) if joint.origin is None else joint.origin
+    axis = np.asarray(joint.axis, dtype=float)
+    M = np.eye(4)
+    if joint.type == "prismatic":
+        M[:3, 3] = q * axis
+    else:
+        M[:3, :3] = Pose(np.zeros(3), quat_from_axis_angle(axis, q)).rotation
+    return origin @ M
+
+
 class SceneView:
     """Draws the dressing scene into a viser server (or one client's scene)."""
 
@@ -72,6 +84,7 @@ class SceneView:
         self._grid_visible = True
         self._grid: viser.PointCloudHandle | None = None
         self._urdf: ViserUrdf | None = None
+        self._moving: dict[str, tuple[yourdfpy.Joint, viser.SceneNodeHandle]] = {}
         self._names: tuple[str, ...] = ()
         self._display: str | None = None
         self._yourdf: yourdfpy.URDF | None = None
@@ -95,6 +108,14 @@ class SceneView:
         self._yourdf = urdf
         self._names = self._urdf.get_actuated_joint_names()
         self._display = self.link_node(DISPLAY_LINK)
+        # Moving only the actuated joints' frames is ~10x cheaper than ViserUrdf.update_cfg,
+        # which recomputes every link of the tree.
+        self._moving = {
+            j.name: (j, self.server.scene.get_handle_by_name(self.link_node(j.child)))
+            for j in urdf.actuated_joints
+            if j.mimic is None
+        }
+        self._urdf.update_cfg(np.zeros(len(self._names)))  # every frame once, fingers and mimics included
         self.set_robot({a: q for a, q in self.config.home.items()})
 
     @property
@@ -122,10 +143,15 @@ class SceneView:
         ]
         if unknown:
             raise UnknownNameError("joint", unknown[0], self._names)
+        changed = {n: v for n, v in values.items() if self._joints.get(n) != v}
         self._joints.update(values)
-        if self._urdf is not None:
-            with self.server.atomic():
-                self._urdf.update_cfg(shapes.ordered_configuration(self._names, self._joints))
+        with self.server.atomic():
+            for name, v in changed.items():
+                if name in self._moving:
+                    joint, frame = self._moving[name]
+                    T = _joint_motion(joint, v)
+                    frame.position = T[:3, 3]
+                    frame.wxyz = wxyz(matrix_to_quat(T[:3, :3]))
 
     # --- the person ------------------------------------------------------------------------
 

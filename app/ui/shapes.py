@@ -9,7 +9,7 @@ server.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 
@@ -179,8 +179,3 @@ def joint_values(q: object, full_names: Sequence[str] | None = None) -> dict[str
     if bad:
         raise InvalidInputError(f"joint angles must be finite; not so for {bad}")
     return out
-
-
-def ordered_configuration(names: Iterable[str], values: Mapping[str, float]) -> np.ndarray:
-    """Angles in the order of ``names`` (the viewer's actuated joints); names not given are 0."""
-    return np.array([values.get(n, 0.0) for n in names], dtype=float)
