@@ -42,3 +42,20 @@ def test_unknown_action_or_part_lists_the_valid_ones():
         phrase("jump", 0.1)
     with pytest.raises(UnknownNameError, match="left_arm"):
         phrase("up", 0.1, "leg")
+
+
+def test_constraints_in_words_for_a_therapist():
+    from app.interaction.phrasing import describe_constraint
+
+    assert (
+        describe_constraint("head", "x", ">", 0.9) == "head cannot come closer to the robot than x = 0.90 m"
+    )
+    assert (
+        describe_constraint("head", "y", ">", -0.2)
+        == "head cannot move further to the user's left than y = -0.20 m"
+    )
+    assert describe_constraint("left_arm", "z", "<", 1.5) == "left arm cannot go higher than 1.50 m"
+    assert (
+        describe_constraint("torso", "yaw", "<", math.radians(30))
+        == "torso cannot turn further left than 30 degrees"
+    )

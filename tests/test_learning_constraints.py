@@ -221,6 +221,11 @@ def test_locked_constraint_keeps_its_bound_but_counts():
     kept = model.by_uid(lock.uid)
     assert (kept.bound, kept.note, kept.locked, kept.nf, kept.version) == (0.9, "wheelchair", True, 1, 1)
     assert changes[0].kind == "confidence_changed" and "locked" in changes[0].reason
+    again, more = model.relax(body_state(x=0.72))  # still beyond at the next stop: the same passing
+    assert more == [] and again.by_uid(lock.uid).nf == 1
+    back, _ = again.relax(body_state(x=1.0))  # back on the allowed side, then beyond again
+    model3, more = back.relax(body_state(x=0.7))
+    assert model3.by_uid(lock.uid).nf == 2 and len(more) == 1
 
 
 def test_stop_at_a_locked_bound_counts_ns_without_a_duplicate():

@@ -64,3 +64,21 @@ def _whole_body(action: str, a: str) -> str:
         return f"Please lower yourself {a}"
     side = "left" if action == "turn_left" else "right"
     return f"Please turn {a} to your {side}"
+
+
+_LIMIT_WORDS = {
+    ("x", ">"): "cannot come closer to the robot than x = {b:.2f} m",
+    ("x", "<"): "cannot move further from the robot than x = {b:.2f} m",
+    ("y", ">"): "cannot move further to the user's left than y = {b:.2f} m",
+    ("y", "<"): "cannot move further to the user's right than y = {b:.2f} m",
+    ("z", ">"): "cannot go lower than {b:.2f} m",
+    ("z", "<"): "cannot go higher than {b:.2f} m",
+    ("yaw", "<"): "cannot turn further left than {d:.0f} degrees",
+    ("yaw", ">"): "cannot turn further right than {d:.0f} degrees",
+}
+
+
+def describe_constraint(part: str, axis: str, op: str, bound: float) -> str:
+    """A constraint in words for a therapist: "head cannot come closer to the robot than x = 0.90 m"."""
+    words = _LIMIT_WORDS[(axis, op)].format(b=bound, d=math.degrees(bound))
+    return f"{part.replace('_', ' ')} {words}"

@@ -22,7 +22,8 @@ The rules, exactly as DESIGN section 3 and made precise here:
   keeps tracker noise at a bound from counting as passing it.
 - **Locked** (a therapist's): the learner never changes its bound, op or note;
   it still counts Ns (the user stopped at or before it) and Nf (the user was
-  found beyond it), so the therapist sees how well it fits. A stop well
+  found beyond it: once per entry into its forbidden space, see
+  ``ConstraintModel.beyond``), so the therapist sees how well it fits. A stop well
   inside a locked bound infers a separate learned constraint.
 - **Active** for one pose selection with probability conf (one seeded draw per
   constraint, in order); a locked constraint is always active.
@@ -38,7 +39,7 @@ import dataclasses
 import re
 import uuid
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -89,7 +90,7 @@ class Constraint:
     """Free text (a therapist's reason, "wheelchair")."""
     id: int | None = None
     """Database row id, None until stored."""
-    uid: str = field(default="", compare=True)
+    uid: str = ""
     """Stable identity across memory and the database (a uuid hex if not given)."""
 
     def __post_init__(self) -> None:
@@ -202,9 +203,13 @@ class ConstraintModel:
     """One user's constraints; learning returns a new model and the changes it made."""
 
     constraints: tuple[Constraint, ...] = ()
+    beyond: frozenset[str] = frozenset()
+    """uids of locked constraints the user was beyond at the last stop: a locked bound
+    is not relaxed, so Nf counts entering its forbidden space, not every stop there."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "constraints", tuple(self.constraints))
+        object.__setattr__(self, "beyond", frozenset(self.beyond))
 
     def __iter__(self) -> Iterator[Constraint]:
         return iter(self.constraints)
@@ -224,8 +229,8 @@ class ConstraintModel:
         for i, old in enumerate(cs):
             if old.uid == c.uid:
                 cs[i] = c
-                return ConstraintModel(tuple(cs))
-        return ConstraintModel((*cs, c))
+                return ConstraintModel(tuple(cs), self.beyond)
+        return ConstraintModel((*cs, c), self.beyond)
 
     def active(self, rng: np.random.Generator, initial_confidence: float = 1.0) -> list[Constraint]:
         """The constraints in force for one pose selection: each with probability conf, locked always."""
@@ -243,14 +248,17 @@ class ConstraintModel:
     # ------------------------------------------------------------------ learning
     def relax(self, body: BodyState, margin_m: float = MARGIN_M, margin_rad: float = MARGIN_RAD) -> Update:
         """At a stop: every constraint the user is beyond (by more than the margin) failed."""
-        model, changes = self, []
+        model, changes, beyond = self, [], set(self.beyond)
         for c in self.constraints:
             v = body.value(c.part, c.axis)
             passed = -c.slack(v)
-            if passed <= _margin(c.axis, margin_m, margin_rad):
+            if passed <= 0.0:
+                beyond.discard(c.uid)  # back on the allowed side
+            if passed <= _margin(c.axis, margin_m, margin_rad) or c.uid in beyond:
                 continue
             how = f"{c.part}.{c.axis} = {v:.3f} is {passed:.3f} beyond the bound"
             if c.locked:
+                beyond.add(c.uid)
                 new = c.replace(nf=c.nf + 1)
                 ch = ConstraintChange(
                     "confidence_changed", c, new, f"{how}; locked by a therapist: bound kept"
@@ -260,7 +268,7 @@ class ConstraintModel:
                 ch = ConstraintChange("relaxed", c, new, f"{how}: relaxed to where the user is")
             model = model.with_constraint(new)
             changes.append(ch)
-        return model, changes
+        return ConstraintModel(model.constraints, frozenset(beyond)), changes
 
     def infer(
         self,
