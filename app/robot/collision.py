@@ -41,6 +41,13 @@ GRID_FRAMES = ("world", "person")
 _FAR = pin.SE3(np.eye(3), np.array([0.0, 0.0, -1e3]))  # where the placeholder octree waits
 
 
+def gripper_touch_links(arm: str) -> tuple[str, ...]:
+    """The gripper's base and fingers: what holds a garment and may touch the person at a goal."""
+    a = check_arm(arm)
+    fingers = (f"{a[0]}_gripper_{side}_finger{part}" for side in "lr" for part in ("_0", "_1", "_tip_0"))
+    return (f"{a}_gripper_base_link_0", *fingers)
+
+
 def _se3(pose: Pose) -> pin.SE3:
     return pin.SE3(pin.Quaternion(np.asarray(pose.quat)).matrix(), np.asarray(pose.position))
 
@@ -120,6 +127,10 @@ class CollisionChecker:
         person.geometry = self._octree if self._octree is not None else self._placeholder
         person.placement = self._person_placement()
         self._apply_active_pairs()
+        # Let the broadphase drop the old octree now (freeing ~30k nodes takes ~1-2 ms),
+        # not inside the next is_valid.
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data, self.arm.home)
+        self._manager.update(False)
 
     def set_environment_pose(self, T_world_grid: Pose) -> None:
         """Move the current grid rigidly to ``T_world_grid`` (no rebuild: microseconds)."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,10 +46,19 @@ class SeedTable:
     def __post_init__(self) -> None:
         self.tree = cKDTree(self.features)
 
-    def nearest(self, features: np.ndarray, k: int) -> np.ndarray:
-        """(k, 7) configurations whose gripper pose is nearest ``features``, nearest first."""
-        _, idx = self.tree.query(features, k=k)
-        return self.q[np.atleast_1d(idx)]
+    def nearest(self, features: np.ndarray, k: int, first: int | None = None) -> Iterator[np.ndarray]:
+        """Up to k configurations (7,), nearest gripper pose to ``features`` first.
+
+        Lazily: the ``first`` nearest are fetched at once, the rest only if the
+        caller asks for more (a KD-tree query costs ~40 us, more for large k).
+        """
+        first = k if first is None else min(first, k)
+        _, idx = self.tree.query(features, k=first)
+        idx = np.atleast_1d(idx)
+        yield from self.q[idx]
+        if k > first:
+            _, idx = self.tree.query(features, k=k)
+            yield from self.q[np.atleast_1d(idx)[first:]]
 
 
 def _key(baxter: BaxterModel, arm: ArmModel, n: int, seed: int) -> str:
