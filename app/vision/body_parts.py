@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from app.body.parts import BodyPartPose, BodyState
+from app.body.parts import BODY_PARTS, BodyPartPose, BodyState
 from app.geometry import Pose
 from app.skeleton import JOINT_INDEX, SkeletonFrame
 
@@ -63,41 +63,45 @@ def body_state(
     most of the cost at this size (the pipeline runs it on every frame).
     """
     assert frame_world.frame == "world", "body parts are computed from world joints"
-    j: list[Vec] = [tuple(r) for r in frame_world.joints.tolist()]  # type: ignore[misc]
+    j: list[Vec] = frame_world.joints.tolist()  # type: ignore[assignment]  # rows index like tuples
     ok = (frame_world.confidence >= min_confidence).tolist()
     prev = previous.parts if previous is not None else None
     lateral = _lateral(j, ok, previous)
+    fresh: dict[str, tuple[Vec, Quat]] = {}
+    held: dict[str, BodyPartPose] = {}
     pelvis = _mid(j[_LH], j[_RH])
-    up = _unit(_sub(j[_NECK], pelvis))
-    y = _unit(_sub(lateral, _scale(up, _dot(lateral, up))))
-    q_torso = _quat_from_axes(_cross(y, up), y, up)
-    parts: dict[str, BodyPartPose] = {}
     if prev is not None and not (ok[_NECK] and ok[_LH] and ok[_RH]):
-        parts["torso"] = prev["torso"]
-        q_torso = tuple(prev["torso"].quat.tolist())  # type: ignore[assignment]
-        up = tuple(prev["torso"].pose.rotation[:, 2].tolist())  # type: ignore[assignment]
+        held["torso"] = prev["torso"]
+        q_torso: Quat = tuple(prev["torso"].quat.tolist())  # type: ignore[assignment]
+        up: Vec = tuple(prev["torso"].pose.rotation[:, 2].tolist())  # type: ignore[assignment]
     else:
-        centre = j[_TORSO] if ok[_TORSO] or prev is None else _mid(j[_NECK], pelvis)
-        parts["torso"] = _pose("torso", centre, q_torso)
+        up = _unit(_sub(j[_NECK], pelvis))
+        y = _unit(_sub(lateral, _scale(up, _dot(lateral, up))))
+        q_torso = _quat_from_axes(_cross(y, up), y, up)
+        fresh["torso"] = (j[_TORSO] if ok[_TORSO] or prev is None else _mid(j[_NECK], pelvis), q_torso)
     if prev is not None and not (ok[_HEAD] and ok[_NECK]):
-        parts["head"] = prev["head"]
+        held["head"] = prev["head"]
     else:
-        q = _qmul(_swing(up, _unit(_sub(j[_HEAD], j[_NECK]))), q_torso)
-        parts["head"] = _pose("head", j[_HEAD], q)
-    down = _scale(up, -1.0)
+        fresh["head"] = (j[_HEAD], _qmul(_swing(up, _unit(_sub(j[_HEAD], j[_NECK]))), q_torso))
     for side, (s, e, h) in _ARM.items():
         name = f"{side}_arm"
         if prev is not None and not (ok[s] and ok[e] and ok[h]):
-            parts[name] = prev[name]
-            continue
-        upper = _add(j[s], _scale(_sub(j[e], j[s]), UPPER_ARM_COM))
-        com = _add(_scale(upper, _W_UPPER), _scale(_mid(j[e], j[h]), 1.0 - _W_UPPER))
-        q = _qmul(_swing(down, _unit(_sub(j[e], j[s]))), q_torso)
-        parts[name] = _pose(name, com, q)
+            held[name] = prev[name]
+        else:
+            fresh[name] = _arm(j[s], j[e], j[h], up, q_torso)
+    parts = _poses(fresh) | held
     yaw = math.atan2(-lateral[0], lateral[1])
     if previous is not None and math.hypot(lateral[0], lateral[1]) < 0.3:
         yaw = previous.user_yaw  # lateral nearly vertical (lying down): heading undefined
-    return BodyState(frame_world.t, parts, yaw)
+    return BodyState(frame_world.t, {name: parts[name] for name in BODY_PARTS}, yaw)
+
+
+def _arm(shoulder: Vec, elbow: Vec, hand: Vec, up: Vec, q_torso: Quat) -> tuple[Vec, Quat]:
+    """Centre of mass and orientation of one arm (module docstring)."""
+    upper = _add(shoulder, _scale(_sub(elbow, shoulder), UPPER_ARM_COM))
+    com = _add(_scale(upper, _W_UPPER), _scale(_mid(elbow, hand), 1.0 - _W_UPPER))
+    q = _qmul(_swing(_scale(up, -1.0), _unit(_sub(elbow, shoulder))), q_torso)
+    return com, q
 
 
 def _lateral(j: list[Vec], ok: list[bool], previous: BodyState | None) -> Vec:
@@ -186,11 +190,20 @@ def _quat_from_axes(x: Vec, y: Vec, z: Vec) -> Quat:
     return (sign * q[0] / n, sign * q[1] / n, sign * q[2] / n, sign * q[3] / n)
 
 
-def _pose(part: str, position: Vec, quat: Quat) -> BodyPartPose:
-    """A BodyPartPose built without Pose's checks: the values are finite and unit by construction."""
-    a = np.array(position + quat)
+def _poses(fresh: dict[str, tuple[Vec, Quat]]) -> dict[str, BodyPartPose]:
+    """BodyPartPoses built in one read-only array, without Pose's checks.
+
+    The values are finite and the quaternions unit by construction; Pose's
+    own checks would cost more than computing them.
+    """
+    if not fresh:
+        return {}
+    a = np.array([(*p, *q) for p, q in fresh.values()])
     a.setflags(write=False)  # its slices are read-only too
-    pose = object.__new__(Pose)
-    object.__setattr__(pose, "position", a[:3])
-    object.__setattr__(pose, "quat", a[3:])
-    return BodyPartPose(part, pose)  # type: ignore[arg-type]
+    out = {}
+    for row, name in zip(a, fresh, strict=True):
+        pose = object.__new__(Pose)
+        object.__setattr__(pose, "position", row[:3])
+        object.__setattr__(pose, "quat", row[3:])
+        out[name] = BodyPartPose(name, pose)  # type: ignore[arg-type]
+    return out

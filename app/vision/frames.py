@@ -103,6 +103,9 @@ _BONE_B = np.array([JOINT_INDEX[b] for _, b in BONES])
 BONE_LIMITS = _bone_limits()
 """(14, 2) [min, max] length [m] of each bone of BONES."""
 _BONE_LO2, _BONE_HI2 = BONE_LIMITS[:, 0] ** 2, BONE_LIMITS[:, 1] ** 2
+_BONE_MATRIX = np.zeros((len(BONES), len(JOINT_NAMES)))  # @ joints: the (14, 3) bone vectors
+_BONE_MATRIX[np.arange(len(BONES)), _BONE_A] = 1.0
+_BONE_MATRIX[np.arange(len(BONES)), _BONE_B] = -1.0
 
 
 class FrameValidator:
@@ -151,7 +154,8 @@ class FrameValidator:
 
     def _scale(self, units: Any, joints: np.ndarray) -> float:
         """1 for metres, 1e-3 for millimetres."""
-        looks = "mm" if float(np.abs(joints[:3]).max()) > MM_THRESHOLD else "m"  # head, neck, torso
+        head_neck_torso = joints[:3].ravel().tolist()
+        looks = "mm" if max(map(abs, head_neck_torso)) > MM_THRESHOLD else "m"
         if units is None:
             if self.detected_units is None:
                 self.detected_units = looks
@@ -270,7 +274,7 @@ def _named_values(
 
 
 def _check_bones(joints: np.ndarray) -> None:
-    d = joints.take(_BONE_A, axis=0) - joints.take(_BONE_B, axis=0)
+    d = _BONE_MATRIX @ joints
     length2 = (d * d).sum(axis=1)
     bad = (length2 < _BONE_LO2) | (length2 > _BONE_HI2)
     if bad.any():

@@ -10,11 +10,11 @@ gap between samples longer than ``max_gap_s``; otherwise the part counts as
 moving (after a tracker dropout the robot waits a full gamma again).
 
 Constant time per frame. The window is a queue made of two stacks, each
-entry a vector of all parts' 7 pose dimensions (position, and the
+entry a vector v of all parts' 7 pose dimensions (position, and the
 quaternion sign-aligned with the part's previous sample) and the time gap
-to the previous sample. The stacks carry running element-wise maxima and
-minima, so the window's per-dimension extent is known in amortised O(1),
-vectorised over all dimensions. Per part, the largest per-dimension
+to the previous sample, stored as [v, -v]. The stacks carry running
+element-wise maxima, so the window's per-dimension extent (max and min) is
+known in amortised O(1), vectorised over all dimensions. Per part, the largest per-dimension
 deviation from the sample at t is a lower bound of the largest distance,
 and the norm of those deviations an upper bound: below epsilon -> stopped,
 lower bound at or above -> moving. Only in the band between (a part moving
@@ -72,72 +72,64 @@ class StopTransition:
     """The new state."""
 
 
-class _ExtremaQueue:
-    """FIFO of (t, vector) with the element-wise max and min of its contents in O(1) amortised.
+class _MaxQueue:
+    """FIFO of (t, row) with the element-wise max of its rows in O(1) amortised.
 
-    A queue made of two stacks. Every vector lives in one growing buffer;
-    the window is ``buf[start:n]``, the back stack ``buf[back:n]`` carries
-    running extrema, the front stack ``buf[start:back]`` suffix extrema made
-    when the back stack is moved over. The buffer is compacted (the window
-    moved to its start) when full: O(window) once per ``capacity`` pushes.
+    Rows are [v, -v], so one max gives both the window's maxima and minima.
+    A queue made of two stacks: every row lives in one growing buffer; the
+    window is ``buf[start:n]``, the back stack ``buf[back:n]`` carries a
+    running max, the front stack ``buf[start:back]`` suffix maxima made when
+    the back stack is moved over. When the buffer is full the window is moved
+    to its start (O(window) once per ``capacity`` pushes).
     """
 
     def __init__(self, capacity: int = 256) -> None:
-        self.buf = np.zeros((capacity, _D))
-        self.t = np.zeros(capacity)
-        self.start = self.back = self.n = 0
-        self.back_max = self.back_min = np.zeros(_D)
-        self.front_max = self.front_min = np.zeros((0, _D))
-        self.front0 = 0
+        self.buf = np.zeros((capacity, 2 * _D))
+        self.t: list[float] = [0.0] * capacity
+        self.start = self.back = self.n = self.front0 = 0
+        self.back_max = np.zeros(2 * _D)
+        self.front_max = np.zeros((0, 2 * _D))
 
     def __len__(self) -> int:
         return self.n - self.start
 
-    def push(self, t: float, v: np.ndarray) -> None:
+    def push(self, t: float, row: np.ndarray) -> None:
         if self.n == len(self.t):
             self._compact()
-        self.buf[self.n] = v
+        self.buf[self.n] = row
         self.t[self.n] = t
-        if self.n == self.back:
-            self.back_max, self.back_min = v, v
-        else:
-            self.back_max = np.maximum(self.back_max, v)
-            self.back_min = np.minimum(self.back_min, v)
+        self.back_max = row if self.n == self.back else np.maximum(self.back_max, row)
         self.n += 1
 
-    def oldest_t(self) -> float:
-        return float(self.t[self.start])
+    def pop_older(self, t_min: float) -> bool:
+        """Drop rows older than ``t_min``; whether any was dropped."""
+        dropped = False
+        while self.t[self.start] < t_min:
+            if self.start == self.back:  # move the back stack over, with suffix maxima
+                self.front_max = np.maximum.accumulate(self.buf[self.back : self.n][::-1], axis=0)[::-1]
+                self.front0, self.back = self.back, self.n
+            self.start += 1
+            dropped = True
+        return dropped
 
-    def pop(self) -> None:
-        if self.start == self.back:  # move the back stack over, with suffix extrema
-            v = self.buf[self.back : self.n]
-            self.front_max = np.maximum.accumulate(v[::-1], axis=0)[::-1]
-            self.front_min = np.minimum.accumulate(v[::-1], axis=0)[::-1]
-            self.front0, self.back = self.back, self.n
-        self.start += 1
-
-    def extrema(self) -> tuple[np.ndarray, np.ndarray]:
+    def maximum(self) -> np.ndarray:
         if self.start == self.back:
-            return self.back_max, self.back_min
-        fmax, fmin = self.front_max[self.start - self.front0], self.front_min[self.start - self.front0]
-        if self.back == self.n:
-            return fmax, fmin
-        return np.maximum(fmax, self.back_max), np.minimum(fmin, self.back_min)
+            return self.back_max
+        front = self.front_max[self.start - self.front0]
+        return front if self.back == self.n else np.maximum(front, self.back_max)
 
     def samples(self) -> np.ndarray:
         """(n, D) view of every vector in the window, oldest first."""
-        return self.buf[self.start : self.n]
+        return self.buf[self.start : self.n, :_D]
 
     def _compact(self) -> None:
-        live = self.n - self.start
-        if live * 2 > len(self.t):  # mostly full of live samples: grow
+        live, shift = self.n - self.start, self.start
+        if live * 2 > len(self.t):  # mostly live samples: grow
             self.buf = np.concatenate([self.buf, np.zeros_like(self.buf)])
-            self.t = np.concatenate([self.t, np.zeros_like(self.t)])
-        shift = self.start
+            self.t += [0.0] * len(self.t)
         self.buf[:live] = self.buf[self.start : self.n].copy()
-        self.t[:live] = self.t[self.start : self.n].copy()
-        self.start, self.back, self.n = 0, self.back - shift, live
-        self.front0 -= shift
+        self.t[:live] = self.t[self.start : self.n]
+        self.start, self.back, self.n, self.front0 = 0, self.back - shift, live, self.front0 - shift
 
 
 class StopDetector:
@@ -162,22 +154,24 @@ class StopDetector:
             raise InvalidInputError(f"stop detector epsilon_rad must be < pi; got {epsilon_rad!r}")
         self.gamma_s, self.epsilon_m, self.epsilon_rad = gamma_s, epsilon_m, epsilon_rad
         self.max_gap_s, self.confirm_s = max_gap_s, confirm_s
-        self._chord = 2.0 * math.sin(epsilon_rad / 4.0)  # |q_k - q_t| at angle epsilon, signs aligned
-        self._flip = math.sqrt(2.0 + 2.0 * math.cos(epsilon_rad / 2.0))  # ... with opposite signs
-        self._thr = np.tile([epsilon_m, self._chord], _NP)  # per (part, position|quat) group
+        chord = 2.0 * math.sin(epsilon_rad / 4.0)  # |q_k - q_t| at angle epsilon, signs aligned
+        flip = math.sqrt(2.0 + 2.0 * math.cos(epsilon_rad / 2.0))  # ... with opposite signs
+        self._thr = np.tile([epsilon_m, chord], _NP)  # per (part, position|quat) group
         self._thr2 = self._thr**2
-        self._flip2 = np.tile([np.inf, self._flip**2], _NP)
+        self._flip2 = np.tile([np.inf, flip**2], _NP)
+        self._cos_half = math.cos(epsilon_rad / 2.0)
         self.exact_checks = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget the history: every part is moving until gamma of stillness is seen again."""
-        self._queue = _ExtremaQueue()
+        self._queue = _MaxQueue()
         self._last: np.ndarray | None = None
         self._last_t: float | None = None
         self._covered = False
         self._stopped = dict.fromkeys(STOP_PARTS, False)
-        self._since = np.full(_NP, np.nan)  # since when each part's condition has held [s]
+        self._previous = [False] * _NP
+        self._since: list[float | None] = [None] * _NP  # since when each part's condition has held [s]
 
     def is_stopped(self, part: str = USER) -> bool:
         if part not in self._stopped:
@@ -191,43 +185,54 @@ class StopDetector:
             raise InvalidInputError(f"stop detector: t must increase; got {t} after {self._last_t}")
         v = self._vector(state, t)
         q = self._queue
-        q.push(t, v)
-        while q.oldest_t() < t - self.gamma_s:
-            q.pop()
+        q.push(t, np.concatenate([v, -v]))
+        if q.pop_older(t - self.gamma_s):
             self._covered = True
-        holds = self._decide(v) if self._covered else np.zeros(_NP, dtype=bool)
-        self._since = np.where(holds, np.fmin(self._since, t), np.nan)  # fmin: NaN -> t
-        stopped = holds & (t - self._since >= self.confirm_s - 1e-9)
-        return self._transitions(t, stopped.tolist())
+        holds = self._decide(v) if self._covered else [False] * _NP
+        stopped = []
+        for i, h in enumerate(holds):
+            since = self._since[i] if h else None
+            if h and since is None:
+                since = t
+            self._since[i] = since
+            stopped.append(since is not None and t - since >= self.confirm_s - 1e-9)
+        return self._transitions(t, stopped)
 
     def _vector(self, state: BodyState, t: float) -> np.ndarray:
         arrays = []
         for name in BODY_PARTS:
             p = state.parts[name]
             arrays += [p.position, p.quat]
-        arrays.append(np.array([0.0 if self._last_t is None else t - self._last_t]))
+        arrays.append((0.0 if self._last_t is None else t - self._last_t,))
         v = np.concatenate(arrays)
         if self._last is not None:  # sign continuity of each quaternion (q == -q)
-            dots = (v * self._last) @ _QUAT_DOTS
-            if dots.min() < 0:
-                for i in np.flatnonzero(dots < 0):
+            dots = ((v * self._last) @ _QUAT_DOTS).tolist()
+            for i, d in enumerate(dots):
+                if d < 0:
                     v[7 * i + 3 : 7 * i + 7] *= -1.0
         self._last, self._last_t = v, t
         return v
 
-    def _decide(self, v: np.ndarray) -> np.ndarray:
-        hi, lo = self._queue.extrema()
-        if hi[-1] > self.max_gap_s:  # a dropout inside the window
-            return np.zeros(_NP, dtype=bool)
-        dev = np.maximum(hi - v, v - lo)
+    def _decide(self, v: np.ndarray) -> list[bool]:
+        """Per part: does the paper's condition hold at this sample?"""
+        m = self._queue.maximum()  # [max v, -min v] over the window
+        w = m + np.concatenate([-v, v])
+        dev = np.maximum(w[:_D], w[_D:])  # largest |v_k - v| per dimension
+        if m[_D - 1] > self.max_gap_s:  # a dropout inside the window
+            return [False] * _NP
         lower = np.maximum.reduceat(dev, _GROUP_STARTS)[:-1]  # per (part, position|quat) group
         upper2 = (dev * dev) @ _GROUP_SUMS
-        stopped = (upper2 < self._thr2).reshape(_NP, 2).all(axis=1)
-        moving = ((lower >= self._thr) & (upper2 < self._flip2)).reshape(_NP, 2).any(axis=1)
-        if not (stopped | moving).all():
-            for i in np.flatnonzero(~stopped & ~moving):
-                stopped[i] = self._exact(v, i)
-        return stopped
+        below = (upper2 < self._thr2).tolist()
+        above = ((lower >= self._thr) & (upper2 < self._flip2)).tolist()
+        holds = []
+        for i in range(_NP):
+            if below[2 * i] and below[2 * i + 1]:
+                holds.append(True)
+            elif above[2 * i] or above[2 * i + 1]:
+                holds.append(False)
+            else:
+                holds.append(self._exact(v, i))
+        return holds
 
     def _exact(self, v: np.ndarray, i: int) -> bool:
         """The paper's test by a scan of the window, for part i."""
@@ -237,9 +242,12 @@ class StopDetector:
         if float((d * d).sum(axis=1).max()) >= self.epsilon_m**2:
             return False
         dots = np.abs(w[:, 3:] @ v[7 * i + 3 : 7 * i + 7])
-        return bool(dots.min() > math.cos(self.epsilon_rad / 2.0))
+        return bool(dots.min() > self._cos_half)
 
     def _transitions(self, t: float, stopped: list[bool]) -> list[StopTransition]:
+        if stopped == self._previous:
+            return []
+        self._previous = stopped
         out: list[StopTransition] = []
         now = dict(zip(BODY_PARTS, stopped, strict=True))
         now[USER] = all(stopped)
