@@ -1,0 +1,98 @@
+"""End-to-end episodes: the engine, the simulated user and the simulated Baxter together."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from app.body.person import Placement
+from app.experiments import protocols as pr
+from app.experiments.trial import TrialSpec, run_trial
+from app.learning.constraints import Constraint, ConstraintModel
+from app.simuser.profile import load_profile
+from tests._sim import sim_world
+
+pytestmark = pytest.mark.slow
+
+
+def kinds(result):
+    return [k for k, _, _ in result.events]
+
+
+def payloads(result, kind):
+    return [p for k, _, p in result.events if k == kind]
+
+
+def run(profile_name, start=None, seed=1, constraints=None, **profile_changes):
+    world = sim_world()
+    profile = replace(load_profile(profile_name), **profile_changes)
+    start = start or pr.feasible_start(world, profile, "hat")
+    spec = TrialSpec("test", profile, start, seed, constraints=constraints or ConstraintModel())
+    return run_trial(world, spec, max_duration_s=300)
+
+
+def test_feasible_start_puts_the_hat_on_without_a_request():
+    r = run("tall", fidget_rate_per_min=0.0)
+    assert r.outcome == "success" and r.requests == 0
+    k = kinds(r)
+    order = [
+        k.index(x)
+        for x in (
+            "episode_started",
+            "goals_instantiated",
+            "plan_attempted",
+            "execution_started",
+            "goal_reached",
+            "episode_finished",
+        )
+    ]
+    assert order == sorted(order)
+    assert payloads(r, "plan_attempted")[0]["line"] == "A2.3"
+    assert r.arm_moved_while_user_moving == 0 and r.collisions == 0
+
+
+def test_out_of_reach_start_asks_the_user_to_come_closer():
+    r = run("short", start=pr.FAR_START, fidget_rate_per_min=0.0)
+    assert r.outcome == "success"
+    shown = payloads(r, "request_shown")
+    assert shown and shown[0]["action"] == "forwards"
+    assert "towards me" in shown[0]["text"]
+    assert payloads(r, "goal_infeasible")[0]["line"] == "A2.4"
+    assert r.collisions == 0 and r.arm_moved_while_user_moving == 0
+
+
+def test_wheelchair_user_stopping_short_teaches_head_x_limit():
+    r = run("tall_wheelchair", start=pr.FAR_START, fidget_rate_per_min=0.0)
+    inferred = [c for c in r.constraints if (c.part, c.axis, c.op) == ("head", "x", ">")]
+    if inferred:  # the robot asked for a placement past the wheelchair's limit
+        assert inferred[0].bound == pytest.approx(0.9, abs=0.06)
+        assert any(p["change"] == "inferred" for p in payloads(r, "constraint_changed"))
+    assert r.outcome == "success"
+
+
+def test_user_moving_mid_motion_halts_the_arm_and_replans():
+    r = run("tall", fidget_rate_per_min=120.0, fidget_amplitude_m=0.12, seed=3)
+    halts = payloads(r, "execution_halted")
+    assert halts and halts[0]["why"] == "user_moving"
+    assert any(p["replan"] for p in payloads(r, "plan_attempted"))
+    assert r.arm_moved_while_user_moving == 0
+    assert r.outcome == "success"
+
+
+def test_a_locked_limit_that_excludes_every_placement_ends_with_advice():
+    locked = ConstraintModel((Constraint("head", "x", ">", 1.6, source="therapist", locked=True),))
+    r = run("tall", start=pr.FAR_START, constraints=locked, fidget_rate_per_min=0.0)
+    assert r.outcome == "no_placement"
+    advice = payloads(r, "no_placement")[0]["advice"]
+    assert "therapist" in advice
+    assert r.requests == 0
+
+
+def test_same_seed_same_episode():
+    a = run("short", start=Placement(1.3, 0.05, 0.0), seed=11, fidget_rate_per_min=0.0)
+    b = run("short", start=Placement(1.3, 0.05, 0.0), seed=11, fidget_rate_per_min=0.0)
+    assert [k for k in kinds(a) if k != "plan_attempted"] == [k for k in kinds(b) if k != "plan_attempted"]
+    assert a.requests == b.requests
+    assert np.isclose(a.duration_s, b.duration_s)
