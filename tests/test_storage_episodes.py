@@ -16,7 +16,7 @@ import pytest
 from sqlalchemy import text
 from sqlmodel import Session
 
-from app.errors import InvalidInputError, UnknownNameError
+from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.storage import (
     EventLog,
     append_events,
@@ -156,3 +156,27 @@ def test_a_killed_writer_loses_nothing_committed_and_never_the_file(tmp_path):
         seqs = [e.seq for e in read_events(s, ep.id)]
     assert len(seqs) >= last + 1  # everything reported committed is there
     assert seqs == list(range(len(seqs)))  # in order, no gaps, nothing half-written
+
+
+def test_event_log_keeps_events_through_a_database_outage(engine):
+    with Session(engine) as s:
+        eid = start_episode(s, create_user(s, "ann"), "hat", "paper").id
+    down = create_engine_for("postgresql+psycopg2://u:pw@127.0.0.1:1/none")  # nothing listens there
+    target = {"engine": down}
+    errors = []
+    log = EventLog(lambda: Session(target["engine"]), eid, on_error=errors.append)
+    for i in range(3):
+        log(Shown(t=float(i), line="A1.8"))
+    assert log.pending == 3 and len(errors) == 3 and "127.0.0.1" in str(errors[0])
+    assert "pw" not in str(errors[0])
+    target["engine"] = engine  # the database is back
+    log(Finished(t=3.0, line="A1.2"))
+    assert log.pending == 0
+    with Session(engine) as s:
+        assert [e.seq for e in read_events(s, eid)] == [0, 1, 2, 3]
+    strict = EventLog(lambda: Session(down), eid)
+    with pytest.raises(StorageError, match="logging events failed"):
+        strict(Shown(t=0.0, line="A1.8"))
+    with pytest.raises(InvalidInputError, match="cannot store"):
+        log.append("x", 0.0, {"o": object()})  # a bad payload fails at once, never blocks the buffer
+    assert log.pending == 0

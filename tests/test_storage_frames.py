@@ -11,6 +11,7 @@ from app.errors import InvalidInputError, StorageError
 from app.skeleton import SkeletonFrame
 from app.storage import (
     FrameRecorder,
+    create_engine_for,
     create_user,
     decode_frames,
     encode_frames,
@@ -79,7 +80,7 @@ def test_recorder_writes_chunks_and_reads_back_a_time_window():
     with Session(engine) as s:
         everything = read_frames(s, ep.id)
         window = read_frames(s, ep.id, t0=101.0, t1=102.0)
-    assert [round(f.t, 6) for f in everything] == [round(f.t, 6) for f in frames]
+    np.testing.assert_allclose([f.t for f in everything], [f.t for f in frames], atol=2e-6)
     assert len(window) == 31 and all(101.0 <= f.t <= 102.0 for f in window)
 
 
@@ -97,3 +98,25 @@ def test_bad_chunks_and_frames_give_clear_errors():
         decode_frames(data[:20] + b"garbage")
     with pytest.raises(StorageError, match="damaged"):
         decode_frames(b"XXXX" + data[4:])
+
+
+def test_recorder_keeps_frames_through_a_database_outage():
+    engine = memory_engine()
+    with Session(engine) as s:
+        eid = start_episode(s, create_user(s, "ann"), "hat", "paper").id
+    down = create_engine_for("postgresql+psycopg2://u:pw@127.0.0.1:1/none")
+    target = {"engine": down}
+    errors = []
+    rec = FrameRecorder(lambda: Session(target["engine"]), eid, chunk_frames=10, on_error=errors.append)
+    frames = recording(1.0)
+    for f in frames[:25]:
+        rec.add(f)
+    assert rec.pending == 25 and errors and "recording frames failed" in str(errors[0])
+    target["engine"] = engine
+    for f in frames[25:]:
+        rec.add(f)
+    rec.close()
+    with Session(engine) as s:
+        back = [f.t for f in read_frames(s, eid)]
+    np.testing.assert_allclose(back, [f.t for f in frames], atol=2e-6)
+    assert rec.dropped == 0

@@ -106,7 +106,7 @@ def check_connection(engine: Engine) -> None:
         with engine.connect() as conn:
             conn.execute(text("SELECT 1"))
     except SQLAlchemyError as e:
-        raise StorageError(f"cannot reach database {safe_url(engine.url)}: {_reason(e)}") from None
+        raise StorageError(f"cannot reach database {safe_url(engine.url)}: {error_reason(e)}") from None
 
 
 def init_db(engine: Engine) -> None:
@@ -123,7 +123,7 @@ def init_db(engine: Engine) -> None:
             cfg.attributes["connection"] = conn
             command.upgrade(cfg, "head")
     except (SQLAlchemyError, CommandError) as e:
-        raise StorageError(f"cannot migrate database {safe_url(engine.url)}: {_reason(e)}") from None
+        raise StorageError(f"cannot migrate database {safe_url(engine.url)}: {error_reason(e)}") from None
 
 
 def memory_engine() -> Engine:
@@ -141,11 +141,12 @@ def session_scope(engine: Engine) -> Iterator[Session]:
         yield session
     except SQLAlchemyError as e:
         session.rollback()
-        raise StorageError(f"database {safe_url(engine.url)}: {_reason(e)}") from None
+        raise StorageError(f"database {safe_url(engine.url)}: {error_reason(e)}") from None
     finally:
         session.close()
 
 
-def _reason(e: SQLAlchemyError) -> str:
+def error_reason(e: SQLAlchemyError) -> str:
+    """The first line of what the database driver said."""
     orig = getattr(e, "orig", None)
     return str(orig if orig is not None else e).strip().splitlines()[0]

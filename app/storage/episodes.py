@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 from sqlmodel import Session, col, select
 
-from app.errors import InvalidInputError, UnknownNameError
+from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.skeleton import SkeletonFrame
+from app.storage.batch import BatchWriter
 from app.storage.frames import read_frames
 from app.storage.models import Episode, EventRow, User, utcnow
 from app.storage.repository import _user, storage_op
@@ -136,13 +137,15 @@ def load_episode(session: Session, episode_id: int, with_frames: bool = True) ->
     return EpisodeRecord(ep, read_events(session, episode_id), frames)
 
 
-class EventLog:
+class EventLog(BatchWriter[EventTuple]):
     """An engine sink: numbers events, writes them in batches of ``batch_size``.
 
     ``batch_size=1`` (the default) commits every event: a killed process loses
     at most the one being written. Batch runs can buffer more; call
     :meth:`flush` (or :meth:`close`) at the end, which ``finish_kinds``
-    events trigger by themselves.
+    events trigger by themselves. A payload that is not plain JSON raises at
+    once (it never blocks the buffer); database failures: see
+    :class:`~app.storage.batch.BatchWriter`.
     """
 
     def __init__(
@@ -151,14 +154,12 @@ class EventLog:
         episode_id: int,
         batch_size: int = 1,
         finish_kinds: tuple[str, ...] = ("episode_finished",),
+        on_error: Callable[[StorageError], None] | None = None,
     ):
-        if batch_size < 1:
-            raise InvalidInputError(f"batch_size must be >= 1; got {batch_size}")
+        super().__init__(batch_size, on_error)
         self.session_factory = session_factory
         self.episode_id = episode_id
-        self.batch_size = batch_size
         self.finish_kinds = finish_kinds
-        self._buffer: list[EventTuple] = []
         self.seq = 0
 
     def __call__(self, event: Any) -> None:
@@ -169,19 +170,15 @@ class EventLog:
             self.flush()
 
     def append(self, kind: str, t: float, payload: dict[str, Any]) -> None:
-        self._buffer.append((self.seq, t, kind, payload))
+        checked = _json_ready(payload, f"event {self.seq} ({kind})")
+        if not kind or not math.isfinite(float(t)):
+            raise InvalidInputError(f"event {self.seq} needs a kind and a finite time; got {kind!r}, {t!r}")
         self.seq += 1
-        if len(self._buffer) >= self.batch_size:
-            self.flush()
+        self._push((self.seq - 1, float(t), kind, checked))
 
-    def flush(self) -> None:
-        if not self._buffer:
-            return
-        batch, self._buffer = self._buffer, []
+    def _write(self, batch: list[EventTuple]) -> int:
         with self.session_factory() as session:
-            append_events(session, self.episode_id, batch)
-
-    close = flush
+            return append_events(session, self.episode_id, batch)
 
 
 def _json_ready(payload: dict[str, Any], what: str) -> dict[str, Any]:

@@ -16,10 +16,13 @@ import zlib
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from sqlalchemy.exc import SQLAlchemyError
 from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError, StorageError
 from app.skeleton import N_JOINTS, SkeletonFrame
+from app.storage.batch import BatchWriter
+from app.storage.db import error_reason, safe_url
 from app.storage.models import FrameChunk
 
 ENCODING = "frm1"
@@ -84,22 +87,25 @@ def _undelta(d: np.ndarray) -> np.ndarray:
     return np.cumsum(d, axis=-1, dtype=d.dtype)
 
 
-class FrameRecorder:
+class FrameRecorder(BatchWriter[SkeletonFrame]):
     """Buffers an episode's frames and writes a chunk every ``chunk_frames`` (and on flush).
 
     ``session_factory`` makes a short-lived Session per write (e.g.
     ``lambda: Session(engine)``), so a recorder can live as long as an episode.
+    Database failures: see :class:`~app.storage.batch.BatchWriter` (about 30
+    minutes at 30 Hz wait in the backlog).
     """
 
     def __init__(
-        self, session_factory: Callable[[], Session], episode_id: int, chunk_frames: int = CHUNK_FRAMES
+        self,
+        session_factory: Callable[[], Session],
+        episode_id: int,
+        chunk_frames: int = CHUNK_FRAMES,
+        on_error: Callable[[StorageError], None] | None = None,
     ):
-        if chunk_frames < 1:
-            raise InvalidInputError(f"chunk_frames must be >= 1; got {chunk_frames}")
+        super().__init__(chunk_frames, on_error, max_backlog=60_000)
         self.session_factory = session_factory
         self.episode_id = episode_id
-        self.chunk_frames = chunk_frames
-        self._buffer: list[SkeletonFrame] = []
         self._seq = 0
         self.frames_written = 0
         self.bytes_written = 0
@@ -107,14 +113,12 @@ class FrameRecorder:
     def add(self, frame: SkeletonFrame) -> None:
         if self._buffer and frame.frame != self._buffer[-1].frame:
             self.flush()  # a chunk holds one coordinate frame
-        self._buffer.append(frame)
-        if len(self._buffer) >= self.chunk_frames:
-            self.flush()
+        self._push(frame)
 
-    def flush(self) -> None:
-        if not self._buffer:
-            return
-        frames, self._buffer = self._buffer, []
+    def _write(self, batch: list[SkeletonFrame]) -> int:
+        kinds = [f.frame for f in batch]
+        n = kinds.index("camera" if kinds[0] == "world" else "world") if len(set(kinds)) > 1 else len(batch)
+        frames = batch[:n]  # one coordinate frame per chunk (batches mix only after an outage)
         data = encode_frames(frames)
         chunk = FrameChunk(
             episode_id=self.episode_id,
@@ -128,12 +132,16 @@ class FrameRecorder:
         )
         with self.session_factory() as session:
             session.add(chunk)
-            session.commit()
+            try:
+                session.commit()
+            except SQLAlchemyError as e:
+                session.rollback()
+                url = safe_url(session.get_bind().url)
+                raise StorageError(f"recording frames failed on {url}: {error_reason(e)}") from None
         self._seq += 1
         self.frames_written += len(frames)
         self.bytes_written += len(data)
-
-    close = flush
+        return n
 
 
 def read_frames(

@@ -21,7 +21,7 @@ from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.learning.constraints import Constraint, ConstraintChange, ConstraintModel
-from app.storage.db import safe_url
+from app.storage.db import error_reason, safe_url
 from app.storage.models import ConstraintEdit, ConstraintRow, User, utcnow
 
 P = ParamSpec("P")
@@ -46,8 +46,7 @@ def storage_op(what: str) -> Callable[[Callable[P, R]], Callable[P, R]]:
             except SQLAlchemyError as e:
                 session.rollback()  # type: ignore[attr-defined]
                 url = safe_url(session.get_bind().url)  # type: ignore[attr-defined]
-                reason = str(getattr(e, "orig", None) or e).strip().splitlines()[0]
-                raise StorageError(f"{what} failed on {url}: {reason}") from None
+                raise StorageError(f"{what} failed on {url}: {error_reason(e)}") from None
 
         return run
 
