@@ -235,11 +235,6 @@ def _with_pelvis(j: np.ndarray) -> np.ndarray:
     return np.vstack([j, pelvis])
 
 
-def _lattice(lo: float, hi: float, res: float) -> np.ndarray:
-    """Integer lattice indices k with k * res in [lo, hi]."""
-    return np.arange(np.ceil(lo / res), np.floor(hi / res) + 1, dtype=np.int64)
-
-
 def _capsule_columns(body: CapsuleBody, res: float) -> tuple[np.ndarray, ...]:
     """Per (x, y) lattice column crossing a capsule: (ix, iy, z index lo, z index hi).
 
@@ -316,34 +311,32 @@ def _capsule_z_interval(
 def _box_columns(
     boxes: Sequence[Box], res: float, frame: Placement | None, margin: float
 ) -> tuple[np.ndarray, ...]:
-    """Lattice columns crossing each box, rotated by the frame's yaw about z."""
-    out: list[tuple[np.ndarray, ...]] = []
+    """Lattice columns crossing each box (all boxes at once), rotated by the frame's yaw about z."""
+    try:
+        arr = np.array([[*centre, *half] for centre, half in boxes], dtype=float)
+    except (TypeError, ValueError):
+        arr = np.zeros((0, 0))
+    if arr.ndim != 2 or arr.shape[1] != 6 or not np.all(np.isfinite(arr)) or np.any(arr[:, 3:] + margin <= 0):
+        raise InvalidInputError(f"boxes are (centre (3,), half extents (3,) > 0) pairs; got {list(boxes)!r}")
+    centre = frame.to_world(arr[:, :3]) if frame is not None else arr[:, :3]
+    h = arr[:, 3:] + margin
     yaw = frame.yaw if frame is not None else 0.0
     c, s = np.cos(yaw), np.sin(yaw)
-    for centre, half in boxes:
-        ctr = np.asarray(centre, dtype=float)
-        h = np.asarray(half, dtype=float) + margin
-        if ctr.shape != (3,) or h.shape != (3,) or np.any(h <= 0) or not np.all(np.isfinite(ctr)):
-            raise InvalidInputError(
-                f"a box is (centre (3,), half extents (3,) > 0); got {centre!r}, {half!r}"
-            )
-        w = frame.to_world(ctr[None])[0] if frame is not None else ctr
-        ex = abs(c) * h[0] + abs(s) * h[1]  # world-axis half extents of the rotated box
-        ey = abs(s) * h[0] + abs(c) * h[1]
-        xs = _lattice(w[0] - ex, w[0] + ex, res)
-        ys = _lattice(w[1] - ey, w[1] + ey, res)
-        ii, jj = (m.ravel() for m in np.meshgrid(xs, ys, indexing="ij"))
-        dx, dy = ii * res - w[0], jj * res - w[1]
-        inside = (np.abs(c * dx + s * dy) <= h[0]) & (np.abs(-s * dx + c * dy) <= h[1])
-        zs = _lattice(w[2] - h[2], w[2] + h[2], res)
-        if zs.size == 0 or not inside.any():
-            continue
-        n = int(inside.sum())
-        out.append((ii[inside], jj[inside], np.full(n, zs[0]), np.full(n, zs[-1])))
-    if not out:
-        e = np.zeros(0, dtype=np.int64)
-        return e, e, e, e
-    return tuple(np.concatenate(v) for v in zip(*out, strict=True))
+    ext = np.column_stack([abs(c) * h[:, 0] + abs(s) * h[:, 1], abs(s) * h[:, 0] + abs(c) * h[:, 1]])
+    k0 = np.ceil((centre[:, :2] - ext) / res).astype(np.int64)  # world-axis bounding boxes
+    k1 = np.floor((centre[:, :2] + ext) / res).astype(np.int64)
+    n = np.maximum(k1 - k0 + 1, 0)
+    counts = n[:, 0] * n[:, 1]
+    box = np.repeat(np.arange(len(arr)), counts)
+    local = np.arange(box.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    ix = k0[box, 0] + local // n[box, 1]
+    iy = k0[box, 1] + local % n[box, 1]
+    dx, dy = ix * res - centre[box, 0], iy * res - centre[box, 1]
+    inside = (np.abs(c * dx + s * dy) <= h[box, 0]) & (np.abs(-s * dx + c * dy) <= h[box, 1])
+    zlo = np.ceil((centre[:, 2] - h[:, 2]) / res).astype(np.int64)[box]
+    zhi = np.floor((centre[:, 2] + h[:, 2]) / res).astype(np.int64)[box]
+    keep = inside & (zhi >= zlo)
+    return ix[keep], iy[keep], zlo[keep], zhi[keep]
 
 
 def _fill(ix: np.ndarray, iy: np.ndarray, lo: np.ndarray, hi: np.ndarray, shell: bool) -> np.ndarray:
