@@ -8,37 +8,44 @@ Target (Klee et al. 2015, Table 1, 40 trials, two people):
 
 Column A is the robot alone (instantiate, plan, move at speed ratio 0.3). So
 one repositioning interaction costs about (32.0 - 11.6) / 2.1 = 9.7 s in
-column B, of which the robot's side (re-instantiating, a failed plan, the
-vision module waiting gamma ~1 s for the user to be stopped, the next pose
-selection) takes ~2-3 s. The person's side is then ~7 s per request:
+column B. The robot's side of it (checking the expectation, re-instantiating,
+selecting a pose, planning the next request, a failed plan on 2015 hardware)
+is taken as ~3 s, which leaves ~6.7 s for the person's side: from the prompt
+appearing to the vision module seeing the person stopped again (its gamma,
+0.6 s, included). That is ``PERSON_SIDE_TARGET_S``; the shipped profiles
+meet it on average for a typical 0.4 m request (measured through the vision
+pipeline by ``tests/test_simuser_calibration.py``: tall ~5.5 s, short ~7.2 s,
+in a wheelchair ~0.5 s more).
+Its parts:
 
-- **reaction** (screen shown -> first motion), mean 3.0 s, sd 1.0 s: noticing
+- **reaction** (prompt shown -> first motion), mean 4.0 s by default: noticing
   the screen changed (~0.5-1 s, the person is watching the robot's arm),
-  reading a prompt of 6-9 words at ~150-200 words per minute, the usual rate
-  for older readers of short text (~2-3 s), and gait initiation: the
-  anticipatory postural adjustment before the first step takes ~0.4-0.6 s
-  (e.g. Halliday et al. 1998, Gait & Posture 8:8-14). The paper notes its
-  two people "took different times to respond" (bimodal C and D; section 4.2:
-  34.2 +- 29.4 s for the shorter person against 36.5 +- 8.5 s for the taller),
-  so the shipped "short" profiles react later and more variably (4.0 +- 1.8 s)
-  than the "tall" ones (2.8 +- 0.8 s).
-- **moving**: a request moves 0.1-0.6 m, one or two careful steps, never steady
-  gait. Comfortable steady gait of adults 60-79 is ~1.3 m/s (Bohannon 1997,
-  Age and Ageing 26:15-19), but a single short step of 0.3 m takes ~0.7-1 s
-  including the weight shift, so the mean speed of a repositioning step is
-  taken as 0.3 m/s (min-jerk profile: peak 1.875 x mean) and no voluntary move
-  is shorter than 1.2 s. Wheelchair users' steady speed is ~0.8-1 m/s in the
-  community, but short manoeuvres in place (grasping the rims, a half push,
-  braking) are slower: the wheelchair profiles use 0.22 m/s and turn slower.
-- **turning** in place: 45 deg/s mean when standing (a careful 90 degree turn in
-  ~2 s, older adults' 180 degree turns take 2-3 s), 30 deg/s in a wheelchair.
-- **arm**: raising an arm part by 0.1-0.3 m, mean 0.35 m/s (slow deliberate reach).
+  reading a prompt of 6-9 words on Baxter's small screen from ~1.4 m at
+  ~150-200 words per minute, the usual rate of older readers of short text
+  (~2-3 s), deciding, and gait initiation: the anticipatory postural
+  adjustment before the first step takes ~0.4-0.6 s (e.g. Halliday et al.
+  1998, Gait & Posture 8:8-14). The paper's two people "took different times
+  to respond" (C and D were bimodal; section 4.2: 34.2 +- 29.4 s for the
+  shorter person against 36.5 +- 8.5 s for the taller), so the shipped
+  "short" profiles react later and far more variably (5.0 +- 2.5 s) than the
+  "tall" ones (3.5 +- 1.0 s).
+- **moving**: a request moves 0.1-0.6 m, one or two careful steps, never
+  steady gait. Comfortable steady gait of adults 60-79 is ~1.3 m/s (Bohannon
+  1997, Age and Ageing 26:15-19), but a short careful step with its weight
+  shift takes ~1 s, and a person asked to move "0.4 m" checks where they are
+  going: the mean speed of a repositioning move is taken as 0.25 m/s (tall;
+  0.22 short) along a min-jerk profile (peak 1.875 x mean), and no voluntary
+  move is shorter than 1.5 s. Wheelchair users' steady speed is ~0.8-1 m/s in
+  the community, but short manoeuvres in place (grasping the rims, a half
+  push, braking) are slower: the wheelchair profiles use 0.18 / 0.16 m/s.
+- **turning** in place: 40 deg/s mean when standing (a careful 90 degree turn
+  in ~2 s; older adults' 180 degree turns take 2-3 s), 25-28 deg/s in a
+  wheelchair.
+- **arm**: raising an arm part by 0.1-0.3 m, mean 0.3 m/s (a slow deliberate
+  reach).
 
-Resulting person-side time of one 0.4 m request: 3.0 s + max(1.2, 0.4 / 0.3)
-s = 4.3 s, plus gamma and the robot's re-planning: ~7-8 s, i.e. 2.1 requests
-add ~16 s to column A's 11.6 s, near B's 32 s once the failed first plan and the
-request planning are counted. ``tests/test_simuser_calibration.py`` checks the
-person-side numbers of the shipped profiles with the vision module in the loop.
+Case C and D times then follow from the extra (failed) requests the robot
+makes before it has learned the limits; nothing here is tuned to them.
 
 Sensor and body noise (the vision module's stop threshold epsilon must stay
 above these):
@@ -81,18 +88,20 @@ from __future__ import annotations
 
 START_X = 1.4  # [m] a default start too far for Baxter to reach the head (cases B-D)
 
-REACTION_MEAN_S = 3.0  # [s] screen -> first motion (notice + read + gait initiation)
-REACTION_SD_S = 1.0  # [s]
+PAPER_B_PER_INTERACTION_S = (32.0 - 11.6) / 2.1  # [s] Table 1: (B - A) / interactions in B
+ROBOT_SIDE_PER_INTERACTION_S = 3.0  # [s] assumed robot share of one interaction (see above)
+PERSON_SIDE_TARGET_S = PAPER_B_PER_INTERACTION_S - ROBOT_SIDE_PER_INTERACTION_S  # ~6.7 s
+
+REACTION_MEAN_S = 4.0  # [s] screen -> first motion (notice + read + gait initiation)
+REACTION_SD_S = 1.5  # [s]
 REACTION_MIN_S = 0.4  # [s] nobody reacts faster than a simple reaction time plus a glance
 
-WALKING_MPS = 0.3  # [m/s] mean speed of a short repositioning step
-TURNING_DPS = 45.0  # [deg/s] mean turning speed in place
-ARM_MPS = 0.35  # [m/s] mean speed of an arm part
-MIN_MOVE_S = 1.2  # [s] the shortest voluntary move (one careful step)
+WALKING_MPS = 0.25  # [m/s] mean speed of a short repositioning move
+TURNING_DPS = 40.0  # [deg/s] mean turning speed in place
+ARM_MPS = 0.3  # [m/s] mean speed of an arm part
+MIN_MOVE_S = 1.5  # [s] the shortest voluntary move (one careful step)
 ACCURACY_SD = 0.05  # relative sd of the distance moved versus the requested one
 
-WHEELCHAIR_MPS = 0.22  # [m/s] short manoeuvres in a wheelchair
-WHEELCHAIR_TURNING_DPS = 30.0  # [deg/s]
 
 TREMOR_M = 0.003  # [m] sd of postural sway and hand tremor
 SWAY_TAU_S = 1.0  # [s] time constant of postural sway
