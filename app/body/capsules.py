@@ -206,7 +206,7 @@ def voxelize(
     if not cols:
         return OccupancyGrid(np.zeros((0, 3)), resolution)
     ix, iy, lo, hi = (np.concatenate(v) for v in zip(*cols, strict=True))
-    return OccupancyGrid(fill_columns(ix, iy, lo, hi, shell) * resolution, resolution)
+    return OccupancyGrid(fill_columns(ix, iy, lo, hi, shell, resolution), resolution)
 
 
 def skeleton_grid(

@@ -126,28 +126,37 @@ def box_columns(
     return ix[keep], iy[keep], zlo[keep], zhi[keep]
 
 
-def fill_columns(ix: np.ndarray, iy: np.ndarray, lo: np.ndarray, hi: np.ndarray, shell: bool) -> np.ndarray:
-    """(N, 3) integer voxel indices covered by the column intervals, without duplicates."""
+def fill_columns(
+    ix: np.ndarray, iy: np.ndarray, lo: np.ndarray, hi: np.ndarray, shell: bool, res: float = 1.0
+) -> np.ndarray:
+    """(N, 3) voxel centres [lattice index x ``res``] covered by the column intervals, no duplicates."""
     if shell:
-        return _fill_dense_shell(ix, iy, lo, hi)
+        return _fill_dense_shell(ix, iy, lo, hi) * res
     # Merge overlapping intervals of the same column: sort by (column, lo) packed
     # in one integer key, then a running max of the ends splits the runs.
     z0 = lo.min()
     span = int(hi.max() - z0 + 2)
     col = (ix - ix.min()) * (iy.max() - iy.min() + 1) + (iy - iy.min())
-    order = np.argsort(col * span + (lo - z0), kind="stable")
-    klo = (col * span + (lo - z0))[order]
+    key = col * span + (lo - z0)
+    order = np.argsort(key, kind="stable")
+    klo = key[order]
     run = np.maximum.accumulate((col * span + (hi - z0))[order])
     first = np.ones(klo.size, dtype=bool)
     first[1:] = klo[1:] > run[:-1] + 1
     starts = np.flatnonzero(first)
     ends = np.append(starts[1:] - 1, klo.size - 1)
-    run_lo, run_hi = klo[starts], run[ends]
-    lengths = run_hi - run_lo + 1
-    offset = np.arange(int(lengths.sum())) - np.repeat(np.cumsum(lengths) - lengths, lengths)
-    z = np.repeat(run_lo % span, lengths) + offset + z0
+    run_lo = klo[starts]
+    lengths = run[ends] - run_lo + 1
     src = order[starts]  # one original interval per run: its column's ix, iy
-    return np.column_stack([np.repeat(ix[src], lengths), np.repeat(iy[src], lengths), z]).astype(float)
+    out = np.empty((int(lengths.sum()), 3))
+    out[:, 0] = np.repeat(ix[src] * res, lengths)
+    out[:, 1] = np.repeat(iy[src] * res, lengths)
+    # z index = the run's first + 0, 1, 2, ... within the run
+    step = np.ones(out.shape[0])
+    first_of_run = np.cumsum(lengths) - lengths
+    step[first_of_run] = (run_lo % span + z0) - np.append(0, (run_lo % span + z0 + lengths - 1)[:-1])
+    out[:, 2] = np.cumsum(step) * res
+    return out
 
 
 def _fill_dense_shell(ix: np.ndarray, iy: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
