@@ -112,6 +112,13 @@ def test_bad_input_is_raised_in_the_caller(worker):
     assert worker.plan(_req()).ok
 
 
+def test_set_grid_ahead_then_plan_with_it(worker):
+    g = OccupancyGrid(np.array([[1.4, 0.0, 1.0]]))
+    assert worker.set_grid(g, wait=True) is not None
+    assert worker.set_grid(g, wait=True) == 0.0  # unchanged: not sent again
+    assert worker.plan(_req(grid=g)).ok
+
+
 def test_an_unchanged_grid_is_sent_once(worker):
     a = OccupancyGrid(np.array([[1.0, 0.0, 1.0]]))
     b = OccupancyGrid(np.array([[1.2, 0.0, 1.0]]))
@@ -147,3 +154,8 @@ def test_real_planner_through_the_worker():
         res = w.plan(PlanRequest("right", Q0, goal, seed=1))
         assert res.ok and res.trajectory is not None and res.trajectory.duration > 0
         assert res.timings_ms["total"] > 0
+        grid = OccupancyGrid(np.array([[1.6, 0.5, 0.5], [1.6, 0.52, 0.5]]))
+        assert w.set_grid(grid, wait=True) is not None  # octree built ahead of the request
+        builds = w.stats()["builds"]
+        res = w.plan(PlanRequest("right", Q0, goal, grid, seed=1))
+        assert res.ok and w.stats()["builds"] == builds  # nothing left to build

@@ -31,13 +31,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.bench.planning_problems import GENEROUS_IK, Problem, reachability, suite
+from app.bench.planning_problems import Problem, reachability, suite
 from app.body.occupancy import OccupancyGrid
 from app.planning.ompl_rrt import rrt_connect
 from app.planning.planner import Planner
 from app.planning.recheck import RecheckSettings, SegmentChecker, dense_recheck, gripper_position_fn
 from app.planning.simplify import shortcut_path
-from app.planning.types import PlanRequest, PlanResult
+from app.planning.types import TIMING_KEYS, PlanRequest, PlanResult
 from app.planning.worker import PlannerWorker
 
 ARM = "right"
@@ -65,6 +65,10 @@ def _stats(values: list[float]) -> dict[str, float | int]:
         "p95_ms": round(float(np.percentile(a, 95)), 3),
         "n": len(a),
     }
+
+
+def _median(values: list[float]) -> float | None:
+    return round(float(np.median(values)), 3) if values else None
 
 
 def _rate(ok: int, n: int) -> float | None:
@@ -129,32 +133,36 @@ def _request(p: Problem, home: np.ndarray, seed: int, grid: OccupancyGrid | None
 
 
 def _through_worker(
-    planner: Planner, reach: list[Problem], unreach: list[Problem], seed: int, s: _Samples
+    w: PlannerWorker, planner: Planner, reach: list[Problem], unreach: list[Problem], seed: int, s: _Samples
 ) -> dict:
     home = planner.baxter.arm(ARM).home
-    with PlannerWorker() as w:
+    with w:
         w.warm_up()
         if reach:  # one untimed request: first-call costs inside the worker
             w.plan(_request(reach[0], home, seed))
         for p in reach:
-            w.set_grid(p.grid)
+            build_ms = w.set_grid(p.grid, wait=True)
+            if build_ms is not None:
+                s.add("environment", build_ms)
             t = time.perf_counter()
             res = w.plan(_request(p, home, seed))
             s.add("end_to_end", (time.perf_counter() - t) * 1e3)
             s.inc("e2e_ok", res.ok)
             s.inc(f"method_{res.plan_method}")
             s.inc("dense_recheck_failures", res.recheck_failures)
+            s.add("e2e_checks", res.collision_checks)
+            for k, v in res.timings_ms.items():
+                s.add(f"e2e_{k}", v)
             if res.ok:
                 _verify(planner, p, res, s)
             else:
                 s.inc(f"e2e_{res.status}")
             fresh = OccupancyGrid(p.grid.points.copy(), p.grid.resolution)
             t = time.perf_counter()
-            res2 = w.plan(_request(p, home, seed, fresh))
+            w.plan(_request(p, home, seed, fresh))
             s.add("end_to_end_new_grid", (time.perf_counter() - t) * 1e3)
-            s.add("environment", res2.timings_ms.get("environment", 0.0))
         for p in unreach:
-            w.set_grid(p.grid)
+            w.set_grid(p.grid, wait=True)
             t = time.perf_counter()
             res = w.plan(_request(p, home, seed))
             s.add("infeasible", (time.perf_counter() - t) * 1e3)
@@ -165,10 +173,11 @@ def _through_worker(
 def run(quick: bool = False, seed: int = 1) -> dict:
     """Run the suite; returns the report (see the module docstring)."""
     t0 = time.perf_counter()
+    worker = PlannerWorker()  # loads in its own process meanwhile
     problems = suite(quick)
     planner = Planner()
     planner.warm_up((ARM,))
-    ik_status, how = reachability(problems, planner)
+    ik_status, how = reachability(problems, planner, quick)
     checker, home = planner.checker(ARM), planner.baxter.arm(ARM).home
     start_ok = {}
     for p in problems:
@@ -179,7 +188,7 @@ def run(quick: bool = False, seed: int = 1) -> dict:
     unreach = [p for p in usable if ik_status[p.index] != "ok"]
     s = _Samples()
     _in_process(planner, reach, seed, s)
-    worker = _through_worker(planner, reach, unreach, seed, s)
+    worker_stats = _through_worker(worker, planner, reach, unreach, seed, s)
     c = s.count.get
     own_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return {
@@ -187,13 +196,17 @@ def run(quick: bool = False, seed: int = 1) -> dict:
         "problems_detail": {
             "total": len(problems), "reachable": len(reach), "unreachable": len(unreach),
             "start_in_collision": len(problems) - len(usable),
-            "reachability": f"generous IK {GENEROUS_IK}, {how}",
+            "reachability": how,
         },
         "ik": {**_stats(s.ms.get("ik", [])), "success_rate": _rate(c("ik_ok", 0), len(reach))},
         "plan": {**_stats(s.ms.get("plan", [])), "success_rate": _rate(c("plan_ok", 0), c("plan_n", 0))},
         "simplify": _stats(s.ms.get("simplify", [])),
         "end_to_end": {
             **_stats(s.ms.get("end_to_end", [])), "success_rate": _rate(c("e2e_ok", 0), len(reach)),
+        },
+        "end_to_end_breakdown": {  # medians [ms] inside the worker, and validity checks per request
+            **{k: _median(s.ms.get(f"e2e_{k}", [])) for k in TIMING_KEYS if k != "environment"},
+            "collision_checks": _median(s.ms.get("e2e_checks", [])),
         },
         "end_to_end_new_grid": _stats(s.ms.get("end_to_end_new_grid", [])),
         "environment_build": _stats(s.ms.get("environment", [])),
@@ -208,7 +221,7 @@ def run(quick: bool = False, seed: int = 1) -> dict:
         "goal_misses": c("goal_misses", 0),
         "trajectory_limit_violations": c("trajectory_limit_violations", 0),
         "motion_duration": _stats(s.ms.get("motion_s", [])),
-        "peak_rss_mb": round(max(own_rss, worker["peak_rss_mb"]), 1),
+        "peak_rss_mb": round(max(own_rss, worker_stats["peak_rss_mb"]), 1),
         "seed": seed,
         "quick": quick,
         "wall_s": round(time.perf_counter() - t0, 1),
@@ -238,6 +251,7 @@ def _table(r: dict) -> str:
         f"unreachable, {d['start_in_collision']} with the start in collision)",
         f"reachability: {d['reachability']}",
         f"plan methods (end to end): {r['plan_methods']}",
+        f"end to end inside the worker (medians): {r['end_to_end_breakdown']}",
         f"collision checks/s: {r['collision_checks_per_s']}   peak RSS: {r['peak_rss_mb']} MB",
         f"dense re-check failures: {r['dense_recheck_failures']}   returned paths colliding: "
         f"{r['returned_path_collisions']}   goal misses: {r['goal_misses']}   "

@@ -47,9 +47,15 @@ HEIGHTS = (1.55, 1.65, 1.75, 1.85, 1.95)  # [m]
 XS = (1.0, 1.15, 1.3)  # [m] distance of the person's feet from the robot
 YS = (-0.3, 0.0, 0.3)  # [m]
 YAWS = (0.0, 0.5)  # [rad]
-QUICK = ((1.55, False, 1.0, -0.2, 0.0), (1.95, False, 1.3, 0.0, 0.0), (1.75, True, 1.15, 0.2, 0.0))
+QUICK = (  # two reachable, two not (with the models of this commit)
+    (1.55, False, 1.0, -0.2, 0.0),
+    (1.65, True, 1.0, -0.3, 0.0),
+    (1.95, False, 1.3, 0.0, 0.0),
+    (1.75, True, 1.15, 0.2, 0.0),
+)
 
 GENEROUS_IK = {"max_restarts": 400, "time_budget_s": 3.0, "table_seeds": 40}
+QUICK_IK = {"max_restarts": 150, "time_budget_s": 1.0, "table_seeds": 40}  # --quick: a smoke test
 SOURCES = ("app/robot/ik.py", "app/robot/collision.py", "app/body/capsules.py", "app/body/person.py")
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -91,7 +97,7 @@ def make_problem(index: int, height_m: float, seated: bool, x: float, y: float, 
 
 
 def suite(quick: bool = False) -> list[Problem]:
-    """The fixed problems: a grid of heights, postures and placements (or 3 for ``quick``)."""
+    """The fixed problems: a grid of heights, postures and placements (or 4 for ``quick``)."""
     if quick:
         specs = list(QUICK)
     else:
@@ -106,8 +112,8 @@ def suite(quick: bool = False) -> list[Problem]:
     return [make_problem(i, *s) for i, s in enumerate(specs)]
 
 
-def _cache_key(problems: list[Problem]) -> str:
-    h = hashlib.sha256(json.dumps(GENEROUS_IK, sort_keys=True).encode())
+def _cache_key(problems: list[Problem], settings: dict) -> str:
+    h = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
     for rel in (*SOURCES, "models/robot/baxter.toml"):
         h.update((ROOT / rel).read_bytes())
     for p in problems:
@@ -115,18 +121,20 @@ def _cache_key(problems: list[Problem]) -> str:
     return h.hexdigest()[:16]
 
 
-def reachability(problems: list[Problem], planner: object) -> tuple[dict[int, str], str]:
+def reachability(problems: list[Problem], planner: object, quick: bool = False) -> tuple[dict[int, str], str]:
     """IK status per problem index from the generous offline IK, and how it was obtained."""
-    path = cache_dir() / f"planning_bench_reach_{_cache_key(problems)}.json"
+    settings = QUICK_IK if quick else GENEROUS_IK
+    path = cache_dir() / f"planning_bench_reach_{_cache_key(problems, settings)}.json"
     if path.is_file():
         try:
-            return {int(k): v for k, v in json.loads(path.read_text()).items()}, f"cached ({path.name})"
+            cached = {int(k): v for k, v in json.loads(path.read_text()).items()}
+            return cached, f"generous IK {settings}, cached in {path.name}"
         except (OSError, ValueError):
             pass
     from app.robot.ik import IKSettings, IKSolver
 
     checker = planner.checker("right")  # type: ignore[attr-defined]
-    solver = IKSolver(checker.arm, checker, IKSettings(**GENEROUS_IK))
+    solver = IKSolver(checker.arm, checker, IKSettings(**settings))
     out: dict[int, str] = {}
     for p in problems:
         planner.set_environment("right", p.grid, None)  # type: ignore[attr-defined]
@@ -138,4 +146,4 @@ def reachability(problems: list[Problem], planner: object) -> tuple[dict[int, st
         os.replace(tmp, path)
     except OSError:
         pass
-    return out, "computed now"
+    return out, f"generous IK {settings}, computed now"

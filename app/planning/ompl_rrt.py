@@ -25,6 +25,8 @@ import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
 
+SegmentFree = Callable[[np.ndarray, np.ndarray], bool]
+
 ou.setLogLevel(ou.LOG_WARN)
 atexit.register(gc.collect)
 
@@ -81,6 +83,28 @@ def _to_state(si: ob.SpaceInformation, q: np.ndarray) -> ob.State:
     return s
 
 
+class _DenseMotionValidator(ob.MotionValidator):
+    """OMPL motion checks answered by the caller's dense segment check (``segment_free(qa, qb)``).
+
+    Holds no reference to the SpaceInformation (that would be a cycle through C++).
+    """
+
+    def __init__(
+        self, si: ob.SpaceInformation, segment_free: Callable[[np.ndarray, np.ndarray], bool], n: int
+    ):
+        super().__init__(si)
+        self.segment_free = segment_free
+        self.n = n
+        self.motions = 0
+
+    def checkMotion(self, s1: ob.State, s2: ob.State, *last_valid: object) -> bool:  # noqa: N802 (OMPL's name)
+        assert not last_valid, "RRT-Connect only asks for the two-state check"
+        self.motions += 1
+        qa = np.array([s1[i] for i in range(self.n)])
+        qb = np.array([s2[i] for i in range(self.n)])
+        return bool(self.segment_free(qa, qb))
+
+
 def rrt_connect(
     lower: np.ndarray,
     upper: np.ndarray,
@@ -91,19 +115,15 @@ def rrt_connect(
     seed: int,
     resolution_rad: float = 0.02,
     range_rad: float | None = None,
+    segment_free: SegmentFree | None = None,
 ) -> RRTResult:
     """Plan from ``q_start`` to ``q_goal`` with RRT-Connect, checking states with ``is_valid``.
 
-    ``resolution_rad`` is the joint-space (L2) step at which OMPL checks motions [rad]; the caller
-    re-checks the returned path densely. ``seed`` seeds OMPL's random numbers (reproducible
-    in one process for the same inputs, up to the time budget cutting the search).
+    Motions (tree edges) are checked by ``segment_free(qa, qb)`` when given (the planner passes
+    its dense segment check, so every edge of the result already meets the re-check density);
+    otherwise by OMPL at joint-space (L2) steps of ``resolution_rad`` [rad]. ``seed`` seeds OMPL's
+    random numbers (reproducible for the same inputs, up to the time budget cutting the search).
     """
-    return _solve(lower, upper, is_valid, q_start, q_goal, time_budget_s, seed, resolution_rad, range_rad)
-
-
-def _solve(
-    lower, upper, is_valid, q_start, q_goal, time_budget_s, seed, resolution_rad, range_rad
-) -> RRTResult:
     _reseed(seed)
     n = len(lower)
     si = _space_information(lower, upper, resolution_rad)
@@ -114,6 +134,10 @@ def _solve(
         return bool(is_valid(np.array([state[i] for i in range(n)])))
 
     si.setStateValidityChecker(valid)
+    validator = None
+    if segment_free is not None:
+        validator = _DenseMotionValidator(si, segment_free, n)
+        si.setMotionValidator(validator)
     si.setup()
     pdef = ob.ProblemDefinition(si)
     pdef.setStartAndGoalStates(_to_state(si, q_start), _to_state(si, q_goal))
@@ -125,13 +149,12 @@ def _solve(
     t0 = time.perf_counter()
     status = planner.solve(float(time_budget_s))
     elapsed = (time.perf_counter() - t0) * 1e3
-    word = str(status)
     solved = bool(pdef.hasExactSolution())
     path = np.zeros((0, n))
-    if solved:
+    if solved:  # copy now: the states dangle once the planner is cleared
         sol = pdef.getSolutionPath()
         path = np.array([[sol.getState(k)[i] for i in range(n)] for k in range(sol.getStateCount())])
         del sol
     planner.clear()
-    del planner, pdef, si, valid
-    return RRTResult(solved, path, word, elapsed, checks[0])
+    del planner, pdef, si, valid, validator
+    return RRTResult(solved, path, str(status), elapsed, checks[0])

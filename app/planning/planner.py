@@ -8,14 +8,19 @@ Order (DESIGN section 3, "Motion"):
    configuration -> "unreachable" at once with the IK's reason (no planner
    runs to a timeout on an unreachable goal);
 3. the direct joint-space segment start -> goal, checked at the re-check
-   density; if free, it is the path (``plan_method="direct"``, no tree; the
-   re-check is that same check, so ``timings_ms["recheck"]`` is 0);
-4. otherwise RRT-Connect (OMPL) within ``time_budget_s``, shortcutting within
-   ``simplify_budget_s``, then the dense re-check of the final path; if the
-   simplified path fails it, the unsimplified one is re-checked, then one
-   re-plan at the re-check resolution; a path failing the re-check is never
-   returned;
-5. time parameterisation within the velocity and acceleration limits.
+   density; if free, it is the path (``plan_method="direct"``, no tree);
+4. otherwise RRT-Connect (OMPL) within ``time_budget_s``, its tree edges
+   checked by the same dense segment check (an OMPL MotionValidator calling
+   ours), then shortcutting within ``simplify_budget_s`` (shortcuts checked
+   the same way);
+5. the dense re-check of the final path (``app.planning.recheck``: steps of
+   at most 0.01 rad and 1 cm of gripper motion): every segment must have
+   passed the dense check in this request's environment; segments already
+   checked in steps 3-4 are not checked twice (``SegmentChecker``), so this
+   step is usually quick. A path that fails is never returned: the
+   unsimplified path is tried instead, else "no_path"; each rejection is
+   counted in ``recheck_failures``;
+6. time parameterisation within the velocity and acceleration limits.
 """
 
 from __future__ import annotations
@@ -43,8 +48,8 @@ from app.robot.model import BaxterModel, default_baxter
 class PlannerSettings:
     """How the planner searches and checks."""
 
-    rrt_resolution_rad: float = 0.03
-    """Joint-space (L2) step at which RRT-Connect checks its motions [rad]; the re-check is denser."""
+    rrt_resolution_rad: float = 0.01
+    """OMPL's own motion-check step (L2) [rad]; unused while motions go through the dense check."""
     rrt_range_rad: float | None = None
     """Longest RRT-Connect extension [rad]; None: OMPL's default (a fifth of the space's extent)."""
     recheck: RecheckSettings = field(default_factory=RecheckSettings)
@@ -116,6 +121,11 @@ class Planner:
         self.environment_builds += 1
         return True
 
+    def preload(self, grid: OccupancyGrid | None, T_world_grid: Pose | None = None) -> None:
+        """Set ``grid`` on every arm's checker now, so the next request for it does not build it."""
+        for arm in list(self._checkers):
+            self.set_environment(arm, grid, T_world_grid)
+
     def warm_up(self, arms: tuple[str, ...] = ("right", "left")) -> None:
         """Build each arm's checker and IK solver (seed table included) and run one IK and check."""
         for arm in arms:
@@ -181,39 +191,32 @@ class Planner:
 
     def _rrt(self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock) -> PlanResult:
         arm = self.baxter.arm(req.arm)
-        is_valid = self.checker(req.arm).is_valid
-        deadline = time.perf_counter() + req.time_budget_s
+        t = time.perf_counter()
+        rrt = rrt_connect(
+            arm.lower, arm.upper, self.checker(req.arm).is_valid, req.q_start, q_goal, req.time_budget_s,
+            req.seed, self.settings.rrt_resolution_rad, self.settings.rrt_range_rad, seg.segment_free,
+        )  # fmt: skip
+        t = clock.add("plan", t)
+        if not rrt.solved:
+            return PlanResult.failure(
+                "no_path",
+                f"RRT-Connect found no collision-free path in {req.time_budget_s:g} s ({rrt.status})",
+                plan_method="rrt_connect",
+            )
+        simple = shortcut_path(rrt.path, seg.segment_free, req.simplify_budget_s, req.seed)
+        t = clock.add("simplify", t)
         failures = 0
-        for resolution in (self.settings.rrt_resolution_rad, self.settings.recheck.max_step_rad):
-            budget = deadline - time.perf_counter()
-            if budget <= 0:
-                break
-            t = time.perf_counter()
-            rrt = rrt_connect(
-                arm.lower, arm.upper, is_valid, req.q_start, q_goal, budget, req.seed,
-                resolution, self.settings.rrt_range_rad,
-            )  # fmt: skip
-            t = clock.add("plan", t)
-            if not rrt.solved:
-                return PlanResult.failure(
-                    "no_path",
-                    f"RRT-Connect found no collision-free path in {req.time_budget_s:g} s ({rrt.status})",
-                    plan_method="rrt_connect",
-                    recheck_failures=failures,
+        for candidate in (simple.path, rrt.path):
+            ok = seg.recheck(candidate).ok
+            t = clock.add("recheck", t)
+            if ok:
+                return PlanResult(
+                    "ok", "", path=candidate, plan_method="rrt_connect", recheck_failures=failures
                 )
-            simple = shortcut_path(rrt.path, seg.segment_free, req.simplify_budget_s, req.seed)
-            t = clock.add("simplify", t)
-            for candidate in (simple.path, rrt.path):
-                ok = seg.recheck(candidate).ok
-                t = clock.add("recheck", t)
-                if ok:
-                    return PlanResult(
-                        "ok", "", path=candidate, plan_method="rrt_connect", recheck_failures=failures
-                    )
-                failures += 1
+            failures += 1
         return PlanResult.failure(
             "no_path",
-            "every path found failed the dense re-check (it passes too close to an obstacle)",
+            "the path found failed the dense re-check (it passes too close to an obstacle)",
             plan_method="rrt_connect",
             recheck_failures=failures,
         )

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 SegmentFree = Callable[[np.ndarray, np.ndarray], bool]
+MIN_GAIN_RAD = 1e-3  # [rad] a random shortcut must shorten the path by this much (so the phase ends)
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,8 @@ def _random_shortcuts(
         a, b = np.sort(rng.uniform(0.0, cum[-1], 2))
         ka, qa = _point_at(path, cum, a)
         kb, qb = _point_at(path, cum, b)
-        if kb <= ka:  # same segment: nothing to gain
+        gain = (b - a) - float(np.linalg.norm(qb - qa))
+        if kb <= ka or gain < MIN_GAIN_RAD:  # same segment, or too little to gain
             failures += 1
             continue
         checks += 1

@@ -9,16 +9,21 @@ Protocol (one pipe, one request at a time; messages are tuples):
 
 - parent -> worker: ``("grid", token, grid)``, ``("plan", id, request, token)``,
   ``("stats", id)``, ``("close",)``;
-- worker -> parent: ``("ready", pid, load_ms)``, ``("result", id, PlanResult)``,
-  ``("invalid", id, message)`` (bad input: re-raised in the caller as
-  :class:`InvalidInputError`), ``("stats", id, dict)``, ``("fatal", message)``.
+- worker -> parent: ``("ready", pid, load_ms)``, ``("grid_ready", token, ms)``,
+  ``("result", id, PlanResult)``, ``("invalid", id, message)`` (bad input:
+  re-raised in the caller as :class:`InvalidInputError`), ``("stats", id,
+  dict)``, ``("fatal", message)``.
 
 A grid is sent once and then named by its token: the request itself travels
 without it, and the worker keeps the same grid object, so its planner does
-not rebuild the octree. A worker that dies (crash, SIGKILL) is reported as a
-PlanResult with status "error"; one that does not answer within the
-request's budget plus a margin is killed and reported as "timeout". Either
-way a new worker is started at once, so the next request works.
+not rebuild the octree. On receipt the worker builds the grid's octree at
+once (``Planner.preload``), so a grid sent ahead with :meth:`set_grid`
+(e.g. when the person stops) costs the next request nothing.
+
+A worker that dies (crash, SIGKILL) is reported as a PlanResult with status
+"error"; one that does not answer within the request's budget plus a margin
+is killed and reported as "timeout". Either way a new worker is started at
+once, so the next request works.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError, PlanningError
 from app.planning.types import PlanRequest, PlanResult
 
+DIED = "_died"  # what _receive says when the worker is gone
 DEFAULT_MARGIN_S = 2.0  # [s] beyond the request's budgets: IK, re-check, timing, messages
 DEFAULT_START_TIMEOUT_S = 120.0  # [s] loading Baxter on a busy 2-core machine
 
@@ -76,13 +82,18 @@ def _serve(conn: Connection, factory: Callable[[], Any]) -> None:
         if kind == "grid":
             grids.clear()  # only the newest grid is kept
             grids[msg[1]] = msg[2]
+            t = time.perf_counter()
+            preload = getattr(planner, "preload", None)
+            if preload is not None and msg[2] is not None:
+                preload(msg[2])
+            conn.send(("grid_ready", msg[1], (time.perf_counter() - t) * 1e3))
         elif kind == "plan":
             conn.send(_answer(planner, msg[1], msg[2], grids.get(msg[3])))
         elif kind == "stats":
             checks = sum(c.checks for c in getattr(planner, "_checkers", {}).values())
-            conn.send(
-                ("stats", msg[1], {"pid": os.getpid(), "peak_rss_mb": _peak_rss_mb(), "checks": checks})
-            )
+            builds = getattr(planner, "environment_builds", 0)
+            stats = {"pid": os.getpid(), "peak_rss_mb": _peak_rss_mb(), "checks": checks, "builds": builds}
+            conn.send(("stats", msg[1], stats))
 
 
 def _answer(planner: Any, rid: int, request: PlanRequest, grid: OccupancyGrid | None) -> tuple:
@@ -167,7 +178,7 @@ class PlannerWorker:
         if self._ready:
             return
         msg = self._receive(timeout_s)
-        if msg is None or msg[0] != "ready":
+        if msg is None or msg[0] != "ready":  # timeout, death or "fatal"
             why = msg[1] if msg is not None and msg[0] == "fatal" else "it did not start in time or died"
             self._restart()
             raise PlanningError(f"the planner worker is not available: {why}")
@@ -199,15 +210,15 @@ class PlannerWorker:
     # --- requests ------------------------------------------------------------------------------
 
     def _receive(self, timeout_s: float) -> tuple | None:
-        """Next message, or None when the worker died or ``timeout_s`` passed."""
+        """Next message; ``(DIED,)`` when the worker is gone; None when ``timeout_s`` passed."""
         assert self._conn is not None and self._proc is not None
         ready = wait([self._conn, self._proc.sentinel], timeout=timeout_s)
         if self._conn in ready:
             try:
                 return self._conn.recv()
-            except (EOFError, OSError):
-                return None
-        return None
+            except (EOFError, OSError):  # its end of the pipe closed: it died (maybe not yet reaped)
+                return (DIED,)
+        return (DIED,) if ready else None
 
     def _send_grid(self, grid: OccupancyGrid | None) -> int:
         """Token naming ``grid`` in the worker, sending it only when it changed."""
@@ -220,10 +231,21 @@ class PlannerWorker:
             self._grid_sent = grid
         return self._grid_token
 
-    def set_grid(self, grid: OccupancyGrid | None) -> None:
-        """Send a grid ahead of the requests that will use it (e.g. when the person stops)."""
+    def set_grid(
+        self, grid: OccupancyGrid | None, wait: bool = False, timeout_s: float = 10.0
+    ) -> float | None:
+        """Send a grid ahead of the requests that will use it (e.g. when the person stops).
+
+        With ``wait``, block until the worker has built its octree and return that time [ms]
+        (None if it did not answer within ``timeout_s``; the next request then reports it).
+        """
         self._ensure_ready(self.start_timeout_s)
-        self._send_grid(grid)
+        sent = grid is not None and grid is not self._grid_sent
+        token = self._send_grid(grid)
+        if not (wait and sent):
+            return 0.0 if wait else None
+        msg = self._await("grid_ready", token, timeout_s)
+        return None if msg is None else float(msg[2])
 
     def plan(self, request: PlanRequest, timeout_s: float | None = None) -> PlanResult:
         """Plan in the worker. ``timeout_s`` default: the request's budgets plus ``margin_s``."""
@@ -244,12 +266,13 @@ class PlannerWorker:
         while True:
             msg = self._receive(max(0.0, limit - (time.perf_counter() - t0)))
             if msg is None:
-                if self._proc is not None and self._proc.is_alive():
-                    return self._failed("timeout", f"the planner did not answer within {limit:.2f} s")
-                code = None if self._proc is None else self._proc.exitcode
-                return self._failed("error", f"the planner worker died (exit code {code})")
-            if msg[1] != self._rid:  # a late answer to an earlier request: not ours
-                continue
+                return self._failed("timeout", f"the planner did not answer within {limit:.2f} s")
+            if msg[0] == DIED:
+                assert self._proc is not None
+                self._proc.join(timeout=1.0)
+                return self._failed("error", f"the planner worker died (exit code {self._proc.exitcode})")
+            if msg[0] not in ("result", "invalid") or msg[1] != self._rid:
+                continue  # a grid acknowledgement, or a late answer to an earlier request
             if msg[0] == "invalid":
                 raise InvalidInputError(msg[2])
             return msg[2]
@@ -259,12 +282,23 @@ class PlannerWorker:
         return PlanResult.failure(status, f"{reason}; the worker was restarted")  # type: ignore[arg-type]
 
     def stats(self, timeout_s: float = 5.0) -> dict:
-        """The worker's pid, peak resident memory [MB] and validity checks so far."""
+        """The worker's pid, peak resident memory [MB], validity checks and octree builds so far."""
         self._ensure_ready(self.start_timeout_s)
         self._rid += 1
         assert self._conn is not None
         self._conn.send(("stats", self._rid))
-        msg = self._receive(timeout_s)
-        if msg is None or msg[0] != "stats":
+        msg = self._await("stats", self._rid, timeout_s)
+        if msg is None:
             raise PlanningError("the planner worker did not report its statistics")
         return msg[2]
+
+    def _await(self, kind: str, key: int, timeout_s: float) -> tuple | None:
+        """The message (kind, key, ...), skipping others; None on timeout or the worker's death."""
+        t0 = time.perf_counter()
+        while (left := timeout_s - (time.perf_counter() - t0)) > 0:
+            msg = self._receive(left)
+            if msg is None or msg[0] == DIED:
+                return None
+            if msg[0] == kind and msg[1] == key:
+                return msg
+        return None
