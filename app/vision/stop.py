@@ -5,7 +5,7 @@ within epsilon of the sample at t: position by Euclidean distance
 (< ``epsilon_m``), orientation by the rotation angle between the two
 quaternions (< ``epsilon_rad``, q == -q). The **user** is stopped when all
 four parts are. Two more rules make it safe on a real stream: the window
-must be covered (a sample at or before t - gamma has been seen) and have no
+must be covered (a sample older than t - gamma has been seen) and have no
 gap between samples longer than ``max_gap_s``; otherwise the part counts as
 moving (after a tracker dropout the robot waits a full gamma again).
 
@@ -14,8 +14,8 @@ entry a vector v of all parts' 7 pose dimensions (position, and the
 quaternion sign-aligned with the part's previous sample) and the time gap
 to the previous sample, stored as [v, -v]. The stacks carry running
 element-wise maxima, so the window's per-dimension extent (max and min) is
-known in amortised O(1), vectorised over all dimensions. Per part, the largest per-dimension
-deviation from the sample at t is a lower bound of the largest distance,
+known in amortised O(1), vectorised over all dimensions. Per part, the
+largest per-dimension deviation from the sample at t is a lower bound of the largest distance,
 and the norm of those deviations an upper bound: below epsilon -> stopped,
 lower bound at or above -> moving. Only in the band between (a part moving
 at about epsilon) is the window scanned exactly, one vectorised pass over
@@ -29,10 +29,12 @@ moving, as the new sample lies within epsilon of the whole still past;
 never delayed.
 
 Defaults, set on the Kinect v2 recordings of ``data/kinect2`` (tests in
-tests/test_vision_stop.py): gamma 0.6 s (18 frames at 30 Hz: long enough
-that the slow turn of a waving hand does not look stopped, short enough for
-turn-taking), epsilon 4 cm (a Kinect v2 wrist jitters by 1-2 cm at 2.7 m;
-inferred joints more), 10 degrees.
+tests/test_vision_stop.py): gamma 0.6 s, epsilon 4 cm, 10 degrees. With
+gamma 0.3 s a hand held up for a moment already counts as stopped (the first
+hand raise of joints.csv splits in two, so do the gestures of Ges02/Ges05);
+with 1.0 s every stop is reported 0.4 s later. With epsilon 3 cm the jitter
+of a still torso (Ges06) reads as a move; 5 cm misses slow arm motion
+(Ges03's right arm stops mid-gesture).
 """
 
 from __future__ import annotations
