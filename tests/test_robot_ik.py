@@ -1,0 +1,176 @@
+"""IK for pose goals with the paper's per-dimension tolerances."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from _robot import HAT_TOL, TIGHT_TOL, goal_at, hat_goal, person_grid, small_table
+
+from app.errors import InvalidInputError
+from app.geometry import Pose
+from app.goals import PoseGoal
+from app.robot.collision import CollisionChecker, gripper_touch_links
+from app.robot.ik import IKSettings, IKSolver
+from app.robot.model import default_baxter
+
+
+@pytest.fixture(scope="module")
+def checker() -> CollisionChecker:
+    return CollisionChecker(default_baxter(), "right")
+
+
+@pytest.fixture(scope="module")
+def solver(checker) -> IKSolver:
+    return IKSolver(default_baxter().arm("right"), checker, seed_table=small_table())
+
+
+@pytest.fixture(autouse=True)
+def _clean(checker):
+    checker.set_environment(None)
+    checker.set_primitives()
+    checker.set_touch_links(())
+    yield
+
+
+def _reachable_configurations(n: int, seed: int) -> list[np.ndarray]:
+    """Random self-collision-free configurations, a little inside the joint limits."""
+    c = CollisionChecker(default_baxter(), "right")
+    rng = np.random.default_rng(seed)
+    lo, hi = c.lower + 0.1, c.upper - 0.1
+    out = []
+    while len(out) < n:
+        q = rng.uniform(lo, hi)
+        if c.is_valid(q):
+            out.append(q)
+    return out
+
+
+def test_round_trip_on_random_reachable_poses(solver):
+    qs = _reachable_configurations(40, seed=3)
+    results = [solver.solve(goal_at(q), seed=1) for q in qs]
+    assert sum(r.ok for r in results) >= 39
+    arm = default_baxter().arm("right")
+    for q, r in zip(qs, results, strict=True):
+        if r.ok:
+            assert goal_at(q).is_satisfied_by(arm.gripper_pose(r.q))
+            assert goal_at(q).is_satisfied_by(r.pose)
+            assert np.all(r.errors <= TIGHT_TOL)
+            assert arm.within_limits(r.q)
+
+
+def test_a_goal_given_with_minus_q_is_the_same_goal(solver):
+    q = _reachable_configurations(1, seed=5)[0]
+    goal = goal_at(q)
+    flipped = PoseGoal("right", Pose(goal.pose.position, -np.asarray(goal.pose.quat)), goal.tolerance)
+    a, b = solver.solve(goal, seed=2), solver.solve(flipped, seed=2)
+    assert a.ok and b.ok
+    assert np.allclose(a.q, b.q)
+    assert flipped.is_satisfied_by(default_baxter().arm("right").gripper_pose(b.q))
+
+
+def test_same_seed_same_answer(checker):
+    goal = goal_at(_reachable_configurations(1, seed=6)[0])
+    arm = default_baxter().arm("right")
+    runs = [IKSolver(arm, checker, seed_table=small_table()).solve(goal, seed=4) for _ in "ab"]
+    assert runs[0].ok and np.array_equal(runs[0].q, runs[1].q)
+    assert runs[0].iterations == runs[1].iterations
+
+
+def test_random_restarts_alone_also_solve(checker):
+    solver = IKSolver(default_baxter().arm("right"), checker, IKSettings(table_seeds=0, time_budget_s=1.0))
+    goal = goal_at(_reachable_configurations(1, seed=8)[0])
+    res = solver.solve(goal, seed=0)
+    assert res.ok and solver.table is None
+
+
+def test_a_hint_that_already_solves_is_returned_at_once(solver):
+    q = _reachable_configurations(1, seed=9)[0]
+    res = solver.solve(goal_at(q), q_hint=q)
+    assert res.ok and res.restarts == 0 and res.iterations == 1
+    assert np.allclose(res.q, q)
+
+
+def test_out_of_reach_is_answered_without_iterating(solver):
+    goal = PoseGoal("right", Pose(np.array([3.0, -0.3, 1.2])), HAT_TOL, "far")
+    res = solver.solve(goal)
+    assert res.status == "out_of_reach"
+    assert res.q is None and res.iterations == 0 and res.restarts == 0
+    assert "reaches" in res.message
+
+
+def test_every_solution_in_collision_is_reported_as_such(solver, checker):
+    q = _reachable_configurations(1, seed=10)[0]
+    goal = goal_at(q)
+    checker.set_primitives(spheres=[(goal.pose.position, 0.08)])  # something where the gripper must go
+    res = solver.solve(goal)
+    assert res.status == "in_collision" and res.q is None
+    assert "collide" in res.message
+
+
+def test_a_pose_reachable_only_beyond_the_limits_is_joint_limits(checker):
+    arm = copy.copy(default_baxter().arm("right"))
+    arm.lower, arm.upper = arm.lower.copy(), arm.upper.copy()
+    arm.lower[3], arm.upper[3] = 1.0, 1.1  # the elbow barely bends: the wrist stays at one distance
+    q = np.array([0.0, -0.3, 0.0, 1.6, 0.0, 0.8, 0.0])
+    goal = goal_at(q)
+    res = IKSolver(arm, None, IKSettings(table_seeds=0, max_restarts=10, time_budget_s=1.0)).solve(goal)
+    assert res.status == "joint_limits", res.message
+    assert np.all(np.isfinite(res.errors))
+
+
+def test_solutions_respect_the_joint_limits_near_them():
+    solver = IKSolver(default_baxter().arm("right"), None, seed_table=small_table())
+    lo, hi = solver.arm.lower, solver.arm.upper
+    q = (lo + hi) / 2
+    q[1], q[5] = lo[1] + 0.02, hi[5] - 0.02  # a pose reached with joints at their limits
+    res = solver.solve(goal_at(q, tol=HAT_TOL), seed=3)
+    assert res.ok and np.all(res.q >= lo) and np.all(res.q <= hi)
+
+
+@pytest.mark.parametrize("height", [1.62, 1.83])
+def test_hat_goal_is_reachable_collision_free_for_some_placement(solver, checker, height):
+    """The paper's goal against the person's inflated grid; the gripper may touch (it holds the hat)."""
+    checker.set_touch_links(gripper_touch_links("right"))
+    found = []
+    for x in (0.6, 0.7, 0.8, 0.9):
+        checker.set_environment(person_grid(height, x=x))
+        res = solver.solve(hat_goal(height, x), seed=0)
+        if res.ok:
+            assert checker.is_valid(res.q)
+            found.append(x)
+    assert found, "no placement in front of the robot lets Baxter reach the hat goal"
+
+
+def test_hat_goal_inside_the_inflated_head_is_in_collision_without_touch_links(solver, checker):
+    checker.set_environment(person_grid(1.75, x=0.8))
+    res = solver.solve(hat_goal(1.75, 0.8), seed=0)
+    assert res.status == "in_collision"
+
+
+def test_bad_input_is_rejected(solver):
+    with pytest.raises(InvalidInputError):
+        PoseGoal("right", Pose(np.array([0.5, np.nan, 1.0])), HAT_TOL)
+    with pytest.raises(InvalidInputError, match="left arm"):
+        solver.solve(PoseGoal("left", Pose(np.array([0.5, 0.3, 1.0])), HAT_TOL))
+    with pytest.raises(InvalidInputError, match="PoseGoal"):
+        solver.solve(Pose(np.array([0.5, 0.3, 1.0])))  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="q_hint"):
+        solver.solve(goal_at(np.zeros(7)), q_hint=np.zeros(6))
+    with pytest.raises(InvalidInputError, match="q_hint"):
+        solver.solve(goal_at(np.zeros(7)), q_hint=np.full(7, np.nan))
+
+
+def test_checker_of_the_other_arm_is_rejected():
+    with pytest.raises(InvalidInputError, match="arm"):
+        left = CollisionChecker(default_baxter(), "left")
+        IKSolver(default_baxter().arm("right"), left, seed_table=small_table())
+
+
+def test_left_arm_solves_mirrored_goals():
+    b = default_baxter()
+    solver = IKSolver(b.arm("left"), CollisionChecker(b, "left"), seed_table=small_table("left"))
+    q = np.array([0.3, -0.4, -0.5, 1.2, 0.3, 0.9, 0.2])
+    res = solver.solve(goal_at(q, "left"), seed=0)
+    assert res.ok
