@@ -121,6 +121,21 @@ def test_start_outside_joint_limits_names_the_joint(planner, home):
         planner.plan(PlanRequest(ARM, q, goal_at(Q_FAR), seed=1))
 
 
+def test_other_arm_configuration_is_used_and_checked(planner, home):
+    goal = goal_at(home + np.array([0.2, -0.2, 0.0, 0.1, 0.0, 0.1, 0.0]))
+    left_home = planner.baxter.arm("left").home
+    res = planner.plan(PlanRequest(ARM, home, goal, seed=1, other_arm_q=left_home + 0.05))
+    assert res.ok
+    np.testing.assert_allclose(planner.checker(ARM).other_arm_q, left_home + 0.05)
+    bad = left_home.copy()
+    bad[1] = -3.0  # left_s1 lower limit is -2.147
+    with pytest.raises(
+        InvalidInputError, match="other_arm_q is outside the left arm's joint limits: left_s1"
+    ):
+        planner.plan(PlanRequest(ARM, home, goal, seed=1, other_arm_q=bad))
+    planner.plan(PlanRequest(ARM, home, goal, seed=1, other_arm_q=left_home))  # put it back
+
+
 def test_same_grid_is_not_rebuilt(planner, home, blocked):
     planner.plan(PlanRequest(ARM, home, goal_at(Q_FAR), blocked, seed=5))
     builds = planner.environment_builds

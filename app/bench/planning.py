@@ -89,15 +89,16 @@ def _in_process(planner: Planner, problems: list[Problem], seed: int, s: _Sample
         if ik.status != "ok":
             continue
         s.inc("plan_n")
+        seg = SegmentChecker(checker.is_valid, fk, settings.recheck)  # as the planner: edges checked densely
         rrt = rrt_connect(
             arm.lower, arm.upper, checker.is_valid, arm.home, ik.q, 0.5, seed + p.index,
-            settings.rrt_resolution_rad, settings.rrt_range_rad,
+            settings.rrt_resolution_rad, settings.rrt_range_rad, seg.segment_free,
         )  # fmt: skip
         s.add("plan", rrt.elapsed_ms)
         s.inc("plan_ok", rrt.solved)
+        s.add("plan_checks", seg.checks + rrt.checks)
         if not rrt.solved:
             continue
-        seg = SegmentChecker(checker.is_valid, fk, settings.recheck)
         simple = shortcut_path(rrt.path, seg.segment_free, 0.05, seed + p.index)
         s.add("simplify", simple.elapsed_ms)
         qs = np.linspace(arm.home, ik.q, 100)
@@ -200,6 +201,7 @@ def run(quick: bool = False, seed: int = 1) -> dict:
         },
         "ik": {**_stats(s.ms.get("ik", [])), "success_rate": _rate(c("ik_ok", 0), len(reach))},
         "plan": {**_stats(s.ms.get("plan", [])), "success_rate": _rate(c("plan_ok", 0), c("plan_n", 0))},
+        "plan_collision_checks": _median(s.ms.get("plan_checks", [])),
         "simplify": _stats(s.ms.get("simplify", [])),
         "end_to_end": {
             **_stats(s.ms.get("end_to_end", [])), "success_rate": _rate(c("e2e_ok", 0), len(reach)),

@@ -121,6 +121,14 @@ class Planner:
         self.environment_builds += 1
         return True
 
+    def _set_other_arm(self, request: PlanRequest) -> None:
+        q = request.other_arm_q
+        checker = self.checker(request.arm)
+        if q is None or np.array_equal(q, checker.other_arm_q):
+            return
+        _check_limits(self.baxter.arm(checker.other_arm), q, "other_arm_q")
+        checker.set_other_arm(q)
+
     def preload(self, grid: OccupancyGrid | None, T_world_grid: Pose | None = None) -> None:
         """Set ``grid`` on every arm's checker now, so the next request for it does not build it."""
         for arm in list(self._checkers):
@@ -142,10 +150,11 @@ class Planner:
         if not isinstance(request, PlanRequest):
             raise InvalidInputError(f"plan() needs a PlanRequest; got {type(request).__name__}")
         arm = self.baxter.arm(request.arm)
-        _check_limits(arm, request.q_start)
+        _check_limits(arm, request.q_start, "q_start")
         clock = _Clock()
         checker = self.checker(request.arm)
         t = time.perf_counter()
+        self._set_other_arm(request)
         self.set_environment(request.arm, request.grid, request.T_world_grid)
         clock.add("environment", t)
         checks0 = checker.checks
@@ -222,14 +231,14 @@ class Planner:
         )
 
 
-def _check_limits(arm, q: np.ndarray) -> None:
+def _check_limits(arm, q: np.ndarray, what: str) -> None:
     bad = [
         f"{name} = {v:.3f} (limits [{lo:.3f}, {hi:.3f}])"
         for name, v, lo, hi in zip(arm.joint_names, q, arm.lower, arm.upper, strict=True)
         if not lo - 1e-9 <= v <= hi + 1e-9
     ]
     if bad:
-        raise InvalidInputError(f"q_start is outside the {arm.arm} arm's joint limits: {'; '.join(bad)}")
+        raise InvalidInputError(f"{what} is outside the {arm.arm} arm's joint limits: {'; '.join(bad)}")
 
 
 def _with(result: PlanResult, **changes: object) -> PlanResult:

@@ -75,10 +75,14 @@ class PlanRequest:
     """Wall-clock budget of path simplification [s]."""
     speed_ratio: float | None = None
     """Fraction of the velocity and acceleration limits; None: the robot config's (0.3)."""
+    other_arm_q: np.ndarray | None = None
+    """(7,) where the other arm stands still [rad]; None: where it was last, at first its home."""
 
     def __post_init__(self) -> None:
         check_arm(self.arm)
         object.__setattr__(self, "q_start", joint_vector("q_start", self.q_start))
+        if self.other_arm_q is not None:
+            object.__setattr__(self, "other_arm_q", joint_vector("other_arm_q", self.other_arm_q))
         if not isinstance(self.goal, PoseGoal):
             raise InvalidInputError(f"goal must be a PoseGoal; got {type(self.goal).__name__}")
         if self.goal.arm != self.arm:
