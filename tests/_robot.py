@@ -45,3 +45,10 @@ def hat_goal(height: float, x: float, y: float = 0.0, seated: bool = False) -> P
 def goal_at(q: np.ndarray, arm: str = "right", tol: np.ndarray = TIGHT_TOL) -> PoseGoal:
     """A goal the gripper reaches exactly at configuration q."""
     return PoseGoal(arm, default_baxter().arm(arm).gripper_pose(q), tol, "test goal")
+
+
+def empty_scene(checker) -> None:
+    """No person, no primitives, no touch links: what a shared checker starts each test with."""
+    checker.set_environment(None)
+    checker.set_primitives()
+    checker.set_touch_links(())

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _robot import person_grid
+from _robot import empty_scene, person_grid
 
 from app.body.capsules import skeleton_grid
 from app.body.occupancy import OccupancyGrid
@@ -28,10 +28,8 @@ def checker() -> CollisionChecker:
 
 @pytest.fixture(autouse=True)
 def _clean(checker):
-    checker.set_environment(None)
-    checker.set_primitives()
-    checker.set_touch_links(())
     yield
+    empty_scene(checker)
 
 
 def _gripper(q) -> np.ndarray:

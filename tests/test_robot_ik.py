@@ -6,7 +6,7 @@ import copy
 
 import numpy as np
 import pytest
-from _robot import HAT_TOL, TIGHT_TOL, goal_at, hat_goal, person_grid, small_table
+from _robot import HAT_TOL, TIGHT_TOL, empty_scene, goal_at, hat_goal, person_grid, small_table
 
 from app.errors import InvalidInputError
 from app.geometry import Pose
@@ -28,10 +28,8 @@ def solver(checker) -> IKSolver:
 
 @pytest.fixture(autouse=True)
 def _clean(checker):
-    checker.set_environment(None)
-    checker.set_primitives()
-    checker.set_touch_links(())
     yield
+    empty_scene(checker)
 
 
 def _reachable_configurations(n: int, seed: int) -> list[np.ndarray]:
