@@ -14,8 +14,9 @@ The rules, exactly as DESIGN section 3 and made precise here:
   while the torso stays gets only ``torso.x``.
 - **Updated, not duplicated**: if an unlocked constraint with that part, axis
   and op exists, the first one gets bound <- where the part stopped and
-  Ns += 1 (the user approached it and did not pass). If it was passed by more
-  than the margin (the caller did not relax first), that is also Nf += 1.
+  Ns += 1 (the user approached it and did not pass). A stop beyond the old
+  bound counts both: Nf += 1 (the old bound failed: ``relax`` at that stop,
+  or here if the caller did not relax first) and Ns += 1 (the new one held).
 - **Relaxed** (:meth:`ConstraintModel.relax`, at every stop) when the user is
   further than ``margin`` inside the space a constraint forbids: Nf += 1 and
   bound <- the current value, which is never stricter than before. The margin
