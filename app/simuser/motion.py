@@ -16,6 +16,9 @@ Evaluation is vectorised over many times at once.
 
 from __future__ import annotations
 
+import bisect
+import math
+
 import numpy as np
 
 from app.body.person import ArmPose, Placement, arm_angles
@@ -49,74 +52,89 @@ def min_jerk(tau: np.ndarray) -> np.ndarray:
 
 
 class Timeline:
-    """Piecewise min-jerk trajectory of a state vector (see the module docstring)."""
+    """Piecewise min-jerk trajectory of a state vector (see the module docstring).
+
+    Segments are kept in Python lists (there are few) so that the scalar
+    queries asked every tick (:meth:`at`, :meth:`moving`) cost a few
+    microseconds; :meth:`values` is vectorised over many times.
+    """
 
     def __init__(self, initial: np.ndarray) -> None:
         self._initial = np.array(initial, dtype=float)
-        self._t0 = np.empty(0)
-        self._t1 = np.empty(0)
-        self._from = np.empty((0, self._initial.size))
-        self._to = np.empty((0, self._initial.size))
+        self._t0: list[float] = []
+        self._t1: list[float] = []
+        self._from: list[np.ndarray] = []
+        self._to: list[np.ndarray] = []
+        self._moves: list[bool] = []  # the segment changes the state
 
     def add(self, t_start: float, duration: float, target: np.ndarray) -> None:
         """Move to ``target`` over [t_start, t_start + duration]; later segments are dropped."""
         start = self.at(t_start)
-        keep = self._t0 < t_start
-        self._t0 = np.append(self._t0[keep], t_start)
-        self._t1 = np.append(self._t1[keep], t_start + max(duration, 1e-6))
-        self._from = np.vstack([self._from[keep], start])
-        self._to = np.vstack([self._to[keep], np.asarray(target, dtype=float)])
+        n = bisect.bisect_left(self._t0, t_start)  # keep segments that started before t_start
+        del self._t0[n:], self._t1[n:], self._from[n:], self._to[n:], self._moves[n:]
+        target = np.array(target, dtype=float)
+        self._t0.append(float(t_start))
+        self._t1.append(float(t_start) + max(float(duration), 1e-6))
+        self._from.append(start)
+        self._to.append(target)
+        self._moves.append(bool(np.any(target != start)))
 
     def jump(self, t: float, state: np.ndarray) -> None:
         """Be at ``state`` from time t on (an instantaneous change)."""
         self.add(t, 1e-6, state)
 
+    def _index(self, t: float) -> int:
+        """The segment under way (or last finished) at t; -1 before the first."""
+        return bisect.bisect_right(self._t0, t) - 1
+
     def values(self, ts: np.ndarray) -> np.ndarray:
         """(N, STATE_SIZE) states at the times ``ts`` (N,)."""
         ts = np.asarray(ts, dtype=float)
-        if self._t0.size == 0:
+        if not self._t0:
             return np.broadcast_to(self._initial, (ts.size, self._initial.size)).copy()
-        i = np.searchsorted(self._t0, ts, side="right") - 1
+        i = np.searchsorted(np.array(self._t0), ts, side="right") - 1
         before = i < 0
         i = np.maximum(i, 0)
-        t0, t1 = self._t0[i], self._t1[i]
-        s = min_jerk((ts - t0) / (t1 - t0))
-        out = self._from[i] + (self._to[i] - self._from[i]) * s[:, None]
+        t0, t1 = np.array(self._t0)[i], np.array(self._t1)[i]
+        start, end = np.array(self._from)[i], np.array(self._to)[i]
+        out = start + (end - start) * min_jerk((ts - t0) / (t1 - t0))[:, None]
         if before.any():
             out[before] = self._initial
         return out
 
     def at(self, t: float) -> np.ndarray:
         """(STATE_SIZE,) state at time t."""
-        return self.values(np.array([t]))[0]
+        i = self._index(t)
+        if i < 0:
+            return self._initial.copy()
+        if t >= self._t1[i] or not self._moves[i]:
+            return self._to[i].copy()
+        tau = (t - self._t0[i]) / (self._t1[i] - self._t0[i])
+        s = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
+        return self._from[i] + (self._to[i] - self._from[i]) * s
 
     def end_state(self) -> np.ndarray:
         """Where the timeline rests once every segment is done."""
-        return self._to[-1].copy() if self._t0.size else self._initial.copy()
+        return self._to[-1].copy() if self._t0 else self._initial.copy()
 
     def moving(self, t: float) -> bool:
         """True while a segment that changes the state is under way at t."""
-        i = int(np.searchsorted(self._t0, t, side="right")) - 1
-        if i < 0 or t >= self._t1[i]:
-            return False
-        return bool(np.any(self._to[i] != self._from[i]))
+        i = self._index(t)
+        return i >= 0 and t < self._t1[i] and self._moves[i]
 
     def busy_until(self) -> float:
         """End time [s] of the last segment (-inf when there is none)."""
-        return float(self._t1[-1]) if self._t0.size else -np.inf
+        return self._t1[-1] if self._t0 else -math.inf
 
     def static_between(self, ta: float, tb: float) -> bool:
         """True when no segment changes the state anywhere in [ta, tb]."""
-        if self._t0.size == 0:
-            return True
-        overlap = (self._t0 <= tb) & (self._t1 > ta)
-        moves = np.any(self._to != self._from, axis=1)
-        return not bool(np.any(overlap & moves))
+        return not any(
+            m and t0 <= tb and t1 > ta for t0, t1, m in zip(self._t0, self._t1, self._moves, strict=True)
+        )
 
     def prune(self, t: float) -> None:
         """Forget segments that ended before the one under way at t (keeps memory bounded)."""
-        i = int(np.searchsorted(self._t0, t, side="right")) - 1
+        i = self._index(t)
         if i > 0:
             self._initial = self._to[i - 1].copy()
-            self._t0, self._t1 = self._t0[i:], self._t1[i:]
-            self._from, self._to = self._from[i:], self._to[i:]
+            del self._t0[:i], self._t1[:i], self._from[:i], self._to[:i], self._moves[:i]

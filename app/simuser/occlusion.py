@@ -61,9 +61,6 @@ class Dropouts:
         else:
             self._redraw_at = np.inf
 
-    def active(self, t: float) -> bool:
-        return bool(self.intervals) and self.intervals[-1][0] <= t < self.intervals[-1][1]
-
     def lost(self, t: float) -> bool:
         """True when time t [s] lies inside a dropout (only the latest few can still matter)."""
         return any(t0 <= t < t1 for t0, t1 in self.intervals[-3:])

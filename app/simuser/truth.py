@@ -77,8 +77,10 @@ class GroundTruth:
         return tuple(lim for lim in self.limits if not lim.allows(state.value(lim.part, lim.axis)))
 
 
-def ground_truth_of(t: float, state: np.ndarray, kin: BodyKinematics, profile, **kw) -> GroundTruth:
-    joints = kin.joints(state)[0]
+def ground_truth_of(
+    t: float, state: np.ndarray, kin: BodyKinematics, profile, joints: np.ndarray | None = None, **kw
+) -> GroundTruth:
+    joints = kin.joints(state)[0] if joints is None else joints
     joints.setflags(write=False)
     return GroundTruth(
         t=t,

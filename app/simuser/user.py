@@ -41,15 +41,14 @@ from app.geometry import Pose
 from app.requests import RepositioningRequest
 from app.simuser import calibration as cal
 from app.simuser.fidget import Fidgets
+from app.simuser.frames import FrameCache
 from app.simuser.motion import ARM_SLICE, DZ, YAW, Timeline, X, Y, make_state
 from app.simuser.noise import NoiseStream, joint_noise_sd
 from app.simuser.occlusion import Dropouts, occludes
 from app.simuser.reach import BodyKinematics, Stop, arm_state_for_height, furthest_allowed
 from app.simuser.truth import GroundTruth, Response, ground_truth_of
-from app.skeleton import JOINT_INDEX, JOINT_NAMES, N_JOINTS, SkeletonFrame
+from app.skeleton import JOINT_INDEX, SkeletonFrame
 
-BLOCK = 32  # frames computed ahead at once
-_CONFIDENCE = dict.fromkeys(JOINT_NAMES, 1.0)
 _LOS_TARGETS = np.array([JOINT_INDEX["head"], JOINT_INDEX["torso"]])
 
 
@@ -76,25 +75,24 @@ class SimulatedUser:
         self.kin = BodyKinematics(self.model)
         self.clock: Clock = clock if clock is not None else SimulatedClock()
         self.T_world_camera = camera_pose(camera)
-        self._R_cw = self.T_world_camera.rotation.T  # world -> camera
-        self._p_cw = -self._R_cw @ self.T_world_camera.position
         self._camera_xyz = tuple(self.T_world_camera.position.tolist())
         behaviour, noise, dropouts = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
         self._rng = behaviour
         sd = joint_noise_sd(profile.noise_sd_m, profile.limb_noise_sd_m, profile.hand_noise_sd_m)
-        self._noise = NoiseStream(noise, sd, profile.tremor_m)
         self._dropouts = Dropouts(
             dropouts, profile.dropout_probability, profile.dropout_mean_s, profile.dropout_sd_s
         )
         arm = ON_ARMRESTS if profile.seated else HANGING
         self._base = Timeline(make_state(start or profile.start, arm, arm))
         self._fidgets = Fidgets(behaviour, self.kin, profile)
-        self._t0 = self.clock.now()
-        self._next_k = 0  # next frame index to hand out
-        self._cache_k0 = 0
-        self._cache_cam = np.empty((0, N_JOINTS, 3))
-        self._cache_world = np.empty((0, N_JOINTS, 3))
-        self._last_world = self.kin.joints(self._base.at(self._t0))[0]
+        self._frames = FrameCache(
+            self.clock.now(),
+            self.T_world_camera,
+            NoiseStream(noise, sd, profile.tremor_m),
+            self._joints_at,
+            self._still_between,
+        )
+        self._pruned_k = 0
         self._screen: tuple[RepositioningRequest | None, str] = (None, "")
         self._responding: tuple[RepositioningRequest | None, float] = (None, -math.inf)
         self.responses: list[Response] = []
@@ -102,12 +100,12 @@ class SimulatedUser:
 
     # ------------------------------------------------------------------ time
     def frame_time(self, k: int) -> float:
-        return self._t0 + k / cal.FPS
+        """Time [s] of frame k (30 Hz from the clock's time at construction)."""
+        return self._frames.time(k)
 
     def _now(self) -> float:
         """Event time: the clock, but never before a frame already handed out."""
-        last = self.frame_time(self._next_k - 1) + 1e-9 if self._next_k else -math.inf
-        return max(self.clock.now(), last)
+        return max(self.clock.now(), self._frames.last_time() + 1e-9)
 
     # ------------------------------------------------------------------ screen
     def show_request(self, request: RepositioningRequest | None, text: str | None = None) -> None:
@@ -180,12 +178,12 @@ class SimulatedUser:
     # ------------------------------------------------------------------ robot
     def set_robot_moving(self, moving: bool) -> None:
         """The robot's arms are moving (fidgets happen only then)."""
-        if self._fidgets.set_robot_moving(self._now(), bool(moving)):
-            self._invalidate(self._now())
+        self._fidgets.set_robot_moving(self._now(), bool(moving))
 
     def set_robot_gripper_positions(self, points: np.ndarray) -> None:
         """World points [m] (N, 3) on the robot's arms: an occluded head or torso may drop tracking."""
-        blocked = occludes(self._camera_xyz, self._last_world[_LOS_TARGETS], points, cal.OCCLUSION_RADIUS_M)
+        head_torso = self._frames.last_world[_LOS_TARGETS]
+        blocked = occludes(self._camera_xyz, head_torso, points, cal.OCCLUSION_RADIUS_M)
         self._dropouts.update(self._now(), blocked)
 
     def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
@@ -205,80 +203,31 @@ class SimulatedUser:
     def stream(self):
         """Frames one by one in real (WallClock) or simulated time, sleeping on the clock between them."""
         while True:
-            self.clock.sleep_until(self.frame_time(self._next_k))
-            yield from self.frames_until(self.frame_time(self._next_k))
+            t = self._frames.time(self._frames.next_k)
+            self.clock.sleep_until(t)
+            yield from self.frames_until(t)
 
     def _emit(self, t: float, camera: bool) -> list:
-        k0, k_end = self._next_k, math.floor((t - self._t0) * cal.FPS + 1e-6)
-        if k_end < k0:
-            return []
-        if self._fidgets.next_t is not None and self._fidgets.realise(self.frame_time(k_end), self._base):
-            self._invalidate(self._fidgets.changed_from)
-        self._ensure(k_end)
-        i0, n = k0 - self._cache_k0, k_end - k0 + 1
-        if camera:
-            rows = self._cache_cam[i0 : i0 + n].tolist()
-        else:
-            noisy = self._cache_world[i0 : i0 + n] + self._noise.frames(k0, n)
-        lost = self._dropouts.lost
-        out: list = []
-        for j in range(n):  # plain Python: numpy per-call overhead would dominate for 1-2 frames
-            tj = self._t0 + (k0 + j) / cal.FPS
-            if lost(tj):
-                continue
-            if camera:
-                joints = dict(zip(JOINT_NAMES, rows[j], strict=True))
-                out.append(
-                    {
-                        "t": tj,
-                        "frame": "camera",
-                        "units": "m",
-                        "joints": joints,
-                        "confidence": dict(_CONFIDENCE),
-                    }
-                )
-            else:
-                out.append(SkeletonFrame(tj, noisy[j], "world"))
-        self._last_world = self._cache_world[i0 + n - 1]
-        self._next_k = k_end + 1
-        if self._next_k - self._cache_k0 >= BLOCK:
-            self._trim()
+        t_last = self._frames.time(self._frames.index_at(t))
+        if self._fidgets.next_t is not None and self._fidgets.realise(t_last, self._base):
+            self._frames.invalidate(self._fidgets.changed_from)
+        out = self._frames.emit(t, camera, self._dropouts.lost)
+        if self._frames.next_k - self._pruned_k >= 64:  # forget finished segments now and then
+            self._pruned_k = self._frames.next_k
+            self._base.prune(self._frames.last_time())
+            self._fidgets.prune(self._frames.last_time())
         return out
 
-    def _ensure(self, k_end: int) -> None:
-        """Cache frames up to k_end (and a block ahead)."""
-        have = self._cache_k0 + len(self._cache_cam)
-        if have > k_end:
-            return
-        ks = np.arange(have, max(k_end + 1, have + BLOCK))
-        ts = self._t0 + ks / cal.FPS
-        if self._base.static_between(ts[0], ts[-1]) and self._fidgets.timeline.static_between(ts[0], ts[-1]):
-            world = np.broadcast_to(self.kin.joints(self.state_at(ts[0]))[0], (len(ks), N_JOINTS, 3))
-        else:
-            world = self.kin.joints(self._base.values(ts) + self._fidgets.values(ts))
-        cam = (world + self._noise.frames(have, len(ks))) @ self._R_cw.T + self._p_cw
-        self._cache_world = np.concatenate([self._cache_world, world])
-        self._cache_cam = np.concatenate([self._cache_cam, cam])
+    def _joints_at(self, ts: np.ndarray) -> np.ndarray:
+        """(N, 15, 3) noise-free world joints at times ts."""
+        return self.kin.joints(self._base.values(ts) + self._fidgets.values(ts))
 
-    def _invalidate(self, t: float) -> None:
-        """The schedule changed from time t on: drop cached frames at or after t."""
-        keep = max(0, math.ceil((t - self._t0) * cal.FPS - 1e-6) - self._cache_k0)
-        keep = max(keep, self._next_k - self._cache_k0)  # handed-out frames stay
-        self._cache_cam, self._cache_world = self._cache_cam[:keep], self._cache_world[:keep]
-
-    def _trim(self) -> None:
-        drop = self._next_k - self._cache_k0
-        if drop > 0:
-            self._cache_cam, self._cache_world = self._cache_cam[drop:], self._cache_world[drop:]
-            self._cache_k0 = self._next_k
-        self._noise.release(self._next_k)
-        t = self.frame_time(self._next_k - 1)
-        self._base.prune(t)
-        self._fidgets.prune(t)
+    def _still_between(self, ta: float, tb: float) -> bool:
+        return self._base.static_between(ta, tb) and self._fidgets.timeline.static_between(ta, tb)
 
     def _schedule(self, t_start: float, duration: float, end: np.ndarray) -> None:
         self._base.add(t_start, duration, end)
-        self._invalidate(t_start)
+        self._frames.invalidate(t_start)
 
     def _duration(self, start: np.ndarray, end: np.ndarray) -> float:
         """Time [s] of a voluntary move at the person's mean speeds (at least ``min_move_s``)."""
@@ -296,19 +245,21 @@ class SimulatedUser:
     # ------------------------------------------------------------------ truth
     def state_at(self, t: float) -> np.ndarray:
         """(STATE_SIZE,) true posture at t (requests, operator and fidgets)."""
-        return self._base.at(t) + self._fidgets.values(np.array([t]))[0]
+        return self._base.at(t) + self._fidgets.timeline.at(t)
 
     def ground_truth(self) -> GroundTruth:
         """The truth at clock.now(), for tests and evaluation."""
         t = self.clock.now()
+        cached = abs(t - self._frames.last_time()) < 1e-9  # the last frame's joints are the truth now
         return ground_truth_of(
             t,
             self.state_at(t),
             self.kin,
             self.profile,
+            joints=self._frames.last_world.copy() if cached else None,
             moving=self._base.moving(t) or self._fidgets.moving(t),
             fidgeting=self._fidgets.moving(t),
-            tracked=not self._dropouts.active(t),
+            tracked=not self._dropouts.lost(t),
             screen_text=self._screen[1],
             responses=tuple(self.responses),
         )
