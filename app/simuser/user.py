@@ -25,12 +25,15 @@ What it does (DESIGN section 6; numbers in ``app.simuser.calibration``):
 Time comes from a :class:`~app.clock.Clock`: events happen at ``clock.now()``
 (never before the last frame already handed out). Frames are computed in
 blocks ahead and cached until the schedule changes, so a frame costs a few
-microseconds however the caller slices time.
+microseconds however the caller slices time. Public methods hold a lock: the
+UI's worker threads may drive the person by hand while the engine takes frames.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 
 import numpy as np
 
@@ -52,6 +55,17 @@ from app.skeleton import JOINT_INDEX, SkeletonFrame
 _LOS_TARGETS = np.array([JOINT_INDEX["head"], JOINT_INDEX["torso"]])
 
 
+def _locked(method):
+    """Run a method under the user's lock: the UI's worker threads may drive the person by hand."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return wrapper
+
+
 def camera_pose(camera) -> Pose:
     """T_world_camera of a CameraModel (``.T_world_camera``) or a Pose."""
     if isinstance(camera, Pose):
@@ -70,6 +84,7 @@ class SimulatedUser:
             from app.vision.camera import load_camera
 
             camera = load_camera()
+        self._lock = threading.RLock()
         self.profile = profile
         self.model = PersonModel(profile.height_m, profile.seated)
         self.kin = BodyKinematics(self.model)
@@ -108,6 +123,7 @@ class SimulatedUser:
         return max(self.clock.now(), self._frames.last_time() + 1e-9)
 
     # ------------------------------------------------------------------ screen
+    @_locked
     def show_request(self, request: RepositioningRequest | None, text: str | None = None) -> None:
         """Baxter's screen now shows ``request`` (None: a plain message or nothing)."""
         t = self._now()
@@ -152,6 +168,7 @@ class SimulatedUser:
         return s
 
     # ------------------------------------------------------------------ operator
+    @_locked
     def set_placement(self, placement: Placement, smooth: bool = True) -> None:
         """Operator: move the person to ``placement`` (hidden limits ignored, the robot not)."""
         t = self._now()
@@ -160,6 +177,7 @@ class SimulatedUser:
         target[[X, Y, YAW]] = (placement.x, placement.y, placement.yaw)
         self._operator_move(t, start, target, smooth)
 
+    @_locked
     def set_arm_pose(self, side: str, arm: ArmPose, smooth: bool = True) -> None:
         """Operator: put one arm ("left" or "right") in ``arm``."""
         if side not in ARM_SLICE:
@@ -176,10 +194,12 @@ class SimulatedUser:
         self._schedule(t, self._duration(start, end) if smooth else 0.0, end)
 
     # ------------------------------------------------------------------ robot
+    @_locked
     def set_robot_moving(self, moving: bool) -> None:
         """The robot's arms are moving (fidgets happen only then)."""
         self._fidgets.set_robot_moving(self._now(), bool(moving))
 
+    @_locked
     def set_robot_gripper_positions(self, points: np.ndarray) -> None:
         """World points [m] (N, 3) on the robot's arms: an occluded head or torso may drop tracking."""
         head_torso = self._frames.last_world[_LOS_TARGETS]
@@ -207,6 +227,7 @@ class SimulatedUser:
             self.clock.sleep_until(t)
             yield from self.frames_until(t)
 
+    @_locked
     def _emit(self, t: float, camera: bool) -> list:
         t_last = self._frames.time(self._frames.index_at(t))
         if self._fidgets.next_t is not None and self._fidgets.realise(t_last, self._base):
@@ -247,6 +268,7 @@ class SimulatedUser:
         """(STATE_SIZE,) true posture at t (requests, operator and fidgets)."""
         return self._base.at(t) + self._fidgets.timeline.at(t)
 
+    @_locked
     def ground_truth(self) -> GroundTruth:
         """The truth at clock.now(), for tests and evaluation."""
         t = self.clock.now()
