@@ -180,3 +180,15 @@ def test_event_log_keeps_events_through_a_database_outage(engine):
     with pytest.raises(InvalidInputError, match="cannot store"):
         log.append("x", 0.0, {"o": object()})  # a bad payload fails at once, never blocks the buffer
     assert log.pending == 0
+
+
+def test_a_resumed_event_log_continues_the_numbering(engine):
+    with Session(engine) as s:
+        eid = start_episode(s, create_user(s, "ann"), "hat", "paper").id
+    first = EventLog(lambda: Session(engine), eid)
+    first(Shown(t=0.0, line="A1.8"))
+    first(Shown(t=1.0, line="A1.8"))
+    again = EventLog(lambda: Session(engine), eid)  # e.g. after the app restarted
+    again(Shown(t=2.0, line="A1.8"))
+    with Session(engine) as s:
+        assert [e.seq for e in read_events(s, eid)] == [0, 1, 2]

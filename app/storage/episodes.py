@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from sqlalchemy import Table, func
 from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError, StorageError, UnknownNameError
@@ -25,6 +26,7 @@ from app.storage.models import Episode, EventRow, User, utcnow
 from app.storage.repository import _user, storage_op
 
 EventTuple = tuple[int, float, str, dict[str, Any]]
+_EVENTS: Table = EventRow.__table__  # type: ignore[attr-defined]
 
 
 @storage_op("starting an episode")
@@ -58,16 +60,12 @@ def append_events(session: Session, episode_id: int, events: Iterable[EventTuple
     for seq, t, kind, payload in events:
         if not kind or not math.isfinite(float(t)):
             raise InvalidInputError(f"event {seq} needs a kind and a finite time; got {kind!r}, {t!r}")
+        payload = _json_ready(payload, f"event {seq} ({kind})")
         rows.append(
-            EventRow(
-                episode_id=episode_id,
-                seq=int(seq),
-                t=float(t),
-                kind=kind,
-                payload=_json_ready(payload, f"event {seq} ({kind})"),
-            )
+            {"episode_id": episode_id, "seq": int(seq), "t": float(t), "kind": kind, "payload": payload}
         )
-    session.add_all(rows)
+    if rows:
+        session.connection().execute(_EVENTS.insert(), rows)  # Core executemany: no ORM bookkeeping
     session.commit()
     return len(rows)
 
@@ -155,12 +153,14 @@ class EventLog(BatchWriter[EventTuple]):
         batch_size: int = 1,
         finish_kinds: tuple[str, ...] = ("episode_finished",),
         on_error: Callable[[StorageError], None] | None = None,
+        start_seq: int | None = None,
     ):
         super().__init__(batch_size, on_error)
         self.session_factory = session_factory
         self.episode_id = episode_id
         self.finish_kinds = finish_kinds
-        self.seq = 0
+        self.seq = next_seq(session_factory, episode_id) if start_seq is None else start_seq
+        """Number of the next event: after the episode's stored events (a resumed log goes on)."""
 
     def __call__(self, event: Any) -> None:
         payload = event.to_payload()
@@ -179,6 +179,18 @@ class EventLog(BatchWriter[EventTuple]):
     def _write(self, batch: list[EventTuple]) -> int:
         with self.session_factory() as session:
             return append_events(session, self.episode_id, batch)
+
+
+def next_seq(session_factory: Callable[[], Session], episode_id: int) -> int:
+    """1 + the highest stored event number of the episode (0 for none)."""
+    with session_factory() as session:
+        return _max_seq(session, episode_id) + 1
+
+
+@storage_op("reading events")
+def _max_seq(session: Session, episode_id: int) -> int:
+    top = session.exec(select(func.max(EventRow.seq)).where(EventRow.episode_id == episode_id)).first()
+    return -1 if top is None else int(top)
 
 
 def _json_ready(payload: dict[str, Any], what: str) -> dict[str, Any]:
