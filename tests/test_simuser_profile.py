@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -121,3 +122,10 @@ def test_an_error_in_a_parent_names_the_parent(tmp_path):
     with pytest.raises(ConfigError) as e:
         load_profile(child)
     assert e.value.file == str(parent)
+
+
+def test_profiles_built_in_code_are_range_checked_too():
+    with pytest.raises(InvalidInputError, match=r"compliance must be in \[0, 1\]"):
+        dataclasses.replace(load_profile("tall"), compliance=2.0)
+    with pytest.raises(InvalidInputError, match="Limit values"):
+        dataclasses.replace(load_profile("tall"), limits=("head.x > 0.9",))

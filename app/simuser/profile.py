@@ -119,6 +119,21 @@ class UserProfile:
     dropout_sd_s: float = cal.DROPOUT_SD_S
     """Standard deviation [s] of a dropout's length."""
 
+    def __post_init__(self) -> None:
+        """Profiles built in code (``dataclasses.replace``) get the file's range checks too."""
+        for key, spec in SCHEMA.items():
+            attr = _ATTR.get(key, key)
+            if spec.kind is float and hasattr(self, attr):
+                v = getattr(self, attr)
+                if not (isinstance(v, int | float) and math.isfinite(v) and spec.lo <= v <= spec.hi):  # type: ignore[operator]
+                    raise InvalidInputError(
+                        f"profile {attr} must be in [{spec.lo:g}, {spec.hi:g}]; got {v!r}"
+                    )
+        if not all(isinstance(lim, Limit) for lim in self.limits):
+            raise InvalidInputError(
+                "profile limits must be Limit values (see app.simuser.limits.parse_limit)"
+            )
+
     def limit_strings(self) -> tuple[str, ...]:
         return tuple(str(limit) for limit in self.limits)
 
