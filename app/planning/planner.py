@@ -50,8 +50,9 @@ class PlannerSettings:
 
     rrt_resolution_rad: float = 0.01
     """OMPL's own motion-check step (L2) [rad]; unused while motions go through the dense check."""
-    rrt_range_rad: float | None = None
-    """Longest RRT-Connect extension [rad]; None: OMPL's default (a fifth of the space's extent)."""
+    rrt_range_rad: float | None = 1.0
+    """Longest RRT-Connect extension [rad] (L2); None: OMPL's default, a fifth of the space's extent
+    (~2.4 rad for Baxter). 1.0 needed ~20% fewer dense checks on the benchmark and gave shorter motions."""
     recheck: RecheckSettings = field(default_factory=RecheckSettings)
     """Density of the direct-segment check, of shortcuts and of the final re-check."""
     try_direct: bool = True
