@@ -135,15 +135,16 @@ def load_episode(session: Session, episode_id: int, with_frames: bool = True) ->
     return EpisodeRecord(ep, read_events(session, episode_id), frames)
 
 
-class EventLog(BatchWriter[EventTuple]):
-    """An engine sink: numbers events, writes them in batches of ``batch_size``.
+class EventLog(BatchWriter[tuple[float, str, dict[str, Any]]]):
+    """An engine sink: writes events in batches of ``batch_size``, numbered in order.
 
     ``batch_size=1`` (the default) commits every event: a killed process loses
     at most the one being written. Batch runs can buffer more; call
     :meth:`flush` (or :meth:`close`) at the end, which ``finish_kinds``
-    events trigger by themselves. A payload that is not plain JSON raises at
-    once (it never blocks the buffer); database failures: see
-    :class:`~app.storage.batch.BatchWriter`.
+    events trigger by themselves. Numbers continue after the episode's
+    stored events (a resumed log goes on), found at the first write. A
+    payload that is not plain JSON raises at once (it never blocks the
+    buffer); database failures: see :class:`~app.storage.batch.BatchWriter`.
     """
 
     def __init__(
@@ -153,14 +154,14 @@ class EventLog(BatchWriter[EventTuple]):
         batch_size: int = 1,
         finish_kinds: tuple[str, ...] = ("episode_finished",),
         on_error: Callable[[StorageError], None] | None = None,
-        start_seq: int | None = None,
     ):
         super().__init__(batch_size, on_error)
         self.session_factory = session_factory
         self.episode_id = episode_id
         self.finish_kinds = finish_kinds
-        self.seq = next_seq(session_factory, episode_id) if start_seq is None else start_seq
-        """Number of the next event: after the episode's stored events (a resumed log goes on)."""
+        self.seq = 0
+        """Events handed to this log so far."""
+        self._next: int | None = None  # number of the next event in the database
 
     def __call__(self, event: Any) -> None:
         payload = event.to_payload()
@@ -174,20 +175,18 @@ class EventLog(BatchWriter[EventTuple]):
         if not kind or not math.isfinite(float(t)):
             raise InvalidInputError(f"event {self.seq} needs a kind and a finite time; got {kind!r}, {t!r}")
         self.seq += 1
-        self._push((self.seq - 1, float(t), kind, checked))
+        self._push((float(t), kind, checked))
 
-    def _write(self, batch: list[EventTuple]) -> int:
+    def _write(self, batch: list[tuple[float, str, dict[str, Any]]]) -> int:
         with self.session_factory() as session:
-            return append_events(session, self.episode_id, batch)
+            if self._next is None:
+                self._next = _max_seq(session, self.episode_id) + 1
+            n = append_events(session, self.episode_id, [(self._next + i, *e) for i, e in enumerate(batch)])
+        self._next += n
+        return n
 
 
-def next_seq(session_factory: Callable[[], Session], episode_id: int) -> int:
-    """1 + the highest stored event number of the episode (0 for none)."""
-    with session_factory() as session:
-        return _max_seq(session, episode_id) + 1
-
-
-@storage_op("reading events")
+@storage_op("logging events")
 def _max_seq(session: Session, episode_id: int) -> int:
     top = session.exec(select(func.max(EventRow.seq)).where(EventRow.episode_id == episode_id)).first()
     return -1 if top is None else int(top)
