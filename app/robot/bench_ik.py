@@ -3,10 +3,15 @@
 Population: people 1.55-1.95 m, standing or seated (with a wheelchair),
 placed in front of the robot (x 0.5-1.0 m, y +-0.3 m, yaw +-0.3 rad); the
 person is the capsule grid of :func:`app.body.capsules.skeleton_grid` (5 cm
-margin) and the gripper's fingers and base may touch it (they hold the hat).
-A goal counts as reachable when a long search (300 restarts) finds a
+margin). The goal is 10 cm above the head joint and the gripper's fingers
+and base may touch the grid (they hold the hat, inside the inflated head);
+with ``--goal crown`` it is 10 cm above the top of the head and nothing may
+touch. A goal counts as reachable when a long search (300 restarts) finds a
 collision-free solution; success rate and times are over reachable goals.
-Also prints collision checks per second and the time to load a grid.
+Times are CPU time (the machine is shared) and wall-clock; ``--repeat N``
+keeps each goal's fastest of N solves. Also prints collision checks per
+second (random configurations, person present) and the time to load a
+20k-voxel grid.
 """
 
 from __future__ import annotations
@@ -18,11 +23,11 @@ import time
 import numpy as np
 
 from app.body.capsules import skeleton_grid
-from app.body.person import PersonModel, Placement, wheelchair
+from app.body.person import HEAD_CENTRE, PersonModel, Placement, wheelchair
 from app.geometry import Pose
 from app.goals import PoseGoal
 from app.robot.collision import CollisionChecker, gripper_touch_links
-from app.robot.ik import IKSettings, IKSolver
+from app.robot.ik import IKResult, IKSettings, IKSolver
 from app.robot.model import default_baxter
 from app.skeleton import JOINT_INDEX
 
@@ -46,45 +51,62 @@ def person_grid(person: PersonModel, placement: Placement):
     return skeleton_grid(person.skeleton(placement), boxes=boxes, box_frame=placement)
 
 
-def hat_goal(person: PersonModel, placement: Placement) -> PoseGoal:
-    head = person.skeleton(placement)[JOINT_INDEX["head"]]
+def hat_goal(person: PersonModel, placement: Placement, above: str = "joint") -> PoseGoal:
+    """10 cm above the head joint (the brief, the template), or above the crown (the planning bench)."""
+    head = person.skeleton(placement)[JOINT_INDEX["head"]].copy()
+    if above == "crown":
+        head[2] += (1.0 - HEAD_CENTRE) * person.height_m
     return PoseGoal("right", Pose(head + np.array([0.0, 0.0, 0.10]), HAT_QUAT), HAT_TOL, "hat")
 
 
-def run(n: int, seed: int) -> dict:
+def _timed_solve(solver: IKSolver, goal: PoseGoal, repeat: int) -> tuple[IKResult, float, float]:
+    """Result, and the fastest of ``repeat`` runs in CPU and in wall-clock time [ms]."""
+    cpu, wall = np.inf, np.inf
+    for _ in range(repeat):
+        t, w = time.thread_time(), time.perf_counter()
+        res = solver.solve(goal, seed=0)
+        cpu, wall = min(cpu, time.thread_time() - t), min(wall, time.perf_counter() - w)
+    return res, 1e3 * cpu, 1e3 * wall
+
+
+def run(n: int, seed: int, above: str = "joint", repeat: int = 1) -> dict:
     baxter = default_baxter()
     checker = CollisionChecker(baxter, "right")
-    checker.set_touch_links(gripper_touch_links("right"))
+    if above == "joint":  # the gripper holds the hat inside the inflated head: it may touch
+        checker.set_touch_links(gripper_touch_links("right"))
     solver = IKSolver(baxter.arm("right"), checker)
     oracle = IKSolver(baxter.arm("right"), checker, IKSettings(max_restarts=300, time_budget_s=5.0))
-    times, ok, iters, restarts, statuses = [], [], [], [], {}
-    unreachable_ms = []
+    cpu, wall, ok, iters, restarts, statuses, unreachable = [], [], [], [], [], {}, []
     for person, placement in hat_cases(n, seed):
         checker.set_environment(person_grid(person, placement))
-        goal = hat_goal(person, placement)
-        t = time.thread_time()  # CPU time: the machine may be shared
-        res = solver.solve(goal, seed=0)
-        dt = 1e3 * (time.thread_time() - t)
+        goal = hat_goal(person, placement, above)
+        res, c_ms, w_ms = _timed_solve(solver, goal, repeat)
         statuses[res.status] = statuses.get(res.status, 0) + 1
-        reachable = res.ok or oracle.solve(goal, seed=1).ok
-        if not reachable:
-            unreachable_ms.append(dt)
+        if not (res.ok or oracle.solve(goal, seed=1).ok):
+            unreachable.append(c_ms)
             continue
-        times.append(dt)
+        cpu.append(c_ms)
+        wall.append(w_ms)
         ok.append(res.ok)
         iters.append(res.iterations)
         restarts.append(res.restarts)
-    t_arr = np.array(times)
+
+    def stat(v, f):
+        return float(f(v)) if len(v) else float("nan")
+
     return {
+        "goal": f"10 cm above the head {above}",
         "goals": n,
-        "reachable": len(times),
+        "reachable": len(cpu),
         "statuses": statuses,
-        "success_rate": float(np.mean(ok)) if ok else float("nan"),
-        "median_ms": float(np.median(t_arr)) if len(t_arr) else float("nan"),
-        "p95_ms": float(np.percentile(t_arr, 95)) if len(t_arr) else float("nan"),
-        "median_iterations": float(np.median(iters)) if iters else float("nan"),
-        "median_restarts": float(np.median(restarts)) if restarts else float("nan"),
-        "unreachable_median_ms": float(np.median(unreachable_ms)) if unreachable_ms else float("nan"),
+        "success_rate": stat(ok, np.mean),
+        "median_cpu_ms": stat(cpu, np.median),
+        "p95_cpu_ms": stat(cpu, lambda v: np.percentile(v, 95)),
+        "median_wall_ms": stat(wall, np.median),
+        "p95_wall_ms": stat(wall, lambda v: np.percentile(v, 95)),
+        "median_iterations": stat(iters, np.median),
+        "mean_restarts": stat(restarts, np.mean),
+        "unreachable_median_cpu_ms": stat(unreachable, np.median),
         **collision_figures(checker),
     }
 
@@ -113,9 +135,11 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=300, help="goals (people x placements)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--goal", choices=("joint", "crown"), default="joint", help="10 cm above what")
+    p.add_argument("--repeat", type=int, default=1, help="solve each goal N times, keep the fastest")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    out = run(args.n, args.seed)
+    out = run(args.n, args.seed, args.goal, args.repeat)
     print(json.dumps(out, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
     return 0
 

@@ -146,7 +146,7 @@ class IKSolver:
                     errors = k.errors.copy()
                     return IKResult("ok", q, errors, iterations, attempts - 1, _ms(t0), "solved", pose)
                 collided += 1
-            err = self._error(q, goal)
+            err = self.kernel.residual
             if err < best_err:
                 best_q, best_err = q, err
             if attempts > s.max_restarts or time.perf_counter() - t0 > s.time_budget_s:
@@ -205,10 +205,6 @@ class IKSolver:
         rng = np.random.default_rng(seed)
         while True:
             yield rng.uniform(lo, hi)
-
-    def _error(self, q: np.ndarray, goal: PoseGoal) -> float:
-        """Worst error of q in tolerance units (to pick the best failed attempt)."""
-        return float(np.max(goal.errors(self.arm.gripper_pose(q)) / goal.tolerance))
 
     def _fail(self, status: IKStatus, goal, q_best, iterations, restarts, t0, message) -> IKResult:
         errors = goal.errors(self.arm.gripper_pose(q_best)) if q_best is not None else np.full(7, np.inf)

@@ -47,6 +47,7 @@ class NewtonKernel:
         self.fid = arm.gripper_frame_id
         self.lower, self.upper = arm.lower, arm.upper
         self.lam = damping * np.eye(6)
+        self._llt = eigenpy.LLT(6)  # reused: allocating one per step costs a microsecond
         self.max_step = max_joint_step
         self.max_iterations = max_iterations
         R_wb = arm.T_world_base.rotation
@@ -56,6 +57,8 @@ class NewtonKernel:
         self.position_world = np.zeros(3)  # [m] gripper position of that pose, world
         self.quat_world = np.array([0.0, 0.0, 0.0, 1.0])  # its quaternion, sign as the goal's
         self.p_wb = np.asarray(arm.T_world_base.position)
+        self.residual = np.inf
+        """Squared error (clipped position [m^2] + rotation [rad^2]) at the last step of :meth:`run`."""
 
     def run(self, q: np.ndarray, t: Target, clamp: bool = True) -> tuple[np.ndarray, bool, int]:
         """Iterate from q (copied); returns (q, satisfied, steps taken)."""
@@ -63,9 +66,11 @@ class NewtonKernel:
         lo, hi, max_step = self.lower, self.upper, self.max_step
         p_t, R_t, q_t, tol_p, tol_q, box = t.p, t.R, t.quat_world, t.tol_p, t.tol_q, t.box
         compute_jacobian, log3, quaternion = pin.computeFrameJacobian, pin.log3, pin.Quaternion
-        llt = eigenpy.LLT
+        llt, maximum, minimum = self._llt, np.maximum, np.minimum
+        nbox = -box
         q = q.copy()
         e = np.empty(6)
+        self.residual = np.inf
         best, stalled = np.inf, 0
         for it in range(self.max_iterations):
             J = compute_jacobian(model, data, q, fid, LWA)
@@ -84,21 +89,23 @@ class NewtonKernel:
                     self.position_world[:] = (p if R_wb is None else R_wb @ p) + self.p_wb
                     self.quat_world[:] = c
                     return q, True, it
-            e[:3] = ep - np.minimum(np.maximum(ep, -box), box)
+            e[:3] = ep - minimum(maximum(ep, nbox), box)
             e[3:] = log3(R_t @ R.T)
             err = e @ e
+            self.residual = err
             if err < 0.81 * best:
                 best, stalled = err, 0
             else:
                 stalled += 1
                 if stalled >= 3:  # stuck (at joint limits or a singularity): let the caller restart
                     return q, False, it
-            dq = J.T @ llt(J @ J.T + lam).solve(e)
+            llt.compute(J @ J.T + lam)
+            dq = J.T @ llt.solve(e)
             m = abs(dq).max()
             if m > max_step:
                 dq *= max_step / m
             q += dq
             if clamp:
-                np.maximum(q, lo, out=q)
-                np.minimum(q, hi, out=q)
+                maximum(q, lo, out=q)
+                minimum(q, hi, out=q)
         return q, False, self.max_iterations
