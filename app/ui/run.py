@@ -19,8 +19,10 @@ import numpy as np
 
 from app.body.person import Placement
 from app.clock import WallClock
+from app.errors import PlanningError
 from app.planning.worker import PlannerWorker
 from app.robot.model import default_baxter
+from app.tasks import load_template
 from app.ui.panel import ControlPanel
 from app.ui.reach_demo import DemoSettings, ReachDemo
 from app.ui.scene import SceneView
@@ -51,11 +53,30 @@ def _start_planner() -> PlannerWorker:
         signal.signal(signal.SIGINT, previous)
 
 
-def _loop(demo: ReachDemo, clock: WallClock, seconds: float | None, fps: float) -> None:
+def _warm_up(planner: PlannerWorker, panel: ControlPanel) -> None:
+    """Wait for the worker here, not in the first plan: a plan waiting for it would delay shutdown."""
+    try:
+        planner.warm_up()
+    except PlanningError as e:  # shown; every plan will then report it too
+        panel.set_status(f"The planner is not available: {e}")
+
+
+class _CtrlC:
+    """SIGINT handler that also remembers: some loaders (meshes) swallow KeyboardInterrupt."""
+
+    def __init__(self) -> None:
+        self.pressed = False
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.pressed = True
+        raise KeyboardInterrupt
+
+
+def _loop(demo: ReachDemo, clock: WallClock, seconds: float | None, fps: float, ctrl_c: _CtrlC) -> None:
     end = None if seconds is None else clock.now() + seconds
     period = 1.0 / fps
     tick = clock.now()
-    while end is None or clock.now() < end:
+    while not ctrl_c.pressed and (end is None or clock.now() < end):
         demo.step()
         tick = max(tick + period, clock.now())  # never try to catch up on missed frames
         clock.sleep_until(tick)
@@ -66,33 +87,43 @@ def main(args: argparse.Namespace) -> int:
     if seconds is not None and not (np.isfinite(seconds) and seconds > 0):
         print(f"error: --headless-seconds must be > 0; got {seconds}", file=sys.stderr)
         return 2
+    load_template(args.task)  # a bad task name fails here, before anything starts
+    ctrl_c = _CtrlC()
+    previous = signal.signal(signal.SIGINT, ctrl_c)
     settings = DemoSettings(task=args.task, seed=args.seed, placement=START_PLACEMENT)
-    server = _start_server(args.host, args.port)
-    shown_host = "localhost" if args.host in ("0.0.0.0", "") else args.host
-    print(f"Dressing assistant: http://{shown_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
-    planner = demo = None
+    planner = _start_planner()  # first: it loads Baxter in its own process meanwhile
+    server = demo = None
     try:
-        planner = _start_planner()
-        view = SceneView(server)
+        server = _start_server(args.host, args.port)
+        shown_host = "localhost" if args.host in ("0.0.0.0", "") else args.host
+        print(f"Dressing assistant: http://{shown_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
         commands: queue.Queue = queue.Queue()
         p = settings.placement
         panel = ControlPanel(server, commands, (p.x, p.y, p.yaw), task=args.task)
+        panel.set_status("Loading Baxter ...")
+        view = SceneView(server)
         clock = WallClock()
         demo = ReachDemo(view, planner, default_baxter(), settings, panel, clock, commands)
+        panel.set_status("Starting the planner ...")
+        _warm_up(planner, panel)
         demo.start()
-        _loop(demo, clock, seconds, settings.fps)
+        _loop(demo, clock, seconds, settings.fps, ctrl_c)
     except KeyboardInterrupt:
-        print("\nstopping ...", flush=True)
+        pass
     finally:
+        if ctrl_c.pressed:
+            print("\nstopping ...", flush=True)
         with contextlib.suppress(KeyboardInterrupt):  # a second Ctrl-C must not leave orphans
             _shutdown(demo, planner, server)
+        signal.signal(signal.SIGINT, previous)
     return 0
 
 
-def _shutdown(demo: ReachDemo | None, planner: PlannerWorker | None, server) -> None:
+def _shutdown(demo: ReachDemo | None, planner: PlannerWorker | None, server: object | None) -> None:
     if demo is not None:
         demo.close()
     if planner is not None:
         planner.close()
-    server.stop()
+    if server is not None:
+        server.stop()
     time.sleep(0.05)  # let viser's thread print its last line before the prompt returns
