@@ -75,6 +75,8 @@ def test_segment_checker_reuses_checked_segments():
     r = seg.recheck(np.array([a, b, c]))
     assert r.ok and seg.reused == 1  # a->b from before, b->c checked now
     assert len(calls) > n and r.checks == len(calls) - n
+    n = len(calls)
+    assert seg.segment_free(c, b) and len(calls) == n and seg.reused == 2  # the reverse is the same segment
 
 
 def test_single_waypoint_path_is_checked_alone():

@@ -140,14 +140,15 @@ class SegmentChecker:
         self.is_valid = is_valid
         self.gripper_position = gripper_position
         self.settings = settings
-        self._known: dict[bytes, np.ndarray | None] = {}  # segment -> None (free) or first invalid q
+        self._known: dict[bytes, np.ndarray | None] = {}  # segment -> None (free) or an invalid q
         self.checks = 0
         """Configurations checked so far."""
         self.reused = 0
         """Segments answered from an earlier check of the same segment."""
 
     def _check(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray | None:
-        key = np.concatenate([qa, qb]).tobytes()
+        ab, ba = qa.tobytes() + qb.tobytes(), qb.tobytes() + qa.tobytes()
+        key = min(ab, ba)  # a segment and its reverse are the same configurations
         if key in self._known:
             self.reused += 1
             return self._known[key]
