@@ -170,15 +170,25 @@ def robust_mask(feasible: np.ndarray, params: FeasibleSetParams) -> np.ndarray:
 
 
 def part_values_at(person: PersonModel, placements: np.ndarray) -> np.ndarray:
-    """(N, 4, 4) body-part coordinates at each placement, by the vision module's own rule."""
+    """(N, 4, 4) body-part coordinates at each placement, by the vision module's own rule.
+
+    A placement moves the whole body rigidly, so the parts are computed once in
+    the person frame and then moved: positions rotate by the yaw and translate,
+    yaws add (the rule is the same as calling ``body_state`` at every placement,
+    which a test checks, at a fraction of the cost).
+    """
     from app.skeleton import SkeletonFrame
     from app.vision.body_parts import body_state
 
+    state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(0.0, 0.0, 0.0))))
+    local = np.array([[*state[p].position, state[p].yaw] for p in BODY_PARTS])  # (4, 4)
+    x, y, yaw = placements[:, 0:1], placements[:, 1:2], placements[:, 2:3]
+    c, s = np.cos(yaw), np.sin(yaw)
     out = np.empty((len(placements), len(BODY_PARTS), len(AXES)))
-    for i, (x, y, yaw) in enumerate(placements):
-        state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(x, y, yaw))))
-        for j, part in enumerate(BODY_PARTS):
-            out[i, j] = [state.value(part, a) for a in AXES]
+    out[:, :, 0] = c * local[:, 0] - s * local[:, 1] + x
+    out[:, :, 1] = s * local[:, 0] + c * local[:, 1] + y
+    out[:, :, 2] = local[:, 2]
+    out[:, :, 3] = (local[:, 3] + yaw + np.pi) % (2 * np.pi) - np.pi
     return out
 
 
@@ -226,6 +236,7 @@ def build_feasible_set(
     body: BodySize,
     params: FeasibleSetParams | None = None,
     progress: ProgressFn | None = None,
+    workers: int | None = None,
 ) -> FeasibleSet:
     """Check every candidate placement of the lattice (slow: seconds; use :func:`feasible_set`)."""
     from app.tasks.loader import load_template
@@ -234,7 +245,8 @@ def build_feasible_set(
     template = load_template(template_name)
     person = PersonModel(body.height_m, body.seated)
     placements = params.candidates()
-    feasible = _check_placements(template, person, placements, params, progress)
+    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    feasible = _check_placements(template_name, body, params, progress, workers)
     values = part_values_at(person, placements)
     key = set_key(_template_text(template_name), body, params)
     return FeasibleSet(
@@ -311,26 +323,91 @@ def _neighbours(i: int, shape: tuple[int, int, int]) -> list[int]:
     return out
 
 
+_CHECKERS: dict[tuple, _PlacementChecker] = {}  # per process: built once, reused for every chunk
+
+
+def _checker_for(template_name: str, body: BodySize, params: FeasibleSetParams) -> _PlacementChecker:
+    from app.tasks.loader import load_template
+
+    key = (template_name, body, params)
+    if key not in _CHECKERS:
+        person = PersonModel(body.height_m, body.seated)
+        _CHECKERS[key] = _PlacementChecker(load_template(template_name), person, params.candidates(), params)
+    return _CHECKERS[key]
+
+
+def _quick_chunk(job: tuple[str, BodySize, FeasibleSetParams, np.ndarray]) -> dict[int, list[np.ndarray]]:
+    """Pass 1 over some candidates (in lattice order): solutions of those found feasible."""
+    template_name, body, params, indices = job
+    checker = _checker_for(template_name, body, params)
+    found: dict[int, list[np.ndarray]] = {}
+    last: list[np.ndarray] | None = None
+    for i in indices:
+        if checker.check(int(i), thorough=False, hint=last):
+            last = found[int(i)] = checker.solutions[int(i)]
+    return found
+
+
+def _quick_pass(jobs: list, workers: int, progress: ProgressFn | None, done: int, n: int) -> dict:
+    solutions: dict[int, list[np.ndarray]] = {}
+    if workers > 1 and len(jobs) > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("fork").Pool(workers) as pool:
+            results = pool.imap(_quick_chunk, jobs)
+            for found, job in zip(results, jobs, strict=True):
+                solutions.update(found)
+                done += len(job[3])
+                if progress:
+                    progress(done, n)
+        return solutions
+    for job in jobs:
+        solutions.update(_quick_chunk(job))
+        done += len(job[3])
+        if progress:
+            progress(done, n)
+    return solutions
+
+
 def _check_placements(
-    template,
-    person: PersonModel,
-    placements: np.ndarray,
+    template_name: str,
+    body: BodySize,
     params: FeasibleSetParams,
     progress: ProgressFn | None,
+    workers: int,
 ) -> np.ndarray:
-    """Two passes: a quick IK everywhere (hinted by the last solution), then thorough
-    retries only on the frontier (failed cells next to feasible ones) until it stops growing."""
-    checker = _PlacementChecker(template, person, placements, params)
-    shape = (params.n_x, params.n_y, params.n_yaw)
-    n = len(placements)
+    """Coarse to fine, then the frontier.
+
+    1. a quick IK (few restarts, hinted by the last solution) on every other cell
+       in x and y; 2. the same on the remaining cells next to a feasible one of
+       step 1 (feasible regions are blobs: cells whose coarse neighbours all fail
+       are not checked); 3. thorough retries (more restarts, hinted by a feasible
+       neighbour's solution) on failed cells next to feasible ones, until the
+       set stops growing. Steps 1 and 2 run in ``workers`` processes.
+    """
+    n, shape = params.n_candidates, (params.n_x, params.n_y, params.n_yaw)
+    ix, iy, _ = np.unravel_index(np.arange(n), shape)
+    coarse = np.flatnonzero((ix % 2 == 0) & (iy % 2 == 0))
+
+    def jobs(indices: np.ndarray) -> list:
+        parts = np.array_split(indices, max(1, min(40, len(indices) // 100)))
+        return [(template_name, body, params, p) for p in parts if len(p)]
+
+    solutions = _quick_pass(jobs(coarse), workers, progress, 0, n)
+    ok_coarse = np.zeros(shape, dtype=bool)
+    ok_coarse.ravel()[list(solutions)] = True
+    near = np.zeros(shape, dtype=bool)  # within one cell in x and y of a feasible coarse cell
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            near |= np.roll(np.roll(ok_coarse, dx, axis=0), dy, axis=1)
+    fine = np.setdiff1d(np.flatnonzero(near.ravel()), coarse)
+    solutions.update(_quick_pass(jobs(fine), workers, progress, len(coarse), n))
+    if progress:
+        progress(n, n)
     ok = np.zeros(n, dtype=bool)
-    last: list[np.ndarray] | None = None
-    for i in range(n):
-        ok[i] = checker.check(i, thorough=False, hint=last)
-        if ok[i]:
-            last = checker.solutions[i]
-        if progress and (i % 200 == 0 or i == n - 1):
-            progress(i + 1, n)
+    ok[list(solutions)] = True
+    checker = _checker_for(template_name, body, params)
+    checker.solutions.update(solutions)
     tried: set[int] = set()
     for _ in range(4):
         frontier = [
@@ -346,6 +423,7 @@ def _check_placements(
                 ok[i] = grown = True
         if not grown:
             break
+    _CHECKERS.clear()
     return ok
 
 
