@@ -10,13 +10,15 @@ Column A is the robot alone (instantiate, plan, move at speed ratio 0.3). So
 one repositioning interaction costs about (32.0 - 11.6) / 2.1 = 9.7 s in
 column B. The robot's side of it (checking the expectation, re-instantiating,
 selecting a pose, planning the next request, a failed plan on 2015 hardware)
-is taken as ~3 s, which leaves ~6.7 s for the person's side: from the prompt
+is taken as ~2.5 s, which leaves ~7.2 s for the person's side: from the prompt
 appearing to the vision module seeing the person stopped again (its gamma,
 0.6 s, included). That is ``PERSON_SIDE_TARGET_S``; the shipped profiles
 meet it on average for a typical 0.4 m request (measured through the vision
-pipeline by ``tests/test_simuser_calibration.py``: tall ~5.5 s, short ~7.2 s,
-in a wheelchair ~0.5 s more).
-Its parts:
+pipeline by ``tests/test_simuser_calibration.py``: tall ~6 s, short ~8 s,
+in a wheelchair ~0.4 s more). Where planning takes no simulated time (the
+batch experiments), the robot's share is smaller than 2.5 s and both columns A
+and B land below the paper's by about the paper's planning and computing
+time. The person's parts:
 
 - **reaction** (prompt shown -> first motion), mean 4.0 s by default: noticing
   the screen changed (~0.5-1 s, the person is watching the robot's arm),
@@ -27,15 +29,16 @@ Its parts:
   1998, Gait & Posture 8:8-14). The paper's two people "took different times
   to respond" (C and D were bimodal; section 4.2: 34.2 +- 29.4 s for the
   shorter person against 36.5 +- 8.5 s for the taller), so the shipped
-  "short" profiles react later and far more variably (5.0 +- 2.5 s) than the
-  "tall" ones (3.5 +- 1.0 s).
+  "short" profiles react later and far more variably (5.5 +- 2.5 s) than the
+  "tall" ones (4.0 +- 1.2 s).
 - **moving**: a request moves 0.1-0.6 m, one or two careful steps, never
   steady gait. Comfortable steady gait of adults 60-79 is ~1.3 m/s (Bohannon
   1997, Age and Ageing 26:15-19), but a short careful step with its weight
   shift takes ~1 s, and a person asked to move "0.4 m" checks where they are
   going: the mean speed of a repositioning move is taken as 0.25 m/s (tall;
   0.22 short) along a min-jerk profile (peak 1.875 x mean), and no voluntary
-  move is shorter than 1.5 s. Wheelchair users' steady speed is ~0.8-1 m/s in
+  move is shorter than 1.8 s (one careful step and settling onto both
+  feet; 1.9 s for the shorter person). Wheelchair users' steady speed is ~0.8-1 m/s in
   the community, but short manoeuvres in place (grasping the rims, a half
   push, braking) are slower: the wheelchair profiles use 0.18 / 0.16 m/s.
 - **turning** in place: 40 deg/s mean when standing (a careful 90 degree turn
@@ -89,8 +92,8 @@ from __future__ import annotations
 START_X = 1.4  # [m] a default start too far for Baxter to reach the head (cases B-D)
 
 PAPER_B_PER_INTERACTION_S = (32.0 - 11.6) / 2.1  # [s] Table 1: (B - A) / interactions in B
-ROBOT_SIDE_PER_INTERACTION_S = 3.0  # [s] assumed robot share of one interaction (see above)
-PERSON_SIDE_TARGET_S = PAPER_B_PER_INTERACTION_S - ROBOT_SIDE_PER_INTERACTION_S  # ~6.7 s
+ROBOT_SIDE_PER_INTERACTION_S = 2.5  # [s] assumed robot share of one interaction (see above)
+PERSON_SIDE_TARGET_S = PAPER_B_PER_INTERACTION_S - ROBOT_SIDE_PER_INTERACTION_S  # ~7.2 s
 
 REACTION_MEAN_S = 4.0  # [s] screen -> first motion (notice + read + gait initiation)
 REACTION_SD_S = 1.5  # [s]
@@ -99,7 +102,7 @@ REACTION_MIN_S = 0.4  # [s] nobody reacts faster than a simple reaction time plu
 WALKING_MPS = 0.25  # [m/s] mean speed of a short repositioning move
 TURNING_DPS = 40.0  # [deg/s] mean turning speed in place
 ARM_MPS = 0.3  # [m/s] mean speed of an arm part
-MIN_MOVE_S = 1.5  # [s] the shortest voluntary move (one careful step)
+MIN_MOVE_S = 1.8  # [s] the shortest voluntary move (one careful step, settling)
 ACCURACY_SD = 0.05  # relative sd of the distance moved versus the requested one
 
 
