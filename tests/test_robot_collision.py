@@ -11,7 +11,7 @@ from app.body.occupancy import OccupancyGrid
 from app.body.person import PersonModel
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import Pose, quat_from_yaw
-from app.robot.collision import PERSON, CollisionChecker, gripper_touch_links
+from app.robot.collision import PERSON, CollisionChecker, gripper_touch_links, surface_voxels
 from app.robot.model import default_baxter
 
 # Found by sampling and checked here: each collides with exactly one fixed part of the robot.
@@ -211,3 +211,28 @@ def test_gripper_touch_links_are_arm_objects(checker):
     checker.set_touch_links(links)
     with pytest.raises(InvalidInputError, match="unknown arm objects"):
         checker.set_touch_links(["nose"])
+
+
+def test_surface_voxels_give_the_same_answers_as_the_solid_grid():
+    b = default_baxter()
+    surface, solid = CollisionChecker(b, "right"), CollisionChecker(b, "right")
+    g = _gripper(REACH_FORWARD)
+    grid = person_grid(1.75, x=g[0] + 0.1, y=g[1])
+    surface.set_environment(grid)
+    solid.set_environment(grid, keep_interior=True)
+    assert len(surface._octree.toBoxes()) < len(grid) / 2
+    rng = np.random.default_rng(0)
+    qs = REACH_FORWARD + rng.normal(0.0, 0.3, size=(400, 7))  # sweeping into and through the body
+    answers = [(surface.is_valid(q), solid.is_valid(q)) for q in np.clip(qs, surface.lower, surface.upper)]
+    assert all(a == b for a, b in answers)
+    assert 50 < sum(not b for _, b in answers) < 350  # both kinds of answer were exercised
+
+
+def test_surface_of_a_filled_cube_is_its_faces():
+    k = np.arange(5) * 0.02
+    cube = np.stack(np.meshgrid(k, k, k, indexing="ij"), -1).reshape(-1, 3) + [0.4, -0.2, 1.0]
+    surf = surface_voxels(cube, 0.02)
+    assert len(surf) == 5**3 - 3**3
+    assert len(surface_voxels(cube + 0.003, 0.02)) == len(surf)  # any lattice offset
+    jittered = cube + np.random.default_rng(0).normal(0.0, 0.003, cube.shape)
+    assert len(surface_voxels(jittered, 0.02)) == len(cube)  # not on a lattice: kept whole

@@ -112,23 +112,25 @@ def run(n: int, seed: int, above: str = "joint", repeat: int = 1) -> dict:
 
 
 def collision_figures(checker: CollisionChecker, n: int = 5000) -> dict:
-    person, placement = PersonModel(1.75), Placement(0.75, 0.0)
-    grid = person_grid(person, placement)
-    pts = grid.points[np.random.default_rng(0).permutation(len(grid))[:20000]]
-    from app.body.occupancy import OccupancyGrid
-
-    g20k = OccupancyGrid(pts, grid.resolution)
-    t = time.thread_time()
+    """Checks/s on random configurations with a person present; set_environment time for ~20k voxels."""
+    person, placement = PersonModel(1.55), Placement(0.75, 0.0)
+    grid = person_grid(person, placement)  # 20483 voxels
+    env_ms = []
     for _ in range(10):
-        checker.set_environment(g20k)
-    env_ms = 1e3 * (time.thread_time() - t) / 10
-    checker.set_environment(grid)
+        t = time.thread_time()
+        checker.set_environment(grid)
+        env_ms.append(1e3 * (time.thread_time() - t))
     arm = checker.arm
     q = np.random.default_rng(1).uniform(arm.lower, arm.upper, size=(n, 7))
     t = time.thread_time()
     valid = [checker.is_valid(x) for x in q]
     rate = n / (time.thread_time() - t)
-    return {"checks_per_s": rate, "valid_fraction": float(np.mean(valid)), "set_environment_20k_ms": env_ms}
+    return {
+        "checks_per_s": rate,
+        "valid_fraction": float(np.mean(valid)),
+        "grid_voxels": len(grid),
+        "set_environment_median_ms": float(np.median(env_ms)),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

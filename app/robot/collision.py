@@ -62,6 +62,43 @@ def _lattice_offset(points: np.ndarray, resolution: float) -> np.ndarray:
     return np.mod(points[0], resolution) - 0.5 * resolution
 
 
+def surface_voxels(points: np.ndarray, resolution: float) -> np.ndarray:
+    """The voxels of a grid on a lattice that have an empty face neighbour (all points if not on one).
+
+    Why the interior can go: the arm is a connected chain of objects, rooted
+    outside the person, whose consecutive objects overlap or nearly touch (gaps
+    far below one voxel). To reach an interior voxel it must cross the body's
+    surface, and any continuous crossing meets a voxel with an empty face
+    neighbour (of the cubes around a face, edge or corner on the surface, some
+    occupied cube is face-adjacent to an empty one). So the surface alone gives
+    the same answers (tests/test_robot_collision.py compares both), and an
+    octree of ~1/4 of the voxels builds and frees ~4x faster.
+    """
+    if len(points) == 0:
+        return points
+    rel = (points - points[0]).T  # (3, N): row-wise reductions are fast; any lattice offset
+    k = np.rint(rel * (1.0 / resolution)).astype(np.int64)
+    if np.abs(k * resolution - rel).max() > 1e-6 * resolution:
+        return points
+    k -= k.min(axis=1, keepdims=True) - 1
+    dims = k.max(axis=1) + 2
+    flat = (k[0] * dims[1] + k[1]) * dims[2] + k[2]
+    occ = np.zeros(int(np.prod(dims)), dtype=bool)
+    occ[flat] = True
+    occ = occ.reshape(dims)
+    inner = np.zeros(dims, dtype=bool)
+    inner[1:-1, 1:-1, 1:-1] = (
+        occ[1:-1, 1:-1, 1:-1]
+        & occ[:-2, 1:-1, 1:-1]
+        & occ[2:, 1:-1, 1:-1]
+        & occ[1:-1, :-2, 1:-1]
+        & occ[1:-1, 2:, 1:-1]
+        & occ[1:-1, 1:-1, :-2]
+        & occ[1:-1, 1:-1, 2:]
+    )
+    return points[~inner.ravel()[flat]]
+
+
 def _octree(points: np.ndarray, resolution: float) -> coal.OcTree:
     tree = coal.makeOctree(np.ascontiguousarray(points, dtype=np.float64), resolution)
     tree.computeLocalAABB()  # makeOctree leaves it unset; the broadphase needs it
@@ -103,11 +140,15 @@ class CollisionChecker:
         self.other_arm_q = q
         self._rebuild()
 
-    def set_environment(self, grid: OccupancyGrid | None, T_world_grid: Pose | None = None) -> None:
+    def set_environment(
+        self, grid: OccupancyGrid | None, T_world_grid: Pose | None = None, *, keep_interior: bool = False
+    ) -> None:
         """Replace the person's occupancy grid (None or an empty grid: no person).
 
         ``T_world_grid`` places the grid's points in world: required for a grid in
-        the ``"person"`` frame, identity by default for a ``"world"`` grid.
+        the ``"person"`` frame, identity by default for a ``"world"`` grid. Only
+        the grid's surface voxels go into the octree (:func:`surface_voxels`)
+        unless ``keep_interior``.
         """
         if grid is not None and not isinstance(grid, OccupancyGrid):
             raise InvalidInputError(f"environment: OccupancyGrid or None expected, not {type(grid).__name__}")
@@ -121,8 +162,9 @@ class CollisionChecker:
         if grid is None or grid.is_empty:
             self._octree = None
         else:
-            self._grid_offset = _lattice_offset(grid.points, grid.resolution)
-            self._octree = _octree(grid.points - self._grid_offset, grid.resolution)
+            pts = grid.points if keep_interior else surface_voxels(grid.points, grid.resolution)
+            self._grid_offset = _lattice_offset(pts, grid.resolution)
+            self._octree = _octree(pts - self._grid_offset, grid.resolution)
         person = self.geom.geometryObjects[self._person]
         person.geometry = self._octree if self._octree is not None else self._placeholder
         person.placement = self._person_placement()
