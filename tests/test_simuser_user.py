@@ -279,3 +279,14 @@ def test_it_runs_on_the_wall_clock_too():
 def test_bad_camera_is_refused():
     with pytest.raises(InvalidInputError, match="CameraModel or a Pose"):
         SimulatedUser(load_profile("tall"), camera="kinect")
+
+
+def test_ground_truth_moving_is_true_mid_move_and_false_once_vision_sees_the_stop():
+    w = Watch(quiet(), start=Placement(1.2, 0.0, 0.0))
+    w.user.show_request(request("turn_left", 0.3))
+    resp = w.user.responses[-1]
+    w.run(resp.t_start + resp.duration / 2)
+    assert w.user.ground_truth().moving
+    while not (w.user_transitions[-1][1] == "stopped" and w.clock.now() > resp.t_start):
+        w.run(1 / 30)
+    assert not w.user.ground_truth().moving  # the last creeping millimetres do not count

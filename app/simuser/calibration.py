@@ -127,6 +127,9 @@ DROPOUT_SD_S = 0.5  # [s]
 DROPOUT_MIN_S = 0.2  # [s]
 OCCLUSION_RADIUS_M = 0.10  # [m] how close to the line of sight the arm must pass
 
+MOVING_SPEED_MPS = 0.02  # [m/s] ground truth "moving": some joint faster than this
+# (the end of a min-jerk move creeps at mm/s for a while: no tracker sees that, no robot needs to)
+
 ROBOT_CLEARANCE_M = 0.35  # [m] no part of the trunk, legs or wheelchair comes closer to the base axis
 
 FPS = 30.0  # [Hz] the Kinect's skeleton rate

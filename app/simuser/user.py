@@ -37,7 +37,15 @@ import threading
 
 import numpy as np
 
-from app.body.person import HANGING, ON_ARMRESTS, ArmPose, PersonModel, Placement, arm_angles, wheelchair
+from app.body.person import (
+    HANGING,
+    ON_ARMRESTS,
+    ArmPose,
+    PersonModel,
+    Placement,
+    arm_angles,
+    wheelchair,
+)
 from app.clock import Clock, SimulatedClock
 from app.errors import InvalidInputError
 from app.geometry import Pose
@@ -268,6 +276,14 @@ class SimulatedUser:
         """(STATE_SIZE,) true posture at t (requests, operator and fidgets)."""
         return self._base.at(t) + self._fidgets.timeline.at(t)
 
+    def _joint_speed(self, t: float) -> float:
+        """Speed [m/s] of the fastest joint at t (0 at once when no move is under way)."""
+        if not (self._base.moving(t) or self._fidgets.moving(t)):
+            return 0.0
+        dt = 0.01  # [s]
+        j = self.kin.joints(np.stack([self.state_at(t - dt), self.state_at(t + dt)]))
+        return float(np.max(np.linalg.norm(j[1] - j[0], axis=1))) / (2 * dt)
+
     @_locked
     def ground_truth(self) -> GroundTruth:
         """The truth at clock.now(), for tests and evaluation."""
@@ -279,7 +295,7 @@ class SimulatedUser:
             self.kin,
             self.profile,
             joints=self._frames.last_world.copy() if cached else None,
-            moving=self._base.moving(t) or self._fidgets.moving(t),
+            moving=self._joint_speed(t) > cal.MOVING_SPEED_MPS,
             fidgeting=self._fidgets.moving(t),
             tracked=not self._dropouts.lost(t),
             screen_text=self._screen[1],
