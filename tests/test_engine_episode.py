@@ -6,13 +6,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _sim import sim_world
 
 from app.body.person import Placement
 from app.experiments import protocols as pr
 from app.experiments.trial import TrialSpec, run_trial
 from app.learning.constraints import Constraint, ConstraintModel
 from app.simuser.profile import load_profile
-from tests._sim import sim_world
 
 pytestmark = pytest.mark.slow
 

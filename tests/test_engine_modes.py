@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
+from _sim import sim_world
 
 from app.clock import SimulatedClock
 from app.engine.episode import Episode, EpisodeSettings, Phase
@@ -15,7 +16,6 @@ from app.simuser.profile import load_profile
 from app.simuser.user import SimulatedUser
 from app.tasks.loader import load_template
 from app.vision.pipeline import VisionPipeline
-from tests._sim import sim_world
 
 pytestmark = pytest.mark.slow
 

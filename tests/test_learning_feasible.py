@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _sim import TEST_PARAMS
 
 from app.body.parts import AXES, BODY_PARTS
 from app.body.person import PersonModel, Placement
@@ -19,7 +20,6 @@ from app.learning.feasible import (
 )
 from app.skeleton import SkeletonFrame
 from app.vision.body_parts import body_state
-from tests._sim import TEST_PARAMS
 
 SMALL = FeasibleSetParams(
     x_range=(0.5, 1.3), y_range=(-0.4, 0.2), yaw_range_deg=(0, 0), n_x=9, n_y=7, n_yaw=1

@@ -27,6 +27,7 @@ halts the arm and holds; ``aborted`` halts and ends the episode.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
@@ -37,7 +38,7 @@ from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
 from app.goals import PoseGoal
-from app.learning.feasible import estimate_body_size
+from app.learning.feasible import BodySize, estimate_body_size
 from app.learning.selection import SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
@@ -140,6 +141,7 @@ class Episode:
         self.repeated = False
         self.planner_failures = 0
         self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
+        self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
         self._user_name = user_name
 
@@ -220,6 +222,7 @@ class Episode:
             if upd.body is not None:
                 self.body, self.frame = upd.body, upd.frame
                 self.tracker_ok = True  # a valid frame: tracked (a loss comes as an event)
+                self._recent_frames.append(upd.frame)
                 for sink in self.frame_sinks:
                     sink(upd.frame)
             for tr in upd.transitions:
@@ -395,7 +398,7 @@ class Episode:
             return True
         active = self.constraints.active(self.rng, self.settings.initial_confidence)
         ignored = [c for c in self.constraints.constraints if c not in active]
-        P = self.feasible_sets(self.template.name, estimate_body_size(self.frame))
+        P = self.feasible_sets(self.template.name, self._body_size())
         current = self._placement_now()
         sel = select_placement(P, current, active, self.selection, self.rng, self.excluded)
         if sel.placement is None:
@@ -424,6 +427,13 @@ class Episode:
         )
         self.phase = Phase.PLAN_INTERACTIONS
         return True
+
+    def _body_size(self):
+        """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""
+        sizes = [estimate_body_size(f) for f in self._recent_frames]
+        seated = sum(s.seated for s in sizes) * 2 > len(sizes)
+        heights = [s.height_m for s in sizes if s.seated == seated]
+        return BodySize.binned(float(np.median(heights)), seated)
 
     def _placement_now(self) -> tuple[float, float, float]:
         assert self.body is not None

@@ -31,6 +31,7 @@ class SimulatedBaxter:
         self.baxter = baxter
         start = q0 or {a: baxter.arm(a).home for a in ARMS}
         self._arms = {a: _ArmMotion(np.array(start[a], dtype=float)) for a in ARMS}
+        self._grippers: tuple[np.ndarray, np.ndarray] | None = None
 
     def q(self, arm: str, t: float) -> np.ndarray:
         """(7,) joint positions [rad] of an arm at time t."""
@@ -85,4 +86,13 @@ class SimulatedBaxter:
 
     def gripper_positions(self, t: float) -> np.ndarray:
         """(2, 3) world positions of both grippers [m] (for occlusion of the camera)."""
-        return np.array([self.baxter.arm(a).gripper_pose(self.q(a, t)).position for a in ARMS])
+        qs = np.concatenate([self.q(a, t) for a in ARMS])
+        if self._grippers is None or not np.array_equal(qs, self._grippers[0]):  # FK only when moved
+            pts = np.array(
+                [
+                    self.baxter.arm(a).gripper_se3(q).translation
+                    for a, q in zip(ARMS, qs.reshape(2, 7), strict=True)
+                ]
+            )
+            self._grippers = (qs, pts)
+        return self._grippers[1].copy()

@@ -108,6 +108,7 @@ class _Audit:
         self.collisions = 0
         self._grid_joints: np.ndarray | None = None
         self._was_moving = False
+        self._ticks = 0
 
     def check(self, episode: Episode, t: float) -> None:
         moving = self.robot.is_moving(t)
@@ -115,11 +116,15 @@ class _Audit:
         self._was_moving = moving
         if not moving:
             return
-        truth = self.user.ground_truth()
         halting = self.robot.is_halting(t)
-        if (not halting and not episode.user_stopped) or (started and truth.moving):
-            self.unsafe += 1
-        self._refresh_grid(truth)
+        if not halting and not episode.user_stopped:
+            self.unsafe += 1  # the engine let the arm go on while vision saw the user moving
+        self._ticks += 1
+        if started or self._ticks % 5 == 0:  # the truth is costly: sample it at 6 Hz while the arm moves
+            truth = self.user.ground_truth()
+            if started and truth.moving:
+                self.unsafe += 1  # a motion started while the person was in fact moving
+            self._refresh_grid(truth)
         for arm in ("left", "right"):
             if self.robot.is_moving(t, arm) and not self.world.audit_checker(arm).is_valid(
                 self.robot.q(arm, t)

@@ -245,7 +245,11 @@ def build_feasible_set(
     template = load_template(template_name)
     person = PersonModel(body.height_m, body.seated)
     placements = params.candidates()
-    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    if workers is None:
+        import multiprocessing as mp
+
+        # a pool's own workers are daemons and may not start processes
+        workers = 1 if mp.current_process().daemon else min(2, os.cpu_count() or 1)
     feasible = _check_placements(template_name, body, params, progress, workers)
     values = part_values_at(person, placements)
     key = set_key(_template_text(template_name), body, params)
