@@ -64,6 +64,9 @@ def _add_vision(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--gamma", type=float, default=None, help="stop time window gamma [s]")
     a.add_argument("--epsilon", type=float, default=None, help="stop threshold epsilon [m]")
     a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.add_argument(
+        "--camera", default=None, help="camera model TOML (default: models/camera/kinect_head.toml)"
+    )
     a.set_defaults(_impl="app.vision.analyze:main")
 
 
@@ -107,3 +110,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # output piped into e.g. `head`, which closed early
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
