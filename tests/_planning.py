@@ -14,6 +14,7 @@ import numpy as np
 from app.body.occupancy import OccupancyGrid
 from app.goals import PoseGoal
 from app.planning.planner import Planner
+from app.robot.collision import CollisionChecker
 
 TOL = np.array([0.01, 0.01, 0.01, 0.02, 0.02, 0.02, 0.02])
 
@@ -21,6 +22,12 @@ TOL = np.array([0.01, 0.01, 0.01, 0.02, 0.02, 0.02, 0.02])
 @cache
 def shared_planner() -> Planner:
     return Planner()
+
+
+@cache
+def exact_checker() -> CollisionChecker:
+    """A checker of its own for verifying plans against a grid as given (the planner pads its grids)."""
+    return CollisionChecker(shared_planner().baxter, "right")
 
 
 def goal_at(q: np.ndarray, arm: str = "right") -> PoseGoal:

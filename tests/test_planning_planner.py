@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _planning import ball, goal_at, shared_planner
+from _planning import ball, exact_checker, goal_at, shared_planner
 
 from app.errors import InvalidInputError
 from app.geometry import Pose
@@ -43,8 +43,8 @@ def blocked(planner, home):
 def _assert_valid_and_within_limits(planner, res: PlanResult, grid, start):
     assert res.ok, res.reason
     arm = planner.baxter.arm(ARM)
-    planner.set_environment(ARM, grid, None)
-    checker = planner.checker(ARM)
+    checker = exact_checker()
+    checker.set_environment(grid)
     np.testing.assert_allclose(res.path[0], start)
     assert dense_recheck(res.path, checker.is_valid, gripper_position_fn(arm), FINE).ok
     traj = res.trajectory

@@ -18,8 +18,10 @@ Phases, all seeded:
    ``end_to_end_new_grid`` with a grid the worker has not seen (its octree is
    built inside the request); ``infeasible``: the same for unreachable goals;
 3. every returned path is re-checked here, independently, at twice the
-   planner's density (0.005 rad, 5 mm) and its trajectory sampled every 2 ms
-   against the velocity and acceleration limits.
+   planner's density (0.005 rad, 5 mm) against the problem's grid as given
+   (the planner checks against it padded by a voxel, see
+   ``app.planning.padding``), and its trajectory sampled every 2 ms against
+   the velocity and acceleration limits.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from app.planning.recheck import RecheckSettings, SegmentChecker, dense_recheck,
 from app.planning.simplify import shortcut_path
 from app.planning.types import TIMING_KEYS, PlanRequest, PlanResult
 from app.planning.worker import PlannerWorker
+from app.robot.collision import CollisionChecker
 
 ARM = "right"
 VERIFY = RecheckSettings(max_step_rad=0.005, max_gripper_step_m=0.005)
@@ -109,11 +112,10 @@ def _in_process(planner: Planner, problems: list[Problem], seed: int, s: _Sample
         s.inc("checks", len(qs))
 
 
-def _verify(planner: Planner, p: Problem, res: PlanResult, s: _Samples) -> None:
-    """Independent checks of a returned path and trajectory (this process's own checker)."""
-    planner.set_environment(ARM, p.grid, None)
-    arm = planner.baxter.arm(ARM)
-    checker = planner.checker(ARM)
+def _verify(checker: CollisionChecker, p: Problem, res: PlanResult, s: _Samples) -> None:
+    """Independent checks of a returned path and trajectory: this process's checker, unpadded grid."""
+    checker.set_environment(p.grid)
+    arm = checker.arm
     if not dense_recheck(res.path, checker.is_valid, gripper_position_fn(arm), VERIFY).ok:
         s.inc("returned_path_collisions")
     if not p.goal.is_satisfied_by(arm.gripper_pose(res.path[-1])):
@@ -137,6 +139,7 @@ def _through_worker(
     w: PlannerWorker, planner: Planner, reach: list[Problem], unreach: list[Problem], seed: int, s: _Samples
 ) -> dict:
     home = planner.baxter.arm(ARM).home
+    exact = CollisionChecker(planner.baxter, ARM)  # the request's grid as it is, no padding
     with w:
         w.warm_up()
         if reach:  # one untimed request: first-call costs inside the worker
@@ -155,7 +158,7 @@ def _through_worker(
             for k, v in res.timings_ms.items():
                 s.add(f"e2e_{k}", v)
             if res.ok:
-                _verify(planner, p, res, s)
+                _verify(exact, p, res, s)
             else:
                 s.inc(f"e2e_{res.status}")
             fresh = OccupancyGrid(p.grid.points.copy(), p.grid.resolution)

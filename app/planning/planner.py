@@ -2,8 +2,9 @@
 
 Order (DESIGN section 3, "Motion"):
 
-1. environment: the request's grid is set on the arm's collision checker,
-   unless it is the grid already set (same object and placement);
+1. environment: the request's grid, padded by a voxel (``app.planning.padding``),
+   is set on the arm's collision checker, unless it is the grid already set
+   (same object and placement);
 2. IK, seeded, with ``q_start`` as the first seed. No valid goal
    configuration -> "unreachable" at once with the IK's reason (no planner
    runs to a timeout on an unreachable goal);
@@ -35,6 +36,7 @@ from app.errors import InvalidInputError
 from app.geometry import Pose
 from app.goals import PoseGoal
 from app.planning.ompl_rrt import rrt_connect
+from app.planning.padding import pad_grid
 from app.planning.recheck import RecheckSettings, SegmentChecker, gripper_position_fn
 from app.planning.simplify import shortcut_path
 from app.planning.trajectory import time_arm_path
@@ -55,6 +57,9 @@ class PlannerSettings:
     (~2.4 rad for Baxter). 1.0 needed ~20% fewer dense checks on the benchmark and gave shorter motions."""
     recheck: RecheckSettings = field(default_factory=RecheckSettings)
     """Density of the direct-segment check, of shortcuts and of the final re-check."""
+    padding_voxels: int = 1
+    """Voxels added around the request's grid for every check (``app.planning.padding``): covers
+    what the arm can graze between dense samples. 0: check against the grid as given."""
     try_direct: bool = True
     """Try the straight joint-space segment before building trees."""
     ik: IKSettings = field(default_factory=IKSettings)
@@ -108,7 +113,7 @@ class Planner:
         return self._ik[arm]
 
     def set_environment(self, arm: str, grid: OccupancyGrid | None, T_world_grid: Pose | None) -> bool:
-        """Put the grid on the arm's checker; False when it was already there (no rebuild)."""
+        """Put the grid (padded) on the arm's checker; False when it was already there (no rebuild)."""
         checker = self.checker(arm)
         env = self._env[arm]
         pose = None if T_world_grid is None else tuple(T_world_grid.as_list())
@@ -117,7 +122,8 @@ class Planner:
                 checker.set_environment_pose(T_world_grid or Pose())
                 env.pose = pose
             return False
-        checker.set_environment(grid, T_world_grid)
+        padded = None if grid is None else pad_grid(grid, self.settings.padding_voxels)
+        checker.set_environment(padded, T_world_grid)
         env.grid, env.pose = grid, pose
         self.environment_builds += 1
         return True
