@@ -7,7 +7,7 @@ less sensitive than wall time to other processes on the machine) per frame:
 - ``static``: the person stands still, frames only;
 - ``robot``: plus ``robot_state`` every tick (fidgets, line-of-sight test);
 - ``episode``: plus a request every 8 s, the robot moving 40 % of the time
-  and ``ground_truth()`` every tick (what the batch experiment's audit does);
+  and ``ground_truth()`` every tick while it moves (as the batch audit does);
 - ``episode_world``: the same through the ``world_frames_until`` fast path.
 """
 
@@ -51,7 +51,7 @@ def run(scenario: str, seconds: float, profile: str = "tall_wheelchair_left", ca
         if scenario != "static":
             user.robot_state(episode and (t % 10.0) > 6.0, points)
         frames += len(emit(t))
-        if episode:
+        if episode and (t % 10.0) > 6.0:  # the batch audit reads the truth while the robot moves
             user.ground_truth()
     return (time.process_time() - t0) * 1e6 / max(frames, 1)
 

@@ -127,8 +127,9 @@ DROPOUT_SD_S = 0.5  # [s]
 DROPOUT_MIN_S = 0.2  # [s]
 OCCLUSION_RADIUS_M = 0.10  # [m] how close to the line of sight the arm must pass
 
-MOVING_SPEED_MPS = 0.02  # [m/s] ground truth "moving": some joint faster than this
-# (the end of a min-jerk move creeps at mm/s for a while: no tracker sees that, no robot needs to)
+MOVING_SPEED_MPS = 0.05  # [m/s] ground truth "moving": some joint faster than this. A joint
+# slower than the vision defaults' epsilon / gamma (4 cm / 0.6 s = 6.7 cm/s) cannot be seen moving by
+# the paper's rule: the tail of a min-jerk move and a sub-epsilon shuffle are "still" to any tracker.
 
 ROBOT_CLEARANCE_M = 0.35  # [m] no part of the trunk, legs or wheelchair comes closer to the base axis
 

@@ -113,6 +113,16 @@ class Timeline:
         s = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
         return self._from[i] + (self._to[i] - self._from[i]) * s
 
+    def rate(self, t: float) -> np.ndarray:
+        """(STATE_SIZE,) time derivative of the state at t [unit/s]."""
+        i = self._index(t)
+        if i < 0 or t >= self._t1[i] or not self._moves[i]:
+            return np.zeros_like(self._initial)
+        T = self._t1[i] - self._t0[i]
+        tau = (t - self._t0[i]) / T
+        ds = 30.0 * tau * tau * (1.0 - tau) ** 2 / T  # d/dt of the min-jerk progress
+        return (self._to[i] - self._from[i]) * ds
+
     def end_state(self) -> np.ndarray:
         """Where the timeline rests once every segment is done."""
         return self._to[-1].copy() if self._t0 else self._initial.copy()

@@ -55,8 +55,8 @@ class GroundTruth:
     joints_world: np.ndarray
     """(15, 3) noise-free joints [m] in world."""
     moving: bool
-    """Some joint moves faster than ``calibration.MOVING_SPEED_MPS`` (2 cm/s): a requested,
-    operator or fidget move is under way and not yet in its last creeping millimetres."""
+    """Some joint moves faster than ``calibration.MOVING_SPEED_MPS`` (5 cm/s): a requested,
+    operator or fidget move is under way and not in its last creeping millimetres."""
     fidgeting: bool
     tracked: bool
     """False during a tracking dropout (no frames)."""

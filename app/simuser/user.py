@@ -38,8 +38,10 @@ import threading
 import numpy as np
 
 from app.body.person import (
+    FOREARM_TO_PALM,
     HANGING,
     ON_ARMRESTS,
+    UPPER_ARM,
     ArmPose,
     PersonModel,
     Placement,
@@ -277,12 +279,19 @@ class SimulatedUser:
         return self._base.at(t) + self._fidgets.timeline.at(t)
 
     def _joint_speed(self, t: float) -> float:
-        """Speed [m/s] of the fastest joint at t (0 at once when no move is under way)."""
-        if not (self._base.moving(t) or self._fidgets.moving(t)):
+        """Upper bound [m/s] on the fastest joint's speed at t, from the state's rate of change.
+
+        Lever arms: 1 for x, y and dz; the farthest joint's horizontal distance
+        from the pivot below the pelvis for yaw; shoulder to palm for arm angles.
+        """
+        r = self._base.rate(t) + self._fidgets.timeline.rate(t)
+        if not r.any():
             return 0.0
-        dt = 0.01  # [s]
-        j = self.kin.joints(np.stack([self.state_at(t - dt), self.state_at(t + dt)]))
-        return float(np.max(np.linalg.norm(j[1] - j[0], axis=1))) / (2 * dt)
+        j, p = self._frames.last_world, self.state_at(t)
+        radius = float(np.max(np.hypot(j[:, 0] - p[X], j[:, 1] - p[Y])))
+        reach = (UPPER_ARM + FOREARM_TO_PALM) * self.model.height_m
+        arms = float(np.max(np.abs(r[4:])))
+        return math.hypot(r[X], r[Y]) + abs(r[YAW]) * radius + abs(r[DZ]) + arms * reach
 
     @_locked
     def ground_truth(self) -> GroundTruth:
