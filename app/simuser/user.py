@@ -118,6 +118,8 @@ class SimulatedUser:
             self._still_between,
         )
         self._pruned_k = 0
+        self._los_key: tuple[bytes, bytes] | None = None
+        self._los_blocked = False
         self._screen: tuple[RepositioningRequest | None, str] = (None, "")
         self._responding: tuple[RepositioningRequest | None, float] = (None, -math.inf)
         self.responses: list[Response] = []
@@ -213,8 +215,11 @@ class SimulatedUser:
     def set_robot_gripper_positions(self, points: np.ndarray) -> None:
         """World points [m] (N, 3) on the robot's arms: an occluded head or torso may drop tracking."""
         head_torso = self._frames.last_world[_LOS_TARGETS]
-        blocked = occludes(self._camera_xyz, head_torso, points, cal.OCCLUSION_RADIUS_M)
-        self._dropouts.update(self._now(), blocked)
+        key = (np.asarray(points, dtype=float).tobytes(), head_torso.tobytes())
+        if key != self._los_key:  # robot or person moved since the last test
+            self._los_key = key
+            self._los_blocked = occludes(self._camera_xyz, head_torso, points, cal.OCCLUSION_RADIUS_M)
+        self._dropouts.update(self._now(), self._los_blocked)
 
     def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
         """The episode engine's UserSide port: both of the above."""
