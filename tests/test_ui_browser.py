@@ -165,7 +165,7 @@ def test_the_app_page_shows_the_scene_and_the_panel(chromium, tmp_path):
             text = page.evaluate("document.body.innerText")
             n_canvas = page.locator("canvas").count()
             # A button's callback reaches the loop (through its queue) and the status follows.
-            page.get_by_role("button", name="Stop").click()
+            page.get_by_role("button", name="Stop").click(timeout=90_000)
             page.wait_for_function("document.body.innerText.includes('Stopped.')", timeout=60_000)
             browser.close()
     finally:

@@ -29,9 +29,9 @@ from app.ui.scene import SceneView
 
 CAMERA_POSITION = (2.4, -2.0, 1.9)  # [m] the operator's first view: from the person's front left
 CAMERA_LOOK_AT = (0.35, 0.0, 1.1)
-# Where the simulated person starts. Nearer than ~0.9 m, Baxter's home pose (models/robot/baxter.toml,
-# grippers at x = 0.77 m) is already inside the person's safety margin and every plan fails at the start.
-START_PLACEMENT = Placement(0.95, 0.0, 0.0)
+# Where the simulated person (1.75 m) starts. The hat goal was planned from the tucked home of
+# models/robot/baxter.toml for x = 0.7 .. 1.0 m; at 0.65 m every IK solution above the head collided.
+START_PLACEMENT = Placement(0.75, 0.0, 0.0)
 
 
 def _start_server(host: str, port: int):  # -> viser.ViserServer
