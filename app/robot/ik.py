@@ -44,20 +44,24 @@ IKStatus = Literal["ok", "out_of_reach", "joint_limits", "in_collision", "invali
 class IKSettings:
     """How hard the solver tries."""
 
-    max_restarts: int = 40
-    """Attempts after the first one (table seeds count as restarts)."""
+    max_restarts: int = 100
+    """Attempts after the first one (table seeds and swivelled retries count as restarts)."""
     max_iterations: int = 25
     """Newton steps per attempt (an attempt that stops improving ends earlier)."""
     damping: float = 1e-4
     """lambda^2 of the damped least squares step [m^2]."""
     max_joint_step: float = 0.5  # [rad]
     """Largest change of any joint in one step."""
-    time_budget_s: float = 0.02  # [s]
+    time_budget_s: float = 0.05  # [s]
     """Wall-clock limit of one solve; ends the search early (results then depend on timing)."""
     table_seeds: int = 12
     """Nearest seed-table entries tried before random restarts (0: no table)."""
     table_size: int = 100_000
     """Configurations in the seed table (built once, cached on disk)."""
+    swivel_retries: int = 3
+    """After a colliding solution, attempts from it moved along the self-motion (elbow swivel)."""
+    swivel_step: float = 0.4  # [rad]
+    """Largest joint change of the first such move each way; later ones grow by this much."""
     distinct_seed: float = 0.3  # [rad]
     """Table seeds closer than this (max over joints) to one already tried are skipped."""
     position_margin: float = 0.5
@@ -135,7 +139,11 @@ class IKSolver:
             return self._fail("out_of_reach", goal, None, 0, 0, t0, msg)
         iterations = attempts = collided = 0
         best_q, best_err = None, np.inf
-        for q0 in self._seeds(target, seed, q_hint):
+        seeds = self._seeds(target, seed, q_hint)
+        pending: list[np.ndarray] = []  # swivelled variants of a colliding solution, tried first
+        while True:
+            from_swivel = bool(pending)
+            q0 = pending.pop() if pending else next(seeds)
             q, ok, it = self.kernel.run(q0, target)
             iterations += it + 1
             attempts += 1
@@ -146,6 +154,8 @@ class IKSolver:
                     errors = k.errors.copy()
                     return IKResult("ok", q, errors, iterations, attempts - 1, _ms(t0), "solved", pose)
                 collided += 1
+                if not from_swivel:
+                    pending = self._swivelled(q)
             err = self.kernel.residual
             if err < best_err:
                 best_q, best_err = q, err
@@ -163,6 +173,25 @@ class IKSolver:
         return self._fail("out_of_reach", goal, best_q, iterations, attempts - 1, t0, msg)
 
     # --- internals ----------------------------------------------------------------------------
+
+    def _swivelled(self, q: np.ndarray) -> list[np.ndarray]:
+        """Starts near q moved both ways along its self-motion: the same pose, the elbow elsewhere.
+
+        A 7-joint arm holding a 6-D pose keeps one degree of freedom (the elbow's
+        swivel); the nullspace of the Jacobian at q is its tangent. Steps of
+        ``swivel_step`` x 1..``swivel_retries`` either way, nearest first; Newton
+        brings each back onto the pose.
+        """
+        s = self.settings
+        N = self.kernel.nullspace(q)
+        w, v = np.linalg.eigh(N)
+        t = v[:, -1]  # the self-motion's direction (eigenvalue 1 of the projector)
+        t = t / max(float(np.abs(t).max()), 1e-9)
+        out = []
+        for k in range(s.swivel_retries, 0, -1):  # popped from the end: smallest move first
+            for sign in (-1.0, 1.0):
+                out.append(np.clip(q + sign * k * s.swivel_step * t, self.arm.lower, self.arm.upper))
+        return out
 
     def _check(self, goal: PoseGoal, q_hint: np.ndarray | None) -> None:
         if not isinstance(goal, PoseGoal):

@@ -50,6 +50,7 @@ class NewtonKernel:
         self._llt = eigenpy.LLT(6)  # reused: allocating one per step costs a microsecond
         self.max_step = max_joint_step
         self.max_iterations = max_iterations
+        self.patience = 3  # steps without a 10% error decrease before an attempt is abandoned
         R_wb = arm.T_world_base.rotation
         self.R_wb = None if np.allclose(R_wb, np.eye(3)) else R_wb  # None: base axes = world axes
         self.errors = np.zeros(7)
@@ -97,7 +98,7 @@ class NewtonKernel:
                 best, stalled = err, 0
             else:
                 stalled += 1
-                if stalled >= 3:  # stuck (at joint limits or a singularity): let the caller restart
+                if stalled >= self.patience:  # stuck (joint limits, singularity): let the caller restart
                     return q, False, it
             llt.compute(J @ J.T + lam)
             dq = J.T @ llt.solve(e)
@@ -109,3 +110,9 @@ class NewtonKernel:
                 maximum(q, lo, out=q)
                 minimum(q, hi, out=q)
         return q, False, self.max_iterations
+
+    def nullspace(self, q: np.ndarray) -> np.ndarray:
+        """(7, 7) projector on the joint motions that leave the gripper pose unchanged at q (self-motion)."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.fid, LWA)
+        self._llt.compute(J @ J.T + self.lam)
+        return np.eye(7) - J.T @ self._llt.solve(J)
