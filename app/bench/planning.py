@@ -16,7 +16,10 @@ Phases, all seeded:
    messages included: ``end_to_end`` with the grid sent ahead
    (``PlannerWorker.set_grid``, as the app does when the person stops) and
    ``end_to_end_new_grid`` with a grid the worker has not seen (its octree is
-   built inside the request); ``infeasible``: the same for unreachable goals;
+   built inside the request); ``infeasible``: the same for unreachable goals.
+   ``end_to_end_cpu`` is the worker's CPU time for the requests of
+   ``end_to_end`` (messages excluded): on a machine shared by many processes
+   the wall-clock figures include waiting for a core, CPU time does not;
 3. every returned path is re-checked here, independently, at twice the
    planner's density (0.005 rad, 5 mm) against the problem's grid as given
    (the planner checks against it padded by a voxel, see
@@ -213,6 +216,7 @@ def run(quick: bool = False, seed: int = 1) -> dict:
             **{k: _median(s.ms.get(f"e2e_{k}", [])) for k in TIMING_KEYS if k != "environment"},
             "collision_checks": _median(s.ms.get("e2e_checks", [])),
         },
+        "end_to_end_cpu": _stats(s.ms.get("e2e_total_cpu", [])),
         "end_to_end_new_grid": _stats(s.ms.get("end_to_end_new_grid", [])),
         "environment_build": _stats(s.ms.get("environment", [])),
         "infeasible": {
@@ -240,6 +244,7 @@ def _table(r: dict) -> str:
         "plan",
         "simplify",
         "end_to_end",
+        "end_to_end_cpu",
         "end_to_end_new_grid",
         "environment_build",
         "infeasible",

@@ -69,6 +69,7 @@ class PlannerSettings:
 class _Clock:
     def __init__(self) -> None:
         self.t0 = time.perf_counter()
+        self.cpu0 = time.thread_time()
         self.ms = dict.fromkeys(TIMING_KEYS, 0.0)
 
     def add(self, key: str, since: float) -> float:
@@ -78,6 +79,7 @@ class _Clock:
 
     def done(self) -> dict[str, float]:
         self.ms["total"] = (time.perf_counter() - self.t0) * 1e3
+        self.ms["total_cpu"] = (time.thread_time() - self.cpu0) * 1e3  # this thread's CPU time
         return dict(self.ms)
 
 

@@ -19,8 +19,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+import pinocchio as pin
 
 Validity = Callable[[np.ndarray], bool]
 GripperPosition = Callable[[np.ndarray], np.ndarray]
@@ -51,10 +53,19 @@ class RecheckResult:
 
 
 def gripper_position_fn(arm_model: object) -> GripperPosition:
-    """Gripper position in world [m] of an ``ArmModel`` at q (forward kinematics)."""
+    """Gripper position [m] of an ``ArmModel`` at q, in the arm's base frame.
+
+    Only distances between gripper positions matter here, and the base is rigidly placed in
+    world, so the base frame will do; one frame's forward kinematics costs ~1.6 us, a third of
+    ``ArmModel.gripper_se3`` (every frame, then the world transform).
+    """
+    model = arm_model.model  # type: ignore[attr-defined]
+    data = model.createData()
+    fid = arm_model.gripper_frame_id  # type: ignore[attr-defined]
 
     def position(q: np.ndarray) -> np.ndarray:
-        return np.array(arm_model.gripper_se3(q).translation)  # type: ignore[attr-defined]
+        pin.forwardKinematics(model, data, q)
+        return np.array(pin.updateFramePlacement(model, data, fid).translation)
 
     return position
 
@@ -76,8 +87,9 @@ def segment_samples(
     raise AssertionError("gripper step bound not met after refinement")  # FK is smooth: unreachable
 
 
+@lru_cache(maxsize=1024)
 def coarse_to_fine(n: int) -> np.ndarray:
-    """Indices 0..n, the endpoints first and then every 2^k-th sample, halving k."""
+    """Indices 0..n, the endpoints first and then every 2^k-th sample, halving k (read-only, cached)."""
     seen = np.zeros(n + 1, dtype=bool)
     order = [0, n] if n > 0 else [0]
     seen[order] = True
@@ -88,7 +100,9 @@ def coarse_to_fine(n: int) -> np.ndarray:
         seen[new] = True
         order.extend(new.tolist())
         stride //= 2
-    return np.array(order, dtype=int)
+    out = np.array(order, dtype=int)
+    out.setflags(write=False)
+    return out
 
 
 def check_segment(

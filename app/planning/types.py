@@ -146,7 +146,8 @@ class PlanResult:
     """The timed path, when ok."""
     timings_ms: dict[str, float] = field(default_factory=dict)
     """Wall-clock [ms] of "environment" (octree of a new grid), "ik", "plan", "simplify", "recheck",
-    "timing" and "total" (all of them, environment included); 0 when skipped."""
+    "timing" and "total" (all of them, environment included); 0 when skipped. "total_cpu": the
+    CPU time of the same [ms] (what "total" would be on an otherwise idle core)."""
     ik_status: str = ""
     """The IK's own status ("ok", "out_of_reach", "joint_limits", "in_collision", "invalid_goal"), or ""."""
     plan_method: PlanMethod = "none"
