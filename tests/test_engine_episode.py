@@ -73,7 +73,7 @@ def test_wheelchair_user_stopping_short_teaches_head_x_limit():
 
 
 def test_user_moving_mid_motion_halts_the_arm_and_replans():
-    r = run("tall", fidget_rate_per_min=120.0, fidget_amplitude_m=0.12, seed=3)
+    r = run("tall", fidget_rate_per_min=60.0, fidget_amplitude_m=0.12, seed=3)
     halts = payloads(r, "execution_halted")
     assert halts and halts[0]["why"] == "user_moving"
     assert any(p["replan"] for p in payloads(r, "plan_attempted"))

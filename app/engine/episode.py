@@ -88,6 +88,10 @@ class EpisodeSettings:
     planner_retries: int = 1  # a crashed or overrun planner is retried this often
     relax_margin_m: float = 0.03  # [m] beyond a bound before the user counts as having passed it
     relax_margin_rad: float = 0.06
+    settle_s: float = 1.0  # [s] the user must have been stopped this long before the arm starts:
+    # the paper's stop test cannot see motion slower than epsilon / gamma (a slow end of a turn)
+    lost_message_s: float = 3.0  # [s] tracker lost this long: ask the user to come back into view
+    lost_timeout_s: float = 60.0  # [s] tracker lost this long: the episode ends
 
 
 class Episode:
@@ -113,6 +117,7 @@ class Episode:
         self.feasible_sets = feasible_sets
         self.constraints = constraints
         self.settings = settings
+        self.settle_s = settings.settle_s
         self.sinks = list(sinks)
         self.frame_sinks = list(frame_sinks)
         self.rng = np.random.default_rng(settings.seed)
@@ -127,7 +132,9 @@ class Episode:
         self.body: BodyState | None = None
         self.frame: SkeletonFrame | None = None
         self.user_stopped = False
+        self.stopped_since = 0.0
         self.tracker_ok = False
+        self.lost_since: float | None = None
         self.goals: tuple[PoseGoal, ...] = ()
         self.goal_index = 0
         self.grid = None
@@ -141,6 +148,7 @@ class Episode:
         self.repeated = False
         self.planner_failures = 0
         self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
+        self._lost_shown = False
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
         self._user_name = user_name
@@ -200,6 +208,8 @@ class Episode:
         self._take_frames(t)
         self.robot.settle(t)
         self.user.robot_state(self.robot.is_moving(t), self.robot.gripper_positions(t))
+        if self._check_lost():
+            return
         if self._rel() > self.settings.max_duration_s:
             self._halt("time_limit") if self.robot.is_moving(t) else None
             self._finish("time_limit", f"no success within {self.settings.max_duration_s:.0f} s")
@@ -235,15 +245,20 @@ class Episode:
         for name in names:
             if name == "tracker_lost":
                 self.tracker_ok = False
+                self.lost_since = self.t
                 self.emit(ev.TrackerLost(self._rel(), self._line()))
                 if self.robot.is_moving(self.t):
                     self._halt("tracker_lost")
             elif name == "tracker_back":
                 self.tracker_ok = True
+                if self.lost_since is not None and self.t - self.lost_since >= self.settings.lost_message_s:
+                    self._restore_screen()
+                self.lost_since = None
                 self.emit(ev.TrackerBack(self._rel(), self._line()))
 
     def _on_user_transition(self, stopped: bool) -> None:
         self.user_stopped = stopped
+        self.stopped_since = self.t
         if not stopped:
             self.moved_since_request = True
             self.emit(ev.UserMoving(self._rel(), self._line()))
@@ -254,6 +269,27 @@ class Episode:
         parts = {p: [*map(float, bp.position), bp.yaw] for p, bp in self.body.parts.items()}
         self.emit(ev.UserStopped(self._rel(), self._line(), parts=parts))
         self._relax_constraints()
+
+    def _check_lost(self) -> bool:
+        """Tracker lost for long: ask the user back into view; give up after ``lost_timeout_s``."""
+        if self.tracker_ok or self.lost_since is None:
+            return False
+        lost_for = self.t - self.lost_since
+        if lost_for >= self.settings.lost_timeout_s:
+            self._finish("tracker_lost", f"the tracker lost the user for {lost_for:.0f} s")
+            return True
+        if lost_for >= self.settings.lost_message_s and not self._lost_shown:
+            self._lost_shown = True
+            self.user.show(None, "I cannot see you. Please come back in front of me.")
+        return False
+
+    def _restore_screen(self) -> None:
+        self._lost_shown = False
+        if self.phase is Phase.AWAIT_RESPONSE and self.requests:
+            r = self.requests[self.request_index]
+            self.user.show(r, r.text)
+        else:
+            self.user.show(None, "Thank you. Please stay still.")
 
     def _halt(self, why: str) -> None:
         self.robot.halt_all(self.t)
@@ -283,12 +319,16 @@ class Episode:
     def _ready(self) -> bool:
         return self.tracker_ok and self.user_stopped and self.body is not None
 
+    def _settled(self) -> bool:
+        """Ready, and stopped for ``settle_s``: the condition for the arm to start moving."""
+        return self._ready() and self.t - self.stopped_since >= self.settle_s - 1e-9
+
     # ------------------------------------------------------------------ phases
     def _run_phase(self) -> bool:
         return getattr(self, f"_phase_{self.phase.value}")()
 
     def _phase_wait_still(self) -> bool:
-        if not self._ready() or self.robot.is_moving(self.t):
+        if not self._settled() or self.robot.is_moving(self.t):
             return False
         self.phase = Phase.INSTANTIATE
         return True
@@ -383,7 +423,7 @@ class Episode:
         return True
 
     def _phase_halted(self) -> bool:  # A2.8-9
-        if self.robot.is_moving(self.t) or not self._ready():
+        if self.robot.is_moving(self.t) or not self._settled():
             return False
         self._instantiate("A2.9")
         self.replan = True

@@ -33,7 +33,7 @@ from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-FORMAT_VERSION = 1  # bump when the meaning of a cached set changes
+FORMAT_VERSION = 2  # bump when the meaning of a cached set changes
 
 
 def cache_dir() -> Path:
@@ -192,6 +192,41 @@ def part_values_at(person: PersonModel, placements: np.ndarray) -> np.ndarray:
     return out
 
 
+VISIBILITY_MARGIN = 0.1  # [m] inside the tracker's range, for noise and small moves
+
+
+def visible_mask(
+    person: PersonModel, placements: np.ndarray, margin: float = VISIBILITY_MARGIN
+) -> np.ndarray:
+    """(N,) placements where the tracker (default camera) accepts every joint, with a margin.
+
+    A placement the tracker cannot see is useless however reachable: frames
+    there are rejected ("out_of_range") and the robot would wait for a user it
+    cannot see.
+    """
+    from app.vision.camera import load_camera
+    from app.vision.frames import TrackerRange
+
+    cam, rng = load_camera(), TrackerRange()
+    local = person.skeleton(Placement(0.0, 0.0, 0.0))  # (15, 3) person frame == world at the origin
+    x, y, yaw = placements[:, 0, None], placements[:, 1, None], placements[:, 2, None]
+    c, s = np.cos(yaw), np.sin(yaw)
+    world = np.stack(
+        [
+            c * local[:, 0] - s * local[:, 1] + x,
+            s * local[:, 0] + c * local[:, 1] + y,
+            np.broadcast_to(local[:, 2], (len(placements), len(local))),
+        ],
+        axis=-1,
+    )
+    cam_pts = cam.to_camera_points(world.reshape(-1, 3)).reshape(world.shape)
+    z = cam_pts[..., 2]
+    lateral = np.abs(cam_pts[..., :2]).max(axis=-1)
+    lo, hi = rng.camera_depth
+    ok = (z >= lo + margin) & (z <= hi - margin) & (lateral <= rng.camera_lateral - margin)
+    return ok.all(axis=1)
+
+
 def set_key(template_text: str, body: BodySize, params: FeasibleSetParams) -> str:
     """Cache key: the template's content, the robot model, the parameters and the body size."""
     from app.robot.assets import baxter_assets
@@ -250,7 +285,8 @@ def build_feasible_set(
 
         # a pool's own workers are daemons and may not start processes
         workers = 1 if mp.current_process().daemon else min(2, os.cpu_count() or 1)
-    feasible = _check_placements(template_name, body, params, progress, workers)
+    visible = visible_mask(person, placements)
+    feasible = _check_placements(template_name, body, params, progress, workers, visible)
     values = part_values_at(person, placements)
     key = set_key(_template_text(template_name), body, params)
     return FeasibleSet(
@@ -379,8 +415,9 @@ def _check_placements(
     params: FeasibleSetParams,
     progress: ProgressFn | None,
     workers: int,
+    candidates: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Coarse to fine, then the frontier.
+    """Coarse to fine, then the frontier, over ``candidates`` (a mask; default all).
 
     1. a quick IK (few restarts, hinted by the last solution) on every other cell
        in x and y; 2. the same on the remaining cells next to a feasible one of
@@ -391,7 +428,8 @@ def _check_placements(
     """
     n, shape = params.n_candidates, (params.n_x, params.n_y, params.n_yaw)
     ix, iy, _ = np.unravel_index(np.arange(n), shape)
-    coarse = np.flatnonzero((ix % 2 == 0) & (iy % 2 == 0))
+    allowed = np.ones(n, dtype=bool) if candidates is None else candidates
+    coarse = np.flatnonzero((ix % 2 == 0) & (iy % 2 == 0) & allowed)
 
     def jobs(indices: np.ndarray) -> list:
         parts = np.array_split(indices, max(1, min(40, len(indices) // 100)))
@@ -404,7 +442,7 @@ def _check_placements(
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             near |= np.roll(np.roll(ok_coarse, dx, axis=0), dy, axis=1)
-    fine = np.setdiff1d(np.flatnonzero(near.ravel()), coarse)
+    fine = np.setdiff1d(np.flatnonzero(near.ravel() & allowed), coarse)
     solutions.update(_quick_pass(jobs(fine), workers, progress, len(coarse), n))
     if progress:
         progress(n, n)
@@ -417,7 +455,7 @@ def _check_placements(
         frontier = [
             i
             for i in np.flatnonzero(~ok)
-            if i not in tried and any(ok[j] for j in _neighbours(int(i), shape))
+            if allowed[i] and i not in tried and any(ok[j] for j in _neighbours(int(i), shape))
         ]
         grown = False
         for i in frontier:
