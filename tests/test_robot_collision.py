@@ -11,8 +11,9 @@ from app.body.occupancy import OccupancyGrid
 from app.body.person import PersonModel
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import Pose, quat_from_yaw
-from app.robot.collision import PERSON, CollisionChecker, gripper_touch_links, surface_voxels
+from app.robot.collision import PERSON, CollisionChecker, gripper_touch_links
 from app.robot.model import default_baxter
+from app.robot.octree import surface_voxels
 
 # Found by sampling and checked here: each collides with exactly one fixed part of the robot.
 INTO_TORSO = np.array([-1.6, 0.9, 0.1, 2.4, 2.4, 1.1, -2.9])

@@ -172,3 +172,37 @@ def test_left_arm_solves_mirrored_goals():
     q = np.array([0.3, -0.4, -0.5, 1.2, 0.3, 0.9, 0.2])
     res = solver.solve(goal_at(q, "left"), seed=0)
     assert res.ok
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"max_restarts": -1},
+        {"max_iterations": 0},
+        {"damping": 0.0},
+        {"time_budget_s": float("nan")},
+        {"position_margin": 1.5},
+        {"table_seeds": 2.5},
+    ],
+)
+def test_bad_settings_are_rejected(bad):
+    with pytest.raises(InvalidInputError, match="IKSettings"):
+        IKSettings(**bad)
+
+
+def test_swivel_retries_hold_the_pose_and_move_the_elbow():
+    """After a colliding solution the solver tries the same pose with the elbow swung either way."""
+    arm = default_baxter().arm("right")
+    q = np.array([0.2, -0.6, 0.3, 1.5, -0.2, 1.0, 0.1])
+    goal = goal_at(q, tol=HAT_TOL)
+    solver = IKSolver(arm, None, seed_table=small_table())
+    elbow = arm.frame_pose(q, "right_lower_elbow").position
+    starts = solver._swivelled(q)
+    assert len(starts) == 2 * solver.settings.swivel_retries
+    moved = []
+    for q0 in starts:
+        res = solver.solve(goal, q_hint=q0)
+        assert res.ok and goal.is_satisfied_by(arm.gripper_pose(res.q))
+        moved.append(np.linalg.norm(arm.frame_pose(res.q, "right_lower_elbow").position - elbow))
+    assert max(moved) > 0.1  # the elbow really swings (metres)
+    assert max(abs(arm.gripper_pose(s).position - goal.pose.position).max() for s in starts[-2:]) < 0.1

@@ -35,6 +35,7 @@ from app.errors import InvalidInputError
 from app.geometry import Pose
 from app.robot.collision_pairs import arm_collision_geometry
 from app.robot.model import BaxterModel, check_arm
+from app.robot.octree import lattice_offset, make_octree, surface_voxels
 
 PERSON = "person"  # name of the occupancy grid's object in collision reports
 GRID_FRAMES = ("world", "person")
@@ -50,59 +51,6 @@ def gripper_touch_links(arm: str) -> tuple[str, ...]:
 
 def _se3(pose: Pose) -> pin.SE3:
     return pin.SE3(pin.Quaternion(np.asarray(pose.quat)).matrix(), np.asarray(pose.position))
-
-
-def _lattice_offset(points: np.ndarray, resolution: float) -> np.ndarray:
-    """Shift that puts lattice-aligned voxel centres on the octree's own voxel centres.
-
-    coal/octomap voxels are centred at (k + 1/2) * resolution, grid builders use
-    k * resolution: without this shift every voxel would be quantised half a
-    voxel off.
-    """
-    return np.mod(points[0], resolution) - 0.5 * resolution
-
-
-def surface_voxels(points: np.ndarray, resolution: float) -> np.ndarray:
-    """The voxels of a grid on a lattice that have an empty face neighbour (all points if not on one).
-
-    Why the interior can go: the arm is a connected chain of objects, rooted
-    outside the person, whose consecutive objects overlap or nearly touch (gaps
-    far below one voxel). To reach an interior voxel it must cross the body's
-    surface, and any continuous crossing meets a voxel with an empty face
-    neighbour (of the cubes around a face, edge or corner on the surface, some
-    occupied cube is face-adjacent to an empty one). So the surface alone gives
-    the same answers (tests/test_robot_collision.py compares both), and an
-    octree of ~1/4 of the voxels builds and frees ~4x faster.
-    """
-    if len(points) == 0:
-        return points
-    rel = (points - points[0]).T  # (3, N): row-wise reductions are fast; any lattice offset
-    k = np.rint(rel * (1.0 / resolution)).astype(np.int64)
-    if np.abs(k * resolution - rel).max() > 1e-6 * resolution:
-        return points
-    k -= k.min(axis=1, keepdims=True) - 1
-    dims = k.max(axis=1) + 2
-    flat = (k[0] * dims[1] + k[1]) * dims[2] + k[2]
-    occ = np.zeros(int(np.prod(dims)), dtype=bool)
-    occ[flat] = True
-    occ = occ.reshape(dims)
-    inner = np.zeros(dims, dtype=bool)
-    inner[1:-1, 1:-1, 1:-1] = (
-        occ[1:-1, 1:-1, 1:-1]
-        & occ[:-2, 1:-1, 1:-1]
-        & occ[2:, 1:-1, 1:-1]
-        & occ[1:-1, :-2, 1:-1]
-        & occ[1:-1, 2:, 1:-1]
-        & occ[1:-1, 1:-1, :-2]
-        & occ[1:-1, 1:-1, 2:]
-    )
-    return points[~inner.ravel()[flat]]
-
-
-def _octree(points: np.ndarray, resolution: float) -> coal.OcTree:
-    tree = coal.makeOctree(np.ascontiguousarray(points, dtype=np.float64), resolution)
-    tree.computeLocalAABB()  # makeOctree leaves it unset; the broadphase needs it
-    return tree
 
 
 class CollisionChecker:
@@ -121,7 +69,7 @@ class CollisionChecker:
         """Number of :meth:`is_valid` calls so far."""
         self._M_base_world = _se3(baxter.T_world_base).inverse()
         self._octree: coal.OcTree | None = None
-        self._placeholder = _octree(np.zeros((1, 3)), 0.02)
+        self._placeholder = make_octree(np.zeros((1, 3)), 0.02)
         self._grid_offset = np.zeros(3)  # [m] octree frame in the grid frame
         self._T_world_grid = Pose()
         self._touch: frozenset[str] = frozenset()
@@ -163,8 +111,8 @@ class CollisionChecker:
             self._octree = None
         else:
             pts = grid.points if keep_interior else surface_voxels(grid.points, grid.resolution)
-            self._grid_offset = _lattice_offset(pts, grid.resolution)
-            self._octree = _octree(pts - self._grid_offset, grid.resolution)
+            self._grid_offset = lattice_offset(pts, grid.resolution)
+            self._octree = make_octree(pts - self._grid_offset, grid.resolution)
         person = self.geom.geometryObjects[self._person]
         person.geometry = self._octree if self._octree is not None else self._placeholder
         person.placement = self._person_placement()

@@ -7,14 +7,21 @@ joint limits enforced by clamping, and attempts from (1) the caller's hint,
 skipping near-duplicates, (3) seeded random configurations. An attempt
 succeeds when the paper's test passes (``PoseGoal.is_satisfied_by``: every
 dimension within its tolerance, q == -q); only then is the collision model
-asked. The first collision-free success is returned. Runs are reproducible
-for a given ``seed`` unless the time budget cuts the search short.
+asked. A solution that collides is followed by attempts moved both ways along
+its self-motion (the elbow's swivel, the one redundant degree of freedom):
+near the person or Baxter's head the free solutions are often a small arc of
+it. The first collision-free success is returned. Runs are reproducible for a
+given ``seed`` unless the time budget cuts the search short.
+
+Speed (``python -m app.robot.bench_ik``, the hat goal over 1.55-1.95 m people):
+median ~0.3 ms CPU, 3 Newton steps; see that module for the protocol.
 
 Failure reasons:
 - ``out_of_reach``: the goal is farther from the shoulder than the arm is
   long (a geometric precheck, no iteration), or no attempt converged;
 - ``joint_limits``: the best attempt converges once the limits are lifted;
 - ``in_collision``: every solution found collides (robot or person).
+``invalid_goal`` is reserved: malformed input raises :class:`InvalidInputError`.
 """
 
 from __future__ import annotations
@@ -66,6 +73,19 @@ class IKSettings:
     """Table seeds closer than this (max over joints) to one already tried are skipped."""
     position_margin: float = 0.5
     """The solver aims inside this fraction of the position tolerance box."""
+
+    def __post_init__(self) -> None:
+        counts = ("max_restarts", "max_iterations", "table_seeds", "table_size", "swivel_retries")
+        for name in counts:
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 0 or (name == "max_iterations" and v == 0):
+                raise InvalidInputError(f"IKSettings.{name} must be an integer >= 0 (iterations >= 1): {v!r}")
+        for name in ("damping", "max_joint_step", "time_budget_s", "swivel_step", "position_margin"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InvalidInputError(f"IKSettings.{name} must be a positive number; got {v!r}")
+        if self.position_margin > 1.0:
+            raise InvalidInputError(f"IKSettings.position_margin must be in (0, 1]: {self.position_margin}")
 
 
 @dataclass(frozen=True)
