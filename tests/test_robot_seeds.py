@@ -36,7 +36,7 @@ def test_table_is_cached_on_disk_and_reused(tmp_path, monkeypatch):
     monkeypatch.setenv("DRESSING_CACHE_DIR", str(tmp_path))
     b = default_baxter()
     first = seeds.load_seed_table(b, b.arm("left"), 50)
-    files = list(tmp_path.glob("ik_seeds_left_*.npz"))
+    files = list(tmp_path.glob("ik_seeds_left_50_*.npz"))
     assert len(files) == 1
 
     def no_build(*_args, **_kw):
@@ -51,7 +51,7 @@ def test_a_corrupt_cache_file_is_rebuilt(tmp_path, monkeypatch):
     monkeypatch.setenv("DRESSING_CACHE_DIR", str(tmp_path))
     b = default_baxter()
     seeds.load_seed_table(b, b.arm("right"), 30)
-    (path,) = tmp_path.glob("ik_seeds_right_*.npz")
+    (path,) = tmp_path.glob("ik_seeds_right_30_*.npz")
     path.write_bytes(b"not a numpy file")
     table = seeds.load_seed_table(b, b.arm("right"), 30)
     assert table.q.shape == (30, 7)
@@ -63,3 +63,13 @@ def test_cache_key_depends_on_the_table_size(tmp_path, monkeypatch, n):
     b = default_baxter()
     seeds.load_seed_table(b, b.arm("right"), n)
     assert len(list(tmp_path.glob("*.npz"))) == 1
+
+
+def test_a_table_of_an_older_model_is_replaced(tmp_path, monkeypatch):
+    monkeypatch.setenv("DRESSING_CACHE_DIR", str(tmp_path))
+    stale = tmp_path / "ik_seeds_right_30_0123456789abcdef.npz"
+    stale.write_bytes(b"old")
+    b = default_baxter()
+    seeds.load_seed_table(b, b.arm("right"), 30)
+    assert not stale.exists()
+    assert len(list(tmp_path.glob("ik_seeds_right_30_*.npz"))) == 1

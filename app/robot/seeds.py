@@ -92,7 +92,8 @@ def build_seed_table(baxter: BaxterModel, arm: ArmModel, n: int, seed: int = 123
 
 def load_seed_table(baxter: BaxterModel, arm: ArmModel, n: int = 20000) -> SeedTable:
     """The cached table, built and saved on first use."""
-    path = cache_dir() / f"ik_seeds_{arm.arm}_{_key(baxter, arm, n, 12345)}.npz"
+    prefix = f"ik_seeds_{arm.arm}_{n}_"
+    path = cache_dir() / f"{prefix}{_key(baxter, arm, n, 12345)}.npz"
     if path.is_file():
         try:
             with np.load(path) as z:
@@ -105,6 +106,9 @@ def load_seed_table(baxter: BaxterModel, arm: ArmModel, n: int = 20000) -> SeedT
         tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
         np.savez(tmp, q=table.q, features=table.features)
         os.replace(tmp, path)
+        for stale in path.parent.glob(f"{prefix}*.npz"):  # tables of an older model or home
+            if stale != path:
+                stale.unlink(missing_ok=True)
     except OSError:
         pass  # read-only location: keep the table in memory only
     return table
