@@ -85,6 +85,11 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
         help="database URL to store the episodes in (default: an in-memory SQLite database)",
     )
     p.add_argument("--workers", type=int, default=2, help="processes running trials in parallel (table1)")
+    p.add_argument(
+        "--coarse",
+        action="store_true",
+        help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
+    )
     p.set_defaults(_impl="app.experiments.cli:main")
 
 

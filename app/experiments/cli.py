@@ -14,9 +14,13 @@ from app.experiments import protocols as pr
 from app.experiments.report import learning_table, plot_learning, table1_table
 from app.experiments.store import EpisodeStore
 from app.experiments.trial import SimWorld, TrialResult
-from app.learning.feasible import BodySize
+from app.learning.feasible import BodySize, FeasibleSetParams
 from app.simuser.profile import load_profile
 from app.storage.db import create_engine_for, init_db
+
+COARSE = FeasibleSetParams(
+    x_range=(0.4, 1.4), y_range=(-0.6, 0.6), yaw_range_deg=(-30, 30), n_x=11, n_y=13, n_yaw=5
+)
 
 
 def _progress(total: int, desc: str):
@@ -31,13 +35,15 @@ def main(args) -> int:
     trials = args.trials if args.trials is not None else (40 if args.protocol == "table1" else 5)
     if trials < 1:
         raise InvalidInputError(f"--trials must be at least 1; got {trials}")
-    settings = pr.ProtocolSettings(trials=trials, seed=args.seed, policy=args.policy)
+    if args.workers < 1:
+        raise InvalidInputError(f"--workers must be at least 1; got {args.workers}")
+    settings = pr.ProtocolSettings(trials=trials, learning_trials=trials, seed=args.seed, policy=args.policy)
     user = load_profile(args.user) if args.user else None
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
     init_db(engine)
     store = EpisodeStore(engine)
     wall0 = time.perf_counter()
-    world = SimWorld(show_progress=True)
+    world = SimWorld(COARSE if getattr(args, "coarse", False) else None, show_progress=True)
     if args.protocol == "table1":
         out = _table1(world, settings, user, store, args.workers)
     else:
@@ -86,30 +92,28 @@ def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore
     learned_results: list[TrialResult] = []
     all_results: list[TrialResult] = []
     learned_after: dict[str, int | None] = {}
+    status: dict[str, str] = {}
     for profile in profiles:
         uid = store.user(f"sim-learning-{profile.name}", profile)
         curve: list[int] = []
         learned_after[profile.name] = None
-        n_learn = 0
+        status[profile.name] = "not learned"
+        n_learn, quiet = 0, 0
         while True:
             model = store.constraints(uid)
-            is_learned = pr.learned(model, profile)
-            if is_learned and learned_after[profile.name] is None:
-                learned_after[profile.name] = n_learn
-            if not is_learned and n_learn >= s.max_learning_episodes:
-                break
-            phase = "learned" if is_learned else "learning"
+            if learned_after[profile.name] is None:
+                if pr.learned(model, profile):
+                    learned_after[profile.name], status[profile.name] = n_learn, "limits learned"
+                elif quiet >= pr.CONVERGED_AFTER:
+                    learned_after[profile.name], status[profile.name] = n_learn, "model converged"
+                elif n_learn >= s.max_learning_episodes:
+                    learned_after[profile.name] = n_learn  # evaluate what was learned, say so
+            phase = "learning" if learned_after[profile.name] is None else "learned"
             seed = int(rng.integers(2**31))
-            spec = pr.TrialSpec(
-                phase,
-                profile,
-                pr.jitter(pr.FAR_START, np.random.default_rng(seed), 0.05),
-                seed,
-                s.policy,
-                s.template,
-                model,
-            )
-            r = pr.run_specs(world, [spec])[0]
+            start = pr.jitter(pr.FAR_START, np.random.default_rng(seed), 0.05)
+            r = pr.run_specs(world, [pr.TrialSpec(phase, profile, start, seed, s.policy, s.template, model)])[
+                0
+            ]
             store.save(uid, r, s.policy, s.template, learn=True)
             curve.append(r.requests)
             all_results.append(r)
@@ -119,6 +123,7 @@ def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore
                     break
             else:
                 n_learn += 1
+                quiet = 0 if r.changes else quiet + 1
         curves[profile.name] = curve
     if plot:
         plot_learning(curves, learned_after, plot)
@@ -129,6 +134,7 @@ def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore
             p.name: pr.summarize([r for r in learned_results if r.user == p.name]) for p in profiles
         },
         "learning_episodes": learned_after,
+        "learning_status": status,
         "curves": curves,
         "safety": pr.safety(all_results),
         "paper": {"learned": pr.PAPER_LEARNED},

@@ -8,8 +8,11 @@ episode, as in the paper's Table 1).
 
 ``learning`` (section 4.2): for each person with both limits, episodes are
 run with the constraints carried over (stored in the database and loaded
-back, as the live app does) until the limits are learned, then 5 trials per
-person with the learned model.
+back, as the live app does) until the model is learned, then 5 trials per
+person with the learned model. "Learned" means every true limit has a
+learned constraint near its bound, or, when the policy never needs to cross
+a limit (so never meets it), that the model has not changed for
+``CONVERGED_AFTER`` episodes in a row; the report says which.
 
 Start placements are explicit: A at the robust placement of P nearest a
 comfortable spot in front of the right arm; B-D at (1.35, 0, 0), out of
@@ -49,6 +52,7 @@ CASE_PROFILES = {
     "D": ("tall_wheelchair_left", "short_wheelchair_left"),
 }
 LEARNING_PROFILES = ("tall_wheelchair_left", "short_wheelchair_left")
+CONVERGED_AFTER = 3  # learning episodes in a row without a constraint change: the model has converged
 FAR_START = Placement(1.35, 0.0, 0.0)  # [m, m, rad] out of reach, in front of the robot
 COMFORT = (0.65, -0.25, 0.0)  # where case A looks for its feasible start
 

@@ -57,8 +57,7 @@ def learning_table(out: dict) -> str:
     for user, n in out["learning_episodes"].items():
         curve = out["curves"][user]
         lines.append(
-            f"{user}: learned after {n if n is not None else 'not learned within the limit'} "
-            f"episodes; requests per episode {curve}"
+            f"{user}: {out['learning_status'][user]} after {n} episodes; requests per episode {curve}"
         )
     return "\n".join(lines + _safety(out))
 
