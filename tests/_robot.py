@@ -36,10 +36,13 @@ def person_grid(height: float = 1.75, x: float = 0.75, y: float = 0.0, yaw: floa
     return skeleton_grid(PersonModel(height).skeleton(Placement(x, y, yaw)))
 
 
-def hat_goal(height: float, x: float, y: float = 0.0, seated: bool = False) -> PoseGoal:
-    """The paper's goal: right gripper pointing straight out, 10 cm above the head joint."""
+def hat_goal(height: float, x: float, y: float = 0.0, seated: bool = False, above: float = 0.10) -> PoseGoal:
+    """The paper's goal: right gripper pointing straight out, ``above`` [m] over the head joint.
+
+    0.10 is the brief's reading; models/tasks/hat.toml uses 0.21 (10 cm above the crown).
+    """
     head = PersonModel(height, seated).skeleton(Placement(x, y))[JOINT_INDEX["head"]]
-    return PoseGoal("right", Pose(head + np.array([0.0, 0.0, 0.10]), HAT_QUAT), HAT_TOL, "hat")
+    return PoseGoal("right", Pose(head + np.array([0.0, 0.0, above]), HAT_QUAT), HAT_TOL, "hat")
 
 
 def goal_at(q: np.ndarray, arm: str = "right", tol: np.ndarray = TIGHT_TOL) -> PoseGoal:

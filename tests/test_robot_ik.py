@@ -141,6 +141,19 @@ def test_hat_goal_is_reachable_collision_free_for_some_placement(solver, checker
     assert found, "no placement in front of the robot lets Baxter reach the hat goal"
 
 
+@pytest.mark.parametrize("height", [1.62, 1.83])
+def test_template_hat_goal_above_the_crown_is_reachable_without_touching(solver, checker, height):
+    """models/tasks/hat.toml: 0.21 m above the head joint, 10 cm above the crown; nothing may touch."""
+    found = []
+    for x in (0.6, 0.7, 0.8, 0.9):
+        checker.set_environment(person_grid(height, x=x))
+        res = solver.solve(hat_goal(height, x, above=0.21), seed=0)
+        if res.ok:
+            assert checker.is_valid(res.q)
+            found.append(x)
+    assert found
+
+
 def test_hat_goal_inside_the_inflated_head_is_in_collision_without_touch_links(solver, checker):
     checker.set_environment(person_grid(1.75, x=0.8))
     res = solver.solve(hat_goal(1.75, 0.8), seed=0)

@@ -3,15 +3,16 @@
 Population: people 1.55-1.95 m, standing or seated (with a wheelchair),
 placed in front of the robot (x 0.5-1.0 m, y +-0.3 m, yaw +-0.3 rad); the
 person is the capsule grid of :func:`app.body.capsules.skeleton_grid` (5 cm
-margin). The goal is 10 cm above the head joint and the gripper's fingers
-and base may touch the grid (they hold the hat, inside the inflated head);
-with ``--goal crown`` it is 10 cm above the top of the head and nothing may
-touch. A goal counts as reachable when a long search (300 restarts) finds a
-collision-free solution; success rate and times are over reachable goals.
-Times are CPU time (the machine is shared) and wall-clock; ``--repeat N``
-keeps each goal's fastest of N solves. Also prints collision checks per
-second (random configurations, person present) and the time to load a
-20k-voxel grid.
+margin). The goal is 10 cm above the top of the head (as the planning bench;
+the hat template puts it 0.21 m above the head joint, the same within 2 cm)
+and nothing may touch; with ``--goal joint`` it is 10 cm above the head
+joint, inside the inflated head, and the gripper's fingers and base may
+touch the grid (they hold the hat). A goal counts as reachable when a long
+search (300 restarts) finds a collision-free solution; success rate and
+times are over reachable goals. Times are CPU time (the machine is shared)
+and wall-clock; ``--repeat N`` keeps each goal's fastest of N solves. Also
+prints collision checks per second (random configurations, person present)
+and the time to load a 20k-voxel grid.
 """
 
 from __future__ import annotations
@@ -51,8 +52,8 @@ def person_grid(person: PersonModel, placement: Placement):
     return skeleton_grid(person.skeleton(placement), boxes=boxes, box_frame=placement)
 
 
-def hat_goal(person: PersonModel, placement: Placement, above: str = "joint") -> PoseGoal:
-    """10 cm above the head joint (the brief, the template), or above the crown (the planning bench)."""
+def hat_goal(person: PersonModel, placement: Placement, above: str = "crown") -> PoseGoal:
+    """10 cm above the crown (models/tasks/hat.toml, the planning bench) or above the head joint."""
     head = person.skeleton(placement)[JOINT_INDEX["head"]].copy()
     if above == "crown":
         head[2] += (1.0 - HEAD_CENTRE) * person.height_m
@@ -69,7 +70,7 @@ def _timed_solve(solver: IKSolver, goal: PoseGoal, repeat: int) -> tuple[IKResul
     return res, 1e3 * cpu, 1e3 * wall
 
 
-def run(n: int, seed: int, above: str = "joint", repeat: int = 1) -> dict:
+def run(n: int, seed: int, above: str = "crown", repeat: int = 1) -> dict:
     baxter = default_baxter()
     checker = CollisionChecker(baxter, "right")
     if above == "joint":  # the gripper holds the hat inside the inflated head: it may touch
@@ -137,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=300, help="goals (people x placements)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--goal", choices=("joint", "crown"), default="joint", help="10 cm above what")
+    p.add_argument("--goal", choices=("crown", "joint"), default="crown", help="10 cm above what")
     p.add_argument("--repeat", type=int, default=1, help="solve each goal N times, keep the fastest")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
