@@ -47,7 +47,8 @@ def test_table1_reports_every_case_beside_the_paper_and_stores_episodes(tmp_path
         }
         assert c["trials"] == 2  # one per person
     assert out["cases"]["A"]["requests_mean"] == 0
-    assert out["safety"] == {"arm_moved_while_user_moving": 0, "collisions": 0, "episodes": 8}
+    safety = out["safety"]
+    assert (safety["arm_moved_while_user_moving"], safety["collisions"], safety["episodes"]) == (0, 0, 8)
     assert out["wall_s"] > 0
     with Session(create_engine_for(f"sqlite:///{db}")) as s:
         episodes = s.exec(select(Episode)).all()

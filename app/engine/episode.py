@@ -90,6 +90,8 @@ class EpisodeSettings:
     relax_margin_rad: float = 0.06
     settle_s: float = 1.0  # [s] the user must have been stopped this long before the arm starts:
     # the paper's stop test cannot see motion slower than epsilon / gamma (a slow end of a turn)
+    still_window_s: float = 0.4  # [s] and
+    still_m: float = 0.025  # [m] the tighter stillness test before the arm starts
     lost_message_s: float = 3.0  # [s] tracker lost this long: ask the user to come back into view
     lost_timeout_s: float = 60.0  # [s] tracker lost this long: the episode ends
 
@@ -149,6 +151,7 @@ class Episode:
         self.planner_failures = 0
         self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
         self._lost_shown = False
+        self._recent_parts: deque[tuple[float, np.ndarray]] = deque(maxlen=30)
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
         self._user_name = user_name
@@ -233,6 +236,9 @@ class Episode:
                 self.body, self.frame = upd.body, upd.frame
                 self.tracker_ok = True  # a valid frame: tracked (a loss comes as an event)
                 self._recent_frames.append(upd.frame)
+                self._recent_parts.append(
+                    (upd.body.t, np.array([bp.position for bp in upd.body.parts.values()]))
+                )
                 for sink in self.frame_sinks:
                     sink(upd.frame)
             for tr in upd.transitions:
@@ -320,8 +326,20 @@ class Episode:
         return self.tracker_ok and self.user_stopped and self.body is not None
 
     def _settled(self) -> bool:
-        """Ready, and stopped for ``settle_s``: the condition for the arm to start moving."""
-        return self._ready() and self.t - self.stopped_since >= self.settle_s - 1e-9
+        """The condition for the arm to *start* moving: stricter than the one to go on.
+
+        Ready, stopped for ``settle_s``, and still by a tighter test over the last
+        ``still_window_s``: no body part's position moved more than ``still_m``.
+        The hysteresis keeps the arm from starting just as a person begins a slow
+        move that the paper's stop test (gamma, epsilon) cannot see yet.
+        """
+        if not (self._ready() and self.t - self.stopped_since >= self.settle_s - 1e-9):
+            return False
+        recent = [p for t, p in self._recent_parts if t >= self.t - self.settings.still_window_s]
+        if len(recent) < 2:
+            return False
+        spread = np.ptp(np.array(recent), axis=0).max()
+        return bool(spread <= self.settings.still_m)
 
     # ------------------------------------------------------------------ phases
     def _run_phase(self) -> bool:

@@ -169,6 +169,7 @@ def safety(results: Iterable[TrialResult]) -> dict:
     return {
         "arm_moved_while_user_moving": int(sum(r.arm_moved_while_user_moving for r in rs)),
         "collisions": int(sum(r.collisions for r in rs)),
+        "coincident_starts": int(sum(r.coincident_starts for r in rs)),
         "episodes": len(rs),
     }
 

@@ -36,7 +36,8 @@ def _safety(out: dict) -> list[str]:
     return [
         "",
         f"safety over {s['episodes']} episodes: arm moved while the user moved: "
-        f"{s['arm_moved_while_user_moving']}, collisions: {s['collisions']}",
+        f"{s['arm_moved_while_user_moving']}, collisions: {s['collisions']}, "
+        f"arm started just as the user began to move (then halted): {s.get('coincident_starts', 0)}",
         f"policy: {out['policy']}; wall time {out['wall_s']:.1f} s",
     ]
 

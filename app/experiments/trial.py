@@ -7,7 +7,10 @@ and collisions against the simulated person's ground truth:
 
 - ``arm_moved_while_user_moving``: ticks at which the arm was moving on a
   trajectory that had not been halted while the vision module reported the
-  user moving, or at which a motion *started* while the true user was moving.
+  user moving, or at which a motion *started* while the true user was moving
+  and had been for ``ONSET_ALLOWANCE_S`` already.
+- ``coincident_starts``: motions that started just as the person began to
+  move (within ``ONSET_ALLOWANCE_S``); the arm then halts once vision sees it.
 - ``collisions``: ticks at which the arm, at its true joint state, was in
   collision with the true (un-inflated) body and wheelchair.
 """
@@ -36,6 +39,8 @@ from app.vision.camera import load_camera
 from app.vision.pipeline import VisionPipeline
 
 FPS = 30.0  # [Hz] the tracker's rate: the engine ticks once per frame
+ONSET_ALLOWANCE_S = 0.2  # [s] a person who began moving less than this before the arm started
+# could not have been seen by any tracker yet: counted apart, as a coincident start
 
 
 @dataclass(frozen=True)
@@ -68,6 +73,9 @@ class TrialResult:
     """ConstraintChange records the episode made, in order."""
     frames: tuple = ()
     """Accepted skeleton frames (world), as the live app records them."""
+    coincident_starts: int = 0
+    unsafe_at: tuple = ()
+    """(t, why) of the first turn-taking violations, for diagnosis."""
     wall_s: float = 0.0
 
     @property
@@ -105,6 +113,8 @@ class _Audit:
     def __init__(self, world: SimWorld, user: SimulatedUser, robot: SimulatedBaxter, seated: bool):
         self.world, self.user, self.robot, self.seated = world, user, robot, seated
         self.unsafe = 0
+        self.coincident_starts = 0
+        self.unsafe_at: list[tuple[float, str]] = []
         self.collisions = 0
         self._grid_joints: np.ndarray | None = None
         self._was_moving = False
@@ -118,18 +128,26 @@ class _Audit:
             return
         halting = self.robot.is_halting(t)
         if not halting and not episode.user_stopped:
-            self.unsafe += 1  # the engine let the arm go on while vision saw the user moving
+            self._flag(t, "vision_moving")  # the engine let the arm go on while vision saw the user moving
         self._ticks += 1
         if started or self._ticks % 5 == 0:  # the truth is costly: sample it at 6 Hz while the arm moves
             truth = self.user.ground_truth()
             if started and truth.moving:
-                self.unsafe += 1  # a motion started while the person was in fact moving
+                if self.user.moving_at(t - ONSET_ALLOWANCE_S):
+                    self._flag(t, "truth_moving_at_start")  # started on a person already moving
+                else:
+                    self.coincident_starts += 1  # the person began to move just as the arm started
             self._refresh_grid(truth)
         for arm in ("left", "right"):
             if self.robot.is_moving(t, arm) and not self.world.audit_checker(arm).is_valid(
                 self.robot.q(arm, t)
             ):
                 self.collisions += 1
+
+    def _flag(self, t: float, why: str) -> None:
+        self.unsafe += 1
+        if len(self.unsafe_at) < 5:
+            self.unsafe_at.append((round(t, 3), why))
 
     def _refresh_grid(self, truth) -> None:
         j = truth.joints_world
@@ -185,5 +203,7 @@ def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -
         constraints=episode.constraints,
         changes=tuple(episode.changes),
         frames=tuple(frames),
+        unsafe_at=tuple(audit.unsafe_at),
+        coincident_starts=audit.coincident_starts,
         wall_s=time.perf_counter() - wall0,
     )

@@ -283,6 +283,11 @@ class SimulatedUser:
         """(STATE_SIZE,) true posture at t (requests, operator and fidgets)."""
         return self._base.at(t) + self._fidgets.timeline.at(t)
 
+    def moving_at(self, t: float) -> bool:
+        """The truth at any time t: some joint faster than the moving threshold (for audits)."""
+        with self._lock:
+            return self._joint_speed(t) > cal.MOVING_SPEED_MPS
+
     def _joint_speed(self, t: float) -> float:
         """Upper bound [m/s] on the fastest joint's speed at t, from the state's rate of change.
 
