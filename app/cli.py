@@ -37,6 +37,9 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--seed", type=int, default=1)
     b.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
+    b.add_argument(
+        "--padding-voxels", type=int, default=None, help="grid padding of the planner's checks (default 1)"
+    )
     b.set_defaults(_impl="app.bench.planning:main")
     v = bsub.add_parser("vision", help="per-frame pipeline and occupancy-grid times")
     v.add_argument("--json", action="store_true", help="print one JSON object")

@@ -17,7 +17,7 @@ def _covered(grid: OccupancyGrid, pts: np.ndarray) -> np.ndarray:
 
 def test_padding_keeps_every_voxel_and_covers_one_voxel_around():
     g = ball(np.array([1.0, 0.0, 1.2]), 0.07)
-    p = pad_grid(g)
+    p = pad_grid(g, shell=False)
     keys = {tuple(np.rint(x / 0.02).astype(int)) for x in p.points}
     assert all(tuple(np.rint(x / 0.02).astype(int)) in keys for x in g.points)
     assert len(p) > len(g) and p.frame == g.frame and p.resolution == g.resolution
@@ -31,13 +31,24 @@ def test_padding_keeps_every_voxel_and_covers_one_voxel_around():
 
 def test_two_voxels_pad_further():
     g = OccupancyGrid(np.array([[0.0, 0.0, 0.0]]))
-    assert len(pad_grid(g, 1)) == 27 and len(pad_grid(g, 2)) == 125
+    assert len(pad_grid(g, 1, shell=False)) == 27 and len(pad_grid(g, 2, shell=False)) == 125
+    assert len(pad_grid(g, 1)) == 26 and len(pad_grid(g, 2)) == 125 - 27  # the surface only
+
+
+def test_shell_is_the_surface_of_the_padded_solid():
+    g = ball(np.array([0.5, 0.3, 1.0]), 0.09)
+    solid, shell = pad_grid(g, shell=False), pad_grid(g)
+    key = {tuple(np.rint(x / 0.02).astype(int)) for x in solid.points}
+    faces = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]
+    surface = {k for k in key if any((k[0] + a, k[1] + b, k[2] + c) not in key for a, b, c in faces)}
+    assert {tuple(np.rint(x / 0.02).astype(int)) for x in shell.points} == surface
+    assert len(shell) < len(solid)
 
 
 def test_points_off_the_lattice_are_still_covered():
     pts = np.array([[0.013, 0.007, 0.501], [0.051, 0.007, 0.501]])
     g = OccupancyGrid(pts, 0.02)
-    p = pad_grid(g)
+    p = pad_grid(g, shell=False)
     cube_corners = pts[:, None, :] + 0.01 * np.array(
         [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
     )

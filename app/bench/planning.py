@@ -33,17 +33,18 @@ import json
 import resource
 import time
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
 from app.bench.planning_problems import Problem, reachability, suite
 from app.body.occupancy import OccupancyGrid
 from app.planning.ompl_rrt import rrt_connect
-from app.planning.planner import Planner
+from app.planning.planner import Planner, PlannerSettings
 from app.planning.recheck import RecheckSettings, SegmentChecker, dense_recheck, gripper_position_fn
 from app.planning.simplify import shortcut_path
 from app.planning.types import TIMING_KEYS, PlanRequest, PlanResult
-from app.planning.worker import PlannerWorker
+from app.planning.worker import PlannerWorker, default_planner
 from app.robot.collision import CollisionChecker
 
 ARM = "right"
@@ -177,12 +178,13 @@ def _through_worker(
         return w.stats()
 
 
-def run(quick: bool = False, seed: int = 1) -> dict:
+def run(quick: bool = False, seed: int = 1, padding_voxels: int | None = None) -> dict:
     """Run the suite; returns the report (see the module docstring)."""
     t0 = time.perf_counter()
-    worker = PlannerWorker()  # loads in its own process meanwhile
+    settings = PlannerSettings() if padding_voxels is None else PlannerSettings(padding_voxels=padding_voxels)
+    worker = PlannerWorker(partial(default_planner, settings))  # loads in its own process meanwhile
     problems = suite(quick)
-    planner = Planner()
+    planner = Planner(settings=settings)
     planner.warm_up((ARM,))
     ik_status, how = reachability(problems, planner, quick)
     checker, home = planner.checker(ARM), planner.baxter.arm(ARM).home
@@ -231,6 +233,7 @@ def run(quick: bool = False, seed: int = 1) -> dict:
         "trajectory_limit_violations": c("trajectory_limit_violations", 0),
         "motion_duration": _stats(s.ms.get("motion_s", [])),
         "peak_rss_mb": round(max(own_rss, worker_stats["peak_rss_mb"]), 1),
+        "padding_voxels": settings.padding_voxels,
         "seed": seed,
         "quick": quick,
         "wall_s": round(time.perf_counter() - t0, 1),
@@ -272,6 +275,10 @@ def _table(r: dict) -> str:
 
 
 def main(args) -> int:
-    report = run(quick=bool(getattr(args, "quick", False)), seed=int(getattr(args, "seed", 1)))
+    report = run(
+        quick=bool(getattr(args, "quick", False)),
+        seed=int(getattr(args, "seed", 1)),
+        padding_voxels=getattr(args, "padding_voxels", None),
+    )
     print(json.dumps(report) if getattr(args, "json", False) else _table(report))
     return 0

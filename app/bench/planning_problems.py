@@ -15,7 +15,8 @@ centre of the head) plus ``(1 - HEAD_CENTRE) * H``. 10 cm above the head
 "in_collision".
 
 Reachable or not is decided offline, once per problem, by a generous IK
-(many restarts, a long budget) against the problem's grid; the answer is
+(many restarts, a long budget) against the problem's grid as the planner
+sees it (padded, ``app.planning.padding``); the answer is
 cached on disk (``cache_dir()``), keyed by the problems and by the source
 of the IK, the collision model and the body model, so a change of any of
 them recomputes it.
@@ -124,7 +125,8 @@ def _cache_key(problems: list[Problem], settings: dict) -> str:
 def reachability(problems: list[Problem], planner: object, quick: bool = False) -> tuple[dict[int, str], str]:
     """IK status per problem index from the generous offline IK, and how it was obtained."""
     settings = QUICK_IK if quick else GENEROUS_IK
-    path = cache_dir() / f"planning_bench_reach_{_cache_key(problems, settings)}.json"
+    padding = {"padding_voxels": planner.settings.padding_voxels}  # type: ignore[attr-defined]
+    path = cache_dir() / f"planning_bench_reach_{_cache_key(problems, {**settings, **padding})}.json"
     if path.is_file():
         try:
             cached = {int(k): v for k, v in json.loads(path.read_text()).items()}

@@ -22,20 +22,29 @@ import numpy as np
 from app.body.occupancy import OccupancyGrid
 
 
-def pad_grid(grid: OccupancyGrid, voxels: int = 1) -> OccupancyGrid:
-    """``grid`` grown by ``voxels`` voxels in every direction (26-neighbourhood), same frame."""
+def pad_grid(grid: OccupancyGrid, voxels: int = 1, shell: bool = True) -> OccupancyGrid:
+    """``grid`` grown by ``voxels`` voxels in every direction (26-neighbourhood), same frame.
+
+    ``shell``: return only the grown solid's surface voxels (those with an empty face neighbour):
+    the collision model keeps only surface voxels anyway (``app.robot.collision``), and a third
+    as many points are quicker to hand over and to build an octree from.
+    """
     if voxels <= 0 or grid.is_empty:
         return grid
     res = grid.resolution
     origin = grid.points[0]
-    keys = np.rint((grid.points - origin) / res).astype(np.int64)
-    lo = keys.min(axis=0) - voxels
-    shape = keys.max(axis=0) - lo + voxels + 1
-    occupied = np.zeros(tuple(shape), dtype=bool)
-    occupied[tuple((keys - lo).T)] = True
+    cols = np.ascontiguousarray(grid.points.T)  # (3, N): reductions per axis run contiguous
+    keys = np.rint((cols - origin[:, None]) * (1.0 / res)).astype(np.int32)
+    pad = voxels + 1  # one spare layer so that the surface test needs no bounds checks
+    lo = keys.min(axis=1) - pad
+    occupied = np.zeros(tuple(keys.max(axis=1) - lo + pad + 1), dtype=bool)
+    occupied[tuple(keys - lo[:, None])] = True
     for axis in range(3):  # a cube dilation is three 1-D dilations (separable)
         occupied = _grow_along(occupied, axis, voxels)
-    points = (np.argwhere(occupied) + lo) * res + origin
+    if shell:
+        occupied[1:-1, 1:-1, 1:-1] &= ~_interior(occupied)
+    idx = np.nonzero(occupied)
+    points = np.column_stack([(i + lo[a]) * res + origin[a] for a, i in enumerate(idx)])
     return OccupancyGrid(points, res, grid.frame)
 
 
@@ -47,3 +56,12 @@ def _grow_along(a: np.ndarray, axis: int, n: int) -> np.ndarray:
         o[k:] |= m[:-k]
         o[:-k] |= m[k:]
     return out
+
+
+def _interior(o: np.ndarray) -> np.ndarray:
+    """Cells (of o[1:-1, 1:-1, 1:-1]) that are occupied with all six face neighbours occupied."""
+    c = o[1:-1, 1:-1, 1:-1]
+    return (
+        c & o[:-2, 1:-1, 1:-1] & o[2:, 1:-1, 1:-1] & o[1:-1, :-2, 1:-1] & o[1:-1, 2:, 1:-1]
+        & o[1:-1, 1:-1, :-2] & o[1:-1, 1:-1, 2:]
+    )  # fmt: skip

@@ -48,11 +48,14 @@ DEFAULT_MARGIN_S = 2.0  # [s] beyond the request's budgets: IK, re-check, timing
 DEFAULT_START_TIMEOUT_S = 120.0  # [s] loading Baxter on a busy 2-core machine
 
 
-def default_planner() -> Any:
-    """Factory run in the worker: the in-process :class:`~app.planning.planner.Planner`, warmed up."""
+def default_planner(settings: Any = None) -> Any:
+    """Factory run in the worker: the in-process :class:`~app.planning.planner.Planner`, warmed up.
+
+    Pass settings with ``functools.partial(default_planner, PlannerSettings(...))``.
+    """
     from app.planning.planner import Planner
 
-    planner = Planner()
+    planner = Planner(settings=settings)
     planner.warm_up()
     return planner
 
