@@ -112,6 +112,34 @@ def run(n: int, seed: int, above: str = "crown", repeat: int = 1) -> dict:
     }
 
 
+def random_pose_figures(n: int, seed: int) -> dict:
+    """TRAC-IK's protocol: poses of random self-collision-free configurations, no person.
+
+    Tolerance 1 mm / 0.002 per quaternion component (tighter than the hat's).
+    """
+    baxter = default_baxter()
+    checker = CollisionChecker(baxter, "right")
+    arm = baxter.arm("right")
+    solver = IKSolver(arm, checker)
+    rng = np.random.default_rng(seed)
+    tol = np.array([0.001] * 3 + [0.002] * 4)
+    ok, cpu = [], []
+    while len(ok) < n:
+        q = rng.uniform(arm.lower, arm.upper)
+        if not checker.is_valid(q):
+            continue
+        goal = PoseGoal("right", arm.gripper_pose(q), tol, "random")
+        t = time.thread_time()
+        res = solver.solve(goal, seed=0)
+        cpu.append(1e3 * (time.thread_time() - t))
+        ok.append(res.ok)
+    return {
+        "random_poses": n,
+        "random_success_rate": float(np.mean(ok)),
+        "random_median_cpu_ms": float(np.median(cpu)),
+    }
+
+
 def collision_figures(checker: CollisionChecker, n: int = 5000) -> dict:
     """Checks/s on random configurations with a person present; set_environment time for ~20k voxels."""
     person, placement = PersonModel(1.55), Placement(0.75, 0.0)
@@ -140,9 +168,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--goal", choices=("crown", "joint"), default="crown", help="10 cm above what")
     p.add_argument("--repeat", type=int, default=1, help="solve each goal N times, keep the fastest")
+    p.add_argument("--random", type=int, default=300, help="random reachable poses (0: skip)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     out = run(args.n, args.seed, args.goal, args.repeat)
+    if args.random:
+        out.update(random_pose_figures(args.random, args.seed))
     print(json.dumps(out, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
     return 0
 

@@ -33,7 +33,7 @@ import pinocchio as pin
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.robot.collision_pairs import arm_collision_geometry
+from app.robot.collision_pairs import arm_collision_geometry, fingers_name
 from app.robot.model import BaxterModel, check_arm
 from app.robot.octree import lattice_offset, make_octree, surface_voxels
 
@@ -45,8 +45,7 @@ _FAR = pin.SE3(np.eye(3), np.array([0.0, 0.0, -1e3]))  # where the placeholder o
 def gripper_touch_links(arm: str) -> tuple[str, ...]:
     """The gripper's base and fingers: what holds a garment and may touch the person at a goal."""
     a = check_arm(arm)
-    fingers = (f"{a[0]}_gripper_{side}_finger{part}" for side in "lr" for part in ("_0", "_1", "_tip_0"))
-    return (f"{a}_gripper_base_link_0", *fingers)
+    return (f"{a}_gripper_base_link_0", fingers_name(a))
 
 
 def _se3(pose: Pose) -> pin.SE3:

@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 from app.robot.model import ArmModel, BaxterModel
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-SEED_TABLE_VERSION = 1  # bump when the table's content or features change
+SEED_TABLE_VERSION = 2  # bump when the table's content or features change
 ORIENTATION_WEIGHT = 0.25  # [m] feature distance of a unit change of a gripper axis
 
 
