@@ -237,3 +237,12 @@ def test_surface_of_a_filled_cube_is_its_faces():
     assert len(surface_voxels(cube + 0.003, 0.02)) == len(surf)  # any lattice offset
     jittered = cube + np.random.default_rng(0).normal(0.0, 0.003, cube.shape)
     assert len(surface_voxels(jittered, 0.02)) == len(cube)  # not on a lattice: kept whole
+
+
+@pytest.mark.parametrize("frame", ["r_gripper_l_finger_tip", "r_gripper_r_finger_tip", "r_gripper_l_finger"])
+def test_the_finger_box_covers_the_fingers(checker, frame):
+    arm = default_baxter().arm("right")
+    for q in (REACH_FORWARD, checker.arm.home):
+        tip = arm.frame_pose(q, frame).position
+        checker.set_primitives(spheres=[(tip, 0.003)])
+        assert ("right_gripper_fingers", "sphere_0") in checker.collisions(q)
