@@ -2,8 +2,9 @@
 
 The arm moves; everything else is fixed while it does: the torso, pedestal and
 head (head_pan neutral), the other arm at ``other_arm_q``, the person (a coal
-octree built from the occupancy grid's voxel centres) and optional primitives
-(a table, a wheelchair) given in world. Only pairs whose relative placement
+octree of the occupancy grid's surface voxels, :mod:`app.robot.octree`) and
+optional primitives (a table, a wheelchair) given in world. The moving
+gripper's six finger parts are one bounding box (``collision_pairs``). Only pairs whose relative placement
 changes when the arm moves are checked: arm object vs fixed object, and arm
 object vs arm object on different joints where the SRDF
 (``baxter_manipulation.srdf``) does not disable the pair.
@@ -20,6 +21,7 @@ safety margin): nothing is added here. The person's octree is one geometry
 object whose geometry is swapped by :meth:`CollisionChecker.set_environment`
 (pinocchio re-reads the pointer on every query) and whose placement is moved
 by :meth:`CollisionChecker.set_environment_pose`: neither rebuilds the model.
+A checker holds mutable pinocchio data: use one per thread or process.
 """
 
 from __future__ import annotations
