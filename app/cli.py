@@ -27,6 +27,15 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="run N seconds, then exit 0 (for tests; default: until Ctrl-C)",
     )
+    p.add_argument(
+        "--demo", choices=["reach"], default=None, help="the reach demo instead of live dressing episodes"
+    )
+    p.add_argument("--db", default=None, help="database URL of the episodes (default: db/dressing.sqlite)")
+    p.add_argument(
+        "--coarse",
+        action="store_true",
+        help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
+    )
     p.set_defaults(_impl="app.ui.run:main")
 
 
