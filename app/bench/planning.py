@@ -155,6 +155,7 @@ def _through_worker(
             t = time.perf_counter()
             res = w.plan(_request(p, home, seed))
             s.add("end_to_end", (time.perf_counter() - t) * 1e3)
+            s.add(f"end_to_end_{res.plan_method}", (time.perf_counter() - t) * 1e3)
             s.inc("e2e_ok", res.ok)
             s.inc(f"method_{res.plan_method}")
             s.inc("dense_recheck_failures", res.recheck_failures)
@@ -219,6 +220,8 @@ def run(quick: bool = False, seed: int = 1, padding_voxels: int | None = None) -
             "collision_checks": _median(s.ms.get("e2e_checks", [])),
         },
         "end_to_end_cpu": _stats(s.ms.get("e2e_total_cpu", [])),
+        "end_to_end_direct": _stats(s.ms.get("end_to_end_direct", [])),
+        "end_to_end_rrt_connect": _stats(s.ms.get("end_to_end_rrt_connect", [])),
         "end_to_end_new_grid": _stats(s.ms.get("end_to_end_new_grid", [])),
         "environment_build": _stats(s.ms.get("environment", [])),
         "infeasible": {
@@ -248,6 +251,8 @@ def _table(r: dict) -> str:
         "simplify",
         "end_to_end",
         "end_to_end_cpu",
+        "end_to_end_direct",
+        "end_to_end_rrt_connect",
         "end_to_end_new_grid",
         "environment_build",
         "infeasible",

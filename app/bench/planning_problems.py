@@ -5,14 +5,13 @@ wheelchair) at one placement in front of the robot, with that person's own
 occupancy grid (capsules + wheelchair boxes, 2 cm voxels, 5 cm margin), the
 right arm starting at its home configuration.
 
-The hat goal: the right gripper pointing straight out (quat (0, 0.707, 0,
-0.707): its approach axis along world +x) 10 cm above the top of the head,
-as in the paper ("for a 1.8 m tall person, a goal position of 10 cm above
-the head becomes 1.9 m"). The top of the head is the OpenNI head joint (the
-centre of the head) plus ``(1 - HEAD_CENTRE) * H``. 10 cm above the head
-*joint* would put the gripper inside the grid's head capsule (radius
-0.052 H + 5 cm margin), which no IK can leave: every such goal is
-"in_collision".
+The hat goal is the product's own: the goal of ``models/tasks/hat.toml``
+(the right gripper pointing straight out, 0.21 m above the head joint, i.e.
+about 10 cm above the crown as in the paper: "for a 1.8 m tall person, a
+goal position of 10 cm above the head becomes 1.9 m"), instantiated on the
+head joint with the person's yaw (the template's "upright" reference). 10 cm
+above the head *joint* would put the gripper inside the grid's head capsule
+(radius 0.052 H + 5 cm margin): every such goal is "in_collision".
 
 Reachable or not is decided offline, once per problem, by a generous IK
 (many restarts, a long budget) against the problem's grid as the planner
@@ -28,21 +27,22 @@ import hashlib
 import json
 import os
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 
 from app.body.capsules import skeleton_grid
 from app.body.occupancy import OccupancyGrid
-from app.body.person import HEAD_CENTRE, PersonModel, Placement, wheelchair
-from app.geometry import Pose
+from app.body.person import PersonModel, Placement, wheelchair
+from app.geometry import Pose, quat_from_yaw
 from app.goals import PoseGoal
 from app.robot.seeds import cache_dir
 from app.skeleton import JOINT_INDEX
+from app.tasks.loader import load_template
+from app.tasks.template import TemplateGoal
 
-HAT_QUAT = (0.0, 0.70710678, 0.0, 0.70710678)
-HAT_TOLERANCE = (0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 0.05)
-HAT_ABOVE_CROWN = 0.10  # [m]
+HAT_TEMPLATE = "hat"
 
 HEIGHTS = (1.55, 1.65, 1.75, 1.85, 1.95)  # [m]
 XS = (1.0, 1.15, 1.3)  # [m] distance of the person's feet from the robot
@@ -80,12 +80,16 @@ class Problem:
         return f"{self.height_m:.2f}m {pose} at ({p.x:.2f}, {p.y:+.2f}, yaw {p.yaw:+.1f})"
 
 
-def hat_goal(joints: np.ndarray, height_m: float) -> PoseGoal:
-    """The right gripper 10 cm above the top of the head, pointing straight out."""
-    head = joints[JOINT_INDEX["head"]]
-    crown = head[2] + (1.0 - HEAD_CENTRE) * height_m
-    pose = Pose(np.array([head[0], head[1], crown + HAT_ABOVE_CROWN]), np.array(HAT_QUAT))
-    return PoseGoal("right", pose, np.array(HAT_TOLERANCE), "hat")
+@cache
+def _hat() -> TemplateGoal:
+    return load_template(HAT_TEMPLATE).goals[0]
+
+
+def hat_goal(joints: np.ndarray, yaw: float) -> PoseGoal:
+    """The template's hat goal for a person whose head joint is in ``joints``, turned by ``yaw``."""
+    goal = _hat()
+    T_world_head = Pose(joints[JOINT_INDEX["head"]], quat_from_yaw(yaw))  # "upright" reference
+    return PoseGoal(goal.arm, T_world_head.compose(goal.T_part_gripper), goal.tolerance, "hat")
 
 
 def make_problem(index: int, height_m: float, seated: bool, x: float, y: float, yaw: float) -> Problem:
@@ -94,7 +98,7 @@ def make_problem(index: int, height_m: float, seated: bool, x: float, y: float, 
     joints = person.skeleton(placement)
     boxes = wheelchair().boxes if seated else ()
     grid = skeleton_grid(joints, boxes=boxes, box_frame=placement if seated else None)
-    return Problem(index, height_m, seated, placement, grid, hat_goal(joints, height_m))
+    return Problem(index, height_m, seated, placement, grid, hat_goal(joints, yaw))
 
 
 def suite(quick: bool = False) -> list[Problem]:
@@ -115,7 +119,7 @@ def suite(quick: bool = False) -> list[Problem]:
 
 def _cache_key(problems: list[Problem], settings: dict) -> str:
     h = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
-    for rel in (*SOURCES, "models/robot/baxter.toml"):
+    for rel in (*SOURCES, "models/robot/baxter.toml", "models/tasks/hat.toml"):
         h.update((ROOT / rel).read_bytes())
     for p in problems:
         h.update(np.array([p.height_m, p.seated, *p.placement.as_array(), *p.goal.pose.as_list()]).tobytes())
