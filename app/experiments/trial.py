@@ -74,6 +74,8 @@ class TrialResult:
     frames: tuple = ()
     """Accepted skeleton frames (world), as the live app records them."""
     coincident_starts: int = 0
+    collided_at: tuple = ()
+    """(t, arm, pairs) of the first collisions, for diagnosis."""
     unsafe_at: tuple = ()
     """(t, why) of the first turn-taking violations, for diagnosis."""
     wall_s: float = 0.0
@@ -114,6 +116,7 @@ class _Audit:
         self.world, self.user, self.robot, self.seated = world, user, robot, seated
         self.unsafe = 0
         self.coincident_starts = 0
+        self.collided_at: list[tuple] = []
         self.unsafe_at: list[tuple[float, str]] = []
         self.collisions = 0
         self._grid_joints: np.ndarray | None = None
@@ -139,10 +142,13 @@ class _Audit:
                     self.coincident_starts += 1  # the person began to move just as the arm started
             self._refresh_grid(truth)
         for arm in ("left", "right"):
-            if self.robot.is_moving(t, arm) and not self.world.audit_checker(arm).is_valid(
-                self.robot.q(arm, t)
-            ):
+            q = self.robot.q(arm, t)
+            if self.robot.is_moving(t, arm) and not self.world.audit_checker(arm).is_valid(q):
                 self.collisions += 1
+                if len(self.collided_at) < 5:
+                    self.collided_at.append(
+                        (round(t, 3), arm, self.world.audit_checker(arm).collisions(q)[:3])
+                    )
 
     def _flag(self, t: float, why: str) -> None:
         self.unsafe += 1
@@ -205,5 +211,6 @@ def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -
         frames=tuple(frames),
         unsafe_at=tuple(audit.unsafe_at),
         coincident_starts=audit.coincident_starts,
+        collided_at=tuple(audit.collided_at),
         wall_s=time.perf_counter() - wall0,
     )

@@ -113,6 +113,7 @@ HAND_TREMOR_TAU_S = 0.1  # [s] time constant of hand tremor
 FIDGET_RATE = 2.0  # fidgets per minute of robot motion
 FIDGET_AMPLITUDE_M = 0.12  # [m]
 FIDGET_HOLD_S = (0.5, 1.5)  # [s] uniform range of the pause before moving back
+FIDGET_KEEP_AWAY_M = 0.30  # [m] no fidget brings a joint nearer a gripper than this (people avoid the arm)
 
 NOISE_SD_M = 0.006  # [m] head, neck, torso, shoulders, hips
 LIMB_NOISE_SD_M = 0.008  # [m] elbows, knees

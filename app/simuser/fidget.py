@@ -36,6 +36,8 @@ class Fidgets:
         self.changed_from = math.inf
         self.count = 0
         """Fidgets made so far."""
+        self.grippers: np.ndarray | None = None
+        """(N, 3) the robot's gripper positions [m] as last seen: a person does not fidget into them."""
 
     def _gap(self) -> float:
         return float(self.rng.exponential(60.0 / self.profile.fidget_rate_per_min))
@@ -79,7 +81,7 @@ class Fidgets:
             speed = p.arm_mps
         stop = furthest_allowed(self.kin, held, self.kin.clamp(target), p.limits)
         offset = stop.fraction * (self.kin.clamp(target) - held)
-        if not np.any(np.abs(offset) > 1e-6):
+        if not np.any(np.abs(offset) > 1e-6) or self._towards_robot(held, offset):
             return False
         out = max(0.6, amp / speed)  # [s] quick and small: faster than a requested move
         hold = float(self.rng.uniform(*cal.FIDGET_HOLD_S))
@@ -87,6 +89,19 @@ class Fidgets:
         self.timeline.add(tf + out + hold, out, np.zeros(STATE_SIZE))
         self.count += 1
         return True
+
+    def _towards_robot(self, held: np.ndarray, offset: np.ndarray) -> bool:
+        """A person who sees the robot's arm does not move a body part into its reach.
+
+        True when the fidget would bring any joint closer to a gripper than
+        ``FIDGET_KEEP_AWAY_M`` and closer than it already is.
+        """
+        if self.grippers is None or not len(self.grippers):
+            return False
+        before, after = self.kin.joints(np.stack([held, held + offset]))
+        d_before = np.linalg.norm(before[:, None] - self.grippers[None], axis=-1).min()
+        d_after = np.linalg.norm(after[:, None] - self.grippers[None], axis=-1).min()
+        return bool(d_after < cal.FIDGET_KEEP_AWAY_M and d_after < d_before)
 
     def values(self, ts: np.ndarray) -> np.ndarray:
         return self.timeline.values(ts)

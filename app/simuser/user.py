@@ -215,6 +215,7 @@ class SimulatedUser:
     def set_robot_gripper_positions(self, points: np.ndarray) -> None:
         """World points [m] (N, 3) on the robot's arms: an occluded head or torso may drop tracking."""
         head_torso = self._frames.last_world[_LOS_TARGETS]
+        self._fidgets.grippers = np.asarray(points, dtype=float).reshape(-1, 3)
         key = (np.asarray(points, dtype=float).tobytes(), head_torso.tobytes())
         if key != self._los_key:  # robot or person moved since the last test
             self._los_key = key
