@@ -72,6 +72,21 @@ def test_worker_answers_in_another_process(worker):
     assert worker.pid != os.getpid()
 
 
+def test_requests_from_several_threads_each_get_their_answer(worker):
+    results = {}
+
+    def ask(seed):
+        grid = OccupancyGrid(np.array([[1.0, 0.1 * seed, 1.0]]))
+        results[seed] = worker.plan(_req(seed=100 + seed, grid=grid))
+
+    threads = [threading.Thread(target=ask, args=(k,)) for k in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(results) == list(range(6)) and all(r.ok for r in results.values())
+
+
 def test_killed_worker_mid_request_is_an_error_and_the_next_request_works(worker):
     pid = worker.pid
     killer = threading.Timer(0.5, os.kill, args=(pid, signal.SIGKILL))

@@ -5,7 +5,8 @@ so planning in the UI's process makes the UI stutter (LIBRARY_NOTES). The
 worker is a ``spawn`` process (no inherited threads or sockets), started
 once; it loads Baxter and builds the planner before it says "ready".
 
-Protocol (one pipe, one request at a time; messages are tuples):
+Protocol (one pipe, one request at a time: calls from several threads are
+serialised; messages are tuples):
 
 - parent -> worker: ``("grid", token, grid)``, ``("plan", id, request, token)``,
   ``("stats", id)``, ``("close",)``;
@@ -29,9 +30,11 @@ once, so the next request works.
 from __future__ import annotations
 
 import contextlib
+import functools
 import multiprocessing as mp
 import os
 import resource
+import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -112,6 +115,17 @@ def _answer(planner: Any, rid: int, request: PlanRequest, grid: OccupancyGrid | 
         return ("result", rid, PlanResult.failure("error", reason))
 
 
+def _serialized(method: Callable) -> Callable:
+    """Run the method under the worker's lock (GUI callbacks may call from several threads)."""
+
+    @functools.wraps(method)
+    def locked(self: PlannerWorker, *args: Any, **kwargs: Any) -> Any:
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return locked
+
+
 class PlannerWorker:
     """A planner process: ``plan(request) -> PlanResult``, never hanging, restarted after a crash."""
 
@@ -135,6 +149,7 @@ class PlannerWorker:
         self._conn: Connection | None = None
         self._ready = False
         self._rid = 0
+        self._lock = threading.RLock()  # one request at a time, whichever thread asks
         self._grid_token = 0
         self._grid_sent: OccupancyGrid | None = None
         self._start()
@@ -170,6 +185,7 @@ class PlannerWorker:
         """Process id of the current worker (None once closed)."""
         return None if self._proc is None else self._proc.pid
 
+    @_serialized
     def warm_up(self, timeout_s: float | None = None) -> float:
         """Wait until the worker has loaded the robot; returns its load time [ms]."""
         self._ensure_ready(self.start_timeout_s if timeout_s is None else timeout_s)
@@ -188,6 +204,7 @@ class PlannerWorker:
         self.load_ms = float(msg[2])
         self._ready = True
 
+    @_serialized
     def close(self) -> None:
         """Stop the worker (politely, then by force)."""
         if self._proc is None:
@@ -234,6 +251,7 @@ class PlannerWorker:
             self._grid_sent = grid
         return self._grid_token
 
+    @_serialized
     def set_grid(
         self, grid: OccupancyGrid | None, wait: bool = False, timeout_s: float = 10.0
     ) -> float | None:
@@ -250,6 +268,7 @@ class PlannerWorker:
         msg = self._await("grid_ready", token, timeout_s)
         return None if msg is None else float(msg[2])
 
+    @_serialized
     def plan(self, request: PlanRequest, timeout_s: float | None = None) -> PlanResult:
         """Plan in the worker. ``timeout_s`` default: the request's budgets plus ``margin_s``."""
         if not isinstance(request, PlanRequest):
@@ -284,6 +303,7 @@ class PlannerWorker:
         self._restart()
         return PlanResult.failure(status, f"{reason}; the worker was restarted")  # type: ignore[arg-type]
 
+    @_serialized
     def stats(self, timeout_s: float = 5.0) -> dict:
         """The worker's pid, peak resident memory [MB], validity checks and octree builds so far."""
         self._ensure_ready(self.start_timeout_s)
