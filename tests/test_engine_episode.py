@@ -96,3 +96,19 @@ def test_same_seed_same_episode():
     assert [k for k in kinds(a) if k != "plan_attempted"] == [k for k in kinds(b) if k != "plan_attempted"]
     assert a.requests == b.requests
     assert np.isclose(a.duration_s, b.duration_s)
+
+
+@pytest.mark.parametrize("template", ["backpack", "jacket_sleeve"])
+@pytest.mark.parametrize(
+    "profile", ["short", "tall_stiff_arm"]
+)  # no limits; right_arm.z and torso.yaw limits
+def test_multi_goal_templates_reach_every_goal_in_order(template, profile):
+    world = sim_world()
+    p = replace(load_profile(profile), fidget_rate_per_min=0.0)
+    r = run_trial(world, TrialSpec("test", p, pr.FAR_START, 3, template=template), max_duration_s=300)
+    assert r.outcome == "success"
+    reached = [pl["goal"] for pl in payloads(r, "goal_reached")]
+    from app.tasks.loader import load_template
+
+    assert reached == [g.name for g in load_template(template).goals]
+    assert r.collisions == 0 and r.arm_moved_while_user_moving == 0

@@ -450,6 +450,10 @@ def _check_placements(
     ok[list(solutions)] = True
     checker = _checker_for(template_name, body, params)
     checker.solutions.update(solutions)
+    if not ok.any():  # many goals can all fail a quick IK by chance: seed the frontier thoroughly
+        for i in coarse:
+            if checker.check(int(i), thorough=True, hint=None):
+                ok[i] = True
     tried: set[int] = set()
     for _ in range(4):
         frontier = [
