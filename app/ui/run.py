@@ -1,9 +1,13 @@
-"""``python -m app run``: the viser app. For now the reach demo (:mod:`app.ui.reach_demo`).
+"""``python -m app run``: the viser app.
 
-Starts viser on ``--host``/``--port`` (0: any free port; a taken port makes
+By default the live view (:mod:`app.ui.live_app`): dressing episodes with the
+simulated user. ``--demo reach`` runs the older reach demo
+(:mod:`app.ui.reach_demo`): Baxter reaching the goals around a static person.
+
+Both start viser on ``--host``/``--port`` (0: any free port; a taken port makes
 viser bind the next one, so the URL printed is the real one), the planner
-worker, the scene and the panel, then runs the demo's loop until Ctrl-C (or
-for ``--headless-seconds``) and shuts everything down in order.
+worker, the scene and the panel, then run until Ctrl-C (or for
+``--headless-seconds``) and shut everything down in order.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ CAMERA_LOOK_AT = (0.35, 0.0, 1.1)
 START_PLACEMENT = Placement(0.75, 0.0, 0.0)
 
 
-def _start_server(host: str, port: int):  # -> viser.ViserServer
+def start_server(host: str, port: int):  # -> viser.ViserServer
     import viser
 
     server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -44,7 +48,7 @@ def _start_server(host: str, port: int):  # -> viser.ViserServer
     return server
 
 
-def _start_planner() -> PlannerWorker:
+def start_planner() -> PlannerWorker:
     """The worker process, started with SIGINT ignored so that Ctrl-C reaches only this process."""
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
@@ -61,7 +65,7 @@ def _warm_up(planner: PlannerWorker, panel: ControlPanel) -> None:
         panel.set_status(f"The planner is not available: {e}")
 
 
-class _CtrlC:
+class CtrlC:
     """SIGINT handler that also remembers: some loaders (meshes) swallow KeyboardInterrupt."""
 
     def __init__(self) -> None:
@@ -72,7 +76,7 @@ class _CtrlC:
         raise KeyboardInterrupt
 
 
-def _loop(demo: ReachDemo, clock: WallClock, seconds: float | None, fps: float, ctrl_c: _CtrlC) -> None:
+def _loop(demo: ReachDemo, clock: WallClock, seconds: float | None, fps: float, ctrl_c: CtrlC) -> None:
     end = None if seconds is None else clock.now() + seconds
     period = 1.0 / fps
     tick = clock.now()
@@ -88,13 +92,21 @@ def main(args: argparse.Namespace) -> int:
         print(f"error: --headless-seconds must be > 0; got {seconds}", file=sys.stderr)
         return 2
     load_template(args.task)  # a bad task name fails here, before anything starts
-    ctrl_c = _CtrlC()
+    if getattr(args, "demo", None) == "reach":
+        return _main_reach(args, seconds)
+    from app.ui import live_app
+
+    return live_app.main(args, seconds)
+
+
+def _main_reach(args: argparse.Namespace, seconds: float | None) -> int:
+    ctrl_c = CtrlC()
     previous = signal.signal(signal.SIGINT, ctrl_c)
     settings = DemoSettings(task=args.task, seed=args.seed, placement=START_PLACEMENT)
-    planner = _start_planner()  # first: it loads Baxter in its own process meanwhile
+    planner = start_planner()  # first: it loads Baxter in its own process meanwhile
     server = demo = None
     try:
-        server = _start_server(args.host, args.port)
+        server = start_server(args.host, args.port)
         shown_host = "localhost" if args.host in ("0.0.0.0", "") else args.host
         print(f"Dressing assistant: http://{shown_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
         commands: queue.Queue = queue.Queue()
