@@ -38,12 +38,14 @@ from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
 from app.goals import PoseGoal
+from app.interaction.planner import plan_interactions, rebase_request
 from app.learning.feasible import BodySize, estimate_body_size
 from app.learning.selection import SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
 from app.tasks.template import Template, instantiate
+from app.vision.expectation import verify_expectation
 
 
 class Phase(StrEnum):
@@ -499,7 +501,6 @@ class Episode:
         return float(torso[0]), float(torso[1]), float(self.body.user_yaw)
 
     def _phase_plan_interactions(self) -> bool:  # A1.7
-        from app.interaction.planner import plan_interactions
 
         assert self.body is not None
         self.requests = plan_interactions(self.body, self.target)
@@ -514,6 +515,13 @@ class Episode:
         if self.robot.is_moving(self.t):
             return False
         r = self.requests[self.request_index]
+        if self.request_index > 0 and self.body is not None:  # expect from where the user really stopped
+            r = rebase_request(r, self.body)
+            self.requests = (
+                *self.requests[: self.request_index],
+                r,
+                *self.requests[self.request_index + 1 :],
+            )
         self.user.show(r, r.text)
         self.n_requests += 1
         self.request_t = self.t
@@ -549,8 +557,6 @@ class Episode:
         return False
 
     def _phase_check(self) -> bool:  # A1.8: verify_expectation, infer constraints
-        from app.vision.expectation import verify_expectation
-
         assert self.body is not None
         r = self.requests[self.request_index]
         self.repeated = False
