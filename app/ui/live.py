@@ -107,6 +107,7 @@ class EpisodeRunner:
         self.episode: Episode | None = None
         self.episode_id: int | None = None
         self._recording = None
+        self._finalized = False
         self._screen: ScreenTap | None = None
         self._robot: SimulatedBaxter | None = None
         self._user: SimulatedUser | None = None
@@ -168,6 +169,8 @@ class EpisodeRunner:
         warm_up = getattr(self.planner.inner, "warm_up", None)
         if warm_up is not None:
             warm_up()
+        if self._stop.is_set():  # the app is closing: no new episode
+            return
         self._feasible(self.template.name, BodySize.binned(profile.height_m, profile.seated))
         user_id, stored = (None, None) if self.storage is None else self.storage.user(profile)
         constraints = stored if stored is not None else self._models.get(profile_name, ConstraintModel())
@@ -196,6 +199,7 @@ class EpisodeRunner:
         self._events.clear()
         self._path = None
         self._status = ""
+        self._finalized = False
 
     def _end_episode(self, why: str) -> None:
         """Abort a running episode (the arm halts) and close its record."""
@@ -207,8 +211,9 @@ class EpisodeRunner:
 
     def _finalize(self) -> None:
         e, rec = self.episode, self._recording
-        if e is None or not e.done:
+        if e is None or not e.done or self._finalized:
             return
+        self._finalized = True
         self._models[self._profile] = e.constraints
         if rec is not None and not rec.finished:
             duration = e.t - (e.t_start or e.t)
@@ -243,8 +248,7 @@ class EpisodeRunner:
         e = self.episode
         if e is not None and not e.done:
             e.tick(self.clock.now())
-            if e.done:
-                self._finalize()
+        self._finalize()  # also after an abort by command
         self._publish()
 
     def _publish(self) -> None:

@@ -23,6 +23,10 @@ from app.ui.run import CtrlC, start_planner, start_server
 from app.ui.scene import SceneView
 
 DRAW_HZ = 15.0  # [1/s] scene and panel updates sent to the browsers
+# The first view: from the person's front left, aimed right of the scene so that the panel
+# does not cover the person (who starts at x = 1.35 m and comes closer).
+CAMERA_POSITION = (2.9, -2.3, 2.1)  # [m]
+CAMERA_LOOK_AT = (0.75, 0.35, 0.95)  # [m]
 
 
 def _draw_loop(view: LiveView, runner: EpisodeRunner, seconds: float | None, ctrl_c: CtrlC) -> None:
@@ -50,7 +54,7 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
     planner = start_planner()  # first: it loads Baxter in its own process meanwhile
     server = runner = None
     try:
-        server = start_server(args.host, args.port)
+        server = start_server(args.host, args.port, CAMERA_POSITION, CAMERA_LOOK_AT)
         shown_host = "localhost" if args.host in ("0.0.0.0", "") else args.host
         print(f"Dressing assistant: http://{shown_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
         storage = LiveStorage(getattr(args, "db", None))

@@ -10,6 +10,8 @@ from app.ui.live_world import LiveState
 from app.ui.scene import SceneView
 
 _UNSET = object()
+GRID_COLOUR = (255, 150, 70)
+GRID_POINT_SCALE = 0.18  # small points: the tracked person stays visible inside the grid
 PERSON_REDRAW_M = 0.015  # [m] a joint moved this far since the person was drawn: draw again
 
 
@@ -49,7 +51,7 @@ class LiveView:
         if self.panel is not None:
             sc.grid_visible = bool(self.panel.show_grid.value)
         if self._changed("grid", s.grid):
-            sc.set_grid(s.grid)  # type: ignore[arg-type]
+            sc.set_grid(s.grid, GRID_COLOUR, GRID_POINT_SCALE)  # type: ignore[arg-type]
         if self._changed("goals", s.goals):
             sc.set_goals(s.goals)
         if self._changed("path", s.path):

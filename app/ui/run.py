@@ -38,13 +38,14 @@ CAMERA_LOOK_AT = (0.35, 0.0, 1.1)
 START_PLACEMENT = Placement(0.75, 0.0, 0.0)
 
 
-def start_server(host: str, port: int):  # -> viser.ViserServer
+def start_server(host: str, port: int, camera_position=CAMERA_POSITION, look_at=CAMERA_LOOK_AT):
+    """A viser server (-> viser.ViserServer) with the panel's label and the first camera view."""
     import viser
 
     server = viser.ViserServer(host=host, port=port, verbose=False)
     server.gui.set_panel_label("Dressing assistant")
-    server.initial_camera.position = CAMERA_POSITION
-    server.initial_camera.look_at = CAMERA_LOOK_AT
+    server.initial_camera.position = camera_position
+    server.initial_camera.look_at = look_at
     return server
 
 

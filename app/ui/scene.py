@@ -171,8 +171,16 @@ class SceneView:
         self._person_joints = j
         self.server.scene.add_mesh_simple("/person", vertices, faces, color=colour, flat_shading=False)
 
-    def set_grid(self, grid: OccupancyGrid | None, colour: tuple[int, int, int] = GRID_COLOUR) -> None:
-        """Draw the occupancy grid's voxel centres (world frame) as points; None removes it."""
+    def set_grid(
+        self,
+        grid: OccupancyGrid | None,
+        colour: tuple[int, int, int] = GRID_COLOUR,
+        point_scale: float = 0.35,
+    ) -> None:
+        """Draw the occupancy grid's voxel centres (world frame) as points; None removes it.
+
+        ``point_scale``: point size as a fraction of the voxel size (smaller: see-through).
+        """
         if grid is None or grid.is_empty:
             self.server.scene.remove_by_name("/grid")
             self._grid = None
@@ -183,7 +191,7 @@ class SceneView:
             "/grid",
             points=grid.points.astype(np.float32),
             colors=colour,
-            point_size=grid.resolution * 0.35,
+            point_size=grid.resolution * point_scale,
             point_shape="square",
             point_shading="flat",
             visible=self._grid_visible,
