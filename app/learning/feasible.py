@@ -27,10 +27,23 @@ from pathlib import Path
 
 import numpy as np
 
+from app.body import person as person_ratios
+from app.body.capsules import skeleton_grid
+from app.body.occupancy import OccupancyGrid
 from app.body.parts import AXES, BODY_PARTS
 from app.body.person import PersonModel, Placement, wheelchair
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
+from app.robot.assets import baxter_assets
+from app.robot.collision import CollisionChecker
+from app.robot.ik import IKSettings, IKSolver
+from app.robot.model import ROBOT_CONFIG, default_baxter
+from app.skeleton import SkeletonFrame
+from app.tasks.loader import load_template, template_path
+from app.tasks.template import instantiate
+from app.vision.body_parts import body_state
+from app.vision.camera import load_camera
+from app.vision.frames import TrackerRange
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 FORMAT_VERSION = 2  # bump when the meaning of a cached set changes
@@ -177,8 +190,6 @@ def part_values_at(person: PersonModel, placements: np.ndarray) -> np.ndarray:
     yaws add (the rule is the same as calling ``body_state`` at every placement,
     which a test checks, at a fraction of the cost).
     """
-    from app.skeleton import SkeletonFrame
-    from app.vision.body_parts import body_state
 
     state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(0.0, 0.0, 0.0))))
     local = np.array([[*state[p].position, state[p].yaw] for p in BODY_PARTS])  # (4, 4)
@@ -204,8 +215,6 @@ def visible_mask(
     there are rejected ("out_of_range") and the robot would wait for a user it
     cannot see.
     """
-    from app.vision.camera import load_camera
-    from app.vision.frames import TrackerRange
 
     cam, rng = load_camera(), TrackerRange()
     local = person.skeleton(Placement(0.0, 0.0, 0.0))  # (15, 3) person frame == world at the origin
@@ -229,8 +238,6 @@ def visible_mask(
 
 def set_key(template_text: str, body: BodySize, params: FeasibleSetParams) -> str:
     """Cache key: the template's content, the robot model, the parameters and the body size."""
-    from app.robot.assets import baxter_assets
-    from app.robot.model import ROBOT_CONFIG
 
     h = hashlib.sha256()
     assets = baxter_assets()
@@ -274,7 +281,6 @@ def build_feasible_set(
     workers: int | None = None,
 ) -> FeasibleSet:
     """Check every candidate placement of the lattice (slow: seconds; use :func:`feasible_set`)."""
-    from app.tasks.loader import load_template
 
     params = params or FeasibleSetParams()
     template = load_template(template_name)
@@ -295,7 +301,6 @@ def build_feasible_set(
 
 
 def _template_text(name: str) -> str:
-    from app.tasks.loader import template_path
 
     return template_path(name).read_text()
 
@@ -304,11 +309,6 @@ class _PlacementChecker:
     """Checks one candidate placement: every goal has a collision-free IK solution."""
 
     def __init__(self, template, person: PersonModel, placements: np.ndarray, params: FeasibleSetParams):
-        from app.body.capsules import skeleton_grid
-        from app.body.occupancy import OccupancyGrid
-        from app.robot.collision import CollisionChecker
-        from app.robot.ik import IKSettings, IKSolver
-        from app.robot.model import default_baxter
 
         baxter = default_baxter()
         boxes = wheelchair().boxes if person.seated else ()
@@ -330,9 +330,6 @@ class _PlacementChecker:
         self.solutions: dict[int, list[np.ndarray]] = {}
 
     def check(self, i: int, thorough: bool, hint: list[np.ndarray] | None) -> bool:
-        from app.skeleton import SkeletonFrame
-        from app.tasks.template import instantiate
-        from app.vision.body_parts import body_state
 
         x, y, yaw = self.placements[i]
         T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
@@ -367,7 +364,6 @@ _CHECKERS: dict[tuple, _PlacementChecker] = {}  # per process: built once, reuse
 
 
 def _checker_for(template_name: str, body: BodySize, params: FeasibleSetParams) -> _PlacementChecker:
-    from app.tasks.loader import load_template
 
     key = (template_name, body, params)
     if key not in _CHECKERS:
@@ -513,7 +509,6 @@ def estimate_body_size(frame_world) -> BodySize:
     the head joint's height (standing) or from the trunk's length (seated),
     with the ratios of ``app.body.person``.
     """
-    from app.body import person as anthro
 
     j = frame_world.as_dict()
     hip = (j["left_hip"] + j["right_hip"]) / 2.0
@@ -521,7 +516,7 @@ def estimate_body_size(frame_world) -> BodySize:
     thigh = knee - hip
     seated = bool(abs(thigh[2]) < np.linalg.norm(thigh[:2]))
     if seated:
-        height = (j["head"][2] - hip[2]) / (anthro.HEAD_CENTRE - anthro.HIP)
+        height = (j["head"][2] - hip[2]) / (person_ratios.HEAD_CENTRE - person_ratios.HIP)
     else:
-        height = j["head"][2] / anthro.HEAD_CENTRE
+        height = j["head"][2] / person_ratios.HEAD_CENTRE
     return BodySize.binned(float(np.clip(height, 1.0, 2.3)), seated)
