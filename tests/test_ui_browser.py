@@ -143,9 +143,17 @@ def _connect(playwright, cdp_url: str, timeout_s: float = 30.0):
             time.sleep(0.3)
 
 
-def test_the_app_page_shows_the_scene_and_the_panel(chromium, tmp_path):
+def _live_args(tmp_path) -> list[str]:
+    """A fresh database and the coarse feasible sets of the test cache (built once, shared)."""
+    from _sim import sim_world
+
+    sim_world()  # DRESSING_CACHE_DIR -> a temp dir the subprocess inherits
+    return ["--coarse", "--db", f"sqlite:///{tmp_path / 'live.sqlite'}"]
+
+
+def test_the_live_page_shows_the_scene_and_the_panel_and_starts_episodes(chromium, tmp_path):
     sync_api = pytest.importorskip("playwright.sync_api")
-    app = _App("--port", str(_free_port()), "--headless-seconds", "150")
+    app = _App("--port", str(_free_port()), "--headless-seconds", "200", *_live_args(tmp_path))
     try:
         url = app.url(timeout_s=60)
         with sync_api.sync_playwright() as p:
@@ -154,24 +162,25 @@ def test_the_app_page_shows_the_scene_and_the_panel(chromium, tmp_path):
             page.set_viewport_size({"width": 1000, "height": 560})
             page.goto(url, timeout=60_000)
             page.wait_for_selector("canvas", timeout=90_000)
-            # These statuses are set after the whole scene (robot, person, grid, goal) was sent.
+            # The first episode starts by itself and is recorded as episode 1 of the fresh database.
             page.wait_for_function(
-                "['Starting the planner', 'voxels'].some(s => document.body.innerText.includes(s))",
-                timeout=120_000,
+                "document.body.innerText.includes('recorded as episode 1')", timeout=150_000
             )
             time.sleep(3.0)  # the robot's meshes (~5 MB) finish arriving
             shot = tmp_path / "app.png"
             page.screenshot(path=str(shot), timeout=120_000)
             text = page.evaluate("document.body.innerText")
             n_canvas = page.locator("canvas").count()
-            # A button's callback reaches the loop (through its queue) and the status follows.
-            page.get_by_role("button", name="Stop").click(timeout=90_000)
-            page.wait_for_function("document.body.innerText.includes('Stopped.')", timeout=60_000)
+            # A button's callback reaches the runner (through its queue): a new episode is recorded.
+            page.get_by_role("button", name="Start episode").click(timeout=90_000)
+            page.wait_for_function(
+                "document.body.innerText.includes('recorded as episode 2')", timeout=90_000
+            )
             browser.close()
     finally:
         code = app.interrupt()
     assert n_canvas >= 1
-    assert "Reach hat" in text and "Baxter's screen" in text
+    assert "Stop robot" in text and "Baxter's screen" in text and "phase" in text
     assert "Traceback" not in text and "Exception" not in text
     import cv2
 
@@ -183,8 +192,8 @@ def test_the_app_page_shows_the_scene_and_the_panel(chromium, tmp_path):
     _assert_clean(app.output)
 
 
-def test_headless_seconds_runs_then_exits_zero():
-    app = _App("--port", str(_free_port()), "--headless-seconds", "2")
+def test_the_reach_demo_runs_headless_then_exits_zero():
+    app = _App("--demo", "reach", "--port", str(_free_port()), "--headless-seconds", "2")
     code = app.wait(timeout_s=90)
     assert code == 0, app.output
     assert URL_LINE.search(app.output)
