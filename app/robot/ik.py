@@ -236,21 +236,34 @@ class IKSolver:
         )
 
     def _seeds(self, target: Target, seed: int, q_hint: np.ndarray | None) -> Iterator[np.ndarray]:
+        """The caller's hint and the table's seeds, nearest gripper pose to the goal first; then random.
+
+        A hint whose gripper is far from the goal (e.g. the planner's start, the home pose, for a
+        goal above a head) costs a long failing Newton run; it goes after the table seeds that
+        are nearer the goal, and a hint already at the goal still goes first.
+        """
         lo, hi = self.arm.lower, self.arm.upper
         tried: list[np.ndarray] = []
+        features = pose_features(target.p, target.R)
+        hint, hint_d = None, np.inf
         if q_hint is not None:
-            tried.append(np.clip(np.asarray(q_hint, dtype=float), lo, hi))
-            yield tried[-1]
+            hint = np.clip(np.asarray(q_hint, dtype=float), lo, hi)
+            hint_d = float(np.linalg.norm(self.kernel.features(hint) - features))
         n = self.settings.table_seeds
         if self.table is not None and n > 0:
-            features = pose_features(target.p, target.R)
             first = min(n, FIRST_TABLE_QUERY)  # usually enough: the second query rarely runs
             distinct = self.settings.distinct_seed
-            for q in self.table.nearest(features, n, first):
+            for d, q in self.table.nearest_scored(features, n, first):
+                if hint is not None and hint_d <= d:
+                    tried.append(hint)
+                    hint = None
+                    yield tried[-1]
                 if tried and np.abs(np.asarray(tried) - q).max(axis=1).min() < distinct:
                     continue
                 tried.append(q)
                 yield q
+        if hint is not None:
+            yield hint
         rng = np.random.default_rng(seed)
         while True:
             yield rng.uniform(lo, hi)

@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from app.robot.model import ArmModel
+from app.robot.seeds import pose_features
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -110,6 +111,12 @@ class NewtonKernel:
                 maximum(q, lo, out=q)
                 minimum(q, hi, out=q)
         return q, False, self.max_iterations
+
+    def features(self, q: np.ndarray) -> np.ndarray:
+        """(9,) seed-table features (:func:`app.robot.seeds.pose_features`) of the gripper pose at q."""
+        pin.forwardKinematics(self.model, self.data, q)
+        M = pin.updateFramePlacement(self.model, self.data, self.fid)
+        return pose_features(M.translation, M.rotation)
 
     def nullspace(self, q: np.ndarray) -> np.ndarray:
         """(7, 7) projector on the joint motions that leave the gripper pose unchanged at q (self-motion)."""

@@ -52,13 +52,20 @@ class SeedTable:
         Lazily: the ``first`` nearest are fetched at once, the rest only if the
         caller asks for more (a KD-tree query costs ~40 us, more for large k).
         """
+        for _, q in self.nearest_scored(features, k, first):
+            yield q
+
+    def nearest_scored(
+        self, features: np.ndarray, k: int, first: int | None = None
+    ) -> Iterator[tuple[float, np.ndarray]]:
+        """As :meth:`nearest`, with each configuration's feature distance to ``features``."""
         first = k if first is None else min(first, k)
-        _, idx = self.tree.query(features, k=first)
-        idx = np.atleast_1d(idx)
-        yield from self.q[idx]
+        dist, idx = self.tree.query(features, k=first)
+        yield from zip(np.atleast_1d(dist).tolist(), self.q[np.atleast_1d(idx)], strict=True)
         if k > first:
-            _, idx = self.tree.query(features, k=k)
-            yield from self.q[np.atleast_1d(idx)[first:]]
+            dist, idx = self.tree.query(features, k=k)
+            dist, idx = np.atleast_1d(dist)[first:], np.atleast_1d(idx)[first:]
+            yield from zip(dist.tolist(), self.q[idx], strict=True)
 
 
 def _key(baxter: BaxterModel, arm: ArmModel, n: int, seed: int) -> str:
