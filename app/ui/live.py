@@ -237,8 +237,8 @@ class EpisodeRunner:
         self._events.append(describe_event(event))
         if isinstance(event, ev.ExecutionStarted | ev.ExecutionResumed):
             self._path = gripper_path(self.baxter, self.planner.last)
-        elif isinstance(event, ev.GoalReached | ev.EpisodeFinished):
-            self._path = None
+        elif isinstance(event, ev.PlanAttempted | ev.GoalReached | ev.EpisodeFinished):
+            self._path = None  # a new plan replaces it; a failed one has none
 
     # --- the loop --------------------------------------------------------------------------
 

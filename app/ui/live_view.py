@@ -64,6 +64,8 @@ class LiveView:
 
     def _draw_panel(self, s: LiveState) -> None:
         p = self.panel
+        if self._changed("profile", s.profile, lambda a, b: a == b) and s.profile:
+            p.profile.value = s.profile  # the dropdown names the user of the episode shown
         if self._changed("status", status_markdown(s), lambda a, b: a == b):
             p.set_status(self._shown["status"])
         if self._changed("events", events_markdown(s.events), lambda a, b: a == b):
