@@ -246,3 +246,43 @@ def test_the_finger_box_covers_the_fingers(checker, frame):
         tip = arm.frame_pose(q, frame).position
         checker.set_primitives(spheres=[(tip, 0.003)])
         assert ("right_gripper_fingers", "sphere_0") in checker.collisions(q)
+
+
+def _batch_agrees(checker: CollisionChecker, Q: np.ndarray) -> bool:
+    single = np.array([checker.is_valid(q) for q in Q])
+    expected = int(np.flatnonzero(~single)[0]) if (~single).any() else -1
+    rows = all((checker.first_invalid(Q[k : k + 1]) == -1) == single[k] for k in range(len(Q)))
+    return checker.first_invalid(Q) == expected and rows
+
+
+def test_batch_check_gives_the_same_answers_after_every_scene_change(checker):
+    """first_invalid (checked in C++) must never disagree with is_valid, whatever was changed last."""
+    rng = np.random.default_rng(3)
+    arm = default_baxter().arm("right")
+    Q = np.vstack(
+        [np.linspace(arm.home, REACH_FORWARD, 20), rng.uniform(arm.lower - 0.1, arm.upper + 0.1, (40, 7))]
+    )
+    g = _gripper(REACH_FORWARD)
+    local = skeleton_grid(PersonModel(1.75).skeleton_person_frame())
+    grid = OccupancyGrid(local.points, local.resolution, frame="person")
+    assert _batch_agrees(checker, Q)
+    checker.set_environment(grid, Pose(np.array([g[0] + 0.05, g[1], 0.0])))
+    assert checker.first_invalid(REACH_FORWARD[None]) == 0 and _batch_agrees(checker, Q)
+    checker.set_environment_pose(Pose(np.array([g[0] + 0.8, g[1], 0.0]), quat_from_yaw(0.3)))
+    assert checker.first_invalid(REACH_FORWARD[None]) == -1 and _batch_agrees(checker, Q)
+    checker.set_environment_pose(Pose(np.array([g[0] + 0.05, g[1], 0.0])))
+    checker.set_touch_links(checker.arm_objects)
+    assert checker.first_invalid(REACH_FORWARD[None]) == -1 and _batch_agrees(checker, Q)
+    checker.set_touch_links(())
+    checker.set_primitives(boxes=[(Pose(g), np.full(3, 0.05))])
+    assert _batch_agrees(checker, Q)
+    checker.set_environment(None)
+    checker.set_primitives()
+    assert _batch_agrees(checker, Q)
+
+
+def test_batch_check_refuses_malformed_batches(checker):
+    with pytest.raises(InvalidInputError, match=r"\(N, 7\)"):
+        checker.first_invalid(np.zeros((3, 6)))
+    with pytest.raises(InvalidInputError, match="finite"):
+        checker.first_invalid(np.full((2, 7), np.nan))

@@ -96,7 +96,7 @@ def _in_process(planner: Planner, problems: list[Problem], seed: int, s: _Sample
         if ik.status != "ok":
             continue
         s.inc("plan_n")
-        seg = SegmentChecker(checker.is_valid, fk, settings.recheck)  # as the planner: edges checked densely
+        seg = SegmentChecker(checker.is_valid, fk, settings.recheck, checker.first_invalid)  # as the planner
         rrt = rrt_connect(
             arm.lower, arm.upper, checker.is_valid, arm.home, ik.q, 0.5, seed + p.index,
             settings.rrt_resolution_rad, settings.rrt_range_rad, seg.segment_free,

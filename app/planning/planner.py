@@ -197,7 +197,8 @@ class Planner:
 
     def _segments(self, arm: str) -> SegmentChecker:
         fk = gripper_position_fn(self.baxter.arm(arm))
-        return SegmentChecker(self.checker(arm).is_valid, fk, self.settings.recheck)
+        checker = self.checker(arm)
+        return SegmentChecker(checker.is_valid, fk, self.settings.recheck, checker.first_invalid)
 
     def _direct(self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock):
         t = time.perf_counter()

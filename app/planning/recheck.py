@@ -25,6 +25,8 @@ import numpy as np
 import pinocchio as pin
 
 Validity = Callable[[np.ndarray], bool]
+FirstInvalid = Callable[[np.ndarray], int]
+"""Index of the first invalid row of an (N, 7) batch, -1 if none (``CollisionChecker.first_invalid``)."""
 GripperPosition = Callable[[np.ndarray], np.ndarray]
 
 
@@ -112,9 +114,18 @@ def check_segment(
     gripper_position: GripperPosition,
     settings: RecheckSettings,
     skip_start: bool = False,
+    first_invalid: FirstInvalid | None = None,
 ) -> tuple[bool, int, np.ndarray | None]:
-    """(free, checks made, first invalid q) of the segment qa -> qb at the dense resolution."""
+    """(free, checks made, first invalid q) of the segment qa -> qb at the dense resolution.
+
+    ``first_invalid``: the same validity for a batch (checked in the same coarse-to-fine order).
+    """
     Q = segment_samples(qa, qb, gripper_position, settings)
+    if first_invalid is not None:
+        order = coarse_to_fine(len(Q) - 1)
+        batch = Q[order[1:] if skip_start else order]
+        k = first_invalid(batch)
+        return (True, len(batch), None) if k < 0 else (False, k + 1, batch[k])
     checks = 0
     for i in coarse_to_fine(len(Q) - 1):
         if skip_start and i == 0:
@@ -150,8 +161,16 @@ def dense_recheck(
 class SegmentChecker:
     """Dense segment checks for one arm in one environment, each segment checked at most once."""
 
-    def __init__(self, is_valid: Validity, gripper_position: GripperPosition, settings: RecheckSettings):
+    def __init__(
+        self,
+        is_valid: Validity,
+        gripper_position: GripperPosition,
+        settings: RecheckSettings,
+        first_invalid: FirstInvalid | None = None,
+    ):
         self.is_valid = is_valid
+        self.first_invalid = first_invalid
+        """The batch form of ``is_valid`` (same answers, faster), used when given."""
         self.gripper_position = gripper_position
         self.settings = settings
         self._known: dict[bytes, np.ndarray | None] = {}  # segment -> None (free) or an invalid q
@@ -166,7 +185,9 @@ class SegmentChecker:
         if key in self._known:
             self.reused += 1
             return self._known[key]
-        free, n, bad = check_segment(qa, qb, self.is_valid, self.gripper_position, self.settings)
+        free, n, bad = check_segment(
+            qa, qb, self.is_valid, self.gripper_position, self.settings, first_invalid=self.first_invalid
+        )
         self.checks += n
         self._known[key] = None if free else bad
         return self._known[key]
