@@ -33,7 +33,16 @@ from app.simuser.user import SimulatedUser
 from app.tasks.loader import load_template
 from app.ui.live_store import LiveStorage
 from app.ui.live_text import describe_event
-from app.ui.live_world import LiveState, PlanTap, ScreenTap, gripper_path
+from app.ui.live_world import (
+    LiveState,
+    MovePerson,
+    PlanTap,
+    ScreenTap,
+    SetMode,
+    StartEpisode,
+    StepOnce,
+    gripper_path,
+)
 from app.vision.camera import load_camera
 from app.vision.pipeline import VisionPipeline
 
@@ -41,35 +50,6 @@ FPS = 30.0  # [Hz] the tracker's rate: one engine tick per frame
 START = Placement(1.35, 0.0, 0.0)  # far from Baxter: the first episode shows a request
 PREPARING = "Preparing the placements Baxter can reach..."
 N_EVENTS = 8  # events listed in the panel
-
-
-@dataclass(frozen=True)
-class StartEpisode:
-    """Start a new episode (the running one is aborted first)."""
-
-    profile: str
-    policy: str
-
-
-@dataclass(frozen=True)
-class SetMode:
-    """Operator mode: "auto", "step", "paused" or "aborted" (Stop robot)."""
-
-    mode: str
-
-
-@dataclass(frozen=True)
-class StepOnce:
-    """Switch to step mode and run one more phase."""
-
-
-@dataclass(frozen=True)
-class MovePerson:
-    """Move the simulated person (smoothly) to a placement."""
-
-    x: float  # [m]
-    y: float  # [m]
-    yaw: float  # [rad]
 
 
 @dataclass(frozen=True)

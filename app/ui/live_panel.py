@@ -12,7 +12,7 @@ import numpy as np
 import viser
 
 from app.body.person import Placement
-from app.ui.live import MovePerson, SetMode, StartEpisode, StepOnce
+from app.ui.live_world import MovePerson, SetMode, StartEpisode, StepOnce
 
 PROMPT_PREVIEW_WIDTH = 512  # [px] width of the screen preview in the panel
 POLICIES = ("fewest-requests", "paper")

@@ -1,5 +1,7 @@
-"""What the live runner shares with the drawing: the snapshot, and taps on the engine's ports.
+"""What the live runner shares with the panel and the drawing: commands, the snapshot, taps.
 
+The panel's callbacks send the commands (:class:`StartEpisode`,
+:class:`SetMode`, :class:`StepOnce`, :class:`MovePerson`) to the runner.
 :class:`LiveState` is a frozen snapshot the runner publishes after every
 tick; the drawing thread only reads it. :class:`PlanTap` and
 :class:`ScreenTap` sit between the engine and its planner and user side and
@@ -16,6 +18,35 @@ from app.planning.types import PlanRequest, PlanResult
 from app.robot.model import BaxterModel
 
 PATH_SAMPLES = 60  # gripper positions drawn along a planned trajectory
+
+
+@dataclass(frozen=True)
+class StartEpisode:
+    """Start a new episode (the running one is aborted first)."""
+
+    profile: str
+    policy: str
+
+
+@dataclass(frozen=True)
+class SetMode:
+    """Operator mode: "auto", "step", "paused" or "aborted" (Stop robot)."""
+
+    mode: str
+
+
+@dataclass(frozen=True)
+class StepOnce:
+    """Switch to step mode and run one more phase."""
+
+
+@dataclass(frozen=True)
+class MovePerson:
+    """Move the simulated person (smoothly) to a placement."""
+
+    x: float  # [m]
+    y: float  # [m]
+    yaw: float  # [rad]
 
 
 @dataclass(frozen=True)
