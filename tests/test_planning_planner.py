@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -65,7 +66,17 @@ def test_free_straight_line_is_used_directly(planner, home):
     _assert_valid_and_within_limits(planner, res, None, home)
 
 
-def test_plan_goes_around_an_obstacle_on_the_straight_line(planner, home, blocked):
+@pytest.fixture
+def one_ik_solution(planner):
+    """The shared planner with no alternative IK solutions tried (direct, else RRT-Connect)."""
+    settings = planner.settings
+    planner.settings = replace(settings, direct_alternatives=0)
+    yield planner
+    planner.settings = settings
+
+
+def test_plan_goes_around_an_obstacle_on_the_straight_line(one_ik_solution, home, blocked):
+    planner = one_ik_solution
     goal = goal_at(Q_FAR)
     res = planner.plan(PlanRequest(ARM, home, goal, blocked, seed=2))
     assert res.plan_method == "rrt_connect"
@@ -73,6 +84,19 @@ def test_plan_goes_around_an_obstacle_on_the_straight_line(planner, home, blocke
     assert goal.is_satisfied_by(planner.baxter.arm(ARM).gripper_pose(res.path[-1]))
     assert set(res.timings_ms) >= {"ik", "plan", "simplify", "recheck", "timing", "total"}
     assert res.recheck_failures == 0
+    _assert_valid_and_within_limits(planner, res, blocked, home)
+
+
+def test_another_ik_solution_with_a_free_straight_line_is_used(planner, home, blocked):
+    """The obstacle blocks the line to the first IK solution; another arm posture's line is free."""
+    goal = goal_at(Q_FAR)
+    first = planner.ik_solver(ARM).solve(goal, seed=2, q_hint=home)
+    planner.set_environment(ARM, blocked, None)
+    assert not planner._segments(ARM).segment_free(home, first.q)
+    res = planner.plan(PlanRequest(ARM, home, goal, blocked, seed=2))
+    assert res.plan_method == "direct" and len(res.path) == 2
+    assert not np.allclose(res.q_goal, first.q) and np.array_equal(res.path[-1], res.q_goal)
+    assert goal.is_satisfied_by(planner.baxter.arm(ARM).gripper_pose(res.q_goal))
     _assert_valid_and_within_limits(planner, res, blocked, home)
 
 

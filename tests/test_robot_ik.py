@@ -219,3 +219,17 @@ def test_swivel_retries_hold_the_pose_and_move_the_elbow():
         moved.append(np.linalg.norm(arm.frame_pose(res.q, "right_lower_elbow").position - elbow))
     assert max(moved) > 0.1  # the elbow really swings (metres)
     assert max(abs(arm.gripper_pose(s).position - goal.pose.position).max() for s in starts[-2:]) < 0.1
+
+
+def test_alternatives_are_distinct_collision_free_solutions_of_the_goal(solver, checker):
+    q = _reachable_configurations(1, seed=11)[0]
+    goal = goal_at(q, tol=HAT_TOL)
+    alts = solver.alternatives(goal, 12)
+    assert alts and all(goal.is_satisfied_by(solver.arm.gripper_pose(a)) for a in alts)
+    assert all(checker.is_valid(a) and solver.arm.within_limits(a) for a in alts)
+    assert all(np.abs(a - b).max() >= 1e-3 for i, a in enumerate(alts) for b in alts[:i])
+    assert all(np.array_equal(a, b) for a, b in zip(alts, solver.alternatives(goal, 12), strict=True))
+    no_checker = IKSolver(solver.arm, None, seed_table=small_table())
+    assert no_checker.alternatives(goal, 12) == [] and solver.alternatives(goal, 0) == []
+    with pytest.raises(InvalidInputError, match="left"):
+        solver.alternatives(PoseGoal("left", goal.pose, goal.tolerance, "wrong arm"), 3)

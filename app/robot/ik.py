@@ -192,6 +192,24 @@ class IKSolver:
         msg = f"no solution within tolerance in {attempts} attempts (out of reach or too twisted)"
         return self._fail("out_of_reach", goal, best_q, iterations, attempts - 1, t0, msg)
 
+    def alternatives(self, goal: PoseGoal, n: int) -> list[np.ndarray]:
+        """Distinct collision-free solutions (7,) [rad] of ``goal`` from the ``n`` nearest table seeds.
+
+        Other arm postures for the same pose (another elbow or wrist branch), for a caller that
+        can use any of them, e.g. the planner looking for one whose straight joint-space
+        line from the start is free. Deterministic; empty without a seed table or a collision model.
+        """
+        self._check(goal, None)
+        if self.table is None or self.checker is None or n <= 0:
+            return []
+        target = self._target(goal)
+        out: list[np.ndarray] = []
+        for q0 in self.table.nearest(pose_features(target.p, target.R), n):
+            q, ok, _ = self.kernel.run(q0, target)
+            if ok and not any(np.abs(q - o).max() < 1e-3 for o in out) and self.checker.is_valid(q):
+                out.append(q)
+        return out
+
     # --- internals ----------------------------------------------------------------------------
 
     def _swivelled(self, q: np.ndarray) -> list[np.ndarray]:
