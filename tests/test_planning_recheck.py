@@ -10,8 +10,10 @@ from app.planning.recheck import (
     SegmentChecker,
     coarse_to_fine,
     dense_recheck,
+    gripper_position_fn,
     segment_samples,
 )
+from app.robot.model import default_baxter
 
 LEVER = np.array([1.0, 0.8, 0.6, 0.4, 0.2, 0.1, 0.05])  # [m/rad] a made-up "arm": gripper moves more per rad
 
@@ -82,3 +84,15 @@ def test_segment_checker_reuses_checked_segments():
 def test_single_waypoint_path_is_checked_alone():
     assert not dense_recheck(np.zeros((1, 7)), lambda q: False, gripper).ok
     assert dense_recheck(np.zeros((1, 7)), lambda q: True, gripper).ok
+
+
+def test_batch_gripper_positions_equal_pinocchios_one_by_one():
+    """The dense check's batch forward kinematics must put the gripper exactly where pinocchio does."""
+    for arm_name in ("right", "left"):
+        arm = default_baxter().arm(arm_name)
+        fk = gripper_position_fn(arm)
+        Q = np.random.default_rng(5).uniform(arm.lower, arm.upper, (50, 7))
+        np.testing.assert_allclose(fk.many(Q), np.array([fk(q) for q in Q]), atol=1e-12)
+        pose = arm.gripper_se3(Q[0])  # world frame: the base's placement apart, the same point
+        base = arm.T_world_base
+        np.testing.assert_allclose(base.transform_points(fk(Q[0])[None])[0], pose.translation, atol=1e-9)

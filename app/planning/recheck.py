@@ -54,22 +54,52 @@ class RecheckResult:
     """(7,) first invalid configuration found [rad], when not ok."""
 
 
-def gripper_position_fn(arm_model: object) -> GripperPosition:
-    """Gripper position [m] of an ``ArmModel`` at q, in the arm's base frame.
+class GripperFK:
+    """Gripper position [m] of an ``ArmModel`` in the arm's base frame: at q (7,), or at many (N, 7).
 
     Only distances between gripper positions matter here, and the base is rigidly placed in
-    world, so the base frame will do; one frame's forward kinematics costs ~1.6 us, a third of
-    ``ArmModel.gripper_se3`` (every frame, then the world transform).
+    world, so the base frame will do. One configuration through pinocchio costs ~1.6 us (a third
+    of ``ArmModel.gripper_se3``); :meth:`many` composes the chain's seven z rotations for a whole
+    batch in numpy (~0.2 us a configuration): the dense check samples hundreds per segment.
     """
-    model = arm_model.model  # type: ignore[attr-defined]
-    data = model.createData()
-    fid = arm_model.gripper_frame_id  # type: ignore[attr-defined]
 
-    def position(q: np.ndarray) -> np.ndarray:
-        pin.forwardKinematics(model, data, q)
-        return np.array(pin.updateFramePlacement(model, data, fid).translation)
+    def __init__(self, arm_model: object):
+        model = arm_model.model  # type: ignore[attr-defined]
+        self._model, self._data = model, model.createData()
+        self._fid = arm_model.gripper_frame_id  # type: ignore[attr-defined]
+        frame = model.frames[self._fid]
+        kinds = {model.joints[j].shortname() for j in range(1, model.njoints)}
+        self._chain = None  # [(R, t)] of the joint placements when the arm is a chain of z joints
+        if model.njoints == 8 and kinds == {"JointModelRZ"} and frame.parentJoint == 7:
+            placements = [model.jointPlacements[j] for j in range(1, 8)]
+            self._chain = [(M.rotation.copy(), M.translation.copy()) for M in placements]
+        self._tip = frame.placement.translation.copy()
 
-    return position
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(self._model, self._data, q)
+        return np.array(pin.updateFramePlacement(self._model, self._data, self._fid).translation)
+
+    def many(self, Q: np.ndarray) -> np.ndarray:
+        """(N, 3) gripper positions at the rows of Q (N, 7), the same as calling on each row."""
+        if self._chain is None:
+            return np.array([self(q) for q in Q])
+        n = len(Q)
+        R = np.empty((n * 3, 3))  # the stacked rotations, 3 rows per configuration
+        R[:] = np.tile(np.eye(3), (n, 1))
+        p = np.zeros(n * 3)  # the positions, stacked alike (x y z per configuration)
+        c, s = np.repeat(np.cos(Q), 3, axis=0), np.repeat(np.sin(Q), 3, axis=0)  # (3n, 7)
+        for j, (Rj, tj) in enumerate(self._chain):
+            p += R @ tj
+            R = R @ Rj
+            x, y, cj, sj = R[:, 0].copy(), R[:, 1].copy(), c[:, j], s[:, j]
+            R[:, 0] = x * cj + y * sj  # R @ Rz(q_j): the joint turns about its z axis
+            R[:, 1] = y * cj - x * sj
+        return (p + R @ self._tip).reshape(n, 3)
+
+
+def gripper_position_fn(arm_model: object) -> GripperFK:
+    """The gripper position of an ``ArmModel`` at q, in the arm's base frame (:class:`GripperFK`)."""
+    return GripperFK(arm_model)
 
 
 def segment_samples(
@@ -81,7 +111,8 @@ def segment_samples(
     for _ in range(8):
         s = np.linspace(0.0, 1.0, n + 1)
         Q = qa + s[:, None] * d
-        P = np.array([gripper_position(q) for q in Q])
+        many = getattr(gripper_position, "many", None)
+        P = many(Q) if many is not None else np.array([gripper_position(q) for q in Q])
         worst = float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1)))
         if worst <= settings.max_gripper_step_m:
             return Q
