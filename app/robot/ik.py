@@ -2,9 +2,11 @@
 
 Method: damped least-squares Newton steps (:mod:`app.robot.ik_newton`) with
 the position error clipped inside the goal's tolerance box (as TRAC-IK does),
-joint limits enforced by clamping, and attempts from (1) the caller's hint,
-(2) the nearest entries of a precomputed seed table (:mod:`app.robot.seeds`),
-skipping near-duplicates, (3) seeded random configurations. An attempt
+joint limits enforced by clamping, and attempts from (1) the caller's hint
+and the nearest entries of a precomputed seed table (:mod:`app.robot.seeds`),
+skipping near-duplicates, in order of their gripper pose's distance to the
+goal (a hint far from the goal, such as the home pose for a hat goal, would
+cost a failing Newton run first), (2) seeded random configurations. An attempt
 succeeds when the paper's test passes (``PoseGoal.is_satisfied_by``: every
 dimension within its tolerance, q == -q); only then is the collision model
 asked. A solution that collides is followed by attempts moved both ways along
