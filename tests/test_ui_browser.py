@@ -151,6 +151,17 @@ def _live_args(tmp_path) -> list[str]:
     return ["--coarse", "--db", f"sqlite:///{tmp_path / 'live.sqlite'}"]
 
 
+def _scene_drawn(shot) -> bool:
+    """The 3D view (left of the panel, below the toast) shows more than an empty floor."""
+    import cv2
+
+    img = cv2.imread(str(shot))
+    if img is None or img.shape[0] <= 100:
+        return False
+    scene = img[img.shape[0] // 3 :, : int(img.shape[1] * 0.58)]  # the panel starts at ~60 %
+    return bool(scene.std() > 10 and len(np.unique(scene.reshape(-1, 3), axis=0)) > 50)
+
+
 def test_the_live_page_shows_the_scene_and_the_panel_and_starts_episodes(chromium, tmp_path):
     sync_api = pytest.importorskip("playwright.sync_api")
     app = _App("--port", str(_free_port()), "--headless-seconds", "200", *_live_args(tmp_path))
@@ -166,9 +177,12 @@ def test_the_live_page_shows_the_scene_and_the_panel_and_starts_episodes(chromiu
             page.wait_for_function(
                 "document.body.innerText.includes('recorded as episode 1')", timeout=150_000
             )
-            time.sleep(3.0)  # the robot's meshes (~5 MB) finish arriving
             shot = tmp_path / "app.png"
-            page.screenshot(path=str(shot), timeout=120_000)
+            for _ in range(12):  # the robot's meshes (~5 MB) arrive and render in software GL: wait for them
+                time.sleep(3.0)
+                page.screenshot(path=str(shot), timeout=120_000)
+                if _scene_drawn(shot):
+                    break
             text = page.evaluate("document.body.innerText")
             n_canvas = page.locator("canvas").count()
             # A button's callback reaches the runner (through its queue): a new episode is recorded.
@@ -182,12 +196,7 @@ def test_the_live_page_shows_the_scene_and_the_panel_and_starts_episodes(chromiu
     assert n_canvas >= 1
     assert "Stop robot" in text and "Baxter's screen" in text and "phase" in text
     assert "Traceback" not in text and "Exception" not in text
-    import cv2
-
-    img = cv2.imread(str(shot))
-    assert img is not None and img.shape[0] > 100
-    scene = img[img.shape[0] // 3 :, : img.shape[1] // 2]  # below the toast, left of the panel: 3D view
-    assert scene.std() > 10 and len(np.unique(scene.reshape(-1, 3), axis=0)) > 50, "the 3D view looks blank"
+    assert _scene_drawn(shot), "the 3D view looks blank"
     assert code == 0, app.output
     _assert_clean(app.output)
 
