@@ -121,7 +121,6 @@ class Episode:
         self.feasible_sets = feasible_sets
         self.constraints = constraints
         self.settings = settings
-        self.settle_s = settings.settle_s
         self.sinks = list(sinks)
         self.frame_sinks = list(frame_sinks)
         self.rng = np.random.default_rng(settings.seed)
@@ -216,7 +215,8 @@ class Episode:
         if self._check_lost():
             return
         if self._rel() > self.settings.max_duration_s:
-            self._halt("time_limit") if self.robot.is_moving(t) else None
+            if self.robot.is_moving(t):
+                self._halt("time_limit")
             self._finish("time_limit", f"no success within {self.settings.max_duration_s:.0f} s")
             return
         for _ in range(32):  # phases that need no waiting run back to back
@@ -301,8 +301,8 @@ class Episode:
 
     def _halt(self, why: str) -> None:
         self.robot.halt_all(self.t)
-        goal = self.goals[self.goal_index].name if self.goal_index < len(self.goals) else ""
-        arm = self.goals[self.goal_index].arm if self.goal_index < len(self.goals) else "right"
+        current = self.goals[self.goal_index] if self.goal_index < len(self.goals) else None
+        goal, arm = (current.name, current.arm) if current else ("", "right")
         self.emit(
             ev.ExecutionHalted(self._rel(), "A2.8", goal=goal, why=why, q=self.robot.q(arm, self.t).tolist())
         )
@@ -335,7 +335,7 @@ class Episode:
         The hysteresis keeps the arm from starting just as a person begins a slow
         move that the paper's stop test (gamma, epsilon) cannot see yet.
         """
-        if not (self._ready() and self.t - self.stopped_since >= self.settle_s - 1e-9):
+        if not (self._ready() and self.t - self.stopped_since >= self.settings.settle_s - 1e-9):
             return False
         recent = [p for t, p in self._recent_parts if t >= self.t - self.settings.still_window_s]
         if len(recent) < 2:
@@ -410,8 +410,7 @@ class Episode:
             return True
         assert res.trajectory is not None
         self.robot.execute(goal.arm, res.trajectory, self.t)
-        event = ev.ExecutionResumed if self.replan else ev.ExecutionStarted
-        if event is ev.ExecutionStarted:
+        if not self.replan:
             self.emit(
                 ev.ExecutionStarted(
                     self._rel(),

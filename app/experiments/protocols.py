@@ -23,7 +23,7 @@ centimetres and degrees with its own seed.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -172,7 +172,3 @@ def safety(results: Iterable[TrialResult]) -> dict:
         "coincident_starts": int(sum(r.coincident_starts for r in rs)),
         "episodes": len(rs),
     }
-
-
-def with_constraints(spec: TrialSpec, model: ConstraintModel) -> TrialSpec:
-    return replace(spec, constraints=model)

@@ -123,12 +123,6 @@ class FeasibleSet:
     def values(self, part: str, axis: str) -> np.ndarray:
         return self.part_values[:, BODY_PARTS.index(part), AXES.index(axis)]
 
-    def nearest(self, x: float, y: float, yaw: float) -> int:
-        """Index of the candidate nearest a placement (yaw weighted 0.5 m/rad)."""
-        d = self.placements - np.array([x, y, yaw])
-        d[:, 2] *= 0.5
-        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
-
     def save(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")
