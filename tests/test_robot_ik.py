@@ -224,12 +224,20 @@ def test_swivel_retries_hold_the_pose_and_move_the_elbow():
 def test_alternatives_are_distinct_collision_free_solutions_of_the_goal(solver, checker):
     q = _reachable_configurations(1, seed=11)[0]
     goal = goal_at(q, tol=HAT_TOL)
-    alts = solver.alternatives(goal, 12)
+    alts = list(solver.alternatives(goal, 12))
     assert alts and all(goal.is_satisfied_by(solver.arm.gripper_pose(a)) for a in alts)
     assert all(checker.is_valid(a) and solver.arm.within_limits(a) for a in alts)
     assert all(np.abs(a - b).max() >= 1e-3 for i, a in enumerate(alts) for b in alts[:i])
     assert all(np.array_equal(a, b) for a, b in zip(alts, solver.alternatives(goal, 12), strict=True))
+    # Nearest a configuration first: the same solutions in another order, the skipped one left out.
+    by_distance = list(solver.alternatives(goal, 12, near=alts[-1], skip=(alts[0],)))
+
+    def among(q, qs):
+        return any(np.abs(q - o).max() < 1e-3 for o in qs)
+
+    assert all(among(a, alts) and not among(a, alts[:1]) for a in by_distance)
+    assert all(among(a, by_distance) for a in alts[1:])
     no_checker = IKSolver(solver.arm, None, seed_table=small_table())
-    assert no_checker.alternatives(goal, 12) == [] and solver.alternatives(goal, 0) == []
+    assert list(no_checker.alternatives(goal, 12)) == [] and list(solver.alternatives(goal, 0)) == []
     with pytest.raises(InvalidInputError, match="left"):
         solver.alternatives(PoseGoal("left", goal.pose, goal.tolerance, "wrong arm"), 3)

@@ -12,7 +12,7 @@ Order (DESIGN section 3, "Motion"):
    density; if free, it is the path (``plan_method="direct"``, no tree);
    if not, the direct segments to other IK solutions of the goal (other
    elbow or wrist branches, ``PlannerSettings.direct_alternatives``),
-   shortest first;
+   computed one at a time, nearest the start first, until one is free;
 4. otherwise RRT-Connect (OMPL) within ``time_budget_s``, its tree edges
    checked by the same dense segment check (an OMPL MotionValidator calling
    ours), then shortcutting within ``simplify_budget_s`` (shortcuts checked
@@ -68,7 +68,8 @@ class PlannerSettings:
     direct_alternatives: int = 12
     """When the straight segment to the IK's solution collides: other IK solutions of the goal from
     this many seed-table entries (``IKSolver.alternatives``), whose straight segments are tried,
-    shortest first, before building trees (0: none). On the benchmark 12 made every problem direct."""
+    nearest the start first, before building trees (0: none). On the benchmark 12 made every
+    problem direct."""
     ik: IKSettings = field(default_factory=IKSettings)
     """IK restarts and budget."""
 
@@ -193,7 +194,7 @@ class Planner:
         seg = self._segments(req.arm)
         result = self._direct(req, q_goal, seg, clock) if try_direct else None
         if result is None and try_direct and self.settings.direct_alternatives > 0:
-            result = self._direct_alternatives(req, seg, clock)
+            result = self._direct_alternatives(req, q_goal, seg, clock)
             if result is not None:
                 q_goal = result.path[-1].copy()
         if result is None:
@@ -219,16 +220,19 @@ class Planner:
             return None
         return PlanResult("ok", "", path=np.vstack([req.q_start, q_goal]), plan_method="direct")
 
-    def _direct_alternatives(self, req: PlanRequest, seg: SegmentChecker, clock: _Clock):
-        """The first free straight segment to another IK solution of the goal, shortest first (or None)."""
+    def _direct_alternatives(self, req: PlanRequest, q_tried: np.ndarray, seg: SegmentChecker, clock: _Clock):
+        """The first free straight segment to another IK solution of the goal, nearest first (or None)."""
         t = time.perf_counter()
-        alts = self.ik_solver(req.arm).alternatives(req.goal, self.settings.direct_alternatives)
-        clock.add("ik", t)
-        alts.sort(key=lambda q: float(np.abs(q - req.q_start).max()))
-        for q in alts:
+        alts = self.ik_solver(req.arm).alternatives(
+            req.goal, self.settings.direct_alternatives, near=req.q_start, skip=(q_tried,)
+        )
+        while (q := next(alts, None)) is not None:
+            clock.add("ik", t)
             result = self._direct(req, q, seg, clock)
             if result is not None:
                 return result
+            t = time.perf_counter()
+        clock.add("ik", t)
         return None
 
     def _rrt(self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock) -> PlanResult:

@@ -24,6 +24,8 @@ from functools import lru_cache
 import numpy as np
 import pinocchio as pin
 
+from app.robot.batch_fk import ChainFK, is_z_chain
+
 Validity = Callable[[np.ndarray], bool]
 FirstInvalid = Callable[[np.ndarray], int]
 """Index of the first invalid row of an (N, 7) batch, -1 if none (``CollisionChecker.first_invalid``)."""
@@ -59,8 +61,9 @@ class GripperFK:
 
     Only distances between gripper positions matter here, and the base is rigidly placed in
     world, so the base frame will do. One configuration through pinocchio costs ~1.6 us (a third
-    of ``ArmModel.gripper_se3``); :meth:`many` composes the chain's seven z rotations for a whole
-    batch in numpy (~0.2 us a configuration): the dense check samples hundreds per segment.
+    of ``ArmModel.gripper_se3``); :meth:`many` composes the chain in numpy for a whole batch
+    (:class:`app.robot.batch_fk.ChainFK`, ~0.2 us a configuration): the dense check samples
+    hundreds per segment.
     """
 
     def __init__(self, arm_model: object):
@@ -68,11 +71,8 @@ class GripperFK:
         self._model, self._data = model, model.createData()
         self._fid = arm_model.gripper_frame_id  # type: ignore[attr-defined]
         frame = model.frames[self._fid]
-        kinds = {model.joints[j].shortname() for j in range(1, model.njoints)}
-        self._chain = None  # [(R, t)] of the joint placements when the arm is a chain of z joints
-        if model.njoints == 8 and kinds == {"JointModelRZ"} and frame.parentJoint == 7:
-            placements = [model.jointPlacements[j] for j in range(1, 8)]
-            self._chain = [(M.rotation.copy(), M.translation.copy()) for M in placements]
+        chain = is_z_chain(model) and frame.parentJoint == model.njoints - 1
+        self._chain = ChainFK(model) if chain else None
         self._tip = frame.placement.translation.copy()
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
@@ -83,18 +83,7 @@ class GripperFK:
         """(N, 3) gripper positions at the rows of Q (N, 7), the same as calling on each row."""
         if self._chain is None:
             return np.array([self(q) for q in Q])
-        n = len(Q)
-        R = np.empty((n * 3, 3))  # the stacked rotations, 3 rows per configuration
-        R[:] = np.tile(np.eye(3), (n, 1))
-        p = np.zeros(n * 3)  # the positions, stacked alike (x y z per configuration)
-        c, s = np.repeat(np.cos(Q), 3, axis=0), np.repeat(np.sin(Q), 3, axis=0)  # (3n, 7)
-        for j, (Rj, tj) in enumerate(self._chain):
-            p += R @ tj
-            R = R @ Rj
-            x, y, cj, sj = R[:, 0].copy(), R[:, 1].copy(), c[:, j], s[:, j]
-            R[:, 0] = x * cj + y * sj  # R @ Rz(q_j): the joint turns about its z axis
-            R[:, 1] = y * cj - x * sj
-        return (p + R @ self._tip).reshape(n, 3)
+        return ChainFK.points(self._chain.placements(Q)[-1], self._tip[None])[:, :, 0]
 
 
 def gripper_position_fn(arm_model: object) -> GripperFK:
@@ -102,14 +91,29 @@ def gripper_position_fn(arm_model: object) -> GripperFK:
     return GripperFK(arm_model)
 
 
+PROBES = 8
+"""Dense sample counts are multiples of this, and a segment's samples at s = k / PROBES are checked
+first, before the others are even computed (they need no forward kinematics): a colliding segment
+usually fails on one of them (the planner's colliding segments have long colliding stretches)."""
+
+
 def segment_samples(
-    qa: np.ndarray, qb: np.ndarray, gripper_position: GripperPosition, settings: RecheckSettings
+    qa: np.ndarray,
+    qb: np.ndarray,
+    gripper_position: GripperPosition,
+    settings: RecheckSettings,
+    multiple: int = 1,
 ) -> np.ndarray:
-    """(N + 1, 7) configurations from qa to qb (both included) meeting both step bounds."""
+    """(N + 1, 7) configurations from qa to qb (both included) meeting both step bounds.
+
+    Sample i is at s = i / N exactly (N a multiple of ``multiple``), so the sample at
+    i = k * N / m is ``qa + (k / m) * (qb - qa)`` to the last bit.
+    """
     d = np.asarray(qb, dtype=float) - np.asarray(qa, dtype=float)
     n = max(1, int(np.ceil(np.max(np.abs(d)) / settings.max_step_rad - 1e-9)))
     for _ in range(8):
-        s = np.linspace(0.0, 1.0, n + 1)
+        n = -(-n // multiple) * multiple
+        s = np.arange(n + 1) / n
         Q = qa + s[:, None] * d
         many = getattr(gripper_position, "many", None)
         P = many(Q) if many is not None else np.array([gripper_position(q) for q in Q])
@@ -138,6 +142,9 @@ def coarse_to_fine(n: int) -> np.ndarray:
     return out
 
 
+_PROBE_S = np.array([1.0, *(coarse_to_fine(PROBES)[2:] / PROBES)])  # the end, then k / PROBES coarse to fine
+
+
 def check_segment(
     qa: np.ndarray,
     qb: np.ndarray,
@@ -149,22 +156,35 @@ def check_segment(
 ) -> tuple[bool, int, np.ndarray | None]:
     """(free, checks made, first invalid q) of the segment qa -> qb at the dense resolution.
 
-    ``first_invalid``: the same validity for a batch (checked in the same coarse-to-fine order).
+    Order: the start (unless ``skip_start``), the end, the probes at s = k / ``PROBES``, then
+    the other dense samples coarse to fine; every dense sample is checked once.
+    ``first_invalid``: the same validity for a batch (checked in the same order).
     """
-    Q = segment_samples(qa, qb, gripper_position, settings)
+    qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
+    d = qb - qa
+    head = qa + _PROBE_S[:, None] * d
+    if not skip_start:
+        head = np.vstack([qa, head])
+    free, checks, bad = _first_free(head, is_valid, first_invalid)
+    if not free:
+        return False, checks, bad
+    Q = segment_samples(qa, qb, gripper_position, settings, multiple=PROBES)
+    n = len(Q) - 1
+    order = coarse_to_fine(n)
+    rest = order[order % (n // PROBES) != 0]  # the start, the end and the probes are checked
+    free, more, bad = _first_free(Q[rest], is_valid, first_invalid)
+    return free, checks + more, bad
+
+
+def _first_free(Q: np.ndarray, is_valid: Validity, first_invalid: FirstInvalid | None):
+    """(all valid, checks made, first invalid row) of the rows of Q, in order."""
     if first_invalid is not None:
-        order = coarse_to_fine(len(Q) - 1)
-        batch = Q[order[1:] if skip_start else order]
-        k = first_invalid(batch)
-        return (True, len(batch), None) if k < 0 else (False, k + 1, batch[k])
-    checks = 0
-    for i in coarse_to_fine(len(Q) - 1):
-        if skip_start and i == 0:
-            continue
-        checks += 1
-        if not is_valid(Q[i]):
-            return False, checks, Q[i]
-    return True, checks, None
+        k = first_invalid(Q)
+        return (True, len(Q), None) if k < 0 else (False, k + 1, Q[k])
+    for i, q in enumerate(Q):
+        if not is_valid(q):
+            return False, i + 1, q
+    return True, len(Q), None
 
 
 def dense_recheck(

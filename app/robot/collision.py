@@ -9,11 +9,23 @@ changes when the arm moves are checked: arm object vs fixed object, and arm
 object vs arm object on different joints where the SRDF
 (``baxter_manipulation.srdf``) does not disable the pair.
 
-Checking runs in C++: pinocchio's ``TreeBroadPhaseManager`` (one dynamic AABB
-tree per joint, trees collided pairwise, so objects on one rigid body are
-never tested against each other). Calling the manager and a reused callback
-directly costs ~20 us a check; ``pin.computeCollisions(model, data, manager,
-q)`` adds ~15 us of overload resolution, hence the longer form below.
+Checking runs in C++: pinocchio's ``BroadPhaseManager`` over coal's
+``NaiveCollisionManager`` (every pair of object AABBs compared, then the
+narrowphase for the registered, active pairs whose boxes overlap), called
+with a reused callback. With 37 objects, 12 of them moving, the all-pairs box
+test is cheaper than maintaining AABB trees: ~9-12 us a check against ~17-20
+us for pinocchio's ``TreeBroadPhaseManager`` (one tree per joint), even when
+that one is looped in C++ (``computeCollisionsInParallel``); both give the same
+answers (the narrowphase is the same; tests compare them with every pair
+checked exactly). ``pin.computeCollisions(model, data, manager, q)`` would add
+~15 us of overload resolution, hence the longer form below.
+
+Batches (:meth:`CollisionChecker.first_invalid`, the dense segment check) first
+ask :mod:`app.robot.above_person` which configurations hold every arm object
+that may touch the person above the person's grid (a proof in numpy, ~1 us a
+configuration); those are checked by a second manager without the person
+(self-collision and primitives only, ~40% cheaper), the others by the full one.
+The answers are the same (a test compares them configuration by configuration).
 
 The model lives in the URDF's base frame; world inputs are mapped with
 ``T_world_base``. The occupancy grid is already inflated by its builder (the
@@ -35,6 +47,7 @@ import pinocchio as pin
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError
 from app.geometry import Pose
+from app.robot.above_person import ArmSpheres, Heightmap
 from app.robot.collision_pairs import arm_collision_geometry, fingers_name
 from app.robot.model import BaxterModel, check_arm
 from app.robot.octree import lattice_offset, make_octree, surface_voxels
@@ -42,6 +55,8 @@ from app.robot.octree import lattice_offset, make_octree, surface_voxels
 PERSON = "person"  # name of the occupancy grid's object in collision reports
 GRID_FRAMES = ("world", "person")
 _FAR = pin.SE3(np.eye(3), np.array([0.0, 0.0, -1e3]))  # where the placeholder octree waits
+ABOVE_MIN_BATCH = 16  # smaller batches skip the above-the-person proof (its numpy overhead ~50 us)
+ABOVE_FIRST_CHUNK = 32  # rows of a batch proven at once: 32 first, then 4x as many each time
 
 
 def gripper_touch_links(arm: str) -> tuple[str, ...]:
@@ -70,6 +85,8 @@ class CollisionChecker:
         """Number of :meth:`is_valid` calls so far."""
         self._M_base_world = _se3(baxter.T_world_base).inverse()
         self._octree: coal.OcTree | None = None
+        self._heightmap: Heightmap | None = None
+        self._R_oct_base, self._t_oct_base = np.eye(3), np.zeros(3)  # base frame -> octree frame
         self._placeholder = make_octree(np.zeros((1, 3)), 0.02)
         self._grid_offset = np.zeros(3)  # [m] octree frame in the grid frame
         self._T_world_grid = Pose()
@@ -109,29 +126,27 @@ class CollisionChecker:
             raise InvalidInputError("a grid in the 'person' frame needs T_world_grid (its world placement)")
         self._T_world_grid = T_world_grid or Pose()
         if grid is None or grid.is_empty:
-            self._octree = None
+            self._octree = self._heightmap = None
         else:
             pts = grid.points if keep_interior else surface_voxels(grid.points, grid.resolution)
             self._grid_offset = lattice_offset(pts, grid.resolution)
             self._octree = make_octree(pts - self._grid_offset, grid.resolution)
+            self._heightmap = Heightmap(pts - self._grid_offset, grid.resolution, self._max_sphere)
         person = self.geom.geometryObjects[self._person]
         person.geometry = self._octree if self._octree is not None else self._placeholder
-        person.placement = self._person_placement()
+        self._place_person()
         self._apply_active_pairs()
-        # Let the broadphases drop the old octree now (freeing ~30k nodes takes ~1-2 ms),
+        # Let the broadphase drop the old octree now (freeing ~30k nodes takes ~1-2 ms),
         # not inside the next is_valid.
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data, self.arm.home)
         self._manager.update(False)
-        self._pool.sync(self.geom, [self._person])
-        pin.computeCollisionsInParallel(1, self._pool, self._home_batch, True, True)
 
     def set_environment_pose(self, T_world_grid: Pose) -> None:
         """Move the current grid rigidly to ``T_world_grid`` (no rebuild: microseconds)."""
         if not isinstance(T_world_grid, Pose):
             raise InvalidInputError(f"T_world_grid must be a Pose; got {type(T_world_grid).__name__}")
         self._T_world_grid = T_world_grid
-        self.geom.geometryObjects[self._person].placement = self._person_placement()
-        self._pool.sync(self.geom, [self._person])
+        self._place_person()
 
     def set_primitives(
         self,
@@ -187,6 +202,12 @@ class CollisionChecker:
             return _FAR
         return self._M_base_world * _se3(self._T_world_grid) * pin.SE3(np.eye(3), self._grid_offset)
 
+    def _place_person(self) -> None:
+        M = self._person_placement()
+        self.geom.geometryObjects[self._person].placement = M
+        M_oct_base = M.inverse()
+        self._R_oct_base, self._t_oct_base = M_oct_base.rotation.copy(), M_oct_base.translation.copy()
+
     def _rebuild(self) -> None:
         """Geometry model = robot objects + person + primitives; fresh data, broadphase, callback."""
         g = pin.GeometryModel()
@@ -208,18 +229,20 @@ class CollisionChecker:
         self._env_pairs = list(range(n_robot, len(pairs)))
         self.geom = g
         self.geom_data = pin.GeometryData(g)
-        for req in self.geom_data.collisionRequests:
-            req.enable_contact = False
-            req.num_max_contacts = 1
-            req.security_margin = 0.0
-        g.geometryObjects[self._person].placement = self._person_placement()
-        manager = pin.TreeBroadPhaseManager_DynamicAABBTreeCollisionManager
-        self._manager = manager(self.model, g, self.geom_data)
-        self._callback = pin.CollisionCallBackDefault(g, self.geom_data, True)
-        # The same model for batches checked in C++ (first_invalid): its own copies of the geometry
-        # model and data, kept in step by _apply_active_pairs and the environment setters.
-        self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, g, 1)
-        self._home_batch = np.asfortranarray(self.arm.home.reshape(7, 1))
+        self._place_person()
+        self._manager, self._callback = _broadphase(self.model, g, self.geom_data)
+        # The same scene without the person, for configurations proven clear of it.
+        light = pin.GeometryModel()
+        for k, go in enumerate(g.geometryObjects):
+            if k != self._person:
+                light.addGeometryObject(go)
+        for i, j in pairs:  # objects after the person are one place earlier in `light`
+            if self._person not in (i, j):
+                light.addCollisionPair(pin.CollisionPair(i - (i > self._person), j - (j > self._person)))
+        light_data = pin.GeometryData(light)
+        self._light = (light, light_data, *_broadphase(self.model, light, light_data))
+        moving = [g.geometryObjects[i] for i in self._moving]
+        self._max_sphere = float(ArmSpheres(self.model, moving).radii.max())
         self._apply_active_pairs()
 
     def _apply_active_pairs(self) -> None:
@@ -230,10 +253,9 @@ class CollisionChecker:
                 gd.activateCollisionPair(k)
             else:
                 gd.deactivateCollisionPair(k)
-        # The batch checker's data: the same active pairs and requests (and valid placements: its
-        # broadphase refits its trees on update).
-        pin.updateGeometryPlacements(self.model, self.data, self.geom, gd, self.arm.home)
-        self._pool.update(gd)
+        # What must be above the person for a configuration to skip the person's pairs.
+        may_touch = [objs[i] for i in self._moving if objs[i].name not in self._touch]
+        self._cover = ArmSpheres(self.model, may_touch)
 
     # --- queries ------------------------------------------------------------------------------
 
@@ -265,10 +287,10 @@ class CollisionChecker:
     def first_invalid(self, Q: np.ndarray) -> int:
         """Index of the first row of Q (N, 7) [rad] that :meth:`is_valid` would refuse, -1 if none.
 
-        The same checks as :meth:`is_valid` (joint limits, then the same broadphase and pairs),
-        with the loop over configurations in C++ (pinocchio's ``computeCollisionsInParallel`` on
-        one thread, stopping at the first collision): ~25% less time per configuration.
-        Rows are checked in order; :attr:`checks` counts the rows checked.
+        The same answers as :meth:`is_valid`, rows in order, stopping at the first invalid one:
+        joint limits, then the broadphase, without the person's pairs for the rows that
+        :meth:`above_person` proves clear of the person (batches of ``ABOVE_MIN_BATCH`` rows or
+        more). :attr:`checks` counts the rows checked.
         """
         Q = np.asarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != 7:
@@ -277,13 +299,35 @@ class CollisionChecker:
             raise InvalidInputError("configurations must be finite (NaN or inf found)")
         outside = np.flatnonzero(~(np.abs(Q - self._mid) <= self._half).all(axis=1))
         n = int(outside[0]) if len(outside) else len(Q)
-        if n > 0:
-            hit = pin.computeCollisionsInParallel(1, self._pool, np.asfortranarray(Q[:n].T), True, True)
-            colliding = np.flatnonzero(hit)
-            if len(colliding):
-                n = int(colliding[0])
+        scenes = ((self.geom, self.geom_data, self._manager, self._callback), self._light)
+        model, data, place = self.model, self.data, pin.updateGeometryPlacements
+        start, chunk = 0, ABOVE_FIRST_CHUNK
+        while start < n:  # in growing chunks: a batch that fails early pays little for the proof
+            end = min(n, start + chunk)
+            rows = Q[start:end]
+            above = self.above_person(rows).tolist() if len(rows) >= ABOVE_MIN_BATCH else [False] * len(rows)
+            for i, q in enumerate(rows):
+                geom, gd, manager, callback = scenes[above[i]]
+                place(model, data, geom, gd, q)
+                manager.update(False)
+                manager.collide(callback)
+                if callback.collision:
+                    n = start + i
+                    break
+            start, chunk = end, 4 * chunk
         self.checks += min(n + 1, len(Q))
         return n if n < len(Q) else -1
+
+    def above_person(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) True where every arm object that may touch the person is proven above its grid.
+
+        A proof, not a test (:mod:`app.robot.above_person`): True means no collision with the
+        person's grid at that row of Q (N, 7); False means unknown. All False without a person.
+        """
+        if self._heightmap is None or self._octree is None or len(Q) == 0:
+            return np.zeros(len(Q), dtype=bool)
+        X = self._cover.centres(Q, (self._R_oct_base, self._t_oct_base))  # octree frame
+        return self._heightmap.clear(X, self._cover.radii)
 
     def collisions(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Every colliding pair (names) at q; the person's grid is named ``"person"``."""
@@ -307,3 +351,13 @@ class CollisionChecker:
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data, q)
         g, gd = self.geom, self.geom_data
         return float(min(pin.computeDistance(g, gd, k).min_distance for k in self._person_pairs))
+
+
+def _broadphase(model: pin.Model, geom: pin.GeometryModel, gd: pin.GeometryData):
+    """A naive broadphase manager and a first-collision callback on (geom, gd); no contacts computed."""
+    for req in gd.collisionRequests:
+        req.enable_contact = False
+        req.num_max_contacts = 1
+        req.security_margin = 0.0
+    manager = pin.BroadPhaseManager_NaiveCollisionManager(model, geom, gd)
+    return manager, pin.CollisionCallBackDefault(geom, gd, True)

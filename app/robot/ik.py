@@ -194,23 +194,37 @@ class IKSolver:
         msg = f"no solution within tolerance in {attempts} attempts (out of reach or too twisted)"
         return self._fail("out_of_reach", goal, best_q, iterations, attempts - 1, t0, msg)
 
-    def alternatives(self, goal: PoseGoal, n: int) -> list[np.ndarray]:
+    def alternatives(
+        self, goal: PoseGoal, n: int, near: np.ndarray | None = None, skip: tuple[np.ndarray, ...] = ()
+    ) -> Iterator[np.ndarray]:
         """Distinct collision-free solutions (7,) [rad] of ``goal`` from the ``n`` nearest table seeds.
 
         Other arm postures for the same pose (another elbow or wrist branch), for a caller that
-        can use any of them, e.g. the planner looking for one whose straight joint-space
-        line from the start is free. Deterministic; empty without a seed table or a collision model.
+        can use any of them, e.g. the planner looking for one whose straight joint-space line
+        from the start is free. Lazy: each solution is computed when asked for, so a caller
+        that stops at the first suitable one pays for no more. With ``near`` (7,) the seeds go
+        in order of their largest joint difference from it, so the solutions come roughly
+        nearest first (Newton moves a seed a few tenths of a radian at most); otherwise in
+        order of their gripper pose's distance to the goal. Solutions within 1e-3 rad of one
+        in ``skip`` or of an earlier one are left out. Deterministic; nothing without a seed
+        table or a collision model. Bad input raises at the call, not at the first solution.
         """
-        self._check(goal, None)
+        self._check(goal, near)
         if self.table is None or self.checker is None or n <= 0:
-            return []
+            return iter(())
         target = self._target(goal)
-        out: list[np.ndarray] = []
-        for q0 in self.table.nearest(pose_features(target.p, target.R), n):
+        seeds = list(self.table.nearest(pose_features(target.p, target.R), n))
+        if near is not None:
+            near = np.asarray(near, dtype=float)
+            seeds.sort(key=lambda q: float(np.abs(q - near).max()))
+        return self._solutions(target, seeds, [np.asarray(q, dtype=float) for q in skip])
+
+    def _solutions(self, target: Target, seeds: list[np.ndarray], seen: list[np.ndarray]) -> Iterator:
+        for q0 in seeds:
             q, ok, _ = self.kernel.run(q0, target)
-            if ok and not any(np.abs(q - o).max() < 1e-3 for o in out) and self.checker.is_valid(q):
-                out.append(q)
-        return out
+            if ok and not any(np.abs(q - o).max() < 1e-3 for o in seen) and self.checker.is_valid(q):
+                seen.append(q)
+                yield q
 
     # --- internals ----------------------------------------------------------------------------
 
