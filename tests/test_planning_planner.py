@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import subprocess
 import sys
 from dataclasses import replace
@@ -196,3 +197,19 @@ def test_no_ompl_or_nanobind_output_reaches_the_terminal_even_at_exit():
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "done"
     assert out.stderr == ""  # no OMPL log lines, no "nanobind: leaked ..." at exit
+
+
+def test_compiled_kernels_keep_one_signature_whatever_the_goal_arrays_flags(planner, home):
+    """A second signature means numba compiling for seconds inside a request (a worker's timeout)."""
+    from app.robot.batch_proofs import scene_indices
+    from app.robot.ik_newton import _newton
+
+    goal = goal_at(Q_FAR)
+    unpickled = pickle.loads(pickle.dumps(goal))  # as a request reaches the worker
+    assert not goal.pose.quat.flags.writeable and unpickled.pose.quat.flags.writeable
+    for g in (goal, unpickled):
+        assert planner.plan(PlanRequest(ARM, home, g, None, seed=1)).ok
+    Q = np.linspace(home, Q_FAR, 40)
+    Q.setflags(write=False)
+    assert planner.checker(ARM).first_invalid(Q) == -1
+    assert len(_newton.signatures) == 1 and len(scene_indices.signatures) == 1

@@ -7,7 +7,9 @@ its own occupancy grid; start at the right arm's home). Problems whose start
 
 Phases, all seeded:
 
-1. in process, per reachable problem (grid already set): IK alone; RRT-Connect
+1. in process, per reachable problem (grid already set; the worker of phase 2
+   already loaded, so that its start-up does not share the machine with these
+   timings): IK alone; RRT-Connect
    alone from home to the IK solution (the direct segment is not tried, so
    this is the tree search's own time); shortcutting of that path; a loop
    of validity checks for ``collision_checks_per_s``;
@@ -197,6 +199,7 @@ def run(quick: bool = False, seed: int = 1, padding_voxels: int | None = None) -
     reach = [p for p in usable if ik_status[p.index] == "ok"]
     unreach = [p for p in usable if ik_status[p.index] != "ok"]
     s = _Samples()
+    worker.warm_up()  # its loading (seconds of CPU on the other core) must not overlap the timings
     _in_process(planner, reach, seed, s)
     worker_stats = _through_worker(worker, planner, reach, unreach, seed, s)
     c = s.count.get

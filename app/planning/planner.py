@@ -152,11 +152,15 @@ class Planner:
             self.set_environment(arm, grid, T_world_grid)
 
     def warm_up(self, arms: tuple[str, ...] = ("right", "left")) -> None:
-        """Build each arm's checker and IK solver (seed table included) and run one IK and check."""
+        """Build each arm's checker and IK solver (seed table included); run one IK and checks.
+
+        So that nothing is loaded (or compiled, the first time: numba's kernels) inside a request.
+        """
         for arm in arms:
             solver = self.ik_solver(arm)
             model = self.baxter.arm(arm)
             self.checker(arm).is_valid(model.home)
+            self.checker(arm).first_invalid(np.tile(model.home, (32, 1)))  # loads the batch kernel
             goal = PoseGoal(arm, model.gripper_pose(model.home), np.full(7, 0.01), "warm-up")
             solver.solve(goal, seed=0, q_hint=model.home)
 

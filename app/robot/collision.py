@@ -21,11 +21,14 @@ checked exactly). ``pin.computeCollisions(model, data, manager, q)`` would add
 ~15 us of overload resolution, hence the longer form below.
 
 Batches (:meth:`CollisionChecker.first_invalid`, the dense segment check) first
-ask :mod:`app.robot.above_person` which configurations hold every arm object
-that may touch the person above the person's grid (a proof in numpy, ~1 us a
-configuration); those are checked by a second manager without the person
-(self-collision and primitives only, ~40% cheaper), the others by the full one.
-The answers are the same (a test compares them configuration by configuration).
+prove in numpy (~1-2 us a configuration), from spheres covering the arm
+(:mod:`app.robot.arm_spheres`), which configurations keep every arm object
+that may touch the person above the person's grid (:mod:`app.robot.above_person`)
+and which keep the whole arm clear of the other arm's box and of the head's.
+Those are checked in a scene without the parts they are proven clear of
+(:mod:`app.robot.light_scenes`; ~5 us instead of ~9), the others in the full
+scene. The answers are the same (tests compare them configuration by
+configuration, and with every pair checked exactly).
 
 The model lives in the URDF's base frame; world inputs are mapped with
 ``T_world_base``. The occupancy grid is already inflated by its builder (the
@@ -47,16 +50,21 @@ import pinocchio as pin
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.robot.above_person import ArmSpheres, Heightmap
+from app.robot.above_person import Heightmap
+from app.robot.arm_spheres import ArmSpheres, world_box
+from app.robot.batch_proofs import scene_indices
 from app.robot.collision_pairs import arm_collision_geometry, fingers_name
+from app.robot.light_scenes import Scene, light_scenes
 from app.robot.model import BaxterModel, check_arm
 from app.robot.octree import lattice_offset, make_octree, surface_voxels
 
 PERSON = "person"  # name of the occupancy grid's object in collision reports
 GRID_FRAMES = ("world", "person")
 _FAR = pin.SE3(np.eye(3), np.array([0.0, 0.0, -1e3]))  # where the placeholder octree waits
-ABOVE_MIN_BATCH = 16  # smaller batches skip the above-the-person proof (its numpy overhead ~50 us)
-ABOVE_FIRST_CHUNK = 32  # rows of a batch proven at once: 32 first, then 4x as many each time
+PROOF_MIN_BATCH = 16  # smaller batches skip the proofs (their numpy overhead ~60 us) and use the full scene
+PROOF_FIRST_CHUNK = 32  # rows of a batch proven at once: 32 first, then 4x as many each time
+HEAD_PARTS = ("collision_head_link", "head", "screen", "sonar_ring")  # fixed objects of the "head" group
+_NO_MAP = np.full((1, 1), -np.inf)  # the height map's stand-in without a person
 
 
 def gripper_touch_links(arm: str) -> tuple[str, ...]:
@@ -131,7 +139,8 @@ class CollisionChecker:
             pts = grid.points if keep_interior else surface_voxels(grid.points, grid.resolution)
             self._grid_offset = lattice_offset(pts, grid.resolution)
             self._octree = make_octree(pts - self._grid_offset, grid.resolution)
-            self._heightmap = Heightmap(pts - self._grid_offset, grid.resolution, self._max_sphere)
+            self._heightmap_points = pts - self._grid_offset
+            self._heightmap = Heightmap(self._heightmap_points, grid.resolution, self._max_sphere)
         person = self.geom.geometryObjects[self._person]
         person.geometry = self._octree if self._octree is not None else self._placeholder
         self._place_person()
@@ -230,19 +239,28 @@ class CollisionChecker:
         self.geom = g
         self.geom_data = pin.GeometryData(g)
         self._place_person()
-        self._manager, self._callback = _broadphase(self.model, g, self.geom_data)
-        # The same scene without the person, for configurations proven clear of it.
-        light = pin.GeometryModel()
-        for k, go in enumerate(g.geometryObjects):
-            if k != self._person:
-                light.addGeometryObject(go)
-        for i, j in pairs:  # objects after the person are one place earlier in `light`
-            if self._person not in (i, j):
-                light.addCollisionPair(pin.CollisionPair(i - (i > self._person), j - (j > self._person)))
-        light_data = pin.GeometryData(light)
-        self._light = (light, light_data, *_broadphase(self.model, light, light_data))
-        moving = [g.geometryObjects[i] for i in self._moving]
-        self._max_sphere = float(ArmSpheres(self.model, moving).radii.max())
+        full = Scene.of(self.model, g, self.geom_data)
+        self._manager, self._callback = full.manager, full.callback
+        # Groups of fixed objects a whole configuration may be proven clear of, with their boxes.
+        names = [go.name for go in g.geometryObjects]
+        other = (f"{self.other_arm}_", f"{self.other_arm[0]}_gripper")
+        groups = [
+            [k for k in range(len(names)) if k not in self._moving and names[k].startswith(prefixes)]
+            for prefixes in (other, HEAD_PARTS)
+        ]
+        groups = [members for members in groups if members]
+        boxes = [zip(*(world_box(g.geometryObjects[k]) for k in members), strict=True) for members in groups]
+        boxes = [(np.min(lo, axis=0), np.max(hi, axis=0)) for lo, hi in boxes]
+        self._box_lo = np.array([lo for lo, _ in boxes]).reshape(-1, 3)
+        self._box_hi = np.array([hi for _, hi in boxes]).reshape(-1, 3)
+        # Scene 0 is the full one; 1 + mask: without the person and the groups set in mask.
+        self._scenes = [full, *light_scenes(self.model, g, self._person, groups)]
+        self._arm_spheres = ArmSpheres([g.geometryObjects[i] for i in self._moving])
+        joints = [self.model.jointPlacements[j] for j in range(1, self.model.njoints)]
+        self._chain = (np.array([M.rotation for M in joints]), np.array([M.translation for M in joints]))
+        self._max_sphere = float(self._arm_spheres.radii.max())
+        if self._octree is not None:  # a rebuild keeps the grid: its height map must allow the spheres
+            self._heightmap = Heightmap(self._heightmap_points, self._heightmap.res, self._max_sphere)
         self._apply_active_pairs()
 
     def _apply_active_pairs(self) -> None:
@@ -253,9 +271,9 @@ class CollisionChecker:
                 gd.activateCollisionPair(k)
             else:
                 gd.deactivateCollisionPair(k)
-        # What must be above the person for a configuration to skip the person's pairs.
-        may_touch = [objs[i] for i in self._moving if objs[i].name not in self._touch]
-        self._cover = ArmSpheres(self.model, may_touch)
+        # The spheres that must be above the person for a configuration to skip the person's pairs.
+        touching = [k for k, i in enumerate(self._moving) if objs[i].name in self._touch]
+        self._person_spheres = ~np.isin(self._arm_spheres.owner, touching)
 
     # --- queries ------------------------------------------------------------------------------
 
@@ -299,15 +317,15 @@ class CollisionChecker:
             raise InvalidInputError("configurations must be finite (NaN or inf found)")
         outside = np.flatnonzero(~(np.abs(Q - self._mid) <= self._half).all(axis=1))
         n = int(outside[0]) if len(outside) else len(Q)
-        scenes = ((self.geom, self.geom_data, self._manager, self._callback), self._light)
         model, data, place = self.model, self.data, pin.updateGeometryPlacements
-        start, chunk = 0, ABOVE_FIRST_CHUNK
-        while start < n:  # in growing chunks: a batch that fails early pays little for the proof
+        scenes = [(sc.geom, sc.data, sc.manager, sc.callback) for sc in self._scenes]
+        start, chunk = 0, PROOF_FIRST_CHUNK
+        while start < n:  # in growing chunks: a batch that fails early pays little for the proofs
             end = min(n, start + chunk)
             rows = Q[start:end]
-            above = self.above_person(rows).tolist() if len(rows) >= ABOVE_MIN_BATCH else [False] * len(rows)
+            which = self.scenes_for(rows).tolist() if len(rows) >= PROOF_MIN_BATCH else [0] * len(rows)
             for i, q in enumerate(rows):
-                geom, gd, manager, callback = scenes[above[i]]
+                geom, gd, manager, callback = scenes[which[i]]
                 place(model, data, geom, gd, q)
                 manager.update(False)
                 manager.collide(callback)
@@ -318,16 +336,34 @@ class CollisionChecker:
         self.checks += min(n + 1, len(Q))
         return n if n < len(Q) else -1
 
+    def scenes_for(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) which scene may check each row of Q (N, 7): 0 the full one, else 1 + group mask.
+
+        Row i gets scene 1 + m when the arm is proven clear of the person's grid
+        (:meth:`above_person`) and of the groups whose bits are set in m (the other arm, the
+        head: every sphere outside the group's box); 0 when nothing is proven about the person.
+        :mod:`app.robot.batch_proofs` has the kernel.
+        """
+        Q = np.ascontiguousarray(Q, dtype=float)
+        if not Q.flags.writeable:  # the kernel is compiled for writable arrays only
+            Q = Q.copy()
+        out = np.empty(len(Q), dtype=np.int64)
+        hm = self._heightmap if self._octree is not None else None
+        top, origin, inv = (_NO_MAP, np.zeros(2), 1.0) if hm is None else (hm.top, hm.origin, 1.0 / hm.res)
+        s = self._arm_spheres
+        scene_indices(
+            Q, *self._chain, s.joint, s.local, s.radii, self._person_spheres, hm is not None,
+            self._R_oct_base, self._t_oct_base, top, origin, inv, self._box_lo, self._box_hi, out,
+        )  # fmt: skip
+        return out
+
     def above_person(self, Q: np.ndarray) -> np.ndarray:
-        """(N,) True where every arm object that may touch the person is proven above its grid.
+        """(N,) True where every arm object that may touch the person is proven clear of its grid.
 
         A proof, not a test (:mod:`app.robot.above_person`): True means no collision with the
-        person's grid at that row of Q (N, 7); False means unknown. All False without a person.
+        person's grid at that row of Q (N, 7); False means unknown. All True without a person.
         """
-        if self._heightmap is None or self._octree is None or len(Q) == 0:
-            return np.zeros(len(Q), dtype=bool)
-        X = self._cover.centres(Q, (self._R_oct_base, self._t_oct_base))  # octree frame
-        return self._heightmap.clear(X, self._cover.radii)
+        return self.scenes_for(Q) > 0
 
     def collisions(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Every colliding pair (names) at q; the person's grid is named ``"person"``."""
@@ -351,13 +387,3 @@ class CollisionChecker:
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data, q)
         g, gd = self.geom, self.geom_data
         return float(min(pin.computeDistance(g, gd, k).min_distance for k in self._person_pairs))
-
-
-def _broadphase(model: pin.Model, geom: pin.GeometryModel, gd: pin.GeometryData):
-    """A naive broadphase manager and a first-collision callback on (geom, gd); no contacts computed."""
-    for req in gd.collisionRequests:
-        req.enable_contact = False
-        req.num_max_contacts = 1
-        req.security_margin = 0.0
-    manager = pin.BroadPhaseManager_NaiveCollisionManager(model, geom, gd)
-    return manager, pin.CollisionCallBackDefault(geom, gd, True)

@@ -263,7 +263,7 @@ class IKSolver:
         return Target(
             p=self.R_wb.T @ (goal.pose.position - self.p_wb),
             R=self.R_wb.T @ R_world,
-            quat_world=np.asarray(goal.pose.quat),
+            quat_world=np.array(goal.pose.quat, dtype=float),  # a writable copy: one compiled signature
             tol_p=tol[:3].copy(),
             tol_q=tol[3:].copy(),
             box=self.settings.position_margin * tol[:3],
