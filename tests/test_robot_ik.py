@@ -241,3 +241,32 @@ def test_alternatives_are_distinct_collision_free_solutions_of_the_goal(solver, 
     assert list(no_checker.alternatives(goal, 12)) == [] and list(solver.alternatives(goal, 0)) == []
     with pytest.raises(InvalidInputError, match="left"):
         solver.alternatives(PoseGoal("left", goal.pose, goal.tolerance, "wrong arm"), 3)
+
+
+FIRST_SOLVE = """
+import sys
+sys.path.insert(0, "tests")
+from _robot import hat_goal, person_grid
+from app.robot.collision import CollisionChecker
+from app.robot.ik import IKSolver
+from app.robot.model import default_baxter
+checker = CollisionChecker(default_baxter(), "right")
+checker.set_environment(person_grid(1.75, 0.75))
+# the first solution found collides: the second attempt comes after the time the first one took
+solver = IKSolver(checker.arm, checker)
+print(solver.solve(hat_goal(1.75, 0.75, above=0.21), seed=0, q_hint=checker.arm.home).status)
+"""
+
+
+@pytest.mark.slow
+def test_the_first_solve_in_a_fresh_process_is_not_cut_short_by_loading_the_compiled_kernel():
+    """Loading numba's kernel takes 0.2 s or more; inside the first solve it would eat its 50 ms budget."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    run = [sys.executable, "-c", FIRST_SOLVE]
+    out = subprocess.run(run, capture_output=True, text=True, cwd=root, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"

@@ -62,7 +62,7 @@ class GripperFK:
     Only distances between gripper positions matter here, and the base is rigidly placed in
     world, so the base frame will do. One configuration through pinocchio costs ~1.6 us (a third
     of ``ArmModel.gripper_se3``); :meth:`many` composes the chain in numpy for a whole batch
-    (:class:`app.robot.batch_fk.ChainFK`, ~0.2 us a configuration): the dense check samples
+    (:class:`app.robot.batch_fk.ChainFK`, ~0.5 us a configuration): the dense check samples
     hundreds per segment.
     """
 

@@ -3,9 +3,10 @@
 Most configurations the planner checks (the dense samples of a reach from the
 tucked home pose to a goal over the head) keep the arm well away from the
 person, yet the exact octree test is a large part of a check's cost. This
-test proves, for a whole batch of configurations in numpy, that the arm
-cannot touch the grid, so that the exact check may leave the person's pairs
-out; it never proves a collision (that stays with coal).
+test proves, for a whole batch of configurations (compiled, in
+:mod:`app.robot.batch_proofs`), that the arm cannot touch the grid, so that
+the exact check may leave the person's pairs out; it never proves a
+collision (that stays with coal).
 
 The proof:
 

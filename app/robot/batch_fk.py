@@ -4,11 +4,12 @@ Baxter's arm models (``ArmModel.model`` and the collision checker's reduced
 model) are chains of seven revolute joints about their own z axes. For a
 batch of configurations Q (N, 7) the placement of joint j in the base frame
 is the product of the fixed joint placements and the z rotations up to j;
-composing the seven steps for the whole batch in numpy costs ~0.2 us a
+composing the seven steps for the whole batch in numpy costs ~0.5 us a
 configuration, against ~1.6 us for one ``pin.forwardKinematics`` call from
 Python. Used where hundreds of configurations are needed at a time: the dense
-segment check's gripper steps (``app.planning.recheck``) and the collision
-checker's above-the-person test (``app.robot.above_person``).
+segment check's gripper steps (``app.planning.recheck``). The compiled kernels
+(``app.robot.ik_newton``, ``app.robot.batch_proofs``) compose the same chain
+in their own loops; :func:`is_z_chain` says whether a model is such a chain.
 """
 
 from __future__ import annotations
@@ -39,12 +40,9 @@ class ChainFK:
             for j in range(1, model.njoints)
         ]
 
-    def placements(
-        self, Q: np.ndarray, upto: int | None = None, base: tuple[np.ndarray, np.ndarray] | None = None
-    ) -> list[tuple[np.ndarray, np.ndarray]]:
-        """[(R, p)] of joints 1..``upto`` (all by default) at the rows of Q (N, n_joints).
+    def placements(self, Q: np.ndarray, upto: int | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+        """[(R, p)] of joints 1..``upto`` (all by default) at the rows of Q (N, n_joints), base frame.
 
-        In the model's base frame, or in another frame F given ``base`` = (R_F_base, p_F_base).
         Stacked: R (3N, 3) holds configuration i's rotation in rows 3i..3i+2, p (3N,) its
         position in entries 3i..3i+2 (``R.reshape(N, 3, 3)``, ``p.reshape(N, 3)`` unstack them).
         """
@@ -54,9 +52,8 @@ class ChainFK:
         n = len(Q)
         # Rotations stacked 3 rows per configuration, positions likewise (x y z per configuration):
         # one matrix product then serves the whole batch.
-        R0, p0 = (np.eye(3), np.zeros(3)) if base is None else base
-        R = np.tile(R0, (n, 1))
-        p = np.tile(p0, n)
+        R = np.tile(np.eye(3), (n, 1))
+        p = np.zeros(3 * n)
         c, s = np.repeat(np.cos(Q), 3, axis=0), np.repeat(np.sin(Q), 3, axis=0)  # (3n, joints)
         out = []
         for j, (Rj, tj) in enumerate(self._steps[:upto]):

@@ -4,10 +4,10 @@ The arm moves; everything else is fixed while it does: the torso, pedestal and
 head (head_pan neutral), the other arm at ``other_arm_q``, the person (a coal
 octree of the occupancy grid's surface voxels, :mod:`app.robot.octree`) and
 optional primitives (a table, a wheelchair) given in world. The moving
-gripper's six finger parts are one bounding box (``collision_pairs``). Only pairs whose relative placement
-changes when the arm moves are checked: arm object vs fixed object, and arm
-object vs arm object on different joints where the SRDF
-(``baxter_manipulation.srdf``) does not disable the pair.
+gripper's six finger parts are one bounding box (``collision_pairs``). Only
+pairs whose relative placement changes when the arm moves are checked: arm
+object vs fixed object, and arm object vs arm object on different joints where
+the SRDF (``baxter_manipulation.srdf``) does not disable the pair.
 
 Checking runs in C++: pinocchio's ``BroadPhaseManager`` over coal's
 ``NaiveCollisionManager`` (every pair of object AABBs compared, then the
@@ -15,20 +15,20 @@ narrowphase for the registered, active pairs whose boxes overlap), called
 with a reused callback. With 37 objects, 12 of them moving, the all-pairs box
 test is cheaper than maintaining AABB trees: ~9-12 us a check against ~17-20
 us for pinocchio's ``TreeBroadPhaseManager`` (one tree per joint), even when
-that one is looped in C++ (``computeCollisionsInParallel``); both give the same
-answers (the narrowphase is the same; tests compare them with every pair
-checked exactly). ``pin.computeCollisions(model, data, manager, q)`` would add
+that one is looped in C++ (``computeCollisionsInParallel``). The broadphase
+only filters: the answers are those of checking every pair exactly (tests
+compare them). ``pin.computeCollisions(model, data, manager, q)`` would add
 ~15 us of overload resolution, hence the longer form below.
 
 Batches (:meth:`CollisionChecker.first_invalid`, the dense segment check) first
-prove in numpy (~1-2 us a configuration), from spheres covering the arm
-(:mod:`app.robot.arm_spheres`), which configurations keep every arm object
-that may touch the person above the person's grid (:mod:`app.robot.above_person`)
-and which keep the whole arm clear of the other arm's box and of the head's.
-Those are checked in a scene without the parts they are proven clear of
-(:mod:`app.robot.light_scenes`; ~5 us instead of ~9), the others in the full
-scene. The answers are the same (tests compare them configuration by
-configuration, and with every pair checked exactly).
+prove, in compiled code (:mod:`app.robot.batch_proofs`, ~1 us a configuration)
+from spheres covering the arm (:mod:`app.robot.arm_spheres`), which
+configurations keep every arm object that may touch the person above the
+person's grid (:mod:`app.robot.above_person`) and which keep the whole arm
+clear of the other arm's box and of the head's. Those are checked in a scene
+without the parts they are proven clear of (:mod:`app.robot.light_scenes`;
+~4-5 us instead of ~9), the others in the full scene. The answers are the
+same (tests compare every proof with coal's answer, pair by pair).
 
 The model lives in the URDF's base frame; world inputs are mapped with
 ``T_world_base``. The occupancy grid is already inflated by its builder (the
@@ -262,6 +262,7 @@ class CollisionChecker:
         if self._octree is not None:  # a rebuild keeps the grid: its height map must allow the spheres
             self._heightmap = Heightmap(self._heightmap_points, self._heightmap.res, self._max_sphere)
         self._apply_active_pairs()
+        self.scenes_for(np.zeros((1, 7)))  # loads the compiled kernel now, not inside a timed request
 
     def _apply_active_pairs(self) -> None:
         gd, objs, pairs = self.geom_data, self.geom.geometryObjects, self.geom.collisionPairs

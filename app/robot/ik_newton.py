@@ -73,6 +73,11 @@ class NewtonKernel:
         self.quat_world = np.array([0.0, 0.0, 0.0, 1.0])  # its quaternion, sign as the goal's
         self.residual = np.inf
         """Squared error (clipped position [m^2] + rotation [rad^2]) at the last step of :meth:`run`."""
+        # Load (or, the first time on a machine, compile) the kernel now, not inside a timed solve:
+        # that takes 0.2 s to seconds, and a solve's time budget is milliseconds.
+        home = np.clip(np.zeros(7), self.lower, self.upper)
+        p, R, _ = self.placement(home)
+        self.run(home, Target(p, R, np.array([0.0, 0.0, 0.0, 1.0]), np.ones(3), np.full(4, 2.0), np.zeros(3)))
 
     def run(self, q: np.ndarray, t: Target, clamp: bool = True) -> tuple[np.ndarray, bool, int]:
         """Iterate from q (copied); returns (q, satisfied, steps taken)."""
