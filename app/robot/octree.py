@@ -32,7 +32,7 @@ def surface_voxels(points: np.ndarray, resolution: float) -> np.ndarray:
     """
     if len(points) == 0:
         return points
-    rel = (points - points[0]).T  # (3, N): row-wise reductions are fast; any lattice offset
+    rel = np.ascontiguousarray((points - points[0]).T)  # (3, N) rows: reductions along them are fast
     k = np.rint(rel * (1.0 / resolution)).astype(np.int64)
     if np.abs(k * resolution - rel).max() > 1e-6 * resolution:
         return points
