@@ -18,6 +18,8 @@ import queue
 import signal
 import sys
 import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -77,6 +79,49 @@ class CtrlC:
         raise KeyboardInterrupt
 
 
+@dataclass
+class Session:
+    """What an app run holds: Ctrl-C, the planner worker, viser, and what to close first."""
+
+    ctrl_c: CtrlC
+    planner: PlannerWorker
+    server: object | None = None
+    closers: list[Callable[[], None]] = field(default_factory=list)
+    """Closed in reverse order before the planner and viser stop (episode runner, demo)."""
+
+
+@contextlib.contextmanager
+def session(
+    host: str, port: int, camera_position=CAMERA_POSITION, look_at=CAMERA_LOOK_AT
+) -> Iterator[Session]:
+    """Ctrl-C handling, the planner worker and viser for one app run; everything stopped in order after.
+
+    Ctrl-C inside the block ends it quietly ("stopping ..."); a second Ctrl-C during shutdown
+    must not leave orphans (worker processes, viser's thread), so shutdown goes on regardless.
+    """
+    ctrl_c = CtrlC()
+    previous = signal.signal(signal.SIGINT, ctrl_c)
+    run = Session(ctrl_c, start_planner())  # first: it loads Baxter in its own process meanwhile
+    try:
+        run.server = server = start_server(host, port, camera_position, look_at)
+        shown_host = "localhost" if host in ("0.0.0.0", "") else host
+        print(f"Dressing assistant: http://{shown_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
+        yield run
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if ctrl_c.pressed:
+            print("\nstopping ...", flush=True)
+        with contextlib.suppress(KeyboardInterrupt):
+            for close in reversed(run.closers):
+                close()
+            run.planner.close()
+            if run.server is not None:
+                run.server.stop()  # type: ignore[attr-defined]
+            time.sleep(0.05)  # let viser's thread print its last line before the prompt returns
+        signal.signal(signal.SIGINT, previous)
+
+
 def _loop(demo: ReachDemo, clock: WallClock, seconds: float | None, fps: float, ctrl_c: CtrlC) -> None:
     end = None if seconds is None else clock.now() + seconds
     period = 1.0 / fps
@@ -101,42 +146,18 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _main_reach(args: argparse.Namespace, seconds: float | None) -> int:
-    ctrl_c = CtrlC()
-    previous = signal.signal(signal.SIGINT, ctrl_c)
     settings = DemoSettings(task=args.task, seed=args.seed, placement=START_PLACEMENT)
-    planner = start_planner()  # first: it loads Baxter in its own process meanwhile
-    server = demo = None
-    try:
-        server = start_server(args.host, args.port)
-        shown_host = "localhost" if args.host in ("0.0.0.0", "") else args.host
-        print(f"Dressing assistant: http://{shown_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
+    with session(args.host, args.port) as run:
         commands: queue.Queue = queue.Queue()
         p = settings.placement
-        panel = ControlPanel(server, commands, (p.x, p.y, p.yaw), task=args.task)
+        panel = ControlPanel(run.server, commands, (p.x, p.y, p.yaw), task=args.task)
         panel.set_status("Loading Baxter ...")
-        view = SceneView(server)
+        view = SceneView(run.server)
         clock = WallClock()
-        demo = ReachDemo(view, planner, default_baxter(), settings, panel, clock, commands)
+        demo = ReachDemo(view, run.planner, default_baxter(), settings, panel, clock, commands)
+        run.closers.append(demo.close)
         panel.set_status("Starting the planner ...")
-        _warm_up(planner, panel)
+        _warm_up(run.planner, panel)
         demo.start()
-        _loop(demo, clock, seconds, settings.fps, ctrl_c)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        if ctrl_c.pressed:
-            print("\nstopping ...", flush=True)
-        with contextlib.suppress(KeyboardInterrupt):  # a second Ctrl-C must not leave orphans
-            _shutdown(demo, planner, server)
-        signal.signal(signal.SIGINT, previous)
+        _loop(demo, clock, seconds, settings.fps, run.ctrl_c)
     return 0
-
-
-def _shutdown(demo: ReachDemo | None, planner: PlannerWorker | None, server: object | None) -> None:
-    if demo is not None:
-        demo.close()
-    if planner is not None:
-        planner.close()
-    if server is not None:
-        server.stop()
-    time.sleep(0.05)  # let viser's thread print its last line before the prompt returns
