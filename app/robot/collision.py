@@ -61,7 +61,7 @@ from app.robot.octree import lattice_offset, make_octree, surface_voxels
 PERSON = "person"  # name of the occupancy grid's object in collision reports
 GRID_FRAMES = ("world", "person")
 _FAR = pin.SE3(np.eye(3), np.array([0.0, 0.0, -1e3]))  # where the placeholder octree waits
-PROOF_MIN_BATCH = 16  # smaller batches skip the proofs (their numpy overhead ~60 us) and use the full scene
+PROOF_MIN_BATCH = 4  # smaller batches skip the proofs (a call costs ~10 us) and use the full scene
 PROOF_FIRST_CHUNK = 32  # rows of a batch proven at once: 32 first, then 4x as many each time
 HEAD_PARTS = ("collision_head_link", "head", "screen", "sonar_ring")  # fixed objects of the "head" group
 _NO_MAP = np.full((1, 1), -np.inf)  # the height map's stand-in without a person
@@ -307,9 +307,9 @@ class CollisionChecker:
         """Index of the first row of Q (N, 7) [rad] that :meth:`is_valid` would refuse, -1 if none.
 
         The same answers as :meth:`is_valid`, rows in order, stopping at the first invalid one:
-        joint limits, then the broadphase, without the person's pairs for the rows that
-        :meth:`above_person` proves clear of the person (batches of ``ABOVE_MIN_BATCH`` rows or
-        more). :attr:`checks` counts the rows checked.
+        joint limits, then the broadphase, in the scene :meth:`scenes_for` allows for the row
+        (without the parts proven clear; batches of ``PROOF_MIN_BATCH`` rows or more).
+        :attr:`checks` counts the rows checked.
         """
         Q = np.asarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != 7:
