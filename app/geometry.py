@@ -10,6 +10,7 @@ Conventions (DESIGN section 2):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,8 +27,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 def quat_normalize(q: np.ndarray) -> np.ndarray:
     """Unit quaternion (qx, qy, qz, qw); raises on a zero or non-finite one."""
     q = np.asarray(q, dtype=float)
-    n = float(np.linalg.norm(q))
-    if q.shape != (4,) or not np.isfinite(n) or n < 1e-9:
+    n = math.sqrt(float(q @ q)) if q.shape == (4,) else math.nan  # (np.linalg.norm: 3x slower)
+    if not (math.isfinite(n) and n >= 1e-9):
         raise InvalidInputError(f"quaternion must be 4 finite numbers, not all zero; got {q!r}")
     return q / n
 
@@ -131,7 +132,7 @@ class Pose:
 
     def __post_init__(self) -> None:
         p = np.asarray(self.position, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not np.isfinite(p).all():
             raise InvalidInputError(f"pose position must be 3 finite numbers; got {self.position!r}")
         object.__setattr__(self, "position", _readonly(p))
         object.__setattr__(self, "quat", _readonly(quat_normalize(self.quat)))
