@@ -73,3 +73,34 @@ def test_a_table_of_an_older_model_is_replaced(tmp_path, monkeypatch):
     seeds.load_seed_table(b, b.arm("right"), 30)
     assert not stale.exists()
     assert len(list(tmp_path.glob("ik_seeds_right_30_*.npz"))) == 1
+
+
+@pytest.mark.parametrize("n", [1, 7, 9, 1000, 3001])
+def test_the_tree_finds_exactly_what_scipys_kd_tree_finds(n):
+    """The compiled search must give the true nearest seeds: the IK's first attempts depend on them."""
+    from scipy.spatial import cKDTree
+
+    from app.robot.seed_tree import SeedTree
+
+    rng = np.random.default_rng(n)
+    features = rng.normal(size=(n, 9)) * np.r_[np.full(3, 0.5), np.full(6, 0.25)]
+    tree, reference = SeedTree(features), cKDTree(features)
+    queries = np.vstack([features[: min(n, 20)], rng.normal(size=(40, 9))])  # on entries, and anywhere
+    for x in queries:
+        for k in (1, 3, 12):
+            d, i = tree.query(x, k)
+            d_ref, _ = reference.query(x, k=min(k, n))
+            assert len(d) == min(k, n) and np.all(np.diff(d) >= 0)
+            np.testing.assert_allclose(d, np.atleast_1d(d_ref), atol=1e-6)  # float32 storage
+            np.testing.assert_allclose(np.linalg.norm(features[i] - x, axis=1), d, atol=1e-6)
+
+
+def test_a_stored_table_keeps_its_tree(tmp_path, monkeypatch):
+    monkeypatch.setenv("DRESSING_CACHE_DIR", str(tmp_path))
+    baxter = default_baxter()
+    built = seeds.load_seed_table(baxter, baxter.arm("right"), 300)
+    loaded = seeds.load_seed_table(baxter, baxter.arm("right"), 300)
+    x = built.features[17] + 0.01
+    assert [d for d, _ in built.nearest_scored(x, 5)] == [d for d, _ in loaded.nearest_scored(x, 5)]
+    with np.load(next(tmp_path.glob("ik_seeds_right_300_*.npz"))) as z:
+        assert {"tree_dim", "tree_value", "tree_start"} <= set(z.files)

@@ -1,11 +1,12 @@
 """A table of IK seeds: forward kinematics of many self-collision-free configurations.
 
 IK starts from the stored configurations whose gripper pose is nearest the
-goal (a KD-tree on position and two axes of the orientation), so that a few
-Newton steps suffice. The table is built once per arm and robot model and
-cached on disk under ``$DRESSING_CACHE_DIR`` (default ``<project>/.cache``),
-keyed by a hash of the URDF, the SRDF and the home configuration of the
-other arm (the self-collision filter depends on it).
+goal (a KD-tree on position and two axes of the orientation,
+:mod:`app.robot.seed_tree`), so that a few Newton steps suffice. The table
+is built once per arm and robot model and cached on disk under
+``$DRESSING_CACHE_DIR`` (default ``<project>/.cache``), keyed by a hash of
+the URDF, the SRDF and the home configuration of the other arm (the
+self-collision filter depends on it).
 """
 
 from __future__ import annotations
@@ -18,14 +19,13 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.spatial import cKDTree
 
 from app.robot.model import ArmModel, BaxterModel
+from app.robot.seed_tree import SeedTree
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-SEED_TABLE_VERSION = 3  # bump when the table's content, order or features change
+SEED_TABLE_VERSION = 4  # bump when the table's content, order, features or tree change
 ORIENTATION_WEIGHT = 0.25  # [m] feature distance of a unit change of a gripper axis
-LEAF_SIZE = 8  # configurations per KD-tree leaf
 
 
 def cache_dir() -> Path:
@@ -39,21 +39,27 @@ def pose_features(p: np.ndarray, R: np.ndarray) -> np.ndarray:
 
 @dataclass
 class SeedTable:
-    """Configurations ``q`` (N, 7) [rad] and their gripper features (N, 9) in the base frame."""
+    """Configurations ``q`` (N, 7) [rad] and their gripper features (N, 9) in the base frame.
+
+    Kept in the order of its KD-tree's leaves (rows are reordered when the tree is built here);
+    ``tree`` given: the table is already in that tree's order (as stored on disk).
+    """
 
     q: np.ndarray
     features: np.ndarray
+    tree: SeedTree | None = None
 
     def __post_init__(self) -> None:
-        # Leaves of 8 (not scipy's 16): a query right after the caches were flushed (a new octree)
-        # reads less memory. ~15% quicker IK on the planning bench.
-        self.tree = cKDTree(self.features, leafsize=LEAF_SIZE)
+        if self.tree is None:
+            tree = SeedTree(self.features)
+            self.q, self.features = self.q[tree.order], self.features[tree.order]
+            self.tree = SeedTree.from_arrays(self.features, tree.arrays())
 
     def nearest(self, features: np.ndarray, k: int, first: int | None = None) -> Iterator[np.ndarray]:
         """Up to k configurations (7,), nearest gripper pose to ``features`` first.
 
         Lazily: the ``first`` nearest are fetched at once, the rest only if the
-        caller asks for more (a KD-tree query costs ~40 us, more for large k).
+        caller asks for more (a query costs ~30 us, ~75 us after the caches were flushed).
         """
         for _, q in self.nearest_scored(features, k, first):
             yield q
@@ -63,12 +69,13 @@ class SeedTable:
     ) -> Iterator[tuple[float, np.ndarray]]:
         """As :meth:`nearest`, with each configuration's feature distance to ``features``."""
         first = k if first is None else min(first, k)
-        dist, idx = self.tree.query(features, k=first)
-        yield from zip(np.atleast_1d(dist).tolist(), self.q[np.atleast_1d(idx)], strict=True)
+        tree = self.tree
+        assert tree is not None  # built in __post_init__
+        dist, idx = tree.query(features, first)
+        yield from zip(dist.tolist(), self.q[idx], strict=True)
         if k > first:
-            dist, idx = self.tree.query(features, k=k)
-            dist, idx = np.atleast_1d(dist)[first:], np.atleast_1d(idx)[first:]
-            yield from zip(dist.tolist(), self.q[idx], strict=True)
+            dist, idx = tree.query(features, k)
+            yield from zip(dist[first:].tolist(), self.q[idx[first:]], strict=True)
 
 
 def _key(baxter: BaxterModel, arm: ArmModel, n: int, seed: int) -> str:
@@ -97,9 +104,7 @@ def build_seed_table(baxter: BaxterModel, arm: ArmModel, n: int, seed: int = 123
         M = data.oMf[fid]
         qs.append(q)
         feats.append(pose_features(M.translation, M.rotation))
-    # Stored in the KD-tree's leaf order: a query then reads each leaf's entries from one place.
-    order = cKDTree(np.array(feats), leafsize=LEAF_SIZE).indices
-    return SeedTable(np.array(qs)[order], np.array(feats)[order])
+    return SeedTable(np.array(qs), np.array(feats))
 
 
 def load_seed_table(baxter: BaxterModel, arm: ArmModel, n: int = 20000) -> SeedTable:
@@ -109,14 +114,16 @@ def load_seed_table(baxter: BaxterModel, arm: ArmModel, n: int = 20000) -> SeedT
     if path.is_file():
         try:
             with np.load(path) as z:
-                return SeedTable(z["q"], z["features"])
+                features = z["features"]
+                return SeedTable(z["q"], features, SeedTree.from_arrays(features, dict(z)))
         except (OSError, ValueError, KeyError):
             pass  # corrupt cache: rebuild
     table = build_seed_table(baxter, arm, n)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-        np.savez(tmp, q=table.q, features=table.features)
+        assert table.tree is not None
+        np.savez(tmp, q=table.q, features=table.features, **table.tree.arrays())
         os.replace(tmp, path)
         for stale in path.parent.glob(f"{prefix}*.npz"):  # tables of an older model or home
             if stale != path:
