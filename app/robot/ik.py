@@ -142,6 +142,7 @@ class IKSolver:
         self.kernel = NewtonKernel(arm_model, s.damping, s.max_joint_step, s.max_iterations)
         self.R_wb = arm_model.T_world_base.rotation
         self.p_wb = np.asarray(arm_model.T_world_base.position)
+        self._base_turned = not np.allclose(self.R_wb, np.eye(3), atol=1e-12)  # Baxter's is not: skip R
         self.shoulder, self.reach = _reach(arm_model)
         if seed_table is None and settings.table_seeds > 0:
             baxter = checker.baxter if checker is not None else default_baxter()
@@ -259,15 +260,13 @@ class IKSolver:
 
     def _target(self, goal: PoseGoal) -> Target:
         tol = goal.tolerance
-        R_world = pin.Quaternion(np.asarray(goal.pose.quat)).matrix()  # 20x faster than Pose.rotation
-        return Target(
-            p=self.R_wb.T @ (goal.pose.position - self.p_wb),
-            R=self.R_wb.T @ R_world,
-            quat_world=np.array(goal.pose.quat, dtype=float),  # a writable copy: one compiled signature
-            tol_p=tol[:3].copy(),
-            tol_q=tol[3:].copy(),
-            box=self.settings.position_margin * tol[:3],
-        )
+        quat = np.array(goal.pose.quat, dtype=float)  # a writable copy: one compiled signature
+        R_world = pin.Quaternion(quat).matrix()  # 20x faster than Pose.rotation
+        p = goal.pose.position - self.p_wb
+        if self._base_turned:
+            p, R_world = self.R_wb.T @ p, self.R_wb.T @ R_world
+        return Target(p=p, R=R_world, quat_world=quat, tol_p=tol[:3].copy(), tol_q=tol[3:].copy(),
+                      box=self.settings.position_margin * tol[:3])  # fmt: skip
 
     def _seeds(self, target: Target, seed: int, q_hint: np.ndarray | None) -> Iterator[np.ndarray]:
         """The caller's hint and the table's seeds, nearest gripper pose to the goal first; then random.
