@@ -143,6 +143,7 @@ class IKSolver:
         self.R_wb = arm_model.T_world_base.rotation
         self.p_wb = np.asarray(arm_model.T_world_base.position)
         self._base_turned = not np.allclose(self.R_wb, np.eye(3), atol=1e-12)  # Baxter's is not: skip R
+        self._last_hint: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self.shoulder, self.reach = _reach(arm_model)
         if seed_table is None and settings.table_seeds > 0:
             baxter = checker.baxter if checker is not None else default_baxter()
@@ -248,6 +249,17 @@ class IKSolver:
                 out.append(np.clip(q + sign * k * s.swivel_step * t, self.arm.lower, self.arm.upper))
         return out
 
+    def _hint(self, q_hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The hint within the limits and its gripper's seed features, remembered for the last hint.
+
+        A planner passes its start as the hint, often the same (home) request after request.
+        """
+        key = np.asarray(q_hint, dtype=float).tobytes()
+        if self._last_hint is None or self._last_hint[0] != key:
+            hint = np.clip(np.asarray(q_hint, dtype=float), self.arm.lower, self.arm.upper)
+            self._last_hint = (key, hint, self.kernel.features(hint))
+        return self._last_hint[1].copy(), self._last_hint[2]
+
     def _check(self, goal: PoseGoal, q_hint: np.ndarray | None) -> None:
         if not isinstance(goal, PoseGoal):
             raise InvalidInputError(f"IK needs a PoseGoal, not {type(goal).__name__}")
@@ -280,8 +292,9 @@ class IKSolver:
         features = pose_features(target.p, target.R)
         hint, hint_d = None, np.inf
         if q_hint is not None:
-            hint = np.clip(np.asarray(q_hint, dtype=float), lo, hi)
-            hint_d = float(np.linalg.norm(self.kernel.features(hint) - features))
+            hint, hint_features = self._hint(q_hint)
+            e = hint_features - features
+            hint_d = math.sqrt(float(e @ e))
         n = self.settings.table_seeds
         if self.table is not None and n > 0:
             first = min(n, FIRST_TABLE_QUERY)  # usually enough: the second query rarely runs
