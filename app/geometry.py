@@ -138,6 +138,17 @@ class Pose:
         object.__setattr__(self, "quat", _readonly(quat_normalize(self.quat)))
 
     @staticmethod
+    def computed(position: np.ndarray, quat: np.ndarray) -> Pose:
+        """A pose from values the caller computed (finite position, unit quaternion): copied, not checked.
+
+        For hot paths (an IK answer); input from outside goes through the checking constructor.
+        """
+        pose = object.__new__(Pose)
+        object.__setattr__(pose, "position", _readonly(position))
+        object.__setattr__(pose, "quat", _readonly(quat))
+        return pose
+
+    @staticmethod
     def from_matrix(T: np.ndarray) -> Pose:
         T = np.asarray(T, dtype=float)
         return Pose(T[:3, 3], matrix_to_quat(T[:3, :3]))

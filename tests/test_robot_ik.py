@@ -270,3 +270,19 @@ def test_the_first_solve_in_a_fresh_process_is_not_cut_short_by_loading_the_comp
     out = subprocess.run(run, capture_output=True, text=True, cwd=root, timeout=300)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+@pytest.mark.parametrize("hint_at_goal", [False, True])
+def test_the_compiled_first_attempt_is_the_generators_first_seed_run(solver, hint_at_goal):
+    """The fast path must start where the general loop would (the hint only when it is nearer)."""
+    q_goal = np.array([0.3, -0.4, 0.2, 0.9, -0.1, 0.8, 0.2])
+    goal = goal_at(q_goal, tol=HAT_TOL)
+    hint = q_goal + 0.01 if hint_at_goal else solver.arm.home
+    target = solver._target(goal)
+    q, ok, it = solver._first_attempt(target, hint)
+    residual = solver.kernel.residual
+    first_seed = next(solver._seeds(target, 0, hint))
+    assert np.array_equal(first_seed, np.clip(hint, solver.arm.lower, solver.arm.upper)) == hint_at_goal
+    q_ref, ok_ref, it_ref = solver.kernel.run(first_seed, target)
+    assert ok == ok_ref and it == it_ref and np.array_equal(q, q_ref)
+    assert residual == solver.kernel.residual

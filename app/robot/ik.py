@@ -28,6 +28,7 @@ Failure reasons:
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Iterator
@@ -163,18 +164,24 @@ class IKSolver:
             return self._fail("out_of_reach", goal, None, 0, 0, t0, msg)
         iterations = attempts = collided = 0
         best_q, best_err = None, np.inf
-        seeds = self._seeds(target, seed, q_hint)
         pending: list[np.ndarray] = []  # swivelled variants of a colliding solution, tried first
+        first = self._first_attempt(target, q_hint)
+        seeds = self._seeds(target, seed, q_hint)
+        if first is not None:  # (lazily) past the seed the first attempt started from
+            seeds = itertools.islice(seeds, 1, None)
         while True:
             from_swivel = bool(pending)
-            q0 = pending.pop() if pending else next(seeds)
-            q, ok, it = self.kernel.run(q0, target)
+            if first is not None:
+                (q, ok, it), first = first, None
+            else:
+                q0 = pending.pop() if pending else next(seeds)
+                q, ok, it = self.kernel.run(q0, target)
             iterations += it + 1
             attempts += 1
             if ok:
                 if self.checker is None or self.checker.is_valid(q):
                     k = self.kernel
-                    pose = Pose(k.position_world.copy(), k.quat_world.copy())
+                    pose = Pose.computed(k.position_world, k.quat_world)
                     errors = k.errors.copy()
                     return IKResult("ok", q, errors, iterations, attempts - 1, _ms(t0), "solved", pose)
                 collided += 1
@@ -249,6 +256,17 @@ class IKSolver:
                 out.append(np.clip(q + sign * k * s.swivel_step * t, self.arm.lower, self.arm.upper))
         return out
 
+    def _first_attempt(self, target: Target, q_hint: np.ndarray | None) -> tuple | None:
+        """The first attempt as :meth:`_seeds` would start it (hint or nearest table seed), in one
+        compiled call (:meth:`NewtonKernel.first_from_table`): (q, satisfied, steps), or None
+        without a table. Most solves end with it; the general loop goes on from there.
+        """
+        if self.table is None or self.settings.table_seeds <= 0:
+            return None
+        hint = self._hint(q_hint) if q_hint is not None else None
+        k = min(self.settings.table_seeds, FIRST_TABLE_QUERY)
+        return self.kernel.first_from_table(self.table, k, target, hint)
+
     def _hint(self, q_hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The hint within the limits and its gripper's seed features, remembered for the last hint.
 
@@ -267,7 +285,7 @@ class IKSolver:
             raise InvalidInputError(f"goal {goal.name!r} is for the {goal.arm} arm, not {self.arm.arm}")
         if q_hint is not None:
             q = np.asarray(q_hint, dtype=float)
-            if q.shape != (7,) or not np.all(np.isfinite(q)):
+            if q.shape != (7,) or not np.isfinite(q).all():
                 raise InvalidInputError(f"q_hint must be 7 finite joint values; got {q_hint!r}")
 
     def _target(self, goal: PoseGoal) -> Target:

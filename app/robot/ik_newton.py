@@ -26,7 +26,8 @@ from numba import njit
 
 from app.robot.batch_fk import is_z_chain
 from app.robot.model import ArmModel
-from app.robot.seeds import pose_features
+from app.robot.seed_tree import _query
+from app.robot.seeds import ORIENTATION_WEIGHT, pose_features
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -73,6 +74,7 @@ class NewtonKernel:
         self.quat_world = np.array([0.0, 0.0, 0.0, 1.0])  # its quaternion, sign as the goal's
         self.residual = np.inf
         """Squared error (clipped position [m^2] + rotation [rad^2]) at the last step of :meth:`run`."""
+        self._no_hint, self._no_hint_features = np.zeros(7), np.zeros(9)
         # Load (or, the first time on a machine, compile) the kernel now, not inside a timed solve:
         # that takes 0.2 s to seconds, and a solve's time budget is milliseconds.
         home = np.clip(np.zeros(7), self.lower, self.upper)
@@ -85,6 +87,30 @@ class NewtonKernel:
             np.array(q, dtype=float), self._Rj, self._tj, self._R_tip, self._t_tip, self.lower, self.upper,
             t.p, t.R, t.quat_world, t.tol_p, t.tol_q, t.box, self.R_wb, self.p_wb, self.lam, self.max_step,
             self.max_iterations, self.patience, clamp, self.errors, self.position_world, self.quat_world,
+        )  # fmt: skip
+        self.residual = residual
+        return q, ok, it
+
+    def first_from_table(
+        self, table: object, k: int, t: Target, hint: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, bool, int]:
+        """One attempt from the hint or the table's nearest seed, whichever is nearer the goal.
+
+        The rule of ``IKSolver._seeds`` for its first seed (the hint when its features are no
+        farther from the goal's than the nearest of the ``k`` nearest table entries), the seed
+        lookup (:mod:`app.robot.seed_tree`) and :meth:`run` in one compiled call: a solve that
+        ends with its first attempt pays one call instead of a dozen numpy ones.
+        """
+        tree = table.tree  # type: ignore[attr-defined]
+        hint_q, hint_f = hint if hint is not None else (self._no_hint, self._no_hint_features)
+        q = np.empty(7)
+        seeds_d, seeds_i = np.full(k, np.inf), np.full(k, -1, dtype=np.int64)
+        ok, it, residual = _first_from_table(
+            tree._data, tree._dim, tree._value, tree._start, tree.depth, table.q, tree.order,  # type: ignore[attr-defined]
+            hint_q, hint_f, hint is not None, seeds_d, seeds_i, q,
+            self._Rj, self._tj, self._R_tip, self._t_tip, self.lower, self.upper,
+            t.p, t.R, t.quat_world, t.tol_p, t.tol_q, t.box, self.R_wb, self.p_wb, self.lam, self.max_step,
+            self.max_iterations, self.patience, True, self.errors, self.position_world, self.quat_world,
         )  # fmt: skip
         self.residual = residual
         return q, ok, it
@@ -259,3 +285,34 @@ def _newton(
             for i in range(n):
                 q[i] = min(max(q[i], lo[i]), hi[i])
     return q, False, max_iterations, residual
+
+
+@njit(cache=True)
+def _first_from_table(
+    data, dims, values, start, depth, table_q, order, hint, hint_features, use_hint, seeds_d, seeds_i, q,
+    Rj, tj, R_tip, t_tip, lo, hi, p_t, R_t, q_t, tol_p, tol_q, box, R_wb, p_wb, lam, max_step,
+    max_iterations, patience, clamp, errors, position_world, quat_world,
+):  # pragma: no cover (compiled)  # fmt: skip
+    """Seed features of the goal, its nearest table seeds, the first seed, its Newton run (into q)."""
+    x = np.empty(9)  # app.robot.seeds.pose_features: position, weighted x and z axes
+    for r in range(3):
+        x[r] = p_t[r]
+        x[3 + r] = ORIENTATION_WEIGHT * R_t[r, 0]
+        x[6 + r] = ORIENTATION_WEIGHT * R_t[r, 2]
+    _query(data, dims, values, start, depth, x, seeds_d, seeds_i)
+    from_hint = False
+    if use_hint:
+        s = 0.0
+        for j in range(9):
+            e = hint_features[j] - x[j]
+            s += e * e
+        from_hint = s <= seeds_d[0]  # squared distances: the same order as the generator's test
+    if from_hint:
+        q[:] = hint
+    else:
+        q[:] = table_q[order[seeds_i[0]]]
+    q, ok, it, residual = _newton(
+        q, Rj, tj, R_tip, t_tip, lo, hi, p_t, R_t, q_t, tol_p, tol_q, box, R_wb, p_wb, lam, max_step,
+        max_iterations, patience, clamp, errors, position_world, quat_world,
+    )  # fmt: skip
+    return ok, it, residual
