@@ -150,6 +150,10 @@ class IKSolver:
             baxter = checker.baxter if checker is not None else default_baxter()
             seed_table = load_seed_table(baxter, arm_model, settings.table_size)
         self.table = seed_table
+        if self.table is not None and settings.table_seeds > 0:  # load the compiled first attempt now,
+            p, R, _ = self.kernel.placement(arm_model.home)  # not inside a timed solve (0.2 s to seconds)
+            quat = np.array([0.0, 0.0, 0.0, 1.0])
+            self._first_attempt(Target(p, R, quat, np.ones(3), np.full(4, 2.0), np.zeros(3)), arm_model.home)
 
     def solve(self, goal: PoseGoal, seed: int = 0, q_hint: np.ndarray | None = None) -> IKResult:
         """A collision-free configuration whose gripper pose satisfies ``goal``, or why there is none."""
