@@ -340,9 +340,10 @@ class CollisionChecker:
     def scenes_for(self, Q: np.ndarray) -> np.ndarray:
         """(N,) which scene may check each row of Q (N, 7): 0 the full one, else 1 + group mask.
 
-        Row i gets scene 1 + m when the arm is proven clear of the person's grid
-        (:meth:`above_person`) and of the groups whose bits are set in m (the other arm, the
-        head: every sphere outside the group's box); 0 when nothing is proven about the person.
+        Row i gets scene 1 + m when the arm is proven clear of the person's grid (above it:
+        :mod:`app.robot.above_person`; always so without a person) and of the groups whose
+        bits are set in m (the other arm, the head: every sphere outside the group's box); 0
+        when nothing is proven about the person.
         :mod:`app.robot.batch_proofs` has the kernel.
         """
         Q = np.ascontiguousarray(Q, dtype=float)
@@ -357,14 +358,6 @@ class CollisionChecker:
             self._R_oct_base, self._t_oct_base, top, origin, inv, self._box_lo, self._box_hi, out,
         )  # fmt: skip
         return out
-
-    def above_person(self, Q: np.ndarray) -> np.ndarray:
-        """(N,) True where every arm object that may touch the person is proven clear of its grid.
-
-        A proof, not a test (:mod:`app.robot.above_person`): True means no collision with the
-        person's grid at that row of Q (N, 7); False means unknown. All True without a person.
-        """
-        return self.scenes_for(Q) > 0
 
     def collisions(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Every colliding pair (names) at q; the person's grid is named ``"person"``."""
