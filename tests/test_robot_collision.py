@@ -256,7 +256,7 @@ def _batch_agrees(checker: CollisionChecker, Q: np.ndarray) -> bool:
 
 
 def test_batch_check_gives_the_same_answers_after_every_scene_change(checker):
-    """first_invalid (checked in C++) must never disagree with is_valid, whatever was changed last."""
+    """first_invalid (with its batch proofs and lighter scenes) must never disagree with is_valid."""
     rng = np.random.default_rng(3)
     arm = default_baxter().arm("right")
     Q = np.vstack(
