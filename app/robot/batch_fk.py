@@ -9,13 +9,17 @@ configuration, against ~1.6 us for one ``pin.forwardKinematics`` call from
 Python. Used where hundreds of configurations are needed at a time: the dense
 segment check's gripper steps (``app.planning.recheck``). The compiled kernels
 (``app.robot.ik_newton``, ``app.robot.batch_proofs``) compose the same chain
-in their own loops; :func:`is_z_chain` says whether a model is such a chain.
+one joint at a time with :func:`chain_step`; :func:`is_z_chain` says whether a
+model is such a chain.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from app.errors import InvalidInputError
 
@@ -26,6 +30,12 @@ def is_z_chain(model: pin.Model) -> bool:
         model.joints[j].shortname() == "JointModelRZ" and model.parents[j] == j - 1
         for j in range(1, model.njoints)
     )
+
+
+def chain_arrays(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    """The joints' fixed placements for the compiled kernels: rotations (n, 3, 3), translations (n, 3)."""
+    joints = [model.jointPlacements[j] for j in range(1, model.njoints)]
+    return np.array([M.rotation for M in joints]), np.array([M.translation for M in joints])
 
 
 class ChainFK:
@@ -70,3 +80,22 @@ class ChainFK:
         """(N, 3, K) positions (x y z on the middle axis) of K points given in a joint's frame (K, 3)."""
         R, p = placement
         return ((R @ local.T) + p[:, None]).reshape(len(p) // 3, 3, -1)
+
+
+@njit(cache=True)
+def chain_step(R, p, T, Rj, tj, j, q_j):  # pragma: no cover (compiled)
+    """Compiled: move (R, p) from joint j-1's placement to joint j's at angle q_j, in place.
+
+    p += R tj[j]; R = R Rj[j] Rz(q_j) (T: a 3x3 scratch). Arrays and an index, not views: a
+    view in a compiled inner loop costs a reference count each time.
+    """
+    for r in range(3):
+        p[r] += R[r, 0] * tj[j, 0] + R[r, 1] * tj[j, 1] + R[r, 2] * tj[j, 2]
+    for r in range(3):
+        for k in range(3):
+            T[r, k] = R[r, 0] * Rj[j, 0, k] + R[r, 1] * Rj[j, 1, k] + R[r, 2] * Rj[j, 2, k]
+    c, s = math.cos(q_j), math.sin(q_j)
+    for r in range(3):  # R = T @ Rz(q_j): the joint turns about its own z axis
+        R[r, 0] = T[r, 0] * c + T[r, 1] * s
+        R[r, 1] = T[r, 1] * c - T[r, 0] * s
+        R[r, 2] = T[r, 2]

@@ -18,12 +18,11 @@ spheres, against ~4 us in numpy.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from app.robot.above_person import column_top
+from app.robot.batch_fk import chain_step
 
 
 @njit(cache=True)
@@ -49,16 +48,8 @@ def scene_indices(
         R[0, 0] = R[1, 1] = R[2, 2] = 1.0
         p[:] = 0.0
         for j in range(n):
+            chain_step(R, p, T, Rj, tj, j, Q[row, j])
             for r in range(3):
-                p[r] += R[r, 0] * tj[j, 0] + R[r, 1] * tj[j, 1] + R[r, 2] * tj[j, 2]
-            for r in range(3):
-                for k in range(3):
-                    T[r, k] = R[r, 0] * Rj[j, 0, k] + R[r, 1] * Rj[j, 1, k] + R[r, 2] * Rj[j, 2, k]
-            c, s = math.cos(Q[row, j]), math.sin(Q[row, j])
-            for r in range(3):
-                R[r, 0] = T[r, 0] * c + T[r, 1] * s
-                R[r, 1] = T[r, 1] * c - T[r, 0] * s
-                R[r, 2] = T[r, 2]
                 Rs[j, r, 0], Rs[j, r, 1], Rs[j, r, 2] = R[r, 0], R[r, 1], R[r, 2]
                 ps[j, r] = p[r]
         above = True

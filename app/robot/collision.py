@@ -52,6 +52,7 @@ from app.errors import InvalidInputError
 from app.geometry import Pose
 from app.robot.above_person import Heightmap
 from app.robot.arm_spheres import ArmSpheres, world_box
+from app.robot.batch_fk import chain_arrays
 from app.robot.batch_proofs import scene_indices
 from app.robot.collision_pairs import arm_collision_geometry, fingers_name
 from app.robot.light_scenes import Scene, light_scenes
@@ -139,8 +140,7 @@ class CollisionChecker:
             pts = grid.points if keep_interior else surface_voxels(grid.points, grid.resolution)
             self._grid_offset = lattice_offset(pts, grid.resolution)
             self._octree = make_octree(pts - self._grid_offset, grid.resolution)
-            self._heightmap_points = pts - self._grid_offset
-            self._heightmap = Heightmap(self._heightmap_points, grid.resolution, self._max_sphere)
+            self._heightmap = Heightmap(pts - self._grid_offset, grid.resolution, self._max_sphere)
         person = self.geom.geometryObjects[self._person]
         person.geometry = self._octree if self._octree is not None else self._placeholder
         self._place_person()
@@ -256,11 +256,8 @@ class CollisionChecker:
         # Scene 0 is the full one; 1 + mask: without the person and the groups set in mask.
         self._scenes = [full, *light_scenes(self.model, g, self._person, groups)]
         self._arm_spheres = ArmSpheres([g.geometryObjects[i] for i in self._moving])
-        joints = [self.model.jointPlacements[j] for j in range(1, self.model.njoints)]
-        self._chain = (np.array([M.rotation for M in joints]), np.array([M.translation for M in joints]))
+        self._chain = chain_arrays(self.model)
         self._max_sphere = float(self._arm_spheres.radii.max())
-        if self._octree is not None:  # a rebuild keeps the grid: its height map must allow the spheres
-            self._heightmap = Heightmap(self._heightmap_points, self._heightmap.res, self._max_sphere)
         self._apply_active_pairs()
         self.scenes_for(np.zeros((1, 7)))  # loads the compiled kernel now, not inside a timed request
 

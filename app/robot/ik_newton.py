@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from app.robot.batch_fk import is_z_chain
+from app.robot.batch_fk import chain_arrays, chain_step, is_z_chain
 from app.robot.model import ArmModel
 from app.robot.seed_tree import _query
 from app.robot.seeds import ORIENTATION_WEIGHT, pose_features
@@ -61,9 +61,7 @@ class NewtonKernel:
         self.max_step = float(max_joint_step)
         self.max_iterations = int(max_iterations)
         self.patience = 3  # steps without a 10% error decrease before an attempt is abandoned
-        joints = [model.jointPlacements[j] for j in range(1, model.njoints)]
-        self._Rj = np.array([M.rotation for M in joints])
-        self._tj = np.array([M.translation for M in joints])
+        self._Rj, self._tj = chain_arrays(model)
         tip = model.frames[self.fid].placement
         self._R_tip, self._t_tip = tip.rotation.copy(), tip.translation.copy()
         self.R_wb = np.array(arm.T_world_base.rotation, dtype=float)
@@ -145,17 +143,9 @@ def _kinematics(q, Rj, tj, R_tip, t_tip, p_out, R_out, J):  # pragma: no cover (
     axes = np.empty((n, 3))
     origins = np.empty((n, 3))
     for j in range(n):
+        chain_step(R, p, T, Rj, tj, j, q[j])
         for r in range(3):
-            p[r] += R[r, 0] * tj[j, 0] + R[r, 1] * tj[j, 1] + R[r, 2] * tj[j, 2]
-        for r in range(3):
-            for k in range(3):
-                T[r, k] = R[r, 0] * Rj[j, 0, k] + R[r, 1] * Rj[j, 1, k] + R[r, 2] * Rj[j, 2, k]
-        c, s = math.cos(q[j]), math.sin(q[j])
-        for r in range(3):  # R = T @ Rz(q_j): the joint turns about its own z axis
-            R[r, 0] = T[r, 0] * c + T[r, 1] * s
-            R[r, 1] = T[r, 1] * c - T[r, 0] * s
-            R[r, 2] = T[r, 2]
-            axes[j, r] = T[r, 2]
+            axes[j, r] = R[r, 2]
             origins[j, r] = p[r]
     for r in range(3):
         p_out[r] = p[r] + R[r, 0] * t_tip[0] + R[r, 1] * t_tip[1] + R[r, 2] * t_tip[2]
