@@ -12,6 +12,7 @@ import importlib
 import sys
 
 from app.errors import DressingError
+from app.experiments.options import add_protocol_arguments
 
 
 def _add_run(sub: argparse._SubParsersAction) -> None:
@@ -102,6 +103,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
     )
+    add_protocol_arguments(p)
     p.set_defaults(_impl="app.experiments.cli:main")
 
 

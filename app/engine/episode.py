@@ -37,6 +37,7 @@ import numpy as np
 from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
+from app.engine.variants import Variants
 from app.goals import PoseGoal
 from app.interaction.planner import plan_interactions, rebase_request
 from app.learning.feasible import BodySize, estimate_body_size
@@ -96,6 +97,7 @@ class EpisodeSettings:
     still_m: float = 0.025  # [m] the tighter stillness test before the arm starts
     lost_message_s: float = 3.0  # [s] tracker lost this long: ask the user to come back into view
     lost_timeout_s: float = 60.0  # [s] tracker lost this long: the episode ends
+    variants: Variants = Variants()  # the paper's choices beside ours (app/engine/variants.py)
 
 
 class Episode:
@@ -505,7 +507,10 @@ class Episode:
         self.requests = plan_interactions(self.body, self.target)
         self.request_index = 0
         if not self.requests:  # already there (within tolerance) but infeasible: select again
-            self.phase = Phase.SELECT
+            # (with the paper's failure handling, a pose chosen after a stop short may be where the
+            # user stands: try the arm there)
+            reselect = self.settings.variants.failure_handling == "reselect"
+            self.phase = Phase.WAIT_STILL if reselect else Phase.SELECT
             return True
         self.phase = Phase.REQUEST
         return True
@@ -571,6 +576,9 @@ class Episode:
                 return True
         else:
             self._learn(self.constraints.infer(r, result, self.body))
+            if self.settings.variants.failure_handling == "reselect":  # the paper's: a new pose at once
+                self.phase = Phase.SELECT
+                return True
         self.user.show(None, "Thank you. Please stay still.")
         self.phase = Phase.WAIT_STILL  # back to A1.3: re-instantiate where the user is
         return True

@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 import sys
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import numpy as np
 
+from app.engine.variants import Variants
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
+from app.experiments.options import variant_fields
 from app.experiments.report import learning_table, plot_learning, table1_table
 from app.experiments.store import EpisodeStore
 from app.experiments.trial import SimWorld, TrialResult
@@ -37,7 +39,13 @@ def main(args) -> int:
         raise InvalidInputError(f"--trials must be at least 1; got {trials}")
     if args.workers < 1:
         raise InvalidInputError(f"--workers must be at least 1; got {args.workers}")
-    settings = pr.ProtocolSettings(trials=trials, learning_trials=trials, seed=args.seed, policy=args.policy)
+    settings = pr.ProtocolSettings(
+        trials=trials,
+        learning_trials=trials,
+        seed=args.seed,
+        policy=args.policy,
+        variants=Variants(**variant_fields(args)),
+    )
     user = load_profile(args.user) if args.user else None
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
     init_db(engine)
@@ -50,6 +58,7 @@ def main(args) -> int:
         out = _learning(world, settings, user, store, args.plot)
     out["wall_s"] = round(time.perf_counter() - wall0, 2)
     out["policy"] = settings.policy
+    out["variants"] = asdict(settings.variants)
     if args.json:
         print(json.dumps(out, indent=None))
     else:
@@ -111,9 +120,9 @@ def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore
             phase = "learning" if learned_after[profile.name] is None else "learned"
             seed = int(rng.integers(2**31))
             start = pr.jitter(pr.FAR_START, np.random.default_rng(seed), 0.05)
-            r = pr.run_specs(world, [pr.TrialSpec(phase, profile, start, seed, s.policy, s.template, model)])[
-                0
-            ]
+            r = pr.run_specs(
+                world, [pr.TrialSpec(phase, profile, start, seed, s.policy, s.template, model, s.variants)]
+            )[0]
             store.save(uid, r, s.policy, s.template, learn=True)
             curve.append(r.requests)
             all_results.append(r)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.body.person import Placement
+from app.engine.variants import Variants
 from app.experiments.trial import SimWorld, TrialResult, TrialSpec, run_trial
 from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize
@@ -65,6 +66,7 @@ class ProtocolSettings:
     template: str = "hat"
     learning_trials: int = 5
     max_learning_episodes: int = 12
+    variants: Variants = Variants()
 
 
 def jitter(p: Placement, rng: np.random.Generator, d_m: float = 0.03, d_deg: float = 4.0) -> Placement:
@@ -101,7 +103,7 @@ def table1_specs(world: SimWorld, s: ProtocolSettings, user: UserProfile | None 
             for _ in range(s.trials):
                 seed = int(rng.integers(2**31))
                 start = jitter(base, np.random.default_rng(seed), 0.02 if case == "A" else 0.05)
-                specs.append(TrialSpec(case, profile, start, seed, s.policy, s.template))
+                specs.append(TrialSpec(case, profile, start, seed, s.policy, s.template, variants=s.variants))
     return specs
 
 

@@ -38,8 +38,12 @@ def _safety(out: dict) -> list[str]:
         f"safety over {s['episodes']} episodes: arm moved while the user moved: "
         f"{s['arm_moved_while_user_moving']}, collisions: {s['collisions']}, "
         f"arm started just as the user began to move (then halted): {s.get('coincident_starts', 0)}",
-        f"policy: {out['policy']}; wall time {out['wall_s']:.1f} s",
+        f"policy: {out['policy']}; {_variants(out.get('variants', {}))}; wall time {out['wall_s']:.1f} s",
     ]
+
+
+def _variants(v: dict) -> str:
+    return ", ".join(f"{k.replace('_', ' ')} {val}" for k, val in v.items()) or "engine defaults"
 
 
 def table1_table(out: dict) -> str:

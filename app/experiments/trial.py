@@ -27,6 +27,7 @@ from app.body.person import Placement, wheelchair
 from app.clock import SimulatedClock
 from app.engine.episode import Episode, EpisodeSettings
 from app.engine.simulated_robot import SimulatedBaxter
+from app.engine.variants import Variants
 from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
 from app.planning.planner import Planner
@@ -52,6 +53,8 @@ class TrialSpec:
     policy: str = "fewest-requests"
     template: str = "hat"
     constraints: ConstraintModel = field(default_factory=ConstraintModel)
+    variants: Variants = field(default_factory=Variants)
+    """The paper's choices or ours (failure handling, ...): app/engine/variants.py."""
 
 
 @dataclass(frozen=True)
@@ -183,7 +186,9 @@ def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -
         vision,
         world.feasible_sets,
         spec.constraints,
-        EpisodeSettings(policy=spec.policy, seed=spec.seed, max_duration_s=max_duration_s),
+        EpisodeSettings(
+            policy=spec.policy, seed=spec.seed, max_duration_s=max_duration_s, variants=spec.variants
+        ),
         user_name=spec.profile.name,
         sinks=(lambda e: events.append((e.kind, e.t, e.to_payload())),),
         frame_sinks=(frames.append,),
