@@ -13,7 +13,8 @@ from app.body.person import Placement
 from app.engine.episode import EpisodeSettings
 from app.engine.variants import Variants
 from app.errors import InvalidInputError
-from app.experiments.options import variant_fields
+from app.experiments import protocols as pr
+from app.experiments.options import plan_time_fields, variant_fields
 from app.experiments.trial import TrialSpec, run_trial
 from app.simuser.limits import parse_limit
 from app.simuser.profile import load_profile
@@ -80,3 +81,56 @@ def test_unknown_failure_handling_is_refused_with_the_valid_ones():
 def test_simulate_uses_the_papers_handling_with_the_papers_policy_unless_told(policy, given, expected):
     args = argparse.Namespace(policy=policy, failure_handling=given)
     assert variant_fields(args)["failure_handling"] == expected
+
+
+@cache
+def case_a(plan_time: str = "none", modelled_plan_s: float = 1.0, **profile_changes):
+    world = sim_world()
+    profile = replace(load_profile("tall"), **{"fidget_rate_per_min": 0.0, **profile_changes})
+    start = pr.feasible_start(world, profile, "hat")
+    variants = Variants(plan_time=plan_time, modelled_plan_s=modelled_plan_s)
+    return run_trial(world, TrialSpec("test", profile, start, 2, variants=variants), max_duration_s=300)
+
+
+def event_t(result, kind: str) -> float:
+    return next(t for k, t, _ in result.events if k == kind)
+
+
+@pytest.mark.slow
+def test_with_modelled_planning_time_the_robot_waits_for_its_plan_in_simulated_time():
+    none, modelled = case_a(), case_a("modelled", 2.0)
+    assert none.outcome == modelled.outcome == "success"
+    wait = event_t(modelled, "execution_started") - event_t(modelled, "goals_instantiated")
+    assert wait == pytest.approx(2.0, abs=1.5 / 30)  # to the next tracker frame
+    assert event_t(none, "execution_started") == pytest.approx(event_t(none, "goals_instantiated"))
+    assert modelled.duration_s - none.duration_s == pytest.approx(2.0, abs=0.2)
+
+
+@pytest.mark.slow
+def test_with_measured_planning_time_the_robot_waits_as_long_as_the_planner_took():
+    r = case_a("measured")
+    plan = next(p for k, _, p in r.events if k == "plan_attempted")
+    wait = event_t(r, "plan_attempted") - event_t(r, "goals_instantiated")
+    assert plan["timings_ms"]["total"] / 1e3 <= wait + 1e-9 <= plan["timings_ms"]["total"] / 1e3 + 1 / 30
+
+
+@pytest.mark.slow
+def test_a_halt_then_a_slow_plan_still_never_moves_the_arm_on_a_moving_user():
+    r = case_a("modelled", 3.0, fidget_rate_per_min=60.0, fidget_amplitude_m=0.12)
+    assert r.outcome == "success" and r.arm_moved_while_user_moving == 0 and r.collisions == 0
+    halts = [t for k, t, _ in r.events if k == "execution_halted"]
+    resumed = [t for k, t, _ in r.events if k == "execution_resumed"]
+    assert halts and resumed
+    for b in resumed:  # every re-plan was waited for: at least the planning time after its halt
+        assert b - max(a for a in halts if a < b) >= 3.0 - 1e-6
+
+
+def test_planning_time_settings_are_checked():
+    with pytest.raises(InvalidInputError, match="none, measured, modelled"):
+        Variants(plan_time="guessed")
+    with pytest.raises(InvalidInputError, match="modelled plan time"):
+        Variants(plan_time="modelled", modelled_plan_s=-1.0)
+    assert plan_time_fields("2.5") == {"plan_time": "modelled", "modelled_plan_s": 2.5}
+    assert plan_time_fields("measured") == {"plan_time": "measured"}
+    with pytest.raises(InvalidInputError, match="none, measured or a number"):
+        plan_time_fields("soon")

@@ -129,6 +129,29 @@ def test_no_inference_when_within_tolerance_or_when_the_miss_is_on_another_axis(
     assert len(ConstraintModel().infer(req, None, sideways)[0]) == 0
 
 
+def test_the_papers_rule_teaches_every_part_of_the_request_where_it_stopped():
+    start = body_state(x=1.2)
+    req = make_request("forwards", 0.3, "torso", start)
+    stop = moved(moved(start, dx=-0.3), dx=0.2, parts=("head",))  # only the head held back
+    model, changes = ConstraintModel().infer(req, None, stop, rule="every-part")
+    assert sorted(c.part for c in model) == sorted(ALL)  # "for each body part b in B"
+    for c in model:
+        assert (c.axis, c.op) == ("x", ">") and c.bound == pytest.approx(stop.value(c.part, "x"))
+    assert all(ch.kind == "inferred" for ch in changes)
+    sideways = moved(start, dx=-0.3, dy=0.2)  # the miss was on y: the paper still learns on x
+    assert len(ConstraintModel().infer(req, None, sideways, rule="every-part")[0]) == 4
+    arm, arm_stop = stopped_short("up", 0.3, 0.2, part="left_arm")  # an arm request moves only the arm
+    assert [c.part for c in ConstraintModel().infer(arm, None, arm_stop, rule="every-part")[0]] == [
+        "left_arm"
+    ]
+
+
+def test_unknown_inference_rule_lists_the_valid_ones():
+    req, stop = stopped_short("forwards", 0.3, 0.0)
+    with pytest.raises(InvalidInputError, match="shortfall, every-part"):
+        ConstraintModel().infer(req, None, stop, rule="all")  # type: ignore[arg-type]
+
+
 def test_parts_the_vision_reports_as_met_are_skipped():
     class Met:
         met = True

@@ -37,7 +37,7 @@ import numpy as np
 from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
-from app.engine.variants import Variants
+from app.engine.variants import PlanWait, Variants
 from app.goals import PoseGoal
 from app.interaction.planner import plan_interactions, rebase_request
 from app.learning.feasible import BodySize, estimate_body_size
@@ -152,6 +152,7 @@ class Episode:
         self.moved_since_request = False
         self.repeated = False
         self.planner_failures = 0
+        self._plan_wait: PlanWait | None = None  # a plan the robot waits for (variants.plan_time)
         self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
         self._lost_shown = False
         self._recent_parts: deque[tuple[float, np.ndarray]] = deque(maxlen=30)
@@ -377,18 +378,23 @@ class Episode:
 
     def _phase_plan(self) -> bool:  # A2.3
         if not self._ready():
+            self._plan_wait = None  # a plan made before the user moved is stale
             self.phase = Phase.WAIT_STILL
             return True
         goal = self.goals[self.goal_index]
-        req = PlanRequest(
-            goal.arm,
-            self.robot.q(goal.arm, self.t),
-            goal,
-            self.grid,
-            seed=int(self.rng.integers(2**31)),
-            time_budget_s=self.settings.plan_budget_s,
-        )
-        res = self.planner.plan(req)
+        if self._plan_wait is None:
+            req = PlanRequest(
+                goal.arm,
+                self.robot.q(goal.arm, self.t),
+                goal,
+                self.grid,
+                seed=int(self.rng.integers(2**31)),
+                time_budget_s=self.settings.plan_budget_s,
+            )
+            self._plan_wait = PlanWait.start(self.planner.plan(req), self.t, self.settings.variants)
+        if not self._plan_wait.ready(self.t):
+            return False  # the robot waits for its plan (variants.plan_time)
+        res, self._plan_wait = self._plan_wait.result, None
         self.emit(
             ev.PlanAttempted(
                 self._rel(),
@@ -575,7 +581,9 @@ class Episode:
                 self.phase = Phase.REQUEST
                 return True
         else:
-            self._learn(self.constraints.infer(r, result, self.body))
+            self._learn(
+                self.constraints.infer(r, result, self.body, rule=self.settings.variants.inference_rule)
+            )
             if self.settings.variants.failure_handling == "reselect":  # the paper's: a new pose at once
                 self.phase = Phase.SELECT
                 return True

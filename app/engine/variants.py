@@ -14,6 +14,20 @@ paper's way as a setting, so that its experiments can be run as written:
     constraint, selects a new pose, and tries again"): infer, then select a
     new pose from P under the updated model and plan the interactions to it,
     without trying the arm from where the user stopped.
+
+- ``inference_rule`` (see :meth:`app.learning.constraints.ConstraintModel.infer`):
+  ``"shortfall"`` (default: a constraint only for a part that fell short on
+  the request's axis) or ``"every-part"`` (the paper's, section 3.5: one for
+  every body part the request moves, where it stopped).
+
+- ``plan_time``: the simulated time the robot waits for its plan before it
+  acts on it (the arm stays still; a user who moves meanwhile makes the robot
+  wait until they stop and plan again, as for any plan).
+
+  * ``"none"`` (default): planning takes no simulated time. The live app runs
+    on the wall clock, where the wait is real anyway: keep ``"none"`` there.
+  * ``"measured"``: the planner's own measured time (``timings_ms["total"]``).
+  * ``"modelled"``: ``modelled_plan_s`` for every plan attempt.
 """
 
 from __future__ import annotations
@@ -21,17 +35,57 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from app.errors import InvalidInputError
+from app.learning.constraints import INFERENCE_RULES
+from app.planning.types import PlanResult
 
 FAILURE_HANDLINGS: tuple[str, ...] = ("replan", "reselect")
+PLAN_TIMES: tuple[str, ...] = ("none", "measured", "modelled")
+MODELLED_PLAN_S = 1.0
+"""[s] one plan attempt when ``plan_time = "modelled"``: the paper's case A (11.6 s: the robot
+plans once and moves) minus this simulation's case A without planning time (10.5 s)."""
 
 
 @dataclass(frozen=True)
 class Variants:
-    """How the engine handles a failed expectation."""
+    """How the engine handles a failed expectation, learns from it, and counts planning time."""
 
     failure_handling: str = "replan"
+    inference_rule: str = "shortfall"
+    plan_time: str = "none"
+    modelled_plan_s: float = MODELLED_PLAN_S
+    """[s] per plan attempt, used when ``plan_time == "modelled"``."""
 
     def __post_init__(self) -> None:
-        for name, value, valid in (("failure handling", self.failure_handling, FAILURE_HANDLINGS),):
+        for name, value, valid in (
+            ("failure handling", self.failure_handling, FAILURE_HANDLINGS),
+            ("inference rule", self.inference_rule, INFERENCE_RULES),
+            ("plan time", self.plan_time, PLAN_TIMES),
+        ):
             if value not in valid:
                 raise InvalidInputError(f"unknown {name} {value!r} (valid: {', '.join(valid)})")
+        s = self.modelled_plan_s
+        if not (isinstance(s, int | float) and 0.0 <= s < 600.0):
+            raise InvalidInputError(f"modelled plan time must be a number in [0, 600) s; got {s!r}")
+
+    def plan_wait_s(self, result: PlanResult) -> float:
+        """[s] how long the robot waits for ``result`` in simulated time."""
+        if self.plan_time == "measured":
+            return float(result.timings_ms.get("total", 0.0)) / 1e3
+        if self.plan_time == "modelled":
+            return float(self.modelled_plan_s)
+        return 0.0
+
+
+@dataclass(frozen=True)
+class PlanWait:
+    """A plan the robot has but acts on only from ``ready_at`` [s], when its planning time is over."""
+
+    result: PlanResult
+    ready_at: float
+
+    @staticmethod
+    def start(result: PlanResult, t: float, variants: Variants) -> PlanWait:
+        return PlanWait(result, t + variants.plan_wait_s(result))
+
+    def ready(self, t: float) -> bool:
+        return t >= self.ready_at - 1e-9

@@ -45,7 +45,10 @@ def main(args) -> int:
         seed=args.seed,
         policy=args.policy,
         variants=Variants(**variant_fields(args)),
+        taught=bool(getattr(args, "taught", False)),
     )
+    if settings.taught and args.protocol != "learning":
+        raise InvalidInputError("--taught is for 'simulate learning' (section 4.2); table1 starts untaught")
     user = load_profile(args.user) if args.user else None
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
     init_db(engine)
@@ -59,6 +62,8 @@ def main(args) -> int:
     out["wall_s"] = round(time.perf_counter() - wall0, 2)
     out["policy"] = settings.policy
     out["variants"] = asdict(settings.variants)
+    if args.protocol == "learning":
+        out["taught"] = settings.taught
     if args.json:
         print(json.dumps(out, indent=None))
     else:
@@ -103,11 +108,14 @@ def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore
     learned_after: dict[str, int | None] = {}
     status: dict[str, str] = {}
     for profile in profiles:
-        uid = store.user(f"sim-learning-{profile.name}", profile)
+        uid = store.user(f"sim-{'taught' if s.taught else 'learning'}-{profile.name}", profile)
         curve: list[int] = []
         learned_after[profile.name] = None
         status[profile.name] = "not learned"
         n_learn, quiet = 0, 0
+        if s.taught:  # section 4.2: first taught a perfect model, then the trials
+            store.teach(uid, pr.taught_model(profile))
+            learned_after[profile.name], status[profile.name] = 0, "taught a perfect model"
         while True:
             model = store.constraints(uid)
             if learned_after[profile.name] is None:

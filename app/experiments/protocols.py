@@ -30,7 +30,7 @@ import numpy as np
 from app.body.person import Placement
 from app.engine.variants import Variants
 from app.experiments.trial import SimWorld, TrialResult, TrialSpec, run_trial
-from app.learning.constraints import ConstraintModel
+from app.learning.constraints import Constraint, ConstraintModel
 from app.learning.feasible import BodySize
 from app.simuser.profile import UserProfile, load_profile
 
@@ -67,6 +67,8 @@ class ProtocolSettings:
     learning_trials: int = 5
     max_learning_episodes: int = 12
     variants: Variants = Variants()
+    taught: bool = False
+    """learning: the robot is first taught a perfect model (section 4.2) instead of learning it."""
 
 
 def jitter(p: Placement, rng: np.random.Generator, d_m: float = 0.03, d_deg: float = 4.0) -> Placement:
@@ -148,6 +150,19 @@ def learned(model: ConstraintModel, profile: UserProfile, tol_m: float = 0.06, t
         if not any(abs(c.bound - lim.bound) <= tol for c in model.find(lim.part, lim.axis, lim.op)):
             return False
     return True
+
+
+def taught_model(profile: UserProfile) -> ConstraintModel:
+    """Section 4.2's "perfect constraint model": each true limit as a constraint at its bound.
+
+    As the paper's: learned constraints with no evidence yet, so at the starting confidence (1).
+    """
+    return ConstraintModel(
+        tuple(
+            Constraint(lim.part, lim.axis, lim.op, lim.bound, note="taught: the person's true limit")
+            for lim in profile.limits
+        )
+    )
 
 
 def summarize(results: Iterable[TrialResult]) -> dict:

@@ -6,7 +6,7 @@ from sqlalchemy.engine import Engine
 from sqlmodel import Session
 
 from app.experiments.trial import TrialResult
-from app.learning.constraints import ConstraintModel
+from app.learning.constraints import ConstraintChange, ConstraintModel
 from app.simuser.profile import UserProfile
 from app.storage import episodes as ep_store
 from app.storage import repository as repo
@@ -32,6 +32,16 @@ class EpisodeStore:
     def constraints(self, user_id: int) -> ConstraintModel:
         with self.session() as s:
             return repo.load_constraint_model(s, user_id)
+
+    def teach(self, user_id: int, model: ConstraintModel) -> ConstraintModel:
+        """Store ``model``'s constraints for the user (those on a part, axis and side it has not got)."""
+        have = self.constraints(user_id)
+        new = [c for c in model if not have.find(c.part, c.axis, c.op)]
+        changes = [
+            ConstraintChange("inferred", None, c, "taught before the trials (section 4.2)") for c in new
+        ]
+        with self.session() as s:
+            return repo.save_constraint_changes(s, user_id, changes, who="simulation: taught (section 4.2)")
 
     def save(self, user_id: int, r: TrialResult, policy: str, task: str, learn: bool) -> int:
         """One episode with its events and frames; the constraint changes too when ``learn``."""

@@ -11,7 +11,11 @@ The rules, exactly as DESIGN section 3 and made precise here:
   ``>``). Parts that reached the expectation on that axis learn nothing: for
   forwards(x) on the torso every part usually falls short together, which is
   the paper's "for each body part b"; a user who leans their head forwards
-  while the torso stays gets only ``torso.x``.
+  while the torso stays gets only ``torso.x``. This is the default rule,
+  ``"shortfall"``; the paper's own, ``"every-part"`` (section 3.5: "a
+  constraint c_b is generated for each body part b in B"), infers on the
+  request's axis for every part the request moves, where it stopped, short
+  or not (:data:`INFERENCE_RULES`).
 - **Updated, not duplicated**: if an unlocked constraint with that part, axis
   and op exists, the first one gets bound <- where the part stopped and
   Ns += 1 (the user approached it and did not pass). A stop beyond the old
@@ -55,6 +59,8 @@ OPS: tuple[str, ...] = (">", "<")
 Source = Literal["learned", "therapist"]
 SOURCES: tuple[str, ...] = ("learned", "therapist")
 ChangeKind = Literal["inferred", "updated", "relaxed", "confidence_changed"]
+InferenceRule = Literal["shortfall", "every-part"]
+INFERENCE_RULES: tuple[str, ...] = ("shortfall", "every-part")
 MARGIN_M = 0.03  # [m] beyond a bound before the user counts as having passed it
 MARGIN_RAD = 0.06  # [rad] the same for yaw
 _TEXT = re.compile(r"^\s*(\w+)\.(\w+)\s*([<>])\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -278,21 +284,25 @@ class ConstraintModel:
         body: BodyState | None = None,
         margin_m: float = MARGIN_M,
         margin_rad: float = MARGIN_RAD,
+        rule: InferenceRule = "shortfall",
     ) -> Update:
         """After the user stopped short of ``request``: learn on the request's axis for each short part.
 
         ``result`` (the vision's expectation check, optional) only skips parts it
         reports as met; the shortfall on the axis is computed here from the
-        expectations and ``body``, where the user stopped.
+        expectations and ``body``, where the user stopped. With ``rule =
+        "every-part"`` (the paper's) every part of the request learns, met or short.
         """
         if body is None:
             raise InvalidInputError("infer needs the body state where the user stopped")
+        if rule not in INFERENCE_RULES:
+            raise InvalidInputError(f"unknown inference rule {rule!r} (valid: {', '.join(INFERENCE_RULES)})")
         axis = ACTION_AXIS[request.action]
         op = op_of_action(request.action)
         margin = _margin(axis, margin_m, margin_rad)
         model, changes = self, []
         for e in request.expectations:
-            if _met(result, e.part) or not fell_short(request, e, body):
+            if rule == "shortfall" and (_met(result, e.part) or not fell_short(request, e, body)):
                 continue
             v = body.value(e.part, axis)
             why = f"stopped short of {request.action}({request.amount:.2f}): {e.part}.{axis} = {v:.3f}"
