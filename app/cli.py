@@ -88,7 +88,9 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("protocol", choices=["table1", "learning"])
     p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--policy", choices=["paper", "fewest-requests"], default="fewest-requests")
+    p.add_argument(
+        "--policy", choices=["paper", "fewest-requests"], default=None, help="default fewest-requests"
+    )
     p.add_argument("--user", default=None, help="a user profile TOML instead of the paper's two")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, help="write the learning curve to this PNG")

@@ -14,7 +14,8 @@ from app.engine.episode import EpisodeSettings
 from app.engine.variants import Variants
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
-from app.experiments.options import plan_time_fields, variant_fields
+from app.experiments.options import plan_time_fields, resolve, variant_fields
+from app.experiments.presets import AS_PAPER
 from app.experiments.trial import TrialSpec, run_trial
 from app.simuser.limits import parse_limit
 from app.simuser.profile import load_profile
@@ -134,3 +135,29 @@ def test_planning_time_settings_are_checked():
     assert plan_time_fields("measured") == {"plan_time": "measured"}
     with pytest.raises(InvalidInputError, match="none, measured or a number"):
         plan_time_fields("soon")
+
+
+def choices(*argv: str):
+    from app.cli import build_parser
+
+    return resolve(build_parser().parse_args(["simulate", *argv]))
+
+
+def test_as_paper_bundles_the_papers_choices_and_an_explicit_option_wins():
+    c = choices("table1", "--as-paper")
+    assert (c.preset, c.policy, c.taught) == ("as-paper", "paper", False)  # Table 1 starts untaught
+    assert Variants(**c.variant_fields) == AS_PAPER.variants
+    assert AS_PAPER.variants == Variants("reselect", "every-part", "modelled", 1.0)
+    assert choices("learning", "--as-paper").taught is True  # section 4.2
+    assert choices("learning", "--as-paper", "--no-taught").taught is False
+    one_off = Variants(**choices("table1", "--as-paper", "--failure-handling", "replan").variant_fields)
+    assert one_off == replace(AS_PAPER.variants, failure_handling="replan")
+    no_wait = Variants(**choices("table1", "--as-paper", "--plan-time", "none").variant_fields)
+    assert no_wait.plan_time == "none" and no_wait.inference_rule == "every-part"
+    ours = choices("table1")
+    assert (ours.preset, ours.policy, ours.taught, Variants(**ours.variant_fields)) == (
+        None,
+        "fewest-requests",
+        False,
+        Variants(),
+    )

@@ -12,7 +12,7 @@ import numpy as np
 from app.engine.variants import Variants
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
-from app.experiments.options import variant_fields
+from app.experiments.options import resolve
 from app.experiments.report import learning_table, plot_learning, table1_table
 from app.experiments.store import EpisodeStore
 from app.experiments.trial import SimWorld, TrialResult
@@ -39,13 +39,14 @@ def main(args) -> int:
         raise InvalidInputError(f"--trials must be at least 1; got {trials}")
     if args.workers < 1:
         raise InvalidInputError(f"--workers must be at least 1; got {args.workers}")
+    choices = resolve(args)
     settings = pr.ProtocolSettings(
         trials=trials,
         learning_trials=trials,
         seed=args.seed,
-        policy=args.policy,
-        variants=Variants(**variant_fields(args)),
-        taught=bool(getattr(args, "taught", False)),
+        policy=choices.policy,
+        variants=Variants(**choices.variant_fields),
+        taught=choices.taught,
     )
     if settings.taught and args.protocol != "learning":
         raise InvalidInputError("--taught is for 'simulate learning' (section 4.2); table1 starts untaught")
@@ -62,6 +63,7 @@ def main(args) -> int:
     out["wall_s"] = round(time.perf_counter() - wall0, 2)
     out["policy"] = settings.policy
     out["variants"] = asdict(settings.variants)
+    out["preset"] = choices.preset
     if args.protocol == "learning":
         out["taught"] = settings.taught
     if args.json:

@@ -1,13 +1,17 @@
 """The ``simulate`` options that choose between the paper's protocol and ours (no heavy imports).
 
-``--failure-handling`` defaults to the paper's (``reselect``) with ``--policy
-paper`` and to ours (``replan``) otherwise; ``--inference-rule`` to ours
-(``shortfall``), ``--plan-time`` to ``none``. An explicit value always wins.
+Without a preset: ``--policy`` defaults to ours (``fewest-requests``),
+``--failure-handling`` to the paper's (``reselect``) with ``--policy paper``
+and to ours (``replan``) otherwise, ``--inference-rule`` to ours
+(``shortfall``), ``--plan-time`` to ``none``, and learning starts untaught.
+With ``--as-paper`` every default is the paper's (app/experiments/presets.py).
+An explicit value always wins.
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 
 from app.errors import InvalidInputError
 
@@ -16,6 +20,12 @@ INFERENCE_RULES = ("shortfall", "every-part")  # app.learning.constraints checks
 
 
 def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--as-paper",
+        action="store_true",
+        help="the paper's protocol as written: its policy, failure handling, inference rule, "
+        "planning time and (learning) taught model; options given beside it win",
+    )
     p.add_argument(
         "--failure-handling",
         choices=FAILURE_HANDLINGS,
@@ -39,11 +49,21 @@ def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--taught",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
         default=None,
         help="learning: first teach the robot a perfect model of each person, then run the "
-        "trials (section 4.2); default: learn from scratch",
+        "trials (section 4.2); default: learn from scratch (taught with --as-paper)",
     )
+
+
+@dataclass(frozen=True)
+class Choices:
+    """What the options ask for, resolved: the policy, the Variants fields, taught or not."""
+
+    preset: str | None
+    policy: str
+    variant_fields: dict
+    taught: bool
 
 
 def plan_time_fields(text: str) -> dict:
@@ -61,14 +81,36 @@ def plan_time_fields(text: str) -> dict:
     return {"plan_time": "modelled", "modelled_plan_s": seconds}
 
 
-def variant_fields(args: argparse.Namespace) -> dict:
-    """The engine's Variants fields the options ask for (the default by policy where not given)."""
+def resolve(args: argparse.Namespace) -> Choices:
+    """The choices the options ask for: the preset's (or ours) where an option is not given."""
+    as_paper = bool(getattr(args, "as_paper", False))
+    policy = getattr(args, "policy", None) or ("paper" if as_paper else "fewest-requests")
+    fields: dict = {}
+    if as_paper:
+        from app.experiments.presets import AS_PAPER
+
+        fields = {
+            "failure_handling": AS_PAPER.variants.failure_handling,
+            "inference_rule": AS_PAPER.variants.inference_rule,
+            "plan_time": AS_PAPER.variants.plan_time,
+            "modelled_plan_s": AS_PAPER.variants.modelled_plan_s,
+        }
     handling = getattr(args, "failure_handling", None)
-    if handling is None:
-        handling = "reselect" if args.policy == "paper" else "replan"
-    fields = {"failure_handling": handling}
+    if handling is not None:
+        fields["failure_handling"] = handling
+    elif not as_paper:
+        fields["failure_handling"] = "reselect" if policy == "paper" else "replan"
     if getattr(args, "inference_rule", None) is not None:
         fields["inference_rule"] = args.inference_rule
     if getattr(args, "plan_time", None) is not None:
+        fields.pop("modelled_plan_s", None)
         fields.update(plan_time_fields(args.plan_time))
-    return fields
+    taught = getattr(args, "taught", None)
+    if taught is None:
+        taught = as_paper and getattr(args, "protocol", "") == "learning"
+    return Choices("as-paper" if as_paper else None, policy, fields, bool(taught))
+
+
+def variant_fields(args: argparse.Namespace) -> dict:
+    """The engine's Variants fields the options ask for."""
+    return resolve(args).variant_fields

@@ -38,8 +38,15 @@ def _safety(out: dict) -> list[str]:
         f"safety over {s['episodes']} episodes: arm moved while the user moved: "
         f"{s['arm_moved_while_user_moving']}, collisions: {s['collisions']}, "
         f"arm started just as the user began to move (then halted): {s.get('coincident_starts', 0)}",
-        f"policy: {out['policy']}; {_variants(out.get('variants', {}))}; wall time {out['wall_s']:.1f} s",
+        f"{_preset(out)}policy: {out['policy']}; {_variants(out.get('variants', {}))}; "
+        f"wall time {out['wall_s']:.1f} s",
     ]
+
+
+def _preset(out: dict) -> str:
+    parts = [f"preset {out['preset']}"] if out.get("preset") else []
+    parts += ["taught a perfect model first"] if out.get("taught") else []
+    return "".join(f"{p}; " for p in parts)
 
 
 def _variants(v: dict) -> str:
@@ -61,9 +68,9 @@ def learning_table(out: dict) -> str:
     lines.append("")
     for user, n in out["learning_episodes"].items():
         curve = out["curves"][user]
-        lines.append(
-            f"{user}: {out['learning_status'][user]} after {n} episodes; requests per episode {curve}"
-        )
+        status = out["learning_status"][user]
+        when = "before the trials" if out.get("taught") else f"after {n} episodes"
+        lines.append(f"{user}: {status} {when}; requests per episode {curve}")
     return "\n".join(lines + _safety(out))
 
 
