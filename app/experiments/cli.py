@@ -47,6 +47,7 @@ def main(args) -> int:
         policy=choices.policy,
         variants=Variants(**choices.variant_fields),
         taught=choices.taught,
+        first_pose=choices.first_pose,
     )
     if settings.taught and args.protocol != "learning":
         raise InvalidInputError("--taught is for 'simulate learning' (section 4.2); table1 starts untaught")
@@ -64,6 +65,8 @@ def main(args) -> int:
     out["policy"] = settings.policy
     out["variants"] = asdict(settings.variants)
     out["preset"] = choices.preset
+    if args.protocol == "table1":
+        out["first_pose"] = settings.first_pose
     if args.protocol == "learning":
         out["taught"] = settings.taught
     if args.json:

@@ -17,6 +17,7 @@ from app.errors import InvalidInputError
 
 FAILURE_HANDLINGS = ("replan", "reselect")  # app.engine.variants checks them
 INFERENCE_RULES = ("shortfall", "every-part")  # app.learning.constraints checks them
+FIRST_POSES = ("any", "user-infeasible")  # app.experiments.case_definition
 
 
 def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
@@ -48,6 +49,13 @@ def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
         "measured time, or a modelled number of seconds per plan attempt",
     )
     p.add_argument(
+        "--first-pose",
+        choices=FIRST_POSES,
+        default=None,
+        help="table1 cases C and D: every trial as drawn (any, default) or only trials whose first "
+        "pose crosses the person's limit (user-infeasible: the paper's definition, section 4.1)",
+    )
+    p.add_argument(
         "--taught",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -64,6 +72,7 @@ class Choices:
     policy: str
     variant_fields: dict
     taught: bool
+    first_pose: str
 
 
 def plan_time_fields(text: str) -> dict:
@@ -85,10 +94,10 @@ def resolve(args: argparse.Namespace) -> Choices:
     """The choices the options ask for: the preset's (or ours) where an option is not given."""
     as_paper = bool(getattr(args, "as_paper", False))
     policy = getattr(args, "policy", None) or ("paper" if as_paper else "fewest-requests")
+    from app.experiments.presets import AS_PAPER  # the engine's Variants: imported only here
+
     fields: dict = {}
     if as_paper:
-        from app.experiments.presets import AS_PAPER
-
         fields = {
             "failure_handling": AS_PAPER.variants.failure_handling,
             "inference_rule": AS_PAPER.variants.inference_rule,
@@ -108,7 +117,8 @@ def resolve(args: argparse.Namespace) -> Choices:
     taught = getattr(args, "taught", None)
     if taught is None:
         taught = as_paper and getattr(args, "protocol", "") == "learning"
-    return Choices("as-paper" if as_paper else None, policy, fields, bool(taught))
+    first_pose = getattr(args, "first_pose", None) or (AS_PAPER.first_pose if as_paper else "any")
+    return Choices("as-paper" if as_paper else None, policy, fields, bool(taught), first_pose)
 
 
 def variant_fields(args: argparse.Namespace) -> dict:

@@ -11,6 +11,9 @@
 - the robot waits for its plan: a modelled 1 s per plan attempt
   (:data:`app.engine.variants.MODELLED_PLAN_S`; the paper's own robot planned
   in real time, ours answers in milliseconds);
+- ``simulate table1``: cases C and D as the paper defines them, "the robot
+  initially selects a user-infeasible pose" (``first_pose =
+  "user-infeasible"``: app/experiments/case_definition.py);
 - ``simulate learning``: the robot is first taught a perfect model of each
   person, then runs the trials (section 4.2). ``table1`` always starts
   untaught, as the paper's Table 1.
@@ -33,6 +36,8 @@ class Preset:
     variants: Variants
     taught: bool
     """For ``simulate learning`` only."""
+    first_pose: str = "any"
+    """For ``simulate table1`` only (cases C and D)."""
 
 
 AS_PAPER = Preset(
@@ -45,6 +50,7 @@ AS_PAPER = Preset(
         modelled_plan_s=MODELLED_PLAN_S,
     ),
     taught=True,
+    first_pose="user-infeasible",
 )
 OURS = Preset("ours", policy="fewest-requests", variants=Variants(), taught=False)
 """Today's defaults, for comparison."""

@@ -14,6 +14,11 @@ learned constraint near its bound, or, when the policy never needs to cross
 a limit (so never meets it), that the model has not changed for
 ``CONVERGED_AFTER`` episodes in a row; the report says which.
 
+With ``first_pose = "user-infeasible"`` (the paper's definition of C and D:
+"the robot initially selects a user-infeasible pose") a C or D trial whose
+first pose the person could reach is stopped there and drawn again
+(app/experiments/case_definition.py); A and B have no limits and are as drawn.
+
 Start placements are explicit: A at the robust placement of P nearest a
 comfortable spot in front of the right arm; B-D at (1.35, 0, 0), out of
 reach straight in front of the robot. Each trial jitters its start by a few
@@ -29,7 +34,8 @@ import numpy as np
 
 from app.body.person import Placement
 from app.engine.variants import Variants
-from app.experiments.trial import SimWorld, TrialResult, TrialSpec, run_trial
+from app.experiments.case_definition import run_case
+from app.experiments.trial import SimWorld, TrialResult, TrialSpec
 from app.learning.constraints import Constraint, ConstraintModel
 from app.learning.feasible import BodySize
 from app.simuser.profile import UserProfile, load_profile
@@ -69,6 +75,8 @@ class ProtocolSettings:
     variants: Variants = Variants()
     taught: bool = False
     """learning: the robot is first taught a perfect model (section 4.2) instead of learning it."""
+    first_pose: str = "any"
+    """table1 C and D: "user-infeasible" keeps only trials whose first pose crosses a limit (4.1)."""
 
 
 def jitter(p: Placement, rng: np.random.Generator, d_m: float = 0.03, d_deg: float = 4.0) -> Placement:
@@ -105,7 +113,18 @@ def table1_specs(world: SimWorld, s: ProtocolSettings, user: UserProfile | None 
             for _ in range(s.trials):
                 seed = int(rng.integers(2**31))
                 start = jitter(base, np.random.default_rng(seed), 0.02 if case == "A" else 0.05)
-                specs.append(TrialSpec(case, profile, start, seed, s.policy, s.template, variants=s.variants))
+                specs.append(
+                    TrialSpec(
+                        case,
+                        profile,
+                        start,
+                        seed,
+                        s.policy,
+                        s.template,
+                        variants=s.variants,
+                        first_pose=s.first_pose,
+                    )
+                )
     return specs
 
 
@@ -119,7 +138,7 @@ def run_specs(
     results: list[TrialResult] = []
     if workers <= 1 or len(specs) < 4:
         for spec in specs:
-            results.append(run_trial(world, spec))
+            results.append(run_case(world, spec))
             if on_result:
                 on_result(results[-1])
         return results
@@ -140,7 +159,7 @@ _WORLD: SimWorld | None = None
 
 def _run_in_worker(spec: TrialSpec) -> TrialResult:
     assert _WORLD is not None
-    return run_trial(_WORLD, spec)
+    return run_case(_WORLD, spec)
 
 
 def learned(model: ConstraintModel, profile: UserProfile, tol_m: float = 0.06, tol_rad: float = 0.1) -> bool:
@@ -178,6 +197,7 @@ def summarize(results: Iterable[TrialResult]) -> dict:
         "requests_mean": float(np.mean(reqs)) if rs else 0.0,
         "requests_sd": float(np.std(reqs, ddof=1)) if len(rs) > 1 else 0.0,
         "outcomes": {o: sum(r.outcome == o for r in rs) for o in sorted({r.outcome for r in rs})},
+        "discarded_draws": int(sum(r.discarded_draws for r in rs)),
     }
 
 

@@ -54,10 +54,19 @@ def _variants(v: dict) -> str:
 
 
 def table1_table(out: dict) -> str:
+    discarded = {c: v.get("discarded_draws", 0) for c, v in out["cases"].items()}
+    note = []
+    if out.get("first_pose") == "user-infeasible":
+        counts = ", ".join(f"{c} {n}" for c, n in discarded.items() if n) or "none"
+        note = [
+            "cases C and D as the paper defines them: only trials whose first pose crosses a limit "
+            f"(draws discarded at their first pose: {counts})"
+        ]
     return "\n".join(
         [
             "Table 1 (simulated user) beside Klee et al. 2015",
             *_rows(out["cases"], PAPER_TABLE1),
+            *note,
             *_safety(out),
         ]
     )

@@ -18,6 +18,7 @@ and collisions against the simulated person's ground truth:
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,6 +56,8 @@ class TrialSpec:
     constraints: ConstraintModel = field(default_factory=ConstraintModel)
     variants: Variants = field(default_factory=Variants)
     """The paper's choices or ours (failure handling, ...): app/engine/variants.py."""
+    first_pose: str = "any"
+    """"user-infeasible": the paper's cases C and D (app/experiments/case_definition.py)."""
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,8 @@ class TrialResult:
     unsafe_at: tuple = ()
     """(t, why) of the first turn-taking violations, for diagnosis."""
     wall_s: float = 0.0
+    discarded_draws: int = 0
+    """Draws stopped at their first pose because it did not fit the case (case_definition.py)."""
 
     @property
     def success(self) -> bool:
@@ -169,8 +174,17 @@ class _Audit:
         self._grid_joints = j.copy()
 
 
-def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -> TrialResult:
-    """Run one episode to its outcome on a simulated clock."""
+def run_trial(
+    world: SimWorld,
+    spec: TrialSpec,
+    max_duration_s: float = 400.0,
+    stop_if: Callable[[list], bool] | None = None,
+) -> TrialResult:
+    """Run one episode to its outcome on a simulated clock.
+
+    ``stop_if(events)``, if given, is asked after every tick; True stops the episode there
+    (the operator's stop: outcome "aborted").
+    """
     wall0 = time.perf_counter()
     clock = SimulatedClock()
     user = SimulatedUser(spec.profile, world.camera, seed=spec.seed, clock=clock, start=spec.start)
@@ -201,6 +215,8 @@ def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -
         clock.advance_to(k * dt)
         episode.tick(clock.now())
         audit.check(episode, clock.now())
+        if stop_if is not None and not episode.done and stop_if(episode.events):
+            episode.command("aborted")
     return TrialResult(
         case=spec.case,
         user=spec.profile.name,
