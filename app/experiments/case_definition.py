@@ -30,7 +30,7 @@ from app.interaction.planner import DEFAULT_TOLERANCE
 from app.learning.feasible import BodySize
 
 FIRST_POSES: tuple[str, ...] = ("any", "user-infeasible")
-MAX_DRAWS = 1000  # C keeps about 1 draw in 12 (each stopped about 2 s into the episode)
+MAX_DRAWS = 1000  # C keeps about 1 draw in 14 (each stopped about 2 s into the episode)
 
 
 def user_infeasible(world: SimWorld, spec: TrialSpec, placement) -> bool:
