@@ -13,6 +13,7 @@ from _vision import person_joints, recording, wire
 
 from app.errors import InvalidInputError
 from app.vision.camera import load_camera
+from app.vision.frames import FrameValidator
 from app.vision.pipeline import VisionPipeline
 from app.vision.sources import FileSource, Received, Recorder, UdpSource, WebSocketSource, format_of
 
@@ -161,4 +162,4 @@ def test_recording_a_live_stream_and_playing_it_back_gives_the_same_frames(tmp_p
     for item in FileSource(path):
         p.process(item.raw)
     assert p.accepted == 8 and p.rejected == {}
-    assert np.allclose(p.frame.joints, CAMERA.to_world(p.validator.validate(frames[-1] | {"t": 99.0})).joints)
+    assert np.allclose(p.frame.joints, CAMERA.to_world(FrameValidator().validate(frames[-1])).joints)

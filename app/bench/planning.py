@@ -31,7 +31,6 @@ Phases, all seeded:
 
 from __future__ import annotations
 
-import json
 import resource
 import time
 from dataclasses import dataclass, field
@@ -39,6 +38,7 @@ from functools import partial
 
 import numpy as np
 
+from app import jsonout
 from app.bench.planning_problems import Problem, reachability, suite
 from app.body.occupancy import OccupancyGrid
 from app.planning.ompl_rrt import rrt_connect
@@ -288,5 +288,5 @@ def main(args) -> int:
         seed=int(getattr(args, "seed", 1)),
         padding_voxels=getattr(args, "padding_voxels", None),
     )
-    print(json.dumps(report) if getattr(args, "json", False) else _table(report))
+    print(jsonout.dumps(report) if getattr(args, "json", False) else _table(report))
     return 0

@@ -19,12 +19,12 @@ would count other people's work.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 
 import numpy as np
 
+from app import jsonout
 from app.body.capsules import capsule_body, skeleton_grid
 from app.body.parts import BodyPartPose
 from app.body.person import ArmPose, PersonModel, Placement, wheelchair
@@ -117,7 +117,7 @@ def run(quick: bool = False) -> dict:
 def main(args) -> int:
     result = run(bool(getattr(args, "quick", False)))
     if getattr(args, "json", False):
-        print(json.dumps(result))
+        print(jsonout.dumps(result))
         return 0
     r = result
     print(f"vision pipeline: {r['frames_per_s']:,.0f} frames/s (median pass {r['frames_per_s_median']:,.0f})")

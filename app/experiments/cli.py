@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from dataclasses import replace
 
 import numpy as np
 
+from app import jsonout
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
 from app.experiments.report import learning_table, plot_learning, table1_table
@@ -51,7 +51,7 @@ def main(args) -> int:
     out["wall_s"] = round(time.perf_counter() - wall0, 2)
     out["policy"] = settings.policy
     if args.json:
-        print(json.dumps(out, indent=None))
+        print(jsonout.dumps(out))
     else:
         print(table1_table(out) if args.protocol == "table1" else learning_table(out))
     return 0

@@ -18,11 +18,11 @@ and the time to load a 20k-voxel grid.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 
+from app import jsonout
 from app.body.capsules import skeleton_grid
 from app.body.person import HEAD_CENTRE, PersonModel, Placement, wheelchair
 from app.geometry import Pose
@@ -174,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     out = run(args.n, args.seed, args.goal, args.repeat)
     if args.random:
         out.update(random_pose_figures(args.random, args.seed))
-    print(json.dumps(out, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
+    print(jsonout.dumps(out, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
     return 0
 
 

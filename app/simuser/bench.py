@@ -14,11 +14,11 @@ less sensitive than wall time to other processes on the machine) per frame:
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 
+from app import jsonout
 from app.clock import SimulatedClock
 from app.requests import RepositioningRequest
 from app.simuser.profile import load_profile
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     result = {s: round(run(s, args.seconds), 1) for s in ("static", "robot", "episode", "episode_world")}
     if args.json:
-        print(json.dumps({"us_per_frame": result, "simulated_s": args.seconds}))
+        print(jsonout.dumps({"us_per_frame": result, "simulated_s": args.seconds}))
     else:
         for s, us in result.items():
             print(f"{s:14s} {us:7.1f} us/frame (CPU)")

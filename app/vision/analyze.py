@@ -11,12 +11,12 @@ seconds of stillness. A file with no valid frame is an error (exit 2).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from app import jsonout
 from app.body.parts import BODY_PARTS
 from app.errors import InvalidInputError
 from app.vision.camera import CameraModel, load_camera
@@ -99,7 +99,7 @@ def main(args) -> int:
     camera = load_camera(camera_file) if camera_file else None
     report = analyze(args.file, args.format, args.frame, settings, camera)
     if args.json:
-        print(json.dumps(report))
+        print(jsonout.dumps(report))
     else:
         print(_text(report, settings))
     return 0

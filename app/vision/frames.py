@@ -20,18 +20,28 @@ A frame is one JSON object::
 Rejections (:class:`FrameRejected`, ``.reason``), checked in this order:
 
 ================== =========================================================
-``not_json``       text that does not parse as JSON
+``not_json``       text that does not parse as JSON (also JSON nested too deep
+                   to parse, or a number with thousands of digits)
 ``bad_field``      not an object; ``t``, ``frame``, ``joints`` or a
                    confidence missing or of the wrong type; unknown joints
 ``non_finite``     NaN or infinite ``t``, coordinate or confidence
 ``missing_joint``  one of the 15 joints absent or null
 ``bad_units``      units not "m"/"mm", or values that contradict them
-``time_not_increasing`` ``t`` not after the last accepted frame's
 ``out_of_range``   a joint outside the tracker's range (camera: depth z in
                    [0.4, 5.0] m, |x|, |y| <= 4 m; world: |x|, |y| <= 10 m,
                    z in [-0.5, 3.0] m)
 ``implausible_bone`` a bone (``app.skeleton.BONES``) shorter than 3 cm or
                    longer than 1.6 x its length for a 2.3 m person
+``time_not_increasing`` ``t`` not after the last accepted frame's
+``time_jump``      ``t`` more than ``max_time_jump_s`` after the last accepted
+                   frame's: one bad timestamp must not become the reference
+                   that every later frame is measured against. When
+                   ``REANCHOR_FRAMES`` frames in a row agree with each other
+                   (each within ``max_time_jump_s`` of the one before) but not
+                   with the old reference, the stream's clock really did jump
+                   (a long gap, a restarted tracker): the last of them is
+                   accepted and becomes the reference (``reanchored`` counts
+                   it; a jump back means the tracker restarted).
 ================== =========================================================
 """
 
@@ -62,11 +72,14 @@ REASONS: tuple[str, ...] = (
     "non_finite",
     "missing_joint",
     "bad_units",
-    "time_not_increasing",
     "out_of_range",
     "implausible_bone",
+    "time_not_increasing",
+    "time_jump",
 )
 MM_THRESHOLD = 20.0  # a head, neck or torso coordinate above this is millimetres
+MAX_TIME_JUMP_S = 5.0  # [s] far beyond 30 Hz and the simulated dropouts; a longer gap costs 2 frames
+REANCHOR_FRAMES = 3  # consistent frames after which a jumped clock is believed
 _JOINT_SET_NAMES = ("openni", *JOINT_SETS)
 _NAME_SETS = {JOINT_NAMES: frozenset(JOINT_NAMES)} | {v[0]: frozenset(v[0]) for v in JOINT_SETS.values()}
 
@@ -112,14 +125,21 @@ class FrameValidator:
     """Validates frames of one stream: time order and units are remembered.
 
     ``rejected`` counts rejections by reason; ``accepted`` counts the rest.
+    Nothing a stream sends raises anything but :class:`FrameRejected`.
     """
 
-    def __init__(self, tracker_range: TrackerRange | None = None):
+    def __init__(self, tracker_range: TrackerRange | None = None, max_time_jump_s: float = MAX_TIME_JUMP_S):
+        if not (math.isfinite(max_time_jump_s) and max_time_jump_s > 0):
+            raise InvalidInputError(f"max_time_jump_s must be > 0; got {max_time_jump_s!r}")
         self.range = tracker_range or TrackerRange()
+        self.max_time_jump_s = max_time_jump_s
         self.rejected: dict[str, int] = {}
         self.accepted = 0
         self.last_t: float | None = None
         self.detected_units: str | None = None
+        self.reanchored = 0
+        """Times the stream's clock was believed to have jumped (see ``time_jump``)."""
+        self._jumped: list[float] = []  # times of the frames in a row rejected as a jump
 
     def validate(self, obj: dict | str | bytes | SkeletonFrame) -> SkeletonFrame:
         """The frame as a SkeletonFrame, or raises FrameRejected (and counts it)."""
@@ -144,13 +164,42 @@ class FrameValidator:
             scale = self._scale(obj.get("units"), joints)
             if scale != 1.0:
                 joints = joints * scale
-        if self.last_t is not None and not t > self.last_t:
-            raise FrameRejected("time_not_increasing", f"t = {t!r} s is not after {self.last_t!r} s")
         self._check_range(joints, frame)
         _check_bones(joints)
+        self._check_time(t)
         if isinstance(obj, SkeletonFrame):
             return obj
         return checked_frame(t, joints, frame, conf)
+
+    def _check_time(self, t: float) -> None:
+        """Time order against the last accepted frame, or a believed jump (module docstring).
+
+        Checked after everything else, so that only frames good in every other way
+        count towards believing a jump.
+        """
+        last, jumped = self.last_t, self._jumped
+        d = math.inf if last is None else t - last
+        if last is None or 0.0 < d <= self.max_time_jump_s:
+            jumped.clear()
+            return
+        if -self.max_time_jump_s <= d <= 0.0:  # repeated or a little late: never a new clock
+            jumped.clear()
+            raise FrameRejected("time_not_increasing", f"t = {t!r} s is not after {last!r} s")
+        if jumped and 0.0 < t - jumped[-1] <= self.max_time_jump_s:
+            jumped.append(t)
+        else:
+            jumped[:] = [t]
+        if len(jumped) >= REANCHOR_FRAMES:
+            jumped.clear()
+            self.reanchored += 1
+            return
+        if d < 0.0:
+            raise FrameRejected("time_not_increasing", f"t = {t!r} s is {-d:.3g} s before {last!r} s")
+        raise FrameRejected(
+            "time_jump",
+            f"t = {t!r} s is {d:.3g} s after the last frame ({last!r} s); "
+            f"valid: at most {self.max_time_jump_s:g} s",
+        )
 
     def _scale(self, units: Any, joints: np.ndarray) -> float:
         """1 for metres, 1e-3 for millimetres."""
@@ -202,7 +251,7 @@ def _parse(obj: Any) -> dict:
     if isinstance(obj, (str, bytes, bytearray)):
         try:
             obj = json.loads(obj)
-        except (ValueError, UnicodeDecodeError) as e:
+        except (ValueError, RecursionError) as e:  # RecursionError: nested too deep to parse
             raise FrameRejected("not_json", f"{type(e).__name__}: {str(e)[:80]}") from None
     if not isinstance(obj, dict):
         raise FrameRejected("bad_field", f"a frame is a JSON object; got {type(obj).__name__}")
@@ -213,9 +262,13 @@ def _time(obj: dict) -> float:
     t = obj.get("t")
     if isinstance(t, bool) or not isinstance(t, (int, float)):
         raise FrameRejected("bad_field", f"'t' must be a number of seconds; got {t!r}")
+    try:
+        t = float(t)
+    except OverflowError:  # an integer beyond float
+        raise FrameRejected("non_finite", f"'t' is an integer of {len(str(t))} digits") from None
     if not math.isfinite(t):
         raise FrameRejected("non_finite", f"'t' is {t!r}")
-    return float(t)
+    return t
 
 
 def _frame_name(obj: dict) -> str:
@@ -263,6 +316,8 @@ def _named_values(
         raise FrameRejected("missing_joint", f"missing {', '.join(missing)} (all {len(names)} are required)")
     try:
         a = np.array(rows, dtype=float)
+    except OverflowError:  # an integer beyond float
+        raise FrameRejected("non_finite", f"{what} hold an integer too large for a number") from None
     except (TypeError, ValueError):
         raise FrameRejected("bad_field", f"{what} values must be numbers, [x, y, z] per joint") from None
     if a.shape != (len(names), *shape):

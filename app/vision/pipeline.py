@@ -15,7 +15,7 @@ from app.body.parts import BodyState
 from app.skeleton import SkeletonFrame
 from app.vision.body_parts import MIN_CONFIDENCE, body_state
 from app.vision.camera import CameraModel, load_camera
-from app.vision.frames import FrameRejected, FrameValidator, TrackerRange
+from app.vision.frames import MAX_TIME_JUMP_S, FrameRejected, FrameValidator, TrackerRange
 from app.vision.stop import USER, StopDetector, StopTransition
 from app.vision.watchdog import TrackerEvent, Watchdog
 
@@ -43,6 +43,8 @@ class VisionSettings:
     """No valid frame for this long [s] -> "tracker_lost"."""
     tracker_range: TrackerRange = field(default_factory=TrackerRange)
     """Where joints may be, per frame."""
+    max_time_jump_s: float = MAX_TIME_JUMP_S
+    """Longest step of ``t`` [s] between accepted frames (app.vision.frames ``time_jump``)."""
 
     def stop_detector(self) -> StopDetector:
         return StopDetector(self.gamma_s, self.epsilon_m, self.epsilon_rad, self.max_gap_s, self.confirm_s)
@@ -72,11 +74,12 @@ class VisionPipeline:
     def __init__(self, camera: CameraModel | None = None, settings: VisionSettings | None = None):
         self.camera = camera if camera is not None else load_camera()
         self.settings = settings or VisionSettings()
-        self.validator = FrameValidator(self.settings.tracker_range)
+        self.validator = FrameValidator(self.settings.tracker_range, self.settings.max_time_jump_s)
         self.stop = self.settings.stop_detector()
         self.watchdog = Watchdog(self.settings.watchdog_timeout_s)
         self.frame: SkeletonFrame | None = None
         self.body: BodyState | None = None
+        self._reanchored = 0
 
     @property
     def rejected(self) -> dict[str, int]:
@@ -96,6 +99,9 @@ class VisionPipeline:
             frame = self.validator.validate(raw)
         except FrameRejected as e:
             return VisionUpdate(None, e.reason, e.detail, None)
+        if self.validator.reanchored != self._reanchored:  # the stream's clock jumped: a new history
+            self._reanchored = self.validator.reanchored
+            self.stop, self.body = self.settings.stop_detector(), None
         world = self.camera.to_world(frame)
         body = body_state(world, self.body, self.settings.min_confidence)
         transitions = self.stop.update(body)

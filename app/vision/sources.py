@@ -12,9 +12,14 @@ counted in one place (``VisionPipeline.rejected``).
   played as fast as possible (``t_received`` None) or at the recorded rate.
 - :class:`UdpSource`, :class:`WebSocketSource`: listen on localhost by
   default (port 0 picks a free one, see ``.port``), one frame per datagram or
-  message, received on a background thread into a bounded queue (``dropped``
-  counts overflow). ``poll(timeout)`` drains it; iterating blocks until
-  ``close()``.
+  message, received on a background thread into a bounded queue. For a
+  tracker the newest frame matters: when a burst fills the queue the OLDEST
+  frames are dropped (``dropped`` counts them), so the engine never reads
+  stale frames. A WebSocket message over ``MAX_MESSAGE_BYTES`` is dropped and
+  counted (``oversized``) and the connection keeps serving; one over
+  ``WS_HARD_MAX_BYTES`` makes the WebSocket library close that connection
+  (code 1009, counted too); the listener goes on. ``stats`` has the counts;
+  ``poll(timeout)`` drains the queue; iterating blocks until ``close()``.
 - :class:`Recorder`: writes any source's items to JSON Lines.
 """
 
@@ -23,21 +28,24 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
-import queue
 import socket
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Protocol
 
+from app import jsonout
 from app.errors import InvalidInputError
 from app.skeleton import JOINT_NAMES, SkeletonFrame
 from app.vision.frames import frame_to_json, from_kinect2
 from app.vision.joint_sets import KINECT2_JOINTS
 
 FORMATS = ("jsonl", "kinect2-csv")
+MAX_MESSAGE_BYTES = 2**20  # a frame is ~2 kB; anything above 1 MiB is not a frame
+WS_HARD_MAX_BYTES = 2**24  # the WebSocket library buffers at most this much of one message
 RawFrame = dict | str | bytes | SkeletonFrame
 
 
@@ -112,7 +120,7 @@ def jsonl_frames(path: Path) -> Iterator[dict | str]:
                 continue
             try:
                 yield json.loads(line)
-            except ValueError:
+            except (ValueError, RecursionError):  # RecursionError: nested too deep to parse
                 yield line
 
 
@@ -147,40 +155,61 @@ def kinect2_csv_frames(path: Path) -> Iterator[dict]:
 
 
 class _QueueSource:
-    """A background receiver feeding a bounded queue."""
+    """A background receiver feeding a bounded queue that drops its oldest item when full."""
 
     def __init__(self, host: str, port: int, max_queue: int, clock: Callable[[], float]):
+        if max_queue < 1:
+            raise InvalidInputError(f"max_queue must be >= 1; got {max_queue}")
         self.host, self.port = host, port
         self.clock = clock
         self.received = 0
+        """Messages received (including those dropped or oversized)."""
         self.dropped = 0
+        """Oldest frames dropped because a burst filled the queue."""
+        self.oversized = 0
+        """Messages over MAX_MESSAGE_BYTES, dropped unread."""
         self.errors = 0
-        self._queue: queue.Queue[Received] = queue.Queue(maxsize=max_queue)
+        """Socket or connection failures (the listener goes on)."""
+        self._queue: deque[Received] = deque()
+        self._max_queue = max_queue
+        self._ready_items = threading.Condition()
         self._closed = threading.Event()
         self._thread: threading.Thread | None = None
 
+    @property
+    def stats(self) -> dict[str, int]:
+        """The counts, for the console: received, dropped, oversized, errors, queued."""
+        return {
+            "received": self.received,
+            "dropped": self.dropped,
+            "oversized": self.oversized,
+            "errors": self.errors,
+            "queued": len(self._queue),
+        }
+
     def _put(self, raw: str | bytes) -> None:
         self.received += 1
-        try:
-            self._queue.put_nowait(Received(raw, self.clock()))
-        except queue.Full:
-            self.dropped += 1
+        if len(raw) > MAX_MESSAGE_BYTES:
+            self.oversized += 1
+            return
+        with self._ready_items:
+            if len(self._queue) >= self._max_queue:
+                self._queue.popleft()  # the newest frame matters: drop the oldest
+                self.dropped += 1
+            self._queue.append(Received(raw, self.clock()))
+            self._ready_items.notify()
 
     def poll(self, timeout: float = 0.0) -> list[Received]:
-        """Everything received so far, waiting up to ``timeout`` [s] for the first item."""
-        out: list[Received] = []
-        try:
-            out.append(self._queue.get(timeout=timeout) if timeout > 0 else self._queue.get_nowait())
-        except queue.Empty:
-            return out
-        while True:
-            try:
-                out.append(self._queue.get_nowait())
-            except queue.Empty:
-                return out
+        """Everything received so far, oldest first, waiting up to ``timeout`` [s] for the first item."""
+        with self._ready_items:
+            if not self._queue and timeout > 0:
+                self._ready_items.wait(timeout)
+            out = list(self._queue)
+            self._queue.clear()
+        return out
 
     def __iter__(self) -> Iterator[Received]:
-        while not (self._closed.is_set() and self._queue.empty()):
+        while not (self._closed.is_set() and not self._queue):
             yield from self.poll(0.05)
 
     def __enter__(self):
@@ -250,7 +279,7 @@ class WebSocketSource(_QueueSource):
         self._loop = asyncio.get_running_loop()
         self._stop = asyncio.Event()
         try:
-            server = await serve(self._handle, self.host, self.port, max_size=2**20)
+            server = await serve(self._handle, self.host, self.port, max_size=WS_HARD_MAX_BYTES)
         except OSError as e:
             self._startup_error = e
             self._ready.set()
@@ -266,8 +295,10 @@ class WebSocketSource(_QueueSource):
         try:
             async for message in websocket:
                 self._put(message)
-        except ConnectionClosed:
-            pass
+        except ConnectionClosed as e:
+            if e.sent is not None and e.sent.code == 1009:  # over WS_HARD_MAX_BYTES: the library closed
+                self.received += 1
+                self.oversized += 1
         except Exception:  # one client's failure must not stop the listener
             self.errors += 1
 
@@ -297,7 +328,7 @@ class Recorder:
             return
         if t_received is not None:
             obj = {**obj, "t_received": t_received}
-        self._f.write(json.dumps(obj, separators=(",", ":"), allow_nan=True) + "\n")
+        self._f.write(jsonout.dumps(obj, separators=(",", ":")) + "\n")
         self.written += 1
 
     def tee(self, source: Iterable[Received]) -> Iterator[Received]:
@@ -323,6 +354,6 @@ def _as_object(raw: RawFrame) -> dict | None:
         return raw
     try:
         obj = json.loads(raw)
-    except (ValueError, UnicodeDecodeError):
+    except (ValueError, RecursionError):
         return None
     return obj if isinstance(obj, dict) else None
