@@ -14,12 +14,23 @@ import sys
 from app.errors import DressingError
 
 
+def _seed(text: str) -> int:
+    """A seed for numpy's generators: an integer 0 .. 2**32 - 1."""
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0; got {text!r}") from None
+    if not 0 <= seed < 2**32:
+        raise argparse.ArgumentTypeError(f"must be an integer in [0, {2**32 - 1}]; got {seed}")
+    return seed
+
+
 def _add_run(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="start the app (simulated user and Baxter by default)")
     p.add_argument("--host", default="127.0.0.1", help="address the web UI listens on")
     p.add_argument("--port", type=int, default=8080, help="port of the web UI")
     p.add_argument("--task", default="hat", help="dressing task template under models/tasks/")
-    p.add_argument("--seed", type=int, default=0, help="seed of the simulated user and planner")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the simulated user and planner")
     p.add_argument(
         "--headless-seconds",
         type=float,
@@ -44,7 +55,7 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     bsub = p.add_subparsers(dest="suite", required=True)
     b = bsub.add_parser("planning", help="IK, RRT-Connect, simplification and end-to-end times")
     b.add_argument("--json", action="store_true", help="print one JSON object")
-    b.add_argument("--seed", type=int, default=1)
+    b.add_argument("--seed", type=_seed, default=1)
     b.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
     b.add_argument(
         "--padding-voxels", type=int, default=None, help="grid padding of the planner's checks (default 1)"
@@ -86,7 +97,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="re-run the paper's experiments with the simulated user")
     p.add_argument("protocol", choices=["table1", "learning"])
     p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_seed, default=0)
     p.add_argument("--policy", choices=["paper", "fewest-requests"], default="fewest-requests")
     p.add_argument("--user", default=None, help="a user profile TOML instead of the paper's two")
     p.add_argument("--json", action="store_true", help="print one JSON object")

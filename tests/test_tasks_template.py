@@ -147,7 +147,7 @@ def test_missing_tolerance_falls_back_to_the_top_level_one(tmp_path):
 
 
 def test_unreadable_or_malformed_file_is_a_config_error(tmp_path):
-    with pytest.raises(ConfigError, match="cannot read"):
+    with pytest.raises(ConfigError, match="template file not found"):
         load_template(tmp_path / "absent.toml")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_template(write(tmp_path, "name = [unclosed"))

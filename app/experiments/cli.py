@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -37,6 +39,8 @@ def main(args) -> int:
         raise InvalidInputError(f"--trials must be at least 1; got {trials}")
     if args.workers < 1:
         raise InvalidInputError(f"--workers must be at least 1; got {args.workers}")
+    if args.plot is not None:
+        _check_plot(args.plot, args.protocol)
     settings = pr.ProtocolSettings(trials=trials, learning_trials=trials, seed=args.seed, policy=args.policy)
     user = load_profile(args.user) if args.user else None
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
@@ -57,6 +61,26 @@ def main(args) -> int:
     return 0
 
 
+def _check_plot(plot: str, protocol: str) -> None:
+    """Before the run, not after it: --plot applies to learning and needs a folder it can write."""
+    if protocol != "learning":
+        raise InvalidInputError(
+            f"--plot draws the learning curve: use it with 'simulate learning', not {protocol}"
+        )
+    path = Path(plot)
+    if path.suffix.lower() != ".png":
+        raise InvalidInputError(
+            f"--plot {plot!r}: the curve is written as PNG (valid: a path ending in .png)"
+        )
+    folder = path.parent
+    if not folder.is_dir():
+        raise InvalidInputError(f"--plot {plot!r}: folder {str(folder)!r} does not exist (create it first)")
+    if not os.access(folder, os.W_OK) or path.is_dir():
+        raise InvalidInputError(
+            f"--plot {plot!r}: cannot write there (valid: a writable file path ending in .png)"
+        )
+
+
 def _prepare_sets(world: SimWorld, profiles, template: str) -> None:
     for p in profiles:
         world.feasible_sets(template, BodySize.binned(p.height_m, p.seated))
@@ -64,16 +88,13 @@ def _prepare_sets(world: SimWorld, profiles, template: str) -> None:
 
 def _table1(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, workers: int) -> dict:
     specs = pr.table1_specs(world, s, user)
+    # the users first: a name stored for another body stops the run before any trial
+    users = {sp.profile.name: store.user(f"sim-{sp.profile.name}", sp.profile) for sp in specs}
     _prepare_sets(world, {sp.profile.name: sp.profile for sp in specs}.values(), s.template)
     bar = _progress(len(specs), "table1")
-    users: dict[str, int] = {}
 
     def save(r: TrialResult) -> None:
-        spec_profile = next(sp.profile for sp in specs if sp.profile.name == r.user)
-        name = f"sim-{r.user}"
-        if name not in users:
-            users[name] = store.user(name, spec_profile)
-        store.save(users[name], r, s.policy, s.template, learn=False)
+        store.save(users[r.user], r, s.policy, s.template, learn=False)
         bar.update(1)
 
     results = pr.run_specs(world, specs, workers=workers, on_result=save)
@@ -86,6 +107,8 @@ def _table1(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, 
 
 def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, plot: str | None) -> dict:
     profiles = [user] if user is not None else [load_profile(n) for n in pr.LEARNING_PROFILES]
+    # the users first: a name stored for another body stops the run before any trial
+    uids = {p.name: store.user(f"sim-learning-{p.name}", p) for p in profiles}
     _prepare_sets(world, profiles, s.template)
     rng = np.random.default_rng(s.seed)
     curves: dict[str, list[int]] = {}
@@ -94,7 +117,7 @@ def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore
     learned_after: dict[str, int | None] = {}
     status: dict[str, str] = {}
     for profile in profiles:
-        uid = store.user(f"sim-learning-{profile.name}", profile)
+        uid = uids[profile.name]
         curve: list[int] = []
         learned_after[profile.name] = None
         status[profile.name] = "not learned"

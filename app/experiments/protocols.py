@@ -151,12 +151,12 @@ def learned(model: ConstraintModel, profile: UserProfile, tol_m: float = 0.06, t
 def summarize(results: Iterable[TrialResult]) -> dict:
     rs = list(results)
     ok = [r for r in rs if r.success]
-    times = np.array([r.duration_s for r in ok]) if ok else np.array([np.nan])
+    times = np.array([r.duration_s for r in ok])
     reqs = np.array([r.requests for r in rs], dtype=float)
     return {
         "trials": len(rs),
         "success_rate": len(ok) / len(rs) if rs else 0.0,
-        "time_mean_s": float(np.mean(times)),
+        "time_mean_s": float(np.mean(times)) if ok else None,  # no success: unknown (JSON null)
         "time_sd_s": float(np.std(times, ddof=1)) if len(ok) > 1 else 0.0,
         "requests_mean": float(np.mean(reqs)) if rs else 0.0,
         "requests_sd": float(np.std(reqs, ddof=1)) if len(rs) > 1 else 0.0,

@@ -23,10 +23,10 @@ class EpisodeStore:
         return Session(self.engine)
 
     def user(self, name: str, profile: UserProfile) -> int:
+        """The stored user for this profile (created if new); UserConflictError for another body."""
         with self.session() as s:
-            u = repo.find_user(s, name) or repo.create_user(
-                s, name, profile.height_m, profile.seated, notes=f"simulated user from profile {profile.name}"
-            )
+            notes = f"simulated user from profile {profile.name}"
+            u = repo.user_for_body(s, name, profile.height_m, profile.seated, notes)
             return int(u.id)  # type: ignore[arg-type]
 
     def constraints(self, user_id: int) -> ConstraintModel:

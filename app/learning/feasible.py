@@ -476,7 +476,7 @@ def feasible_set(
         raise InvalidInputError(f"body height must be in [0.3, 2.5] m; got {body.height_m}")
     params = params or FeasibleSetParams()
     key = set_key(_template_text(template_name), body, params)
-    path = cache_dir() / "feasible" / f"{template_name}-{key}.npz"
+    path = cache_dir() / "feasible" / f"{Path(template_name).stem}-{key}.npz"  # a name or a file
     if use_cache and path.is_file():
         try:
             return FeasibleSet.load(path)

@@ -8,7 +8,6 @@ top of the pedestal (DESIGN section 2).
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -20,6 +19,7 @@ import pinocchio as pin
 from app.errors import ConfigError, UnknownNameError
 from app.geometry import Pose
 from app.robot.assets import baxter_assets
+from app.tomlfile import read_toml
 
 ArmName = Literal["left", "right"]
 ARMS: tuple[str, ...] = ("left", "right")
@@ -50,10 +50,7 @@ class RobotConfig:
     @staticmethod
     def load(path: Path = ROBOT_CONFIG) -> RobotConfig:
         f = str(path)
-        try:
-            raw = tomllib.loads(Path(path).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as e:
-            raise ConfigError(f, None, f"cannot read robot config: {e}") from None
+        raw = read_toml(path, "robot config")
         try:
             T = raw["T_world_base"]
             pose = Pose(np.array(T["position"], float), np.array(T["quat"], float))

@@ -16,7 +16,6 @@ or limits on unknown body parts or axes.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +23,7 @@ from app.body.person import MAX_HEIGHT, MIN_HEIGHT, Placement
 from app.errors import ConfigError, InvalidInputError
 from app.simuser import calibration as cal
 from app.simuser.limits import LIMIT_SYNTAX, Limit, parse_limit
+from app.tomlfile import read_toml
 
 USERS_DIR = Path(__file__).resolve().parents[2] / "models" / "users"
 
@@ -182,12 +182,7 @@ def _read_flat(path: Path, seen: tuple[Path, ...]) -> dict[str, object]:
     f = str(path)
     if path.resolve() in seen:
         raise ConfigError(f, "extends", "profiles extend each other in a cycle")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f, None, "file not found", ", ".join(available_profiles())) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise ConfigError(f, None, f"not valid TOML: {e}") from None
+    raw = read_toml(path, "user profile", ", ".join(available_profiles()))
     base: dict[str, object] = {}
     parent = raw.pop("extends", None)
     if parent is not None:
@@ -256,4 +251,19 @@ def _check_limits(f: str, items: list) -> tuple[Limit, ...]:
             out.append(parse_limit(text))
         except InvalidInputError as e:
             raise ConfigError(f, f"limits[{i}]", str(e), LIMIT_SYNTAX) from None
+    _check_consistent(f, out)
     return tuple(out)
+
+
+def _check_consistent(f: str, limits: list[Limit]) -> None:
+    """No part's axis may be both above a bound and below a smaller one: no one could stand anywhere."""
+    for a in limits:
+        for b in limits:
+            if a.part == b.part and a.axis == b.axis and a.op == ">" and b.op == "<" and a.bound > b.bound:
+                where = f"{a.part}.{a.axis}"
+                raise ConfigError(
+                    f,
+                    "limits",
+                    f"'{a}' and '{b}' contradict each other: no {where} satisfies both",
+                    f"'{where} > lo' with '{where} < hi' only when lo <= hi",
+                )

@@ -80,6 +80,48 @@ def find_user(session: Session, name: str) -> User | None:
     return session.exec(select(User).where(User.name == name)).first()
 
 
+SAME_HEIGHT_M = 0.005  # [m] heights closer than this are one body (profiles give centimetres)
+
+
+class UserConflictError(InvalidInputError):
+    """A user of that name is stored with a different body: merging would mix two people's records."""
+
+
+@storage_op("finding a user")
+def user_for_body(session: Session, name: str, height_m: float, seated: bool, notes: str = "") -> User:
+    """The user of that name if stored with this body, else a new one; UserConflictError otherwise.
+
+    Never merges: a profile that reuses a stored name for another body (height,
+    wheelchair) would put its episodes and learned limits on someone else.
+    """
+    for _ in range(2):  # a second writer may create the same user in between
+        user = find_user(session, name)
+        if user is not None:
+            _check_same_body(user, height_m, seated)
+            return user
+        try:
+            return create_user(session, name, height_m, seated, notes)
+        except InvalidInputError:
+            if find_user(session, name) is None:
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _check_same_body(user: User, height_m: float, seated: bool) -> None:
+    same_height = user.height_m is not None and abs(user.height_m - height_m) < SAME_HEIGHT_M
+    if same_height and user.seated == seated:
+        return
+
+    def body(h: float | None, s: bool) -> str:
+        return f"{'?' if h is None else f'{h:.2f}'} m, {'seated' if s else 'standing'}"
+
+    raise UserConflictError(
+        f"user {user.name!r} (id {user.id}) is stored with another body ({body(user.height_m, user.seated)}) "
+        f"than this profile ({body(height_m, seated)}); not merging two people's records "
+        f"(valid: give the profile its own name, or use that user's own profile)"
+    )
+
+
 @storage_op("reading users")
 def get_user(session: Session, name_or_id: str | int) -> User:
     """The user by name or id; UnknownNameError lists some known names."""

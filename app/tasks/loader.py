@@ -18,7 +18,6 @@ Layout (every field checked; errors name the file, the field and what is valid):
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +28,7 @@ from app.errors import ConfigError, UnknownNameError
 from app.geometry import Pose
 from app.robot.model import ARMS, MODELS_DIR
 from app.tasks.template import REFERENCES, Template, TemplateGoal
+from app.tomlfile import read_toml
 
 TASKS_DIR = MODELS_DIR / "tasks"
 TOP_FIELDS = ("name", "description", "tolerance", "goals")
@@ -56,12 +56,7 @@ def load_template(name_or_path: str | Path, tasks_dir: Path = TASKS_DIR) -> Temp
     """Read and validate a template; raises ConfigError naming file, field and valid values."""
     path = template_path(name_or_path, tasks_dir)
     f = str(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except OSError as e:
-        raise ConfigError(f, None, f"cannot read template file: {e.strerror or e}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f, None, f"not valid TOML: {e}") from None
+    raw = read_toml(path, "template", ", ".join(list_templates(tasks_dir)))
     return parse_template(raw, f, path.stem)
 
 

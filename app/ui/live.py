@@ -204,11 +204,13 @@ class EpisodeRunner:
     def _feasible(self, template: str, body: BodySize) -> FeasibleSet:
         """The engine's feasible sets: from memory, the disk cache, or built (slow, once)."""
         key = (template, body)
+        # the run's own template file (``run --task PATH``), not models/tasks/<its name>.toml
+        source = self.settings.task if template == self.template.name else template
         if key not in self._sets:
             before, self._status = self._status, PREPARING
             self._publish()
             try:
-                self._sets[key] = feasible_set(template, body, self.feasible_params, show_progress=False)
+                self._sets[key] = feasible_set(source, body, self.feasible_params, show_progress=False)
             finally:
                 self._status = before
         return self._sets[key]

@@ -61,15 +61,13 @@ class LiveStorage:
             return None, None
         try:
             with self.session() as s:
-                u = repo.find_user(s, profile.name) or repo.create_user(
-                    s,
-                    profile.name,
-                    profile.height_m,
-                    profile.seated,
-                    notes=f"simulated user from profile {profile.name}",
-                )
+                notes = f"simulated user from profile {profile.name}"
+                u = repo.user_for_body(s, profile.name, profile.height_m, profile.seated, notes)
                 uid = int(u.id)  # type: ignore[arg-type]
                 return uid, repo.load_constraint_model(s, uid)
+        except repo.UserConflictError as e:  # refused, never merged: this episode is not recorded
+            self.warning = f"Storage: {e}. This episode is not being recorded."
+            return None, None
         except STORAGE_ERRORS as e:
             self._warn("cannot read the user", e)
             return None, None

@@ -4,8 +4,8 @@ By default the live view (:mod:`app.ui.live_app`): dressing episodes with the
 simulated user. ``--demo reach`` runs the older reach demo
 (:mod:`app.ui.reach_demo`): Baxter reaching the goals around a static person.
 
-Both start viser on ``--host``/``--port`` (0: any free port; a taken port makes
-viser bind the next one, so the URL printed is the real one), the planner
+Both start viser on ``--host``/``--port`` (0: any free port; a taken port is an
+error: viser would silently bind the next one), the planner
 worker, the scene and the panel, then run until Ctrl-C (or for
 ``--headless-seconds``) and shut everything down in order.
 """
@@ -16,6 +16,7 @@ import argparse
 import contextlib
 import queue
 import signal
+import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -25,7 +26,7 @@ import numpy as np
 
 from app.body.person import Placement
 from app.clock import WallClock
-from app.errors import PlanningError
+from app.errors import InvalidInputError, PlanningError
 from app.planning.worker import PlannerWorker
 from app.robot.model import default_baxter
 from app.tasks import load_template
@@ -45,10 +46,33 @@ def start_server(host: str, port: int, camera_position=CAMERA_POSITION, look_at=
     import viser
 
     server = viser.ViserServer(host=host, port=port, verbose=False)
+    if port != 0 and server.get_port() != port:  # viser moves to the next free port without a word
+        moved_to = server.get_port()
+        server.stop()
+        raise InvalidInputError(
+            f"--port {port} on {host} is taken (viser would have moved to {moved_to}); "
+            "valid: a free port, or 0 for any free one"
+        )
     server.gui.set_panel_label("Dressing assistant")
     server.initial_camera.position = camera_position
     server.initial_camera.look_at = look_at
     return server
+
+
+def check_port(host: str, port: int) -> None:
+    """InvalidInputError if ``port`` is out of range or taken: before the planner and viser start."""
+    if not 0 <= port <= 65535:
+        raise InvalidInputError(f"--port must be in [0, 65535]; got {port}")
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server binds: TIME_WAIT is free
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            raise InvalidInputError(
+                f"--port {port} on {host} is taken ({e.strerror}); valid: a free port, or 0 for any"
+            ) from None
 
 
 def start_planner() -> PlannerWorker:
@@ -138,6 +162,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"error: --headless-seconds must be > 0; got {seconds}", file=sys.stderr)
         return 2
     load_template(args.task)  # a bad task name fails here, before anything starts
+    check_port(args.host, args.port)
     if getattr(args, "demo", None) == "reach":
         return _main_reach(args, seconds)
     from app.ui import live_app

@@ -13,7 +13,6 @@ Baxter's head looking at the user, 18 degrees down.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 from app.errors import ConfigError, InvalidInputError
 from app.geometry import Pose, matrix_to_quat
 from app.skeleton import SkeletonFrame
+from app.tomlfile import read_toml
 from app.vision.frames import checked_frame
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
@@ -126,10 +126,7 @@ def camera_rotation(pitch_down_deg: float, yaw_deg: float = 0.0) -> np.ndarray:
 def load_camera(path: Path | str = DEFAULT_CAMERA) -> CameraModel:
     """A camera from a TOML file (see models/camera/kinect_head.toml)."""
     f = str(path)
-    try:
-        raw = tomllib.loads(Path(path).read_text())
-    except (OSError, tomllib.TOMLDecodeError) as e:
-        raise ConfigError(f, None, f"cannot read camera file: {e}") from None
+    raw = read_toml(path, "camera")
     pose = raw.get("T_world_camera")
     if not isinstance(pose, dict) or "position" not in pose:
         raise ConfigError(f, "T_world_camera", "missing", "a table with position and quat or pitch_down_deg")
