@@ -16,7 +16,7 @@ TEST_PARAMS = FeasibleSetParams(
 
 @cache
 def sim_world():
-    from app.experiments.trial import SimWorld
+    from app.session.world import World
 
     os.environ.setdefault("DRESSING_CACHE_DIR", tempfile.mkdtemp(prefix="dressing-test-cache-"))
-    return SimWorld(TEST_PARAMS)
+    return World(TEST_PARAMS)

@@ -36,6 +36,7 @@ import numpy as np
 
 from app.body.parts import BodyState
 from app.engine import events as ev
+from app.engine.payloads import grid_payload, trajectory_payload
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
 from app.goals import PoseGoal
 from app.interaction.planner import plan_interactions, rebase_request
@@ -205,6 +206,9 @@ class Episode:
                     policy=self.settings.policy,
                     seed=self.settings.seed,
                     constraints=[c.text for c in self.constraints.constraints],
+                    known=[c.to_dict() for c in self.constraints.constraints],
+                    clock_t0=t,
+                    q0={a: self.robot.q(a, t).tolist() for a in ("left", "right")},
                 )
             )
         if self.done:
@@ -226,6 +230,8 @@ class Episode:
                 return
             before = (self.phase, self.request_index, self.goal_index)
             progressed = self._run_phase()
+            if self.phase is not before[0] and not self.done:  # the console's line highlight
+                self.emit(ev.PhaseChanged(self._rel(), self._line(), phase=self.phase.value))
             if self.mode == "step" and progressed:
                 self._steps_allowed -= 1
             if not progressed or before == (self.phase, self.request_index, self.goal_index):
@@ -288,16 +294,34 @@ class Episode:
             return True
         if lost_for >= self.settings.lost_message_s and not self._lost_shown:
             self._lost_shown = True
-            self.user.show(None, "I cannot see you. Please come back in front of me.")
+            self._show(None, "I cannot see you. Please come back in front of me.")
         return False
 
     def _restore_screen(self) -> None:
         self._lost_shown = False
         if self.phase is Phase.AWAIT_RESPONSE and self.requests:
             r = self.requests[self.request_index]
-            self.user.show(r, r.text)
+            self._show(r, r.text)
         else:
-            self.user.show(None, "Thank you. Please stay still.")
+            self._show(None, "Thank you. Please stay still.")
+
+    def _show(self, request: RepositioningRequest | None, text: str) -> None:
+        """Put text on Baxter's screen and say so (the person's screen page and replay follow it)."""
+        self.user.show(request, text)
+        r = request
+        of = len(self.requests) if r is not None else 0
+        self.emit(
+            ev.ScreenShown(
+                self._rel(),
+                self._line(),
+                text=text,
+                action="" if r is None else r.action,
+                amount=0.0 if r is None else float(r.amount),
+                part="" if r is None else r.part,
+                index=0 if r is None else self.request_index + 1,
+                of=of,
+            )
+        )
 
     def _halt(self, why: str) -> None:
         self.robot.halt_all(self.t)
@@ -312,7 +336,7 @@ class Episode:
     def _finish(self, outcome: str, message: str) -> None:
         self.outcome = outcome
         self.phase = Phase.DONE
-        self.user.show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
+        self._show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
         self.emit(
             ev.EpisodeFinished(
                 self._rel(),
@@ -369,7 +393,16 @@ class Episode:
             ev.GoalsInstantiated(
                 self._rel(),
                 line,
-                goals=[{"name": g.name, "arm": g.arm, "pose": g.pose.as_list()} for g in self.goals],
+                goals=[
+                    {
+                        "name": g.name,
+                        "arm": g.arm,
+                        "pose": g.pose.as_list(),
+                        "tolerance": g.tolerance.tolist(),
+                    }
+                    for g in self.goals
+                ],
+                grid=grid_payload(self.grid),
             )
         )
 
@@ -419,10 +452,20 @@ class Episode:
                     arm=goal.arm,
                     duration_s=res.trajectory.duration,
                     waypoints=res.path.tolist(),
+                    trajectory=trajectory_payload(res.trajectory),
                 )
             )
         else:
-            self.emit(ev.ExecutionResumed(self._rel(), "A2.9", goal=goal.name))
+            self.emit(
+                ev.ExecutionResumed(
+                    self._rel(),
+                    "A2.9",
+                    goal=goal.name,
+                    arm=goal.arm,
+                    duration_s=res.trajectory.duration,
+                    trajectory=trajectory_payload(res.trajectory),
+                )
+            )
         self.replan = False
         self.phase = Phase.EXECUTE
         return True
@@ -482,6 +525,7 @@ class Episode:
                 active_constraints=[c.text for c in active],
                 ignored_constraints=[c.text for c in ignored],
                 candidates=sel.candidates,
+                active_uids=[c.uid for c in active],
             )
         )
         self.phase = Phase.PLAN_INTERACTIONS
@@ -521,7 +565,7 @@ class Episode:
                 r,
                 *self.requests[self.request_index + 1 :],
             )
-        self.user.show(r, r.text)
+        self._show(r, r.text)
         self.n_requests += 1
         self.request_t = self.t
         self.moved_since_request = False
@@ -571,7 +615,7 @@ class Episode:
                 return True
         else:
             self._learn(self.constraints.infer(r, result, self.body))
-        self.user.show(None, "Thank you. Please stay still.")
+        self._show(None, "Thank you. Please stay still.")
         self.phase = Phase.WAIT_STILL  # back to A1.3: re-instantiate where the user is
         return True
 

@@ -52,13 +52,21 @@ class EpisodeStarted(EpisodeEvent):
     seed: int = 0
     constraints: list[str] = field(default_factory=list)
     """Constraints known at the start, as text ("head.x > 0.900 (conf 1.00)")."""
+    known: list[dict] = field(default_factory=list)
+    """The same constraints, every field (``Constraint.to_dict``), for replay."""
+    clock_t0: float = 0.0
+    """Clock time [s] of the episode's start (tracked frames carry clock times)."""
+    q0: dict = field(default_factory=dict)
+    """arm -> (7,) joint angles [rad] at the start."""
 
 
 @dataclass(frozen=True)
 class GoalsInstantiated(EpisodeEvent):
     kind: ClassVar[str] = "goals_instantiated"
     goals: list[dict] = field(default_factory=list)
-    """Per goal: name, arm, pose [x, y, z, qx, qy, qz, qw] in world."""
+    """Per goal: name, arm, pose [x, y, z, qx, qy, qz, qw] in world, tolerance (7,)."""
+    grid: dict | None = None
+    """The occupancy grid planned around (``app.engine.payloads.grid_payload``)."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +88,8 @@ class ExecutionStarted(EpisodeEvent):
     duration_s: float = 0.0
     waypoints: list = field(default_factory=list)
     """(K, 7) joint waypoints [rad] of the path."""
+    trajectory: dict = field(default_factory=dict)
+    """The timed trajectory the arm follows from ``t`` (``app.engine.payloads``)."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +105,10 @@ class ExecutionHalted(EpisodeEvent):
 class ExecutionResumed(EpisodeEvent):
     kind: ClassVar[str] = "execution_resumed"
     goal: str = ""
+    arm: str = ""
+    duration_s: float = 0.0
+    trajectory: dict = field(default_factory=dict)
+    """The re-planned timed trajectory the arm follows from ``t``."""
 
 
 @dataclass(frozen=True)
@@ -121,6 +135,8 @@ class PlacementChosen(EpisodeEvent):
     ignored_constraints: list[str] = field(default_factory=list)
     candidates: int = 0
     """Placements of P that satisfied the active constraints."""
+    active_uids: list[str] = field(default_factory=list)
+    """uids of the constraints active in this round (the others were ignored)."""
 
 
 @dataclass(frozen=True)
@@ -139,6 +155,29 @@ class RequestShown(EpisodeEvent):
     text: str = ""
     index: int = 0
     of: int = 0
+
+
+@dataclass(frozen=True)
+class ScreenShown(EpisodeEvent):
+    """What Baxter's screen shows from now on: a request, or a plain message."""
+
+    kind: ClassVar[str] = "screen_shown"
+    text: str = ""
+    action: str = ""
+    """The request's action ("forwards", "turn_left", ...), "" for a plain message."""
+    amount: float = 0.0
+    part: str = ""
+    index: int = 0
+    """Step i of ``of`` (1-based), 0 for a plain message."""
+    of: int = 0
+
+
+@dataclass(frozen=True)
+class PhaseChanged(EpisodeEvent):
+    """The engine entered a phase (``line`` is the phase's line)."""
+
+    kind: ClassVar[str] = "phase_changed"
+    phase: str = ""
 
 
 @dataclass(frozen=True)
@@ -214,6 +253,8 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
         PlacementChosen,
         NoPlacement,
         RequestShown,
+        ScreenShown,
+        PhaseChanged,
         UserStopped,
         UserMoving,
         ExpectationChecked,

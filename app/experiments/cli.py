@@ -12,9 +12,11 @@ import numpy as np
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
 from app.experiments.report import learning_table, plot_learning, table1_table
-from app.experiments.store import EpisodeStore
-from app.experiments.trial import SimWorld, TrialResult
+from app.experiments.trial import TrialResult
+from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize, FeasibleSetParams
+from app.session.recorder import Recorder
+from app.session.world import World
 from app.simuser.profile import load_profile
 from app.storage.db import create_engine_for, init_db
 
@@ -41,9 +43,9 @@ def main(args) -> int:
     user = load_profile(args.user) if args.user else None
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
     init_db(engine)
-    store = EpisodeStore(engine)
+    store = Recorder(engine, strict=True)
     wall0 = time.perf_counter()
-    world = SimWorld(COARSE if getattr(args, "coarse", False) else None, show_progress=True)
+    world = World(COARSE if getattr(args, "coarse", False) else None, show_progress=True)
     if args.protocol == "table1":
         out = _table1(world, settings, user, store, args.workers)
     else:
@@ -57,12 +59,12 @@ def main(args) -> int:
     return 0
 
 
-def _prepare_sets(world: SimWorld, profiles, template: str) -> None:
+def _prepare_sets(world: World, profiles, template: str) -> None:
     for p in profiles:
         world.feasible_sets(template, BodySize.binned(p.height_m, p.seated))
 
 
-def _table1(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, workers: int) -> dict:
+def _table1(world: World, s: pr.ProtocolSettings, user, store: Recorder, workers: int) -> dict:
     specs = pr.table1_specs(world, s, user)
     _prepare_sets(world, {sp.profile.name: sp.profile for sp in specs}.values(), s.template)
     bar = _progress(len(specs), "table1")
@@ -72,7 +74,7 @@ def _table1(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, 
         spec_profile = next(sp.profile for sp in specs if sp.profile.name == r.user)
         name = f"sim-{r.user}"
         if name not in users:
-            users[name] = store.user(name, spec_profile)
+            users[name] = store.user_for_profile(spec_profile, name)  # type: ignore[assignment]
         store.save(users[name], r, s.policy, s.template, learn=False)
         bar.update(1)
 
@@ -84,7 +86,7 @@ def _table1(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, 
     return {"protocol": "table1", "cases": cases, "safety": pr.safety(results), "paper": pr.PAPER_TABLE1}
 
 
-def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, plot: str | None) -> dict:
+def _learning(world: World, s: pr.ProtocolSettings, user, store: Recorder, plot: str | None) -> dict:
     profiles = [user] if user is not None else [load_profile(n) for n in pr.LEARNING_PROFILES]
     _prepare_sets(world, profiles, s.template)
     rng = np.random.default_rng(s.seed)
@@ -94,13 +96,13 @@ def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore
     learned_after: dict[str, int | None] = {}
     status: dict[str, str] = {}
     for profile in profiles:
-        uid = store.user(f"sim-learning-{profile.name}", profile)
+        uid = store.user_for_profile(profile, f"sim-learning-{profile.name}")
         curve: list[int] = []
         learned_after[profile.name] = None
         status[profile.name] = "not learned"
         n_learn, quiet = 0, 0
         while True:
-            model = store.constraints(uid)
+            model = store.constraints(uid) or ConstraintModel()
             if learned_after[profile.name] is None:
                 if pr.learned(model, profile):
                     learned_after[profile.name], status[profile.name] = n_learn, "limits learned"

@@ -28,9 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.body.person import Placement
-from app.experiments.trial import SimWorld, TrialResult, TrialSpec, run_trial
+from app.experiments.trial import TrialResult, TrialSpec, run_trial
 from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize
+from app.session.world import World
 from app.simuser.profile import UserProfile, load_profile
 
 PAPER_TABLE1 = {
@@ -75,7 +76,7 @@ def jitter(p: Placement, rng: np.random.Generator, d_m: float = 0.03, d_deg: flo
     )
 
 
-def feasible_start(world: SimWorld, profile: UserProfile, template: str) -> Placement:
+def feasible_start(world: World, profile: UserProfile, template: str) -> Placement:
     """A robust placement of P near the comfortable spot: case A starts reachable."""
     P = world.feasible_sets(template, BodySize.binned(profile.height_m, profile.seated))
     idx = np.flatnonzero(P.robust) if P.robust.any() else np.flatnonzero(P.feasible)
@@ -86,7 +87,7 @@ def feasible_start(world: SimWorld, profile: UserProfile, template: str) -> Plac
     return Placement(float(x), float(y), float(yaw))
 
 
-def table1_specs(world: SimWorld, s: ProtocolSettings, user: UserProfile | None = None) -> list[TrialSpec]:
+def table1_specs(world: World, s: ProtocolSettings, user: UserProfile | None = None) -> list[TrialSpec]:
     """Every trial of Table 1 (or, with ``user``, cases A and B for that profile and its own limits)."""
     rng = np.random.default_rng(s.seed)
     cases: dict[str, Sequence[UserProfile]]
@@ -106,7 +107,7 @@ def table1_specs(world: SimWorld, s: ProtocolSettings, user: UserProfile | None 
 
 
 def run_specs(
-    world: SimWorld,
+    world: World,
     specs: Sequence[TrialSpec],
     workers: int = 1,
     on_result: Callable[[TrialResult], None] | None = None,
@@ -131,7 +132,7 @@ def run_specs(
     return results
 
 
-_WORLD: SimWorld | None = None
+_WORLD: World | None = None
 
 
 def _run_in_worker(spec: TrialSpec) -> TrialResult:

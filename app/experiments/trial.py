@@ -28,15 +28,9 @@ from app.clock import SimulatedClock
 from app.engine.episode import Episode, EpisodeSettings
 from app.engine.simulated_robot import SimulatedBaxter
 from app.learning.constraints import ConstraintModel
-from app.learning.feasible import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
-from app.planning.planner import Planner
-from app.robot.collision import CollisionChecker
-from app.robot.model import default_baxter
+from app.session.world import World, simulated_episode
 from app.simuser.profile import UserProfile
 from app.simuser.user import SimulatedUser
-from app.tasks.loader import load_template
-from app.vision.camera import load_camera
-from app.vision.pipeline import VisionPipeline
 
 FPS = 30.0  # [Hz] the tracker's rate: the engine ticks once per frame
 ONSET_ALLOWANCE_S = 0.2  # [s] a person who began moving less than this before the arm started
@@ -85,34 +79,10 @@ class TrialResult:
         return self.outcome == "success"
 
 
-class SimWorld:
-    """What trials share within one process: the robot, the planner, feasible sets."""
-
-    def __init__(self, params: FeasibleSetParams | None = None, show_progress: bool = False):
-        self.baxter = default_baxter()
-        self.planner = Planner(self.baxter)
-        self.camera = load_camera()
-        self.params = params or FeasibleSetParams()
-        self.show_progress = show_progress
-        self._sets: dict[tuple[str, BodySize], FeasibleSet] = {}
-        self._audit: dict[str, CollisionChecker] = {}
-
-    def feasible_sets(self, template: str, body: BodySize) -> FeasibleSet:
-        key = (template, body)
-        if key not in self._sets:
-            self._sets[key] = feasible_set(template, body, self.params, show_progress=self.show_progress)
-        return self._sets[key]
-
-    def audit_checker(self, arm: str) -> CollisionChecker:
-        if arm not in self._audit:
-            self._audit[arm] = CollisionChecker(self.baxter, arm)
-        return self._audit[arm]
-
-
 class _Audit:
     """Turn-taking and collision audit against the simulated person's truth."""
 
-    def __init__(self, world: SimWorld, user: SimulatedUser, robot: SimulatedBaxter, seated: bool):
+    def __init__(self, world: World, user: SimulatedUser, robot: SimulatedBaxter, seated: bool):
         self.world, self.user, self.robot, self.seated = world, user, robot, seated
         self.unsafe = 0
         self.coincident_starts = 0
@@ -166,28 +136,24 @@ class _Audit:
         self._grid_joints = j.copy()
 
 
-def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -> TrialResult:
+def run_trial(world: World, spec: TrialSpec, max_duration_s: float = 400.0) -> TrialResult:
     """Run one episode to its outcome on a simulated clock."""
     wall0 = time.perf_counter()
     clock = SimulatedClock()
-    user = SimulatedUser(spec.profile, world.camera, seed=spec.seed, clock=clock, start=spec.start)
-    robot = SimulatedBaxter(world.baxter)
-    vision = VisionPipeline(world.camera)
     events: list[tuple[str, float, dict]] = []
     frames: list = []
-    episode = Episode(
-        load_template(spec.template),
-        user,
-        robot,
-        world.planner,
-        vision,
-        world.feasible_sets,
+    sim = simulated_episode(
+        world,
+        spec.profile,
+        spec.template,
+        clock,
+        spec.start,
         spec.constraints,
         EpisodeSettings(policy=spec.policy, seed=spec.seed, max_duration_s=max_duration_s),
-        user_name=spec.profile.name,
         sinks=(lambda e: events.append((e.kind, e.t, e.to_payload())),),
         frame_sinks=(frames.append,),
     )
+    episode, user, robot = sim.episode, sim.user, sim.robot
     audit = _Audit(world, user, robot, spec.profile.seated)
     dt = 1.0 / FPS
     k = 0

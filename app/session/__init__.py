@@ -1,0 +1,1 @@
+"""The live session: world assembly, the episode recorder, commands and the runner (no viser)."""

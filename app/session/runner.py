@@ -1,0 +1,354 @@
+"""The live session: episodes one after another on a background thread, as snapshots.
+
+:class:`SessionRunner` owns everything an episode touches (the person's
+side, the simulated Baxter, vision, the planner port, feasible sets, the
+recorder) and runs ``episode.tick(clock.now())`` at the tracker's 30 Hz on
+its own thread. Consoles never touch that state: their callbacks hand
+commands to :meth:`SessionRunner.put`, applied between ticks, and they draw
+:attr:`SessionRunner.state`, a frozen :class:`SessionState` published after
+every tick. Its :class:`~app.snapshot.state.Snapshot` is built only by the
+reducer, from the very events and frames the recorder stores, so a stored
+episode reduces to what the console showed. Tests drive the same runner on a
+:class:`~app.clock.SimulatedClock` with :meth:`step_for`.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+from app.body.person import Placement
+from app.clock import Clock, SimulatedClock, WallClock
+from app.engine.episode import Episode, EpisodeSettings
+from app.errors import DressingError
+from app.learning.constraints import ConstraintModel
+from app.learning.feasible import BodySize, FeasibleSetParams
+from app.session import commands as cmd
+from app.session.recorder import EpisodeRecording, Recorder
+from app.session.world import World, simulated_episode
+from app.simuser.profile import load_profile
+from app.snapshot import Snapshot, Tick, reduce
+from app.tasks.loader import load_template
+
+FPS = 30.0  # [Hz] the tracker's rate: one engine tick per frame
+START = Placement(1.35, 0.0, 0.0)  # far from Baxter: the first episode shows a request
+PREPARING = "Preparing the placements Baxter can reach..."
+N_NOTICES = 20  # notices kept (each has a number: a console shows the new ones once)
+
+
+@dataclass(frozen=True)
+class Notice:
+    """A message for every console, shown once as a notification."""
+
+    seq: int
+    level: str
+    """"info", "warning" or "error"."""
+    text: str
+
+
+@dataclass(frozen=True)
+class LiveSettings:
+    profile: str = "tall"
+    policy: str = "fewest-requests"
+    task: str = "hat"
+    seed: int = 0
+    start: Placement = field(default_factory=lambda: START)
+    fps: float = FPS
+
+
+@dataclass(frozen=True)
+class SessionState:
+    """What every console shows: the episode's snapshot and the session around it (never mutated)."""
+
+    snapshot: Snapshot = field(default_factory=Snapshot)
+    t: float = 0.0
+    """Clock time [s]."""
+    running: bool = False
+    """An episode is under way (not done)."""
+    profile: str = ""
+    policy: str = ""
+    task: str = ""
+    user_id: int | None = None
+    status: str = ""
+    """What the runner is busy with (loading, building feasible sets), or ""."""
+    storage_warning: str = ""
+    episode_id: int | None = None
+    """Database id of the episode's record, None when not recorded."""
+    controller: str = ""
+    """Client id holding control ("" : nobody yet; the first to press takes it)."""
+    notices: tuple[Notice, ...] = ()
+
+
+class SessionRunner:
+    """Runs live episodes one after another; thread-safe through commands and snapshots."""
+
+    def __init__(
+        self,
+        planner=None,
+        settings: LiveSettings = LiveSettings(),
+        clock: Clock | None = None,
+        recorder: Recorder | None = None,
+        feasible_params: FeasibleSetParams | None = None,
+        episode_settings: EpisodeSettings | None = None,
+        world: World | None = None,
+    ) -> None:
+        self.settings = settings
+        self.clock = clock or WallClock()
+        self.world = world or World(feasible_params, planner=planner, on_build=self._building)
+        self.recorder = recorder
+        self.episode_settings = episode_settings or EpisodeSettings()
+        load_template(settings.task)  # a bad task name fails here
+        self.commands: queue.Queue = queue.Queue()
+        self.episode: Episode | None = None
+        self.episode_id: int | None = None
+        self.on_snapshot: Callable[[Snapshot], None] | None = None
+        """Tests: called with every snapshot the reducer makes after a Tick."""
+        self._recording: EpisodeRecording | None = None
+        self._finalized = False
+        self._user = None
+        self._pending: list = []
+        self._snapshot = Snapshot()
+        self._models: dict[str, ConstraintModel] = {}  # learning carries over without a database too
+        self._profile, self._policy, self._task = settings.profile, settings.policy, settings.task
+        self._user_id: int | None = None
+        self._status = ""
+        self._controller = ""
+        self._notices: tuple[Notice, ...] = ()
+        self._seq = 0
+        self._placement = settings.start
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.state = SessionState(profile=self._profile, policy=self._policy, task=self._task)
+
+    # --- commands --------------------------------------------------------------------------
+
+    def put(self, command: object) -> None:
+        """Hand a command to the runner (safe from any thread)."""
+        self.commands.put(command)
+
+    def notify(self, text: str, level: str = "error") -> None:
+        """A notification for every console (safe from the runner's thread only)."""
+        self._seq += 1
+        self._notices = (*self._notices, Notice(self._seq, level, text))[-N_NOTICES:]
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                c = self.commands.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                self._apply(c)
+            except DressingError as e:  # e.g. a bad profile or placement: shown, never raised
+                self._status = f"Cannot do that: {e}"
+                self.notify(f"Cannot do that: {e}")
+
+    def _may(self, c: cmd.Command) -> bool:
+        """Episode commands count only from the client in control (the first to press takes it)."""
+        if not c.client or c.client == self._controller:
+            return True
+        if not self._controller:
+            self._controller = c.client
+            return True
+        return False
+
+    def _apply(self, c: object) -> None:
+        if isinstance(c, cmd.TakeControl):
+            self._controller = c.client
+            return
+        if isinstance(c, cmd.SetMode) and c.mode == "aborted":
+            pass  # Stop robot works from every console, always
+        elif isinstance(c, cmd.Command) and not self._may(c):
+            self.notify("Another console has control: press Take control first.", "warning")
+            return
+        if isinstance(c, cmd.StartEpisode):
+            self._start_episode(c)
+            return
+        e = self.episode
+        if isinstance(c, cmd.MovePerson):
+            p = Placement(c.x, c.y, c.yaw)
+            if self._user is not None and p != self._placement:
+                self._user.set_placement(p)
+            self._placement = p
+        elif e is None or e.done:
+            return
+        elif isinstance(c, cmd.SetMode):
+            e.command(c.mode)
+        elif isinstance(c, cmd.StepOnce):
+            e.command("step")
+            e.step_once()
+
+    # --- episodes --------------------------------------------------------------------------
+
+    def _building(self, busy: bool) -> None:
+        self._status = PREPARING if busy else ""
+        if busy:
+            self._publish()
+
+    def _start_episode(self, c: cmd.StartEpisode) -> None:
+        self._end_episode("a new episode was started")
+        profile = load_profile(c.profile)
+        template = load_template(c.task)
+        self._profile, self._policy, self._task = c.profile, c.policy, template.name
+        s = self.settings
+        self._status = "Starting the planner..."
+        self._publish()
+        warm_up = getattr(self.world.planner, "warm_up", None)
+        if warm_up is not None:
+            warm_up()
+        if self._stop.is_set():  # the app is closing: no new episode
+            return
+        self.world.feasible_sets(template.name, BodySize.binned(profile.height_m, profile.seated))
+        rec = self.recorder
+        user_id = c.user_id
+        if rec is not None and user_id is None:
+            user_id = rec.user_for_profile(profile)
+        key = str(user_id) if user_id is not None else profile.name
+        stored = None if rec is None else rec.constraints(user_id)
+        constraints = stored if stored is not None else self._models.get(key, ConstraintModel())
+        self._user_id = user_id
+        info = {"profile": profile.name, "live": True}
+        self._recording = None if rec is None else rec.start(user_id, template.name, c.policy, s.seed, info)
+        self.episode_id = None if self._recording is None else self._recording.episode_id
+        self._placement = s.start
+        sim = simulated_episode(
+            self.world,
+            profile,
+            template.name,
+            self.clock,
+            s.start,
+            constraints,
+            replace(self.episode_settings, policy=c.policy, seed=s.seed),
+            sinks=(self._pending.append, *(self._recording.sinks if self._recording else ())),
+            frame_sinks=(self._pending.append, *(self._recording.frame_sinks if self._recording else ())),
+        )
+        self.episode, self._user = sim.episode, sim.user
+        self._snapshot = Snapshot()
+        self._status = ""
+        self._finalized = False
+
+    def _end_episode(self, why: str) -> None:
+        """Abort a running episode (the arm halts) and close its record."""
+        e = self.episode
+        if e is not None and not e.done:
+            e.command("aborted")
+        self._reduce()
+        self._finalize()
+
+    def _finalize(self) -> None:
+        e, rec = self.episode, self._recording
+        if e is None or not e.done or self._finalized:
+            return
+        self._finalized = True
+        key = str(self._user_id) if self._user_id is not None else self._profile
+        self._models[key] = e.constraints
+        if rec is not None and not rec.finished:
+            duration = e.t - (e.t_start or e.t)
+            stored = rec.finish(e.outcome or "", e.n_requests, duration, e.changes)
+            if stored is not None:
+                self._models[key] = stored
+
+    # --- the loop --------------------------------------------------------------------------
+
+    def _reduce(self) -> None:
+        """Fold what the engine emitted since the last call into the snapshot, then the time."""
+        e = self.episode
+        if e is None or e.t_start is None:
+            return
+        s = self._snapshot
+        items, self._pending[:] = list(self._pending), []
+        for item in items:
+            s = reduce(s, item)
+        s = reduce(s, Tick(e.t - e.t_start))
+        self._snapshot = s
+        if self.on_snapshot is not None:
+            self.on_snapshot(s)
+
+    def tick(self) -> None:
+        """One step: apply commands, advance the episode to clock.now(), publish a snapshot."""
+        warning = self._warning()
+        self._drain()
+        self._reduce()  # a Stop or Pause shows in this tick's snapshot
+        e = self.episode
+        if e is not None and not e.done:
+            e.tick(self.clock.now())
+        self._reduce()
+        self._finalize()  # also after an abort by command
+        if self._warning() and self._warning() != warning:
+            self.notify(self._warning(), "warning")
+        self._publish()
+
+    def _publish(self) -> None:
+        e = self.episode
+        self.state = SessionState(
+            snapshot=self._snapshot,
+            t=self.clock.now(),
+            running=e is not None and not e.done,
+            profile=self._profile,
+            policy=self._policy,
+            task=self._task,
+            user_id=self._user_id,
+            status=self._status,
+            storage_warning=self._warning(),
+            episode_id=self.episode_id,
+            controller=self._controller,
+            notices=self._notices,
+        )
+
+    def _warning(self) -> str:
+        return "" if self.recorder is None else self.recorder.warning
+
+    def step_for(self, seconds: float) -> None:
+        """Tests: advance a SimulatedClock by ``seconds`` in 30 Hz ticks, ticking each time."""
+        if not isinstance(self.clock, SimulatedClock):
+            raise TypeError("step_for needs a SimulatedClock; the WallClock runs with start()")
+        for _ in range(max(1, round(seconds * self.settings.fps))):
+            self.clock.advance(1.0 / self.settings.fps)
+            self.tick()
+
+    def run_until_done(self, max_seconds: float = 600.0) -> str | None:
+        """Tests: tick on the SimulatedClock until the episode ends (or ``max_seconds``); the outcome."""
+        for _ in range(int(max_seconds * self.settings.fps)):
+            self.step_for(1.0 / self.settings.fps)
+            if self.episode is not None and self.episode.done and self.commands.empty():
+                break
+        return None if self.episode is None else self.episode.outcome
+
+    def start(self) -> None:
+        """Run on a background thread on the (wall) clock until :meth:`stop`."""
+        self._thread = threading.Thread(target=self._loop, name="session-runner", daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        period = 1.0 / self.settings.fps
+        due = self.clock.now()
+        try:
+            while not self._stop.is_set():
+                try:
+                    self.tick()
+                except Exception as e:  # noqa: BLE001 - the console must stay up and say what broke
+                    self._end_failed(e)
+                due = max(due + period, self.clock.now())  # never catch up on missed ticks
+                self._stop.wait(max(0.0, due - self.clock.now()))
+        finally:
+            self._end_episode("the app was stopped")
+            self._publish()
+
+    def _end_failed(self, error: Exception) -> None:
+        self.notify(f"The episode stopped on an error: {type(error).__name__}: {error}")
+        try:
+            self._end_episode("an error")
+        except Exception:  # noqa: BLE001
+            self.episode = None
+        self._publish()
+
+    def stop(self, timeout_s: float = 60.0) -> bool:
+        """End the loop: a running episode is aborted and stored. False if it did not end in time."""
+        self._stop.set()
+        if self._thread is None:
+            self._end_episode("the app was stopped")
+            return True
+        self._thread.join(timeout_s)
+        return not self._thread.is_alive()
