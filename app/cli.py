@@ -27,9 +27,6 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="run N seconds, then exit 0 (for tests; default: until Ctrl-C)",
     )
-    p.add_argument(
-        "--demo", choices=["reach"], default=None, help="the reach demo instead of live dressing episodes"
-    )
     p.add_argument("--db", default=None, help="database URL of the episodes (default: db/dressing.sqlite)")
     p.add_argument(
         "--coarse",

@@ -9,7 +9,7 @@ from sqlmodel import Session, select
 
 from app.cli import main
 from app.storage.db import create_engine_for
-from app.storage.models import Episode, EventRow, FrameChunk
+from app.storage.models import EpisodeRow, EventRow, FrameChunk
 
 pytestmark = pytest.mark.slow
 
@@ -51,7 +51,7 @@ def test_table1_reports_every_case_beside_the_paper_and_stores_episodes(tmp_path
     assert (safety["arm_moved_while_user_moving"], safety["collisions"], safety["episodes"]) == (0, 0, 8)
     assert out["wall_s"] > 0
     with Session(create_engine_for(f"sqlite:///{db}")) as s:
-        episodes = s.exec(select(Episode)).all()
+        episodes = s.exec(select(EpisodeRow)).all()
         assert len(episodes) == 8 and all(e.outcome for e in episodes)
         kinds = {r.kind for r in s.exec(select(EventRow))}
         assert {"episode_started", "goals_instantiated", "plan_attempted", "episode_finished"} <= kinds

@@ -194,18 +194,10 @@ def test_the_live_page_shows_the_scene_and_the_panel_and_starts_episodes(chromiu
     finally:
         code = app.interrupt()
     assert n_canvas >= 1
-    assert "Stop robot" in text and "Baxter's screen" in text and "phase" in text
+    assert "STOP ROBOT" in text and "Algorithm 1" in text and "Baxter's screen" in text and "phase" in text
     assert "Traceback" not in text and "Exception" not in text
     assert _scene_drawn(shot), "the 3D view looks blank"
     assert code == 0, app.output
-    _assert_clean(app.output)
-
-
-def test_the_reach_demo_runs_headless_then_exits_zero():
-    app = _App("--demo", "reach", "--port", str(_free_port()), "--headless-seconds", "2")
-    code = app.wait(timeout_s=90)
-    assert code == 0, app.output
-    assert URL_LINE.search(app.output)
     _assert_clean(app.output)
 
 

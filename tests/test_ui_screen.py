@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.errors import InvalidInputError
-from app.ui.screen import SCREEN_HEIGHT, SCREEN_WIDTH, render_prompt, to_ascii, wrap_text
+from app.ui.scene.screen import SCREEN_HEIGHT, SCREEN_WIDTH, render_prompt, to_ascii, wrap_text
 
 
 def _text_mask(img: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.errors import InvalidInputError, UnknownNameError
-from app.ui.shapes import (
+from app.ui.scene.shapes import (
     capsules_mesh,
     constraint_shape,
     joint_values,

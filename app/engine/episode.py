@@ -209,6 +209,7 @@ class Episode:
                     known=[c.to_dict() for c in self.constraints.constraints],
                     clock_t0=t,
                     q0={a: self.robot.q(a, t).tolist() for a in ("left", "right")},
+                    mode=self.mode,
                 )
             )
         if self.done:

@@ -58,6 +58,8 @@ class EpisodeStarted(EpisodeEvent):
     """Clock time [s] of the episode's start (tracked frames carry clock times)."""
     q0: dict = field(default_factory=dict)
     """arm -> (7,) joint angles [rad] at the start."""
+    mode: str = "auto"
+    """The operator's mode at the start (a console may choose step before the first tick)."""
 
 
 @dataclass(frozen=True)

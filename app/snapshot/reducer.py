@@ -88,6 +88,7 @@ def _(e: ev.EpisodeStarted, s: Snapshot) -> Snapshot:
         clock_t0=e.clock_t0,
         phase="wait_still",
         line=e.line,
+        mode=e.mode,
         motions=motions,
         constraints=tuple(Constraint.from_dict(d) for d in e.known),
     )

@@ -22,7 +22,7 @@ from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.skeleton import SkeletonFrame
 from app.storage.batch import BatchWriter
 from app.storage.frames import read_frames
-from app.storage.models import Episode, EventRow, User, utcnow
+from app.storage.models import EpisodeRow, EventRow, User, utcnow
 from app.storage.repository import _user, storage_op
 
 EventTuple = tuple[int, float, str, dict[str, Any]]
@@ -38,8 +38,8 @@ def start_episode(
     seed: int = 0,
     simulated: bool = True,
     info: dict[str, Any] | None = None,
-) -> Episode:
-    ep = Episode(
+) -> EpisodeRow:
+    ep = EpisodeRow(
         user_id=_user(session, user).id,  # type: ignore[arg-type]
         task=task,
         policy=policy,
@@ -73,7 +73,7 @@ def append_events(session: Session, episode_id: int, events: Iterable[EventTuple
 @storage_op("finishing an episode")
 def finish_episode(
     session: Session, episode_id: int, outcome: str, n_requests: int, duration_s: float
-) -> Episode:
+) -> EpisodeRow:
     ep = get_episode(session, episode_id)
     ep.finished, ep.outcome, ep.n_requests, ep.duration_s = utcnow(), outcome, n_requests, duration_s
     session.add(ep)
@@ -83,20 +83,20 @@ def finish_episode(
 
 
 @storage_op("reading episodes")
-def get_episode(session: Session, episode_id: int) -> Episode:
-    ep = session.get(Episode, episode_id)
+def get_episode(session: Session, episode_id: int) -> EpisodeRow:
+    ep = session.get(EpisodeRow, episode_id)
     if ep is None:
         raise UnknownNameError("episode", episode_id, [])
     return ep
 
 
 @storage_op("reading episodes")
-def list_episodes(session: Session, user: User | int | str | None = None) -> list[Episode]:
+def list_episodes(session: Session, user: User | int | str | None = None) -> list[EpisodeRow]:
     """Episodes (of one user, or all), oldest first."""
-    q = select(Episode)
+    q = select(EpisodeRow)
     if user is not None:
-        q = q.where(Episode.user_id == _user(session, user).id)
-    return list(session.exec(q.order_by(col(Episode.id))))
+        q = q.where(EpisodeRow.user_id == _user(session, user).id)
+    return list(session.exec(q.order_by(col(EpisodeRow.id))))
 
 
 @dataclass(frozen=True)
@@ -112,7 +112,7 @@ class StoredEvent:
 class EpisodeRecord:
     """One episode as stored: for replay and review."""
 
-    episode: Episode
+    episode: EpisodeRow
     events: list[StoredEvent]
     """In order of ``seq``."""
     frames: list[SkeletonFrame]

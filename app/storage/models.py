@@ -95,7 +95,7 @@ class ConstraintEdit(SQLModel, table=True):
     why: str = ""
 
 
-class Episode(SQLModel, table=True):
+class EpisodeRow(SQLModel, table=True):
     """One dressing episode (Algorithm 1 run) of one user."""
 
     __tablename__ = "episodes"

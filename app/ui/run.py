@@ -1,20 +1,16 @@
-"""``python -m app run``: the viser app.
+"""``python -m app run``: the viser app, and the run session every page starts in.
 
-By default the live view (:mod:`app.ui.live_app`): dressing episodes with the
-simulated user. ``--demo reach`` runs the older reach demo
-(:mod:`app.ui.reach_demo`): Baxter reaching the goals around a static person.
-
-Both start viser on ``--host``/``--port`` (0: any free port; a taken port makes
-viser bind the next one, so the URL printed is the real one), the planner
-worker, the scene and the panel, then run until Ctrl-C (or for
-``--headless-seconds``) and shut everything down in order.
+The operator's console (:mod:`app.ui.operator.page`) starts viser on
+``--host``/``--port`` (0: any free port; a taken port makes viser bind the
+next one, so the URL printed is the real one), the planner worker, the scene
+and the panels, then runs until Ctrl-C (or for ``--headless-seconds``) and
+shuts everything down in order.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import queue
 import signal
 import sys
 import time
@@ -23,21 +19,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.body.person import Placement
-from app.clock import WallClock
-from app.errors import PlanningError
 from app.planning.worker import PlannerWorker
-from app.robot.model import default_baxter
 from app.tasks import load_template
-from app.ui.panel import ControlPanel
-from app.ui.reach_demo import DemoSettings, ReachDemo
-from app.ui.scene import SceneView
 
 CAMERA_POSITION = (2.4, -2.0, 1.9)  # [m] the operator's first view: from the person's front left
 CAMERA_LOOK_AT = (0.35, 0.0, 1.1)
-# Where the simulated person (1.75 m) starts. The hat goal was planned from the tucked home of
-# models/robot/baxter.toml for x = 0.7 .. 1.0 m; at 0.65 m every IK solution above the head collided.
-START_PLACEMENT = Placement(0.75, 0.0, 0.0)
 
 
 def start_server(host: str, port: int, camera_position=CAMERA_POSITION, look_at=CAMERA_LOOK_AT):
@@ -58,14 +44,6 @@ def start_planner() -> PlannerWorker:
         return PlannerWorker()
     finally:
         signal.signal(signal.SIGINT, previous)
-
-
-def _warm_up(planner: PlannerWorker, panel: ControlPanel) -> None:
-    """Wait for the worker here, not in the first plan: a plan waiting for it would delay shutdown."""
-    try:
-        planner.warm_up()
-    except PlanningError as e:  # shown; every plan will then report it too
-        panel.set_status(f"The planner is not available: {e}")
 
 
 class CtrlC:
@@ -122,42 +100,12 @@ def session(
         signal.signal(signal.SIGINT, previous)
 
 
-def _loop(demo: ReachDemo, clock: WallClock, seconds: float | None, fps: float, ctrl_c: CtrlC) -> None:
-    end = None if seconds is None else clock.now() + seconds
-    period = 1.0 / fps
-    tick = clock.now()
-    while not ctrl_c.pressed and (end is None or clock.now() < end):
-        demo.step()
-        tick = max(tick + period, clock.now())  # never try to catch up on missed frames
-        clock.sleep_until(tick)
-
-
 def main(args: argparse.Namespace) -> int:
     seconds = getattr(args, "headless_seconds", None)
     if seconds is not None and not (np.isfinite(seconds) and seconds > 0):
         print(f"error: --headless-seconds must be > 0; got {seconds}", file=sys.stderr)
         return 2
     load_template(args.task)  # a bad task name fails here, before anything starts
-    if getattr(args, "demo", None) == "reach":
-        return _main_reach(args, seconds)
-    from app.ui import live_app
+    from app.ui.operator import page
 
-    return live_app.main(args, seconds)
-
-
-def _main_reach(args: argparse.Namespace, seconds: float | None) -> int:
-    settings = DemoSettings(task=args.task, seed=args.seed, placement=START_PLACEMENT)
-    with session(args.host, args.port) as run:
-        commands: queue.Queue = queue.Queue()
-        p = settings.placement
-        panel = ControlPanel(run.server, commands, (p.x, p.y, p.yaw), task=args.task)
-        panel.set_status("Loading Baxter ...")
-        view = SceneView(run.server)
-        clock = WallClock()
-        demo = ReachDemo(view, run.planner, default_baxter(), settings, panel, clock, commands)
-        run.closers.append(demo.close)
-        panel.set_status("Starting the planner ...")
-        _warm_up(run.planner, panel)
-        demo.start()
-        _loop(demo, clock, seconds, settings.fps, run.ctrl_c)
-    return 0
+    return page.main(args, seconds)

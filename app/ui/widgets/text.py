@@ -1,4 +1,4 @@
-"""The live panel's words: events, status, constraints (plain text, no viser)."""
+"""The console's words: events, status, constraints (plain text from snapshots, no viser)."""
 
 from __future__ import annotations
 
@@ -23,6 +23,10 @@ def _event_words(e: ev.EpisodeEvent) -> str:
         return f"{e.action.replace('_', ' ')}: " + ("done as asked" if e.met else "fell short")
     if isinstance(e, ev.ConstraintChanged):
         return f"constraint {e.change}: {e.constraint}"
+    if isinstance(e, ev.ScreenShown):
+        return f'screen: "{e.text}"'
+    if isinstance(e, ev.PhaseChanged):
+        return f"phase {e.phase.replace('_', ' ')}"
     if isinstance(e, ev.ModeChanged):
         return f"operator: {e.mode}"
     if isinstance(e, ev.NoPlacement):
@@ -39,18 +43,18 @@ def describe_event(e: ev.EpisodeEvent) -> str:
 
 
 def status_markdown(state) -> str:
-    """Phase, algorithm line, mode, requests, time and outcome of a LiveState."""
+    """Phase, algorithm line, mode, user, requests, time and outcome of a SessionState."""
+    s = state.snapshot
     lines = []
     if state.status:
         lines.append(f"**{state.status}**")
-    if state.phase:
-        mode = "" if state.mode == "auto" else f" ({state.mode})"
-        lines.append(f"phase **{state.phase.replace('_', ' ')}**{mode} · line {state.line}")
-        lines.append(
-            f"user {state.profile} · {state.policy} · requests {state.requests} · {state.elapsed_s:.0f} s"
-        )
-    if state.outcome:
-        lines.append(f"outcome: **{state.outcome}**")
+    if s.phase:
+        mode = "" if s.mode == "auto" else f" ({s.mode})"
+        lines.append(f"phase **{s.phase.replace('_', ' ')}**{mode} · line {s.line}")
+        lines.append(f"user {s.user or state.profile} · {state.task} · {state.policy}")
+        lines.append(f"requests {s.requests} · {s.t:.0f} s · tracking: {s.tracking}")
+    if s.outcome:
+        lines.append(f"outcome: **{s.outcome}**")
     if state.episode_id is not None:
         lines.append(f"recorded as episode {state.episode_id}")
     if state.storage_warning:
@@ -58,16 +62,19 @@ def status_markdown(state) -> str:
     return "  \n".join(lines) or "Starting ..."
 
 
-def events_markdown(events: tuple[str, ...]) -> str:
-    return "  \n".join(events) if events else "-"
+def events_markdown(events) -> str:
+    """The recent events of a snapshot, described, newest last."""
+    return "  \n".join(describe_event(e) for e in events) if events else "-"
 
 
-def constraints_markdown(constraints: tuple) -> str:
-    """Each constraint with its confidence and evidence, or a note that none is known."""
-    if not constraints:
+def constraints_markdown(snapshot) -> str:
+    """Each constraint with its confidence, evidence and whether it is active this round."""
+    if not snapshot.constraints:
         return "none learned yet"
     rows = []
-    for c in constraints:
+    for c in snapshot.constraints:
         lock = " (locked)" if c.locked else ""
-        rows.append(f"`{c.text}` conf {c.confidence():.2f} (Ns {c.ns}, Nf {c.nf}){lock}")
+        active = snapshot.is_active(c)
+        state = "" if active is None else (" · **active**" if active else " · ignored this round")
+        rows.append(f"`{c.text}` conf {c.confidence():.2f} (Ns {c.ns}, Nf {c.nf}){lock}{state}")
     return "  \n".join(rows)

@@ -25,8 +25,8 @@ from app.goals import PoseGoal
 from app.robot.assets import baxter_assets
 from app.robot.model import RobotConfig
 from app.skeleton import JOINT_INDEX, N_JOINTS
-from app.ui import shapes
-from app.ui.screen import SCREEN_HEIGHT, SCREEN_WIDTH, render_prompt
+from app.ui.scene import shapes
+from app.ui.scene.screen import SCREEN_HEIGHT, SCREEN_WIDTH, render_prompt
 
 ROBOT_ROOT = "/robot"
 DISPLAY_LINK = "display"

@@ -1,0 +1,121 @@
+"""Draws the session's snapshots: the shared scene once for every browser, then each browser's panel.
+
+Only what changed is sent: the robot's joints every draw, the person when a
+joint moved more than ``PERSON_REDRAW_M``, the grid, goals, path and
+constraints when the snapshot holds new ones.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from app.session.runner import SessionState
+from app.ui.operator.panel import OperatorPanel
+from app.ui.scene import SceneView
+from app.ui.scene.paths import gripper_path
+from app.ui.widgets.algorithms import algorithms_html
+from app.ui.widgets.text import constraints_markdown, describe_event, events_markdown, status_markdown
+
+_UNSET = object()
+GRID_COLOUR = (255, 150, 70)
+GRID_POINT_SCALE = 0.18  # small points: the tracked person stays visible inside the grid
+PERSON_REDRAW_M = 0.015  # [m] a joint moved this far since the person was drawn: draw again
+NOTICE_COLOURS = {"error": "red", "warning": "yellow", "info": "blue"}
+
+
+def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Tracker noise and sway are not worth a new mesh; a move is."""
+    if a is None or b is None:
+        return a is b
+    return bool(np.max(np.abs(a - b)) < PERSON_REDRAW_M)
+
+
+class OperatorView:
+    """Turns :class:`SessionState` values into viser updates (call :meth:`draw` from one thread)."""
+
+    def __init__(self, server, scene: SceneView, baxter) -> None:
+        self.server, self.scene, self.baxter = server, scene, baxter
+        self._shown: dict[str, object] = {}
+        self._panels: dict[int, tuple[object, OperatorPanel]] = {}
+        self._notice_seen: dict[int, int] = {}
+        self._lock = threading.Lock()
+        self._image = None
+
+    # --- browsers --------------------------------------------------------------------------
+
+    def add_client(self, client, panel: OperatorPanel, seen: int) -> None:
+        with self._lock:
+            self._panels[client.client_id] = (client, panel)
+            self._notice_seen[client.client_id] = seen  # old notices are not shown again
+
+    def remove_client(self, client_id: int) -> None:
+        with self._lock:
+            self._panels.pop(client_id, None)
+            self._notice_seen.pop(client_id, None)
+
+    @property
+    def panels(self) -> list[OperatorPanel]:
+        with self._lock:
+            return [p for _, p in self._panels.values()]
+
+    # --- drawing ---------------------------------------------------------------------------
+
+    def _changed(self, key: str, value: object, same=None) -> bool:
+        old = self._shown.get(key, _UNSET)
+        if old is not _UNSET and (old is value if same is None else same(old, value)):
+            return False
+        self._shown[key] = value
+        return True
+
+    def draw(self, state: SessionState) -> None:
+        with self.server.atomic():
+            self._draw_scene(state)
+        with self._lock:
+            clients = list(self._panels.values())
+        for client, panel in clients:
+            self._draw_panel(state, client, panel)
+
+    def _draw_scene(self, state: SessionState) -> None:
+        sc, s = self.scene, state.snapshot
+        if s.q:
+            sc.set_robot(s.q)
+        if self._changed("person", s.skeleton, _same_pose):
+            sc.set_person(s.skeleton)  # a new mesh: costly in the browser, so only for real moves
+        panels = self.panels
+        if panels:
+            sc.grid_visible = bool(panels[0].show_grid.value)
+        if self._changed("grid", s.grid):
+            sc.set_grid(s.grid, GRID_COLOUR, GRID_POINT_SCALE)  # type: ignore[arg-type]
+        if self._changed("goals", s.goals):
+            sc.set_goals(s.goals)
+        if self._changed("path", s.path):
+            p = s.path
+            sc.set_path(None if p is None else gripper_path(self.baxter, p.arm, p.trajectory))
+        texts = tuple(c.text for c in s.constraints)
+        anchors_at = None if s.skeleton is None else np.round(s.skeleton[0], 1).tobytes()
+        if self._changed("constraints", (texts, anchors_at), lambda a, b: a == b):
+            sc.set_constraints(s.constraints)
+        self._image = sc.set_screen(s.screen.text)
+
+    def _draw_panel(self, state: SessionState, client, panel: OperatorPanel) -> None:
+        s = state.snapshot
+        panel.set_control(state.controller)
+        panel.set_status(status_markdown(state))
+        last = "" if s.last_event is None else describe_event(s.last_event)
+        panel.set_algorithms(algorithms_html(s.line, last))
+        panel.set_events(events_markdown(s.recent))
+        panel.set_constraints(constraints_markdown(s))
+        if self._image is not None:
+            panel.set_prompt(s.screen.text, self._image)
+        seen = self._notice_seen.get(client.client_id, 0)
+        for n in state.notices:
+            if n.seq > seen:
+                client.add_notification(
+                    n.level.capitalize(),
+                    n.text,
+                    auto_close_seconds=12.0,
+                    color=NOTICE_COLOURS.get(n.level, "gray"),
+                )
+                self._notice_seen[client.client_id] = n.seq
