@@ -18,13 +18,12 @@ from app.cli import main
 from app.errors import ConfigError
 from app.experiments.protocols import summarize
 from app.experiments.report import table1_table
-from app.experiments.store import EpisodeStore
 from app.jsonout import dumps
+from app.session.recorder import Recorder
 from app.simuser.profile import load_profile
 from app.storage import repository as repo
 from app.storage.db import memory_engine
 from app.tasks.loader import TASKS_DIR
-from app.ui.live_store import LiveStorage
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -111,16 +110,16 @@ def test_viser_moving_to_another_port_is_caught_too():
 
 
 def test_run_task_path_builds_the_feasible_set_from_that_file(tmp_path, monkeypatch):
-    from app.clock import SimulatedClock
     from app.learning.feasible import BodySize
-    from app.ui import live
+    from app.session import world as world_module
 
     mine = tmp_path / "hat.toml"  # the same name as the shipped template, other goals
-    mine.write_text((TASKS_DIR / "hat.toml").read_text().replace("0.10]", "0.12]"))
+    mine.write_text((TASKS_DIR / "hat.toml").read_text().replace("[[goals]]", "# mine\n[[goals]]"))
     asked: list[str] = []
-    monkeypatch.setattr(live, "feasible_set", lambda template, *a, **k: asked.append(template))
-    runner = live.EpisodeRunner(None, live.LiveSettings(task=str(mine)), clock=SimulatedClock())
-    runner._feasible("hat", BodySize.binned(1.83, False))
+    monkeypatch.setattr(world_module, "feasible_set", lambda template, *a, **k: asked.append(template))
+    world = world_module.World(planner=object())
+    assert world.load_task(str(mine)).name == "hat"
+    world.feasible_sets("hat", BodySize.binned(1.83, False))  # the engine asks by name
     assert asked == [str(mine)]
 
 
@@ -128,27 +127,26 @@ def test_run_task_path_builds_the_feasible_set_from_that_file(tmp_path, monkeypa
 def test_a_profile_whose_name_is_stored_for_another_body_is_refused_never_merged(tmp_path):
     engine = memory_engine()
     tall = load_profile("tall")
-    store = EpisodeStore(engine)
-    uid = store.user("sim-tall", tall)
-    assert store.user("sim-tall", tall) == uid  # the same body: the same person
+    store = Recorder(engine, strict=True)
+    uid = store.user_for_profile(tall, "sim-tall")
+    assert store.user_for_profile(tall, "sim-tall") == uid  # the same body: the same person
     other = tmp_path / "tall.toml"
     other.write_text(
         (ROOT / "models/users/tall.toml").read_text().replace("height_m = 1.83", "height_m = 1.55")
     )
     impostor = load_profile(other)
     with pytest.raises(repo.UserConflictError, match=r"'sim-tall' \(id \d+\) is stored with another body"):
-        store.user("sim-tall", impostor)
+        store.user_for_profile(impostor, "sim-tall")
     with Session(engine) as s:
         assert [u.height_m for u in repo.list_users(s)] == [1.83]
 
 
 def test_the_live_app_records_nothing_for_a_conflicting_profile_and_says_why(tmp_path):
-    storage = LiveStorage(f"sqlite:///{tmp_path / 'live.sqlite'}")
-    tall = load_profile("tall")
-    assert storage.user(tall)[0] is not None
+    storage = Recorder(f"sqlite:///{tmp_path / 'live.sqlite'}")
+    assert storage.user_for_profile(load_profile("tall")) is not None
     seated = load_profile("tall_wheelchair")
     impostor = type(seated)(**{**seated.__dict__, "name": "tall"})
-    assert storage.user(impostor) == (None, None)
+    assert storage.user_for_profile(impostor) is None
     assert "'tall'" in storage.warning and "another body" in storage.warning
 
 

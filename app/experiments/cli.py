@@ -14,9 +14,11 @@ from app import jsonout
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
 from app.experiments.report import learning_table, plot_learning, table1_table
-from app.experiments.store import EpisodeStore
-from app.experiments.trial import SimWorld, TrialResult
+from app.experiments.trial import TrialResult
+from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize, FeasibleSetParams
+from app.session.recorder import Recorder
+from app.session.world import World
 from app.simuser.profile import load_profile
 from app.storage.db import create_engine_for, init_db
 
@@ -45,9 +47,9 @@ def main(args) -> int:
     user = load_profile(args.user) if args.user else None
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
     init_db(engine)
-    store = EpisodeStore(engine)
+    store = Recorder(engine, strict=True)
     wall0 = time.perf_counter()
-    world = SimWorld(COARSE if getattr(args, "coarse", False) else None, show_progress=True)
+    world = World(COARSE if getattr(args, "coarse", False) else None, show_progress=True)
     if args.protocol == "table1":
         out = _table1(world, settings, user, store, args.workers)
     else:
@@ -81,20 +83,20 @@ def _check_plot(plot: str, protocol: str) -> None:
         )
 
 
-def _prepare_sets(world: SimWorld, profiles, template: str) -> None:
+def _prepare_sets(world: World, profiles, template: str) -> None:
     for p in profiles:
         world.feasible_sets(template, BodySize.binned(p.height_m, p.seated))
 
 
-def _table1(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, workers: int) -> dict:
+def _table1(world: World, s: pr.ProtocolSettings, user, store: Recorder, workers: int) -> dict:
     specs = pr.table1_specs(world, s, user)
     # the users first: a name stored for another body stops the run before any trial
-    users = {sp.profile.name: store.user(f"sim-{sp.profile.name}", sp.profile) for sp in specs}
+    users = {sp.profile.name: store.user_for_profile(sp.profile, f"sim-{sp.profile.name}") for sp in specs}
     _prepare_sets(world, {sp.profile.name: sp.profile for sp in specs}.values(), s.template)
     bar = _progress(len(specs), "table1")
 
     def save(r: TrialResult) -> None:
-        store.save(users[r.user], r, s.policy, s.template, learn=False)
+        store.save(users[r.user], r, s.policy, s.template, learn=False)  # type: ignore[arg-type]
         bar.update(1)
 
     results = pr.run_specs(world, specs, workers=workers, on_result=save)
@@ -105,10 +107,10 @@ def _table1(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, 
     return {"protocol": "table1", "cases": cases, "safety": pr.safety(results), "paper": pr.PAPER_TABLE1}
 
 
-def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore, plot: str | None) -> dict:
+def _learning(world: World, s: pr.ProtocolSettings, user, store: Recorder, plot: str | None) -> dict:
     profiles = [user] if user is not None else [load_profile(n) for n in pr.LEARNING_PROFILES]
     # the users first: a name stored for another body stops the run before any trial
-    uids = {p.name: store.user(f"sim-learning-{p.name}", p) for p in profiles}
+    uids = {p.name: store.user_for_profile(p, f"sim-learning-{p.name}") for p in profiles}
     _prepare_sets(world, profiles, s.template)
     rng = np.random.default_rng(s.seed)
     curves: dict[str, list[int]] = {}
@@ -123,7 +125,7 @@ def _learning(world: SimWorld, s: pr.ProtocolSettings, user, store: EpisodeStore
         status[profile.name] = "not learned"
         n_learn, quiet = 0, 0
         while True:
-            model = store.constraints(uid)
+            model = store.constraints(uid) or ConstraintModel()
             if learned_after[profile.name] is None:
                 if pr.learned(model, profile):
                     learned_after[profile.name], status[profile.name] = n_learn, "limits learned"
