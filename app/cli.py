@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
 
 from app.errors import DressingError
@@ -124,8 +126,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _sigterm_like_ctrl_c() -> None:
+    """SIGTERM (``kill``, systemd, ``docker stop``) ends a command as Ctrl-C does: records closed."""
+    main_pid = os.getpid()
+
+    def handler(signum: int, frame: object) -> None:
+        if os.getpid() != main_pid:  # a forked worker inherited this: die as SIGTERM means
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    _sigterm_like_ctrl_c()
     module_name, func_name = args._impl.split(":")
     try:
         func = getattr(importlib.import_module(module_name), func_name)
@@ -136,7 +152,5 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # output piped into e.g. `head`, which closed early
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

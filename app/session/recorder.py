@@ -6,6 +6,13 @@ its skeleton frames (a :class:`~app.storage.frames.FrameRecorder`), and at the
 end the outcome and the learner's constraint changes. A user's constraints are
 read at the start, so learning carries over between episodes.
 
+Crash consistency (see :mod:`app.storage.episodes`): a live episode's
+events are committed at most ``EVENT_MAX_AGE_S`` after they happen and its
+frames every ``FRAME_MAX_AGE_S``; the episode is marked finished only after
+every event and frame is committed, with their counts; one whose process
+died is marked ``interrupted`` when a Recorder next opens the database
+(:attr:`Recorder.interrupted` says how many).
+
 Two ways to fail: ``strict`` (batch runs) raises the storage error; otherwise
 (the live app) nothing raises, the problem becomes :attr:`Recorder.warning`
 (shown to the operator) and the episode goes on unrecorded.
@@ -20,14 +27,16 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 from sqlmodel import Session
 
-from app.errors import DressingError
+from app.errors import DressingError, StorageError
 from app.learning.constraints import ConstraintModel
 from app.storage import episodes as ep_store
 from app.storage import repository as repo
 from app.storage.db import create_engine_for, init_db, safe_url
 from app.storage.frames import FrameRecorder
 
-EVENT_BATCH = 20  # events per transaction (the finish event flushes at once)
+EVENT_BATCH = 50  # events per transaction at most (the finish event flushes at once)
+EVENT_MAX_AGE_S = 0.5  # [s] a live event is committed at most this long after it happened
+FRAME_MAX_AGE_S = 2.0  # [s] live frames are committed in chunks of at most this long
 STORAGE_ERRORS = (DressingError, SQLAlchemyError, OSError)
 
 
@@ -43,12 +52,20 @@ class Recorder:
             self.where = safe_url(url.url)
         else:
             self.where = "db/dressing.sqlite" if url is None else safe_url(url)
+        self.interrupted = 0
+        """Episodes found unfinished by a dead process at the start, now marked interrupted."""
         try:
             engine = url if isinstance(url, Engine) else create_engine_for(url)
             init_db(engine)
             self.engine = engine
         except STORAGE_ERRORS as e:
             self._fail("cannot open the database", e)
+            return
+        self.interrupted = self.guard("cannot mark interrupted episodes", self._mark_interrupted, default=0)
+
+    def _mark_interrupted(self) -> int:
+        with self.session() as s:
+            return ep_store.mark_interrupted(s)
 
     @property
     def available(self) -> bool:
@@ -122,8 +139,13 @@ class Recorder:
         info: dict[str, Any] | None = None,
         simulated: bool = True,
         event_batch: int = EVENT_BATCH,
+        live: bool = True,
     ) -> EpisodeRecording:
-        """A recording of a new episode (one that records nothing if the database failed)."""
+        """A recording of a new episode (one that records nothing if the database failed).
+
+        ``live``: events and frames are committed by time as they come (see the module
+        docstring); else (a finished trial being saved) in batches until :meth:`finish`.
+        """
         if self.engine is None or user_id is None:
             return EpisodeRecording(self, None, None)
 
@@ -133,7 +155,7 @@ class Recorder:
                 return int(row.id)  # type: ignore[arg-type]
 
         eid = self.guard("cannot start an episode record", begin)
-        return EpisodeRecording(self, eid, user_id if eid is not None else None, event_batch)
+        return EpisodeRecording(self, eid, user_id if eid is not None else None, event_batch, live)
 
     def save(self, user_id: int, result, policy: str, task: str, learn: bool) -> int | None:
         """A finished trial (its events, frames and, when ``learn``, constraint changes) as one episode."""
@@ -144,6 +166,7 @@ class Recorder:
             result.seed,
             {"case": result.case, "profile": result.user},
             event_batch=10_000,
+            live=False,
         )
         for kind, t, payload in result.events:
             rec.event_payload(kind, t, payload)
@@ -163,7 +186,12 @@ class EpisodeRecording:
     """Sinks for one episode's events and frames, and :meth:`finish` to close the record."""
 
     def __init__(
-        self, recorder: Recorder, episode_id: int | None, user_id: int | None, event_batch: int = EVENT_BATCH
+        self,
+        recorder: Recorder,
+        episode_id: int | None,
+        user_id: int | None,
+        event_batch: int = EVENT_BATCH,
+        live: bool = True,
     ) -> None:
         self.recorder, self.episode_id, self.user_id = recorder, episode_id, user_id
         self.finished = False
@@ -171,8 +199,16 @@ class EpisodeRecording:
         self._frames: FrameRecorder | None = None
         if episode_id is not None:
             on_error = None if recorder.strict else (lambda e: recorder._fail("cannot write the episode", e))
-            self._log = ep_store.EventLog(recorder.session, episode_id, event_batch, on_error=on_error)
-            self._frames = FrameRecorder(recorder.session, episode_id, on_error=on_error)
+            self._log = ep_store.EventLog(
+                recorder.session,
+                episode_id,
+                event_batch,
+                on_error=on_error,
+                max_age_s=EVENT_MAX_AGE_S if live else None,
+            )
+            self._frames = FrameRecorder(
+                recorder.session, episode_id, on_error=on_error, max_age_s=FRAME_MAX_AGE_S if live else None
+            )
 
     @property
     def sinks(self) -> tuple[Callable, ...]:
@@ -193,6 +229,8 @@ class EpisodeRecording:
     def frame(self, frame) -> None:
         if self._frames is not None:
             self.recorder.guard("cannot write a frame", self._frames.add, frame)
+            # the frames' steady beat also commits events that wait (none may follow for a while)
+            self.recorder.guard("cannot write an event", self._log.flush_due)  # type: ignore[union-attr]
 
     def finish(
         self,
@@ -202,20 +240,34 @@ class EpisodeRecording:
         changes: Iterable = (),
         on_conflict: str = "keep_theirs",
     ) -> ConstraintModel | None:
-        """Flush, store the outcome and the constraint changes; the model as stored (None on failure)."""
+        """Flush, store the constraint changes, then the outcome; the model as stored (None on failure).
+
+        The episode is marked finished last, and only when every event and frame is in
+        the database: a record marked finished is complete. If some could not be written,
+        it stays unfinished (the warning says so) and is marked interrupted later.
+        """
         if self.finished or self.episode_id is None:
             self.finished = True
             return None
         self.finished = True
         eid, uid, changes = self.episode_id, self.user_id, list(changes)
-        self.recorder.guard("cannot write the events", self._log.flush)  # type: ignore[union-attr]
-        self.recorder.guard("cannot write the frames", self._frames.flush)  # type: ignore[union-attr]
+        log, frames = self._log, self._frames
+        assert log is not None and frames is not None
+        self.recorder.guard("cannot write the events", log.flush)
+        self.recorder.guard("cannot write the frames", frames.flush)
+        if log.pending or frames.pending:
+            why = f"{log.pending} events and {frames.pending} frames could not be written"
+            self.recorder._fail("cannot close the episode record", StorageError(why))
+            return None
+        recorded = {"events": log.written, "frames": frames.frames_written}
+        if log.dropped or frames.dropped:
+            recorded["dropped"] = log.dropped + frames.dropped
 
         def close() -> ConstraintModel:
             with self.recorder.session() as s:
-                ep_store.finish_episode(s, eid, outcome, n_requests, duration_s)
                 if changes:
                     repo.save_constraint_changes(s, uid, changes, episode_id=eid, on_conflict=on_conflict)  # type: ignore[arg-type]
+                ep_store.finish_episode(s, eid, outcome, n_requests, duration_s, recorded)
                 return repo.load_constraint_model(s, uid)  # type: ignore[arg-type]
 
         return self.recorder.guard("cannot close the episode record", close)

@@ -5,17 +5,28 @@ with a ``kind`` and a ``to_payload()`` (the engine's frozen events) can be
 logged, and replay rebuilds them from the payload. Each batch is one
 transaction: with SQLite in WAL mode a killed process loses at most the batch
 being written, never what was committed, and never the file.
+
+Crash consistency: an episode is marked finished (:func:`finish_episode`)
+only after all its events and frames are committed, and the finish records
+how many there are (``info["recorded"]``), so a reader can tell a complete
+record. An episode whose process died before that stays unfinished; the next
+start of the app or of ``simulate`` on that database marks it
+``interrupted`` (:func:`mark_interrupted`), knowing from ``info["recorder"]``
+(host and process id, written by :func:`start_episode`) that its writer is
+gone.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import socket
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sqlalchemy import Table, func
+from sqlalchemy import Table, func, update
 from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError, StorageError, UnknownNameError
@@ -45,7 +56,7 @@ def start_episode(
         policy=policy,
         seed=seed,
         simulated=simulated,
-        info=_json_ready(info or {}, "episode info"),
+        info=_json_ready({**(info or {}), "recorder": recorder_id()}, "episode info"),
     )
     session.add(ep)
     session.commit()
@@ -72,14 +83,69 @@ def append_events(session: Session, episode_id: int, events: Iterable[EventTuple
 
 @storage_op("finishing an episode")
 def finish_episode(
-    session: Session, episode_id: int, outcome: str, n_requests: int, duration_s: float
+    session: Session,
+    episode_id: int,
+    outcome: str,
+    n_requests: int,
+    duration_s: float,
+    recorded: dict[str, int] | None = None,
 ) -> EpisodeRow:
+    """Mark the episode finished; call it only once its events and frames are committed.
+
+    ``recorded`` (``{"events": n, "frames": n}``) is kept in ``info["recorded"]``:
+    what a complete record of this episode holds.
+    """
     ep = get_episode(session, episode_id)
     ep.finished, ep.outcome, ep.n_requests, ep.duration_s = utcnow(), outcome, n_requests, duration_s
+    if recorded is not None:
+        ep.info = {**ep.info, "recorded": {k: int(v) for k, v in recorded.items()}}
     session.add(ep)
     session.commit()
     session.refresh(ep)
     return ep
+
+
+INTERRUPTED = "interrupted"
+
+
+def recorder_id() -> dict[str, Any]:
+    """Who writes an episode: this host and process."""
+    return {"host": socket.gethostname(), "pid": os.getpid()}
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
+@storage_op("marking interrupted episodes")
+def mark_interrupted(session: Session) -> int:
+    """Mark episodes whose writer died before finishing them ``interrupted``; returns how many.
+
+    One UPDATE (the episodes are not loaded): an unfinished episode without an
+    outcome whose recorder ran on this host in a process that no longer exists,
+    or that names no recorder (written before recorders were named). Episodes
+    of live processes, and of other hosts (whose processes cannot be checked
+    from here), are left alone: the next start on their host marks them.
+    """
+    info = col(EpisodeRow.info)
+    host, pid = info["recorder"]["host"].as_string(), info["recorder"]["pid"].as_integer()
+    open_ = (col(EpisodeRow.finished).is_(None), col(EpisodeRow.outcome).is_(None))
+    here = select(pid).where(*open_, host == socket.gethostname()).distinct()
+    dead = [p for p in session.exec(here) if p is not None and not _alive(int(p))]
+    whose = (host == socket.gethostname()) & pid.in_(dead) if dead else None
+    nameless = host.is_(None)
+    stmt = update(EpisodeRow).where(*open_, nameless if whose is None else (whose | nameless))
+    n = session.connection().execute(stmt.values(outcome=INTERRUPTED)).rowcount
+    session.commit()
+    return int(n or 0)
 
 
 @storage_op("reading episodes")
@@ -139,7 +205,8 @@ class EventLog(BatchWriter[tuple[float, str, dict[str, Any]]]):
     """An engine sink: writes events in batches of ``batch_size``, numbered in order.
 
     ``batch_size=1`` (the default) commits every event: a killed process loses
-    at most the one being written. Batch runs can buffer more; call
+    at most the one being written; ``max_age_s`` (the live app: 0.5 s) commits
+    a batch once its first event is that old. Batch runs can buffer more; call
     :meth:`flush` (or :meth:`close`) at the end, which ``finish_kinds``
     events trigger by themselves. Numbers continue after the episode's
     stored events (a resumed log goes on), found at the first write. A
@@ -154,8 +221,9 @@ class EventLog(BatchWriter[tuple[float, str, dict[str, Any]]]):
         batch_size: int = 1,
         finish_kinds: tuple[str, ...] = ("episode_finished",),
         on_error: Callable[[StorageError], None] | None = None,
+        max_age_s: float | None = None,
     ):
-        super().__init__(batch_size, on_error)
+        super().__init__(batch_size, on_error, max_age_s=max_age_s)
         self.session_factory = session_factory
         self.episode_id = episode_id
         self.finish_kinds = finish_kinds

@@ -102,8 +102,9 @@ class FrameRecorder(BatchWriter[SkeletonFrame]):
         episode_id: int,
         chunk_frames: int = CHUNK_FRAMES,
         on_error: Callable[[StorageError], None] | None = None,
+        max_age_s: float | None = None,
     ):
-        super().__init__(chunk_frames, on_error, max_backlog=60_000)
+        super().__init__(chunk_frames, on_error, max_backlog=60_000, max_age_s=max_age_s)
         self.session_factory = session_factory
         self.episode_id = episode_id
         self._seq = 0

@@ -104,6 +104,7 @@ def session(
     """
     ctrl_c = CtrlC()
     previous = signal.signal(signal.SIGINT, ctrl_c)
+    previous_term = signal.signal(signal.SIGTERM, ctrl_c)  # kill / systemd stop: as Ctrl-C
     run = Session(ctrl_c, start_planner())  # first: it loads Baxter in its own process meanwhile
     try:
         run.server = server = start_server(host, port, camera_position, look_at)
@@ -123,6 +124,7 @@ def session(
                 run.server.stop()  # type: ignore[attr-defined]
             time.sleep(0.05)  # let viser's thread print its last line before the prompt returns
         signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, previous_term)
 
 
 def main(args: argparse.Namespace) -> int:
