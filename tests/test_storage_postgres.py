@@ -94,3 +94,27 @@ def test_episode_events_and_frames_round_trip_on_postgres(engine):
         r = load_episode(s, eid)
     assert [e.payload for e in r.events] == [{"v": None}, {"xs": [1, 2]}]
     assert len(r.frames) == 25 and abs(r.frames[-1].joints[0, 0] - 0.524) < 1e-3
+
+
+def test_unfinished_episodes_of_dead_writers_are_marked_interrupted_on_postgres(engine):
+    import socket
+    import subprocess
+    import sys
+
+    from app.storage.episodes import finish_episode, list_episodes, mark_interrupted, recorder_id
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    with Session(engine) as s:
+        u = create_user(s, "pg-ann", 1.7)
+        gone = start_episode(s, u, "hat", "paper")
+        gone.info = {"recorder": {"host": socket.gethostname(), "pid": dead.pid}}
+        s.add(gone)
+        s.commit()
+        mine = start_episode(s, u, "hat", "paper")
+        assert mine.info["recorder"] == recorder_id()
+        done = start_episode(s, u, "hat", "paper")
+        finish_episode(s, done.id, "success", 0, 1.0, {"events": 0, "frames": 0})
+        assert mark_interrupted(s) == 1
+        outcomes = {e.id: e.outcome for e in list_episodes(s)}
+    assert outcomes == {gone.id: "interrupted", mine.id: None, done.id: "success"}

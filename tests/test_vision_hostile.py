@@ -107,7 +107,7 @@ def test_a_real_gap_in_the_stream_costs_two_frames_and_the_pipeline_goes_on():
     p = VisionPipeline(CAMERA)
     for f in _frames(30) + _frames(60, t0=60.0):
         p.process(f)
-    assert p.accepted == 88 and p.rejected == {"time_jump": 2}
+    assert p.stats == {"accepted": 88, "rejected": {"time_jump": 2}, "reanchored": 1}
     assert p.frame.t == pytest.approx(60.0 + 59 / 30)
 
 

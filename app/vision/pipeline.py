@@ -90,6 +90,12 @@ class VisionPipeline:
     def accepted(self) -> int:
         return self.validator.accepted
 
+    @property
+    def stats(self) -> dict:
+        """The counts for the console: accepted, rejected by reason, clock jumps believed."""
+        v = self.validator
+        return {"accepted": v.accepted, "rejected": dict(v.rejected), "reanchored": v.reanchored}
+
     def is_stopped(self, part: str = USER) -> bool:
         return self.stop.is_stopped(part)
 
