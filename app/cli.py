@@ -54,6 +54,10 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
     v.set_defaults(_impl="app.bench.vision:main")
+    s = bsub.add_parser("screen", help="prompt -> person's screen page latency, in Chromium")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--prompts", type=int, default=40, help="prompts to publish (default 40)")
+    s.set_defaults(_impl="app.bench.screen:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:

@@ -1,0 +1,75 @@
+"""Fixtures shared by the test modules."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def end_group(proc: subprocess.Popen) -> None:
+    """End a process started with ``start_new_session`` and everything it started."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        time.sleep(0.3)
+
+
+@pytest.fixture
+def browser_page(tmp_path):
+    """A Playwright page in Debian's Chromium, run in its own process group and ended after the test."""
+    if not CHROMIUM.exists():
+        pytest.skip("Debian's chromium is not installed (apt-get install -y chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    port = free_port()
+    proc = subprocess.Popen(
+        [
+            str(CHROMIUM),
+            *CHROMIUM_ARGS,
+            f"--remote-debugging-port={port}",
+            f"--user-data-dir={tmp_path / 'p'}",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        with sync_api.sync_playwright() as p:
+            end = time.monotonic() + 120  # a loaded machine starts Chromium slowly
+            while True:
+                try:
+                    browser = p.chromium.connect_over_cdp(f"http://127.0.0.1:{port}", timeout=120_000)
+                    break
+                except Exception:
+                    if time.monotonic() > end:
+                        raise
+                    time.sleep(0.3)
+            page = browser.contexts[0].new_page() if browser.contexts else browser.new_page()
+            yield page
+            browser.close()
+    finally:
+        end_group(proc)
