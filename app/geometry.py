@@ -110,7 +110,7 @@ def yaw_of_matrix(R: np.ndarray) -> float:
 
 def wrap_angle(a: float) -> float:
     """Angle wrapped to (-pi, pi]."""
-    return float((a + np.pi) % (2 * np.pi) - np.pi) if a != np.pi else float(np.pi)
+    return float(np.pi - (np.pi - a) % (2 * np.pi))  # -pi and 3 pi both give pi
 
 
 def rot_z(yaw: float) -> np.ndarray:
