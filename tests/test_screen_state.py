@@ -25,6 +25,8 @@ def test_json_carries_what_the_page_draws():
     assert s.to_json() == {
         "text": "Please turn 20 degrees to your left",
         "action": "turn_left",
+        "part": "",
+        "amount": 0.0,
         "step": 2,
         "steps": 3,
         "step_words": "Step 2 of 3",

@@ -18,6 +18,10 @@ class ScreenState:
     action: str | None = None
     """The request's motion action (one of ``app.requests.ACTIONS``), drawn as an arrow or turn icon;
     None for a plain message."""
+    part: str = ""
+    """The body part the request moves ("torso" moves the whole person); empty for a plain message."""
+    amount: float = 0.0
+    """The request's distance [m] or angle [rad]; 0 for a plain message."""
     step: int = 0
     """1-based place of this request among the requests planned to reach one placement (0: none)."""
     steps: int = 0
@@ -42,7 +46,7 @@ class ScreenState:
         """The screen for ``request`` (None: a plain message such as "Please stay still")."""
         if request is None:
             return cls(text=text)
-        return cls(text=text, action=request.action, step=step, steps=steps)
+        return cls(text, request.action, request.part, float(request.amount), step, steps)
 
     @property
     def step_words(self) -> str:
@@ -56,6 +60,8 @@ class ScreenState:
         return {
             "text": self.text,
             "action": self.action,
+            "part": self.part,
+            "amount": self.amount,
             "step": self.step,
             "steps": self.steps,
             "step_words": self.step_words,
