@@ -28,6 +28,12 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         help="run N seconds, then exit 0 (for tests; default: until Ctrl-C)",
     )
     p.add_argument("--db", default=None, help="database URL of the episodes (default: db/dressing.sqlite)")
+    p.add_argument("--profile", default="tall", help="the simulated person's profile under models/users/")
+    p.add_argument(
+        "--source",
+        default="simulated",
+        help="person source: simulated[:PROFILE], udp:PORT, websocket:PORT or recording:PATH (jsonl or csv)",
+    )
     p.add_argument(
         "--coarse",
         action="store_true",

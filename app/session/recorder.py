@@ -14,13 +14,14 @@ Two ways to fail: ``strict`` (batch runs) raises the storage error; otherwise
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 from sqlmodel import Session
 
-from app.errors import DressingError
+from app.errors import DressingError, StorageError
 from app.learning.constraints import ConstraintModel
 from app.storage import episodes as ep_store
 from app.storage import repository as repo
@@ -29,6 +30,22 @@ from app.storage.frames import FrameRecorder
 
 EVENT_BATCH = 20  # events per transaction (the finish event flushes at once)
 STORAGE_ERRORS = (DressingError, SQLAlchemyError, OSError)
+
+
+@dataclass(frozen=True)
+class UserInfo:
+    """A user row as the console lists it."""
+
+    id: int
+    name: str
+    height_m: float | None
+    seated: bool
+    notes: str = ""
+
+    @property
+    def label(self) -> str:
+        h = "" if self.height_m is None else f"{self.height_m:.2f} m"
+        return f"{self.name} ({h}{', seated' if self.seated else ''})"
 
 
 class Recorder:
@@ -83,6 +100,24 @@ class Recorder:
                 return int(u.id)  # type: ignore[arg-type]
 
         return self.guard("cannot read the user", find_or_create)
+
+    def create_user(self, name: str, height_m: float | None, seated: bool, notes: str = "") -> int:
+        """A new real user; raises InvalidInputError (name taken, bad height) or StorageError."""
+        if self.engine is None:
+            raise StorageError(f"the database is not available: {self.warning or self.where}")
+        with self.session() as s:
+            u = repo.create_user(s, name.strip(), height_m, seated, notes=notes)
+            return int(u.id)  # type: ignore[arg-type]
+
+    def users(self) -> tuple[UserInfo, ...]:
+        """Every user in the database, by name ("" on failure: the warning says why)."""
+
+        def read() -> tuple[UserInfo, ...]:
+            with self.session() as s:
+                rows = sorted(repo.list_users(s), key=lambda u: u.name.lower())
+                return tuple(UserInfo(int(u.id), u.name, u.height_m, u.seated, u.notes) for u in rows)  # type: ignore[arg-type]
+
+        return self.guard("cannot read the users", read, default=())
 
     def user_for_profile(self, profile, name: str | None = None) -> int | None:
         """The user row of a simulated person (named after the profile unless ``name``)."""

@@ -26,8 +26,9 @@ from app.errors import DressingError
 from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize, FeasibleSetParams
 from app.session import commands as cmd
-from app.session.recorder import EpisodeRecording, Recorder
-from app.session.world import World, simulated_episode
+from app.session.recorder import EpisodeRecording, Recorder, UserInfo
+from app.session.sources import FrameRate, SourceSpec, SourceStats, TrackerSide, open_live
+from app.session.world import World, episode_for, simulated_episode
 from app.simuser.profile import load_profile
 from app.snapshot import Snapshot, Tick, reduce
 from app.tasks.loader import load_template
@@ -49,6 +50,12 @@ class Notice:
 
 
 @dataclass(frozen=True)
+class _Notify:
+    text: str
+    level: str
+
+
+@dataclass(frozen=True)
 class LiveSettings:
     profile: str = "tall"
     policy: str = "fewest-requests"
@@ -56,6 +63,8 @@ class LiveSettings:
     seed: int = 0
     start: Placement = field(default_factory=lambda: START)
     fps: float = FPS
+    source: SourceSpec | None = None
+    """The person source at the start (None: the simulated person of ``profile``)."""
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,12 @@ class SessionState:
     controller: str = ""
     """Client id holding control ("" : nobody yet; the first to press takes it)."""
     notices: tuple[Notice, ...] = ()
+    users: tuple[UserInfo, ...] = ()
+    """Users in the database (real ones and the simulated persons' records)."""
+    source: SourceStats = field(default_factory=SourceStats)
+    source_kind: str = "simulated"
+    screen_url: str = ""
+    """Where the person's screen page is served ("" when it is not)."""
 
 
 class SessionRunner:
@@ -118,6 +133,11 @@ class SessionRunner:
         self._notices: tuple[Notice, ...] = ()
         self._seq = 0
         self._placement = settings.start
+        self._source = settings.source or SourceSpec("simulated", profile=settings.profile)
+        self._live = None
+        self._rate = FrameRate()
+        self._users: tuple[UserInfo, ...] = () if recorder is None else recorder.users()
+        self.screen_url = ""
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.state = SessionState(profile=self._profile, policy=self._policy, task=self._task)
@@ -127,6 +147,10 @@ class SessionRunner:
     def put(self, command: object) -> None:
         """Hand a command to the runner (safe from any thread)."""
         self.commands.put(command)
+
+    def put_notice(self, text: str, level: str = "error") -> None:
+        """A notification from another thread (applied between ticks)."""
+        self.commands.put(_Notify(text, level))
 
     def notify(self, text: str, level: str = "error") -> None:
         """A notification for every console (safe from the runner's thread only)."""
@@ -155,6 +179,9 @@ class SessionRunner:
         return False
 
     def _apply(self, c: object) -> None:
+        if isinstance(c, _Notify):
+            self.notify(c.text, c.level)
+            return
         if isinstance(c, cmd.TakeControl):
             self._controller = c.client
             return
@@ -165,6 +192,12 @@ class SessionRunner:
             return
         if isinstance(c, cmd.StartEpisode):
             self._start_episode(c)
+            return
+        if isinstance(c, cmd.CreateUser):
+            self._create_user(c)
+            return
+        if isinstance(c, cmd.ChooseSource):
+            self.choose_source(SourceSpec(c.kind, profile=c.profile, port=c.port, path=c.path))
             return
         e = self.episode
         if isinstance(c, cmd.MovePerson):
@@ -182,6 +215,31 @@ class SessionRunner:
 
     # --- episodes --------------------------------------------------------------------------
 
+    def _create_user(self, c: cmd.CreateUser) -> None:
+        if self.recorder is None:
+            raise DressingError("users are kept in the database, and this session has none")
+        self.recorder.create_user(c.name, c.height_m, c.seated, c.notes)
+        self._users = self.recorder.users()
+        self.notify(f"User {c.name.strip()!r} created.", "info")
+
+    @property
+    def source(self) -> SourceSpec:
+        return self._source
+
+    def choose_source(self, spec: SourceSpec) -> None:
+        """The person source of the next episodes; a live port is opened now (a taken one raises)."""
+        if spec.kind in ("udp", "websocket"):
+            live = open_live(spec)
+            if self._live is not None:
+                self._live.close()
+            self._live = live
+            spec = SourceSpec(spec.kind, port=live.port)
+        elif self._live is not None:
+            self._live.close()
+            self._live = None
+        self._source = spec
+        self.notify(f"Person source: {spec.label} (from the next episode).", "info")
+
     def _building(self, busy: bool) -> None:
         self._status = PREPARING if busy else ""
         if busy:
@@ -189,7 +247,10 @@ class SessionRunner:
 
     def _start_episode(self, c: cmd.StartEpisode) -> None:
         self._end_episode("a new episode was started")
-        profile = load_profile(c.profile)
+        source = self._source
+        if source.kind == "simulated" and c.profile and c.profile != source.profile:
+            source = self._source = SourceSpec("simulated", profile=c.profile)
+        profile = load_profile(source.profile if source.kind == "simulated" else c.profile)
         template = load_template(c.task)
         self._profile, self._policy, self._task = c.profile, c.policy, template.name
         s = self.settings
@@ -203,28 +264,61 @@ class SessionRunner:
         self.world.feasible_sets(template.name, BodySize.binned(profile.height_m, profile.seated))
         rec = self.recorder
         user_id = c.user_id
+        user = next((u for u in self._users if u.id == user_id), None)
+        if user_id is not None and user is None:
+            raise DressingError(f"no user with id {user_id} in the database (reload the page)")
         if rec is not None and user_id is None:
             user_id = rec.user_for_profile(profile)
+            self._users = rec.users()
         key = str(user_id) if user_id is not None else profile.name
         stored = None if rec is None else rec.constraints(user_id)
         constraints = stored if stored is not None else self._models.get(key, ConstraintModel())
         self._user_id = user_id
-        info = {"profile": profile.name, "live": True}
-        self._recording = None if rec is None else rec.start(user_id, template.name, c.policy, s.seed, info)
+        info = {"profile": profile.name, "live": True, "source": source.label}
+        simulated = source.kind == "simulated"
+        self._recording = (
+            None
+            if rec is None
+            else rec.start(user_id, template.name, c.policy, s.seed, info, simulated=simulated)
+        )
         self.episode_id = None if self._recording is None else self._recording.episode_id
         self._placement = s.start
-        sim = simulated_episode(
-            self.world,
-            profile,
-            template.name,
-            self.clock,
-            s.start,
-            constraints,
-            replace(self.episode_settings, policy=c.policy, seed=s.seed),
-            sinks=(self._pending.append, *(self._recording.sinks if self._recording else ())),
-            frame_sinks=(self._pending.append, *(self._recording.frame_sinks if self._recording else ())),
+        sinks = (self._pending.append, *(self._recording.sinks if self._recording else ()))
+        frame_sinks = (
+            self._pending.append,
+            lambda f: self._rate.add(self.clock.now()),
+            *(self._recording.frame_sinks if self._recording else ()),
         )
-        self.episode, self._user = sim.episode, sim.user
+        settings = replace(self.episode_settings, policy=c.policy, seed=s.seed)
+        name = user.name if user is not None else profile.name
+        self._rate = FrameRate()
+        if simulated:
+            sim = simulated_episode(
+                self.world,
+                profile,
+                template.name,
+                self.clock,
+                s.start,
+                constraints,
+                settings,
+                user_name=name,
+                sinks=sinks,
+                frame_sinks=frame_sinks,
+            )
+            self.episode, self._user = sim.episode, sim.user
+        else:
+            side = TrackerSide(source, self.clock, self._live)
+            self.episode, _ = episode_for(
+                self.world,
+                side,
+                template.name,
+                constraints,
+                settings,
+                user_name=name,
+                sinks=sinks,
+                frame_sinks=frame_sinks,
+            )
+            self._user = side
         self._snapshot = Snapshot()
         self._status = ""
         self._finalized = False
@@ -295,7 +389,23 @@ class SessionRunner:
             episode_id=self.episode_id,
             controller=self._controller,
             notices=self._notices,
+            users=self._users,
+            source=self._source_stats(),
+            source_kind=self._source.kind,
+            screen_url=self.screen_url,
         )
+
+    def _source_stats(self) -> SourceStats:
+        e = self.episode
+        fps, age = self._rate.stats(self.clock.now())
+        if e is None:
+            return SourceStats(self._source.label)
+        rejected = tuple(sorted((k, int(v)) for k, v in e.vision.rejected.items() if v))
+        return SourceStats(self._source.label, fps, int(e.vision.accepted), rejected, age)
+
+    def screen_state(self) -> dict:
+        """Baxter's screen now, for the person's screen page: text, request or None, step i of n."""
+        return self.state.snapshot.screen.as_dict()
 
     def _warning(self) -> str:
         return "" if self.recorder is None else self.recorder.warning
@@ -334,6 +444,8 @@ class SessionRunner:
                 self._stop.wait(max(0.0, due - self.clock.now()))
         finally:
             self._end_episode("the app was stopped")
+            if self._live is not None:
+                self._live.close()
             self._publish()
 
     def _end_failed(self, error: Exception) -> None:

@@ -49,6 +49,8 @@ class World:
         self.on_build = on_build
         """Called with True before a feasible set is built (slow) and False after."""
         self._sets: dict[tuple[str, BodySize], FeasibleSet] = {}
+        self.last_set: FeasibleSet | None = None
+        """The feasible set asked for last (the console draws its placements)."""
         self._audit: dict = {}
 
     def feasible_sets(self, template: str, body: BodySize) -> FeasibleSet:
@@ -62,6 +64,7 @@ class World:
             finally:
                 if self.on_build:
                     self.on_build(False)
+        self.last_set = self._sets[key]
         return self._sets[key]
 
     def audit_checker(self, arm: str):
@@ -98,18 +101,45 @@ def simulated_episode(
 ) -> SimulatedEpisode:
     """One episode of ``template`` for the simulated person of ``profile`` at ``start``."""
     user = SimulatedUser(profile, world.camera, seed=settings.seed, clock=clock, start=start)
+    episode, robot = episode_for(
+        world,
+        user,
+        template,
+        constraints,
+        settings,
+        planner=planner,
+        user_name=profile.name if user_name is None else user_name,
+        sinks=sinks,
+        frame_sinks=frame_sinks,
+    )
+    return SimulatedEpisode(episode, user, robot)
+
+
+def episode_for(
+    world: World,
+    user_side,
+    template: str,
+    constraints: ConstraintModel,
+    settings: EpisodeSettings,
+    *,
+    planner=None,
+    user_name: str = "",
+    sinks: tuple = (),
+    frame_sinks: tuple = (),
+) -> tuple[Episode, SimulatedBaxter]:
+    """An engine for any person's side (simulated, a live tracker, a recording) and a simulated Baxter."""
     robot = SimulatedBaxter(world.baxter)
     episode = Episode(
         load_template(template),
-        user,
+        user_side,
         robot,
         planner or world.planner,
         VisionPipeline(world.camera),
         world.feasible_sets,
         constraints,
         settings,
-        user_name=profile.name if user_name is None else user_name,
+        user_name=user_name,
         sinks=sinks,
         frame_sinks=frame_sinks,
     )
-    return SimulatedEpisode(episode, user, robot)
+    return episode, robot

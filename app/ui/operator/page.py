@@ -12,10 +12,12 @@ from __future__ import annotations
 import argparse
 
 from app.clock import WallClock
+from app.errors import DressingError
 from app.session.commands import StartEpisode
 from app.session.recorder import Recorder
 from app.session.runner import LiveSettings, SessionRunner
-from app.simuser.profile import available_profiles
+from app.session.sources import SourceSpec
+from app.simuser.profile import available_profiles, load_profile
 from app.tasks.loader import list_templates
 from app.ui.operator.panel import OperatorPanel
 from app.ui.operator.view import OperatorView
@@ -33,8 +35,15 @@ def _draw_loop(view: OperatorView, runner: SessionRunner, seconds: float | None,
     clock = WallClock()
     end = None if seconds is None else clock.now() + seconds
     due = clock.now()
+    failed = ""
     while not ctrl_c.pressed and (end is None or clock.now() < end):
-        view.draw(runner.state)
+        try:
+            view.draw(runner.state)
+        except Exception as e:  # noqa: BLE001 - a drawing bug must not take the console down
+            if repr(e) != failed:  # said once, not 15 times a second
+                failed = repr(e)
+                print(f"warning: drawing failed: {type(e).__name__}: {e}", flush=True)
+                runner.put_notice(f"Drawing failed: {type(e).__name__}: {e}")
         due = max(due + 1.0 / DRAW_HZ, clock.now())
         clock.sleep_until(due if end is None else min(due, end))
 
@@ -48,7 +57,10 @@ def _feasible_params(args: argparse.Namespace):
 
 
 def main(args: argparse.Namespace, seconds: float | None) -> int:
-    settings = LiveSettings(task=args.task, seed=args.seed)
+    profile = getattr(args, "profile", "tall")
+    load_profile(profile)  # a bad profile fails here, before anything starts
+    source = SourceSpec.parse(getattr(args, "source", "simulated"), profile)
+    settings = LiveSettings(task=args.task, seed=args.seed, profile=source.profile)
     with session(args.host, args.port, CAMERA_POSITION, CAMERA_LOOK_AT) as run:
         recorder = Recorder(getattr(args, "db", None))
         if recorder.warning:
@@ -58,7 +70,9 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
         )
         run.closers.append(lambda: _stop(runner))
         profiles, tasks = available_profiles(), list_templates()
-        view = OperatorView(run.server, SceneView(run.server), runner.world.baxter)
+        view = OperatorView(
+            run.server, SceneView(run.server), runner.world.baxter, lambda: runner.world.last_set
+        )
 
         def connect(client) -> None:
             state = runner.state
@@ -75,6 +89,13 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
             )
             view.add_client(client, panel, max((n.seq for n in state.notices), default=0))
 
+        if source.kind != "simulated":
+            try:
+                runner.choose_source(source)
+                print(f"Person source: {runner.source.label}", flush=True)
+            except DressingError as e:
+                print(f"error: {e}; the simulated person is used instead", flush=True)
+                runner.notify(f"{e}; the simulated person is used instead")
         run.server.on_client_connect(connect)  # type: ignore[attr-defined]
         run.server.on_client_disconnect(lambda c: view.remove_client(c.client_id))  # type: ignore[attr-defined]
         runner.put(StartEpisode(profile=settings.profile, policy=settings.policy, task=settings.task))

@@ -18,6 +18,30 @@ from app.session import commands as cmd
 
 PROMPT_PREVIEW_WIDTH = 512  # [px] width of the screen preview in the panel
 POLICIES = ("fewest-requests", "paper")
+PROFILE_USER = "(the simulated person's own record)"
+SOURCES = {
+    "simulated person": "simulated",
+    "live tracker (UDP)": "udp",
+    "live tracker (WebSocket)": "websocket",
+    "recording (1x)": "recording",
+}
+LOST_NOTICE = (
+    "<div style='background:#c62828;color:white;font-size:26px;font-weight:bold;"
+    "padding:12px;border-radius:6px;text-align:center'>TRACKER LOST<br>"
+    "<span style='font-size:16px'>the arm is halted until the person is seen again</span></div>"
+)
+
+
+def legend_html() -> str:
+    """A small legend of the scene's colours."""
+    from app.ui.scene.view import LEGEND
+
+    rows = "".join(
+        f"<div><span style='display:inline-block;width:12px;height:12px;margin-right:6px;"
+        f"background:rgb{c}'></span>{name}</div>"
+        for name, c in LEGEND
+    )
+    return f"<div style='font-size:12px;line-height:1.5'>{rows}</div>"
 
 
 class OperatorPanel:
@@ -40,10 +64,14 @@ class OperatorPanel:
         gui.configure_theme(control_width="large")
         self.stop_button = gui.add_button("STOP ROBOT", color="red", icon=None)
         self.stop_button.on_click(lambda _: self.send(cmd.SetMode(mode="aborted")))
+        self._lost = gui.add_html("")
         self._control = gui.add_markdown("")
         self.take_control = gui.add_button("Take control", color="orange")
         self.take_control.on_click(lambda _: self.send(cmd.TakeControl()))
+        self._user_ids: dict[str, int | None] = {PROFILE_USER: None}
+        self._wanted_user = ""
         with gui.add_folder("Episode"):
+            self.user = gui.add_dropdown("User", (PROFILE_USER,), initial_value=PROFILE_USER)
             self.profile = gui.add_dropdown("Simulated person", tuple(profiles), initial_value=profile)
             self.task = gui.add_dropdown("Task", tuple(tasks), initial_value=task)
             self.policy = gui.add_dropdown("Policy", POLICIES, initial_value=policy)
@@ -52,7 +80,28 @@ class OperatorPanel:
             self.auto_button = self._button(gui, "Auto", cmd.SetMode(mode="auto"), "blue")
             self.step_button = self._button(gui, "Step", cmd.StepOnce(), None)
             self.pause_button = self._button(gui, "Pause", cmd.SetMode(mode="paused"), None)
-        self.episode_buttons = (self.start_button, self.auto_button, self.step_button, self.pause_button)
+        with gui.add_folder("New user", expand_by_default=False):
+            self.new_name = gui.add_text("Name or code", "")
+            self.new_height = gui.add_number("Height [m]", 1.70, min=0.5, max=2.5, step=0.01)
+            self.new_seated = gui.add_checkbox("Seated (wheelchair)", False)
+            self.new_notes = gui.add_text("Notes", "")
+            self.create_button = gui.add_button("Create user", color="green")
+            self.create_button.on_click(lambda _: self._create_user())
+        with gui.add_folder("Person source", expand_by_default=False):
+            self.source_kind = gui.add_dropdown("Source", tuple(SOURCES), initial_value="simulated person")
+            self.source_port = gui.add_number("Tracker port", 9100, min=0, max=65535, step=1)
+            self.source_path = gui.add_text("Recording file", "")
+            self.source_button = gui.add_button("Use this source")
+            self.source_button.on_click(lambda _: self._choose_source())
+            self._source = gui.add_markdown("-")
+        self.episode_buttons = (
+            self.start_button,
+            self.auto_button,
+            self.step_button,
+            self.pause_button,
+            self.create_button,
+            self.source_button,
+        )
         with gui.add_folder("Status"):
             self._status = gui.add_markdown("Starting ...")
         with gui.add_folder("Algorithms 1 and 2"):
@@ -70,8 +119,10 @@ class OperatorPanel:
             self.yaw = gui.add_slider("yaw [deg]", -90.0, 90.0, 1.0, float(np.rad2deg(start.yaw)))
             for s in (self.x, self.y, self.yaw):
                 s.on_update(lambda _: self._put_placement())
-        with gui.add_folder("View", expand_by_default=False):
+        with gui.add_folder("View and legend", expand_by_default=False):
             self.show_grid = gui.add_checkbox("Show occupancy grid", True)
+            self.show_placements = gui.add_checkbox("Show feasible placements P", False)
+            gui.add_html(legend_html())
         self._shown: dict[str, object] = {}
 
     def send(self, command: cmd.Command) -> None:
@@ -80,7 +131,35 @@ class OperatorPanel:
         self._put(replace(command, client=self.client))
 
     def start_command(self) -> cmd.StartEpisode:
-        return cmd.StartEpisode(profile=self.profile.value, policy=self.policy.value, task=self.task.value)
+        return cmd.StartEpisode(
+            profile=self.profile.value,
+            policy=self.policy.value,
+            task=self.task.value,
+            user_id=self._user_ids.get(self.user.value),
+        )
+
+    def _create_user(self) -> None:
+        name = str(self.new_name.value).strip()
+        self._wanted_user = name  # selected here once the runner lists it
+        self.send(
+            cmd.CreateUser(
+                name=name,
+                height_m=float(self.new_height.value),
+                seated=bool(self.new_seated.value),
+                notes=str(self.new_notes.value),
+            )
+        )
+
+    def _choose_source(self) -> None:
+        kind = SOURCES[self.source_kind.value]
+        self.send(
+            cmd.ChooseSource(
+                kind=kind,
+                port=int(self.source_port.value),
+                path=str(self.source_path.value),
+                profile=self.profile.value,
+            )
+        )
 
     def _button(self, gui, label: str, command: cmd.Command, colour: str | None):
         button = gui.add_button(label, color=colour)  # type: ignore[arg-type]
@@ -110,6 +189,26 @@ class OperatorPanel:
         self._control.content = (
             "" if mine else "**Another console has control.** Press *Take control* to run episodes here."
         )
+
+    def set_users(self, users) -> None:
+        """The user dropdown lists the database's users; a user this browser created gets selected."""
+        if not self._changed("users", users):
+            return
+        ids = {PROFILE_USER: None, **{u.label: u.id for u in users}}
+        self._user_ids = ids
+        self.user.options = tuple(ids)
+        wanted = next((u.label for u in users if u.name == self._wanted_user), None)
+        if wanted is not None:
+            self.user.value = wanted
+            self._wanted_user = ""
+
+    def set_tracker_lost(self, lost: bool) -> None:
+        if self._changed("lost", lost):
+            self._lost.content = LOST_NOTICE if lost else ""
+
+    def set_source(self, markdown: str) -> None:
+        if self._changed("source", markdown):
+            self._source.content = markdown
 
     def set_status(self, markdown: str) -> None:
         if self._changed("status", markdown):

@@ -13,10 +13,16 @@ import numpy as np
 
 from app.session.runner import SessionState
 from app.ui.operator.panel import OperatorPanel
-from app.ui.scene import SceneView
+from app.ui.scene import SceneView, shapes
 from app.ui.scene.paths import gripper_path
 from app.ui.widgets.algorithms import algorithms_html
-from app.ui.widgets.text import constraints_markdown, describe_event, events_markdown, status_markdown
+from app.ui.widgets.text import (
+    constraints_markdown,
+    describe_event,
+    events_markdown,
+    source_markdown,
+    status_markdown,
+)
 
 _UNSET = object()
 GRID_COLOUR = (255, 150, 70)
@@ -35,8 +41,10 @@ def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
 class OperatorView:
     """Turns :class:`SessionState` values into viser updates (call :meth:`draw` from one thread)."""
 
-    def __init__(self, server, scene: SceneView, baxter) -> None:
+    def __init__(self, server, scene: SceneView, baxter, feasible=None) -> None:
         self.server, self.scene, self.baxter = server, scene, baxter
+        self.feasible = feasible
+        """Callable -> the FeasibleSet in use (or None), for drawing P."""
         self._shown: dict[str, object] = {}
         self._panels: dict[int, tuple[object, OperatorPanel]] = {}
         self._notice_seen: dict[int, int] = {}
@@ -83,7 +91,18 @@ class OperatorView:
             sc.set_robot(s.q)
         if self._changed("person", s.skeleton, _same_pose):
             sc.set_person(s.skeleton)  # a new mesh: costly in the browser, so only for real moves
+        if self._changed("skeleton", (s.skeleton, s.tracking), lambda a, b: a[1] == b[1] and a[0] is b[0]):
+            sc.set_skeleton(s.skeleton, s.tracking)
+        ghost = None
+        if s.placement is not None and s.skeleton is not None and not s.done:
+            ghost = (s.placement, np.round(s.skeleton, 2).tobytes())
+        if self._changed("ghost", ghost, lambda a, b: a == b):
+            sc.set_ghost(None if ghost is None else shapes.moved_skeleton(s.skeleton, s.placement))
         panels = self.panels
+        show_p = bool(panels[0].show_placements.value) if panels else False
+        fs = self.feasible() if self.feasible is not None else None
+        if self._changed("placements", (id(fs), show_p), lambda a, b: a == b):
+            sc.set_placements(None if fs is None or not show_p else fs.placements[fs.feasible])
         if panels:
             sc.grid_visible = bool(panels[0].show_grid.value)
         if self._changed("grid", s.grid):
@@ -93,15 +112,19 @@ class OperatorView:
         if self._changed("path", s.path):
             p = s.path
             sc.set_path(None if p is None else gripper_path(self.baxter, p.arm, p.trajectory))
-        texts = tuple(c.text for c in s.constraints)
+        active = tuple(s.is_active(c) for c in s.constraints)
+        texts = tuple(f"{c.text} {c.confidence():.2f}" for c in s.constraints)
         anchors_at = None if s.skeleton is None else np.round(s.skeleton[0], 1).tobytes()
-        if self._changed("constraints", (texts, anchors_at), lambda a, b: a == b):
-            sc.set_constraints(s.constraints)
+        if self._changed("constraints", (texts, active, anchors_at), lambda a, b: a == b):
+            sc.set_constraints(s.constraints, active=active)
         self._image = sc.set_screen(s.screen.text)
 
     def _draw_panel(self, state: SessionState, client, panel: OperatorPanel) -> None:
         s = state.snapshot
         panel.set_control(state.controller)
+        panel.set_users(state.users)
+        panel.set_tracker_lost(s.tracking == "lost" and state.running)
+        panel.set_source(source_markdown(state))
         panel.set_status(status_markdown(state))
         last = "" if s.last_event is None else describe_event(s.last_event)
         panel.set_algorithms(algorithms_html(s.line, last))

@@ -179,3 +179,31 @@ def joint_values(q: object, full_names: Sequence[str] | None = None) -> dict[str
     if bad:
         raise InvalidInputError(f"joint angles must be finite; not so for {bad}")
     return out
+
+
+def constraint_label(c: object, active: bool | None = None) -> str:
+    """The plane's label: "head.x > 0.90 m · conf 0.75", and "· ignored this round" when inactive."""
+    part, axis, op, bound = parse_constraint(c)
+    unit = "rad" if axis == "yaw" else "m"
+    text = f"{part}.{axis} {op} {bound:.2f} {unit}"
+    confidence = getattr(c, "confidence", None)
+    if callable(confidence):
+        text += f" · conf {confidence():.2f}"
+    if active is False:
+        text += " · ignored this round"
+    return text
+
+
+def moved_skeleton(joints: np.ndarray, placement: tuple[float, float, float]) -> np.ndarray:
+    """(15, 3) joints moved rigidly so that the torso stands at placement (x, y) facing its yaw."""
+    from app.skeleton import JOINT_INDEX, SkeletonFrame
+    from app.vision.body_parts import body_state
+
+    j = np.asarray(joints, dtype=float)
+    body = body_state(SkeletonFrame(0.0, j))
+    dyaw = float(placement[2]) - float(body.user_yaw)
+    c, s = np.cos(dyaw), np.sin(dyaw)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    torso = j[JOINT_INDEX["torso"]] * np.array([1.0, 1.0, 0.0])
+    target = np.array([placement[0], placement[1], 0.0])
+    return (j - torso) @ R.T + target

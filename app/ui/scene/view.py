@@ -24,7 +24,7 @@ from app.geometry import Pose, matrix_to_quat, quat_from_axis_angle, quat_multip
 from app.goals import PoseGoal
 from app.robot.assets import baxter_assets
 from app.robot.model import RobotConfig
-from app.skeleton import JOINT_INDEX, N_JOINTS
+from app.skeleton import BONES, JOINT_INDEX, N_JOINTS
 from app.ui.scene import shapes
 from app.ui.scene.screen import SCREEN_HEIGHT, SCREEN_WIDTH, render_prompt
 
@@ -37,7 +37,29 @@ PERSON_COLOUR = (222, 184, 150)
 GRID_COLOUR = (255, 120, 40)
 GOAL_COLOUR = (40, 200, 90)
 PATH_COLOUR = (250, 210, 0)
-CONSTRAINT_COLOUR = (200, 60, 200)
+CONSTRAINT_COLOUR = (200, 60, 200)  # active this round (or before any selection)
+INACTIVE_COLOUR = (150, 150, 150)  # ignored this round (active with probability conf)
+GHOST_COLOUR = (60, 140, 255)  # the person at the requested placement
+PLACEMENT_COLOUR = (0, 170, 170)  # the feasible placements P
+TRACKING_COLOURS = {  # the skeleton's joints and bones
+    "tracked": (40, 160, 255),
+    "stopped": (30, 190, 80),
+    "moving": (255, 140, 0),
+    "lost": (220, 30, 30),
+    "none": (160, 160, 160),
+}
+LEGEND = (
+    ("robot arm path", PATH_COLOUR),
+    ("goal and its tolerance box", GOAL_COLOUR),
+    ("occupancy grid", GRID_COLOUR),
+    ("skeleton: still", TRACKING_COLOURS["stopped"]),
+    ("skeleton: moving", TRACKING_COLOURS["moving"]),
+    ("skeleton: lost", TRACKING_COLOURS["lost"]),
+    ("requested placement (ghost)", GHOST_COLOUR),
+    ("constraint, active", CONSTRAINT_COLOUR),
+    ("constraint, ignored this round", INACTIVE_COLOUR),
+    ("feasible placements P", PLACEMENT_COLOUR),
+)
 PART_JOINT = {"head": "head", "torso": "torso", "left_arm": "left_elbow", "right_arm": "right_elbow"}
 DEFAULT_ANCHOR = np.array([0.9, 0.0, 1.0])  # [m] where constraint planes centre with no person drawn
 
@@ -207,6 +229,44 @@ class SceneView:
         if self._grid is not None:
             self._grid.visible = self._grid_visible
 
+    def set_skeleton(self, joints: np.ndarray | None, tracking: str = "tracked") -> None:
+        """The tracked joints and bones, coloured by tracking state ("stopped", "moving", "lost", ...)."""
+        if joints is None:
+            self.server.scene.remove_by_name("/skeleton")
+            return
+        j = np.asarray(joints, dtype=float)
+        colour = TRACKING_COLOURS.get(tracking, TRACKING_COLOURS["none"])
+        segs = np.array([[j[JOINT_INDEX[a]], j[JOINT_INDEX[b]]] for a, b in BONES], dtype=np.float32)
+        self.server.scene.add_line_segments("/skeleton/bones", segs, colour, thickness=0.012)
+        self.server.scene.add_point_cloud(
+            "/skeleton/joints", j.astype(np.float32), colors=colour, point_size=0.035, point_shape="circle"
+        )
+
+    def set_ghost(self, joints: np.ndarray | None) -> None:
+        """A translucent person at the requested placement ((15, 3) world joints); None removes it."""
+        if joints is None:
+            self.server.scene.remove_by_name("/ghost")
+            return
+        body = capsule_body(np.asarray(joints, dtype=float), margin=0.0)
+        vertices, faces = shapes.capsules_mesh(body.p0, body.p1, body.radius)
+        self.server.scene.add_mesh_simple("/ghost", vertices, faces, color=GHOST_COLOUR, opacity=0.3)
+
+    def set_placements(self, placements: np.ndarray | None, visible: bool = True) -> None:
+        """The feasible placements P ((N, 3) x, y, yaw) as points on the floor; None removes them."""
+        if placements is None or len(placements) == 0:
+            self.server.scene.remove_by_name("/placements")
+            return
+        p = np.asarray(placements, dtype=float)
+        pts = np.column_stack([p[:, 0], p[:, 1], np.full(len(p), 0.01)]).astype(np.float32)
+        self.server.scene.add_point_cloud(
+            "/placements",
+            pts,
+            colors=PLACEMENT_COLOUR,
+            point_size=0.03,
+            point_shape="circle",
+            visible=visible,
+        )
+
     # --- goals, path, constraints ----------------------------------------------------------
 
     def set_goals(self, goals: Sequence[PoseGoal | Pose]) -> None:
@@ -237,7 +297,10 @@ class SceneView:
         )
 
     def set_constraints(
-        self, constraints: Sequence[object], anchors: Mapping[str, np.ndarray] | None = None
+        self,
+        constraints: Sequence[object],
+        anchors: Mapping[str, np.ndarray] | None = None,
+        active: Sequence[bool | None] | None = None,
     ) -> None:
         """Draw constraints as semi-transparent planes: ``head.x > 0.9`` is the plane x = 0.9.
 
@@ -251,22 +314,25 @@ class SceneView:
         for i, c in enumerate(constraints):
             part = shapes.parse_constraint(c)[0]
             shape = shapes.constraint_shape(c, self._anchor(part, anchors))
+            is_active = None if active is None else active[i]
+            colour = INACTIVE_COLOUR if is_active is False else CONSTRAINT_COLOUR
             node = f"/constraints/{i}"
             if shape.ray_end is None:
                 scene.add_box(
                     node,
-                    CONSTRAINT_COLOUR,
+                    colour,
                     shape.dimensions,
-                    opacity=0.25,
+                    opacity=0.12 if is_active is False else 0.3,
                     side="double",
                     position=shape.centre,
                 )
                 label_at = np.array([0.0, 0.0, shape.dimensions[2] / 2 + 0.05])  # above the plane
             else:
                 seg = np.stack([shape.centre, shape.ray_end])[None].astype(np.float32)
-                scene.add_line_segments(node, seg, CONSTRAINT_COLOUR, thickness=0.015)
+                scene.add_line_segments(node, seg, colour, thickness=0.015)
                 label_at = shape.ray_end
-            scene.add_label(f"{node}/label", shape.label, position=label_at)
+            label = shapes.constraint_label(c, is_active) if not isinstance(c, str | tuple) else shape.label
+            scene.add_label(f"{node}/label", label, position=label_at)
 
     def _anchor(self, part: str, anchors: Mapping[str, np.ndarray] | None) -> np.ndarray:
         if anchors and part in anchors:

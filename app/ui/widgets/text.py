@@ -78,3 +78,20 @@ def constraints_markdown(snapshot) -> str:
         state = "" if active is None else (" · **active**" if active else " · ignored this round")
         rows.append(f"`{c.text}` conf {c.confidence():.2f} (Ns {c.ns}, Nf {c.nf}){lock}{state}")
     return "  \n".join(rows)
+
+
+def source_markdown(state) -> str:
+    """The person source: what it is, frames/s, rejects with reasons, the last frame's age."""
+    src = state.source
+    lines = [f"**{src.label or '-'}**"]
+    age = "-" if src.last_frame_age_s is None else f"{src.last_frame_age_s:.2f} s"
+    lines.append(f"{src.fps:.1f} frames/s · {src.accepted} accepted · last frame {age} ago")
+    if src.rejected:
+        lines.append(
+            "rejected: " + ", ".join(f"{reason.replace('_', ' ')} {n}" for reason, n in src.rejected)
+        )
+    else:
+        lines.append("rejected: none")
+    if state.screen_url:
+        lines.append(f"person's screen: {state.screen_url}")
+    return "  \n".join(lines)

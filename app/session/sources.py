@@ -1,0 +1,202 @@
+"""Where the person's skeleton comes from: the simulated person, a live tracker, or a recording.
+
+The engine sees a person only through the ``UserSide`` port
+(:mod:`app.engine.ports`). The simulated person implements it itself
+(:class:`~app.simuser.user.SimulatedUser`); :class:`TrackerSide` implements it
+for a live tracker (UDP or WebSocket on a localhost port, the DESIGN section 4
+frames) and for a recording (JSON Lines or Kinect v2 CSV) played as live at
+1x. Their frames keep the tracker's time steps (so "time going back" is still
+seen) but are shifted onto the session's clock at the first frame, so the
+engine's watchdog and stop test run on one clock. Frames are judged by the
+engine's vision pipeline: rejects are counted there, with their reasons.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app.errors import InvalidInputError
+from app.skeleton import SkeletonFrame
+from app.vision.sources import UdpSource, WebSocketSource, format_of, jsonl_frames, kinect2_csv_frames
+
+SOURCE_KINDS = ("simulated", "udp", "websocket", "recording")
+FPS_WINDOW_S = 2.0  # [s] frames per second over this window
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """A person source as the operator chose it."""
+
+    kind: str = "simulated"
+    profile: str = "tall"
+    """The simulated person's profile (kind "simulated")."""
+    port: int = 0
+    """Localhost port of a live tracker (kinds "udp", "websocket")."""
+    path: str = ""
+    """Recording file (kind "recording")."""
+    format: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in SOURCE_KINDS:
+            raise InvalidInputError(f"unknown person source {self.kind!r} (valid: {', '.join(SOURCE_KINDS)})")
+        if self.kind in ("udp", "websocket") and not 0 <= int(self.port) <= 65535:
+            raise InvalidInputError(f"a tracker port must be in 0 .. 65535; got {self.port!r}")
+        if self.kind == "recording":
+            if not Path(self.path).is_file():
+                raise InvalidInputError(f"recording {self.path!r} does not exist or is not a file")
+            format_of(self.path, self.format)
+
+    @property
+    def label(self) -> str:
+        if self.kind == "simulated":
+            return f"simulated person ({self.profile})"
+        if self.kind == "recording":
+            return f"recording {Path(self.path).name} at 1x"
+        return f"live tracker, {self.kind.upper()} port {self.port}"
+
+    @staticmethod
+    def parse(text: str, profile: str = "tall") -> SourceSpec:
+        """``simulated``, ``udp:PORT``, ``websocket:PORT`` or ``recording:PATH`` (the command line's form)."""
+        kind, _, rest = text.partition(":")
+        if kind == "simulated":
+            return SourceSpec("simulated", profile=rest or profile)
+        if kind in ("udp", "websocket"):
+            try:
+                return SourceSpec(kind, port=int(rest))
+            except ValueError:
+                raise InvalidInputError(
+                    f"{kind} needs a port: {kind}:PORT (e.g. {kind}:9100); got {text!r}"
+                ) from None
+        if kind == "recording":
+            return SourceSpec("recording", path=rest)
+        raise InvalidInputError(
+            f"unknown person source {text!r} (valid: simulated[:PROFILE], udp:PORT, websocket:PORT, "
+            "recording:PATH)"
+        )
+
+
+@dataclass(frozen=True)
+class SourceStats:
+    """What the panel shows of the person source."""
+
+    label: str = ""
+    fps: float = 0.0
+    """Accepted frames per second over the last ``FPS_WINDOW_S``."""
+    accepted: int = 0
+    rejected: tuple[tuple[str, int], ...] = ()
+    """(reason, count) of frames the vision pipeline rejected."""
+    last_frame_age_s: float | None = None
+    """Clock time since the last accepted frame [s], None before one."""
+
+
+class FrameRate:
+    """Accepted frames per second and the last one's time, on the session clock."""
+
+    def __init__(self) -> None:
+        self._times: deque[float] = deque(maxlen=400)
+
+    def add(self, t: float) -> None:
+        self._times.append(t)
+
+    def stats(self, now: float) -> tuple[float, float | None]:
+        if not self._times:
+            return 0.0, None
+        recent = [t for t in self._times if t > now - FPS_WINDOW_S]
+        return len(recent) / FPS_WINDOW_S, max(0.0, now - self._times[-1])
+
+
+def _as_dict(raw) -> dict | str | bytes:
+    if isinstance(raw, dict):
+        return dict(raw)
+    try:
+        obj = json.loads(raw)
+    except (ValueError, TypeError, UnicodeDecodeError):
+        return raw  # the validator rejects it ("not_json"), counted with its reason
+    return obj if isinstance(obj, dict) else raw
+
+
+class TrackerSide:
+    """The ``UserSide`` of a real person: frames from a live port or a recording, no simulation.
+
+    ``show`` only remembers the text (Baxter's screen follows the engine's
+    ScreenShown events); the occupancy grid is the tracked skeleton's capsules.
+    """
+
+    def __init__(self, spec: SourceSpec, clock, live=None) -> None:
+        self.spec, self.clock = spec, clock
+        self.live = live  # an open UdpSource / WebSocketSource (kept by the runner across episodes)
+        self.text = ""
+        self._offset: float | None = None
+        self._file = None
+        self._next = None
+        self._t_start = clock.now()
+        if spec.kind == "recording":
+            fmt = format_of(spec.path, spec.format)
+            path = Path(spec.path)
+            self._file = kinect2_csv_frames(path) if fmt == "kinect2-csv" else jsonl_frames(path)
+
+    def show(self, request, text: str) -> None:
+        self.text = text
+
+    def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
+        pass
+
+    def occupancy_grid(self, frame: SkeletonFrame):
+        from app.body.capsules import skeleton_grid
+
+        return skeleton_grid(frame.joints, 0.02)
+
+    def set_placement(self, placement) -> None:
+        pass  # a real person is moved by asking them, not by a slider
+
+    def _shift(self, raw, t_now: float):
+        """Frame times moved onto the session clock (offset fixed at the first frame)."""
+        d = _as_dict(raw)
+        if isinstance(d, dict):
+            t = d.get("t")
+            if isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t):
+                if self._offset is None:
+                    self._offset = t_now - float(t)
+                d["t"] = float(t) + self._offset
+        return d
+
+    def frames_until(self, t: float) -> list:
+        if self.live is not None:
+            return [self._shift(r.raw, t) for r in self.live.poll()]
+        out = []
+        while self._file is not None:
+            if self._next is None:
+                self._next = next(self._file, None)
+                if self._next is None:
+                    self._file = None  # the recording ended: the tracker goes quiet
+                    break
+            raw = self._next
+            ft = raw.get("t") if isinstance(raw, dict) else None
+            if isinstance(ft, int | float) and not isinstance(ft, bool):
+                if self._offset is None:
+                    self._offset = self._t_start - float(ft)
+                if float(ft) + self._offset > t:
+                    break  # not yet: played at 1x
+                raw = {**raw, "t": float(ft) + self._offset}
+            out.append(raw)
+            self._next = None
+        return out
+
+
+def open_live(spec: SourceSpec):
+    """The listening UDP or WebSocket source of a spec; a taken port raises with what to do."""
+    try:
+        if spec.kind == "udp":
+            return UdpSource("127.0.0.1", int(spec.port))
+        return WebSocketSource("127.0.0.1", int(spec.port))
+    except OSError as e:
+        raise InvalidInputError(
+            f"cannot listen for the tracker on {spec.kind.upper()} port {spec.port}: {e.strerror or e} "
+            "(is another program using it? choose another port, or 0 for any free one)"
+        ) from None
