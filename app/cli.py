@@ -57,6 +57,13 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
     v.set_defaults(_impl="app.bench.vision:main")
+    u = bsub.add_parser(
+        "ui", help="the operator console live: ticks/s with 0, 1, 5 clients, bytes, page load, memory"
+    )
+    u.add_argument("--json", action="store_true", help="print one JSON object")
+    u.add_argument("--seconds", type=float, default=10.0, help="measuring time per client count [s]")
+    u.add_argument("--episodes", type=int, default=10, help="episodes run for the memory figure")
+    u.set_defaults(_impl="app.bench.ui:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:

@@ -162,41 +162,105 @@ def _scene_drawn(shot) -> bool:
     return bool(scene.std() > 10 and len(np.unique(scene.reshape(-1, 3), axis=0)) > 50)
 
 
-def test_the_live_page_shows_the_scene_and_the_panel_and_starts_episodes(chromium, tmp_path):
+def _field(page, label: str):
+    """A viser text field by its label (its input is not linked to the label)."""
+    return page.locator(
+        f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,'mantine-Flex-root')][1]//input"
+    ).first
+
+
+def _pick(page, label: str, option: str) -> None:
+    _field(page, label).click(force=True)
+    page.get_by_role("option", name=option, exact=True).click(force=True)
+
+
+def _current_line(page) -> str | None:
+    return page.evaluate(
+        "(() => { const e = document.querySelector('.current-line'); return e && e.dataset.line; })()"
+    )
+
+
+def _status(page) -> str:
+    return page.evaluate(
+        "(() => { const t = document.body.innerText; const i = t.indexOf('phase ');"
+        " return i < 0 ? '' : t.slice(i, i + 60); })()"
+    )
+
+
+def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromium, tmp_path):
+    """Create a 1.62 m seated user, pick the hat and the wheelchair person, Step to the end;
+    the highlight moves, the learned limit's plane appears; a second browser sees the same and
+    cannot press Step until it takes control."""
     sync_api = pytest.importorskip("playwright.sync_api")
-    app = _App("--port", str(_free_port()), "--headless-seconds", "200", *_live_args(tmp_path))
+    app = _App("--port", str(_free_port()), "--headless-seconds", "420", *_live_args(tmp_path))
+    lines_seen: list[str] = []
     try:
         url = app.url(timeout_s=60)
         with sync_api.sync_playwright() as p:
             browser = _connect(p, chromium)
-            page = browser.contexts[0].new_page() if browser.contexts else browser.new_page()
-            page.set_viewport_size({"width": 1000, "height": 560})
-            page.goto(url, timeout=60_000)
-            page.wait_for_selector("canvas", timeout=90_000)
-            # The first episode starts by itself and is recorded as episode 1 of the fresh database.
-            page.wait_for_function(
-                "document.body.innerText.includes('recorded as episode 1')", timeout=150_000
+            ctx = browser.contexts[0] if browser.contexts else browser.new_context()
+            a = ctx.new_page()
+            a.set_default_timeout(120_000)
+            a.set_viewport_size({"width": 1000, "height": 700})
+            a.goto(url, timeout=60_000)
+            a.get_by_role("button", name="Start episode").wait_for()
+            a.wait_for_function("document.body.innerText.includes('recorded as episode 1')", timeout=150_000)
+            a.screenshot(path=str(tmp_path / "1-console.png"))
+            first = tmp_path / "1-console.png"
+            # A new user: seated, 1.62 m.
+            a.get_by_text("New user", exact=True).click(force=True)
+            _field(a, "Name or code").fill("Ms Test")
+            a.get_by_label("Height [m]").fill("1.62")
+            a.get_by_label("Seated (wheelchair)").check(force=True)
+            a.get_by_role("button", name="Create user").click(force=True)
+            a.wait_for_function(
+                "[...document.querySelectorAll('input')].some(e => e.value === 'Ms Test (1.62 m, seated)')"
             )
-            shot = tmp_path / "app.png"
-            for _ in range(12):  # the robot's meshes (~5 MB) arrive and render in software GL: wait for them
-                time.sleep(3.0)
-                page.screenshot(path=str(shot), timeout=120_000)
-                if _scene_drawn(shot):
+            _pick(a, "Simulated person", "short_wheelchair")
+            _pick(a, "Task", "hat")
+            a.get_by_role("button", name="Start episode").click(force=True)
+            a.wait_for_function("document.body.innerText.includes('recorded as episode 2')")
+            a.get_by_role("button", name="Step").click(force=True)  # step mode from the first phase
+            a.wait_for_function("document.body.innerText.includes('(step)')")
+            learned_shot = None
+            for _ in range(80):
+                if "outcome:" in a.evaluate("document.body.innerText"):
                     break
-            text = page.evaluate("document.body.innerText")
-            n_canvas = page.locator("canvas").count()
-            # A button's callback reaches the runner (through its queue): a new episode is recorded.
-            page.get_by_role("button", name="Start episode").click(timeout=90_000)
-            page.wait_for_function(
-                "document.body.innerText.includes('recorded as episode 2')", timeout=90_000
-            )
+                before = (_status(a), _current_line(a))
+                lines_seen.append(before[1] or "")
+                a.get_by_role("button", name="Step").click(force=True)
+                end = time.monotonic() + 30
+                while time.monotonic() < end and (_status(a), _current_line(a)) == before:
+                    time.sleep(0.3)
+                if learned_shot is None and "head.x >" in a.evaluate("document.body.innerText"):
+                    learned_shot = tmp_path / "2-limit-learned.png"
+                    a.screenshot(path=str(learned_shot))
+            text_a = a.evaluate("document.body.innerText")
+            # A second browser: the same session, no control until it takes it.
+            b = ctx.new_page()
+            b.set_default_timeout(120_000)
+            b.set_viewport_size({"width": 1000, "height": 700})
+            b.goto(url, timeout=60_000)
+            b.wait_for_function("document.body.innerText.includes('recorded as episode 2')")
+            b.wait_for_function("document.body.innerText.includes('Another console has control')")
+            step_b = b.get_by_role("button", name="Step")
+            disabled_before = step_b.is_disabled()
+            b.get_by_role("button", name="Take control").click(force=True)
+            b.wait_for_function("!document.body.innerText.includes('Another console has control')")
+            a.wait_for_function("document.body.innerText.includes('Another console has control')")
+            enabled_after = step_b.is_enabled()
+            a_disabled = a.get_by_role("button", name="Step").is_disabled()
+            b.screenshot(path=str(tmp_path / "3-second-browser.png"))
             browser.close()
     finally:
         code = app.interrupt()
-    assert n_canvas >= 1
-    assert "STOP ROBOT" in text and "Algorithm 1" in text and "Baxter's screen" in text and "phase" in text
-    assert "Traceback" not in text and "Exception" not in text
-    assert _scene_drawn(shot), "the 3D view looks blank"
+    assert _scene_drawn(first), "the 3D view looks blank"
+    assert "outcome:" in text_a, f"the episode did not end by stepping; lines seen: {lines_seen}"
+    assert len(set(lines_seen)) >= 4, f"the highlight should move through the algorithms: {lines_seen}"
+    assert {"A1.3", "A1.6", "A1.8"} <= set(lines_seen) and "A2.3" in lines_seen, lines_seen
+    assert learned_shot is not None and "head.x >" in text_a, "the wheelchair limit was learned and shown"
+    assert "user Ms Test" in text_a, "the episode ran for the new user"
+    assert disabled_before and enabled_after and a_disabled, "control moved to the second browser"
     assert code == 0, app.output
     _assert_clean(app.output)
 

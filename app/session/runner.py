@@ -140,6 +140,8 @@ class SessionRunner:
         self.screen_url = ""
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.ticks = 0
+        """Ticks run so far (for the console benchmark)."""
         self.state = SessionState(profile=self._profile, policy=self._policy, task=self._task)
 
     # --- commands --------------------------------------------------------------------------
@@ -362,6 +364,7 @@ class SessionRunner:
 
     def tick(self) -> None:
         """One step: apply commands, advance the episode to clock.now(), publish a snapshot."""
+        self.ticks += 1
         warning = self._warning()
         self._drain()
         self._reduce()  # a Stop or Pause shows in this tick's snapshot

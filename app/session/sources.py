@@ -195,8 +195,8 @@ def open_live(spec: SourceSpec):
         if spec.kind == "udp":
             return UdpSource("127.0.0.1", int(spec.port))
         return WebSocketSource("127.0.0.1", int(spec.port))
-    except OSError as e:
+    except (OSError, InvalidInputError) as e:
         raise InvalidInputError(
-            f"cannot listen for the tracker on {spec.kind.upper()} port {spec.port}: {e.strerror or e} "
-            "(is another program using it? choose another port, or 0 for any free one)"
+            f"the tracker's {spec.kind.upper()} port {spec.port} cannot be opened ({e}): is another program "
+            "using it? Choose another port, or 0 for any free one"
         ) from None

@@ -10,6 +10,7 @@ viser stop. A browser closing never stops an episode.
 from __future__ import annotations
 
 import argparse
+import threading
 
 from app.clock import WallClock
 from app.errors import DressingError
@@ -62,33 +63,7 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
     source = SourceSpec.parse(getattr(args, "source", "simulated"), profile)
     settings = LiveSettings(task=args.task, seed=args.seed, profile=source.profile)
     with session(args.host, args.port, CAMERA_POSITION, CAMERA_LOOK_AT) as run:
-        recorder = Recorder(getattr(args, "db", None))
-        if recorder.warning:
-            print(recorder.warning, flush=True)
-        runner = SessionRunner(
-            run.planner, settings, recorder=recorder, feasible_params=_feasible_params(args)
-        )
-        run.closers.append(lambda: _stop(runner))
-        profiles, tasks = available_profiles(), list_templates()
-        view = OperatorView(
-            run.server, SceneView(run.server), runner.world.baxter, lambda: runner.world.last_set
-        )
-
-        def connect(client) -> None:
-            state = runner.state
-            panel = OperatorPanel(
-                client.gui,
-                f"client-{client.client_id}",
-                runner.put,
-                profiles,
-                tasks,
-                state.profile or settings.profile,
-                state.policy or settings.policy,
-                state.task or settings.task,
-                settings.start,
-            )
-            view.add_client(client, panel, max((n.seq for n in state.notices), default=0))
-
+        runner, view = console(run, settings, getattr(args, "db", None), _feasible_params(args))
         if source.kind != "simulated":
             try:
                 runner.choose_source(source)
@@ -96,12 +71,63 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
             except DressingError as e:
                 print(f"error: {e}; the simulated person is used instead", flush=True)
                 runner.notify(f"{e}; the simulated person is used instead")
-        run.server.on_client_connect(connect)  # type: ignore[attr-defined]
-        run.server.on_client_disconnect(lambda c: view.remove_client(c.client_id))  # type: ignore[attr-defined]
         runner.put(StartEpisode(profile=settings.profile, policy=settings.policy, task=settings.task))
         runner.start()  # the planner and feasible sets get ready while the meshes load
         _draw_loop(view, runner, seconds, run.ctrl_c)
     return 0
+
+
+def console(run, settings: LiveSettings, db: str | None, feasible_params=None, clock=None):
+    """The runner, the view and one panel per browser in a run session (-> (runner, view))."""
+    recorder = Recorder(db)
+    if recorder.warning:
+        print(recorder.warning, flush=True)
+    runner = SessionRunner(
+        run.planner, settings, recorder=recorder, feasible_params=feasible_params, clock=clock
+    )
+    if recorder.warning:
+        runner.notify(recorder.warning, "warning")
+    run.closers.append(lambda: _stop(runner))
+    profiles, tasks = available_profiles(), list_templates()
+    panels: dict[int, tuple[object, OperatorPanel]] = {}  # browsers that came before the view
+    view: OperatorView | None = None
+    lock = threading.Lock()
+
+    def connect(client) -> None:
+        state = runner.state
+        panel = OperatorPanel(
+            client.gui,
+            f"client-{client.client_id}",
+            runner.put,
+            profiles,
+            tasks,
+            state.profile or settings.profile,
+            state.policy or settings.policy,
+            state.task or settings.task,
+            settings.start,
+        )
+        with lock:
+            if view is None:
+                panels[client.client_id] = (client, panel)
+                return
+        view.add_client(client, panel, max((n.seq for n in state.notices), default=0))
+
+    def disconnect(client) -> None:
+        with lock:
+            panels.pop(client.client_id, None)
+        if view is not None:
+            view.remove_client(client.client_id)
+
+    # Panels first: a browser that connects while Baxter's meshes load gets its panel at once.
+    run.server.on_client_connect(connect)  # type: ignore[attr-defined]
+    run.server.on_client_disconnect(disconnect)  # type: ignore[attr-defined]
+    scene = SceneView(run.server)
+    with lock:
+        view = OperatorView(run.server, scene, runner.world.baxter, lambda: runner.world.last_set)
+        for client, panel in panels.values():
+            view.add_client(client, panel, 0)
+        panels.clear()
+    return runner, view
 
 
 def _stop(runner: SessionRunner) -> None:

@@ -1,0 +1,80 @@
+"""Person sources of the live session: a live UDP tracker, a recording at 1x, and their errors."""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+
+import pytest
+from _sim import TEST_PARAMS, sim_world
+from _vision import person_joints, recording, wire
+
+from app.clock import SimulatedClock
+from app.errors import InvalidInputError
+from app.session.commands import ChooseSource, StartEpisode
+from app.session.runner import SessionRunner
+from app.session.sources import SourceSpec, TrackerSide
+from app.ui.widgets.text import source_markdown
+
+
+def _runner(clock=None) -> SessionRunner:
+    world = sim_world()
+    return SessionRunner(world.planner, clock=clock or SimulatedClock(), feasible_params=TEST_PARAMS)
+
+
+def test_source_specs_from_the_command_line_and_their_errors():
+    assert SourceSpec.parse("simulated:short_wheelchair").profile == "short_wheelchair"
+    assert SourceSpec.parse("udp:9100") == SourceSpec("udp", port=9100)
+    with pytest.raises(InvalidInputError, match="udp needs a port"):
+        SourceSpec.parse("udp:abc")
+    with pytest.raises(InvalidInputError, match="valid: simulated"):
+        SourceSpec.parse("kinect")
+    with pytest.raises(InvalidInputError, match="does not exist"):
+        SourceSpec.parse("recording:/no/such/file.jsonl")
+
+
+def test_a_taken_tracker_port_is_a_notification_not_a_crash():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        runner = _runner()
+        runner.put(ChooseSource(kind="udp", port=taken.getsockname()[1]))
+        runner.step_for(0.1)
+    notice = runner.state.notices[-1]
+    assert notice.level == "error" and "port" in notice.text and "another port" in notice.text
+    assert runner.source.kind == "simulated", "the simulated person stays the source"
+
+
+def test_a_recording_plays_at_1x_on_the_session_clock():
+    clock = SimulatedClock(100.0)
+    side = TrackerSide(SourceSpec("recording", path=str(recording("Ges01_wavehand"))), clock)
+    first = side.frames_until(100.0)
+    assert len(first) == 1 and first[0]["t"] == pytest.approx(100.0)
+    one_second = side.frames_until(101.0)
+    assert 20 <= len(one_second) <= 40, "about 30 frames per second of recording"
+    assert all(100.0 < f["t"] <= 101.0 for f in one_second)
+
+
+def test_a_live_udp_tracker_drives_the_episode_and_its_rejects_and_loss_are_shown():
+    runner = _runner()
+    runner.choose_source(SourceSpec("udp", port=0))
+    port = runner.source.port
+    assert port > 0 and "UDP port" in runner.source.label
+    runner.put(StartEpisode(profile="tall"))
+    runner.step_for(1 / 30)
+    joints = person_joints(x=1.2)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+        tx.sendto(b"not a frame", ("127.0.0.1", port))
+        for k in range(60):
+            tx.sendto(json.dumps(wire(joints, 50.0 + k / 30, frame="world")).encode(), ("127.0.0.1", port))
+            time.sleep(0.002)  # the receiver thread queues them
+            runner.step_for(1 / 30)
+    st = runner.state
+    assert st.source.accepted >= 50 and st.source.fps > 20
+    assert dict(st.source.rejected).get("not_json") == 1
+    assert st.snapshot.skeleton is not None and abs(st.snapshot.skeleton[:, 0].mean() - 1.2) < 0.1
+    assert "rejected: not json 1" in source_markdown(st)
+    runner.step_for(1.0)  # the tracker goes quiet: the engine sees it lost, the console says so
+    assert runner.state.snapshot.tracking == "lost"
+    assert runner.state.source.last_frame_age_s > 0.9
+    runner.stop()
