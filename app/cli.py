@@ -28,6 +28,12 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         help="run N seconds, then exit 0 (for tests; default: until Ctrl-C)",
     )
     p.add_argument("--db", default=None, help="database URL of the episodes (default: db/dressing.sqlite)")
+    p.add_argument("--profile", default="tall", help="the simulated person's profile under models/users/")
+    p.add_argument(
+        "--source",
+        default="simulated",
+        help="person source: simulated[:PROFILE], udp:PORT, websocket:PORT or recording:PATH (jsonl or csv)",
+    )
     p.add_argument(
         "--coarse",
         action="store_true",
@@ -55,6 +61,13 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--prompts", type=int, default=40, help="prompts to publish (default 40)")
     s.set_defaults(_impl="app.bench.screen:main")
+    u = bsub.add_parser(
+        "ui", help="the operator console live: ticks/s with 0, 1, 5 clients, bytes, page load, memory"
+    )
+    u.add_argument("--json", action="store_true", help="print one JSON object")
+    u.add_argument("--seconds", type=float, default=10.0, help="measuring time per client count [s]")
+    u.add_argument("--episodes", type=int, default=10, help="episodes run for the memory figure")
+    u.set_defaults(_impl="app.bench.ui:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:
