@@ -84,8 +84,8 @@ def _add_vision(sub: argparse._SubParsersAction) -> None:
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="re-run the paper's experiments with the simulated user")
-    p.add_argument("protocol", choices=["table1", "learning"])
-    p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5)")
+    p.add_argument("protocol", choices=["table1", "learning", "tasks"])
+    p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5 / 3)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--policy", choices=["paper", "fewest-requests"], default="fewest-requests")
     p.add_argument("--user", default=None, help="a user profile TOML instead of the paper's two")

@@ -32,6 +32,10 @@ def _progress(total: int, desc: str):
 
 
 def main(args) -> int:
+    if args.protocol == "tasks":
+        from app.experiments.tasks import main as tasks_main
+
+        return tasks_main(args)
     trials = args.trials if args.trials is not None else (40 if args.protocol == "table1" else 5)
     if trials < 1:
         raise InvalidInputError(f"--trials must be at least 1; got {trials}")
