@@ -39,6 +39,7 @@ from app.engine import events as ev
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
 from app.goals import PoseGoal
 from app.interaction.planner import plan_interactions, rebase_request
+from app.interaction.posture import posture_targets
 from app.learning.feasible import BodySize, estimate_body_size
 from app.learning.selection import SelectionSettings, select_placement
 from app.planning.types import PlanRequest
@@ -358,8 +359,33 @@ class Episode:
             self.phase = Phase.WAIT_STILL
             return True
         self._instantiate("A1.3")
-        self.phase = Phase.PLAN
+        if self.goal_index == 0 and not self._task_possible():
+            return True
+        self.phase = Phase.SELECT if self.goal_index == 0 and self._posture_targets() else Phase.PLAN
         return True
+
+    def _task_possible(self) -> bool:
+        """No placement at all serves this task for this body: say so before any request."""
+        if len(self.feasible_sets(self.template.name, self._body_size())):
+            return True
+        self.emit(
+            ev.NoPlacement(
+                self._rel(),
+                "A1.6",
+                active_constraints=[],
+                advice=f"The robot cannot do the {self.template.name} task for a person of this size "
+                "and posture at any placement: please ask a therapist to review the task.",
+            )
+        )
+        self._finish("no_placement", "no placement of the feasible set serves this task")
+        return False
+
+    def _posture_targets(self) -> dict[str, float]:
+        """Arm heights the task wants and the tracked arms are not at (up/down requests)."""
+        assert self.body is not None
+        size = self._body_size()
+        P = self.feasible_sets(self.template.name, size)
+        return posture_targets(self.template, P, self.body, size.seated)
 
     def _instantiate(self, line: str) -> None:
         assert self.body is not None and self.frame is not None
@@ -502,7 +528,7 @@ class Episode:
     def _phase_plan_interactions(self) -> bool:  # A1.7
 
         assert self.body is not None
-        self.requests = plan_interactions(self.body, self.target)
+        self.requests = plan_interactions(self.body, self.target, z_targets=self._posture_targets())
         self.request_index = 0
         if not self.requests:  # already there (within tolerance) but infeasible: select again
             self.phase = Phase.SELECT

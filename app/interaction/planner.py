@@ -50,6 +50,22 @@ class InteractionSettings:
             raise InvalidInputError(f"expectation tolerance must be 7 positive numbers; got {self.tolerance}")
 
 
+ARM_LIFT_XY_TOL_M = 0.3  # [m] an arm lifted by shoulder flexion also swings forwards (~0.1-0.2 m)
+
+
+def arm_lift_tolerance(tol: np.ndarray) -> np.ndarray:
+    """TOL of an up/down request on an arm: only the height is expected.
+
+    A person lifts an arm by turning it at the shoulder (and straightening the
+    elbow): its centre of mass also swings forwards and the arm's frame turns,
+    neither of which the request asked for nor can be expected to a few cm.
+    """
+    out = np.array(tol, dtype=float)
+    out[:2] = np.maximum(out[:2], ARM_LIFT_XY_TOL_M)
+    out[3:] = 2.0  # any orientation (quaternion components lie in [-1, 1])
+    return out
+
+
 def parts_moved(part: str) -> tuple[str, ...]:
     """The body parts a request on ``part`` moves: the torso carries every part."""
     return BODY_PARTS if check_part(part) == "torso" else (part,)
@@ -94,6 +110,8 @@ def make_request(
     """One request, ``action(amount)`` on ``part`` [m or rad], with expectations from ``current``."""
     after = expected_body(current, action, amount, part)
     tol = np.asarray(tolerance, dtype=float)
+    if part.endswith("_arm") and ACTION_AXIS[check_action(action)] == "z":
+        tol = arm_lift_tolerance(tol)
     expectations = tuple(Expectation(after[p], tol) for p in parts_moved(part))
     return RepositioningRequest(
         check_action(action), float(amount), part, expectations, phrase(action, amount, part)

@@ -34,6 +34,8 @@ from app.body.parts import AXES, BODY_PARTS
 from app.body.person import PersonModel, Placement, wheelchair
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
+from app.planning.padding import pad_grid
+from app.planning.planner import PlannerSettings
 from app.robot.assets import baxter_assets
 from app.robot.collision import CollisionChecker
 from app.robot.ik import IKSettings, IKSolver
@@ -46,7 +48,7 @@ from app.vision.camera import load_camera
 from app.vision.frames import TrackerRange
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-FORMAT_VERSION = 2  # bump when the meaning of a cached set changes
+FORMAT_VERSION = 3  # bump when the meaning of a cached set changes
 
 
 def cache_dir() -> Path:
@@ -78,6 +80,7 @@ class FeasibleSetParams:
     n_yaw: int = 15
     grid_resolution: float = 0.02  # [m]
     grid_margin: float = 0.05  # [m] safety margin of the person's capsules
+    padding_voxels: int = PlannerSettings().padding_voxels  # the planner's padding of every grid
     ik_seed: int = 7
     ik_restarts: int = 12  # restarts per goal: fewer than a live query, neighbours give good hints
     ik_budget_s: float = 0.03  # [s] per goal
@@ -176,7 +179,13 @@ def robust_mask(feasible: np.ndarray, params: FeasibleSetParams) -> np.ndarray:
     return r.ravel()
 
 
-def part_values_at(person: PersonModel, placements: np.ndarray) -> np.ndarray:
+def posture_arms(template, seated: bool) -> tuple:
+    """(left, right) ArmPose the template wants of this posture; None: the person's resting arm."""
+    wanted = template.posture(seated)
+    return wanted.get("left_arm"), wanted.get("right_arm")
+
+
+def part_values_at(person: PersonModel, placements: np.ndarray, arms: tuple = (None, None)) -> np.ndarray:
     """(N, 4, 4) body-part coordinates at each placement, by the vision module's own rule.
 
     A placement moves the whole body rigidly, so the parts are computed once in
@@ -185,7 +194,7 @@ def part_values_at(person: PersonModel, placements: np.ndarray) -> np.ndarray:
     which a test checks, at a fraction of the cost).
     """
 
-    state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(0.0, 0.0, 0.0))))
+    state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(0.0, 0.0, 0.0), *arms)))
     local = np.array([[*state[p].position, state[p].yaw] for p in BODY_PARTS])  # (4, 4)
     x, y, yaw = placements[:, 0:1], placements[:, 1:2], placements[:, 2:3]
     c, s = np.cos(yaw), np.sin(yaw)
@@ -201,7 +210,7 @@ VISIBILITY_MARGIN = 0.1  # [m] inside the tracker's range, for noise and small m
 
 
 def visible_mask(
-    person: PersonModel, placements: np.ndarray, margin: float = VISIBILITY_MARGIN
+    person: PersonModel, placements: np.ndarray, margin: float = VISIBILITY_MARGIN, arms: tuple = (None, None)
 ) -> np.ndarray:
     """(N,) placements where the tracker (default camera) accepts every joint, with a margin.
 
@@ -211,7 +220,7 @@ def visible_mask(
     """
 
     cam, rng = load_camera(), TrackerRange()
-    local = person.skeleton(Placement(0.0, 0.0, 0.0))  # (15, 3) person frame == world at the origin
+    local = person.skeleton(Placement(0.0, 0.0, 0.0), *arms)  # (15, 3) person frame == world at the origin
     x, y, yaw = placements[:, 0, None], placements[:, 1, None], placements[:, 2, None]
     c, s = np.cos(yaw), np.sin(yaw)
     world = np.stack(
@@ -285,9 +294,10 @@ def build_feasible_set(
 
         # a pool's own workers are daemons and may not start processes
         workers = 1 if mp.current_process().daemon else min(2, os.cpu_count() or 1)
-    visible = visible_mask(person, placements)
+    arms = posture_arms(template, body.seated)
+    visible = visible_mask(person, placements, arms=arms)
     feasible = _check_placements(template_name, body, params, progress, workers, visible)
-    values = part_values_at(person, placements)
+    values = part_values_at(person, placements, arms)
     key = set_key(_template_text(template_name), body, params)
     return FeasibleSet(
         template.name, body, params, placements, feasible, robust_mask(feasible, params), values, key
@@ -306,10 +316,14 @@ class _PlacementChecker:
 
         baxter = default_baxter()
         boxes = wheelchair().boxes if person.seated else ()
+        self.arms = posture_arms(template, person.seated)  # the task's posture, if it has one
         local = skeleton_grid(
-            person.skeleton_person_frame(), params.grid_resolution, params.grid_margin, boxes
+            person.skeleton_person_frame(*self.arms), params.grid_resolution, params.grid_margin, boxes
         )
-        grid = OccupancyGrid(local.points, local.resolution, frame="person")
+        # the planner's collision model, not a thinner one: it checks against the grid grown by
+        # ``padding_voxels``, so a placement P accepts with goals in that shell no plan can serve
+        padded = pad_grid(local, params.padding_voxels)
+        grid = OccupancyGrid(padded.points, padded.resolution, frame="person")
         self.template, self.person, self.placements, self.params = template, person, placements, params
         self.checkers, self.quick, self.thorough = {}, {}, {}
         for arm in sorted({g.arm for g in template.goals}):
@@ -329,7 +343,7 @@ class _PlacementChecker:
         T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
         for c in self.checkers.values():
             c.set_environment_pose(T)
-        state = body_state(SkeletonFrame(0.0, self.person.skeleton(Placement(x, y, yaw))))
+        state = body_state(SkeletonFrame(0.0, self.person.skeleton(Placement(x, y, yaw), *self.arms)))
         solvers = self.thorough if thorough else self.quick
         qs = []
         for k, goal in enumerate(instantiate(self.template, state)):

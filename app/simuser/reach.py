@@ -36,6 +36,7 @@ FLEXION_RANGE = (0.0, np.radians(170.0))  # [rad] shoulder flexion (hanging .. o
 ABDUCTION_RANGE = (0.0, np.radians(170.0))
 ELBOW_RANGE = (0.0, np.radians(145.0))
 
+LIFTED_ELBOW = 0.15  # [rad] elbow of an arm raised on request: nearly straight (ArmPose's default)
 _SAMPLES = 12  # along a move, before bisection
 _BISECTIONS = 9  # 1 / 11 / 2^9: 0.1 mm of a 0.5 m move
 
@@ -143,18 +144,22 @@ def furthest_allowed(
 def arm_state_for_height(kin: BodyKinematics, state: np.ndarray, side: str, dz: float) -> np.ndarray:
     """A state whose ``side`` arm part is ``dz`` [m] higher (lower if < 0), by shoulder flexion.
 
-    Raising an arm forwards is how one lifts it for a sleeve or a strap. The
-    flexion is searched over the shoulder's range; if the height cannot be
-    reached the arm goes as far as the range allows.
+    Raising an arm forwards is how one lifts it for a sleeve or a strap: a
+    person asked to raise an arm lifts it nearly straight (a forearm resting on
+    an armrest is straightened to ``LIFTED_ELBOW``). The flexion is searched
+    over the shoulder's range; if the height cannot be reached the arm goes as
+    far as the range allows.
     """
     i = FLEXION[side]
     part = f"{side}_arm"
-    flex = np.linspace(FLEXION_RANGE[0], FLEXION_RANGE[1], 48)
+    flex = np.linspace(FLEXION_RANGE[0], FLEXION_RANGE[1], 96)
+    goal = part_values(kin.joints(state), ((part, "z"),))[0, 0] + dz  # from where the arm is now
+    if dz > 0:
+        state = state.copy()
+        state[i + 2] = min(state[i + 2], LIFTED_ELBOW)
     states = np.repeat(state[None], flex.size, axis=0)
     states[:, i] = flex
     z = part_values(kin.joints(states), ((part, "z"),))[:, 0]
-    z0 = part_values(kin.joints(state), ((part, "z"),))[0, 0]
-    goal = z0 + dz
     top = int(np.argmax(z))  # z rises with flexion up to the top, then falls: use the rising side
     zs, fs = z[: top + 1], flex[: top + 1]
     out = state.copy()

@@ -14,6 +14,9 @@ Layout (every field checked; errors name the file, the field and what is valid):
     position = [0.0, 0.0, 0.10]        # [m] in the part frame
     quat = [0.0, 0.70710678, 0.0, 0.70710678]   # (qx, qy, qz, qw), unit norm
     tolerance = [...]                  # optional if the top level has one
+
+    [posture.seated]                   # optional: how the person holds an arm for the task
+    left_arm = { flexion_deg = 50, abduction_deg = 12, elbow_deg = 9 }
 """
 
 from __future__ import annotations
@@ -25,13 +28,17 @@ from typing import Any
 import numpy as np
 
 from app.body.parts import BODY_PARTS
+from app.body.person import ArmPose
 from app.errors import ConfigError, UnknownNameError
 from app.geometry import Pose
 from app.robot.model import ARMS, MODELS_DIR
 from app.tasks.template import REFERENCES, Template, TemplateGoal
 
 TASKS_DIR = MODELS_DIR / "tasks"
-TOP_FIELDS = ("name", "description", "tolerance", "goals")
+TOP_FIELDS = ("name", "description", "tolerance", "posture", "goals")
+POSTURES = ("seated", "standing")
+ARM_PARTS = ("left_arm", "right_arm")
+ARM_FIELDS = ("flexion_deg", "abduction_deg", "elbow_deg")
 GOAL_FIELDS = ("name", "arm", "part", "reference", "position", "quat", "tolerance")
 QUAT_NORM_TOL = 1e-3  # |1 - |q|| allowed: written to 8 digits, a quaternion is within 1e-8
 
@@ -83,7 +90,33 @@ def parse_template(raw: dict[str, Any], file: str, stem: str | None = None) -> T
     for i, n in enumerate(names):
         if n in names[:i]:
             raise ConfigError(file, f"goals[{i}].name", f"{n!r} is used by an earlier goal", "unique names")
-    return Template(name=name, description=description, goals=parsed)
+    postures = _postures(raw.get("posture", {}), file)
+    return Template(name=name, description=description, goals=parsed, postures=postures)
+
+
+def _postures(raw: Any, file: str) -> tuple:
+    """``[posture.seated] left_arm = {flexion_deg = 50, abduction_deg = 12, elbow_deg = 9}``."""
+    if not isinstance(raw, dict):
+        raise ConfigError(file, "posture", "must be a table", "[posture.seated] / [posture.standing]")
+    _no_unknown(raw, POSTURES, file, "posture.")
+    out = []
+    for key, arms in raw.items():
+        where = f"posture.{key}"
+        if not isinstance(arms, dict):
+            raise ConfigError(file, where, "must be a table", ", ".join(ARM_PARTS))
+        _no_unknown(arms, ARM_PARTS, file, where + ".")
+        for part, angles in arms.items():
+            if not isinstance(angles, dict):
+                raise ConfigError(file, f"{where}.{part}", "must be a table", ", ".join(ARM_FIELDS))
+            _no_unknown(angles, ARM_FIELDS, file, f"{where}.{part}.")
+            deg = []
+            for f in ARM_FIELDS:
+                v = angles.get(f)
+                if not _is_number(v) or not (0.0 <= float(v) <= 170.0):
+                    raise ConfigError(file, f"{where}.{part}.{f}", f"must be 0-170 degrees; got {v!r}")
+                deg.append(float(v))
+            out.append((key, part, ArmPose(*np.radians(deg).tolist())))
+    return tuple(out)
 
 
 def _goal(g: Any, file: str, where: str, default_tol: np.ndarray | None) -> TemplateGoal:

@@ -21,6 +21,7 @@ from typing import Literal
 import numpy as np
 
 from app.body.parts import BodyState, check_part
+from app.body.person import ArmPose
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
 from app.goals import PoseGoal
@@ -85,11 +86,20 @@ class Template:
     """One or two sentences for the operator."""
     goals: tuple[TemplateGoal, ...]
     """The goals, in the order the robot must reach them (at least one)."""
+    postures: tuple[tuple[str, str, ArmPose], ...] = ()
+    """(posture "seated" | "standing", arm part, ArmPose): how the person holds that arm while the
+    task is done (a seated person lifts the arm off the armrest for a sleeve); the feasible set is
+    computed on it and the engine asks for it (an up/down request) before the first goal."""
 
     def __post_init__(self) -> None:
         if not self.goals:
             raise InvalidInputError(f"template {self.name!r} has no goals; a template needs at least one")
         object.__setattr__(self, "goals", tuple(self.goals))
+
+    def posture(self, seated: bool) -> dict[str, ArmPose]:
+        """Arm part -> the arm pose the task wants of a seated (or standing) person."""
+        key = "seated" if seated else "standing"
+        return {part: arm for k, part, arm in self.postures if k == key}
 
     @property
     def arms(self) -> tuple[str, ...]:
