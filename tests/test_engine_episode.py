@@ -112,3 +112,28 @@ def test_multi_goal_templates_reach_every_goal_in_order(template, profile):
 
     assert reached == [g.name for g in load_template(template).goals]
     assert r.collisions == 0 and r.arm_moved_while_user_moving == 0
+
+
+def test_seated_person_is_asked_to_lift_the_arm_before_the_sleeve_and_it_goes_on():
+    world = sim_world()
+    p = replace(load_profile("short_wheelchair"), fidget_rate_per_min=0.0)
+    r = run_trial(world, TrialSpec("test", p, pr.FAR_START, 2, template="jacket_sleeve"), max_duration_s=300)
+    assert r.outcome == "success"
+    order = [(k, pl) for k, _, pl in r.events if k in ("request_shown", "goal_reached")]
+    first_goal = next(i for i, (k, _) in enumerate(order) if k == "goal_reached")
+    ups = [pl for k, pl in order[:first_goal] if k == "request_shown" and pl["action"] == "up"]
+    assert ups and ups[0]["part"] == "left_arm" and "raise your left arm" in ups[0]["text"]
+    assert r.collisions == 0 and r.arm_moved_while_user_moving == 0
+
+
+def test_a_task_no_placement_can_serve_is_reported_before_any_request(monkeypatch):
+    world = sim_world()
+    profile = load_profile("short_wheelchair")
+    P = world.feasible_sets("hat", pr.BodySize.binned(profile.height_m, True))
+    none = replace(P, feasible=np.zeros_like(P.feasible), robust=np.zeros_like(P.robust))
+    monkeypatch.setattr(world, "feasible_sets", lambda template, body: none)
+    r = run_trial(world, TrialSpec("test", profile, pr.FAR_START, 1), max_duration_s=60)
+    assert r.outcome == "no_placement" and r.requests == 0
+    assert "request_shown" not in kinds(r) and "plan_attempted" not in kinds(r)
+    (advice,) = payloads(r, "no_placement")
+    assert "therapist" in advice["advice"] and "hat" in advice["advice"]

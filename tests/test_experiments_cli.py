@@ -81,3 +81,19 @@ def test_bad_arguments_exit_2_with_a_clear_message(capsys):
     assert "nobody_like_this" in err and "tall" in err  # names the valid profiles
     assert main(["simulate", "table1", "--db", "nosuchdb://x"]) == 2
     assert "database" in capsys.readouterr().err
+
+
+def test_tasks_reports_every_template_for_the_person_given(capsys):
+    args = ["simulate", "tasks", "--trials", "1", "--coarse", "--json", "--user", "tall"]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [(p["task"], p["user"]) for p in out["pairs"]] == [
+        ("backpack", "tall"),
+        ("hat", "tall"),
+        ("jacket_sleeve", "tall"),
+    ]
+    for p in out["pairs"]:
+        assert p["trials"] == 1 and sum(p["outcomes"].values()) == 1
+        assert {"success_rate", "requests_mean", "time_mean_s", "collisions", "episodes"} <= set(p)
+    assert out["safety"]["episodes"] == 3 and out["safety"]["collisions"] == 0
+    assert main(["simulate", "tasks", "--trials", "0"]) == 2

@@ -97,3 +97,42 @@ def test_body_size_is_estimated_from_the_tracked_skeleton():
 def test_implausible_body_height_is_refused():
     with pytest.raises(InvalidInputError, match="height"):
         feasible_set("hat", BodySize(0.1, False), SMALL)
+
+
+@pytest.mark.slow
+def test_placements_of_p_are_served_by_the_planner_for_a_seated_sleeve(cache):
+    """P and the planner share one collision model: where P says yes, a plan exists.
+
+    (P once used a thinner person than the planner, whose grid is padded by a
+    voxel: the seated sleeve's P had 2000 placements and the planner served
+    none of them.)
+    """
+    from _sim import TEST_PARAMS
+
+    from app.learning.feasible import posture_arms
+    from app.planning.planner import Planner
+    from app.planning.types import PlanRequest
+    from app.robot.model import default_baxter
+    from app.tasks.loader import load_template
+    from app.tasks.template import instantiate
+
+    body = BodySize(1.6, True)
+    P = feasible_set("jacket_sleeve", body, TEST_PARAMS, show_progress=False)
+    assert P.feasible.sum() >= 3
+    baxter = default_baxter()
+    planner = Planner(baxter)
+    template = load_template("jacket_sleeve")
+    person = PersonModel(body.height_m, True)
+    from app.body.capsules import skeleton_grid
+    from app.body.person import wheelchair
+
+    rng = np.random.default_rng(0)
+    for i in rng.choice(np.flatnonzero(P.feasible), 3, replace=False):
+        pl = Placement(*P.placements[i])
+        joints = person.skeleton(pl, *posture_arms(template, True))
+        grid = skeleton_grid(joints, 0.02, boxes=wheelchair().boxes, box_frame=pl)
+        q = baxter.arm("right").home
+        for goal in instantiate(template, body_state(SkeletonFrame(0.0, joints))):
+            res = planner.plan(PlanRequest(goal.arm, q, goal, grid, seed=1, time_budget_s=0.5))
+            assert res.ok, f"placement {P.placements[i]}: {goal.name}: {res.reason}"
+            q = res.path[-1]

@@ -1,8 +1,13 @@
 """The feasible set P of user placements for a template (paper sections 3.3-3.4).
 
-P holds the placements (x, y, yaw on the floor; posture from the body size)
-for which every goal of a template has a collision-free IK solution, with the
-person's own occupancy grid in the way. It is computed ahead of time per
+P holds the placements (x, y, yaw on the floor; posture from the body size
+and the template's ``[posture]``) for which every goal of a template has a
+collision-free IK solution and each arm's home configuration (where its
+first plan starts) is clear, with the person's own occupancy grid in the way
+as the planner sees it: grown by the planner's padding. (A P checked against
+a thinner person than the planner's accepted placements whose goals lie in
+that 2 cm shell: no plan could serve them, and the robot asked again and
+again.) It is computed ahead of time per
 template, robot model and body size, cached on disk, and sampled at run time,
 keeping the placements that satisfy every active constraint.
 
@@ -48,7 +53,7 @@ from app.vision.camera import load_camera
 from app.vision.frames import TrackerRange
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-FORMAT_VERSION = 3  # bump when the meaning of a cached set changes
+FORMAT_VERSION = 4  # bump when the meaning of a cached set changes
 
 
 def cache_dir() -> Path:
@@ -310,7 +315,8 @@ def _template_text(name: str) -> str:
 
 
 class _PlacementChecker:
-    """Checks one candidate placement: every goal has a collision-free IK solution."""
+    """Checks one candidate placement: each arm can start (its home configuration is clear of the
+    person) and every goal has a collision-free IK solution, in the planner's padded model."""
 
     def __init__(self, template, person: PersonModel, placements: np.ndarray, params: FeasibleSetParams):
 
@@ -326,6 +332,7 @@ class _PlacementChecker:
         grid = OccupancyGrid(padded.points, padded.resolution, frame="person")
         self.template, self.person, self.placements, self.params = template, person, placements, params
         self.checkers, self.quick, self.thorough = {}, {}, {}
+        self.home = {arm: baxter.arm(arm).home for arm in ("left", "right")}
         for arm in sorted({g.arm for g in template.goals}):
             c = CollisionChecker(baxter, arm)
             c.set_environment(grid, Pose())
@@ -341,8 +348,10 @@ class _PlacementChecker:
 
         x, y, yaw = self.placements[i]
         T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
-        for c in self.checkers.values():
+        for arm, c in self.checkers.items():
             c.set_environment_pose(T)
+            if not c.is_valid(self.home[arm]):  # the arm could not even start: the person is in it
+                return False
         state = body_state(SkeletonFrame(0.0, self.person.skeleton(Placement(x, y, yaw), *self.arms)))
         solvers = self.thorough if thorough else self.quick
         qs = []
