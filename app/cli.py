@@ -77,7 +77,10 @@ def _add_vision(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--epsilon", type=float, default=None, help="stop threshold epsilon [m]")
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.add_argument(
-        "--camera", default=None, help="camera model TOML (default: models/camera/kinect_head.toml)"
+        "--camera",
+        default=None,
+        help="camera: a name under models/camera (kinect_v2, kinect_head) or a TOML file "
+        "(default: kinect_v2 for kinect2-csv, else kinect_head); frames are checked against its depth range",
     )
     a.set_defaults(_impl="app.vision.analyze:main")
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,9 @@ import pytest
 from app.body.person import ArmPose, PersonModel, Placement
 from app.skeleton import JOINT_NAMES
 
-KINECT2 = Path(__file__).resolve().parents[2] / "shared" / "data" / "kinect2"
+# the shared documents beside the checkout (DRESSING_SHARED_DIR for a worktree elsewhere)
+SHARED = Path(os.environ.get("DRESSING_SHARED_DIR", Path(__file__).resolve().parents[2] / "shared"))
+KINECT2 = SHARED / "data" / "kinect2"
 RECORDINGS = ("Ges01_wavehand", "Ges02_balancinghands", "Ges03_drawlines", "Ges04_comehere",
               "Ges05_demopoint", "Ges06_chickenwing", "joints")  # fmt: skip
 

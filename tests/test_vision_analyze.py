@@ -21,8 +21,10 @@ def test_json_report_of_a_real_recording(capsys):
     assert code == 0
     report = json.loads(out)
     assert set(report) >= {"frames", "rejected", "duration_s", "parts"}
-    assert report["frames"] == 310 and report["rejected"] == {"out_of_range": 61}
-    assert report["duration_s"] == pytest.approx(10.3, abs=0.05)
+    # a Kinect v2 recording, checked with the Kinect v2's depth range: the last 61 frames (the
+    # person 0.6-0.8 m from the sensor, a foot inferred below it) are kept
+    assert report["frames"] == 371 and report["rejected"] == {}
+    assert report["duration_s"] == pytest.approx(12.4, abs=0.05)
     assert set(report["parts"]) == {"head", "torso", "left_arm", "right_arm", "user"}
     for part in report["parts"].values():
         segs = part["segments"]
@@ -36,6 +38,16 @@ def test_json_report_of_a_real_recording(capsys):
     assert standing["state"] == "stopped" and standing["end_s"] - standing["start_s"] > 6.0
     # in world, a person ~1.3 m in front of Baxter's head camera
     assert 1.0 < standing["mean_position"][0] < 1.6
+
+
+def test_the_head_kinect_v1_cannot_see_the_close_frames_and_unknown_cameras_are_named(capsys):
+    code, out, _ = _run(capsys, recording("joints"), "--json", "--camera", "kinect_head")
+    report = json.loads(out)
+    assert code == 0 and report["frames"] == 316 and report["rejected"] == {"out_of_range": 55}
+    code, out, _ = _run(capsys, recording("joints"), "--json", "--camera", "models/camera/kinect_v2.toml")
+    assert code == 0 and json.loads(out)["frames"] == 371
+    code, _, err = _run(capsys, recording("joints"), "--camera", "kinect_v9")
+    assert code == 2 and "kinect_v9" in err and "kinect_v2" in err
 
 
 def test_camera_frame_positions_and_stop_settings(capsys):

@@ -174,3 +174,26 @@ def test_checked_frames_are_read_only(cam_joints):
     with pytest.raises(ValueError):
         f.joints[0, 0] = 1.0
     assert isinstance(FrameRejected("bad_field", "x"), InvalidInputError)
+
+
+def test_a_cameras_range_checks_measured_joints_and_lets_inferred_ones_be(cam_joints):
+    """Kinect v2 reports inferred joints (its guess) anywhere, even behind the sensor."""
+    from app.vision.camera import load_camera
+    from app.vision.frames import FrameRejected, FrameValidator, TrackerRange
+
+    v2 = TrackerRange.for_camera(load_camera("models/camera/kinect_v2.toml"))
+    assert v2.camera_depth == pytest.approx((0.4, 4.6)) and v2.measured_only
+    near = cam_joints - cam_joints[:, 2:3] * [0, 0, 1] + [0.0, 0.0, 0.6]  # every joint 0.6 m away
+    conf = np.ones(len(near))
+    foot = near.copy()
+    foot[-1, 2] = -0.1  # the inferred right foot, behind the sensor plane
+    conf_inferred = conf.copy()
+    conf_inferred[-1] = 0.5
+    ok = SkeletonFrame(0.0, foot, "camera", conf_inferred)
+    assert FrameValidator(v2).validate(ok).t == 0.0
+    with pytest.raises(FrameRejected) as e:  # measured, it is out of range
+        FrameValidator(v2).validate(SkeletonFrame(0.0, foot, "camera", conf))
+    assert e.value.reason == "out_of_range" and "right_foot" in e.value.detail
+    v1 = TrackerRange.for_camera(load_camera())  # the head Kinect v1 sees from 0.8 m only
+    with pytest.raises(FrameRejected):
+        FrameValidator(v1).validate(SkeletonFrame(0.0, near, "camera", conf))

@@ -14,15 +14,19 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
 from app.body.parts import BODY_PARTS
 from app.errors import InvalidInputError
-from app.vision.camera import CameraModel, load_camera
+from app.vision.camera import DEFAULT_CAMERA, CameraModel, load_camera
+from app.vision.frames import TrackerRange
 from app.vision.pipeline import VisionPipeline, VisionSettings
-from app.vision.sources import FileSource
+from app.vision.sources import FileSource, format_of
 from app.vision.stop import STOP_PARTS, USER
+
+CAMERAS_DIR = DEFAULT_CAMERA.parent
 
 
 @dataclass
@@ -85,6 +89,30 @@ def _segment_json(s: _Segment, to_frame) -> dict:
     }
 
 
+RECORDING_CAMERAS = {"kinect2-csv": "kinect_v2"}
+"""The camera a recording format comes from, when ``--camera`` does not say (JSON lines: the
+app's own frames, checked as the live pipeline checks them)."""
+
+
+def camera_for(path: str, format: str | None, camera: str | None) -> CameraModel | None:
+    """``--camera`` (a name under models/camera or a TOML path), else the format's own camera.
+
+    The recording is then checked against that camera's depth range (measured
+    joints only): a Kinect v2 sees from 0.5 m, the head Kinect v1 from 0.8 m.
+    """
+    if camera is None:
+        camera = RECORDING_CAMERAS.get(format_of(path, format))
+        if camera is None:
+            return None
+    p = Path(camera)
+    if p.suffix != ".toml":
+        p = CAMERAS_DIR / f"{camera}.toml"
+        if not p.is_file():
+            known = ", ".join(sorted(f.stem for f in CAMERAS_DIR.glob("*.toml")))
+            raise InvalidInputError(f"unknown camera {camera!r} (valid: {known}, or a .toml file)")
+    return load_camera(p)
+
+
 def main(args) -> int:
     settings = VisionSettings()
     if args.gamma is not None:
@@ -95,8 +123,9 @@ def main(args) -> int:
         settings.stop_detector()  # validates gamma and epsilon
     except InvalidInputError as e:
         raise InvalidInputError(f"--gamma/--epsilon: {e}") from None
-    camera_file = getattr(args, "camera", None)
-    camera = load_camera(camera_file) if camera_file else None
+    camera = camera_for(args.file, args.format, getattr(args, "camera", None))
+    if camera is not None:
+        settings = replace(settings, tracker_range=TrackerRange.for_camera(camera))
     report = analyze(args.file, args.format, args.frame, settings, camera)
     if args.json:
         print(json.dumps(report))

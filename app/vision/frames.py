@@ -89,6 +89,18 @@ class TrackerRange:
     camera_lateral: float = 4.0
     world_xy: float = 10.0
     world_z: tuple[float, float] = (-0.5, 3.0)
+    measured_only: bool = False
+    """Check the camera depth of measured joints only (confidence 1): a joint the tracker marks
+    as inferred (Kinect v2 state 1, confidence 0.5) is its guess, not a depth measurement, and
+    may lie anywhere, even behind the sensor (a foot below a person 0.6 m away)."""
+
+    @staticmethod
+    def for_camera(camera, slack_m: float = 0.1) -> TrackerRange:
+        """The range of one camera model: its depth range with ``slack_m``, measured joints only."""
+        return TrackerRange(
+            camera_depth=(max(0.0, camera.min_depth_m - slack_m), camera.max_depth_m + slack_m),
+            measured_only=True,
+        )
 
 
 def _bone_limits() -> np.ndarray:
@@ -146,7 +158,7 @@ class FrameValidator:
                 joints = joints * scale
         if self.last_t is not None and not t > self.last_t:
             raise FrameRejected("time_not_increasing", f"t = {t!r} s is not after {self.last_t!r} s")
-        self._check_range(joints, frame)
+        self._check_range(joints, frame, conf)
         _check_bones(joints)
         if isinstance(obj, SkeletonFrame):
             return obj
@@ -170,8 +182,16 @@ class FrameValidator:
             raise FrameRejected("bad_units", f"declared {units!r} but the values look like {looks}")
         return 1.0 if units == "m" else 1e-3
 
-    def _check_range(self, joints: np.ndarray, frame: str) -> None:
+    def _check_range(self, joints: np.ndarray, frame: str, conf=None) -> None:
         r = self.range
+        if frame == "camera" and r.measured_only and conf is not None:
+            measured = np.asarray(conf, dtype=float) >= 1.0
+            depth = joints[measured, 2] if measured.any() else joints[:, 2]
+            lateral = float(np.abs(joints[:, :2]).max())
+            ok = depth.min() >= r.camera_depth[0] and depth.max() <= r.camera_depth[1]
+            if not (ok and lateral <= r.camera_lateral):
+                self._range_error(joints, frame, measured if measured.any() else None)
+            return
         (x0, y0, z0), (x1, y1, z1) = joints.min(axis=0).tolist(), joints.max(axis=0).tolist()
         lateral = max(-x0, x1, -y0, y1)
         if frame == "camera":
@@ -181,12 +201,13 @@ class FrameValidator:
         if not ok:
             self._range_error(joints, frame)
 
-    def _range_error(self, joints: np.ndarray, frame: str) -> None:
+    def _range_error(self, joints: np.ndarray, frame: str, measured: np.ndarray | None = None) -> None:
         r = self.range
         z = joints[:, 2]
         lateral = np.abs(joints[:, :2]).max(axis=1)
         if frame == "camera":
-            bad = (z < r.camera_depth[0]) | (z > r.camera_depth[1]) | (lateral > r.camera_lateral)
+            deep = (z < r.camera_depth[0]) | (z > r.camera_depth[1])
+            bad = (deep if measured is None else deep & measured) | (lateral > r.camera_lateral)
             lo, hi = r.camera_depth
             where = f"camera depth in [{lo}, {hi}] m, |x|, |y| <= {r.camera_lateral} m"
         else:
