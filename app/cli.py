@@ -91,15 +91,18 @@ def _add_vision(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--epsilon", type=float, default=None, help="stop threshold epsilon [m]")
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.add_argument(
-        "--camera", default=None, help="camera model TOML (default: models/camera/kinect_head.toml)"
+        "--camera",
+        default=None,
+        help="camera: a name under models/camera (kinect_v2, kinect_head) or a TOML file "
+        "(default: kinect_v2 for kinect2-csv, else kinect_head); frames are checked against its depth range",
     )
     a.set_defaults(_impl="app.vision.analyze:main")
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="re-run the paper's experiments with the simulated user")
-    p.add_argument("protocol", choices=["table1", "learning"])
-    p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5)")
+    p.add_argument("protocol", choices=["table1", "learning", "tasks"])
+    p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5 / 3)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--policy", choices=["paper", "fewest-requests"], default="fewest-requests")
     p.add_argument("--user", default=None, help="a user profile TOML instead of the paper's two")
