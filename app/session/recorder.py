@@ -92,11 +92,18 @@ class Recorder:
     # --- users -----------------------------------------------------------------------------
 
     def user(self, name: str, height_m: float | None, seated: bool, notes: str = "") -> int | None:
-        """The row id of the user named ``name``, created if new; None on failure."""
+        """The row id of the user named ``name``, created if new; None on failure.
+
+        A user of that name stored with another body is refused (UserConflictError, raised
+        when strict, else the warning), never merged: its records are another person's.
+        """
 
         def find_or_create() -> int:
             with self.session() as s:
-                u = repo.find_user(s, name) or repo.create_user(s, name, height_m, seated, notes=notes)
+                if height_m is None:
+                    u = repo.find_user(s, name) or repo.create_user(s, name, None, seated, notes=notes)
+                else:
+                    u = repo.user_for_body(s, name, height_m, seated, notes)
                 return int(u.id)  # type: ignore[arg-type]
 
         return self.guard("cannot read the user", find_or_create)

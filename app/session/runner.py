@@ -253,7 +253,7 @@ class SessionRunner:
         if source.kind == "simulated" and c.profile and c.profile != source.profile:
             source = self._source = SourceSpec("simulated", profile=c.profile)
         profile = load_profile(source.profile if source.kind == "simulated" else c.profile)
-        template = load_template(c.task)
+        template = self.world.load_task(c.task)
         self._profile, self._policy, self._task = c.profile, c.policy, template.name
         s = self.settings
         self._status = "Starting the planner..."

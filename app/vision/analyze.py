@@ -11,13 +11,13 @@ seconds of stillness. A file with no valid frame is an error (exit 2).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from app import jsonout
 from app.body.parts import BODY_PARTS
 from app.errors import InvalidInputError
 from app.vision.camera import DEFAULT_CAMERA, CameraModel, load_camera
@@ -128,7 +128,7 @@ def main(args) -> int:
         settings = replace(settings, tracker_range=TrackerRange.for_camera(camera))
     report = analyze(args.file, args.format, args.frame, settings, camera)
     if args.json:
-        print(json.dumps(report))
+        print(jsonout.dumps(report))
     else:
         print(_text(report, settings))
     return 0
