@@ -17,9 +17,10 @@ import numpy as np
 
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
-from app.experiments.store import EpisodeStore
-from app.experiments.trial import SimWorld, TrialResult, TrialSpec
+from app.experiments.trial import TrialResult, TrialSpec
 from app.learning.feasible import BodySize
+from app.session.recorder import Recorder
+from app.session.world import World
 from app.simuser.profile import available_profiles, load_profile
 from app.storage.db import create_engine_for, init_db
 from app.tasks.loader import list_templates
@@ -57,11 +58,11 @@ def main(args) -> int:
     templates = list_templates()
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
     init_db(engine)
-    store = EpisodeStore(engine)
+    store = Recorder(engine, strict=True)
     wall0 = time.perf_counter()
     from app.experiments.cli import COARSE
 
-    world = SimWorld(COARSE if getattr(args, "coarse", False) else None, show_progress=True)
+    world = World(COARSE if getattr(args, "coarse", False) else None, show_progress=True)
     for template in templates:
         for p in profiles:
             world.feasible_sets(template, BodySize.binned(p.height_m, p.seated))
@@ -70,7 +71,8 @@ def main(args) -> int:
 
     def save(r: TrialResult, template: str) -> None:
         if r.user not in users:
-            users[r.user] = store.user(f"sim-tasks-{r.user}", next(p for p in profiles if p.name == r.user))
+            profile = next(p for p in profiles if p.name == r.user)
+            users[r.user] = store.user_for_profile(profile, f"sim-tasks-{r.user}")
         store.save(users[r.user], r, args.policy, template, learn=False)
 
     results: list[tuple[str, TrialResult]] = []
