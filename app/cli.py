@@ -54,6 +54,10 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
     v.set_defaults(_impl="app.bench.vision:main")
+    r = bsub.add_parser("replay", help="open and seek times of a stored 10-minute episode")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.add_argument("--minutes", type=float, default=10.0, help="length of the episode made (default 10)")
+    r.set_defaults(_impl="app.bench.replay:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:
@@ -105,13 +109,19 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(_impl="app.experiments.cli:main")
 
 
+def _add_episodes(sub: argparse._SubParsersAction) -> None:
+    from app.replay.cli import add_parser
+
+    add_parser(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m app",
         description="Personalized robot-assisted dressing with Baxter (Klee et al. 2015).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in (_add_run, _add_bench, _add_vision, _add_simulate):
+    for add in (_add_run, _add_bench, _add_vision, _add_simulate, _add_episodes):
         add(sub)
     return parser
 

@@ -40,7 +40,18 @@ def test_migration_creates_exactly_the_models_schema(tmp_path):
     assert diff == []
     init_db(engine)  # idempotent: already at head
     with engine.connect() as c:
-        assert c.execute(text("SELECT version_num FROM alembic_version")).scalar() == "0001"
+        assert c.execute(text("SELECT version_num FROM alembic_version")).scalar() == _head()
+
+
+def _head() -> str:
+    from alembic.config import Config
+    from alembic.script import ScriptDirectory
+
+    from app.storage.db import ALEMBIC_INI, MIGRATIONS_DIR
+
+    cfg = Config(str(ALEMBIC_INI))
+    cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+    return ScriptDirectory.from_config(cfg).get_current_head()
 
 
 def test_in_memory_database_keeps_its_schema_across_sessions():

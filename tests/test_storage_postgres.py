@@ -94,3 +94,28 @@ def test_episode_events_and_frames_round_trip_on_postgres(engine):
         r = load_episode(s, eid)
     assert [e.payload for e in r.events] == [{"v": None}, {"xs": [1, 2]}]
     assert len(r.frames) == 25 and abs(r.frames[-1].joints[0, 0] - 0.524) < 1e-3
+
+
+def test_episode_list_source_and_json_round_trip_on_postgres(engine):
+    from app.storage.episode_io import export_episode, import_episode
+    from app.storage.episode_list import list_summaries
+    from app.storage.models import Episode
+
+    with Session(engine) as s:
+        u = create_user(s, "ann")
+        ep = start_episode(s, u, "hat", "paper", source="live")
+        append_events(
+            s, ep.id, [(0, 0.0, "episode_started", {}), (1, 3.5, "request_shown", {"text": "Please"})]
+        )
+        rec = FrameRecorder(lambda: Session(engine), ep.id)
+        for i in range(40):
+            rec.add(SkeletonFrame(i / 30, np.full((15, 3), 0.5 + i / 1000)))
+        rec.flush()
+        (row,) = list_summaries(s, outcome="interrupted")
+        assert (row.source, row.duration_s, row.n_requests) == ("live", 3.5, 1)
+        doc = export_episode(s, ep.id)
+        new = import_episode(s, doc)
+        again = export_episode(s, new)
+        assert s.get(Episode, new).source == "live"
+    doc["episode"].pop("id"), again["episode"].pop("id")
+    assert again == doc and len(doc["frames"]) == 40

@@ -25,6 +25,8 @@ from app.storage.frames import read_frames
 from app.storage.models import Episode, EventRow, User, utcnow
 from app.storage.repository import _user, storage_op
 
+SOURCES = ("simulated", "live", "recording")
+"""Where an episode's person was: the simulated user, a live tracker, or a recorded file."""
 EventTuple = tuple[int, float, str, dict[str, Any]]
 _EVENTS: Table = EventRow.__table__  # type: ignore[attr-defined]
 
@@ -38,13 +40,18 @@ def start_episode(
     seed: int = 0,
     simulated: bool = True,
     info: dict[str, Any] | None = None,
+    source: str = "simulated",
 ) -> Episode:
+    """A new episode row; ``source`` says where the person's frames come from (:data:`SOURCES`)."""
+    if source not in SOURCES:
+        raise InvalidInputError(f"unknown episode source {source!r} (valid: {', '.join(SOURCES)})")
     ep = Episode(
         user_id=_user(session, user).id,  # type: ignore[arg-type]
         task=task,
         policy=policy,
         seed=seed,
         simulated=simulated,
+        source=source,
         info=_json_ready(info or {}, "episode info"),
     )
     session.add(ep)
@@ -86,7 +93,8 @@ def finish_episode(
 def get_episode(session: Session, episode_id: int) -> Episode:
     ep = session.get(Episode, episode_id)
     if ep is None:
-        raise UnknownNameError("episode", episode_id, [])
+        newest = session.exec(select(Episode.id).order_by(col(Episode.id).desc()).limit(10))
+        raise UnknownNameError("episode", episode_id, [str(i) for i in newest] or ["none stored"])
     return ep
 
 

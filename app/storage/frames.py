@@ -14,6 +14,7 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from sqlalchemy.exc import SQLAlchemyError
@@ -159,3 +160,38 @@ def read_frames(
     lo = -np.inf if t0 is None else t0
     hi = np.inf if t1 is None else t1
     return [f for f in frames if lo <= f.t <= hi]
+
+
+@dataclass(frozen=True)
+class ChunkInfo:
+    """Where a stored chunk sits in time, without its bytes (for seeking)."""
+
+    seq: int
+    t0: float
+    """[s] first frame's time."""
+    t1: float
+    """[s] last frame's time."""
+    n_frames: int
+    frame: str
+
+
+def frame_index(session: Session, episode_id: int) -> list[ChunkInfo]:
+    """The episode's chunks in order, read without their data."""
+    q = (
+        select(FrameChunk.seq, FrameChunk.t0, FrameChunk.t1, FrameChunk.n_frames, FrameChunk.frame)
+        .where(FrameChunk.episode_id == episode_id)
+        .order_by(col(FrameChunk.seq))
+    )
+    return [ChunkInfo(int(s), float(a), float(b), int(n), str(f)) for s, a, b, n, f in session.exec(q)]
+
+
+def read_chunk(session: Session, episode_id: int, seq: int) -> list[SkeletonFrame]:
+    """The frames of one chunk (``seq`` from :func:`frame_index`)."""
+    row = session.exec(
+        select(FrameChunk.data, FrameChunk.frame).where(
+            FrameChunk.episode_id == episode_id, FrameChunk.seq == seq
+        )
+    ).first()
+    if row is None:
+        raise InvalidInputError(f"episode {episode_id} has no frame chunk {seq}")
+    return decode_frames(row[0], row[1])

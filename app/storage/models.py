@@ -16,6 +16,7 @@ from sqlalchemy import (
     Column,
     DateTime,
     ForeignKey,
+    Index,
     Integer,
     LargeBinary,
     UniqueConstraint,
@@ -99,12 +100,18 @@ class Episode(SQLModel, table=True):
     """One dressing episode (Algorithm 1 run) of one user."""
 
     __tablename__ = "episodes"
+    __table_args__ = (
+        CheckConstraint("source IN ('simulated', 'live', 'recording')", name="ck_episodes_source"),
+        Index("ix_episodes_started", "started"),
+    )
     id: int | None = Field(default=None, primary_key=True)
     user_id: int = _fk("users.id")
     task: str
     policy: str
     seed: int = 0
     simulated: bool = True  # episode time is simulated time
+    source: str = Field(default="simulated", sa_column_kwargs={"server_default": "simulated"})
+    """Where the person's frames came from: "simulated", "live" (a tracker) or "recording" (a file)."""
     started: datetime = _when()  # wall clock
     finished: datetime | None = _when(nullable=True)
     outcome: str | None = None

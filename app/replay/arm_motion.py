@@ -1,0 +1,113 @@
+"""Baxter's joint motion over a stored episode, rebuilt from its events.
+
+An ``execution_started`` event stores the planned path; timing it again with
+the robot's limits and speed ratio (``time_arm_path``, as the planner did)
+gives the trajectory the arm followed, exactly. ``execution_halted`` stops it
+on the path at the segment's deceleration limit, as the robot did. A resumed
+motion (``execution_resumed``, A2.9) was re-planned but its path is not
+stored: it is drawn as a straight joint-space move from where the arm rested
+to where the goal was reached (``goal_reached`` stores that configuration),
+arriving at the time it was reached. Before any motion both arms rest at home.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.planning.trajectory import JointTrajectory, time_arm_path
+from app.robot.model import ARMS, BaxterModel
+
+
+@dataclass(frozen=True)
+class _Segment:
+    t0: float
+    """[s] episode time the segment starts."""
+    trajectory: JointTrajectory | None
+    """Timed path from t0; None for a straight move q_from -> q_to over [t0, t1]."""
+    q_from: np.ndarray
+    q_to: np.ndarray
+    t1: float
+    """[s] when the arm comes to rest at the segment's end."""
+
+    def q(self, t: float) -> np.ndarray:
+        if self.trajectory is not None:
+            return self.trajectory.sample(t - self.t0)[0]
+        if t >= self.t1 or self.t1 <= self.t0:
+            return self.q_to.copy()
+        s = (t - self.t0) / (self.t1 - self.t0)
+        return self.q_from + s * (self.q_to - self.q_from)
+
+    def halted(self, t: float) -> _Segment:
+        """This motion stopped at t (a straight move stops where it is)."""
+        if self.trajectory is not None:
+            traj = self.trajectory.halt(t - self.t0)
+            return _Segment(self.t0, traj, self.q_from, traj.end_q.copy(), self.t0 + traj.duration)
+        q = self.q(t)
+        return _Segment(self.t0, None, self.q_from, q, min(t, self.t1))
+
+
+class ArmMotion:
+    """Both arms' joint positions at any episode time [s] of one stored episode."""
+
+    def __init__(self, baxter: BaxterModel, events: Iterable[tuple[float, str, dict]]):
+        self.baxter = baxter
+        self.home = {a: np.array(baxter.arm(a).home, dtype=float) for a in ARMS}
+        self._segs: dict[str, list[_Segment]] = {a: [] for a in ARMS}
+        evs = list(events)
+        goal_arm: dict[str, str] = {}
+        for i, (t, kind, p) in enumerate(evs):
+            if kind == "execution_started":
+                arm = p.get("arm") or "right"
+                goal_arm[p.get("goal", "")] = arm
+                path = np.asarray(p.get("waypoints") or [], dtype=float)
+                if path.ndim == 2 and path.shape[1] == 7 and len(path):
+                    traj = time_arm_path(baxter.arm(arm), path, baxter.config.speed_ratio)
+                    self._add(arm, _Segment(t, traj, path[0], path[-1], t + traj.duration))
+            elif kind == "execution_halted":
+                arm = goal_arm.get(p.get("goal", ""), "right")
+                segs = self._segs[arm]
+                if segs and segs[-1].t1 > t:
+                    segs[-1] = segs[-1].halted(t)
+            elif kind == "execution_resumed":
+                arm = goal_arm.get(p.get("goal", ""), "right")
+                end = next(
+                    (
+                        (tr, pr)
+                        for tr, kr, pr in evs[i + 1 :]
+                        if kr == "goal_reached" and pr.get("goal") == p.get("goal")
+                    ),
+                    None,
+                )
+                if end is not None and len(end[1].get("q") or []) == 7:
+                    q0 = self.q(arm, t)
+                    self._add(arm, _Segment(t, None, q0, np.asarray(end[1]["q"], dtype=float), end[0]))
+
+    def _add(self, arm: str, seg: _Segment) -> None:
+        segs = self._segs[arm]
+        if segs and segs[-1].t1 > seg.t0:
+            segs[-1] = segs[-1].halted(seg.t0)
+        segs.append(seg)
+
+    def q(self, arm: str, t: float) -> np.ndarray:
+        """(7,) joint positions [rad] of ``arm`` at episode time t."""
+        segs = self._segs[arm]
+        i = bisect.bisect_right([s.t0 for s in segs], t) - 1
+        return self.home[arm].copy() if i < 0 else segs[i].q(t)
+
+    def moving(self, t: float) -> bool:
+        return any(s.t0 <= t < s.t1 for a in ARMS for s in self._segs[a])
+
+    def motion_spans(self) -> list[tuple[float, float]]:
+        """[t0, t1] of every motion of either arm, in start order."""
+        return sorted((s.t0, s.t1) for a in ARMS for s in self._segs[a])
+
+    def sample_times(self, rate_hz: float = 30.0) -> np.ndarray:
+        """Times worth drawing: 0, and every 1/rate during each motion and its end."""
+        ts = [np.array([0.0])]
+        for t0, t1 in self.motion_spans():
+            ts.append(np.append(np.arange(t0, t1, 1.0 / rate_hz), t1))
+        return np.unique(np.concatenate(ts))

@@ -1,0 +1,27 @@
+"""A real simulated episode (with requests, a learned constraint and an arm motion), stored on demand."""
+
+from __future__ import annotations
+
+from functools import cache
+
+from app.experiments.store import EpisodeStore
+from app.experiments.trial import TrialResult, TrialSpec, run_trial
+from app.simuser.profile import load_profile
+from tests._sim import sim_world
+
+
+@cache
+def learning_trial() -> TrialResult:
+    """The wheelchair user with both limits, from out of reach: requests, stops short, learns."""
+    from app.experiments.protocols import FAR_START
+
+    profile = load_profile("tall_wheelchair_left")
+    return run_trial(sim_world(), TrialSpec("learning", profile, FAR_START, seed=3, policy="paper"))
+
+
+def store_trial(engine, r: TrialResult | None = None, user: str = "ann") -> int:
+    """Store the trial as ``simulate`` does (constraint changes too); returns the episode id."""
+    r = r or learning_trial()
+    store = EpisodeStore(engine)
+    uid = store.user(user, load_profile("tall_wheelchair_left"))
+    return store.save(uid, r, "paper", "hat", learn=True)

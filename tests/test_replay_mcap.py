@@ -1,0 +1,139 @@
+"""MCAP export read back with the ``mcap`` reader: channels, Foxglove schemas, counts and times."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+from sqlmodel import Session
+
+from app.cli import main
+from app.replay.arm_motion import ArmMotion
+from app.replay.mcap_export import TOPICS, export_mcap, frame_time_offset, screen_texts
+from app.robot.model import default_baxter
+from app.storage import create_engine_for, init_db, memory_engine
+from app.storage.episodes import get_episode, read_events
+from app.storage.frames import read_frames
+from tests._episodes import store_trial
+
+pytestmark = pytest.mark.slow
+SCHEMAS = {
+    "/tf": "foxglove.FrameTransforms",
+    "/robot/joint_states": "foxglove.JointStates",
+    "/skeleton": "foxglove.SceneUpdate",
+    "/goals": "foxglove.SceneUpdate",
+    "/constraints": "foxglove.SceneUpdate",
+    "/events": "foxglove.Log",
+    "/screen": "foxglove.CompressedImage",
+}
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    engine = memory_engine()
+    eid = store_trial(engine)
+    path = tmp_path_factory.mktemp("mcap") / "ep.mcap"
+    with Session(engine) as s:
+        counts = export_mcap(s, eid, path)
+        ep, events, frames = get_episode(s, eid), read_events(s, eid), read_frames(s, eid)
+    return path, counts, ep, events, frames
+
+
+def _read(path, topics=None):
+    with open(path, "rb") as f:
+        return [
+            (ch.topic, msg.log_time, dec)
+            for _, ch, msg, dec in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=topics
+            )
+        ]
+
+
+def test_channels_use_foxglove_protobuf_schemas_with_the_expected_counts(exported):
+    path, counts, ep, events, frames = exported
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    by_topic = {c.topic: (summary.schemas[c.schema_id], cid) for cid, c in summary.channels.items()}
+    assert set(by_topic) == set(TOPICS)
+    n = {t: summary.statistics.channel_message_counts[cid] for t, (_, cid) in by_topic.items()}
+    for topic, (schema, _) in by_topic.items():
+        assert (schema.name, schema.encoding) == (SCHEMAS[topic], "protobuf")
+    kinds = [e.kind for e in events]
+    assert n["/skeleton"] == len(frames) > 300
+    assert n["/events"] == len(events)
+    assert n["/goals"] == kinds.count("goals_instantiated")
+    assert n["/constraints"] == 1 + kinds.count("constraint_changed") == 5
+    assert n["/screen"] == len(screen_texts(events)) >= 4  # blank, two requests, blank, "All done"
+    assert n["/tf"] == n["/robot/joint_states"] > 30  # 30 Hz while the arm moves
+    assert n == counts
+
+
+def test_messages_carry_episode_time_from_the_start_not_the_export_clock(exported):
+    path, _, ep, events, frames = exported
+    t0 = int(ep.started.timestamp() * 1e9)
+    msgs = _read(path, ["/events", "/skeleton"])
+    ev_times = [(lt - t0) / 1e9 for topic, lt, _ in msgs if topic == "/events"]
+    assert ev_times == pytest.approx([e.t for e in events], abs=1e-6)
+    off = frame_time_offset(frames)
+    sk = [(lt, d) for topic, lt, d in msgs if topic == "/skeleton"]
+    assert [(lt - t0) / 1e9 for lt, _ in sk] == pytest.approx([f.t - off for f in frames], abs=1e-6)
+    stamp = sk[10][1].entities[0].timestamp
+    assert stamp.seconds * 10**9 + stamp.nanos == sk[10][0]
+    head = sk[10][1].entities[0].spheres[0].pose.position
+    assert (head.x, head.y, head.z) == pytest.approx(tuple(frames[10].joints[0]), abs=1e-9)
+
+
+def test_log_messages_name_the_line_and_the_request_text(exported):
+    path, _, _, events, _ = exported
+    logs = [d for _, _, d in _read(path, ["/events"])]
+    shown = [lg for lg in logs if lg.name == "request_shown"]
+    texts = [e.payload["text"] for e in events if e.kind == "request_shown"]
+    assert len(shown) == len(texts) == 2
+    for lg, text in zip(shown, texts, strict=True):
+        assert lg.message.startswith("A1.8 request_shown") and text in lg.message
+
+
+def test_link_transforms_follow_the_arm_to_the_goal_reached(exported):
+    path, _, ep, events, _ = exported
+    baxter = default_baxter()
+    reached = next(e for e in events if e.kind == "goal_reached")
+    arm = next(e.payload["arm"] for e in events if e.kind == "execution_started")
+    t0 = int(ep.started.timestamp() * 1e9)
+    tfs = [(lt, d) for _, lt, d in _read(path, ["/tf"])]
+    last_lt, last = tfs[-1]
+    assert (last_lt - t0) / 1e9 == pytest.approx(reached.t, abs=0.05)
+    gripper = next(tr for tr in last.transforms if tr.child_frame_id == f"{arm}_gripper")
+    want = baxter.arm(arm).gripper_pose(np.array(reached.payload["q"])).position
+    got = np.array([gripper.translation.x, gripper.translation.y, gripper.translation.z])
+    assert np.allclose(got, want, atol=1e-4)
+
+
+def test_arm_motion_rebuilt_from_events_matches_the_stored_motion(exported):
+    _, _, _, events, _ = exported
+    motion = ArmMotion(default_baxter(), [(e.t, e.kind, e.payload) for e in events])
+    start = next(e for e in events if e.kind == "execution_started")
+    reached = next(e for e in events if e.kind == "goal_reached")
+    arm = start.payload["arm"]
+    assert np.allclose(motion.q(arm, start.t), start.payload["waypoints"][0], atol=1e-9)
+    (t0, t1), *_ = motion.motion_spans()
+    assert t1 - t0 == pytest.approx(start.payload["duration_s"], abs=1e-9)
+    assert np.allclose(motion.q(arm, reached.t), reached.payload["q"], atol=1e-6)
+    assert np.allclose(motion.q(arm, 0.0), default_baxter().arm(arm).home)
+
+
+def test_cli_exports_mcap(tmp_path, capsys):
+    db = f"sqlite:///{tmp_path / 'd.sqlite'}"
+    engine = create_engine_for(db)
+    init_db(engine)
+    store_trial(engine)
+    out = tmp_path / "ep.mcap"
+    assert main(["episodes", "export", "1", "--format", "mcap", "-o", str(out), "--db", db]) == 0
+    assert "/skeleton:" in capsys.readouterr().out and out.stat().st_size > 10_000
+    assert (
+        main(
+            ["episodes", "export", "1", "--format", "mcap", "-o", str(tmp_path / "no" / "x.mcap"), "--db", db]
+        )
+        == 2
+    )
+    assert "does not exist" in capsys.readouterr().err
