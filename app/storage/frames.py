@@ -58,6 +58,12 @@ def encode_frames(frames: Sequence[SkeletonFrame]) -> bytes:
 
 def decode_frames(data: bytes, frame: str = "world") -> list[SkeletonFrame]:
     """The frames of one chunk (inverse of :func:`encode_frames`)."""
+    t, joints, c = decode_arrays(data)
+    return [SkeletonFrame(float(t[i]), joints[i], frame, c[i]) for i in range(len(t))]  # type: ignore[arg-type]
+
+
+def decode_arrays(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One chunk as arrays: times (n,) [s], joints (n, 15, 3) [m] (NaN where lost), confidences (n, 15)."""
     try:
         magic, n, t0 = _HEADER.unpack_from(data)
         if magic != ENCODING.encode():
@@ -73,8 +79,7 @@ def decode_frames(data: bytes, frame: str = "world") -> list[SkeletonFrame]:
     mm = mm.view(np.int16).T.astype(float)
     joints = np.where(mm == _MISSING, np.nan, mm / 1000.0).reshape(n, N_JOINTS, 3)
     t = t0 + us.astype(float) / 1e6
-    c = conf.T.astype(float) / 255.0
-    return [SkeletonFrame(float(t[i]), joints[i], frame, c[i]) for i in range(n)]  # type: ignore[arg-type]
+    return t, joints, conf.T.astype(float) / 255.0
 
 
 def _delta(a: np.ndarray) -> np.ndarray:
