@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from functools import cache
 
-from app.experiments.store import EpisodeStore
 from app.experiments.trial import TrialResult, TrialSpec, run_trial
+from app.session.recorder import Recorder
 from app.simuser.profile import load_profile
 from tests._sim import sim_world
 
@@ -22,6 +22,8 @@ def learning_trial() -> TrialResult:
 def store_trial(engine, r: TrialResult | None = None, user: str = "ann") -> int:
     """Store the trial as ``simulate`` does (constraint changes too); returns the episode id."""
     r = r or learning_trial()
-    store = EpisodeStore(engine)
-    uid = store.user(user, load_profile("tall_wheelchair_left"))
-    return store.save(uid, r, "paper", "hat", learn=True)
+    store = Recorder(engine, strict=True)
+    uid = store.user_for_profile(load_profile("tall_wheelchair_left"), user)
+    eid = store.save(uid, r, "paper", "hat", learn=True)
+    assert eid is not None
+    return eid

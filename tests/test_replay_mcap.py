@@ -64,7 +64,7 @@ def test_channels_use_foxglove_protobuf_schemas_with_the_expected_counts(exporte
     assert n["/events"] == len(events)
     assert n["/goals"] == kinds.count("goals_instantiated")
     assert n["/constraints"] == 1 + kinds.count("constraint_changed") == 5
-    assert n["/screen"] == len(screen_texts(events)) >= 4  # blank, two requests, blank, "All done"
+    assert n["/screen"] == len(screen_texts(events)) >= 5  # blank, two requests, thanks, "All done"
     assert n["/tf"] == n["/robot/joint_states"] > 30  # 30 Hz while the arm moves
     assert n == counts
 
@@ -75,7 +75,7 @@ def test_messages_carry_episode_time_from_the_start_not_the_export_clock(exporte
     msgs = _read(path, ["/events", "/skeleton"])
     ev_times = [(lt - t0) / 1e9 for topic, lt, _ in msgs if topic == "/events"]
     assert ev_times == pytest.approx([e.t for e in events], abs=1e-6)
-    off = frame_time_offset(frames)
+    off = frame_time_offset(events, frames)
     sk = [(lt, d) for topic, lt, d in msgs if topic == "/skeleton"]
     assert [(lt - t0) / 1e9 for lt, _ in sk] == pytest.approx([f.t - off for f in frames], abs=1e-6)
     stamp = sk[10][1].entities[0].timestamp
@@ -116,6 +116,11 @@ def test_arm_motion_rebuilt_from_events_matches_the_stored_motion(exported):
     reached = next(e for e in events if e.kind == "goal_reached")
     arm = start.payload["arm"]
     assert np.allclose(motion.q(arm, start.t), start.payload["waypoints"][0], atol=1e-9)
+    old = ArmMotion(default_baxter(), [(e.t, e.kind, e.payload | {"trajectory": {}}) for e in events])
+    for t in np.linspace(
+        start.t, reached.t, 20
+    ):  # the path timed again (older episodes) gives the same motion
+        assert np.allclose(old.q(arm, t), motion.q(arm, t), atol=1e-9)
     (t0, t1), *_ = motion.motion_spans()
     assert t1 - t0 == pytest.approx(start.payload["duration_s"], abs=1e-9)
     assert np.allclose(motion.q(arm, reached.t), reached.payload["q"], atol=1e-6)

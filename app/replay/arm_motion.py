@@ -1,13 +1,14 @@
 """Baxter's joint motion over a stored episode, rebuilt from its events.
 
-An ``execution_started`` event stores the planned path; timing it again with
-the robot's limits and speed ratio (``time_arm_path``, as the planner did)
-gives the trajectory the arm followed, exactly. ``execution_halted`` stops it
-on the path at the segment's deceleration limit, as the robot did. A resumed
-motion (``execution_resumed``, A2.9) was re-planned but its path is not
-stored: it is drawn as a straight joint-space move from where the arm rested
-to where the goal was reached (``goal_reached`` stores that configuration),
-arriving at the time it was reached. Before any motion both arms rest at home.
+Execution events carry the timed trajectory the arm followed
+(``app.engine.payloads``); ``execution_halted`` stops it on the path at the
+segment's deceleration limit, as the robot did. The arms start at the
+``episode_started`` event's ``q0``. Episodes stored before events carried
+trajectories have only the planned path: timing it again with the robot's
+limits and speed ratio (``time_arm_path``, as the planner did) gives the same
+motion; a resumed motion (A2.9) of such an episode is drawn as a straight
+joint-space move from where the arm rested to where the goal was reached, at
+the time it was reached, and the arms start at home.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.engine.payloads import trajectory_from_payload
 from app.planning.trajectory import JointTrajectory, time_arm_path
 from app.robot.model import ARMS, BaxterModel
 
@@ -60,7 +62,16 @@ class ArmMotion:
         evs = list(events)
         goal_arm: dict[str, str] = {}
         for i, (t, kind, p) in enumerate(evs):
-            if kind == "execution_started":
+            if kind == "episode_started" and p.get("q0"):
+                self.home = {a: np.asarray(p["q0"][a], dtype=float) for a in ARMS if a in p["q0"]} | {
+                    a: self.home[a] for a in ARMS if a not in p["q0"]
+                }
+            elif kind in ("execution_started", "execution_resumed") and p.get("trajectory"):
+                arm = p.get("arm") or goal_arm.get(p.get("goal", ""), "right")
+                goal_arm[p.get("goal", "")] = arm
+                traj = trajectory_from_payload(p["trajectory"])
+                self._add(arm, _Segment(t, traj, traj.start_q, traj.end_q, t + traj.duration))
+            elif kind == "execution_started":
                 arm = p.get("arm") or "right"
                 goal_arm[p.get("goal", "")] = arm
                 path = np.asarray(p.get("waypoints") or [], dtype=float)

@@ -69,7 +69,7 @@ def export_mcap(
         w.open(ctx)
         motion = ArmMotion(baxter, [(e.t, e.kind, e.payload) for e in events])
         _robot(w, baxter, motion)
-        t_offset = frame_time_offset(frames)
+        t_offset = frame_time_offset(events, frames)
         for f in frames:
             w.skeleton(f.t - t_offset, f)
         _constraints(w, c0, events)
@@ -83,15 +83,24 @@ def export_mcap(
     return dict(w.counts)
 
 
-def frame_time_offset(frames: list[SkeletonFrame]) -> float:
-    """Tracker time [s] of episode time 0: the first recorded frame's (the engine's first tick)."""
+def frame_time_offset(events, frames: list[SkeletonFrame]) -> float:
+    """Clock time [s] of episode time 0 (frames carry clock times).
+
+    The ``episode_started`` event's ``clock_t0``; for episodes stored before it
+    carried one, the first recorded frame's time (the engine's first tick).
+    """
+    start = next((e for e in events if e.kind == "episode_started"), None)
+    if start is not None and "clock_t0" in start.payload:
+        return float(start.payload["clock_t0"])
     return frames[0].t if frames else 0.0
 
 
 def screen_texts(events) -> list[tuple[float, str]]:
     """(episode time, text) of every change of Baxter's screen that the events record."""
     out: list[tuple[float, str]] = [(0.0, "")]
-    for e in events:
+    if any(e.kind == "screen_shown" for e in events):
+        return out + [(e.t, e.payload.get("text", "")) for e in events if e.kind == "screen_shown"]
+    for e in events:  # episodes stored before the screen had events of its own
         if e.kind == "request_shown":
             out.append((e.t, e.payload.get("text", "")))
         elif e.kind == "episode_finished":
@@ -176,7 +185,7 @@ class _Writer:
         }
 
     def _ns(self, t: float) -> int:
-        return self.t0_ns + int(round(max(t, 0.0) * 1e9))
+        return self.t0_ns + int(round(t * 1e9))  # a frame just before the start keeps its time
 
     def _stamp(self, t: float):
         from foxglove.messages import Timestamp
@@ -277,7 +286,8 @@ class _Writer:
     def log(self, t: float, kind: str, payload: dict) -> None:
         from foxglove.messages import Log, LogLevel
 
-        details = {k: v for k, v in payload.items() if k not in ("t", "line", "waypoints", "timings_ms")}
+        bulky = ("t", "line", "waypoints", "timings_ms", "trajectory", "grid", "known", "q0", "goals")
+        details = {k: v for k, v in payload.items() if k not in bulky}
         text = f"{payload.get('line', '')} {kind}: " + ", ".join(
             f"{k}={_short(v)}" for k, v in details.items()
         )

@@ -115,6 +115,7 @@ class Recorder:
         info: dict[str, Any] | None = None,
         simulated: bool = True,
         event_batch: int = EVENT_BATCH,
+        source: str = "simulated",
     ) -> EpisodeRecording:
         """A recording of a new episode (one that records nothing if the database failed)."""
         if self.engine is None or user_id is None:
@@ -122,7 +123,9 @@ class Recorder:
 
         def begin() -> int:
             with self.session() as s:
-                row = ep_store.start_episode(s, user_id, task, policy, seed, simulated=simulated, info=info)
+                row = ep_store.start_episode(
+                    s, user_id, task, policy, seed, simulated=simulated, info=info, source=source
+                )
                 return int(row.id)  # type: ignore[arg-type]
 
         eid = self.guard("cannot start an episode record", begin)
