@@ -12,7 +12,7 @@ import numpy as np
 
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_align_sign
-from app.robot.model import check_arm
+from app.robot.arms import check_arm
 
 
 @dataclass(frozen=True)

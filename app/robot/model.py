@@ -12,30 +12,17 @@ import tomllib
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
 from app.errors import ConfigError, UnknownNameError
 from app.geometry import Pose
+from app.robot.arms import ARM_JOINT_SUFFIXES, ARMS, ArmName, check_arm, gripper_frame  # noqa: F401 (re-exported)
 from app.robot.assets import baxter_assets
 
-ArmName = Literal["left", "right"]
-ARMS: tuple[str, ...] = ("left", "right")
-ARM_JOINT_SUFFIXES = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 ROBOT_CONFIG = MODELS_DIR / "robot" / "baxter.toml"
-
-
-def check_arm(arm: str) -> ArmName:
-    if arm not in ARMS:
-        raise UnknownNameError("arm", arm, ARMS)
-    return arm  # type: ignore[return-value]
-
-
-def gripper_frame(arm: str) -> str:
-    return f"{check_arm(arm)}_gripper"
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from sqlalchemy import case, func, or_
 from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError
-from app.storage.models import Episode, EventRow, User
+from app.storage.models import Episode, EventRow, FrameChunk, User
 from app.storage.repository import _user, storage_op
 
 INTERRUPTED = "interrupted"
@@ -124,7 +124,11 @@ def _check_outcome(session: Session, outcome: str) -> None:
 
 
 def _event_tails(session: Session, ids: list[int]) -> dict[int, tuple[float, int]]:
-    """episode id -> (last event time [s], requests shown) for the given episodes."""
+    """episode id -> (time stored [s], requests shown) for the given episodes.
+
+    The time stored is the later of the last event's and the span of the recorded frames
+    (a killed run may have written frames after its last batch of events).
+    """
     if not ids:
         return {}
     shown = func.sum(case((col(EventRow.kind) == "request_shown", 1), else_=0))
@@ -133,7 +137,16 @@ def _event_tails(session: Session, ids: list[int]) -> dict[int, tuple[float, int
         .where(col(EventRow.episode_id).in_(ids))
         .group_by(col(EventRow.episode_id))
     )
-    return {int(e): (float(t or 0.0), int(n or 0)) for e, t, n in session.execute(q)}
+    out = {int(e): (float(t or 0.0), int(n or 0)) for e, t, n in session.execute(q)}
+    spans = (
+        select(FrameChunk.episode_id, func.max(FrameChunk.t1) - func.min(FrameChunk.t0))
+        .where(col(FrameChunk.episode_id).in_(ids))
+        .group_by(col(FrameChunk.episode_id))
+    )
+    for e, span in session.execute(spans):
+        t, n = out.get(int(e), (0.0, 0))
+        out[int(e)] = (max(t, float(span or 0.0)), n)
+    return out
 
 
 def _summary(ep: Episode, user: str, tail: tuple[float, int] | None) -> EpisodeSummary:
