@@ -14,7 +14,7 @@ from app.learning.constraints import Constraint
 from app.storage import add_constraint, create_engine_for, init_db, load_constraint_model, memory_engine
 from app.storage.episode_io import export_episode, import_episode, read_json, write_json
 from app.storage.frames import read_frames
-from app.storage.models import Episode
+from app.storage.models import EpisodeRow
 from app.storage.repository import create_user
 from tests._episodes import store_trial
 
@@ -83,7 +83,7 @@ def test_import_attaches_to_an_existing_user_of_that_name(source):
     with Session(target) as s:
         ann = create_user(s, "ann", 1.83, seated=True)
         new = import_episode(s, doc)
-        assert s.get(Episode, new).user_id == ann.id
+        assert s.get(EpisodeRow, new).user_id == ann.id
 
 
 def _broken(doc: dict, path: tuple, value) -> dict:
@@ -119,7 +119,7 @@ def test_a_bad_document_is_rejected_naming_the_field_and_nothing_is_written(sour
     with Session(target) as s, pytest.raises(ConfigError, match=field.replace("[", r"\[")):
         import_episode(s, _broken(doc, path, value), "ep.json")
     with Session(target) as s:
-        assert s.exec(select(Episode)).all() == []
+        assert s.exec(select(EpisodeRow)).all() == []
 
 
 def test_frames_going_back_in_time_are_rejected(source):

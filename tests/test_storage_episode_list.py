@@ -17,7 +17,7 @@ from app.storage import append_events, create_engine_for, create_user, finish_ep
 from app.storage.db import ALEMBIC_INI, MIGRATIONS_DIR
 from app.storage.episode_list import list_summaries
 from app.storage.episodes import start_episode
-from app.storage.models import Episode
+from app.storage.models import EpisodeRow
 
 
 def _episode(s, user, task="hat", outcome="success", source="simulated", days_ago=0, requests=1):
@@ -132,7 +132,7 @@ def test_migration_0004_gives_stored_episodes_the_simulated_source(tmp_path):
         )
     init_db(engine)
     with Session(engine) as s:
-        assert s.get(Episode, 1).source == "simulated"
+        assert s.get(EpisodeRow, 1).source == "simulated"
         with pytest.raises(Exception, match="ck_episodes_source|CHECK"):
             s.execute(text("UPDATE episodes SET source = 'webcam'"))
             s.commit()

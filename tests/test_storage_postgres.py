@@ -99,7 +99,7 @@ def test_episode_events_and_frames_round_trip_on_postgres(engine):
 def test_episode_list_source_and_json_round_trip_on_postgres(engine):
     from app.storage.episode_io import export_episode, import_episode
     from app.storage.episode_list import list_summaries
-    from app.storage.models import Episode
+    from app.storage.models import EpisodeRow
 
     with Session(engine) as s:
         u = create_user(s, "ann")
@@ -116,6 +116,6 @@ def test_episode_list_source_and_json_round_trip_on_postgres(engine):
         doc = export_episode(s, ep.id)
         new = import_episode(s, doc)
         again = export_episode(s, new)
-        assert s.get(Episode, new).source == "live"
+        assert s.get(EpisodeRow, new).source == "live"
     doc["episode"].pop("id"), again["episode"].pop("id")
     assert again == doc and len(doc["frames"]) == 40

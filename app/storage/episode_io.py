@@ -29,7 +29,7 @@ from app.errors import ConfigError, InvalidInputError
 from app.skeleton import N_JOINTS, SkeletonFrame
 from app.storage.episodes import SOURCES, _json_ready, get_episode, read_events
 from app.storage.frames import CHUNK_FRAMES, ENCODING, encode_frames, read_frames
-from app.storage.models import ConstraintEdit, ConstraintRow, Episode, EventRow, FrameChunk, User
+from app.storage.models import ConstraintEdit, ConstraintRow, EpisodeRow, EventRow, FrameChunk, User
 from app.storage.repository import find_user, storage_op
 
 FORMAT, VERSION = "dressing-episode", 1
@@ -84,7 +84,7 @@ def write_json(doc: dict[str, Any], path: str | Path) -> None:
         raise InvalidInputError(f"cannot write {path}: {e.strerror}") from None
 
 
-def constraints_at_start_and_end(session: Session, ep: Episode) -> tuple[list[dict], list[dict]]:
+def constraints_at_start_and_end(session: Session, ep: EpisodeRow) -> tuple[list[dict], list[dict]]:
     """The user's constraints (audit form) as they were at the start and at the end of ``ep``.
 
     Folded from the audit trail: the start is every edit up to ``started``; the end
@@ -281,7 +281,7 @@ def import_episode(session: Session, doc: dict[str, Any], file: str = "episode")
         "constraints_start": doc["constraints_start"],
         "constraints_end": doc["constraints_end"],
     }
-    row = Episode(
+    row = EpisodeRow(
         user_id=user.id,  # type: ignore[arg-type]
         task=ep["task"],
         policy=ep["policy"],

@@ -18,7 +18,7 @@ from sqlalchemy import case, func, or_
 from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError
-from app.storage.models import Episode, EventRow, FrameChunk, User
+from app.storage.models import EpisodeRow, EventRow, FrameChunk, User
 from app.storage.repository import _user, storage_op
 
 INTERRUPTED = "interrupted"
@@ -91,23 +91,23 @@ def list_summaries(
     limit: int | None = None,
 ) -> list[EpisodeSummary]:
     """Episodes newest first, filtered by user, task, outcome and start day (both ends inclusive)."""
-    q = select(Episode, User.name).join(User, col(User.id) == col(Episode.user_id))
+    q = select(EpisodeRow, User.name).join(User, col(User.id) == col(EpisodeRow.user_id))
     if user is not None:
-        q = q.where(Episode.user_id == _user(session, user).id)
+        q = q.where(EpisodeRow.user_id == _user(session, user).id)
     if task is not None:
-        q = q.where(Episode.task == task)
+        q = q.where(EpisodeRow.task == task)
     if outcome is not None:
         _check_outcome(session, outcome)
         if outcome == INTERRUPTED:
-            q = q.where(or_(col(Episode.outcome).is_(None), Episode.outcome == INTERRUPTED))
+            q = q.where(or_(col(EpisodeRow.outcome).is_(None), EpisodeRow.outcome == INTERRUPTED))
         else:
-            q = q.where(Episode.outcome == outcome)
+            q = q.where(EpisodeRow.outcome == outcome)
     lo, hi = parse_day(since, "--since"), parse_day(until, "--until")
     if lo is not None:
-        q = q.where(col(Episode.started) >= datetime.combine(lo, time(), UTC))
+        q = q.where(col(EpisodeRow.started) >= datetime.combine(lo, time(), UTC))
     if hi is not None:
-        q = q.where(col(Episode.started) < datetime.combine(hi + timedelta(days=1), time(), UTC))
-    q = q.order_by(col(Episode.started).desc(), col(Episode.id).desc())
+        q = q.where(col(EpisodeRow.started) < datetime.combine(hi + timedelta(days=1), time(), UTC))
+    q = q.order_by(col(EpisodeRow.started).desc(), col(EpisodeRow.id).desc())
     if limit is not None:
         q = q.limit(limit)
     rows = list(session.exec(q))
@@ -117,7 +117,7 @@ def list_summaries(
 
 
 def _check_outcome(session: Session, outcome: str) -> None:
-    stored = {o for (o,) in session.execute(select(Episode.outcome).distinct()) if o}
+    stored = {o for (o,) in session.execute(select(EpisodeRow.outcome).distinct()) if o}
     valid = sorted(set(KNOWN_OUTCOMES) | stored)
     if outcome not in valid:
         raise InvalidInputError(f"unknown outcome {outcome!r} (valid: {', '.join(valid)})")
@@ -149,7 +149,7 @@ def _event_tails(session: Session, ids: list[int]) -> dict[int, tuple[float, int
     return out
 
 
-def _summary(ep: Episode, user: str, tail: tuple[float, int] | None) -> EpisodeSummary:
+def _summary(ep: EpisodeRow, user: str, tail: tuple[float, int] | None) -> EpisodeSummary:
     outcome = ep.outcome or INTERRUPTED
     duration, requests = ep.duration_s, ep.n_requests
     if outcome == INTERRUPTED and tail is not None:

@@ -22,7 +22,7 @@ from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.skeleton import SkeletonFrame
 from app.storage.batch import BatchWriter
 from app.storage.frames import read_frames
-from app.storage.models import Episode, EventRow, User, utcnow
+from app.storage.models import EpisodeRow, EventRow, User, utcnow
 from app.storage.repository import _user, storage_op
 
 SOURCES = ("simulated", "live", "recording")
@@ -41,11 +41,11 @@ def start_episode(
     simulated: bool = True,
     info: dict[str, Any] | None = None,
     source: str = "simulated",
-) -> Episode:
+) -> EpisodeRow:
     """A new episode row; ``source`` says where the person's frames come from (:data:`SOURCES`)."""
     if source not in SOURCES:
         raise InvalidInputError(f"unknown episode source {source!r} (valid: {', '.join(SOURCES)})")
-    ep = Episode(
+    ep = EpisodeRow(
         user_id=_user(session, user).id,  # type: ignore[arg-type]
         task=task,
         policy=policy,
@@ -80,7 +80,7 @@ def append_events(session: Session, episode_id: int, events: Iterable[EventTuple
 @storage_op("finishing an episode")
 def finish_episode(
     session: Session, episode_id: int, outcome: str, n_requests: int, duration_s: float
-) -> Episode:
+) -> EpisodeRow:
     ep = get_episode(session, episode_id)
     ep.finished, ep.outcome, ep.n_requests, ep.duration_s = utcnow(), outcome, n_requests, duration_s
     session.add(ep)
@@ -90,21 +90,21 @@ def finish_episode(
 
 
 @storage_op("reading episodes")
-def get_episode(session: Session, episode_id: int) -> Episode:
-    ep = session.get(Episode, episode_id)
+def get_episode(session: Session, episode_id: int) -> EpisodeRow:
+    ep = session.get(EpisodeRow, episode_id)
     if ep is None:
-        newest = session.exec(select(Episode.id).order_by(col(Episode.id).desc()).limit(10))
+        newest = session.exec(select(EpisodeRow.id).order_by(col(EpisodeRow.id).desc()).limit(10))
         raise UnknownNameError("episode", episode_id, [str(i) for i in newest] or ["none stored"])
     return ep
 
 
 @storage_op("reading episodes")
-def list_episodes(session: Session, user: User | int | str | None = None) -> list[Episode]:
+def list_episodes(session: Session, user: User | int | str | None = None) -> list[EpisodeRow]:
     """Episodes (of one user, or all), oldest first."""
-    q = select(Episode)
+    q = select(EpisodeRow)
     if user is not None:
-        q = q.where(Episode.user_id == _user(session, user).id)
-    return list(session.exec(q.order_by(col(Episode.id))))
+        q = q.where(EpisodeRow.user_id == _user(session, user).id)
+    return list(session.exec(q.order_by(col(EpisodeRow.id))))
 
 
 @dataclass(frozen=True)
@@ -120,7 +120,7 @@ class StoredEvent:
 class EpisodeRecord:
     """One episode as stored: for replay and review."""
 
-    episode: Episode
+    episode: EpisodeRow
     events: list[StoredEvent]
     """In order of ``seq``."""
     frames: list[SkeletonFrame]
