@@ -41,6 +41,12 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         help="run N seconds, then exit 0 (for tests; default: until Ctrl-C)",
     )
     p.add_argument("--db", default=None, help="database URL of the episodes (default: db/dressing.sqlite)")
+    p.add_argument("--profile", default="tall", help="the simulated person's profile under models/users/")
+    p.add_argument(
+        "--source",
+        default="simulated",
+        help="person source: simulated[:PROFILE], udp:PORT, websocket:PORT or recording:PATH (jsonl or csv)",
+    )
     p.add_argument(
         "--coarse",
         action="store_true",
@@ -64,6 +70,21 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
     v.set_defaults(_impl="app.bench.vision:main")
+    s = bsub.add_parser("screen", help="prompt -> person's screen page latency, in Chromium")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--prompts", type=int, default=40, help="prompts to publish (default 40)")
+    s.set_defaults(_impl="app.bench.screen:main")
+    u = bsub.add_parser(
+        "ui", help="the operator console live: ticks/s with 0, 1, 5 clients, bytes, page load, memory"
+    )
+    u.add_argument("--json", action="store_true", help="print one JSON object")
+    u.add_argument("--seconds", type=float, default=10.0, help="measuring time per client count [s]")
+    u.add_argument("--episodes", type=int, default=10, help="episodes run for the memory figure")
+    u.set_defaults(_impl="app.bench.ui:main")
+    r = bsub.add_parser("replay", help="open and seek times of a stored 10-minute episode")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.add_argument("--minutes", type=float, default=10.0, help="length of the episode made (default 10)")
+    r.set_defaults(_impl="app.bench.replay:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:
@@ -87,15 +108,18 @@ def _add_vision(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--epsilon", type=float, default=None, help="stop threshold epsilon [m]")
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.add_argument(
-        "--camera", default=None, help="camera model TOML (default: models/camera/kinect_head.toml)"
+        "--camera",
+        default=None,
+        help="camera: a name under models/camera (kinect_v2, kinect_head) or a TOML file "
+        "(default: kinect_v2 for kinect2-csv, else kinect_head); frames are checked against its depth range",
     )
     a.set_defaults(_impl="app.vision.analyze:main")
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="re-run the paper's experiments with the simulated user")
-    p.add_argument("protocol", choices=["table1", "learning"])
-    p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5)")
+    p.add_argument("protocol", choices=["table1", "learning", "tasks"])
+    p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5 / 3)")
     p.add_argument("--seed", type=_seed, default=0)
     p.add_argument("--policy", choices=["paper", "fewest-requests"], default="fewest-requests")
     p.add_argument("--user", default=None, help="a user profile TOML instead of the paper's two")
@@ -115,13 +139,19 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(_impl="app.experiments.cli:main")
 
 
+def _add_episodes(sub: argparse._SubParsersAction) -> None:
+    from app.replay.cli import add_parser
+
+    add_parser(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m app",
         description="Personalized robot-assisted dressing with Baxter (Klee et al. 2015).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in (_add_run, _add_bench, _add_vision, _add_simulate):
+    for add in (_add_run, _add_bench, _add_vision, _add_simulate, _add_episodes):
         add(sub)
     return parser
 

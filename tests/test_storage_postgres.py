@@ -118,3 +118,28 @@ def test_unfinished_episodes_of_dead_writers_are_marked_interrupted_on_postgres(
         assert mark_interrupted(s) == 1
         outcomes = {e.id: e.outcome for e in list_episodes(s)}
     assert outcomes == {gone.id: "interrupted", mine.id: None, done.id: "success"}
+
+
+def test_episode_list_source_and_json_round_trip_on_postgres(engine):
+    from app.storage.episode_io import export_episode, import_episode
+    from app.storage.episode_list import list_summaries
+    from app.storage.models import EpisodeRow
+
+    with Session(engine) as s:
+        u = create_user(s, "ann")
+        ep = start_episode(s, u, "hat", "paper", source="live")
+        append_events(
+            s, ep.id, [(0, 0.0, "episode_started", {}), (1, 3.5, "request_shown", {"text": "Please"})]
+        )
+        rec = FrameRecorder(lambda: Session(engine), ep.id)
+        for i in range(40):
+            rec.add(SkeletonFrame(i / 30, np.full((15, 3), 0.5 + i / 1000)))
+        rec.flush()
+        (row,) = list_summaries(s, outcome="interrupted")
+        assert (row.source, row.duration_s, row.n_requests) == ("live", 3.5, 1)
+        doc = export_episode(s, ep.id)
+        new = import_episode(s, doc)
+        again = export_episode(s, new)
+        assert s.get(EpisodeRow, new).source == "live"
+    doc["episode"].pop("id"), again["episode"].pop("id")
+    assert again == doc and len(doc["frames"]) == 40

@@ -21,6 +21,7 @@ Two ways to fail: ``strict`` (batch runs) raises the storage error; otherwise
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy.engine import Engine
@@ -38,6 +39,22 @@ EVENT_BATCH = 50  # events per transaction at most (the finish event flushes at 
 EVENT_MAX_AGE_S = 0.5  # [s] a live event is committed at most this long after it happened
 FRAME_MAX_AGE_S = 2.0  # [s] live frames are committed in chunks of at most this long
 STORAGE_ERRORS = (DressingError, SQLAlchemyError, OSError)
+
+
+@dataclass(frozen=True)
+class UserInfo:
+    """A user row as the console lists it."""
+
+    id: int
+    name: str
+    height_m: float | None
+    seated: bool
+    notes: str = ""
+
+    @property
+    def label(self) -> str:
+        h = "" if self.height_m is None else f"{self.height_m:.2f} m"
+        return f"{self.name} ({h}{', seated' if self.seated else ''})"
 
 
 class Recorder:
@@ -108,6 +125,24 @@ class Recorder:
 
         return self.guard("cannot read the user", find_or_create)
 
+    def create_user(self, name: str, height_m: float | None, seated: bool, notes: str = "") -> int:
+        """A new real user; raises InvalidInputError (name taken, bad height) or StorageError."""
+        if self.engine is None:
+            raise StorageError(f"the database is not available: {self.warning or self.where}")
+        with self.session() as s:
+            u = repo.create_user(s, name.strip(), height_m, seated, notes=notes)
+            return int(u.id)  # type: ignore[arg-type]
+
+    def users(self) -> tuple[UserInfo, ...]:
+        """Every user in the database, by name ("" on failure: the warning says why)."""
+
+        def read() -> tuple[UserInfo, ...]:
+            with self.session() as s:
+                rows = sorted(repo.list_users(s), key=lambda u: u.name.lower())
+                return tuple(UserInfo(int(u.id), u.name, u.height_m, u.seated, u.notes) for u in rows)  # type: ignore[arg-type]
+
+        return self.guard("cannot read the users", read, default=())
+
     def user_for_profile(self, profile, name: str | None = None) -> int | None:
         """The user row of a simulated person (named after the profile unless ``name``)."""
         return self.user(
@@ -139,6 +174,7 @@ class Recorder:
         info: dict[str, Any] | None = None,
         simulated: bool = True,
         event_batch: int = EVENT_BATCH,
+        source: str = "simulated",
         live: bool = True,
     ) -> EpisodeRecording:
         """A recording of a new episode (one that records nothing if the database failed).
@@ -151,7 +187,9 @@ class Recorder:
 
         def begin() -> int:
             with self.session() as s:
-                row = ep_store.start_episode(s, user_id, task, policy, seed, simulated=simulated, info=info)
+                row = ep_store.start_episode(
+                    s, user_id, task, policy, seed, simulated=simulated, info=info, source=source
+                )
                 return int(row.id)  # type: ignore[arg-type]
 
         eid = self.guard("cannot start an episode record", begin)
