@@ -78,3 +78,29 @@ def test_a_live_udp_tracker_drives_the_episode_and_its_rejects_and_loss_are_show
     assert runner.state.snapshot.tracking == "lost"
     assert runner.state.source.last_frame_age_s > 0.9
     runner.stop()
+
+
+def test_a_burst_on_the_live_port_shows_the_dropped_oldest_frames():
+    runner = _runner()
+    runner.choose_source(SourceSpec("udp", port=0))
+    port = runner.source.port
+    runner.put(StartEpisode(profile="tall"))
+    runner.step_for(1 / 30)
+    joints = person_joints(x=1.2)
+    live = runner._live
+    n = live._max_queue + 50  # more than the queue holds before the next tick
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+        for k in range(n):
+            tx.sendto(json.dumps(wire(joints, 50.0 + k / 30, frame="world")).encode(), ("127.0.0.1", port))
+            deadline = time.monotonic() + 10
+            while k % 50 == 49 and live.received <= k and time.monotonic() < deadline:
+                time.sleep(0.005)  # in groups: the kernel's socket buffer must not drop any
+    deadline = time.monotonic() + 10
+    while live.received < n and time.monotonic() < deadline:
+        time.sleep(0.01)
+    runner.step_for(1 / 30)
+    st = runner.state
+    assert dict(st.source.rejected).get("dropped_oldest") == 50
+    assert "dropped oldest 50" in source_markdown(st)
+    assert st.snapshot.skeleton is not None  # the newest frames arrived
+    runner.stop()

@@ -404,6 +404,10 @@ class SessionRunner:
         if e is None:
             return SourceStats(self._source.label)
         rejected = tuple(sorted((k, int(v)) for k, v in e.vision.rejected.items() if v))
+        live = self._live  # what a live port lost before the pipeline: a burst's oldest, oversized
+        if live is not None:
+            lost = (("dropped_oldest", live.dropped), ("oversized", live.oversized))
+            rejected += tuple((k, int(n)) for k, n in lost if n)
         return SourceStats(self._source.label, fps, int(e.vision.accepted), rejected, age)
 
     def screen_state(self) -> dict:
