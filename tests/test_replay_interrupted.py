@@ -28,7 +28,7 @@ def test_a_killed_run_lists_as_interrupted_and_replays(tmp_path):
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.5)
-            if (tmp_path / "killed.sqlite").exists() and _chunks(url) >= 2:
+            if (tmp_path / "killed.sqlite").exists() and _frames(url) >= 600:
                 break
         assert proc.poll() is None, "the run ended before it could be killed"
         os.killpg(proc.pid, signal.SIGKILL)
@@ -43,7 +43,7 @@ def test_a_killed_run_lists_as_interrupted_and_replays(tmp_path):
         assert row.interrupted and row.outcome == "interrupted" and row.duration_s > 0
         (same,) = list_summaries(s, outcome="interrupted")
         replay = EpisodeReplay(s, row.id)
-    assert replay.n_frames >= 600  # two chunks of 300 at least
+    assert replay.n_frames >= 600  # what was committed before the kill
     last = replay.frame(replay.n_frames - 1)
     end = replay.at(replay.duration)
     assert end.outcome is None and end.started  # no end was stored: the replay stops at the last item
@@ -51,9 +51,9 @@ def test_a_killed_run_lists_as_interrupted_and_replays(tmp_path):
     assert replay.duration >= row.duration_s - 1e-9
 
 
-def _chunks(url: str) -> int:
+def _frames(url: str) -> int:
     try:
-        with create_engine_for(url).connect() as c:
-            return int(c.execute(text("SELECT count(*) FROM frame_chunks")).scalar() or 0)
+        with create_engine_for(url).connect() as c:  # (live chunks are committed every 2 s)
+            return int(c.execute(text("SELECT coalesce(sum(n_frames), 0) FROM frame_chunks")).scalar() or 0)
     except Exception:
         return 0

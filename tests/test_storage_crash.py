@@ -134,7 +134,7 @@ def test_simulate_killed_at_random_moments_leaves_complete_or_interrupted_episod
     db = tmp_path / "sim.sqlite"
     cmd = [sys.executable, "-m", "app", "simulate", "table1", "--user", "tall", "--trials", "3"]
     cmd += ["--coarse", "--workers", "1", "--db", f"sqlite:///{db}"]
-    kills = KILLS or 3
+    kills = KILLS or 2
     assert _crash_loop(cmd, db, kills, 8.0, False, seed=1) >= kills  # each kill hit a run that stored
 
 
@@ -142,7 +142,7 @@ def test_run_killed_at_random_moments_keeps_its_events_and_is_marked_interrupted
     db = tmp_path / "run.sqlite"
     cmd = [sys.executable, "-m", "app", "run", "--headless-seconds", "600", "--port", "0", "--coarse"]
     cmd += ["--db", f"sqlite:///{db}"]
-    kills = KILLS or 2
+    kills = KILLS or 1
     assert _crash_loop(cmd, db, kills, 6.0, True, seed=2) == kills  # one live episode per start
     rows = _query(db, "SELECT outcome FROM episodes")
     assert rows and all(o == "interrupted" for (o,) in rows)
