@@ -104,3 +104,29 @@ def test_a_burst_on_the_live_port_shows_the_dropped_oldest_frames():
     assert "dropped oldest 50" in source_markdown(st)
     assert st.snapshot.skeleton is not None  # the newest frames arrived
     runner.stop()
+
+
+def test_hostile_datagrams_on_the_live_port_are_counted_and_the_session_goes_on():
+    runner = _runner()
+    runner.choose_source(SourceSpec("udp", port=0))
+    port = runner.source.port
+    runner.put(StartEpisode(profile="tall"))
+    runner.step_for(1 / 30)
+    joints = person_joints(x=1.2)
+    hostile = [
+        b"[" * 30_000 + b"]" * 30_000,  # nested too deep to parse (one datagram: < 64 kB)
+        b'{"t": 1' + b"0" * 400 + b', "joints": {}}',  # an integer beyond float
+        b'{"t": NaN, "joints": {}}',  # must not fix the clock offset
+    ]
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+        for m in hostile:
+            tx.sendto(m, ("127.0.0.1", port))
+        runner.step_for(1 / 30)
+        for k in range(30):
+            tx.sendto(json.dumps(wire(joints, 50.0 + k / 30, frame="world")).encode(), ("127.0.0.1", port))
+            time.sleep(0.002)
+            runner.step_for(1 / 30)
+    st = runner.state
+    assert dict(st.source.rejected) == {"not_json": 1, "non_finite": 2}
+    assert st.source.accepted >= 25 and st.snapshot.skeleton is not None
+    runner.stop()

@@ -116,9 +116,24 @@ def _as_dict(raw) -> dict | str | bytes:
         return dict(raw)
     try:
         obj = json.loads(raw)
-    except (ValueError, TypeError, UnicodeDecodeError):
+    except (ValueError, TypeError, RecursionError):  # RecursionError: nested too deep to parse
         return raw  # the validator rejects it ("not_json"), counted with its reason
     return obj if isinstance(obj, dict) else raw
+
+
+def _finite_time(t) -> float | None:
+    """A frame's ``t`` as a finite float, or None (NaN, inf, a huge integer, not a number).
+
+    Such a frame is rejected by the validator; it must not fix the clock offset,
+    or every later frame would be shifted by NaN or inf and rejected too.
+    """
+    if isinstance(t, bool) or not isinstance(t, int | float):
+        return None
+    try:
+        t = float(t)
+    except OverflowError:
+        return None
+    return t if math.isfinite(t) else None
 
 
 class TrackerSide:
@@ -159,11 +174,11 @@ class TrackerSide:
         """Frame times moved onto the session clock (offset fixed at the first frame)."""
         d = _as_dict(raw)
         if isinstance(d, dict):
-            t = d.get("t")
-            if isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t):
+            t = _finite_time(d.get("t"))
+            if t is not None:
                 if self._offset is None:
-                    self._offset = t_now - float(t)
-                d["t"] = float(t) + self._offset
+                    self._offset = t_now - t
+                d["t"] = t + self._offset
         return d
 
     def frames_until(self, t: float) -> list:
@@ -177,13 +192,13 @@ class TrackerSide:
                     self._file = None  # the recording ended: the tracker goes quiet
                     break
             raw = self._next
-            ft = raw.get("t") if isinstance(raw, dict) else None
-            if isinstance(ft, int | float) and not isinstance(ft, bool):
+            ft = _finite_time(raw.get("t")) if isinstance(raw, dict) else None
+            if ft is not None:
                 if self._offset is None:
-                    self._offset = self._t_start - float(ft)
-                if float(ft) + self._offset > t:
+                    self._offset = self._t_start - ft
+                if ft + self._offset > t:
                     break  # not yet: played at 1x
-                raw = {**raw, "t": float(ft) + self._offset}
+                raw = {**raw, "t": ft + self._offset}
             out.append(raw)
             self._next = None
         return out
