@@ -157,3 +157,13 @@ def test_contradictory_limits_are_refused(tmp_path):
         load_profile(f)
     f.write_text('name = "p"\nheight_m = 1.7\nlimits = ["head.x > 0.5", "head.x < 0.9"]\n')
     assert len(load_profile(f).limits) == 2
+
+
+@pytest.mark.parametrize("text", ["[" * 100_000 + "]" * 100_000, '{"n": 1' + "0" * 5000 + "}"])
+def test_an_episode_import_nested_too_deep_or_with_a_huge_number_is_a_clear_error(tmp_path, text):
+    from app.storage.episode_io import read_json
+
+    f = tmp_path / "export.json"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match="not readable JSON"):
+        read_json(f)

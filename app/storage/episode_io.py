@@ -145,6 +145,8 @@ def read_json(path: str | Path) -> dict[str, Any]:
         doc = json.loads(text)
     except json.JSONDecodeError as e:
         raise ConfigError(f, None, f"not JSON ({e.msg} at line {e.lineno})", f"a {FORMAT} export") from None
+    except (ValueError, RecursionError) as e:  # a number of thousands of digits; nested too deep
+        raise ConfigError(f, None, f"not readable JSON ({str(e)[:80]})", f"a {FORMAT} export") from None
     check_document(doc, f)
     return doc
 
