@@ -109,7 +109,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 def _add_episodes(sub: argparse._SubParsersAction) -> None:
     from app.replay.cli import add_parser
 
-    add_parser(sub)
+    add_parser(sub)  # episodes list|show|export|import, and replay (the browser's own server)
 
 
 def build_parser() -> argparse.ArgumentParser:

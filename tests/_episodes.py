@@ -19,11 +19,11 @@ def learning_trial() -> TrialResult:
     return run_trial(sim_world(), TrialSpec("learning", profile, FAR_START, seed=3, policy="paper"))
 
 
-def store_trial(engine, r: TrialResult | None = None, user: str = "ann") -> int:
+def store_trial(engine, r: TrialResult | None = None, user: str = "ann", learn: bool = True) -> int:
     """Store the trial as ``simulate`` does (constraint changes too); returns the episode id."""
     r = r or learning_trial()
     store = Recorder(engine, strict=True)
     uid = store.user_for_profile(load_profile("tall_wheelchair_left"), user)
-    eid = store.save(uid, r, "paper", "hat", learn=True)
+    eid = store.save(uid, r, "paper", "hat", learn=learn)
     assert eid is not None
     return eid

@@ -38,6 +38,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     im.add_argument("file")
     db(im)
     p.set_defaults(_impl="app.replay.cli:main")
+    r = sub.add_parser("replay", help="the episode browser and replay in the browser (its own server)")
+    r.add_argument("--host", default="127.0.0.1", help="address the replay pages listen on")
+    r.add_argument("--port", type=int, default=8081, help="port of the replay pages (the console has 8080)")
+    db(r)
+    r.add_argument("--headless-seconds", type=float, default=None, metavar="N", help="run N seconds (tests)")
+    r.set_defaults(_impl="app.ui.replay.page:main")
 
 
 def main(args) -> int:

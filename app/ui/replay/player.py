@@ -1,0 +1,290 @@
+"""One browser's episode browser and replay: its own timeline, its own scene (``client.scene``).
+
+Everything here belongs to one client: the filters, the list, the episode
+open, the time, play/pause and speed, and the 3D scene drawn into that
+client's own scene. Several browsers replay different episodes (or the same
+one at different times) without seeing each other, and none of them touches
+the live console's scene or its session.
+
+viser runs GUI callbacks on its threads and the player has a thread of its
+own while playing: every change of time goes through :meth:`ReplayPlayer.seek`,
+which draws under one lock.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from app.errors import DressingError
+from app.replay.catalog import EpisodeCatalog, Filters
+from app.replay.loader import EpisodeReplay
+from app.ui.scene import SceneView
+from app.ui.scene.paths import gripper_path
+from app.ui.widgets.algorithms import algorithms_html
+from app.ui.widgets.text import constraints_markdown, describe_event, events_markdown
+
+SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x", "8x")
+PLAY_HZ = 10.0  # [1/s] timeline steps while playing
+ANY = "(any)"
+LIST_ROWS = 25  # episodes shown in the list
+PREVIEW_WIDTH = 512  # [px] Baxter's screen in the panel
+GRID_COLOUR = (255, 150, 70)
+PERSON_REDRAW_M = 0.015  # [m]
+
+
+def episode_label(e) -> str:
+    return (
+        f"#{e.id} · {e.started:%Y-%m-%d %H:%M} · {e.user} · {e.task} · {e.outcome} · "
+        f"{e.n_requests} req · {e.duration_s:.0f} s · {e.source}"
+    )
+
+
+def episodes_markdown(rows) -> str:
+    if not rows:
+        return "no episodes match"
+    head = "| # | date (UTC) | user | task | outcome | req. | s | source |\n" + "|---" * 8 + "|"
+    lines = [
+        f"| {e.id} | {e.started:%Y-%m-%d %H:%M} | {e.user} | {e.task} | "
+        f"{'**interrupted**' if e.interrupted else e.outcome} | {e.n_requests} | {e.duration_s:.0f} "
+        f"| {e.source} |"
+        for e in rows[:LIST_ROWS]
+    ]
+    more = f"\n\n{len(rows) - LIST_ROWS} more: narrow the filters" if len(rows) > LIST_ROWS else ""
+    return head + "\n" + "\n".join(lines) + more
+
+
+class ReplayPlayer:
+    """The browser and replay page of one client (``client.gui``, ``client.scene``)."""
+
+    def __init__(self, client, catalog: EpisodeCatalog, load_robot: bool = True):
+        self.client, self.catalog = client, catalog
+        self.replay: EpisodeReplay | None = None
+        self.t = 0.0
+        self.playing = False
+        self.speed = 1.0
+        self._lock = threading.RLock()
+        self._shown: dict[str, object] = {}
+        self._stop = threading.Event()
+        self._setting_slider = False
+        gui = client.gui
+        gui.configure_theme(control_width="large")
+        gui.add_markdown("## Episodes and replay")
+        with gui.add_folder("Episode browser"):
+            self.f_user = gui.add_dropdown("User", (ANY,))
+            self.f_task = gui.add_dropdown("Task", (ANY,))
+            self.f_outcome = gui.add_dropdown("Outcome", (ANY,))
+            self.f_since = gui.add_text("From (YYYY-MM-DD)", "")
+            self.f_until = gui.add_text("To (YYYY-MM-DD)", "")
+            self.apply = gui.add_button("Apply filters")
+            self.apply.on_click(lambda _: self.refresh())
+            self.table = gui.add_markdown("")
+            self.pick = gui.add_dropdown("Episode", ("-",))
+            self.open_button = gui.add_button("Open episode", color="green")
+            self.open_button.on_click(lambda _: self.open_picked())
+        with gui.add_folder("Replay"):
+            self.status = gui.add_markdown("No episode open.")
+            self.timeline = gui.add_slider("Time [s]", 0.0, 1.0, 0.05, 0.0, disabled=True)
+            self.timeline.on_update(lambda _: self._scrubbed())
+            self.buttons = gui.add_button_group("Controls", ("◀ event", "Play", "Pause", "event ▶"))
+            self.buttons.on_click(lambda e: self._button(e.target.value))
+            self.speed_pick = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
+            self.speed_pick.on_update(lambda _: self._set_speed())
+            self.jump = gui.add_dropdown("Jump to event", ("-",))
+            self.jump.on_update(lambda _: self._jumped())
+        with gui.add_folder("Baxter's screen"):
+            blank = np.zeros((PREVIEW_WIDTH * 600 // 1024, PREVIEW_WIDTH, 3), np.uint8)
+            self.screen_image = gui.add_image(blank, format="jpeg")
+            self.screen_text = gui.add_markdown("")
+        with gui.add_folder("Algorithms 1 and 2"):
+            self.algorithms = gui.add_html(algorithms_html(""))
+        with gui.add_folder("Constraints then"):
+            self.constraints = gui.add_markdown("-")
+        with gui.add_folder("Events", expand_by_default=False):
+            self.recent = gui.add_markdown("-")
+        self._ids: dict[str, int] = {}
+        self._jumps: dict[str, float] = {}
+        self.refresh()  # the list first: the robot's meshes take a few seconds to load
+        self.scene = SceneView(client, load_robot=load_robot)
+        self._thread = threading.Thread(target=self._play_loop, daemon=True, name="replay-player")
+        self._thread.start()
+
+    # --- the browser -----------------------------------------------------------------------
+
+    def notify(self, title: str, text: str, colour: str = "red") -> None:
+        self.client.add_notification(title, text, auto_close_seconds=10.0, color=colour)
+
+    def filters(self) -> Filters:
+        def val(d):
+            return None if d.value == ANY else d.value
+
+        return Filters(
+            val(self.f_user), val(self.f_task), val(self.f_outcome), self.f_since.value, self.f_until.value
+        )
+
+    def refresh(self) -> None:
+        """Fill the filter choices and the list (newest first) from the database."""
+        try:
+            ch = self.catalog.choices()
+            for d, key in ((self.f_user, "user"), (self.f_task, "task"), (self.f_outcome, "outcome")):
+                keep = d.value
+                d.options = (ANY, *ch[key])
+                d.value = keep if keep in d.options else ANY
+            rows = self.catalog.episodes(self.filters())
+        except DressingError as e:
+            self.notify("Cannot list episodes", str(e))
+            return
+        self.table.content = episodes_markdown(rows)
+        self._ids = {episode_label(e): e.id for e in rows}
+        self.pick.options = tuple(self._ids) or ("-",)
+
+    def open_picked(self) -> None:
+        eid = self._ids.get(self.pick.value)
+        if eid is None:
+            self.notify("No episode", "Pick an episode from the list first.", "yellow")
+            return
+        self.open(eid)
+
+    def open(self, episode_id: int) -> None:
+        try:
+            replay = self.catalog.open(episode_id)
+        except DressingError as e:
+            self.notify("Cannot open the episode", str(e))
+            return
+        with self._lock:
+            self.playing = False
+            self.replay = replay
+            self._shown.clear()
+            self._jumps = {
+                f"{m.t:6.1f} s · {m.line} · {m.mark}: {m.label}"[:110]: m.t for m in replay.markers
+            }
+            self.jump.options = tuple(self._jumps) or ("-",)
+            self._setting_slider = True
+            try:
+                self.timeline.max = max(replay.duration, 0.05)
+                self.timeline.marks = tuple(m.t for m in replay.markers)  # the events on the timeline
+                self.timeline.disabled = False
+                self.timeline.value = 0.0
+            finally:
+                self._setting_slider = False
+            self.seek(0.0)
+
+    # --- time ------------------------------------------------------------------------------
+
+    def seek(self, t: float) -> None:
+        """Show the episode at time t [s] (clamped), and put the timeline there."""
+        with self._lock:
+            if self.replay is None:
+                return
+            self.t = min(max(float(t), 0.0), self.replay.duration)
+            if abs(self.timeline.value - self.t) > 1e-6:
+                self._setting_slider = True
+                try:
+                    self.timeline.value = round(self.t, 3)
+                finally:
+                    self._setting_slider = False
+            self._draw()
+
+    def _scrubbed(self) -> None:
+        if not self._setting_slider:
+            self.seek(float(self.timeline.value))
+
+    def _button(self, label: str) -> None:
+        if self.replay is None:
+            return
+        if label == "Play":
+            if self.t >= self.replay.duration - 1e-6:
+                self.seek(0.0)
+            self.playing = True
+        elif label == "Pause":
+            self.playing = False
+        elif label == "event ▶":
+            m = self.replay.next_marker(self.t)
+            if m is not None:
+                self.seek(m.t)
+        elif label == "◀ event":
+            m = self.replay.previous_marker(self.t)
+            self.seek(0.0 if m is None else m.t)
+
+    def _set_speed(self) -> None:
+        self.speed = float(self.speed_pick.value.rstrip("x"))
+
+    def _jumped(self) -> None:
+        t = self._jumps.get(self.jump.value)
+        if t is not None:
+            self.playing = False
+            self.seek(t)
+
+    def _play_loop(self) -> None:
+        last = time.monotonic()
+        while not self._stop.wait(1.0 / PLAY_HZ):
+            now = time.monotonic()
+            dt, last = now - last, now
+            if self.playing and self.replay is not None:
+                t = self.t + dt * self.speed
+                if t >= self.replay.duration:
+                    self.playing = False
+                self.seek(t)
+
+    def close(self) -> None:
+        self._stop.set()
+
+    # --- drawing ---------------------------------------------------------------------------
+
+    def _changed(self, key: str, value: object, same=None) -> bool:
+        old = self._shown.get(key, self)
+        if old is not self and (old is value if same is None else same(old, value)):
+            return False
+        self._shown[key] = value
+        return True
+
+    def _draw(self) -> None:
+        r = self.replay
+        assert r is not None
+        s = r.at(self.t)
+        sc = self.scene
+        with self.client.atomic():
+            if s.q:
+                sc.set_robot(s.q)
+            if self._changed("person", s.skeleton, _same_pose):
+                sc.set_person(s.skeleton)
+            if self._changed("grid", s.grid):
+                sc.set_grid(s.grid, GRID_COLOUR, 0.18)  # type: ignore[arg-type]
+            if self._changed("goals", s.goals):
+                sc.set_goals(s.goals)
+            if self._changed("path", s.path):
+                p = s.path
+                sc.set_path(None if p is None else gripper_path(sc_baxter(), p.arm, p.trajectory))
+            if self._changed("constraints", tuple(c.text for c in s.constraints), lambda a, b: a == b):
+                sc.set_constraints(s.constraints)
+            image = sc.set_screen(s.screen.text)
+        e = r.summary
+        self.status.content = (
+            f"**episode {e.id}** · {e.user} · {e.task} · {e.outcome} · {e.source}  \n"
+            f"**{self.t:.1f} s** of {r.duration:.1f} s · phase {s.phase.replace('_', ' ') or '-'} · "
+            f"line {s.line or '-'} · requests {s.requests} · tracking {s.tracking}"
+        )
+        if self._changed("screen", s.screen.text):
+            step = max(1, image.shape[1] // PREVIEW_WIDTH)
+            self.screen_image.image = np.ascontiguousarray(image[::step, ::step])
+            self.screen_text.content = f'Screen: "{s.screen.text}"' if s.screen.text else "Screen: (blank)"
+        last = "" if s.last_event is None else describe_event(s.last_event)
+        html = algorithms_html(s.line, last)
+        if self._changed("algorithms", html, lambda a, b: a == b):
+            self.algorithms.content = html
+        self.constraints.content = constraints_markdown(s)
+        self.recent.content = events_markdown(s.recent)
+
+
+def _same_pose(a, b) -> bool:
+    if a is None or b is None:
+        return a is b
+    return bool(np.max(np.abs(a - b)) < PERSON_REDRAW_M)
+
+
+def sc_baxter():
+    from app.robot.model import default_baxter
+
+    return default_baxter()
