@@ -8,7 +8,6 @@ top of the pedestal (DESIGN section 2).
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -20,6 +19,7 @@ from app.errors import ConfigError, UnknownNameError
 from app.geometry import Pose
 from app.robot.arms import ARM_JOINT_SUFFIXES, ARMS, ArmName, check_arm, gripper_frame  # noqa: F401 (re-exported)
 from app.robot.assets import baxter_assets
+from app.tomlfile import read_toml
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 ROBOT_CONFIG = MODELS_DIR / "robot" / "baxter.toml"
@@ -37,10 +37,7 @@ class RobotConfig:
     @staticmethod
     def load(path: Path = ROBOT_CONFIG) -> RobotConfig:
         f = str(path)
-        try:
-            raw = tomllib.loads(Path(path).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as e:
-            raise ConfigError(f, None, f"cannot read robot config: {e}") from None
+        raw = read_toml(path, "robot config")
         try:
             T = raw["T_world_base"]
             pose = Pose(np.array(T["position"], float), np.array(T["quat"], float))

@@ -23,6 +23,7 @@ from app.robot.model import default_baxter
 from app.simuser.profile import UserProfile
 from app.simuser.user import SimulatedUser
 from app.tasks.loader import load_template
+from app.tasks.template import Template
 from app.vision.camera import load_camera
 from app.vision.pipeline import VisionPipeline
 
@@ -49,7 +50,24 @@ class World:
         self.on_build = on_build
         """Called with True before a feasible set is built (slow) and False after."""
         self._sets: dict[tuple[str, BodySize], FeasibleSet] = {}
+        self.last_set: FeasibleSet | None = None
+        """The feasible set asked for last (the console draws its placements)."""
         self._audit: dict = {}
+        self._files: dict[str, str] = {}  # template name -> the file it was loaded from
+
+    def load_task(self, task: str) -> Template:
+        """The template of a task name or file; that file is then the one its feasible sets come from.
+
+        (``run --task PATH``: the engine asks by the template's name, which alone would
+        mean ``models/tasks/<name>.toml``.)
+        """
+        template = load_template(task)
+        self._files[template.name] = str(task)
+        return template
+
+    def template_file(self, template: str) -> str:
+        """The file (or name) a template of this name was loaded from."""
+        return self._files.get(template, template)
 
     def feasible_sets(self, template: str, body: BodySize) -> FeasibleSet:
         """The engine's feasible sets: from memory, the disk cache, or built (slow, once)."""
@@ -58,10 +76,12 @@ class World:
             if self.on_build:
                 self.on_build(True)
             try:
-                self._sets[key] = feasible_set(template, body, self.params, show_progress=self.show_progress)
+                source = self.template_file(template)
+                self._sets[key] = feasible_set(source, body, self.params, show_progress=self.show_progress)
             finally:
                 if self.on_build:
                     self.on_build(False)
+        self.last_set = self._sets[key]
         return self._sets[key]
 
     def audit_checker(self, arm: str):
@@ -98,18 +118,45 @@ def simulated_episode(
 ) -> SimulatedEpisode:
     """One episode of ``template`` for the simulated person of ``profile`` at ``start``."""
     user = SimulatedUser(profile, world.camera, seed=settings.seed, clock=clock, start=start)
+    episode, robot = episode_for(
+        world,
+        user,
+        template,
+        constraints,
+        settings,
+        planner=planner,
+        user_name=profile.name if user_name is None else user_name,
+        sinks=sinks,
+        frame_sinks=frame_sinks,
+    )
+    return SimulatedEpisode(episode, user, robot)
+
+
+def episode_for(
+    world: World,
+    user_side,
+    template: str,
+    constraints: ConstraintModel,
+    settings: EpisodeSettings,
+    *,
+    planner=None,
+    user_name: str = "",
+    sinks: tuple = (),
+    frame_sinks: tuple = (),
+) -> tuple[Episode, SimulatedBaxter]:
+    """An engine for any person's side (simulated, a live tracker, a recording) and a simulated Baxter."""
     robot = SimulatedBaxter(world.baxter)
     episode = Episode(
-        load_template(template),
-        user,
+        load_template(world.template_file(template)),
+        user_side,
         robot,
         planner or world.planner,
         VisionPipeline(world.camera),
         world.feasible_sets,
         constraints,
         settings,
-        user_name=profile.name if user_name is None else user_name,
+        user_name=user_name,
         sinks=sinks,
         frame_sinks=frame_sinks,
     )
-    return SimulatedEpisode(episode, user, robot)
+    return episode, robot
