@@ -48,7 +48,8 @@ def test_a_killed_run_lists_as_interrupted_and_replays(tmp_path):
     end = replay.at(replay.duration)
     assert end.outcome is None and end.started  # no end was stored: the replay stops at the last item
     assert end.skeleton_t == pytest.approx(last.t - replay.clock_t0, abs=1e-6)
-    assert replay.duration >= row.duration_s - 1e-9
+    # The list reads the frames' span (no event payload in SQL), the replay the clock's start: a frame apart.
+    assert replay.duration == pytest.approx(row.duration_s, abs=0.07)
 
 
 def _chunks(url: str) -> int:

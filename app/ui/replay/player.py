@@ -13,6 +13,7 @@ which draws under one lock.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -72,7 +73,7 @@ class ReplayPlayer:
         gui = client.gui
         gui.configure_theme(control_width="large")
         gui.add_markdown("## Episodes and replay")
-        with gui.add_folder("Episode browser"):
+        with gui.add_folder("Episode browser") as self.browser_folder:
             self.f_user = gui.add_dropdown("User", (ANY,))
             self.f_task = gui.add_dropdown("Task", (ANY,))
             self.f_outcome = gui.add_dropdown("Outcome", (ANY,))
@@ -163,13 +164,16 @@ class ReplayPlayer:
             self.jump.options = tuple(self._jumps) or ("-",)
             self._setting_slider = True
             try:
-                self.timeline.max = max(replay.duration, 0.05)
+                self.timeline.max = max(math.ceil(replay.duration * 10.0) / 10.0, 0.1)
                 self.timeline.marks = tuple(m.t for m in replay.markers)  # the events on the timeline
                 self.timeline.disabled = False
                 self.timeline.value = 0.0
             finally:
                 self._setting_slider = False
             self.seek(0.0)
+        self.browser_folder.expand_by_default = (
+            False  # make room for the replay (the list stays a click away)
+        )
 
     # --- time ------------------------------------------------------------------------------
 
