@@ -68,11 +68,26 @@ def _text(page) -> str:
 
 
 def _choose(page, which: str, containing: str) -> None:
-    """Pick the option ``containing`` in a viser dropdown (a combobox): the episode list or the event list."""
-    boxes = page.locator("input[aria-haspopup=listbox]")
-    box = boxes.last if which == "events" else page.locator("input[aria-haspopup=listbox][value^='#']").first
-    box.click(timeout=120_000, force=True)  # force: software GL keeps the page busy drawing
-    page.get_by_role("option").filter(has_text=containing).first.click(timeout=120_000, force=True)
+    """Pick the option ``containing`` in a viser dropdown (a combobox): the episode list or the event list.
+
+    Clicks are forced (software GL keeps the page busy drawing) and retried until the box shows it.
+    """
+    for _ in range(10):
+        boxes = page.locator("input[aria-haspopup=listbox]")
+        box = (
+            boxes.last
+            if which == "events"
+            else page.locator("input[aria-haspopup=listbox][value^='#']").first
+        )
+        if containing in box.input_value(timeout=60_000):
+            return
+        box.click(timeout=120_000, force=True)
+        option = page.get_by_role("option").filter(has_text=containing).first
+        option.wait_for(state="visible", timeout=120_000)
+        time.sleep(1.0)  # the list opens with an animation
+        option.click(timeout=120_000, force=True)
+        time.sleep(1.0)
+    raise AssertionError(f"could not pick {containing!r} in the {which} list")
 
 
 def test_open_an_episode_and_scrub_to_a_request(chromium, tmp_path):  # noqa: F811

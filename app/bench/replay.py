@@ -14,7 +14,9 @@ seeks to 200 random times:
 - ``open_s``: wall time of opening (events, frames, keyframe snapshots);
 - ``seek_ms_p50`` / ``seek_ms_p95``: wall time of one seek (the snapshot at t
   and the skeleton frame shown);
-- ``rss_mb``: the replay process's peak resident memory (VmHWM).
+- ``rss_mb``: the replay process's peak resident memory (VmHWM);
+- ``open_cpu_s``, ``seek_cpu_ms_p95``: the same in this process's CPU time
+  (the machine may be shared: wall time counts other people's work).
 """
 
 from __future__ import annotations
@@ -100,22 +102,25 @@ def measure(url: str, episode_id: int, seed: int = 0) -> dict:
     from app.storage.db import create_engine_for
 
     engine = create_engine_for(url)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with Session(engine) as s:
         replay = EpisodeReplay(s, episode_id)
-    open_s = time.perf_counter() - t0
+    open_s, open_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     times = np.random.default_rng(seed).uniform(0.0, replay.duration, SEEKS)
-    ms = []
+    ms, cpu = [], []
     for t in times:
-        a = time.perf_counter()
+        a, c = time.perf_counter(), time.process_time()
         replay.at(float(t))
         replay.frame_at(float(t))
         ms.append((time.perf_counter() - a) * 1e3)
+        cpu.append((time.process_time() - c) * 1e3)
     return {
         "open_s": round(open_s, 3),
         "seek_ms_p50": round(float(np.percentile(ms, 50)), 2),
         "seek_ms_p95": round(float(np.percentile(ms, 95)), 2),
         "rss_mb": round(_peak_rss_mb(), 1),
+        "open_cpu_s": round(open_cpu_s, 3),
+        "seek_cpu_ms_p95": round(float(np.percentile(cpu, 95)), 2),
         "frames": replay.n_frames,
         "keyframes": len(replay._keys),
     }
