@@ -12,9 +12,9 @@ from functools import cache
 import numpy as np
 
 from app.body.occupancy import OccupancyGrid
-from app.goals import PoseGoal
 from app.planning.planner import Planner
 from app.robot.collision import CollisionChecker
+from app.tasks.goals import PoseGoal
 
 TOL = np.array([0.01, 0.01, 0.01, 0.02, 0.02, 0.02, 0.02])
 

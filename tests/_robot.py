@@ -15,10 +15,10 @@ from app.body.capsules import skeleton_grid
 from app.body.occupancy import OccupancyGrid
 from app.body.person import PersonModel, Placement
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.robot.model import default_baxter
 from app.robot.seeds import SeedTable, build_seed_table
 from app.skeleton import JOINT_INDEX
+from app.tasks.goals import PoseGoal
 
 HAT_QUAT = np.array([0.0, 0.70710678, 0.0, 0.70710678])  # gripper z (approach) along world +x
 HAT_TOL = np.array([0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 0.05])

@@ -6,7 +6,7 @@ import os
 import tempfile
 from functools import cache
 
-from app.learning.feasible import FeasibleSetParams
+from app.feasible.placements import FeasibleSetParams
 
 # Coarse lattice (10 cm, 10 cm, 15 deg): enough to find placements, quick to build.
 TEST_PARAMS = FeasibleSetParams(

@@ -110,7 +110,7 @@ def test_viser_moving_to_another_port_is_caught_too():
 
 
 def test_run_task_path_builds_the_feasible_set_from_that_file(tmp_path, monkeypatch):
-    from app.learning.feasible import BodySize
+    from app.feasible.placements import BodySize
     from app.session import world as world_module
 
     mine = tmp_path / "hat.toml"  # the same name as the shipped template, other goals

@@ -9,7 +9,7 @@ from _sim import TEST_PARAMS
 from app.body.parts import AXES, BODY_PARTS
 from app.body.person import PersonModel, Placement
 from app.errors import InvalidInputError
-from app.learning.feasible import (
+from app.feasible.placements import (
     BodySize,
     FeasibleSetParams,
     estimate_body_size,
@@ -109,7 +109,7 @@ def test_placements_of_p_are_served_by_the_planner_for_a_seated_sleeve(cache):
     """
     from _sim import TEST_PARAMS
 
-    from app.learning.feasible import posture_arms
+    from app.feasible.placements import posture_arms
     from app.planning.planner import Planner
     from app.planning.types import PlanRequest
     from app.robot.model import default_baxter

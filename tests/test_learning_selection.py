@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from app.errors import UnknownNameError
-from app.learning.feasible import BodySize, FeasibleSet, FeasibleSetParams, robust_mask
+from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, robust_mask
 from app.learning.selection import SelectionSettings, select_placement
 
 

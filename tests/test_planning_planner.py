@@ -14,9 +14,9 @@ from _planning import ball, exact_checker, goal_at, shared_planner
 
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.planning.recheck import RecheckSettings, dense_recheck, gripper_position_fn
 from app.planning.types import PlanRequest, PlanResult
+from app.tasks.goals import PoseGoal
 
 ARM = "right"
 Q_FAR = np.array([0.5, -1.1, 0.0, 1.0, 0.0, 1.0, 0.0])  # gripper 0.5 m from home's

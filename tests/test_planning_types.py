@@ -10,9 +10,9 @@ import pytest
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.planning.trajectory import time_parameterize
 from app.planning.types import PlanRequest, PlanResult
+from app.tasks.goals import PoseGoal
 
 Q0 = np.array([0.6, -0.55, 0.0, 1.2, 0.0, 0.9, 0.0])
 GOAL = PoseGoal(

@@ -18,9 +18,9 @@ import pytest
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.planning.types import PlanRequest, PlanResult
 from app.planning.worker import PlannerWorker
+from app.tasks.goals import PoseGoal
 
 Q0 = np.array([0.6, -0.55, 0.0, 1.2, 0.0, 0.9, 0.0])
 GOAL = PoseGoal("right", Pose(np.array([0.9, -0.2, 1.8])), np.full(7, 0.02), "hat")

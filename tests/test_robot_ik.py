@@ -10,10 +10,10 @@ from _robot import HAT_TOL, TIGHT_TOL, empty_scene, goal_at, hat_goal, person_gr
 
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.robot.collision import CollisionChecker, gripper_touch_links
 from app.robot.ik import IKSettings, IKSolver
 from app.robot.model import default_baxter
+from app.tasks.goals import PoseGoal
 
 
 @pytest.fixture(scope="module")

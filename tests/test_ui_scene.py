@@ -11,7 +11,7 @@ from app.body.capsules import skeleton_grid
 from app.body.person import PersonModel, Placement
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import Pose
-from app.goals import PoseGoal
+from app.tasks.goals import PoseGoal
 
 viser = pytest.importorskip("viser")
 from app.ui.scene import SceneView, wxyz  # noqa: E402

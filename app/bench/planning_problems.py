@@ -36,9 +36,9 @@ from app.body.capsules import skeleton_grid
 from app.body.occupancy import OccupancyGrid
 from app.body.person import PersonModel, Placement, wheelchair
 from app.geometry import Pose, quat_from_yaw
-from app.goals import PoseGoal
 from app.robot.seeds import cache_dir
 from app.skeleton import JOINT_INDEX
+from app.tasks.goals import PoseGoal
 from app.tasks.loader import load_template
 from app.tasks.template import TemplateGoal
 

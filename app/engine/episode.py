@@ -38,14 +38,14 @@ from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.payloads import grid_payload, trajectory_payload
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
-from app.goals import PoseGoal
+from app.feasible.placements import BodySize, estimate_body_size
 from app.interaction.planner import plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
-from app.learning.feasible import BodySize, estimate_body_size
 from app.learning.selection import SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
+from app.tasks.goals import PoseGoal
 from app.tasks.template import Template, instantiate
 from app.vision.expectation import verify_expectation
 

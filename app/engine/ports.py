@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from app.body.occupancy import OccupancyGrid
-from app.learning.feasible import BodySize, FeasibleSet
+from app.feasible.placements import BodySize, FeasibleSet
 from app.planning.trajectory import JointTrajectory
 from app.planning.types import PlanRequest, PlanResult
 from app.requests import RepositioningRequest

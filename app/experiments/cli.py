@@ -15,8 +15,8 @@ from app.errors import InvalidInputError
 from app.experiments import protocols as pr
 from app.experiments.report import learning_table, plot_learning, table1_table
 from app.experiments.trial import TrialResult
+from app.feasible.placements import BodySize, FeasibleSetParams
 from app.learning.constraints import ConstraintModel
-from app.learning.feasible import BodySize, FeasibleSetParams
 from app.session.recorder import Recorder
 from app.session.world import World
 from app.simuser.profile import load_profile

@@ -29,8 +29,8 @@ import numpy as np
 
 from app.body.person import Placement
 from app.experiments.trial import TrialResult, TrialSpec, run_trial
+from app.feasible.placements import BodySize
 from app.learning.constraints import ConstraintModel
-from app.learning.feasible import BodySize
 from app.session.world import World
 from app.simuser.profile import UserProfile, load_profile
 

@@ -18,7 +18,7 @@ import numpy as np
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
 from app.experiments.trial import TrialResult, TrialSpec
-from app.learning.feasible import BodySize
+from app.feasible.placements import BodySize
 from app.session.recorder import Recorder
 from app.session.world import World
 from app.simuser.profile import available_profiles, load_profile

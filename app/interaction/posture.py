@@ -11,7 +11,7 @@ them with the tracked arm and asks for the difference with the paper's
 from __future__ import annotations
 
 from app.body.parts import BodyState
-from app.learning.feasible import FeasibleSet
+from app.feasible.placements import FeasibleSet
 from app.tasks.template import Template
 
 

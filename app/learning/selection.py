@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 
 from app.errors import UnknownNameError
-from app.learning.feasible import FeasibleSet
+from app.feasible.placements import FeasibleSet
 
 Policy = Literal["paper", "fewest-requests"]
 POLICIES: tuple[str, ...] = ("paper", "fewest-requests")

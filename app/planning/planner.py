@@ -37,7 +37,6 @@ import numpy as np
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.planning.ompl_rrt import rrt_connect
 from app.planning.padding import pad_grid
 from app.planning.recheck import RecheckSettings, SegmentChecker, gripper_position_fn
@@ -47,6 +46,7 @@ from app.planning.types import TIMING_KEYS, PlanRequest, PlanResult
 from app.robot.collision import CollisionChecker
 from app.robot.ik import IKSettings, IKSolver
 from app.robot.model import BaxterModel, default_baxter
+from app.tasks.goals import PoseGoal
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,8 @@ import numpy as np
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.robot.model import check_arm
+from app.tasks.goals import PoseGoal
 
 if TYPE_CHECKING:
     from app.planning.trajectory import JointTrajectory

@@ -26,11 +26,11 @@ from app import jsonout
 from app.body.capsules import skeleton_grid
 from app.body.person import HEAD_CENTRE, PersonModel, Placement, wheelchair
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.robot.collision import CollisionChecker, gripper_touch_links
 from app.robot.ik import IKResult, IKSettings, IKSolver
 from app.robot.model import default_baxter
 from app.skeleton import JOINT_INDEX
+from app.tasks.goals import PoseGoal
 
 HAT_QUAT = np.array([0.0, 0.70710678, 0.0, 0.70710678])
 HAT_TOL = np.array([0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 0.05])

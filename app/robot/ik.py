@@ -40,11 +40,11 @@ import pinocchio as pin
 
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.robot.collision import CollisionChecker
 from app.robot.ik_newton import NewtonKernel, Target
 from app.robot.model import ArmModel, default_baxter
 from app.robot.seeds import SeedTable, load_seed_table, pose_features
+from app.tasks.goals import PoseGoal
 
 FIRST_TABLE_QUERY = 3  # seeds fetched from the table before the rest are needed
 IKStatus = Literal["ok", "out_of_reach", "joint_limits", "in_collision", "invalid_goal"]

@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from app.arms import ARM_JOINT_SUFFIXES, ARMS, ArmName, check_arm, gripper_frame  # noqa: F401 (re-exported)
 from app.errors import ConfigError, UnknownNameError
 from app.geometry import Pose
-from app.robot.arms import ARM_JOINT_SUFFIXES, ARMS, ArmName, check_arm, gripper_frame  # noqa: F401 (re-exported)
+from app.paths import MODELS_DIR
 from app.robot.assets import baxter_assets
 from app.tomlfile import read_toml
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 ROBOT_CONFIG = MODELS_DIR / "robot" / "baxter.toml"
 
 

@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from app.paths import PROJECT_ROOT
 from app.robot.model import ArmModel, BaxterModel
 from app.robot.seed_tree import SeedTree
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 SEED_TABLE_VERSION = 4  # bump when the table's content, order, features or tree change
 ORIENTATION_WEIGHT = 0.25  # [m] feature distance of a unit change of a gripper axis
 

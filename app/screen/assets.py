@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import json
 from functools import lru_cache
-from pathlib import Path
 
 from app.errors import ConfigError
+from app.paths import STATIC_DIR
 from app.requests import ACTIONS
 
-STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
 FONT_PATH = STATIC_DIR / "fonts" / "DejaVuSans-Bold.ttf"
 ICONS_PATH = STATIC_DIR / "icons" / "arrows.json"
 ICON_BOX = 100.0  # icons are polygons in a 100 x 100 box, y down

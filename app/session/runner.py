@@ -23,8 +23,8 @@ from app.body.person import Placement
 from app.clock import Clock, SimulatedClock, WallClock
 from app.engine.episode import Episode, EpisodeSettings
 from app.errors import DressingError
+from app.feasible.placements import BodySize, FeasibleSetParams
 from app.learning.constraints import ConstraintModel
-from app.learning.feasible import BodySize, FeasibleSetParams
 from app.session import commands as cmd
 from app.session.recorder import EpisodeRecording, Recorder, UserInfo
 from app.session.sources import FrameRate, SourceSpec, SourceStats, TrackerSide, open_live

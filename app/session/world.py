@@ -17,8 +17,8 @@ from app.body.person import Placement
 from app.clock import Clock
 from app.engine.episode import Episode, EpisodeSettings
 from app.engine.simulated_robot import SimulatedBaxter
+from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
 from app.learning.constraints import ConstraintModel
-from app.learning.feasible import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
 from app.robot.model import default_baxter
 from app.simuser.profile import UserProfile
 from app.simuser.user import SimulatedUser

@@ -21,11 +21,12 @@ from pathlib import Path
 
 from app.body.person import MAX_HEIGHT, MIN_HEIGHT, Placement
 from app.errors import ConfigError, InvalidInputError
+from app.paths import MODELS_DIR
 from app.simuser import calibration as cal
 from app.simuser.limits import LIMIT_SYNTAX, Limit, parse_limit
 from app.tomlfile import read_toml
 
-USERS_DIR = Path(__file__).resolve().parents[2] / "models" / "users"
+USERS_DIR = MODELS_DIR / "users"
 
 
 @dataclass(frozen=True)

@@ -19,10 +19,10 @@ import numpy as np
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload, trajectory_from_payload
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.learning.constraints import Constraint
 from app.skeleton import SkeletonFrame
 from app.snapshot.state import ARMS, N_RECENT, ArmMotion, PlannedPath, Screen, Snapshot, Tick
+from app.tasks.goals import PoseGoal
 
 
 def _ro(a) -> np.ndarray:

@@ -14,9 +14,9 @@ import numpy as np
 
 from app.body.occupancy import OccupancyGrid
 from app.engine.events import EpisodeEvent
-from app.goals import PoseGoal
 from app.learning.constraints import Constraint
 from app.planning.trajectory import JointTrajectory
+from app.tasks.goals import PoseGoal
 
 ARMS = ("left", "right")
 TRACKING_STATES = ("none", "tracked", "moving", "stopped", "lost")

@@ -25,8 +25,9 @@ from sqlalchemy.pool import StaticPool
 from sqlmodel import Session
 
 from app.errors import StorageError
+from app.paths import PROJECT_ROOT
 
-PROJECT_DIR = Path(__file__).resolve().parents[2]
+PROJECT_DIR = PROJECT_ROOT
 DB_DIR = PROJECT_DIR / "db"
 DEFAULT_PATH = DB_DIR / "dressing.sqlite"
 ALEMBIC_INI = DB_DIR / "alembic.ini"

@@ -26,11 +26,12 @@ from typing import Any
 
 import numpy as np
 
+from app.arms import ARMS
 from app.body.parts import BODY_PARTS
 from app.body.person import ArmPose
 from app.errors import ConfigError, UnknownNameError
 from app.geometry import Pose
-from app.robot.model import ARMS, MODELS_DIR
+from app.paths import MODELS_DIR
 from app.tasks.template import REFERENCES, Template, TemplateGoal
 from app.tomlfile import read_toml
 

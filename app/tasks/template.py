@@ -20,12 +20,12 @@ from typing import Literal
 
 import numpy as np
 
+from app.arms import check_arm
 from app.body.parts import BodyState, check_part
 from app.body.person import ArmPose
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
-from app.goals import PoseGoal
-from app.robot.model import check_arm
+from app.tasks.goals import PoseGoal
 
 Reference = Literal["pose", "upright"]
 REFERENCES: tuple[str, ...] = ("pose", "upright")

@@ -21,11 +21,11 @@ import numpy as np
 
 from app.errors import ConfigError, InvalidInputError
 from app.geometry import Pose, matrix_to_quat
+from app.paths import MODELS_DIR
 from app.skeleton import SkeletonFrame
 from app.tomlfile import read_toml
 from app.vision.frames import checked_frame
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 DEFAULT_CAMERA = MODELS_DIR / "camera" / "kinect_head.toml"
 
 

@@ -21,10 +21,10 @@ from app.body.capsules import capsule_body
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import Pose, matrix_to_quat, quat_from_axis_angle, quat_multiply
-from app.goals import PoseGoal
 from app.robot.assets import baxter_assets
 from app.robot.model import RobotConfig
 from app.skeleton import BONES, JOINT_INDEX, N_JOINTS
+from app.tasks.goals import PoseGoal
 from app.ui.scene import shapes
 from app.ui.scene.screen import SCREEN_HEIGHT, SCREEN_WIDTH, render_prompt
 

@@ -39,6 +39,7 @@ from app.body.parts import AXES, BODY_PARTS
 from app.body.person import PersonModel, Placement, wheelchair
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
+from app.paths import PROJECT_ROOT
 from app.planning.padding import pad_grid
 from app.planning.planner import PlannerSettings
 from app.robot.assets import baxter_assets
@@ -52,7 +53,6 @@ from app.vision.body_parts import body_state
 from app.vision.camera import load_camera
 from app.vision.frames import TrackerRange
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 FORMAT_VERSION = 4  # bump when the meaning of a cached set changes
 
 

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.arms import check_arm
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_align_sign
-from app.robot.arms import check_arm
 
 
 @dataclass(frozen=True)
