@@ -49,3 +49,15 @@ class PlanningError(DressingError):
 
 class StorageError(DressingError):
     """The database cannot be reached or refused an operation."""
+
+
+class WrongTypeError(InvalidInputError, TypeError):
+    """A value of the wrong kind (a camera-frame skeleton where a world one is needed, say)."""
+
+
+class InfeasibleTaskError(DressingError, RuntimeError):
+    """A task that no placement of a body can serve at all (its feasible set is empty)."""
+
+
+class ModelError(DressingError):
+    """A robot model, kernel or cached table that does not fit what the code needs (a code or cache fault)."""

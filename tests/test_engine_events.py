@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from app.engine import events as ev
+from app.errors import UnknownNameError
 
 
 def test_every_event_kind_round_trips_through_json():
@@ -31,7 +32,7 @@ def test_numpy_values_become_plain_lists():
 
 
 def test_unknown_kind_names_the_valid_ones():
-    with pytest.raises(KeyError, match="goal_reached"):
+    with pytest.raises(UnknownNameError, match="goal_reached"):
         ev.event_from_payload("no_such_event", {})
 
 

@@ -10,6 +10,7 @@ from _sim import sim_world
 from app.clock import SimulatedClock
 from app.engine.episode import Episode, EpisodeSettings, Phase
 from app.engine.simulated_robot import SimulatedBaxter
+from app.errors import UnknownNameError
 from app.experiments import protocols as pr
 from app.learning.constraints import ConstraintModel
 from app.simuser.profile import load_profile
@@ -118,5 +119,5 @@ def test_pause_halts_the_arm_and_abort_ends_the_episode():
     assert not episode.done
     episode.command("aborted")
     assert episode.done and episode.outcome == "aborted"
-    with pytest.raises(ValueError, match="auto"):
+    with pytest.raises(UnknownNameError, match="auto"):
         episode.command("faster")

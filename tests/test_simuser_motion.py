@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.errors import InvalidInputError
 from app.simuser.motion import Timeline, min_jerk
 from app.simuser.noise import NoiseStream, joint_noise_sd
 
@@ -49,7 +50,7 @@ def test_noise_has_its_documented_size_and_is_the_same_however_it_is_sliced():
     long = draw([30000])
     assert long[:, 2].std(axis=0) == pytest.approx([0.006] * 3, rel=0.2)  # torso
     assert long[:, 5].std(axis=0) == pytest.approx([0.015] * 3, rel=0.2)  # left hand
-    with pytest.raises(ValueError, match="released"):
+    with pytest.raises(InvalidInputError, match="released"):
         ns = NoiseStream(np.random.default_rng(4), sd, 0.0)
         ns.frames(0, 300)
         ns.release(300)

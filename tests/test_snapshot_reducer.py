@@ -10,7 +10,7 @@ from sqlmodel import Session
 from app.clock import SimulatedClock
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload, grid_payload, trajectory_from_payload, trajectory_payload
-from app.errors import InvalidInputError
+from app.errors import InvalidInputError, WrongTypeError
 from app.session.commands import StartEpisode
 from app.session.recorder import Recorder
 from app.session.runner import SessionRunner
@@ -89,7 +89,7 @@ def test_the_reducer_follows_a_request_and_a_learned_constraint():
     assert [c.text for c in s.constraints] == ["head.x > 0.900"] and s.is_active(s.constraints[0]) is None
     s = reduce(s, ev.PlacementChosen(4.0, "A1.6", placement=[1.0, 0.0, 0.0], active_uids=["c1"]))
     assert s.is_active(s.constraints[0]) is True and s.placement == (1.0, 0.0, 0.0)
-    with pytest.raises(TypeError, match="engine events, SkeletonFrames or Ticks"):
+    with pytest.raises(WrongTypeError, match="engine events, SkeletonFrames or Ticks"):
         reduce(s, "head.x > 0.9")
 
 

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from app.errors import DressingError
+
 FPS = 30.0
 PROFILE = "tall_wheelchair_left"
 SEEKS = 200
@@ -145,7 +147,7 @@ def main(args) -> int:
         )
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
         if out.returncode != 0:
-            raise RuntimeError(f"the replay process failed: {out.stderr.strip()[-2000:]}")
+            raise DressingError(f"the replay process failed: {out.stderr.strip()[-2000:]}")
         result = json.loads(out.stdout.strip().splitlines()[-1]) | {"episode": made}
     if args.json:
         print(json.dumps(result))

@@ -38,6 +38,7 @@ from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.payloads import grid_payload, trajectory_payload
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
+from app.errors import UnknownNameError
 from app.feasible.placements import BodySize, estimate_body_size
 from app.interaction.planner import plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
@@ -178,7 +179,7 @@ class Episode:
     def command(self, mode: str) -> None:
         """Operator command: "auto", "step", "paused" or "aborted" (handed over by the UI)."""
         if mode not in MODES:
-            raise ValueError(f"unknown mode {mode!r} (valid: {', '.join(MODES)})")
+            raise UnknownNameError("mode", mode, MODES)
         if self.done or mode == self.mode:
             return
         self.mode = mode

@@ -15,6 +15,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from app.errors import UnknownNameError
+
 
 def _plain(v: Any) -> Any:
     """JSON-friendly copy of a value (numpy arrays and scalars become lists and floats)."""
@@ -270,10 +272,10 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
 
 
 def event_from_payload(kind: str, payload: dict[str, Any]) -> EpisodeEvent:
-    """Rebuild a stored event (for replay); unknown kinds raise KeyError with the valid ones."""
+    """Rebuild a stored event (for replay); unknown kinds raise UnknownNameError (a KeyError)."""
     try:
         cls = EVENT_TYPES[kind]
     except KeyError:
-        raise KeyError(f"unknown event kind {kind!r} (valid: {', '.join(EVENT_TYPES)})") from None
+        raise UnknownNameError("event kind", kind, tuple(EVENT_TYPES)) from None
     names = {f.name for f in dataclasses.fields(cls)}
     return cls(**{k: v for k, v in payload.items() if k in names})

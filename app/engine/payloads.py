@@ -91,7 +91,7 @@ def grid_from_payload(d: dict[str, Any] | None) -> OccupancyGrid | None:
         return None
     try:
         if d.get("encoding") != GRID_ENCODING:
-            raise ValueError(f"unknown grid encoding {d.get('encoding')!r} (valid: {GRID_ENCODING})")
+            raise InvalidInputError(f"unknown grid encoding {d.get('encoding')!r} (valid: {GRID_ENCODING})")
         r = float(d["resolution"])
         if int(d["n"]) == 0:
             return OccupancyGrid(np.zeros((0, 3)), r, d.get("frame", "world"))
@@ -101,7 +101,7 @@ def grid_from_payload(d: dict[str, Any] | None) -> OccupancyGrid | None:
         idx = np.stack(np.unravel_index(flat, shape), axis=1)  # 2-4x quicker than argwhere (replay seeks)
         points = np.asarray(d["origin"], dtype=float) + idx * r
         if len(points) != int(d["n"]):
-            raise ValueError(f"{len(points)} voxels decoded, {d['n']} stored")
+            raise InvalidInputError(f"{len(points)} voxels decoded, {d['n']} stored")
         return OccupancyGrid(points, r, d.get("frame", "world"))
     except (KeyError, TypeError, ValueError, zlib.error) as e:
         raise InvalidInputError(f"a stored occupancy grid is incomplete or damaged: {e}") from None

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.body.person import Placement
+from app.errors import InfeasibleTaskError
 from app.experiments.trial import TrialResult, TrialSpec, run_trial
 from app.feasible.placements import BodySize
 from app.learning.constraints import ConstraintModel
@@ -81,7 +82,7 @@ def feasible_start(world: World, profile: UserProfile, template: str) -> Placeme
     P = world.feasible_sets(template, BodySize.binned(profile.height_m, profile.seated))
     idx = np.flatnonzero(P.robust) if P.robust.any() else np.flatnonzero(P.feasible)
     if len(idx) == 0:
-        raise RuntimeError(f"{profile.name}: the {template} task has no feasible placement at all")
+        raise InfeasibleTaskError(f"{profile.name}: the {template} task has no feasible placement at all")
     d = P.placements[idx] - np.array(COMFORT)
     x, y, yaw = P.placements[idx[int(np.argmin(np.einsum("ij,ij->i", d, d)))]]
     return Placement(float(x), float(y), float(yaw))

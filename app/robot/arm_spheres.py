@@ -25,6 +25,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from app.errors import ModelError
+
 
 def covering_spheres(geometry: object, placement: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
     """Centres (K, 3) in the parent joint's frame and radii (K,) of spheres covering ``geometry``."""
@@ -58,7 +60,7 @@ class ArmSpheres:
         joint, local, radii, owner = [], [], [], []
         for k, go in enumerate(objects):
             if go.parentJoint == 0:
-                raise ValueError(f"{go.name} is fixed, not a part of the arm")
+                raise ModelError(f"{go.name} is fixed, not a part of the arm")
             centres, r = covering_spheres(go.geometry, go.placement)
             joint += [int(go.parentJoint) - 1] * len(r)
             local.append(centres)

@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from app.errors import ModelError
 from app.robot.batch_fk import chain_arrays, chain_step, is_z_chain
 from app.robot.model import ArmModel
 from app.robot.seed_tree import _query
@@ -50,7 +51,7 @@ class NewtonKernel:
     def __init__(self, arm: ArmModel, damping: float, max_joint_step: float, max_iterations: int):
         model = arm.model
         if not is_z_chain(model) or model.frames[arm.gripper_frame_id].parentJoint != model.njoints - 1:
-            raise ValueError("the Newton kernel needs a chain of revolute-z joints ending at the gripper")
+            raise ModelError("the Newton kernel needs a chain of revolute-z joints ending at the gripper")
         self.model = model
         self.data = model.createData()
         self.fid = arm.gripper_frame_id

@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
+from app.errors import InvalidInputError, ModelError
+
 LEAF = 8  # features per leaf at most
 
 
@@ -30,7 +32,7 @@ class SeedTree:
     def __init__(self, features: np.ndarray):
         f = np.asarray(features, dtype=float)
         if f.ndim != 2 or len(f) == 0:
-            raise ValueError(f"features need shape (N, D) with N > 0, not {f.shape}")
+            raise InvalidInputError(f"features need shape (N, D) with N > 0, not {f.shape}")
         n = len(f)
         self.depth = max(0, math.ceil(math.log2(n / LEAF))) if n > LEAF else 0
         n_inner = (1 << self.depth) - 1
@@ -53,7 +55,7 @@ class SeedTree:
         tree._dim, tree._value, tree._start = arrays["tree_dim"], arrays["tree_value"], arrays["tree_start"]
         tree.depth = int(round(math.log2(len(tree._start) - 1)))
         if len(tree._start) - 1 != 1 << tree.depth or tree._start[-1] != len(features):
-            raise ValueError("the stored tree does not fit the features")
+            raise ModelError("the stored tree does not fit the features")
         tree.order = np.arange(len(features))
         tree._data = np.ascontiguousarray(features, dtype=np.float32)
         tree.query(features[0], 1)  # loads the compiled search now, not inside a timed IK solve

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 from app.body.person import Placement
 from app.clock import Clock, SimulatedClock, WallClock
 from app.engine.episode import Episode, EpisodeSettings
-from app.errors import DressingError
+from app.errors import DressingError, WrongTypeError
 from app.feasible.placements import BodySize, FeasibleSetParams
 from app.learning.constraints import ConstraintModel
 from app.session import commands as cmd
@@ -416,7 +416,7 @@ class SessionRunner:
     def step_for(self, seconds: float) -> None:
         """Tests: advance a SimulatedClock by ``seconds`` in 30 Hz ticks, ticking each time."""
         if not isinstance(self.clock, SimulatedClock):
-            raise TypeError("step_for needs a SimulatedClock; the WallClock runs with start()")
+            raise WrongTypeError("step_for needs a SimulatedClock; the WallClock runs with start()")
         for _ in range(max(1, round(seconds * self.settings.fps))):
             self.clock.advance(1.0 / self.settings.fps)
             self.tick()

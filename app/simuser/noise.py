@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.body.person import BODY_DZ_SHARE
+from app.errors import InvalidInputError
 from app.simuser import calibration as cal
 from app.skeleton import JOINT_NAMES, N_JOINTS
 
@@ -110,7 +111,7 @@ class NoiseStream:
     def frames(self, k0: int, n: int) -> np.ndarray:
         """(n, 15, 3) noise of frames k0 .. k0 + n - 1 (not before the last :meth:`release`)."""
         if k0 < self._k0:
-            raise ValueError(f"noise for frame {k0} was already released (oldest kept: {self._k0})")
+            raise InvalidInputError(f"noise for frame {k0} was already released (oldest kept: {self._k0})")
         while self._k0 + self._buf.shape[0] < k0 + n:
             self._buf = np.concatenate([self._buf, self._block()])
         return self._buf[k0 - self._k0 : k0 - self._k0 + n]

@@ -18,6 +18,7 @@ import numpy as np
 
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload, trajectory_from_payload
+from app.errors import WrongTypeError
 from app.geometry import Pose
 from app.learning.constraints import Constraint
 from app.skeleton import SkeletonFrame
@@ -32,7 +33,7 @@ def _ro(a) -> np.ndarray:
 
 
 def reduce(s: Snapshot, item: object) -> Snapshot:
-    """The snapshot after ``item`` (an event, a SkeletonFrame or a Tick); unknown items raise TypeError."""
+    """The snapshot after ``item`` (an event, SkeletonFrame or Tick); other items raise WrongTypeError."""
     if isinstance(item, Tick):
         return _tick(s, float(item.t))
     if isinstance(item, SkeletonFrame):
@@ -40,7 +41,7 @@ def reduce(s: Snapshot, item: object) -> Snapshot:
     if isinstance(item, ev.EpisodeEvent):
         s = _event(item, s)
         return replace(s, last_event=item, recent=(*s.recent, item)[-N_RECENT:])
-    raise TypeError(f"reduce takes engine events, SkeletonFrames or Ticks; got {type(item).__name__}")
+    raise WrongTypeError(f"reduce takes engine events, SkeletonFrames or Ticks; got {type(item).__name__}")
 
 
 def reduce_all(s: Snapshot, items) -> Snapshot:
@@ -59,7 +60,7 @@ def _tick(s: Snapshot, t: float) -> Snapshot:
 
 def _frame(s: Snapshot, f: SkeletonFrame) -> Snapshot:
     if f.frame != "world":
-        raise ValueError("the snapshot takes world-frame skeletons (convert camera frames first)")
+        raise WrongTypeError("the snapshot takes world-frame skeletons (convert camera frames first)")
     tracking = "tracked" if s.tracking in ("none", "lost") else s.tracking
     return replace(
         s, skeleton=f.joints, skeleton_t=f.t - s.clock_t0, confidence=f.confidence, tracking=tracking

@@ -67,7 +67,7 @@ def decode_arrays(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     try:
         magic, n, t0 = _HEADER.unpack_from(data)
         if magic != ENCODING.encode():
-            raise ValueError(f"unknown encoding {magic!r}")
+            raise InvalidInputError(f"unknown encoding {magic!r}")
         body = zlib.decompress(data[_HEADER.size :])
         us = _undelta(np.frombuffer(body, np.uint32, n, 0))
         off = 4 * n

@@ -138,7 +138,7 @@ def kinect2_csv_frames(path: Path) -> Iterator[dict]:
             try:
                 values = np.array(cells, dtype=float)
                 if values.shape != (n,):
-                    raise ValueError(f"{values.shape[0]} values, expected {n}")
+                    raise InvalidInputError(f"{values.shape[0]} values, expected {n}")
             except ValueError as e:
                 yield {"t": None, "joints": None, "error": f"{path.name} row {number}: {e}"}
                 continue
