@@ -22,7 +22,7 @@ from app.errors import DressingError
 from app.screen.assets import STATIC_DIR
 from app.screen.state import ScreenState
 
-DEFAULT_PORT = 8081
+DEFAULT_PORT = 8090  # the replay app takes 8081
 KEEPALIVE_S = 10.0  # [s] an SSE comment this often keeps proxies and the browser's connection open
 SERVED_DIRS = ("screen", "fonts", "icons")
 CONTENT_TYPES = {
