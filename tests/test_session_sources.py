@@ -69,6 +69,10 @@ def test_a_live_udp_tracker_drives_the_episode_and_its_rejects_and_loss_are_show
             tx.sendto(json.dumps(wire(joints, 50.0 + k / 30, frame="world")).encode(), ("127.0.0.1", port))
             time.sleep(0.002)  # the receiver thread queues them
             runner.step_for(1 / 30)
+    deadline = time.monotonic() + 10  # a loaded machine: the receiver thread may lag behind
+    while runner._live.received < 61 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    runner.step_for(1 / 30)  # the last ones reach the engine before the tracker goes quiet
     st = runner.state
     assert st.source.accepted >= 50 and st.source.fps > 20
     assert dict(st.source.rejected).get("not_json") == 1
