@@ -1,4 +1,4 @@
-"""``python -m app bench planning --quick --json``: one JSON object with every figure of issue 2."""
+"""``python -m app bench planning --quick --json``: one JSON object with every planning figure."""
 
 from __future__ import annotations
 

@@ -34,7 +34,7 @@ GripperPosition = Callable[[np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class RecheckSettings:
-    """Density of the final check (issue 2: 0.01 rad and 1 cm)."""
+    """Density of the final check: 0.01 rad and 1 cm between checked samples."""
 
     max_step_rad: float = 0.01
     """Largest joint change between consecutive checked configurations [rad] (max-norm)."""
