@@ -192,7 +192,8 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
     the highlight moves, the learned limit's plane appears; a second browser sees the same and
     cannot press Step until it takes control."""
     sync_api = pytest.importorskip("playwright.sync_api")
-    app = _App("--port", str(_free_port()), "--headless-seconds", "420", *_live_args(tmp_path))
+    # Seed 3 with the paper's policy asks the wheelchair user for a placement beyond the limit.
+    app = _App("--port", str(_free_port()), "--headless-seconds", "600", "--seed", "3", *_live_args(tmp_path))
     lines_seen: list[str] = []
     try:
         url = app.url(timeout_s=60)
@@ -218,12 +219,13 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
             )
             _pick(a, "Simulated person", "short_wheelchair")
             _pick(a, "Task", "hat")
+            _pick(a, "Policy", "paper")
             a.get_by_role("button", name="Start episode").click(force=True)
+            a.get_by_role("button", name="Step").click(force=True)  # at once: step mode from the start
             a.wait_for_function("document.body.innerText.includes('recorded as episode 2')")
-            a.get_by_role("button", name="Step").click(force=True)  # step mode from the first phase
             a.wait_for_function("document.body.innerText.includes('(step)')")
             learned_shot = None
-            for _ in range(80):
+            for _ in range(40):
                 if "outcome:" in a.evaluate("document.body.innerText"):
                     break
                 before = (_status(a), _current_line(a))
@@ -257,7 +259,7 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
     assert _scene_drawn(first), "the 3D view looks blank"
     assert "outcome:" in text_a, f"the episode did not end by stepping; lines seen: {lines_seen}"
     assert len(set(lines_seen)) >= 4, f"the highlight should move through the algorithms: {lines_seen}"
-    assert {"A1.3", "A1.6", "A1.8"} <= set(lines_seen) and "A2.3" in lines_seen, lines_seen
+    assert {"A1.3", "A1.6", "A1.8", "A2.3", "A2.6"} <= set(lines_seen), lines_seen
     assert learned_shot is not None and "head.x >" in text_a, "the wheelchair limit was learned and shown"
     assert "user Ms Test" in text_a, "the episode ran for the new user"
     assert disabled_before and enabled_after and a_disabled, "control moved to the second browser"
