@@ -220,8 +220,8 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
             _pick(a, "Simulated person", "short_wheelchair")
             _pick(a, "Task", "hat")
             _pick(a, "Policy", "paper")
+            a.get_by_label("Start in step mode").check(force=True)
             a.get_by_role("button", name="Start episode").click(force=True)
-            a.get_by_role("button", name="Step").click(force=True)  # at once: step mode from the start
             a.wait_for_function("document.body.innerText.includes('recorded as episode 2')")
             a.wait_for_function("document.body.innerText.includes('(step)')")
             learned_shot = None

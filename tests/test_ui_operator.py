@@ -47,7 +47,7 @@ def test_each_button_sends_its_command_with_the_browser_id(server):
     for b in (p.start_button, p.step_button, p.pause_button, p.auto_button, p.stop_button, p.take_control):
         _press(b)
     assert sent == [
-        cmd.StartEpisode(client="client-7", profile="tall", policy="paper", task="backpack", user_id=None),
+        cmd.StartEpisode(client="client-7", profile="tall", policy="paper", task="backpack", mode="auto"),
         cmd.StepOnce(client="client-7"),
         cmd.SetMode(client="client-7", mode="paused"),
         cmd.SetMode(client="client-7", mode="auto"),
@@ -74,9 +74,13 @@ def test_the_panels_step_button_reaches_the_runner_and_the_highlight_moves(serve
     runner = SessionRunner(sim_world().planner, clock=SimulatedClock(), feasible_params=TEST_PARAMS)
     p = _panel(server, "client-1", runner.put)
     p.policy.value = "fewest-requests"
+    p.start_in_step.value = True
     _press(p.start_button)
-    _press(p.step_button)
     runner.step_for(3.0)
+    held = runner.state.snapshot
+    assert held.phase == "wait_still" and held.mode == "step", "held at its first phase"
+    _press(p.step_button)
+    runner.step_for(1.0)
     assert runner.state.snapshot.mode == "step" and runner.state.controller == "client-1"
     lines = []
     for _ in range(3):

@@ -27,6 +27,8 @@ class StartEpisode(Command):
     policy: str = "fewest-requests"
     task: str = "hat"
     user_id: int | None = None
+    mode: str = "auto"
+    """"step" holds the episode before its first line: each Step runs one."""
 
 
 @dataclass(frozen=True)

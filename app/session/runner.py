@@ -321,6 +321,8 @@ class SessionRunner:
                 frame_sinks=frame_sinks,
             )
             self._user = side
+        if c.mode != "auto":
+            self.episode.command(c.mode)
         self._snapshot = Snapshot()
         self._status = ""
         self._finalized = False

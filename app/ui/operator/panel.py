@@ -75,6 +75,7 @@ class OperatorPanel:
             self.profile = gui.add_dropdown("Simulated person", tuple(profiles), initial_value=profile)
             self.task = gui.add_dropdown("Task", tuple(tasks), initial_value=task)
             self.policy = gui.add_dropdown("Policy", POLICIES, initial_value=policy)
+            self.start_in_step = gui.add_checkbox("Start in step mode", False)
             self.start_button = gui.add_button("Start episode", color="green")
             self.start_button.on_click(lambda _: self.send(self.start_command()))
             self.auto_button = self._button(gui, "Auto", cmd.SetMode(mode="auto"), "blue")
@@ -136,6 +137,7 @@ class OperatorPanel:
             policy=self.policy.value,
             task=self.task.value,
             user_id=self._user_ids.get(self.user.value),
+            mode="step" if self.start_in_step.value else "auto",
         )
 
     def _create_user(self) -> None:

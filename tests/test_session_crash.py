@@ -1,0 +1,64 @@
+"""The live recorder killed at random moments: what was committed stays readable and replays."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from sqlmodel import Session, select
+
+from app.snapshot import final_snapshot, record_items, stored_events
+from app.storage import episodes as ep_store
+from app.storage.db import create_engine_for
+from app.storage.models import EpisodeRow
+
+ROOT = Path(__file__).resolve().parents[1]
+RUN = """
+import sys
+sys.path.insert(0, "tests")
+from _sim import TEST_PARAMS, sim_world
+from app.clock import SimulatedClock
+from app.session.commands import StartEpisode
+from app.session.recorder import Recorder
+from app.session.runner import SessionRunner
+runner = SessionRunner(sim_world().planner, clock=SimulatedClock(), recorder=Recorder(sys.argv[1]),
+                       feasible_params=TEST_PARAMS)
+print("ready", flush=True)
+while True:  # episodes one after another until killed
+    runner.put(StartEpisode(profile="short_wheelchair"))
+    runner.run_until_done(120)
+"""
+
+
+@pytest.mark.slow
+def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
+    url = f"sqlite:///{tmp_path / 'crash.sqlite'}"
+    rng = random.Random(9)
+    for _ in range(2):
+        proc = subprocess.Popen(
+            [sys.executable, "-c", RUN, url], cwd=ROOT, stdout=subprocess.PIPE, text=True, env=os.environ
+        )
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+        time.sleep(rng.uniform(1.0, 6.0))  # mid-episode: events, frames and learning being written
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(30)
+    with Session(create_engine_for(url)) as session:
+        episodes = session.exec(select(EpisodeRow)).all()
+        assert episodes, "something was committed before the kills"
+        for row in episodes:
+            record = ep_store.load_episode(session, int(row.id))  # type: ignore[arg-type]
+            seqs = [e.seq for e in record.events]
+            assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+            if not record.events:
+                continue
+            assert record.events[0].kind == "episode_started"
+            s = final_snapshot(record_items(stored_events(record.events), record.frames))
+            assert s.started and s.user == "short_wheelchair", "a cut-off record still replays"
+            if row.outcome is not None:
+                assert s.outcome == row.outcome, "a finished episode replays to its stored outcome"
