@@ -92,11 +92,18 @@ class Recorder:
     # --- users -----------------------------------------------------------------------------
 
     def user(self, name: str, height_m: float | None, seated: bool, notes: str = "") -> int | None:
-        """The row id of the user named ``name``, created if new; None on failure."""
+        """The row id of the user named ``name``, created if new; None on failure.
+
+        A user of that name stored with another body is refused (UserConflictError, raised
+        when strict, else the warning), never merged: its records are another person's.
+        """
 
         def find_or_create() -> int:
             with self.session() as s:
-                u = repo.find_user(s, name) or repo.create_user(s, name, height_m, seated, notes=notes)
+                if height_m is None:
+                    u = repo.find_user(s, name) or repo.create_user(s, name, None, seated, notes=notes)
+                else:
+                    u = repo.user_for_body(s, name, height_m, seated, notes)
                 return int(u.id)  # type: ignore[arg-type]
 
         return self.guard("cannot read the user", find_or_create)
@@ -150,6 +157,7 @@ class Recorder:
         info: dict[str, Any] | None = None,
         simulated: bool = True,
         event_batch: int = EVENT_BATCH,
+        source: str = "simulated",
     ) -> EpisodeRecording:
         """A recording of a new episode (one that records nothing if the database failed)."""
         if self.engine is None or user_id is None:
@@ -157,7 +165,9 @@ class Recorder:
 
         def begin() -> int:
             with self.session() as s:
-                row = ep_store.start_episode(s, user_id, task, policy, seed, simulated=simulated, info=info)
+                row = ep_store.start_episode(
+                    s, user_id, task, policy, seed, simulated=simulated, info=info, source=source
+                )
                 return int(row.id)  # type: ignore[arg-type]
 
         eid = self.guard("cannot start an episode record", begin)

@@ -23,6 +23,7 @@ from app.robot.model import default_baxter
 from app.simuser.profile import UserProfile
 from app.simuser.user import SimulatedUser
 from app.tasks.loader import load_template
+from app.tasks.template import Template
 from app.vision.camera import load_camera
 from app.vision.pipeline import VisionPipeline
 
@@ -52,6 +53,21 @@ class World:
         self.last_set: FeasibleSet | None = None
         """The feasible set asked for last (the console draws its placements)."""
         self._audit: dict = {}
+        self._files: dict[str, str] = {}  # template name -> the file it was loaded from
+
+    def load_task(self, task: str) -> Template:
+        """The template of a task name or file; that file is then the one its feasible sets come from.
+
+        (``run --task PATH``: the engine asks by the template's name, which alone would
+        mean ``models/tasks/<name>.toml``.)
+        """
+        template = load_template(task)
+        self._files[template.name] = str(task)
+        return template
+
+    def template_file(self, template: str) -> str:
+        """The file (or name) a template of this name was loaded from."""
+        return self._files.get(template, template)
 
     def feasible_sets(self, template: str, body: BodySize) -> FeasibleSet:
         """The engine's feasible sets: from memory, the disk cache, or built (slow, once)."""
@@ -60,7 +76,8 @@ class World:
             if self.on_build:
                 self.on_build(True)
             try:
-                self._sets[key] = feasible_set(template, body, self.params, show_progress=self.show_progress)
+                source = self.template_file(template)
+                self._sets[key] = feasible_set(source, body, self.params, show_progress=self.show_progress)
             finally:
                 if self.on_build:
                     self.on_build(False)
@@ -130,7 +147,7 @@ def episode_for(
     """An engine for any person's side (simulated, a live tracker, a recording) and a simulated Baxter."""
     robot = SimulatedBaxter(world.baxter)
     episode = Episode(
-        load_template(template),
+        load_template(world.template_file(template)),
         user_side,
         robot,
         planner or world.planner,
