@@ -39,6 +39,9 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         help="run N seconds, then exit 0 (for tests; default: until Ctrl-C)",
     )
     p.add_argument("--db", default=None, help="database URL of the episodes (default: db/dressing.sqlite)")
+    p.add_argument(
+        "--screen-port", type=int, default=8081, help="port of the person's screen page (0: any free port)"
+    )
     p.add_argument("--profile", default="tall", help="the simulated person's profile under models/users/")
     p.add_argument(
         "--source",

@@ -90,7 +90,18 @@ def test_a_taken_port_is_an_error_not_a_silent_move():
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        cmd = [sys.executable, "-m", "app", "run", "--port", str(port), "--headless-seconds", "1"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "app",
+            "run",
+            "--port",
+            str(port),
+            "--headless-seconds",
+            "1",
+            "--screen-port",
+            "0",
+        ]
         out = subprocess.run(cmd, cwd=ROOT, env=os.environ, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stdout + out.stderr
     assert f"--port {port}" in out.stderr and "taken" in out.stderr and "Traceback" not in out.stderr

@@ -156,7 +156,7 @@ def test_headless_live_view_runs_then_exits_zero(tmp_path):
     sim_world()  # the coarse feasible sets land in the cache dir the app is given
     env = {**os.environ, "DRESSING_CACHE_DIR": os.environ["DRESSING_CACHE_DIR"]}
     cmd = [sys.executable, "-m", "app", "run", "--headless-seconds", "5", "--port", str(_free_port())]
-    cmd += ["--coarse", "--db", _url(tmp_path)]
+    cmd += ["--coarse", "--db", _url(tmp_path), "--screen-port", "0"]
     out = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "Dressing assistant: http://" in out.stdout

@@ -11,6 +11,7 @@ from app.clock import SimulatedClock
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload, grid_payload, trajectory_from_payload, trajectory_payload
 from app.errors import InvalidInputError
+from app.screen import ScreenState
 from app.session.commands import StartEpisode
 from app.session.recorder import Recorder
 from app.session.runner import SessionRunner
@@ -80,12 +81,8 @@ def test_the_reducer_follows_a_request_and_a_learned_constraint():
     )
     s = reduce(s, Tick(3.1))
     assert s.line == "A1.8" and s.phase == "request" and s.t == 3.1
-    assert s.screen.as_dict() == {
-        "text": "Please come closer",
-        "request": {"action": "forwards", "amount": 0.3, "part": "torso"},
-        "step": 1,
-        "of": 2,
-    }
+    assert s.screen == ScreenState("Please come closer", "forwards", "torso", 0.3, 1, 2)
+    assert s.screen.step_words == "Step 1 of 2"
     assert [c.text for c in s.constraints] == ["head.x > 0.900"] and s.is_active(s.constraints[0]) is None
     s = reduce(s, ev.PlacementChosen(4.0, "A1.6", placement=[1.0, 0.0, 0.0], active_uids=["c1"]))
     assert s.is_active(s.constraints[0]) is True and s.placement == (1.0, 0.0, 0.0)

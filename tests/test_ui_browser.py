@@ -148,7 +148,7 @@ def _live_args(tmp_path) -> list[str]:
     from _sim import sim_world
 
     sim_world()  # DRESSING_CACHE_DIR -> a temp dir the subprocess inherits
-    return ["--coarse", "--db", f"sqlite:///{tmp_path / 'live.sqlite'}"]
+    return ["--coarse", "--db", f"sqlite:///{tmp_path / 'live.sqlite'}", "--screen-port", "0"]
 
 
 def _scene_drawn(shot) -> bool:
@@ -180,11 +180,28 @@ def _current_line(page) -> str | None:
     )
 
 
-def _status(page) -> str:
-    return page.evaluate(
-        "(() => { const t = document.body.innerText; const i = t.indexOf('phase ');"
-        " return i < 0 ? '' : t.slice(i, i + 60); })()"
-    )
+_WHERE_JS = (
+    "const t = document.body.innerText; const i = t.indexOf('phase ');"
+    " const where = i < 0 ? '' : t.slice(i, t.indexOf('\\n', i));"
+)
+
+
+def _where(page) -> str:
+    """The status line "phase select (step) · line A1.6" (no clock in it)."""
+    return page.evaluate(f"(() => {{ {_WHERE_JS} return where; }})()")
+
+
+def _wait_moved(page, before: str, timeout_s: float) -> bool:
+    """Wait in the page (one round trip) until the phase or line differs from ``before``."""
+    try:
+        page.wait_for_function(
+            f"(prev) => {{ {_WHERE_JS} return where !== prev || t.includes('outcome:'); }}",
+            arg=before,
+            timeout=timeout_s * 1000,
+        )
+        return True
+    except Exception:  # noqa: BLE001 - Playwright's TimeoutError: the person is still moving
+        return False
 
 
 def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromium, tmp_path):
@@ -202,7 +219,7 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
             ctx = browser.contexts[0] if browser.contexts else browser.new_context()
             a = ctx.new_page()
             a.set_default_timeout(120_000)
-            a.set_viewport_size({"width": 1000, "height": 700})
+            a.set_viewport_size({"width": 900, "height": 620})
             a.goto(url, timeout=60_000)
             a.get_by_role("button", name="Start episode").wait_for()
             a.wait_for_function("document.body.innerText.includes('recorded as episode 1')", timeout=150_000)
@@ -226,22 +243,23 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
             a.wait_for_function("document.body.innerText.includes('(step)')")
             learned_shot = None
             for _ in range(40):
-                if "outcome:" in a.evaluate("document.body.innerText"):
+                text = a.evaluate("document.body.innerText")
+                if "outcome:" in text:
                     break
-                before = (_status(a), _current_line(a))
-                lines_seen.append(before[1] or "")
-                a.get_by_role("button", name="Step").click(force=True)
-                end = time.monotonic() + 30
-                while time.monotonic() < end and (_status(a), _current_line(a)) == before:
-                    time.sleep(0.3)
-                if learned_shot is None and "head.x >" in a.evaluate("document.body.innerText"):
+                if learned_shot is None and "head.x >" in text:
                     learned_shot = tmp_path / "2-limit-learned.png"
                     a.screenshot(path=str(learned_shot))
+                before = _where(a)
+                lines_seen.append(_current_line(a) or "")
+                a.get_by_role("button", name="Step").click(force=True)
+                if not _wait_moved(a, before, 45):  # waiting for the person: ask once more
+                    a.get_by_role("button", name="Step").click(force=True)
+                    _wait_moved(a, before, 45)
             text_a = a.evaluate("document.body.innerText")
             # A second browser: the same session, no control until it takes it.
             b = ctx.new_page()
             b.set_default_timeout(120_000)
-            b.set_viewport_size({"width": 1000, "height": 700})
+            b.set_viewport_size({"width": 900, "height": 620})
             b.goto(url, timeout=60_000)
             b.wait_for_function("document.body.innerText.includes('recorded as episode 2')")
             b.wait_for_function("document.body.innerText.includes('Another console has control')")

@@ -150,7 +150,7 @@ def _key(c: dict) -> str:
 
 
 def _screen(w: _Writer, events) -> None:
-    from app.ui.scene.screen import render_prompt
+    from app.screen import render_prompt
 
     last = None
     for t, text in screen_texts(events):

@@ -25,6 +25,7 @@ from app.engine.episode import Episode, EpisodeSettings
 from app.errors import DressingError
 from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize, FeasibleSetParams
+from app.screen.state import ScreenState
 from app.session import commands as cmd
 from app.session.recorder import EpisodeRecording, Recorder, UserInfo
 from app.session.sources import FrameRate, SourceSpec, SourceStats, TrackerSide, open_live
@@ -118,6 +119,8 @@ class SessionRunner:
         self.commands: queue.Queue = queue.Queue()
         self.episode: Episode | None = None
         self.episode_id: int | None = None
+        self.on_screen: Callable[[ScreenState], None] | None = None
+        """Called with Baxter's screen each time it changes (the person's screen page publishes it)."""
         self.on_snapshot: Callable[[Snapshot], None] | None = None
         """Tests: called with every snapshot the reducer makes after a Tick."""
         self._recording: EpisodeRecording | None = None
@@ -360,6 +363,8 @@ class SessionRunner:
         for item in items:
             s = reduce(s, item)
         s = reduce(s, Tick(e.t - e.t_start))
+        if self.on_screen is not None and s.screen != self._snapshot.screen:
+            self.on_screen(s.screen)  # the person's screen page: within this tick
         self._snapshot = s
         if self.on_snapshot is not None:
             self.on_snapshot(s)
@@ -408,9 +413,9 @@ class SessionRunner:
         rejected = tuple(sorted((k, int(v)) for k, v in e.vision.rejected.items() if v))
         return SourceStats(self._source.label, fps, int(e.vision.accepted), rejected, age)
 
-    def screen_state(self) -> dict:
-        """Baxter's screen now, for the person's screen page: text, request or None, step i of n."""
-        return self.state.snapshot.screen.as_dict()
+    def screen_state(self) -> ScreenState:
+        """Baxter's screen now (the person's screen page shows it)."""
+        return self.state.snapshot.screen
 
     def _warning(self) -> str:
         return "" if self.recorder is None else self.recorder.warning

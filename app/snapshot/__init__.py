@@ -2,13 +2,12 @@
 
 from app.snapshot.record import final_snapshot, record_items, snapshots_at, stored_events
 from app.snapshot.reducer import reduce, reduce_all
-from app.snapshot.state import ARMS, ArmMotion, PlannedPath, Screen, Snapshot, Tick
+from app.snapshot.state import ARMS, ArmMotion, PlannedPath, Snapshot, Tick
 
 __all__ = [
     "ARMS",
     "ArmMotion",
     "PlannedPath",
-    "Screen",
     "Snapshot",
     "Tick",
     "final_snapshot",

@@ -21,8 +21,9 @@ from app.engine.payloads import grid_from_payload, trajectory_from_payload
 from app.geometry import Pose
 from app.goals import PoseGoal
 from app.learning.constraints import Constraint
+from app.screen.state import ScreenState
 from app.skeleton import SkeletonFrame
-from app.snapshot.state import ARMS, N_RECENT, ArmMotion, PlannedPath, Screen, Snapshot, Tick
+from app.snapshot.state import ARMS, N_RECENT, ArmMotion, PlannedPath, Snapshot, Tick
 
 
 def _ro(a) -> np.ndarray:
@@ -170,7 +171,8 @@ def _(e: ev.RequestShown, s: Snapshot) -> Snapshot:
 
 @_event.register
 def _(e: ev.ScreenShown, s: Snapshot) -> Snapshot:
-    screen = Screen(e.text, e.action, float(e.amount), e.part, int(e.index), int(e.of))
+    of = max(int(e.of), int(e.index))
+    screen = ScreenState(e.text, e.action or None, e.part, float(e.amount), int(e.index), of)
     return replace(s, line=e.line, screen=screen)
 
 

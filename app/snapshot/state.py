@@ -17,6 +17,7 @@ from app.engine.events import EpisodeEvent
 from app.goals import PoseGoal
 from app.learning.constraints import Constraint
 from app.planning.trajectory import JointTrajectory
+from app.screen.state import ScreenState
 
 ARMS = ("left", "right")
 TRACKING_STATES = ("none", "tracked", "moving", "stopped", "lost")
@@ -55,28 +56,6 @@ class PlannedPath:
     arm: str
     trajectory: JointTrajectory
     goal: str = ""
-
-
-@dataclass(frozen=True)
-class Screen:
-    """What Baxter's screen shows: a request (action, step i of n) or a plain message."""
-
-    text: str = ""
-    action: str = ""
-    """"forwards", "turn_left", ... or "" for a plain message."""
-    amount: float = 0.0
-    """[m] or [rad] of the request."""
-    part: str = ""
-    index: int = 0
-    """Step i (1-based) of ``of``; 0 for a plain message."""
-    of: int = 0
-
-    def as_dict(self) -> dict:
-        """The person's screen page's state: text, request (action, amount, part) or None, step."""
-        request = (
-            None if not self.action else {"action": self.action, "amount": self.amount, "part": self.part}
-        )
-        return {"text": self.text, "request": request, "step": self.index, "of": self.of}
 
 
 @dataclass(frozen=True)
@@ -121,7 +100,8 @@ class Snapshot:
     path: PlannedPath | None = None
     placement: tuple[float, float, float] | None = None
     """Requested placement (x, y, yaw) of the person, from the last selection."""
-    screen: Screen = field(default_factory=Screen)
+    screen: ScreenState = field(default_factory=ScreenState)
+    """Baxter's screen: text, the request's action, part and amount, step i of n."""
     constraints: tuple[Constraint, ...] = ()
     active: frozenset[str] | None = None
     """uids of the constraints active this round; None before the first selection."""

@@ -14,6 +14,8 @@ import threading
 
 from app.clock import WallClock
 from app.errors import DressingError
+from app.screen import ScreenServer
+from app.screen.server import DEFAULT_PORT as DEFAULT_SCREEN_PORT
 from app.session.commands import StartEpisode
 from app.session.recorder import Recorder
 from app.session.runner import LiveSettings, SessionRunner
@@ -62,8 +64,14 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
     load_profile(profile)  # a bad profile fails here, before anything starts
     source = SourceSpec.parse(getattr(args, "source", "simulated"), profile)
     settings = LiveSettings(task=args.task, seed=args.seed, profile=source.profile)
+    # The person's screen page first: a taken port is an error before anything starts.
+    screen = ScreenServer(args.host, getattr(args, "screen_port", DEFAULT_SCREEN_PORT)).start()
+    print(f"Person's screen: {screen.url}", flush=True)
     with session(args.host, args.port, CAMERA_POSITION, CAMERA_LOOK_AT) as run:
+        run.closers.insert(0, screen.close)  # closed last, after the runner
         runner, view = console(run, settings, getattr(args, "db", None), _feasible_params(args))
+        runner.screen_url = screen.url
+        runner.on_screen = screen.publish
         if source.kind != "simulated":
             try:
                 runner.choose_source(source)

@@ -228,8 +228,8 @@ class OperatorPanel:
         if self._changed("constraints", markdown):
             self._constraints.content = markdown
 
-    def set_prompt(self, text: str, image: np.ndarray) -> None:
+    def set_prompt(self, screen: object, image: np.ndarray) -> None:
         """Show the screen image (H, W, 3) RGB, scaled to the panel's width, when the text changed."""
-        if self._changed("prompt", text):
+        if self._changed("prompt", screen):
             step = max(1, image.shape[1] // PROMPT_PREVIEW_WIDTH)
             self._prompt.image = np.ascontiguousarray(image[::step, ::step])

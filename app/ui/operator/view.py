@@ -117,7 +117,7 @@ class OperatorView:
         anchors_at = None if s.skeleton is None else np.round(s.skeleton[0], 1).tobytes()
         if self._changed("constraints", (texts, active, anchors_at), lambda a, b: a == b):
             sc.set_constraints(s.constraints, active=active)
-        self._image = sc.set_screen(s.screen.text)
+        self._image = sc.set_screen(s.screen)
 
     def _draw_panel(self, state: SessionState, client, panel: OperatorPanel) -> None:
         s = state.snapshot
@@ -131,7 +131,7 @@ class OperatorView:
         panel.set_events(events_markdown(s.recent))
         panel.set_constraints(constraints_markdown(s))
         if self._image is not None:
-            panel.set_prompt(s.screen.text, self._image)
+            panel.set_prompt(s.screen, self._image)
         seen = self._notice_seen.get(client.client_id, 0)
         for n in state.notices:
             if n.seq > seen:

@@ -24,9 +24,10 @@ from app.geometry import Pose, matrix_to_quat, quat_from_axis_angle, quat_multip
 from app.goals import PoseGoal
 from app.robot.assets import baxter_assets
 from app.robot.model import RobotConfig
+from app.screen import ScreenState, render_prompt
+from app.screen.render import SCREEN_HEIGHT, SCREEN_WIDTH
 from app.skeleton import BONES, JOINT_INDEX, N_JOINTS
 from app.ui.scene import shapes
-from app.ui.scene.screen import SCREEN_HEIGHT, SCREEN_WIDTH, render_prompt
 
 ROBOT_ROOT = "/robot"
 DISPLAY_LINK = "display"
@@ -101,7 +102,7 @@ class SceneView:
         self.server = server
         self.config = config or RobotConfig.load()
         self._joints: dict[str, float] = {}
-        self._screen_text: str | None = None
+        self._screen_text: ScreenState | None = None
         self._person_joints: np.ndarray | None = None
         self._grid_visible = True
         self._grid: viser.PointCloudHandle | None = None
@@ -343,12 +344,13 @@ class SceneView:
 
     # --- Baxter's screen -------------------------------------------------------------------
 
-    def set_screen(self, text: str) -> np.ndarray:
-        """Show ``text`` on Baxter's head display; returns the rendered RGB image (1024 x 600)."""
-        image = render_prompt(text, SCREEN_WIDTH, SCREEN_HEIGHT)
-        if text == self._screen_text or self._display is None:
+    def set_screen(self, screen: str | ScreenState) -> np.ndarray:
+        """Show a prompt (text or ScreenState) on Baxter's head display; the RGB image (1024 x 600)."""
+        state = ScreenState(text=screen) if isinstance(screen, str) else screen.with_seq(0)
+        image = render_prompt(state, SCREEN_WIDTH, SCREEN_HEIGHT)
+        if state == self._screen_text or self._display is None:
             return image
-        self._screen_text = text
+        self._screen_text = state
         # The display's front is its +z; viser images face -z with rows going down +y:
         # turn pi about x, then the URDF's 15 deg tilt.
         q = quat_multiply(
