@@ -216,7 +216,8 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
         url = app.url(timeout_s=60)
         with sync_api.sync_playwright() as p:
             browser = _connect(p, chromium)
-            ctx = browser.contexts[0] if browser.contexts else browser.new_context()
+            # Half the pixels' density: software GL renders a quarter of the pixels (a busy host).
+            ctx = browser.new_context(device_scale_factor=0.5)
             a = ctx.new_page()
             a.set_default_timeout(120_000)
             a.set_viewport_size({"width": 900, "height": 620})

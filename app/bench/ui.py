@@ -119,6 +119,7 @@ def _page_to_robot_s(url: str, timeout_s: float = 120.0) -> float | None:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=["--no-sandbox", "--disable-gpu"])
         try:
             page = browser.new_page(viewport={"width": 1000, "height": 700})
+            page.set_default_timeout(timeout_s * 1000)
             t0 = time.monotonic()
             page.goto(url, timeout=int(timeout_s * 1000))
             while time.monotonic() - t0 < timeout_s:
@@ -167,7 +168,10 @@ def main(args) -> int:
         drawer.start()
         port = run.server.get_port()  # type: ignore[attr-defined]
         url = f"http://127.0.0.1:{port}"
-        out["page_to_robot_s"] = _page_to_robot_s(url)
+        try:
+            out["page_to_robot_s"] = _page_to_robot_s(url)
+        except Exception as e:  # noqa: BLE001 - the browser's trouble must not lose the other figures
+            out["page_to_robot_s"], out["page_error"] = None, f"{type(e).__name__}: {str(e)[:200]}"
         ticks: dict[str, float] = {}
         clients: list[_Client] = []
         for n in (0, 1, 5):
