@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
 
 from app.errors import DressingError
@@ -40,7 +42,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--db", default=None, help="database URL of the episodes (default: db/dressing.sqlite)")
     p.add_argument(
-        "--screen-port", type=int, default=8081, help="port of the person's screen page (0: any free port)"
+        "--screen-port", type=int, default=8090, help="port of the person's screen page (0: any free port)"
     )
     p.add_argument("--profile", default="tall", help="the simulated person's profile under models/users/")
     p.add_argument(
@@ -143,7 +145,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 def _add_episodes(sub: argparse._SubParsersAction) -> None:
     from app.replay.cli import add_parser
 
-    add_parser(sub)
+    add_parser(sub)  # episodes list|show|export|import, and replay (the browser's own server)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -157,8 +159,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _sigterm_like_ctrl_c() -> None:
+    """SIGTERM (``kill``, systemd, ``docker stop``) ends a command as Ctrl-C does: records closed."""
+    main_pid = os.getpid()
+
+    def handler(signum: int, frame: object) -> None:
+        if os.getpid() != main_pid:  # a forked worker inherited this: die as SIGTERM means
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    _sigterm_like_ctrl_c()
     module_name, func_name = args._impl.split(":")
     try:
         func = getattr(importlib.import_module(module_name), func_name)
@@ -169,7 +185,5 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # output piped into e.g. `head`, which closed early
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field, replace
 from app.body.person import Placement
 from app.clock import Clock, SimulatedClock, WallClock
 from app.engine.episode import Episode, EpisodeSettings
-from app.errors import DressingError
+from app.errors import DressingError, WrongTypeError
+from app.feasible.placements import BodySize, FeasibleSetParams
 from app.learning.constraints import ConstraintModel
-from app.learning.feasible import BodySize, FeasibleSetParams
 from app.screen.state import ScreenState
 from app.session import commands as cmd
 from app.session.recorder import EpisodeRecording, Recorder, UserInfo
@@ -411,6 +411,10 @@ class SessionRunner:
         if e is None:
             return SourceStats(self._source.label)
         rejected = tuple(sorted((k, int(v)) for k, v in e.vision.rejected.items() if v))
+        live = self._live  # what a live port lost before the pipeline: a burst's oldest, oversized
+        if live is not None:
+            lost = (("dropped_oldest", live.dropped), ("oversized", live.oversized))
+            rejected += tuple((k, int(n)) for k, n in lost if n)
         return SourceStats(self._source.label, fps, int(e.vision.accepted), rejected, age)
 
     def screen_state(self) -> ScreenState:
@@ -423,7 +427,7 @@ class SessionRunner:
     def step_for(self, seconds: float) -> None:
         """Tests: advance a SimulatedClock by ``seconds`` in 30 Hz ticks, ticking each time."""
         if not isinstance(self.clock, SimulatedClock):
-            raise TypeError("step_for needs a SimulatedClock; the WallClock runs with start()")
+            raise WrongTypeError("step_for needs a SimulatedClock; the WallClock runs with start()")
         for _ in range(max(1, round(seconds * self.settings.fps))):
             self.clock.advance(1.0 / self.settings.fps)
             self.tick()

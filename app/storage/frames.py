@@ -67,7 +67,7 @@ def decode_arrays(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     try:
         magic, n, t0 = _HEADER.unpack_from(data)
         if magic != ENCODING.encode():
-            raise ValueError(f"unknown encoding {magic!r}")
+            raise InvalidInputError(f"unknown encoding {magic!r}")
         body = zlib.decompress(data[_HEADER.size :])
         us = _undelta(np.frombuffer(body, np.uint32, n, 0))
         off = 4 * n
@@ -108,8 +108,9 @@ class FrameRecorder(BatchWriter[SkeletonFrame]):
         episode_id: int,
         chunk_frames: int = CHUNK_FRAMES,
         on_error: Callable[[StorageError], None] | None = None,
+        max_age_s: float | None = None,
     ):
-        super().__init__(chunk_frames, on_error, max_backlog=60_000)
+        super().__init__(chunk_frames, on_error, max_backlog=60_000, max_age_s=max_age_s)
         self.session_factory = session_factory
         self.episode_id = episode_id
         self._seq = 0

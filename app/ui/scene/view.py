@@ -21,12 +21,12 @@ from app.body.capsules import capsule_body
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import Pose, matrix_to_quat, quat_from_axis_angle, quat_multiply
-from app.goals import PoseGoal
 from app.robot.assets import baxter_assets
 from app.robot.model import RobotConfig
 from app.screen import ScreenState, render_prompt
 from app.screen.render import SCREEN_HEIGHT, SCREEN_WIDTH
 from app.skeleton import BONES, JOINT_INDEX, N_JOINTS
+from app.tasks.goals import PoseGoal
 from app.ui.scene import shapes
 
 ROBOT_ROOT = "/robot"
