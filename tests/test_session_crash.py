@@ -29,9 +29,13 @@ from app.session.recorder import Recorder
 from app.session.runner import SessionRunner
 runner = SessionRunner(sim_world().planner, clock=SimulatedClock(), recorder=Recorder(sys.argv[1]),
                        feasible_params=TEST_PARAMS)
-print("ready", flush=True)
+said = False
 while True:  # episodes one after another until killed
     runner.put(StartEpisode(profile="short_wheelchair"))
+    runner.step_for(1 / 30)
+    if not said and runner.episode_id is not None:
+        print("recording", flush=True)  # an episode row exists: its events and frames are being written
+        said = True
     runner.run_until_done(120)
 """
 
@@ -44,8 +48,8 @@ def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
         proc = subprocess.Popen(
             [sys.executable, "-c", RUN, url], cwd=ROOT, stdout=subprocess.PIPE, text=True, env=os.environ
         )
-        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
-        time.sleep(rng.uniform(1.0, 6.0))  # mid-episode: events, frames and learning being written
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "recording"
+        time.sleep(rng.uniform(0.5, 5.0))  # mid-episode: events, frames and learning being written
         proc.send_signal(signal.SIGKILL)
         proc.wait(30)
     with Session(create_engine_for(url)) as session:

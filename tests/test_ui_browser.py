@@ -210,7 +210,9 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
     cannot press Step until it takes control."""
     sync_api = pytest.importorskip("playwright.sync_api")
     # Seed 3 with the paper's policy asks the wheelchair user for a placement beyond the limit.
-    app = _App("--port", str(_free_port()), "--headless-seconds", "600", "--seed", "3", *_live_args(tmp_path))
+    app = _App(
+        "--port", str(_free_port()), "--headless-seconds", "1500", "--seed", "3", *_live_args(tmp_path)
+    )
     lines_seen: list[str] = []
     try:
         url = app.url(timeout_s=60)
