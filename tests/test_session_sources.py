@@ -69,12 +69,13 @@ def test_a_live_udp_tracker_drives_the_episode_and_its_rejects_and_loss_are_show
             tx.sendto(json.dumps(wire(joints, 50.0 + k / 30, frame="world")).encode(), ("127.0.0.1", port))
             time.sleep(0.002)  # the receiver thread queues them
             runner.step_for(1 / 30)
-    deadline = time.monotonic() + 10  # a loaded machine: the receiver thread may lag behind
-    while runner._live.received < 61 and time.monotonic() < deadline:
-        time.sleep(0.01)
-    runner.step_for(1 / 30)  # the last ones reach the engine before the tracker goes quiet
+    end = time.monotonic() + 20.0  # a busy host: let the receiver thread hand over what it got
+    while runner.state.source.accepted + sum(n for _, n in runner.state.source.rejected) < 61:
+        assert time.monotonic() < end, f"frames still missing: {runner.state.source}"
+        time.sleep(0.05)
+        runner.step_for(1 / 30)
     st = runner.state
-    assert st.source.accepted >= 50 and st.source.fps > 20
+    assert st.source.accepted == 60 and st.source.fps > 10
     assert dict(st.source.rejected).get("not_json") == 1
     assert st.snapshot.skeleton is not None and abs(st.snapshot.skeleton[:, 0].mean() - 1.2) < 0.1
     assert "rejected: not json 1" in source_markdown(st)

@@ -148,7 +148,7 @@ def _live_args(tmp_path) -> list[str]:
     from _sim import sim_world
 
     sim_world()  # DRESSING_CACHE_DIR -> a temp dir the subprocess inherits
-    return ["--coarse", "--db", f"sqlite:///{tmp_path / 'live.sqlite'}"]
+    return ["--coarse", "--db", f"sqlite:///{tmp_path / 'live.sqlite'}", "--screen-port", "0"]
 
 
 def _scene_drawn(shot) -> bool:
@@ -180,11 +180,28 @@ def _current_line(page) -> str | None:
     )
 
 
-def _status(page) -> str:
-    return page.evaluate(
-        "(() => { const t = document.body.innerText; const i = t.indexOf('phase ');"
-        " return i < 0 ? '' : t.slice(i, i + 60); })()"
-    )
+_WHERE_JS = (
+    "const t = document.body.innerText; const i = t.indexOf('phase ');"
+    " const where = i < 0 ? '' : t.slice(i, t.indexOf('\\n', i));"
+)
+
+
+def _where(page) -> str:
+    """The status line "phase select (step) · line A1.6" (no clock in it)."""
+    return page.evaluate(f"(() => {{ {_WHERE_JS} return where; }})()")
+
+
+def _wait_moved(page, before: str, timeout_s: float) -> bool:
+    """Wait in the page (one round trip) until the phase or line differs from ``before``."""
+    try:
+        page.wait_for_function(
+            f"(prev) => {{ {_WHERE_JS} return where !== prev || t.includes('outcome:'); }}",
+            arg=before,
+            timeout=timeout_s * 1000,
+        )
+        return True
+    except Exception:  # noqa: BLE001 - Playwright's TimeoutError: the person is still moving
+        return False
 
 
 def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromium, tmp_path):
@@ -192,16 +209,20 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
     the highlight moves, the learned limit's plane appears; a second browser sees the same and
     cannot press Step until it takes control."""
     sync_api = pytest.importorskip("playwright.sync_api")
-    app = _App("--port", str(_free_port()), "--headless-seconds", "420", *_live_args(tmp_path))
+    # Seed 3 with the paper's policy asks the wheelchair user for a placement beyond the limit.
+    app = _App(
+        "--port", str(_free_port()), "--headless-seconds", "1500", "--seed", "3", *_live_args(tmp_path)
+    )
     lines_seen: list[str] = []
     try:
         url = app.url(timeout_s=60)
         with sync_api.sync_playwright() as p:
             browser = _connect(p, chromium)
-            ctx = browser.contexts[0] if browser.contexts else browser.new_context()
+            # Half the pixels' density: software GL renders a quarter of the pixels (a busy host).
+            ctx = browser.new_context(device_scale_factor=0.5)
             a = ctx.new_page()
             a.set_default_timeout(120_000)
-            a.set_viewport_size({"width": 1000, "height": 700})
+            a.set_viewport_size({"width": 900, "height": 620})
             a.goto(url, timeout=60_000)
             a.get_by_role("button", name="Start episode").wait_for()
             a.wait_for_function("document.body.innerText.includes('recorded as episode 1')", timeout=150_000)
@@ -218,28 +239,30 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
             )
             _pick(a, "Simulated person", "short_wheelchair")
             _pick(a, "Task", "hat")
+            _pick(a, "Policy", "paper")
+            a.get_by_label("Start in step mode").check(force=True)
             a.get_by_role("button", name="Start episode").click(force=True)
             a.wait_for_function("document.body.innerText.includes('recorded as episode 2')")
-            a.get_by_role("button", name="Step").click(force=True)  # step mode from the first phase
             a.wait_for_function("document.body.innerText.includes('(step)')")
             learned_shot = None
-            for _ in range(80):
-                if "outcome:" in a.evaluate("document.body.innerText"):
+            for _ in range(40):
+                text = a.evaluate("document.body.innerText")
+                if "outcome:" in text:
                     break
-                before = (_status(a), _current_line(a))
-                lines_seen.append(before[1] or "")
-                a.get_by_role("button", name="Step").click(force=True)
-                end = time.monotonic() + 30
-                while time.monotonic() < end and (_status(a), _current_line(a)) == before:
-                    time.sleep(0.3)
-                if learned_shot is None and "head.x >" in a.evaluate("document.body.innerText"):
+                if learned_shot is None and "head.x >" in text:
                     learned_shot = tmp_path / "2-limit-learned.png"
                     a.screenshot(path=str(learned_shot))
+                before = _where(a)
+                lines_seen.append(_current_line(a) or "")
+                a.get_by_role("button", name="Step").click(force=True)
+                if not _wait_moved(a, before, 45):  # waiting for the person: ask once more
+                    a.get_by_role("button", name="Step").click(force=True)
+                    _wait_moved(a, before, 45)
             text_a = a.evaluate("document.body.innerText")
             # A second browser: the same session, no control until it takes it.
             b = ctx.new_page()
             b.set_default_timeout(120_000)
-            b.set_viewport_size({"width": 1000, "height": 700})
+            b.set_viewport_size({"width": 900, "height": 620})
             b.goto(url, timeout=60_000)
             b.wait_for_function("document.body.innerText.includes('recorded as episode 2')")
             b.wait_for_function("document.body.innerText.includes('Another console has control')")
@@ -257,7 +280,7 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(chromiu
     assert _scene_drawn(first), "the 3D view looks blank"
     assert "outcome:" in text_a, f"the episode did not end by stepping; lines seen: {lines_seen}"
     assert len(set(lines_seen)) >= 4, f"the highlight should move through the algorithms: {lines_seen}"
-    assert {"A1.3", "A1.6", "A1.8"} <= set(lines_seen) and "A2.3" in lines_seen, lines_seen
+    assert {"A1.3", "A1.6", "A1.8", "A2.3", "A2.6"} <= set(lines_seen), lines_seen
     assert learned_shot is not None and "head.x >" in text_a, "the wheelchair limit was learned and shown"
     assert "user Ms Test" in text_a, "the episode ran for the new user"
     assert disabled_before and enabled_after and a_disabled, "control moved to the second browser"

@@ -25,6 +25,7 @@ from app.engine.episode import Episode, EpisodeSettings
 from app.errors import DressingError, WrongTypeError
 from app.feasible.placements import BodySize, FeasibleSetParams
 from app.learning.constraints import ConstraintModel
+from app.screen.state import ScreenState
 from app.session import commands as cmd
 from app.session.recorder import EpisodeRecording, Recorder, UserInfo
 from app.session.sources import FrameRate, SourceSpec, SourceStats, TrackerSide, open_live
@@ -118,6 +119,8 @@ class SessionRunner:
         self.commands: queue.Queue = queue.Queue()
         self.episode: Episode | None = None
         self.episode_id: int | None = None
+        self.on_screen: Callable[[ScreenState], None] | None = None
+        """Called with Baxter's screen each time it changes (the person's screen page publishes it)."""
         self.on_snapshot: Callable[[Snapshot], None] | None = None
         """Tests: called with every snapshot the reducer makes after a Tick."""
         self._recording: EpisodeRecording | None = None
@@ -321,6 +324,8 @@ class SessionRunner:
                 frame_sinks=frame_sinks,
             )
             self._user = side
+        if c.mode != "auto":
+            self.episode.command(c.mode)
         self._snapshot = Snapshot()
         self._status = ""
         self._finalized = False
@@ -358,6 +363,8 @@ class SessionRunner:
         for item in items:
             s = reduce(s, item)
         s = reduce(s, Tick(e.t - e.t_start))
+        if self.on_screen is not None and s.screen != self._snapshot.screen:
+            self.on_screen(s.screen)  # the person's screen page: within this tick
         self._snapshot = s
         if self.on_snapshot is not None:
             self.on_snapshot(s)
@@ -410,9 +417,9 @@ class SessionRunner:
             rejected += tuple((k, int(n)) for k, n in lost if n)
         return SourceStats(self._source.label, fps, int(e.vision.accepted), rejected, age)
 
-    def screen_state(self) -> dict:
-        """Baxter's screen now, for the person's screen page: text, request or None, step i of n."""
-        return self.state.snapshot.screen.as_dict()
+    def screen_state(self) -> ScreenState:
+        """Baxter's screen now (the person's screen page shows it)."""
+        return self.state.snapshot.screen
 
     def _warning(self) -> str:
         return "" if self.recorder is None else self.recorder.warning
