@@ -96,4 +96,7 @@ def test_tasks_reports_every_template_for_the_person_given(capsys):
         assert p["trials"] == 1 and sum(p["outcomes"].values()) == 1
         assert {"success_rate", "requests_mean", "time_mean_s", "collisions", "episodes"} <= set(p)
     assert out["safety"]["episodes"] == 3 and out["safety"]["collisions"] == 0
+    # the safety monitor measured the arm's clearance every tick and slowed it near the person
+    assert 0.0 < out["safety"]["min_clearance_m"] < 0.3 and out["safety"]["slowed_s"] > 0
+    assert out["safety"]["protective_stops"] >= 0
     assert main(["simulate", "tasks", "--trials", "0"]) == 2

@@ -116,6 +116,7 @@ class Episode:
         user_name: str = "",
         sinks: tuple[Callable[[ev.EpisodeEvent], None], ...] = (),
         frame_sinks: tuple[Callable[[SkeletonFrame], None], ...] = (),
+        safety=None,
     ):
         self.template = template
         self.user, self.robot, self.planner, self.vision = user, robot, planner, vision
@@ -157,6 +158,7 @@ class Episode:
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
         self._user_name = user_name
+        self.safety = safety  # SafetyMonitor (app.engine.safety): scales the arms' speed every tick
 
     # ------------------------------------------------------------------ plumbing
     def emit(self, event: ev.EpisodeEvent) -> None:
@@ -211,6 +213,8 @@ class Episode:
         if self.done:
             return
         self._take_frames(t)
+        if self.safety is not None:
+            self.safety.tick(self, t)
         self.robot.settle(t)
         self.user.robot_state(self.robot.is_moving(t), self.robot.gripper_positions(t))
         if self._check_lost():

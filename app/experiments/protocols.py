@@ -166,9 +166,13 @@ def summarize(results: Iterable[TrialResult]) -> dict:
 
 def safety(results: Iterable[TrialResult]) -> dict:
     rs = list(results)
+    clearances = [r.safety["min_clearance_m"] for r in rs if r.safety.get("min_clearance_m") is not None]
     return {
         "arm_moved_while_user_moving": int(sum(r.arm_moved_while_user_moving for r in rs)),
         "collisions": int(sum(r.collisions for r in rs)),
         "coincident_starts": int(sum(r.coincident_starts for r in rs)),
         "episodes": len(rs),
+        "min_clearance_m": min(clearances) if clearances else None,
+        "slowed_s": round(sum(r.safety.get("slowed_s", 0.0) for r in rs), 2),
+        "protective_stops": int(sum(r.safety.get("protective_stops", 0) for r in rs)),
     }

@@ -31,6 +31,10 @@ def _rows(cases: dict, paper: dict) -> list[str]:
     return lines
 
 
+def _cm(v: float | None) -> str:
+    return "-" if v is None else f"{v * 100:.1f} cm"
+
+
 def _safety(out: dict) -> list[str]:
     s = out["safety"]
     return [
@@ -38,6 +42,8 @@ def _safety(out: dict) -> list[str]:
         f"safety over {s['episodes']} episodes: arm moved while the user moved: "
         f"{s['arm_moved_while_user_moving']}, collisions: {s['collisions']}, "
         f"arm started just as the user began to move (then halted): {s.get('coincident_starts', 0)}",
+        f"safety monitor: least clearance {_cm(s.get('min_clearance_m'))}, "
+        f"slowed {s.get('slowed_s', 0):.1f} s, protective stops {s.get('protective_stops', 0)}",
         f"policy: {out['policy']}; wall time {out['wall_s']:.1f} s",
     ]
 

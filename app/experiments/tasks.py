@@ -94,6 +94,10 @@ def main(args) -> int:
     return 0
 
 
+def _m(v: float | None) -> str:
+    return "-" if v is None else f"{v * 100:.1f} cm"
+
+
 def tasks_table(out: dict) -> str:
     head = (
         f"{'task':<14} {'user':<22} {'trials':>6} {'success':>8} {'requests':>9} {'time (sim s)':>12}"
@@ -112,7 +116,8 @@ def tasks_table(out: dict) -> str:
         "",
         f"safety over {s['episodes']} episodes: arm moved while the user moved: "
         f"{s['arm_moved_while_user_moving']}, collisions: {s['collisions']}, "
-        f"coincident starts: {s['coincident_starts']}",
+        f"coincident starts: {s['coincident_starts']}; safety monitor: least clearance "
+        f"{_m(s['min_clearance_m'])}, slowed {s['slowed_s']:.1f} s, protective stops {s['protective_stops']}",
         f"policy: {out['policy']}; wall time {out['wall_s']:.1f} s",
     ]
     return "\n".join(lines)

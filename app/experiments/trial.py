@@ -26,6 +26,7 @@ from app.body.capsules import skeleton_grid
 from app.body.person import Placement, wheelchair
 from app.clock import SimulatedClock
 from app.engine.episode import Episode, EpisodeSettings
+from app.engine.safety import ArmClearance, SafetyMonitor
 from app.engine.simulated_robot import SimulatedBaxter
 from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
@@ -79,6 +80,8 @@ class TrialResult:
     unsafe_at: tuple = ()
     """(t, why) of the first turn-taking violations, for diagnosis."""
     wall_s: float = 0.0
+    safety: dict = field(default_factory=dict)
+    """The safety monitor's figures: min_clearance_m, slowed_s, protective_stops."""
 
     @property
     def success(self) -> bool:
@@ -88,20 +91,34 @@ class TrialResult:
 class SimWorld:
     """What trials share within one process: the robot, the planner, feasible sets."""
 
-    def __init__(self, params: FeasibleSetParams | None = None, show_progress: bool = False):
+    def __init__(
+        self, params: FeasibleSetParams | None = None, show_progress: bool = False, safety: bool = True
+    ):
         self.baxter = default_baxter()
         self.planner = Planner(self.baxter)
         self.camera = load_camera()
         self.params = params or FeasibleSetParams()
         self.show_progress = show_progress
+        self.safety = safety  # run the safety monitor (speed and separation) in every trial
         self._sets: dict[tuple[str, BodySize], FeasibleSet] = {}
         self._audit: dict[str, CollisionChecker] = {}
+        self._clearance: dict | None = None
 
     def feasible_sets(self, template: str, body: BodySize) -> FeasibleSet:
         key = (template, body)
         if key not in self._sets:
             self._sets[key] = feasible_set(template, body, self.params, show_progress=self.show_progress)
         return self._sets[key]
+
+    def safety_monitor(self) -> SafetyMonitor | None:
+        """A fresh monitor for one trial (the arms' sphere models are built once per world)."""
+        if not self.safety:
+            return None
+        if self._clearance is None:
+            self._clearance = {
+                a: ArmClearance(self.baxter, a, self.audit_checker(a)) for a in ("left", "right")
+            }
+        return SafetyMonitor(self.baxter, arms=self._clearance)
 
     def audit_checker(self, arm: str) -> CollisionChecker:
         if arm not in self._audit:
@@ -187,6 +204,7 @@ def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -
         user_name=spec.profile.name,
         sinks=(lambda e: events.append((e.kind, e.t, e.to_payload())),),
         frame_sinks=(frames.append,),
+        safety=world.safety_monitor(),
     )
     audit = _Audit(world, user, robot, spec.profile.seated)
     dt = 1.0 / FPS
@@ -213,4 +231,5 @@ def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -
         coincident_starts=audit.coincident_starts,
         collided_at=tuple(audit.collided_at),
         wall_s=time.perf_counter() - wall0,
+        safety=episode.safety.figures() if episode.safety is not None else {},
     )

@@ -273,6 +273,11 @@ class CollisionChecker:
         touching = [k for k, i in enumerate(self._moving) if objs[i].name in self._touch]
         self._person_spheres = ~np.isin(self._arm_spheres.owner, touching)
 
+    @property
+    def arm_spheres(self) -> ArmSpheres:
+        """Spheres covering the moving arm's objects (every point of the arm lies in one)."""
+        return self._arm_spheres
+
     # --- queries ------------------------------------------------------------------------------
 
     def _check_q(self, q: np.ndarray, what: str = "arm configuration") -> np.ndarray:
