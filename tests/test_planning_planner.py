@@ -213,3 +213,38 @@ def test_compiled_kernels_keep_one_signature_whatever_the_goal_arrays_flags(plan
     Q.setflags(write=False)
     assert planner.checker(ARM).first_invalid(Q) == -1
     assert len(_newton.signatures) == 1 and len(scene_indices.signatures) == 1
+
+
+def test_a_start_in_the_padding_shell_only_is_planned_on_the_unpadded_grid():
+    """An arm holding a sleeve next to an arm that swayed a centimetre still moves on, safely."""
+    from app.body.capsules import skeleton_grid
+    from app.body.person import PersonModel, Placement
+    from app.planning.planner import Planner
+    from app.planning.types import PlanRequest
+    from app.robot.model import default_baxter
+
+    baxter = default_baxter()
+    planner = Planner(baxter)
+    arm = baxter.arm("right")
+    q = arm.home
+    gripper = arm.gripper_pose(q).position
+    checker = planner.checker("right")
+    found = None
+    for x in np.arange(0.45, 0.9, 0.005):  # walk a person towards the resting arm until it touches
+        grid = skeleton_grid(PersonModel(1.7).skeleton(Placement(float(x), float(gripper[1]) - 0.3, 0.0)))
+        planner.set_environment("right", grid, None)
+        padded_ok = checker.is_valid(q)
+        checker.set_environment(grid, None)
+        bare_ok = checker.is_valid(q)
+        planner._env["right"].grid = None
+        if bare_ok and not padded_ok:
+            found = grid
+            break
+    if found is None:
+        pytest.skip("no placement put the resting arm in the padding shell only")
+    goal = PoseGoal("right", arm.gripper_pose(q), np.full(7, 0.05), "stay")
+    res = planner.plan(PlanRequest("right", q, goal, found, seed=1, time_budget_s=0.5))
+    assert res.ok and "unpadded" in res.reason
+    inside = skeleton_grid(PersonModel(1.7).skeleton(Placement(float(gripper[0]), float(gripper[1]), 0.0)))
+    res = planner.plan(PlanRequest("right", q, goal, inside, seed=1, time_budget_s=0.5))
+    assert res.status == "no_path" and "start configuration is in collision" in res.reason

@@ -179,8 +179,37 @@ class Planner:
         self.set_environment(request.arm, request.grid, request.T_world_grid)
         clock.add("environment", t)
         checks0 = checker.checks
-        result = self._plan(request, clock, self.settings.try_direct if try_direct is None else try_direct)
+        direct = self.settings.try_direct if try_direct is None else try_direct
+        if (
+            request.grid is not None
+            and self.settings.padding_voxels > 0
+            and not checker.is_valid(request.q_start)
+        ):
+            result = self._plan_from_shell(request, clock, direct)
+        else:
+            result = self._plan(request, clock, direct)
         return _with(result, timings_ms=clock.done(), collision_checks=checker.checks - checks0)
+
+    def _plan_from_shell(self, req: PlanRequest, clock: _Clock, try_direct: bool) -> PlanResult:
+        """The start touches the padded grid. If it is clear of the grid itself (the person's safety
+        margin intact, only the padding's voxel touched: an arm holding a sleeve at an arm that
+        sways by a centimetre), plan this request on the unpadded grid; else fail as always.
+
+        The padding covers what the arm can graze between dense samples (about 1 cm); inside the
+        grid's own margin (5 cm) that grazing still keeps the arm clear of the body.
+        """
+        checker = self.checker(req.arm)
+        checker.set_environment(req.grid, req.T_world_grid)
+        self._env[req.arm].grid = None  # the next request sets its padded grid again
+        if not checker.is_valid(req.q_start):
+            self.set_environment(req.arm, req.grid, req.T_world_grid)
+            return self._plan(req, clock, try_direct)  # in collision with the grid itself: no_path
+        result = self._plan(req, clock, try_direct)
+        self.set_environment(req.arm, req.grid, req.T_world_grid)
+        if result.ok:
+            note = "started inside the padding's voxel: planned on the unpadded grid"
+            result = replace(result, reason=(result.reason + "; " if result.reason else "") + note)
+        return result
 
     def _plan(self, req: PlanRequest, clock: _Clock, try_direct: bool) -> PlanResult:
         checker = self.checker(req.arm)
