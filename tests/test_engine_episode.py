@@ -137,3 +137,18 @@ def test_a_task_no_placement_can_serve_is_reported_before_any_request(monkeypatc
     assert "request_shown" not in kinds(r) and "plan_attempted" not in kinds(r)
     (advice,) = payloads(r, "no_placement")
     assert "therapist" in advice["advice"] and "hat" in advice["advice"]
+
+
+def test_an_arm_that_stops_short_of_the_lift_teaches_its_height_limit():
+    """up(x) on an arm is a request like any other: stopping short teaches left_arm.z < ...."""
+    from app.simuser.limits import parse_limit
+
+    world = sim_world()
+    p = replace(
+        load_profile("short_wheelchair"), fidget_rate_per_min=0.0, limits=(parse_limit("left_arm.z < 0.92"),)
+    )
+    r = run_trial(world, TrialSpec("test", p, pr.FAR_START, 2, template="jacket_sleeve"), max_duration_s=300)
+    learned = [c for c in r.constraints.find("left_arm", "z", "<")]
+    assert learned and all(abs(c.bound - 0.92) < 0.06 for c in learned)
+    assert r.outcome == "no_placement"  # the sleeve needs the arm higher: a therapist must review
+    assert "goal_reached" not in kinds(r) and r.collisions == 0
