@@ -39,7 +39,7 @@ import pinocchio as pin
 from app.body.capsules import capsule_body
 from app.body.person import Placement, wheelchair
 from app.errors import ConfigError
-from app.learning.feasible import estimate_body_size
+from app.feasible.placements import estimate_body_size
 from app.robot.collision import CollisionChecker
 from app.robot.model import ARMS, ROBOT_CONFIG, BaxterModel
 

@@ -1,0 +1,539 @@
+"""The feasible set P of user placements for a template (paper sections 3.3-3.4).
+
+P holds the placements (x, y, yaw on the floor; posture from the body size
+and the template's ``[posture]``) for which every goal of a template has a
+collision-free IK solution and each arm's home configuration (where its
+first plan starts) is clear, with the person's own occupancy grid in the way
+as the planner sees it: grown by the planner's padding. (A P checked against
+a thinner person than the planner's accepted placements whose goals lie in
+that 2 cm shell: no plan could serve them, and the robot asked again and
+again.) It is computed ahead of time per
+template, robot model and body size, cached on disk, and sampled at run time,
+keeping the placements that satisfy every active constraint.
+
+How it is built: one occupancy grid of the person in the person frame, moved
+rigidly to each candidate placement (``CollisionChecker.set_environment_pose``)
+rather than rebuilt; candidates are visited in lattice order with the last
+solution as the IK hint, so neighbouring placements converge in a few steps.
+Besides ``feasible``, each candidate gets ``robust``: feasible with every
+lattice neighbour feasible too, so that a user who stops a little off the
+requested spot is still reachable (used by the fewest-requests policy).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app.body import person as person_ratios
+from app.body.capsules import skeleton_grid
+from app.body.occupancy import OccupancyGrid
+from app.body.parts import AXES, BODY_PARTS
+from app.body.person import PersonModel, Placement, wheelchair
+from app.errors import InvalidInputError
+from app.geometry import Pose, quat_from_yaw
+from app.paths import PROJECT_ROOT
+from app.planning.padding import pad_grid
+from app.planning.planner import PlannerSettings
+from app.robot.assets import baxter_assets
+from app.robot.collision import CollisionChecker
+from app.robot.ik import IKSettings, IKSolver
+from app.robot.model import ROBOT_CONFIG, default_baxter
+from app.skeleton import SkeletonFrame
+from app.tasks.loader import load_template, template_path
+from app.tasks.template import instantiate
+from app.vision.body_parts import body_state
+from app.vision.camera import load_camera
+from app.vision.frames import TrackerRange
+
+FORMAT_VERSION = 4  # bump when the meaning of a cached set changes
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("DRESSING_CACHE_DIR", PROJECT_ROOT / ".cache"))
+
+
+@dataclass(frozen=True)
+class BodySize:
+    """What of a person changes the feasible set: height (binned) and posture."""
+
+    height_m: float
+    seated: bool
+
+    @staticmethod
+    def binned(height_m: float, seated: bool, step: float = 0.05) -> BodySize:
+        """Height rounded to ``step`` [m] so that sets can be shared and cached."""
+        return BodySize(round(round(height_m / step) * step, 3), bool(seated))
+
+
+@dataclass(frozen=True)
+class FeasibleSetParams:
+    """The lattice of candidate placements and how each is checked."""
+
+    x_range: tuple[float, float] = (0.40, 1.40)  # [m]
+    y_range: tuple[float, float] = (-0.70, 0.70)  # [m]
+    yaw_range_deg: tuple[float, float] = (-45.0, 45.0)
+    n_x: int = 23
+    n_y: int = 29
+    n_yaw: int = 15
+    grid_resolution: float = 0.02  # [m]
+    grid_margin: float = 0.05  # [m] safety margin of the person's capsules
+    padding_voxels: int = PlannerSettings().padding_voxels  # the planner's padding of every grid
+    ik_seed: int = 7
+    ik_restarts: int = 12  # restarts per goal: fewer than a live query, neighbours give good hints
+    ik_budget_s: float = 0.03  # [s] per goal
+
+    @property
+    def n_candidates(self) -> int:
+        return self.n_x * self.n_y * self.n_yaw
+
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (
+            np.linspace(*self.x_range, self.n_x),
+            np.linspace(*self.y_range, self.n_y),
+            np.radians(np.linspace(*self.yaw_range_deg, self.n_yaw)),
+        )
+
+    def candidates(self) -> np.ndarray:
+        """(N, 3) placements [x, y, yaw] in lattice order (yaw fastest, then y, then x)."""
+        xs, ys, yaws = self.axes()
+        X, Y, W = np.meshgrid(xs, ys, yaws, indexing="ij")
+        return np.stack([X.ravel(), Y.ravel(), W.ravel()], axis=1)
+
+
+@dataclass(frozen=True)
+class FeasibleSet:
+    """P for one template and body size over a lattice of candidate placements."""
+
+    template: str
+    body: BodySize
+    params: FeasibleSetParams
+    placements: np.ndarray
+    """(N, 3) candidate placements [x, y, yaw] ([m], [m], [rad])."""
+    feasible: np.ndarray
+    """(N,) bool: every goal has a collision-free IK solution."""
+    robust: np.ndarray
+    """(N,) bool: feasible, and so is every lattice neighbour."""
+    part_values: np.ndarray
+    """(N, 4, 4) value of (part, axis) at each placement, parts in BODY_PARTS, axes in AXES."""
+    key: str = ""
+
+    def __len__(self) -> int:
+        return int(self.feasible.sum())
+
+    def values(self, part: str, axis: str) -> np.ndarray:
+        return self.part_values[:, BODY_PARTS.index(part), AXES.index(axis)]
+
+    def save(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        meta = json.dumps(
+            {
+                "template": self.template,
+                "body": asdict(self.body),
+                "params": asdict(self.params),
+                "key": self.key,
+            }
+        )
+        np.savez_compressed(
+            tmp,
+            placements=self.placements,
+            feasible=self.feasible,
+            robust=self.robust,
+            part_values=self.part_values,
+            meta=np.array(meta),
+        )
+        os.replace(tmp, path)  # atomic: a killed build never leaves half a file
+
+    @staticmethod
+    def load(path: Path) -> FeasibleSet:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            p = meta["params"]
+            params = FeasibleSetParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in p.items()})
+            return FeasibleSet(
+                meta["template"],
+                BodySize(**meta["body"]),
+                params,
+                z["placements"],
+                z["feasible"],
+                z["robust"],
+                z["part_values"],
+                meta["key"],
+            )
+
+
+def robust_mask(feasible: np.ndarray, params: FeasibleSetParams) -> np.ndarray:
+    """Feasible cells whose 6 lattice neighbours (x, y, yaw; edges excluded) are feasible too."""
+    f = feasible.reshape(params.n_x, params.n_y, params.n_yaw)
+    r = f.copy()
+    for axis in range(3):
+        for shift in (1, -1):
+            nb = np.roll(f, shift, axis=axis)
+            edge = [slice(None)] * 3
+            edge[axis] = 0 if shift == 1 else -1
+            nb[tuple(edge)] = False  # off the lattice counts as infeasible
+            r &= nb
+    return r.ravel()
+
+
+def posture_arms(template, seated: bool) -> tuple:
+    """(left, right) ArmPose the template wants of this posture; None: the person's resting arm."""
+    wanted = template.posture(seated)
+    return wanted.get("left_arm"), wanted.get("right_arm")
+
+
+def part_values_at(person: PersonModel, placements: np.ndarray, arms: tuple = (None, None)) -> np.ndarray:
+    """(N, 4, 4) body-part coordinates at each placement, by the vision module's own rule.
+
+    A placement moves the whole body rigidly, so the parts are computed once in
+    the person frame and then moved: positions rotate by the yaw and translate,
+    yaws add (the rule is the same as calling ``body_state`` at every placement,
+    which a test checks, at a fraction of the cost).
+    """
+
+    state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(0.0, 0.0, 0.0), *arms)))
+    local = np.array([[*state[p].position, state[p].yaw] for p in BODY_PARTS])  # (4, 4)
+    x, y, yaw = placements[:, 0:1], placements[:, 1:2], placements[:, 2:3]
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.empty((len(placements), len(BODY_PARTS), len(AXES)))
+    out[:, :, 0] = c * local[:, 0] - s * local[:, 1] + x
+    out[:, :, 1] = s * local[:, 0] + c * local[:, 1] + y
+    out[:, :, 2] = local[:, 2]
+    out[:, :, 3] = (local[:, 3] + yaw + np.pi) % (2 * np.pi) - np.pi
+    return out
+
+
+VISIBILITY_MARGIN = 0.1  # [m] inside the tracker's range, for noise and small moves
+
+
+def visible_mask(
+    person: PersonModel, placements: np.ndarray, margin: float = VISIBILITY_MARGIN, arms: tuple = (None, None)
+) -> np.ndarray:
+    """(N,) placements where the tracker (default camera) accepts every joint, with a margin.
+
+    A placement the tracker cannot see is useless however reachable: frames
+    there are rejected ("out_of_range") and the robot would wait for a user it
+    cannot see.
+    """
+
+    cam, rng = load_camera(), TrackerRange()
+    local = person.skeleton(Placement(0.0, 0.0, 0.0), *arms)  # (15, 3) person frame == world at the origin
+    x, y, yaw = placements[:, 0, None], placements[:, 1, None], placements[:, 2, None]
+    c, s = np.cos(yaw), np.sin(yaw)
+    world = np.stack(
+        [
+            c * local[:, 0] - s * local[:, 1] + x,
+            s * local[:, 0] + c * local[:, 1] + y,
+            np.broadcast_to(local[:, 2], (len(placements), len(local))),
+        ],
+        axis=-1,
+    )
+    cam_pts = cam.to_camera_points(world.reshape(-1, 3)).reshape(world.shape)
+    z = cam_pts[..., 2]
+    lateral = np.abs(cam_pts[..., :2]).max(axis=-1)
+    lo, hi = rng.camera_depth
+    ok = (z >= lo + margin) & (z <= hi - margin) & (lateral <= rng.camera_lateral - margin)
+    return ok.all(axis=1)
+
+
+def set_key(template_text: str, body: BodySize, params: FeasibleSetParams) -> str:
+    """Cache key: the template's content, the robot model, the parameters and the body size."""
+
+    h = hashlib.sha256()
+    assets = baxter_assets()
+    for blob in (
+        template_text.encode(),
+        assets.urdf.read_bytes(),
+        assets.srdf.read_bytes(),
+        ROBOT_CONFIG.read_bytes(),
+    ):
+        h.update(hashlib.sha256(blob).digest())
+    h.update(json.dumps([asdict(body), asdict(params), FORMAT_VERSION], sort_keys=True).encode())
+    return h.hexdigest()[:20]
+
+
+ProgressFn = Callable[[int, int], None]
+
+
+def _tqdm_progress(total: int, desc: str) -> tuple[ProgressFn, Callable[[], None]]:
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=total,
+        desc=desc,
+        unit="placement",
+        file=sys.stderr,
+        leave=False,
+        disable=not sys.stderr.isatty() and os.environ.get("DRESSING_PROGRESS") != "1",
+    )
+
+    def update(done: int, _total: int) -> None:
+        bar.update(done - bar.n)
+
+    return update, bar.close
+
+
+def build_feasible_set(
+    template_name: str,
+    body: BodySize,
+    params: FeasibleSetParams | None = None,
+    progress: ProgressFn | None = None,
+    workers: int | None = None,
+) -> FeasibleSet:
+    """Check every candidate placement of the lattice (slow: seconds; use :func:`feasible_set`)."""
+
+    params = params or FeasibleSetParams()
+    template = load_template(template_name)
+    person = PersonModel(body.height_m, body.seated)
+    placements = params.candidates()
+    if workers is None:
+        import multiprocessing as mp
+
+        # a pool's own workers are daemons and may not start processes
+        workers = 1 if mp.current_process().daemon else min(2, os.cpu_count() or 1)
+    arms = posture_arms(template, body.seated)
+    visible = visible_mask(person, placements, arms=arms)
+    feasible = _check_placements(template_name, body, params, progress, workers, visible)
+    values = part_values_at(person, placements, arms)
+    key = set_key(_template_text(template_name), body, params)
+    return FeasibleSet(
+        template.name, body, params, placements, feasible, robust_mask(feasible, params), values, key
+    )
+
+
+def _template_text(name: str) -> str:
+
+    return template_path(name).read_text()
+
+
+class _PlacementChecker:
+    """Checks one candidate placement: each arm can start (its home configuration is clear of the
+    person) and every goal has a collision-free IK solution, in the planner's padded model."""
+
+    def __init__(self, template, person: PersonModel, placements: np.ndarray, params: FeasibleSetParams):
+
+        baxter = default_baxter()
+        boxes = wheelchair().boxes if person.seated else ()
+        self.arms = posture_arms(template, person.seated)  # the task's posture, if it has one
+        local = skeleton_grid(
+            person.skeleton_person_frame(*self.arms), params.grid_resolution, params.grid_margin, boxes
+        )
+        # the planner's collision model, not a thinner one: it checks against the grid grown by
+        # ``padding_voxels``, so a placement P accepts with goals in that shell no plan can serve
+        padded = pad_grid(local, params.padding_voxels)
+        grid = OccupancyGrid(padded.points, padded.resolution, frame="person")
+        self.template, self.person, self.placements, self.params = template, person, placements, params
+        self.checkers, self.quick, self.thorough = {}, {}, {}
+        self.home = {arm: baxter.arm(arm).home for arm in ("left", "right")}
+        for arm in sorted({g.arm for g in template.goals}):
+            c = CollisionChecker(baxter, arm)
+            c.set_environment(grid, Pose())
+            self.checkers[arm] = c
+            self.quick[arm] = IKSolver(
+                baxter.arm(arm), c, IKSettings(max_restarts=2, time_budget_s=params.ik_budget_s)
+            )
+            ik = IKSettings(max_restarts=params.ik_restarts, time_budget_s=params.ik_budget_s)
+            self.thorough[arm] = IKSolver(baxter.arm(arm), c, ik)
+        self.solutions: dict[int, list[np.ndarray]] = {}
+
+    def check(self, i: int, thorough: bool, hint: list[np.ndarray] | None) -> bool:
+
+        x, y, yaw = self.placements[i]
+        T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
+        for arm, c in self.checkers.items():
+            c.set_environment_pose(T)
+            if not c.is_valid(self.home[arm]):  # the arm could not even start: the person is in it
+                return False
+        state = body_state(SkeletonFrame(0.0, self.person.skeleton(Placement(x, y, yaw), *self.arms)))
+        solvers = self.thorough if thorough else self.quick
+        qs = []
+        for k, goal in enumerate(instantiate(self.template, state)):
+            q_hint = hint[k] if hint is not None and k < len(hint) else None
+            res = solvers[goal.arm].solve(goal, seed=self.params.ik_seed, q_hint=q_hint)
+            if res.status != "ok":
+                return False
+            qs.append(res.q)
+        self.solutions[i] = qs
+        return True
+
+
+def _neighbours(i: int, shape: tuple[int, int, int]) -> list[int]:
+    idx = np.unravel_index(i, shape)
+    out = []
+    for axis in range(3):
+        for d in (-1, 1):
+            j = list(idx)
+            j[axis] += d
+            if 0 <= j[axis] < shape[axis]:
+                out.append(int(np.ravel_multi_index(j, shape)))
+    return out
+
+
+_CHECKERS: dict[tuple, _PlacementChecker] = {}  # per process: built once, reused for every chunk
+
+
+def _checker_for(template_name: str, body: BodySize, params: FeasibleSetParams) -> _PlacementChecker:
+
+    key = (template_name, body, params)
+    if key not in _CHECKERS:
+        person = PersonModel(body.height_m, body.seated)
+        _CHECKERS[key] = _PlacementChecker(load_template(template_name), person, params.candidates(), params)
+    return _CHECKERS[key]
+
+
+def _quick_chunk(job: tuple[str, BodySize, FeasibleSetParams, np.ndarray]) -> dict[int, list[np.ndarray]]:
+    """Pass 1 over some candidates (in lattice order): solutions of those found feasible."""
+    template_name, body, params, indices = job
+    checker = _checker_for(template_name, body, params)
+    found: dict[int, list[np.ndarray]] = {}
+    last: list[np.ndarray] | None = None
+    for i in indices:
+        if checker.check(int(i), thorough=False, hint=last):
+            last = found[int(i)] = checker.solutions[int(i)]
+    return found
+
+
+def _quick_pass(jobs: list, workers: int, progress: ProgressFn | None, done: int, n: int) -> dict:
+    solutions: dict[int, list[np.ndarray]] = {}
+    if workers > 1 and len(jobs) > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("fork").Pool(workers) as pool:
+            results = pool.imap(_quick_chunk, jobs)
+            for found, job in zip(results, jobs, strict=True):
+                solutions.update(found)
+                done += len(job[3])
+                if progress:
+                    progress(done, n)
+        return solutions
+    for job in jobs:
+        solutions.update(_quick_chunk(job))
+        done += len(job[3])
+        if progress:
+            progress(done, n)
+    return solutions
+
+
+def _check_placements(
+    template_name: str,
+    body: BodySize,
+    params: FeasibleSetParams,
+    progress: ProgressFn | None,
+    workers: int,
+    candidates: np.ndarray | None = None,
+) -> np.ndarray:
+    """Coarse to fine, then the frontier, over ``candidates`` (a mask; default all).
+
+    1. a quick IK (few restarts, hinted by the last solution) on every other cell
+       in x and y; 2. the same on the remaining cells next to a feasible one of
+       step 1 (feasible regions are blobs: cells whose coarse neighbours all fail
+       are not checked); 3. thorough retries (more restarts, hinted by a feasible
+       neighbour's solution) on failed cells next to feasible ones, until the
+       set stops growing. Steps 1 and 2 run in ``workers`` processes.
+    """
+    n, shape = params.n_candidates, (params.n_x, params.n_y, params.n_yaw)
+    ix, iy, _ = np.unravel_index(np.arange(n), shape)
+    allowed = np.ones(n, dtype=bool) if candidates is None else candidates
+    coarse = np.flatnonzero((ix % 2 == 0) & (iy % 2 == 0) & allowed)
+
+    def jobs(indices: np.ndarray) -> list:
+        parts = np.array_split(indices, max(1, min(40, len(indices) // 100)))
+        return [(template_name, body, params, p) for p in parts if len(p)]
+
+    solutions = _quick_pass(jobs(coarse), workers, progress, 0, n)
+    ok_coarse = np.zeros(shape, dtype=bool)
+    ok_coarse.ravel()[list(solutions)] = True
+    near = np.zeros(shape, dtype=bool)  # within one cell in x and y of a feasible coarse cell
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            near |= np.roll(np.roll(ok_coarse, dx, axis=0), dy, axis=1)
+    fine = np.setdiff1d(np.flatnonzero(near.ravel() & allowed), coarse)
+    solutions.update(_quick_pass(jobs(fine), workers, progress, len(coarse), n))
+    if progress:
+        progress(n, n)
+    ok = np.zeros(n, dtype=bool)
+    ok[list(solutions)] = True
+    checker = _checker_for(template_name, body, params)
+    checker.solutions.update(solutions)
+    if not ok.any():  # many goals can all fail a quick IK by chance: seed the frontier thoroughly
+        for i in coarse:
+            if checker.check(int(i), thorough=True, hint=None):
+                ok[i] = True
+    tried: set[int] = set()
+    for _ in range(4):
+        frontier = [
+            i
+            for i in np.flatnonzero(~ok)
+            if allowed[i] and i not in tried and any(ok[j] for j in _neighbours(int(i), shape))
+        ]
+        grown = False
+        for i in frontier:
+            tried.add(int(i))
+            hint = next(checker.solutions[j] for j in _neighbours(int(i), shape) if ok[j])
+            if checker.check(int(i), thorough=True, hint=hint):
+                ok[i] = grown = True
+        if not grown:
+            break
+    _CHECKERS.clear()
+    return ok
+
+
+def feasible_set(
+    template_name: str,
+    body: BodySize,
+    params: FeasibleSetParams | None = None,
+    *,
+    use_cache: bool = True,
+    show_progress: bool = True,
+) -> FeasibleSet:
+    """P for a template and body size: from the disk cache, or built (with a progress bar) and cached."""
+    if not (0.3 <= body.height_m <= 2.5):
+        raise InvalidInputError(f"body height must be in [0.3, 2.5] m; got {body.height_m}")
+    params = params or FeasibleSetParams()
+    key = set_key(_template_text(template_name), body, params)
+    path = cache_dir() / "feasible" / f"{Path(template_name).stem}-{key}.npz"  # a name or a file
+    if use_cache and path.is_file():
+        try:
+            return FeasibleSet.load(path)
+        except (OSError, ValueError, KeyError):
+            pass  # a corrupt cache entry is rebuilt
+    progress, close = (None, lambda: None)
+    if show_progress:
+        progress, close = _tqdm_progress(
+            params.n_candidates, f"feasible set {template_name} {body.height_m} m"
+        )
+    try:
+        fs = build_feasible_set(template_name, body, params, progress)
+    finally:
+        close()
+    if use_cache:
+        fs.save(path)
+    return fs
+
+
+def estimate_body_size(frame_world) -> BodySize:
+    """Height and posture of a tracked person from one world-frame skeleton frame.
+
+    Seated when the thighs are closer to horizontal than vertical; height from
+    the head joint's height (standing) or from the trunk's length (seated),
+    with the ratios of ``app.body.person``.
+    """
+
+    j = frame_world.as_dict()
+    hip = (j["left_hip"] + j["right_hip"]) / 2.0
+    knee = (j["left_knee"] + j["right_knee"]) / 2.0
+    thigh = knee - hip
+    seated = bool(abs(thigh[2]) < np.linalg.norm(thigh[:2]))
+    if seated:
+        height = (j["head"][2] - hip[2]) / (person_ratios.HEAD_CENTRE - person_ratios.HIP)
+    else:
+        height = j["head"][2] / person_ratios.HEAD_CENTRE
+    return BodySize.binned(float(np.clip(height, 1.0, 2.3)), seated)
