@@ -73,6 +73,8 @@ class TrialResult:
     unsafe_at: tuple = ()
     """(t, why) of the first turn-taking violations, for diagnosis."""
     wall_s: float = 0.0
+    safety: dict = field(default_factory=dict)
+    """The safety monitor's figures: min_clearance_m, slowed_s, protective_stops."""
 
     @property
     def success(self) -> bool:
@@ -179,4 +181,5 @@ def run_trial(world: World, spec: TrialSpec, max_duration_s: float = 400.0) -> T
         coincident_starts=audit.coincident_starts,
         collided_at=tuple(audit.collided_at),
         wall_s=time.perf_counter() - wall0,
+        safety=episode.safety.figures() if episode.safety is not None else {},
     )

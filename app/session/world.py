@@ -54,6 +54,9 @@ class World:
         """The feasible set asked for last (the console draws its placements)."""
         self._audit: dict = {}
         self._files: dict[str, str] = {}  # template name -> the file it was loaded from
+        self.safety = True
+        """Run the safety monitor (app.engine.safety: speed and separation) in every episode."""
+        self._clearance: dict | None = None
 
     def load_task(self, task: str) -> Template:
         """The template of a task name or file; that file is then the one its feasible sets come from.
@@ -83,6 +86,18 @@ class World:
                     self.on_build(False)
         self.last_set = self._sets[key]
         return self._sets[key]
+
+    def safety_monitor(self):
+        """A fresh safety monitor for one episode (the arms' sphere models are built once); or None."""
+        if not self.safety:
+            return None
+        from app.engine.safety import ArmClearance, SafetyMonitor
+
+        if self._clearance is None:
+            self._clearance = {
+                a: ArmClearance(self.baxter, a, self.audit_checker(a)) for a in ("left", "right")
+            }
+        return SafetyMonitor(self.baxter, arms=self._clearance)
 
     def audit_checker(self, arm: str):
         """A collision checker of the true scene (for the trials' audit), one per arm."""
@@ -158,5 +173,6 @@ def episode_for(
         user_name=user_name,
         sinks=sinks,
         frame_sinks=frame_sinks,
+        safety=world.safety_monitor(),
     )
     return episode, robot
