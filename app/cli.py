@@ -36,7 +36,15 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
     )
+    _add_hardware_options(p)
     p.set_defaults(_impl="app.ui.run:main")
+
+
+def _add_hardware_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", choices=["sim", "ros"], default="sim", help="a simulated Baxter or a real one")
+    p.add_argument("--tracker", default="sim", help="sim, ros (OpenNI /tf), udp:PORT, ws:PORT, file:PATH")
+    p.add_argument("--ros-master-uri", default=None, help="default: $ROS_MASTER_URI, else localhost")
+    p.add_argument("--ros-ip", default=None, help="this machine's address for ROS (default: $ROS_IP)")
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:

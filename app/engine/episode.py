@@ -211,6 +211,8 @@ class Episode:
             return
         self._take_frames(t)
         self.robot.settle(t)
+        if self._check_robot():
+            return
         self.user.robot_state(self.robot.is_moving(t), self.robot.gripper_positions(t))
         if self._check_lost():
             return
@@ -277,6 +279,19 @@ class Episode:
         parts = {p: [*map(float, bp.position), bp.yaw] for p, bp in self.body.parts.items()}
         self.emit(ev.UserStopped(self._rel(), self._line(), parts=parts))
         self._relax_constraints()
+
+    def _check_robot(self) -> bool:
+        """A robot side reporting a fault (``fault(t) -> (why, message)``: e-stop, ...) ends the episode."""
+        report = getattr(self.robot, "fault", None)
+        found = report(self.t) if report is not None else None
+        if found is None:
+            return False
+        why, message = found
+        if self.robot.is_moving(self.t):
+            self._halt(why)
+        self.emit(ev.RobotFault(self._rel(), self._line(), why=why, message=message))
+        self._finish("robot_fault", f"the robot stopped: {message}")
+        return True
 
     def _check_lost(self) -> bool:
         """Tracker lost for long: ask the user back into view; give up after ``lost_timeout_s``."""

@@ -184,6 +184,17 @@ class TrackerBack(EpisodeEvent):
 
 
 @dataclass(frozen=True)
+class RobotFault(EpisodeEvent):
+    """The robot must not move (e-stop, disabled, connection lost): the arm holds and the episode ends."""
+
+    kind: ClassVar[str] = "robot_fault"
+    why: str = ""
+    """"estop", "disabled", "robot_error", "master_lost", "joint_states_quiet", "state_quiet", ..."""
+    message: str = ""
+    """What the robot side reported, in words for the operator."""
+
+
+@dataclass(frozen=True)
 class ModeChanged(EpisodeEvent):
     kind: ClassVar[str] = "mode_changed"
     mode: str = ""
@@ -194,7 +205,7 @@ class ModeChanged(EpisodeEvent):
 class EpisodeFinished(EpisodeEvent):
     kind: ClassVar[str] = "episode_finished"
     outcome: str = ""
-    """"success", "no_placement", "round_limit", "aborted" or "time_limit"."""
+    """"success", "no_placement", "round_limit", "aborted", "time_limit", "tracker_lost" or "robot_fault"."""
     message: str = ""
     requests: int = 0
     duration_s: float = 0.0
@@ -220,6 +231,7 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
         ConstraintChanged,
         TrackerLost,
         TrackerBack,
+        RobotFault,
         ModeChanged,
         EpisodeFinished,
     )

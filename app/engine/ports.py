@@ -38,6 +38,9 @@ class UserSide(Protocol):
 
 
 class RobotSide(Protocol):
+    """The robot. A real one may also have ``fault(t) -> (why, message) | None``: while it reports a
+    fault (e-stop, disabled, connection lost) the engine holds the arm and ends the episode."""
+
     def q(self, arm: str, t: float) -> np.ndarray: ...
 
     def execute(self, arm: str, trajectory: JointTrajectory, t: float) -> None: ...

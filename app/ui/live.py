@@ -73,6 +73,7 @@ class EpisodeRunner:
         storage: LiveStorage | None = None,
         feasible_params: FeasibleSetParams | None = None,
         episode_settings: EpisodeSettings | None = None,
+        hardware=None,
     ) -> None:
         self.settings = settings
         self.clock = clock or WallClock()
@@ -80,6 +81,8 @@ class EpisodeRunner:
         self.storage = storage
         self.feasible_params = feasible_params or FeasibleSetParams()
         self.episode_settings = episode_settings or EpisodeSettings()
+        self.hardware = hardware
+        """app.hardware.Hardware: a real robot or tracker shared by the episodes (None: simulated)."""
         self.baxter = default_baxter()
         self.camera = load_camera()
         self.template = load_template(settings.task)
@@ -89,7 +92,7 @@ class EpisodeRunner:
         self._recording = None
         self._finalized = False
         self._screen: ScreenTap | None = None
-        self._robot: SimulatedBaxter | None = None
+        self._robot = None  # SimulatedBaxter, or the hardware's real robot
         self._user: SimulatedUser | None = None
         self._sets: dict[tuple[str, BodySize], FeasibleSet] = {}
         self._models: dict[str, ConstraintModel] = {}  # learning carries over without a database too
@@ -159,9 +162,13 @@ class EpisodeRunner:
             self._recording = self.storage.start(user_id, s.task, policy, s.seed, profile_name)
         self.episode_id = None if self._recording is None else self._recording.episode_id
         self._placement = s.start
-        self._user = SimulatedUser(profile, self.camera, seed=s.seed, clock=self.clock, start=s.start)
-        self._screen = ScreenTap(self._user)
-        self._robot = SimulatedBaxter(self.baxter)
+        hw = self.hardware
+        person = None if hw is None else hw.person()
+        self._user = None
+        if person is None:
+            self._user = SimulatedUser(profile, self.camera, seed=s.seed, clock=self.clock, start=s.start)
+        self._screen = ScreenTap(person or self._user, [] if hw is None else hw.screens())
+        self._robot = (None if hw is None else hw.robot_side()) or SimulatedBaxter(self.baxter)
         rec = self._recording
         self.episode = Episode(
             self.template,

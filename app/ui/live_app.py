@@ -44,13 +44,44 @@ def _feasible_params(args: argparse.Namespace):
     return COARSE
 
 
+def _hardware(args: argparse.Namespace, clock: WallClock):
+    """The real robot and tracker chosen with --robot / --tracker (None: all simulated)."""
+    robot, tracker = getattr(args, "robot", "sim"), getattr(args, "tracker", "sim")
+    if robot == "sim" and tracker == "sim":
+        return None
+    from app.hardware import Hardware
+    from app.robot.model import default_baxter
+
+    hw = Hardware(
+        robot,
+        tracker,
+        baxter=default_baxter,
+        clock=clock,
+        ros_master_uri=getattr(args, "ros_master_uri", None),
+        ros_ip=getattr(args, "ros_ip", None),
+    )
+    print(hw.describe(), flush=True)
+    return hw
+
+
 def main(args: argparse.Namespace, seconds: float | None) -> int:
     settings = LiveSettings(task=args.task, seed=args.seed)
+    clock = WallClock()
+    hardware = _hardware(args, clock)  # a missing ROS or robot fails here, before viser starts
     with session(args.host, args.port, CAMERA_POSITION, CAMERA_LOOK_AT) as run:
+        if hardware is not None:
+            run.closers.insert(0, hardware.close)  # closed last: after the runner held the arm
         storage = LiveStorage(getattr(args, "db", None))
         if storage.warning:
             print(storage.warning, flush=True)
-        runner = EpisodeRunner(run.planner, settings, storage=storage, feasible_params=_feasible_params(args))
+        runner = EpisodeRunner(
+            run.planner,
+            settings,
+            clock=clock,
+            storage=storage,
+            feasible_params=_feasible_params(args),
+            hardware=hardware,
+        )
         run.closers.append(lambda: _stop(runner))
         panel = LivePanel(
             run.server, runner.put, available_profiles(), settings.profile, settings.policy, settings.start

@@ -27,6 +27,8 @@ def _event_words(e: ev.EpisodeEvent) -> str:
         return f"operator: {e.mode}"
     if isinstance(e, ev.NoPlacement):
         return f"no placement fits: {e.advice}"
+    if isinstance(e, ev.RobotFault):
+        return f"ROBOT STOPPED: {e.message}"
     if isinstance(e, ev.EpisodeFinished):
         return f"finished: {e.outcome} ({e.message})"
     goal = getattr(e, "goal", "")

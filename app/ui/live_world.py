@@ -111,13 +111,16 @@ class PlanTap:
 class ScreenTap:
     """The user side, with the text last put on Baxter's screen remembered."""
 
-    def __init__(self, user) -> None:
+    def __init__(self, user, screens=()) -> None:
         self.user = user
+        self.screens = list(screens)  # more screens, e.g. Baxter's head display over ROS
         self.text = ""
 
     def show(self, request, text: str) -> None:
         self.text = text
         self.user.show(request, text)
+        for screen in self.screens:
+            screen(text)
 
     def frames_until(self, t: float) -> list[dict]:
         return self.user.frames_until(t)

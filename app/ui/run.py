@@ -139,6 +139,9 @@ def main(args: argparse.Namespace) -> int:
         return 2
     load_template(args.task)  # a bad task name fails here, before anything starts
     if getattr(args, "demo", None) == "reach":
+        if "ros" in (getattr(args, "robot", "sim"), getattr(args, "tracker", "sim")):
+            print("error: the reach demo runs on the simulated Baxter and person only", file=sys.stderr)
+            return 2
         return _main_reach(args, seconds)
     from app.ui import live_app
 

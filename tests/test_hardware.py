@@ -1,0 +1,177 @@
+"""Choosing the robot and tracker of a run, live trackers on the engine clock, robot faults in the engine.
+
+None of these needs ROS: tests/test_ros.py runs the ROS parts against a real master.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _sim import sim_world
+
+from app.body.person import Placement
+from app.clock import SimulatedClock, WallClock
+from app.engine import events as ev
+from app.engine.episode import Episode, EpisodeSettings
+from app.engine.simulated_robot import SimulatedBaxter
+from app.errors import InvalidInputError
+from app.learning.constraints import ConstraintModel
+from app.ros import install
+from app.ros.baxter import AssemblyStatus
+from app.ros.settings import RosSettings
+from app.simuser.profile import load_profile
+from app.simuser.user import SimulatedUser
+from app.tasks.loader import load_template
+from app.vision.live_tracker import LiveTracker, TrackerChoice, open_tracker, parse_tracker
+from app.vision.pipeline import VisionPipeline
+from app.vision.sources import UdpSource
+
+CSV = Path("/work/shared/data/kinect2/joints.csv")
+
+
+def test_tracker_choices_parse_and_a_bad_one_names_the_valid_forms():
+    assert parse_tracker("ros") == TrackerChoice("ros")
+    assert parse_tracker("udp:9000") == TrackerChoice("udp", port=9000)
+    assert parse_tracker("ws:8765") == TrackerChoice("ws", port=8765)
+    assert parse_tracker("file:/tmp/x.jsonl") == TrackerChoice("file", path="/tmp/x.jsonl")
+    for bad in ("kinect", "udp:", "udp:70000", "ws:abc", "file:", "ros:1"):
+        with pytest.raises(InvalidInputError, match=r"sim, ros, udp:PORT, ws:PORT, file:PATH"):
+            parse_tracker(bad)
+
+
+def test_udp_frames_arrive_on_the_engine_clock_and_garbage_passes_to_the_validator():
+    clock = WallClock(start=100.0)
+    tracker = LiveTracker(UdpSource(clock=clock.now), clock.now)
+    try:
+        frame = {"t": 5.0, "frame": "camera", "units": "m", "joints": {"head": [0, 0, 2]}}
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            before = clock.now()
+            s.sendto(json.dumps(frame).encode(), ("127.0.0.1", tracker.source.port))
+            s.sendto(b"not json", ("127.0.0.1", tracker.source.port))
+        got: list = []
+        deadline = time.monotonic() + 5
+        while len(got) < 2 and time.monotonic() < deadline:
+            got += tracker.frames_until(clock.now())
+            time.sleep(0.01)
+    finally:
+        tracker.close()
+    assert len(got) == 2
+    assert before <= got[0]["t"] <= clock.now()  # the sender's t = 5 s meant nothing here
+    assert got[0]["joints"] == frame["joints"]
+    assert got[1] == b"not json"
+    assert VisionPipeline().process(got[1]).body is None  # rejected and counted there
+
+
+@pytest.mark.skipif(not CSV.exists(), reason="the shared Kinect recording is not here")
+def test_a_recording_plays_as_a_live_tracker():
+    clock = WallClock()
+    tracker = open_tracker(parse_tracker(f"file:{CSV}"), clock.now)
+    got: list = []
+    deadline = time.monotonic() + 10
+    while len(got) < 5 and time.monotonic() < deadline:
+        got += tracker.frames_until(clock.now())
+        time.sleep(0.02)
+    tracker.close()
+    assert len(got) >= 5
+    vision = VisionPipeline()
+    assert all(vision.process(f).body is not None for f in got[1:])  # accepted, times increasing
+
+
+def test_the_robot_without_ros_says_exactly_what_to_install(monkeypatch):
+    from app import cli
+
+    monkeypatch.setattr(install, "MODULES", ("rospy_not_installed_here",))
+    with pytest.raises(install.RosUnavailableError) as e:
+        install.require_ros()
+    assert "make ros" in str(e.value) and "apt-get install -y python3-rospy" in str(e.value)
+    assert "rospy_not_installed_here" in str(e.value)
+    assert cli.main(["run", "--robot", "ros", "--headless-seconds", "1"]) == 2
+
+
+def test_ros_settings_come_from_options_then_the_environment_and_bad_ones_say_what_is_valid(monkeypatch):
+    monkeypatch.setenv("ROS_MASTER_URI", "http://robot.local:11311")
+    monkeypatch.setenv("ROS_IP", "192.168.1.20")
+    assert RosSettings.from_env() == RosSettings("http://robot.local:11311", "192.168.1.20")
+    assert RosSettings.from_env("http://127.0.0.1:11411", "127.0.0.1").master_uri == "http://127.0.0.1:11411"
+    with pytest.raises(InvalidInputError, match="http://HOST:PORT"):
+        RosSettings("robot.local:11311")
+    with pytest.raises(InvalidInputError, match="not an IP address"):
+        RosSettings(ros_ip="my-laptop")
+
+
+def test_the_robot_state_names_why_the_arm_must_not_move():
+    def status(**kw):
+        base = dict(enabled=True, stopped=False, error=False, estop_button=0, estop_source=0, t_received=0.0)
+        return AssemblyStatus(**{**base, **kw})
+
+    assert status().fault() is None
+    assert status(stopped=True, enabled=False, estop_button=1, estop_source=1).fault() == (
+        "estop",
+        "the e-stop button is pressed",
+    )
+    assert status(stopped=True, estop_button=2, estop_source=4).fault() == (
+        "estop",
+        "e-stop asserted by a lapse of the brain heartbeat",
+    )
+    assert status(enabled=False).fault() == ("disabled", "the robot is disabled")
+    assert status(error=True).fault()[0] == "robot_error"
+
+
+class _EStoppedBaxter(SimulatedBaxter):
+    """A simulated Baxter whose e-stop is pressed once its arm has moved for ``after_s``."""
+
+    def __init__(self, baxter, after_s: float):
+        super().__init__(baxter)
+        self.after_s, self.started = after_s, None
+
+    def execute(self, arm, trajectory, t):
+        super().execute(arm, trajectory, t)
+        self.started = t if self.started is None else self.started
+
+    def fault(self, t):
+        if self.started is not None and t - self.started >= self.after_s:
+            return "estop", "the e-stop button is pressed"
+        return None
+
+
+def test_a_robot_fault_halts_the_arm_ends_the_episode_and_says_why():
+    world = sim_world()
+    clock = SimulatedClock()
+    profile = load_profile("tall")
+    user = SimulatedUser(profile, world.camera, seed=1, clock=clock, start=Placement(0.75, 0.0, 0.0))
+    robot = _EStoppedBaxter(world.baxter, after_s=0.5)
+    events: list = []
+    episode = Episode(
+        load_template("hat"),
+        user,
+        robot,
+        world.planner,
+        VisionPipeline(world.camera),
+        world.feasible_sets,
+        ConstraintModel(),
+        EpisodeSettings(seed=1),
+        sinks=(events.append,),
+    )
+    k = 0
+    while not episode.done and k < 30 * 120:
+        k += 1
+        clock.advance_to(k / 30)
+        episode.tick(clock.now())
+    assert episode.outcome == "robot_fault"
+    fault = next(e for e in events if isinstance(e, ev.RobotFault))
+    assert (fault.why, fault.message) == ("estop", "the e-stop button is pressed")
+    halted = [e for e in events if isinstance(e, ev.ExecutionHalted)]
+    assert halted and halted[-1].why == "estop"
+    assert "e-stop" in events[-1].message  # EpisodeFinished says why
+    assert user.ground_truth().screen_text == "Please wait for the staff."
+    rest = robot.halt_all(clock.now())
+    assert not robot.is_moving(rest + 1e-6)  # the arm came to rest where it halted
+    arm = next(e.arm for e in events if isinstance(e, ev.ExecutionStarted))
+    assert not np.allclose(robot.q(arm, rest), robot.baxter.arm(arm).home)  # it had started to move
+    again = ev.event_from_payload(fault.kind, fault.to_payload())
+    assert again == fault
