@@ -62,6 +62,10 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
     v.set_defaults(_impl="app.bench.vision:main")
+    r = bsub.add_parser("ros", help="command echo and /tf latencies through a real rosmaster")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.add_argument("--quick", action="store_true", help="30 samples instead of 300")
+    r.set_defaults(_impl="app.bench.ros:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:

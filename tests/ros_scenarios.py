@@ -76,6 +76,17 @@ def halt(args) -> None:
     q_a = robot.q("right", clock.now())
     time.sleep(0.3)
     q_b = robot.q("right", clock.now())
+    import rospy
+    from std_msgs.msg import Float64
+
+    quiet = rospy.Publisher("/standin/quiet", Float64, queue_size=1, latch=True)
+    quiet.publish(Float64(1.5))  # the stand-in's joint states pause for 1.5 s
+    seen = []
+    deadline = time.monotonic() + 4.0
+    while time.monotonic() < deadline:
+        f = robot.fault()
+        seen.append(None if f is None else [f.why, f.transient])
+        time.sleep(0.05)
     _out(
         {
             "duration_s": traj.duration,
@@ -84,6 +95,8 @@ def halt(args) -> None:
             "drift_after_rad": float(np.max(np.abs(q_b - q_a))),
             "short_of_end_rad": float(np.max(np.abs(q1 - q_b))),
             "moving_after": robot.is_moving(clock.now()),
+            "faults_while_quiet": [s for s in seen if s is not None][:1],
+            "fault_at_end": seen[-1],
         }
     )
     robot.close()

@@ -18,6 +18,7 @@ from app.body.person import Placement
 from app.clock import SimulatedClock, WallClock
 from app.engine import events as ev
 from app.engine.episode import Episode, EpisodeSettings
+from app.engine.ports import RobotFaultReport
 from app.engine.simulated_robot import SimulatedBaxter
 from app.errors import InvalidInputError
 from app.learning.constraints import ConstraintModel
@@ -135,16 +136,20 @@ class _EStoppedBaxter(SimulatedBaxter):
 
     def fault(self, t):
         if self.started is not None and t - self.started >= self.after_s:
-            return "estop", "the e-stop button is pressed"
+            return RobotFaultReport("estop", "the e-stop button is pressed")
         return None
 
 
-def test_a_robot_fault_halts_the_arm_ends_the_episode_and_says_why():
-    world = sim_world()
-    clock = SimulatedClock()
-    profile = load_profile("tall")
-    user = SimulatedUser(profile, world.camera, seed=1, clock=clock, start=Placement(0.75, 0.0, 0.0))
-    robot = _EStoppedBaxter(world.baxter, after_s=0.5)
+class _QuietBaxter(_EStoppedBaxter):
+    """Its joint states go quiet for a second, once, half a second into its first motion."""
+
+    def fault(self, t):
+        if self.started is not None and self.after_s <= t - self.started < self.after_s + 1.0:
+            return RobotFaultReport("joint_states_quiet", "the joint states went quiet", transient=True)
+        return None
+
+
+def _run(robot, world, clock, user) -> tuple[Episode, list]:
     events: list = []
     episode = Episode(
         load_template("hat"),
@@ -162,6 +167,19 @@ def test_a_robot_fault_halts_the_arm_ends_the_episode_and_says_why():
         k += 1
         clock.advance_to(k / 30)
         episode.tick(clock.now())
+    return episode, events
+
+
+def _hat_user(world, clock):
+    profile = load_profile("tall")
+    return SimulatedUser(profile, world.camera, seed=1, clock=clock, start=Placement(0.75, 0.0, 0.0))
+
+
+def test_a_robot_fault_halts_the_arm_ends_the_episode_and_says_why():
+    world, clock = sim_world(), SimulatedClock()
+    user = _hat_user(world, clock)
+    robot = _EStoppedBaxter(world.baxter, after_s=0.5)
+    episode, events = _run(robot, world, clock, user)
     assert episode.outcome == "robot_fault"
     fault = next(e for e in events if isinstance(e, ev.RobotFault))
     assert (fault.why, fault.message) == ("estop", "the e-stop button is pressed")
@@ -175,3 +193,30 @@ def test_a_robot_fault_halts_the_arm_ends_the_episode_and_says_why():
     assert not np.allclose(robot.q(arm, rest), robot.baxter.arm(arm).home)  # it had started to move
     again = ev.event_from_payload(fault.kind, fault.to_payload())
     assert again == fault
+
+
+def test_joint_states_gone_quiet_hold_the_episode_until_they_are_back_then_it_replans():
+    world, clock = sim_world(), SimulatedClock()
+    robot = _QuietBaxter(world.baxter, after_s=0.5)
+    episode, events = _run(robot, world, clock, _hat_user(world, clock))
+    kinds = [e.kind for e in events]
+    fault = next(e for e in events if isinstance(e, ev.RobotFault))
+    assert fault.transient and fault.why == "joint_states_quiet"
+    assert kinds.index("robot_fault") < kinds.index("robot_back") < kinds.index("execution_resumed")
+    halted = next(e for e in events if isinstance(e, ev.ExecutionHalted))
+    assert halted.why == "joint_states_quiet"
+    back = next(e for e in events if isinstance(e, ev.RobotBack))
+    assert back.t - fault.t == pytest.approx(1.0, abs=0.05)
+    assert episode.outcome == "success"
+
+
+def test_a_transient_fault_that_lasts_ends_the_episode():
+    world, clock = sim_world(), SimulatedClock()
+    robot = _QuietBaxter(world.baxter, after_s=0.5)
+    robot.fault = lambda t: (
+        RobotFaultReport("joint_states_quiet", "quiet", transient=True) if robot.started is not None else None
+    )
+    episode, events = _run(robot, world, clock, _hat_user(world, clock))
+    assert episode.outcome == "robot_fault"
+    fault = next(e for e in events if isinstance(e, ev.RobotFault))
+    assert events[-1].t - fault.t == pytest.approx(EpisodeSettings().robot_lost_timeout_s, abs=0.05)

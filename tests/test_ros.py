@@ -85,6 +85,8 @@ def test_a_halt_reaches_the_robot_within_five_of_its_100_hz_ticks(master, standi
     assert r["drift_after_rad"] < 1e-6, r  # and it stays where it stopped
     assert r["short_of_end_rad"] > 0.1, r  # stopped mid-way, not at the trajectory's end
     assert not r["moving_after"], r
+    assert r["faults_while_quiet"] == [["joint_states_quiet", True]], r  # joint states paused: transient
+    assert r["fault_at_end"] is None, r  # and over once they are back
 
 
 @pytest.fixture(scope="module")
@@ -159,3 +161,20 @@ def test_baxters_messages_are_generated_with_the_sdks_checksums(tmp_path):
     assert m.JointCommand._md5sum == "19bfec8434dd568ab3c633d187c36f2e"
     assert m.AssemblyState._md5sum == "d7ff2b9fa7d5f688665ce44db4ee2af8"
     assert (m.JointCommand.POSITION_MODE, m.AssemblyState.ESTOP_SOURCE_BRAIN) == (1, 4)
+
+
+def test_the_ros_benchmark_reports_both_latencies():
+    p = subprocess.run(
+        [sys.executable, "-m", "app", "bench", "ros", "--quick", "--json"],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    r = json.loads(p.stdout.strip().splitlines()[-1])
+    assert r["command_echo_ms"]["n"] == 30 and r["command_echo_ms"]["median"] > 0
+    if CSV.exists():
+        tf = r["tf_to_engine_ms"]
+        assert tf["n"] >= 30 and tf["p95"] >= tf["median"]

@@ -96,6 +96,7 @@ class EpisodeSettings:
     still_m: float = 0.025  # [m] the tighter stillness test before the arm starts
     lost_message_s: float = 3.0  # [s] tracker lost this long: ask the user to come back into view
     lost_timeout_s: float = 60.0  # [s] tracker lost this long: the episode ends
+    robot_lost_timeout_s: float = 10.0  # [s] a transient robot fault (joint states quiet) this long: ends
 
 
 class Episode:
@@ -152,6 +153,7 @@ class Episode:
         self.planner_failures = 0
         self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
         self._lost_shown = False
+        self._robot_fault_since: float | None = None
         self._recent_parts: deque[tuple[float, np.ndarray]] = deque(maxlen=30)
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
@@ -281,16 +283,27 @@ class Episode:
         self._relax_constraints()
 
     def _check_robot(self) -> bool:
-        """A robot side reporting a fault (``fault(t) -> (why, message)``: e-stop, ...) ends the episode."""
+        """A robot reporting a fault (``fault(t)``: :class:`RobotFaultReport`) halts the arm at once.
+
+        A transient fault (a stream gone quiet) holds the episode, as a lost tracker does, until it
+        clears (the halted motion is re-planned) or lasts ``robot_lost_timeout_s``; any other
+        (e-stop, disabled, master lost) ends the episode. True while phases must not run.
+        """
         report = getattr(self.robot, "fault", None)
         found = report(self.t) if report is not None else None
         if found is None:
+            if self._robot_fault_since is not None:
+                self._robot_fault_since = None
+                self.emit(ev.RobotBack(self._rel(), self._line()))
             return False
-        why, message = found
-        if self.robot.is_moving(self.t):
-            self._halt(why)
-        self.emit(ev.RobotFault(self._rel(), self._line(), why=why, message=message))
-        self._finish("robot_fault", f"the robot stopped: {message}")
+        if self._robot_fault_since is None:
+            self._robot_fault_since = self.t
+            if self.robot.is_moving(self.t):
+                self._halt(found.why)
+            self.emit(ev.RobotFault(self._rel(), self._line(), **found.payload()))
+        if found.transient and self.t - self._robot_fault_since < self.settings.robot_lost_timeout_s:
+            return True
+        self._finish("robot_fault", f"the robot stopped: {found.message}")
         return True
 
     def _check_lost(self) -> bool:
@@ -308,6 +321,7 @@ class Episode:
 
     def _restore_screen(self) -> None:
         self._lost_shown = False
+        self._robot_fault_since: float | None = None
         if self.phase is Phase.AWAIT_RESPONSE and self.requests:
             r = self.requests[self.request_index]
             self.user.show(r, r.text)

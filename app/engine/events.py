@@ -185,13 +185,23 @@ class TrackerBack(EpisodeEvent):
 
 @dataclass(frozen=True)
 class RobotFault(EpisodeEvent):
-    """The robot must not move (e-stop, disabled, connection lost): the arm holds and the episode ends."""
+    """The robot must not move (e-stop, disabled, connection lost): the arm holds; the episode ends
+    (or, while a transient fault lasts, holds)."""
 
     kind: ClassVar[str] = "robot_fault"
     why: str = ""
     """"estop", "disabled", "robot_error", "master_lost", "joint_states_quiet", "state_quiet", ..."""
     message: str = ""
     """What the robot side reported, in words for the operator."""
+    transient: bool = False
+    """The episode holds until the robot is back (``RobotBack``) instead of ending."""
+
+
+@dataclass(frozen=True)
+class RobotBack(EpisodeEvent):
+    """A transient robot fault cleared: the episode goes on (a halted motion is re-planned)."""
+
+    kind: ClassVar[str] = "robot_back"
 
 
 @dataclass(frozen=True)
@@ -232,6 +242,7 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
         TrackerLost,
         TrackerBack,
         RobotFault,
+        RobotBack,
         ModeChanged,
         EpisodeFinished,
     )

@@ -9,6 +9,7 @@ process).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -37,9 +38,24 @@ class UserSide(Protocol):
         """The person (and wheelchair) as voxels in world, for planning around them."""
 
 
+@dataclass(frozen=True)
+class RobotFaultReport:
+    """Why the robot must not move now (from a real robot's ``fault(t)``)."""
+
+    why: str
+    """A short kind: "estop", "disabled", "robot_error", "master_lost", "joint_states_quiet", ..."""
+    message: str
+    """In words, for the operator."""
+    transient: bool = False
+    """It may clear by itself (a stream went quiet): the engine holds and goes on after it."""
+
+    def payload(self) -> dict:
+        return {"why": self.why, "message": self.message, "transient": self.transient}
+
+
 class RobotSide(Protocol):
-    """The robot. A real one may also have ``fault(t) -> (why, message) | None``: while it reports a
-    fault (e-stop, disabled, connection lost) the engine holds the arm and ends the episode."""
+    """The robot. A real one also has ``fault(t) -> RobotFaultReport | None``: the engine halts the
+    arm at once on a fault and ends the episode, or holds it while a transient fault lasts."""
 
     def q(self, arm: str, t: float) -> np.ndarray: ...
 

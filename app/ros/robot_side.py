@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.clock import Clock
+from app.engine.ports import RobotFaultReport
 from app.planning.trajectory import JointTrajectory
 from app.robot.model import ARMS, BaxterModel, check_arm
 from app.ros.baxter import JOINT_STATES, HeadDisplay, JointStates, Limb, RobotEnable
@@ -80,7 +81,7 @@ class RosBaxter:
         self.watch = MasterWatch(ros.master_uri)
         self._lock = threading.RLock()
         self._refused: tuple[str, str] | None = None
-        self._halted_by_fault: tuple[str, str] | None = None
+        self._halted_by_fault: RobotFaultReport | None = None
         self.halt_seq: int | None = None
         """Joint-state count when the last halt was sent (to count the robot's ticks until it stopped)."""
         self._stop = threading.Event()
@@ -166,11 +167,17 @@ class RosBaxter:
         """Forget a refused trajectory of an earlier episode (the robot's own faults stay)."""
         self._refused = None
 
-    def fault(self, t: float | None = None) -> tuple[str, str] | None:
-        """(kind, words) when the arm must not move, else None."""
+    def fault(self, t: float | None = None) -> RobotFaultReport | None:
+        """Why the arm must not move now, or None. Quiet streams are transient: they may come back."""
         if self.watch.lost:
-            return "master_lost", "the ROS master stopped answering"
-        return self.joints.fault() or self.enable.fault() or self._refused
+            return RobotFaultReport("master_lost", "the ROS master stopped answering")
+        quiet = self.joints.fault()
+        if quiet is not None:
+            return RobotFaultReport(*quiet, transient=True)
+        state = self.enable.fault()
+        if state is not None:
+            return RobotFaultReport(*state, transient=state[0] in ("state_quiet", "no_state"))
+        return None if self._refused is None else RobotFaultReport(*self._refused)
 
     # --- the screen ----------------------------------------------------------------------
 

@@ -28,7 +28,7 @@ def _event_words(e: ev.EpisodeEvent) -> str:
     if isinstance(e, ev.NoPlacement):
         return f"no placement fits: {e.advice}"
     if isinstance(e, ev.RobotFault):
-        return f"ROBOT STOPPED: {e.message}"
+        return f"ROBOT STOPPED: {e.message}" + (" (waiting for it)" if e.transient else "")
     if isinstance(e, ev.EpisodeFinished):
         return f"finished: {e.outcome} ({e.message})"
     goal = getattr(e, "goal", "")
