@@ -27,9 +27,6 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="run N seconds, then exit 0 (for tests; default: until Ctrl-C)",
     )
-    p.add_argument(
-        "--demo", choices=["reach"], default=None, help="the reach demo instead of live dressing episodes"
-    )
     p.add_argument("--db", default=None, help="database URL of the episodes (default: db/dressing.sqlite)")
     p.add_argument(
         "--coarse",
@@ -66,6 +63,10 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.add_argument("--quick", action="store_true", help="30 samples instead of 300")
     r.set_defaults(_impl="app.bench.ros:main")
+    s = bsub.add_parser("screen", help="prompt -> person's screen page latency, in Chromium")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--prompts", type=int, default=40, help="prompts to publish (default 40)")
+    s.set_defaults(_impl="app.bench.screen:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:

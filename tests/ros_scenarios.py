@@ -133,7 +133,7 @@ class _PersonOverTf:
     def show(self, request, text):
         self.sim.show(request, text)
         for s in self.screens:
-            s(text)
+            s(request, text)
 
     def frames_until(self, t):
         return self.tracker.frames_until(t)
@@ -230,10 +230,10 @@ def episodes(args) -> None:
     from std_msgs.msg import Bool
 
     from app.experiments.cli import COARSE
-    from app.experiments.trial import SimWorld
     from app.ros.robot_side import RosBaxter
+    from app.session.world import World
 
-    world, clock = SimWorld(COARSE), WallClock()
+    world, clock = World(COARSE), WallClock()
     robot = RosBaxter(world.baxter, clock, RosSettings(args.master, "127.0.0.1"))
     stats = _Stats()
     estop = rospy.Publisher("/standin/estop", Bool, queue_size=1, latch=True)

@@ -24,18 +24,16 @@ class TrackedPerson:
     def __init__(
         self,
         tracker,
-        screens: Sequence[Callable[[str], None]] = (),
+        screens: Sequence[Callable[[RepositioningRequest | None, str], None]] = (),
         resolution: float = 0.02,
     ):
         self.tracker = tracker
         self.screens = list(screens)
         self.resolution = resolution  # [m] voxel size of the occupancy grid
-        self.text = ""
 
     def show(self, request: RepositioningRequest | None, text: str) -> None:
-        self.text = text
         for screen in self.screens:
-            screen(text)
+            screen(request, text)
 
     def frames_until(self, t: float) -> list:
         return self.tracker.frames_until(t)
@@ -49,3 +47,24 @@ class TrackedPerson:
         if frame.frame != "world":
             raise InvalidInputError("occupancy_grid needs a frame in world (convert it with the camera)")
         return skeleton_grid(frame.joints, self.resolution)
+
+
+class WithScreens:
+    """A user side whose prompts also go to more screens (Baxter's head display over ROS)."""
+
+    def __init__(self, user, screens: Sequence[Callable[[RepositioningRequest | None, str], None]]):
+        self.user, self.screens = user, list(screens)
+
+    def show(self, request: RepositioningRequest | None, text: str) -> None:
+        self.user.show(request, text)
+        for screen in self.screens:
+            screen(request, text)
+
+    def frames_until(self, t: float) -> list:
+        return self.user.frames_until(t)
+
+    def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
+        self.user.robot_state(moving, gripper_positions)
+
+    def occupancy_grid(self, frame: SkeletonFrame) -> OccupancyGrid:
+        return self.user.occupancy_grid(frame)

@@ -181,12 +181,13 @@ class RosBaxter:
 
     # --- the screen ----------------------------------------------------------------------
 
-    def show_prompt(self, text: str) -> None:
-        """The prompt as an image on Baxter's head screen."""
+    def show_prompt(self, request, text: str) -> None:
+        """The prompt (words, direction icon) as an image on Baxter's head screen."""
         if self.display is not None:
-            from app.ui.screen import render_prompt
+            from app.screen.render import render_prompt
+            from app.screen.state import ScreenState
 
-            self.display.show_rgb(render_prompt(text))
+            self.display.show_rgb(render_prompt(ScreenState.for_request(request, text)))
 
     # --- streaming -----------------------------------------------------------------------
 
