@@ -12,6 +12,7 @@ ros`` fails at once with what to install.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from app.clock import Clock
 from app.engine.tracked_person import TrackedPerson
@@ -19,6 +20,26 @@ from app.errors import InvalidInputError
 from app.vision.live_tracker import LiveTracker, open_tracker, parse_tracker
 
 ROBOTS = ("sim", "ros")
+
+
+@dataclass(frozen=True)
+class HardwareStatus:
+    """What the operator sees of the real parts, now."""
+
+    robot: str
+    """"sim" or "ros"."""
+    tracker: str
+    """"sim", "ros", "udp", "ws" or "file"."""
+    robot_fault: str = ""
+    """Why the real robot must not move now ("" when it may)."""
+    users: tuple[int, ...] = ()
+    """OpenNI users the ROS tracker sees, nearest first."""
+    chosen: int | None = None
+    """The user followed (None: none yet)."""
+    pinned: bool = False
+    """The operator chose that user (else: the nearest)."""
+    frames: int = 0
+    """Frames the tracker delivered so far."""
 
 
 class Hardware:
@@ -62,6 +83,27 @@ class Hardware:
         except BaseException:
             self.close()
             raise
+
+    def status(self) -> HardwareStatus:
+        fault = None if self.robot is None else self.robot.fault()
+        src = None if self.tracker is None else self.tracker.source
+        users = tuple(u.user for u in src.users()) if hasattr(src, "users") else ()
+        return HardwareStatus(
+            self.robot_kind,
+            self.tracker_kind,
+            "" if fault is None else fault.message,
+            users,
+            getattr(src, "chosen", None),
+            bool(getattr(src, "pinned", False)),
+            getattr(src, "frames", getattr(src, "received", 0)),
+        )
+
+    def select_user(self, user: int | None) -> None:
+        """Follow OpenNI user ``user`` (None or 0: the nearest); only a ROS tracker has users."""
+        src = None if self.tracker is None else self.tracker.source
+        if not hasattr(src, "select_user"):
+            raise InvalidInputError(f"the {self.tracker_kind} tracker has no users to choose from (only ros)")
+        src.select_user(user or None)  # type: ignore[union-attr]
 
     def describe(self) -> str:
         where = f" (ROS master {self.ros.master_uri})" if self.ros is not None else ""

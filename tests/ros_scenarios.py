@@ -299,6 +299,12 @@ def tracker(args) -> None:
     second: list = []
     while len(second) < 10 and time.monotonic() < deadline:
         second += [i.raw for i in src.poll(0.1)]
+    src.select_user(None)  # the nearest again: user 1 takes over from user 2, 1 m nearer
+    time.sleep(0.2)
+    src.poll()
+    third: list = []
+    while len(third) < 10 and time.monotonic() < deadline:
+        third += [i.raw for i in src.poll(0.1)]
     vision = VisionPipeline()
     bodies = sum(vision.process(f).body is not None for f in first)
     latencies = [clock.now() - f["t"] for f in first]
@@ -307,6 +313,7 @@ def tracker(args) -> None:
             "users_first": sorted({f["user"] for f in first}),
             "users_second": sorted({f["user"] for f in second}),
             "users_seen": [u.user for u in src.users()],
+            "users_third": sorted({f["user"] for f in third}),
             "first": first[:3],
             "torso_z_first": first[-1]["joints"]["torso"][2] if first else None,
             "torso_z_second": second[-1]["joints"]["torso"][2] if second else None,

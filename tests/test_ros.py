@@ -143,6 +143,8 @@ def test_openni_frames_on_tf_become_skeleton_frames_of_the_nearest_user(master):
     assert r["n_first"] >= 30 and r["accepted"] == r["n_first"], r  # every frame valid for the pipeline
     assert r["users_first"] == [1], r  # the nearer copy
     assert r["users_second"] == [2], r  # after select_user(2)
+    assert r["users_third"] == [1], r  # back to the nearest after select_user(None)
+    assert r["users_seen"] == [1, 2], r  # nearest first
     assert abs(r["torso_z_second"] - r["torso_z_first"] - 1.0) < 0.3, r  # 1 m farther (the person moves)
     assert r["skewed"] == 0
     from app.vision.sources import FileSource
@@ -178,3 +180,26 @@ def test_the_ros_benchmark_reports_both_latencies():
     if CSV.exists():
         tf = r["tf_to_engine_ms"]
         assert tf["n"] >= 30 and tf["p95"] >= tf["median"]
+
+
+@pytest.mark.skipif(not CSV.exists(), reason="the shared Kinect recording is not here")
+def test_the_app_runs_an_episode_on_ros_hardware(master, standin, tmp_path):
+    """`run --robot ros --tracker ros`: the recorded person, seen on /tf, is asked to move or dressed."""
+    import sqlite3
+
+    replay = _spawn("-m", "app.ros.tf_replay", "--master", master.uri, str(CSV), "--loop")
+    db = tmp_path / "episodes.sqlite"
+    try:
+        p = _spawn(
+            *("-m", "app", "run", "--robot", "ros", "--tracker", "ros", "--ros-master-uri", master.uri),
+            *("--headless-seconds", "25", "--port", "0", "--coarse", "--db", f"sqlite:///{db}"),
+        )
+        out, _ = p.communicate(timeout=400)
+    finally:
+        _stop(replay)
+    assert p.returncode == 0, out[-2000:]
+    assert f"robot: ros, tracker: ros (ROS master {master.uri})" in out
+    with sqlite3.connect(db) as c:
+        kinds = [k for (k,) in c.execute("select kind from events order by id")]
+    assert "user_stopped" in kinds and "goals_instantiated" in kinds, kinds  # tracked through /tf
+    assert "request_shown" in kinds or "execution_started" in kinds, kinds  # and the engine acted on it

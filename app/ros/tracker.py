@@ -5,8 +5,8 @@
 ...), each joint in its own message. :class:`OpenNiTfSource` gathers one
 user's 15 joints into a frame (complete when every joint has come, or when a
 joint comes again) and hands out frames of one user: the nearest (smallest
-depth of the torso) until that user is gone, then the nearest again; or the
-one chosen with :meth:`OpenNiTfSource.select_user`.
+depth of the torso; the current one stays unless another is nearer by
+``switch_margin_m``), or the one chosen with :meth:`OpenNiTfSource.select_user`.
 
 Axes: ``openni_depth_frame`` is a ROS body frame (x along the optical axis,
 y to the sensor's left, z up); the project's camera space is the Kinect SDK's
@@ -63,6 +63,7 @@ class OpenNiTfSource:
         parent_frame: str = PARENT_FRAME,
         mirrored: bool = False,
         user_timeout_s: float = 0.5,
+        switch_margin_m: float = 0.3,
         max_skew_s: float = 0.5,
         max_queue: int = 300,
         topic: str = "/tf",
@@ -72,6 +73,7 @@ class OpenNiTfSource:
 
         self.clock, self.parent_frame, self.mirrored = clock, parent_frame.lstrip("/"), mirrored
         self.user_timeout_s, self.max_skew_s = user_timeout_s, max_skew_s
+        self.switch_margin_m = switch_margin_m  # [m] nearer by this much before the nearest takes over
         self.received = 0  # transforms heard
         self.ignored = 0  # transforms not from the tracker (other parents, other names)
         self.dropped = 0  # frames lost to a full queue
@@ -94,6 +96,11 @@ class OpenNiTfSource:
         with self._lock:
             live = [u for u in self._users.values() if now - u.last_seen <= self.user_timeout_s]
         return sorted(live, key=lambda u: u.depth_m)
+
+    @property
+    def pinned(self) -> bool:
+        """The operator chose the user (else the nearest is followed)."""
+        return self._pinned is not None
 
     def select_user(self, user: int | None) -> None:
         """Follow OpenNI user ``user`` from now on; None: the nearest user again."""
@@ -144,13 +151,21 @@ class OpenNiTfSource:
         self._emit(user, joints, stamp)
 
     def _choose(self, now: float) -> int | None:
-        """The user to follow (lock held): the pinned one, else the current until gone, else the nearest."""
+        """The user to follow (lock held): the pinned one, else the nearest.
+
+        The current user is kept unless gone or another is nearer by more than
+        ``switch_margin_m``, so that two people side by side do not swap frame by frame.
+        """
         if self._pinned is not None:
             return self._pinned
-        current = self._users.get(self.chosen) if self.chosen is not None else None
-        if current is None or now - current.last_seen > self.user_timeout_s:
-            live = [u for u in self._users.values() if now - u.last_seen <= self.user_timeout_s]
-            self.chosen = min(live, key=lambda u: u.depth_m).user if live else None
+        live = [u for u in self._users.values() if now - u.last_seen <= self.user_timeout_s]
+        if not live:
+            self.chosen = None
+            return None
+        nearest = min(live, key=lambda u: u.depth_m)
+        current = next((u for u in live if u.user == self.chosen), None)
+        if current is None or nearest.depth_m < current.depth_m - self.switch_margin_m:
+            self.chosen = nearest.user
         return self.chosen
 
     def _emit(self, user: int, joints: dict, stamp: float) -> None:

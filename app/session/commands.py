@@ -73,3 +73,10 @@ class ChooseSource(Command):
     port: int = 0
     path: str = ""
     profile: str = "tall"
+
+
+@dataclass(frozen=True)
+class SelectTrackedUser(Command):
+    """Follow OpenNI user ``user`` of a ROS tracker (0: the nearest user, the default)."""
+
+    user: int = 0

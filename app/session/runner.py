@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 from app.body.person import Placement
 from app.clock import Clock, SimulatedClock, WallClock
 from app.engine.episode import Episode, EpisodeSettings
-from app.errors import DressingError
+from app.errors import DressingError, InvalidInputError
 from app.learning.constraints import ConstraintModel
 from app.learning.feasible import BodySize, FeasibleSetParams
 from app.session import commands as cmd
@@ -79,6 +79,8 @@ class SessionState:
     controller: str = ""
     """Client id holding control ("" : nobody yet; the first to press takes it)."""
     notices: tuple[Notice, ...] = ()
+    hardware: object = None
+    """app.hardware.HardwareStatus of a real robot or tracker, None when all is simulated."""
 
 
 class SessionRunner:
@@ -168,6 +170,11 @@ class SessionRunner:
             return
         if isinstance(c, cmd.StartEpisode):
             self._start_episode(c)
+            return
+        if isinstance(c, cmd.SelectTrackedUser):
+            if self.hardware is None:
+                raise InvalidInputError("there is no real tracker to choose a user of (--tracker ros)")
+            self.hardware.select_user(c.user)
             return
         e = self.episode
         if isinstance(c, cmd.MovePerson):
@@ -303,6 +310,7 @@ class SessionRunner:
             episode_id=self.episode_id,
             controller=self._controller,
             notices=self._notices,
+            hardware=None if self.hardware is None else self.hardware.status(),
         )
 
     def _warning(self) -> str:

@@ -101,6 +101,7 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
                 state.policy or settings.policy,
                 state.task or settings.task,
                 settings.start,
+                None if hardware is None else (hardware.robot_kind, hardware.tracker_kind),
             )
             view.add_client(client, panel, max((n.seq for n in state.notices), default=0))
 

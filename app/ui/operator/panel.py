@@ -18,6 +18,7 @@ from app.session import commands as cmd
 
 PROMPT_PREVIEW_WIDTH = 512  # [px] width of the screen preview in the panel
 POLICIES = ("fewest-requests", "paper")
+TRACKED_USERS = ("nearest", "1", "2", "3", "4", "5", "6")  # OpenNI numbers its users from 1
 
 
 class OperatorPanel:
@@ -34,6 +35,7 @@ class OperatorPanel:
         policy: str,
         task: str,
         start: Placement,
+        hardware: tuple[str, str] | None = None,
     ) -> None:
         self.client = client
         self._put = put
@@ -43,8 +45,18 @@ class OperatorPanel:
         self._control = gui.add_markdown("")
         self.take_control = gui.add_button("Take control", color="orange")
         self.take_control.on_click(lambda _: self.send(cmd.TakeControl()))
+        self._hardware = None
+        if hardware is not None:  # (robot, tracker) kinds of a run with real parts
+            with gui.add_folder("Hardware"):
+                self._hardware = gui.add_markdown("")
+                if hardware[1] == "ros":
+                    self.tracked_user = gui.add_dropdown(
+                        "Tracked user", TRACKED_USERS, initial_value="nearest"
+                    )
+                    self.tracked_user.on_update(lambda _: self._put_tracked_user())
         with gui.add_folder("Episode"):
-            self.profile = gui.add_dropdown("Simulated person", tuple(profiles), initial_value=profile)
+            who = "Simulated person" if hardware is None or hardware[1] == "sim" else "Person's profile"
+            self.profile = gui.add_dropdown(who, tuple(profiles), initial_value=profile)
             self.task = gui.add_dropdown("Task", tuple(tasks), initial_value=task)
             self.policy = gui.add_dropdown("Policy", POLICIES, initial_value=policy)
             self.start_button = gui.add_button("Start episode", color="green")
@@ -64,7 +76,8 @@ class OperatorPanel:
             self._events = gui.add_markdown("-")
         with gui.add_folder("Constraints"):
             self._constraints = gui.add_markdown("none learned yet")
-        with gui.add_folder("Person (simulated)", expand_by_default=False):
+        simulated = hardware is None or hardware[1] == "sim"  # sliders move only a simulated person
+        with gui.add_folder("Person (simulated)", expand_by_default=False, visible=simulated):
             self.x = gui.add_slider("x [m]", 0.3, 1.6, 0.01, float(start.x))
             self.y = gui.add_slider("y [m]", -0.8, 0.8, 0.01, float(start.y))
             self.yaw = gui.add_slider("yaw [deg]", -90.0, 90.0, 1.0, float(np.rad2deg(start.yaw)))
@@ -86,6 +99,14 @@ class OperatorPanel:
         button = gui.add_button(label, color=colour)  # type: ignore[arg-type]
         button.on_click(lambda _: self.send(command))
         return button
+
+    def _put_tracked_user(self) -> None:
+        v = self.tracked_user.value
+        self.send(cmd.SelectTrackedUser(user=0 if v == "nearest" else int(v)))
+
+    def set_hardware(self, markdown: str) -> None:
+        if self._hardware is not None and self._changed("hardware", markdown):
+            self._hardware.content = markdown
 
     def _put_placement(self) -> None:
         yaw = float(np.deg2rad(self.yaw.value))

@@ -16,7 +16,13 @@ from app.ui.operator.panel import OperatorPanel
 from app.ui.scene import SceneView
 from app.ui.scene.paths import gripper_path
 from app.ui.widgets.algorithms import algorithms_html
-from app.ui.widgets.text import constraints_markdown, describe_event, events_markdown, status_markdown
+from app.ui.widgets.text import (
+    constraints_markdown,
+    describe_event,
+    events_markdown,
+    hardware_markdown,
+    status_markdown,
+)
 
 _UNSET = object()
 GRID_COLOUR = (255, 150, 70)
@@ -103,6 +109,7 @@ class OperatorView:
         s = state.snapshot
         panel.set_control(state.controller)
         panel.set_status(status_markdown(state))
+        panel.set_hardware(hardware_markdown(state.hardware))
         last = "" if s.last_event is None else describe_event(s.last_event)
         panel.set_algorithms(algorithms_html(s.line, last))
         panel.set_events(events_markdown(s.recent))

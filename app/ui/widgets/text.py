@@ -80,3 +80,25 @@ def constraints_markdown(snapshot) -> str:
         state = "" if active is None else (" · **active**" if active else " · ignored this round")
         rows.append(f"`{c.text}` conf {c.confidence():.2f} (Ns {c.ns}, Nf {c.nf}){lock}{state}")
     return "  \n".join(rows)
+
+
+def hardware_markdown(status) -> str:
+    """The real robot and tracker (an app.hardware.HardwareStatus): ok, or what is wrong."""
+    if status is None:
+        return ""
+    if status.robot == "ros":
+        robot = (
+            f"**robot: STOPPED, {status.robot_fault}**" if status.robot_fault else "robot: Baxter (ROS) ok"
+        )
+    else:
+        robot = "robot: simulated"
+    if status.tracker == "ros":
+        if status.chosen is None:
+            who = "nobody tracked"
+        else:
+            how = "chosen" if status.pinned else "nearest"
+            who = f"user {status.chosen} ({how}) of {len(status.users)} seen"
+        tracker = f"tracker: OpenNI on /tf, {who}"
+    else:
+        tracker = f"tracker: {status.tracker} ({status.frames} frames)"
+    return f"{robot}  \n{tracker}"
