@@ -42,6 +42,7 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tracker", default="sim", help="sim, ros (OpenNI /tf), udp:PORT, ws:PORT, file:PATH")
     p.add_argument("--ros-master-uri", default=None, help="default: $ROS_MASTER_URI, else localhost")
     p.add_argument("--ros-ip", default=None, help="this machine's address for ROS (default: $ROS_IP)")
+    p.add_argument("--camera", default=None, help="camera TOML (default: models/camera/kinect_head.toml)")
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:

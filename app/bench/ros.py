@@ -13,7 +13,10 @@ machine's load is printed beside them.
 - ``tf_arrival_ms``: the stamp of an OpenNI frame's last joint transform until
   :class:`~app.ros.tracker.OpenNiTfSource` has the whole frame.
 - ``tf_to_engine_ms``: the same stamp until the engine takes the frame at its
-  next 30 Hz tick (adds 0-33 ms of waiting for the tick).
+  next 30 Hz tick (adds 0-33 ms of waiting for the tick; the bench's ticks
+  wander in phase against the tracker's so that every wait is sampled).
+
+Commands and ticks are spaced at random phases for the same reason.
 """
 
 from __future__ import annotations
@@ -68,6 +71,7 @@ def command_echo(n: int) -> list[float]:
         time.sleep(0.02)
     q0 = joints.arm("right")
     assert q0 is not None
+    rng = np.random.default_rng(0)
     out: list[float] = []
     for k in range(n):
         target = q0.copy()
@@ -81,7 +85,7 @@ def command_echo(n: int) -> list[float]:
                 out.append(s.t_received - t_send)
                 break
             time.sleep(0.0002)
-        time.sleep(0.03)
+        time.sleep(0.03 + float(rng.uniform(0, 0.01)))  # any phase of the stand-in's 10 ms tick
     return out
 
 
@@ -95,8 +99,11 @@ def tf_latency(n: int) -> tuple[list[float], list[float]]:
     engine: list[float] = []
     due = clock.now()
     deadline = time.monotonic() + 60
+    rng = np.random.default_rng(0)
     while len(engine) < n and time.monotonic() < deadline:
-        due = max(due + 1 / 30, clock.now())
+        # 30 Hz on average, at every phase against the tracker's own 30 Hz (a fixed phase would
+        # measure one point of the 0-33 ms wait for the tick)
+        due = max(due + float(rng.uniform(0.5, 1.5)) / 30, clock.now())
         clock.sleep_until(due)
         now = clock.now()
         for item in src.poll():

@@ -96,12 +96,13 @@ class SessionRunner:
         episode_settings: EpisodeSettings | None = None,
         world: World | None = None,
         hardware=None,
+        camera=None,
     ) -> None:
         self.settings = settings
         self.hardware = hardware
         """app.hardware.Hardware: a real robot or tracker shared by the episodes (None: simulated)."""
         self.clock = clock or WallClock()
-        self.world = world or World(feasible_params, planner=planner, on_build=self._building)
+        self.world = world or World(feasible_params, planner=planner, on_build=self._building, camera=camera)
         self.recorder = recorder
         self.episode_settings = episode_settings or EpisodeSettings()
         load_template(settings.task)  # a bad task name fails here

@@ -37,6 +37,7 @@ class World:
         show_progress: bool = False,
         planner=None,
         on_build: Callable[[bool], None] | None = None,
+        camera=None,
     ):
         self.baxter = default_baxter()
         if planner is None:
@@ -44,7 +45,8 @@ class World:
 
             planner = Planner(self.baxter)
         self.planner = planner
-        self.camera = load_camera()
+        self.camera = camera if camera is not None else load_camera()
+        """The tracker's CameraModel (T_world_camera); models/camera/kinect_head.toml by default."""
         self.params = params or FeasibleSetParams()
         self.show_progress = show_progress
         self.on_build = on_build

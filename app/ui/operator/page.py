@@ -67,9 +67,20 @@ def _hardware(args: argparse.Namespace, clock: WallClock):
     return hw
 
 
+def _camera(args: argparse.Namespace):
+    """The tracker's camera model of --camera (T_world_camera), None: the default Kinect on the head."""
+    path = getattr(args, "camera", None)
+    if path is None:
+        return None
+    from app.vision.camera import load_camera
+
+    return load_camera(path)
+
+
 def main(args: argparse.Namespace, seconds: float | None) -> int:
     settings = LiveSettings(task=args.task, seed=args.seed)
     clock = WallClock()
+    _camera(args)  # a bad camera file fails here, before anything starts
     hardware = _hardware(args, clock)  # a missing ROS or robot fails here, before viser starts
     with session(args.host, args.port, CAMERA_POSITION, CAMERA_LOOK_AT) as run:
         if hardware is not None:
@@ -84,6 +95,7 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
             recorder=recorder,
             feasible_params=_feasible_params(args),
             hardware=hardware,
+            camera=_camera(args),
         )
         run.closers.append(lambda: _stop(runner))
         profiles, tasks = available_profiles(), list_templates()
