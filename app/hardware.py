@@ -1,12 +1,12 @@
-"""The robot and the skeleton tracker of an app run: simulated, or real over ROS and the network.
+"""The real parts of an app run: a Baxter over ROS 1 and an OpenNI tracker on ROS ``/tf``.
 
-``python -m app run --robot sim|ros --tracker sim|ros|udp:PORT|ws:PORT|file:PATH``.
-:class:`Hardware` builds the real parts once (one ROS node per process) and
-hands them to every episode of the run (``baxter`` is a function giving the
-robot's model, loaded only once ROS and the master have answered); ``None`` where the simulation stays
-(the live runner then builds a simulated Baxter or a simulated user per
-episode, as before). Without ROS installed, ``--robot ros`` or ``--tracker
-ros`` fails at once with what to install.
+``python -m app run --robot ros`` and/or ``--tracker ros`` (``--source ros``).
+:class:`Hardware` starts this process's ROS node once (one per process),
+builds the real parts once and hands them to every episode of the run: the
+robot as the engine's ``RobotSide`` and Baxter's head screen, the tracker as a
+live source for the session's :class:`~app.session.sources.TrackerSide`.
+Without ROS installed it fails at once with what to install; ``baxter`` is a
+function giving the robot's model, loaded only once ROS and the master answered.
 """
 
 from __future__ import annotations
@@ -15,9 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from app.clock import Clock
-from app.engine.tracked_person import TrackedPerson
 from app.errors import InvalidInputError
-from app.vision.live_tracker import LiveTracker, open_tracker, parse_tracker
 
 ROBOTS = ("sim", "ros")
 
@@ -29,7 +27,7 @@ class HardwareStatus:
     robot: str
     """"sim" or "ros"."""
     tracker: str
-    """"sim", "ros", "udp", "ws" or "file"."""
+    """"ros", or "" when the person source is not the ROS tracker."""
     robot_fault: str = ""
     """Why the real robot must not move now ("" when it may)."""
     users: tuple[int, ...] = ()
@@ -38,16 +36,14 @@ class HardwareStatus:
     """The user followed (None: none yet)."""
     pinned: bool = False
     """The operator chose that user (else: the nearest)."""
-    frames: int = 0
-    """Frames the tracker delivered so far."""
 
 
 class Hardware:
     def __init__(
         self,
         robot: str = "sim",
-        tracker: str = "sim",
         *,
+        ros_tracker: bool = False,
         baxter: Callable[[], object] | None = None,
         clock: Clock,
         ros_master_uri: str | None = None,
@@ -55,26 +51,25 @@ class Hardware:
     ):
         if robot not in ROBOTS:
             raise InvalidInputError(f"unknown --robot {robot!r} (valid: {', '.join(ROBOTS)})")
-        choice = parse_tracker(tracker)
-        self.robot_kind, self.tracker_kind = robot, choice.kind
+        self.robot_kind = robot
         self.robot = None
-        self.tracker: LiveTracker | None = None
+        self.tracker_source = None
+        """The OpenNiTfSource of --tracker ros (a live source with ``poll``), else None."""
         self.ros = None
-        if robot == "ros" or choice.kind == "ros":
-            from app.ros.install import require_ros
+        if robot == "sim" and not ros_tracker:
+            return
+        from app.ros.install import require_ros
 
-            require_ros()
-            from app.ros.settings import RosSettings, init_node
+        require_ros()
+        from app.ros.settings import RosSettings, init_node
 
-            self.ros = RosSettings.from_env(ros_master_uri, ros_ip)
-            init_node(self.ros)
+        self.ros = RosSettings.from_env(ros_master_uri, ros_ip)
+        init_node(self.ros)
         try:
-            if choice.kind == "ros":
+            if ros_tracker:
                 from app.ros.tracker import OpenNiTfSource
 
-                self.tracker = LiveTracker(OpenNiTfSource(clock.now), clock.now, engine_time=True)
-            elif choice.kind != "sim":
-                self.tracker = open_tracker(choice, clock.now)
+                self.tracker_source = OpenNiTfSource(clock.now)
             if robot == "ros":
                 from app.ros.robot_side import RosBaxter
 
@@ -84,30 +79,10 @@ class Hardware:
             self.close()
             raise
 
-    def status(self) -> HardwareStatus:
-        fault = None if self.robot is None else self.robot.fault()
-        src = None if self.tracker is None else self.tracker.source
-        users = tuple(u.user for u in src.users()) if hasattr(src, "users") else ()
-        return HardwareStatus(
-            self.robot_kind,
-            self.tracker_kind,
-            "" if fault is None else fault.message,
-            users,
-            getattr(src, "chosen", None),
-            bool(getattr(src, "pinned", False)),
-            getattr(src, "frames", getattr(src, "received", 0)),
-        )
-
-    def select_user(self, user: int | None) -> None:
-        """Follow OpenNI user ``user`` (None or 0: the nearest); only a ROS tracker has users."""
-        src = None if self.tracker is None else self.tracker.source
-        if not hasattr(src, "select_user"):
-            raise InvalidInputError(f"the {self.tracker_kind} tracker has no users to choose from (only ros)")
-        src.select_user(user or None)  # type: ignore[union-attr]
-
     def describe(self) -> str:
         where = f" (ROS master {self.ros.master_uri})" if self.ros is not None else ""
-        return f"robot: {self.robot_kind}, tracker: {self.tracker_kind}{where}"
+        tracker = "ros" if self.tracker_source is not None else "not ros"
+        return f"robot: {self.robot_kind}, tracker: {tracker}{where}"
 
     def screens(self) -> list:
         """Screens besides the app's own: Baxter's head display with a real robot."""
@@ -119,12 +94,26 @@ class Hardware:
             self.robot.new_episode()
         return self.robot
 
-    def person(self) -> TrackedPerson | None:
-        """The real person's side for a new episode, or None (the simulated user)."""
-        return None if self.tracker is None else TrackedPerson(self.tracker, self.screens())
+    def status(self) -> HardwareStatus:
+        fault = None if self.robot is None else self.robot.fault()
+        src = self.tracker_source
+        return HardwareStatus(
+            self.robot_kind,
+            "" if src is None else "ros",
+            "" if fault is None else fault.message,
+            () if src is None else tuple(u.user for u in src.users()),
+            None if src is None else src.chosen,
+            False if src is None else src.pinned,
+        )
+
+    def select_user(self, user: int | None) -> None:
+        """Follow OpenNI user ``user`` (None or 0: the nearest)."""
+        if self.tracker_source is None:
+            raise InvalidInputError("only the ROS tracker has users to choose from (run with --tracker ros)")
+        self.tracker_source.select_user(user or None)
 
     def close(self) -> None:
         if self.robot is not None:
             self.robot.close()
-        if self.tracker is not None:
-            self.tracker.close()
+        if self.tracker_source is not None:
+            self.tracker_source.close()

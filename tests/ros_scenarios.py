@@ -65,7 +65,7 @@ def halt(args) -> None:
     )
     q0 = robot.q("right", clock.now())
     q1 = q0 + np.array([0.6, 0, 0, 0, 0, 0, 0.6])
-    traj = time_arm_path(baxter.arm("right"), np.array([q0, q1]), 1.0)
+    traj = time_arm_path(baxter.arm("right"), np.array([q0, q1]), 0.25)  # ~2 s: mid-way is clear
     robot.execute("right", traj, clock.now())
     time.sleep(traj.duration / 2)
     moving_before = robot.is_moving(clock.now()) and speeds[-1][1] > 0.1
@@ -112,11 +112,11 @@ class _PersonOverTf:
     def __init__(self, sim, clock, screens):
         from app.ros.tf_replay import OpenNiTfPublisher
         from app.ros.tracker import OpenNiTfSource
-        from app.vision.live_tracker import LiveTracker
+        from app.session.sources import SourceSpec, TrackerSide
 
         self.sim, self.screens = sim, screens
         self.source = OpenNiTfSource(clock.now)
-        self.tracker = LiveTracker(self.source, clock.now, engine_time=True)
+        self.tracker = TrackerSide(SourceSpec("ros"), clock, self.source)  # the app's own tracker side
         self.pub = OpenNiTfPublisher()
         self.pub.wait_for_subscribers()
         self._stop = threading.Event()

@@ -5,9 +5,6 @@ None of these needs ROS: tests/test_ros.py runs the ROS parts against a real mas
 
 from __future__ import annotations
 
-import json
-import socket
-import time
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +12,7 @@ import pytest
 from _sim import sim_world
 
 from app.body.person import Placement
-from app.clock import SimulatedClock, WallClock
+from app.clock import SimulatedClock
 from app.engine import events as ev
 from app.engine.episode import Episode, EpisodeSettings
 from app.engine.ports import RobotFaultReport
@@ -25,62 +22,36 @@ from app.learning.constraints import ConstraintModel
 from app.ros import install
 from app.ros.baxter import AssemblyStatus
 from app.ros.settings import RosSettings
+from app.session.sources import SourceSpec
 from app.simuser.profile import load_profile
 from app.simuser.user import SimulatedUser
 from app.tasks.loader import load_template
-from app.vision.live_tracker import LiveTracker, TrackerChoice, open_tracker, parse_tracker
 from app.vision.pipeline import VisionPipeline
-from app.vision.sources import UdpSource
 
 CSV = Path("/work/shared/data/kinect2/joints.csv")
 
 
-def test_tracker_choices_parse_and_a_bad_one_names_the_valid_forms():
-    assert parse_tracker("ros") == TrackerChoice("ros")
-    assert parse_tracker("udp:9000") == TrackerChoice("udp", port=9000)
-    assert parse_tracker("ws:8765") == TrackerChoice("ws", port=8765)
-    assert parse_tracker("file:/tmp/x.jsonl") == TrackerChoice("file", path="/tmp/x.jsonl")
-    for bad in ("kinect", "udp:", "udp:70000", "ws:abc", "file:", "ros:1"):
-        with pytest.raises(InvalidInputError, match=r"sim, ros, udp:PORT, ws:PORT, file:PATH"):
-            parse_tracker(bad)
+def test_the_tracker_choices_of_run_and_a_bad_one_names_the_valid_forms():
+    assert SourceSpec.parse("ros") == SourceSpec("ros")
+    assert SourceSpec.parse("ws:8765") == SourceSpec("websocket", port=8765)
+    assert SourceSpec.parse("sim") == SourceSpec("simulated")
+    assert SourceSpec.parse(f"file:{CSV}").kind == "recording"
+    assert SourceSpec("ros").label == "OpenNI tracker on ROS /tf"
+    for bad in ("kinect", "ros:1"):
+        with pytest.raises(InvalidInputError, match="ros, udp:PORT"):
+            SourceSpec.parse(bad)
+    for bad in ("udp:", "ws:abc"):
+        with pytest.raises(InvalidInputError, match="PORT"):
+            SourceSpec.parse(bad)
 
 
-def test_udp_frames_arrive_on_the_engine_clock_and_garbage_passes_to_the_validator():
-    clock = WallClock(start=100.0)
-    tracker = LiveTracker(UdpSource(clock=clock.now), clock.now)
-    try:
-        frame = {"t": 5.0, "frame": "camera", "units": "m", "joints": {"head": [0, 0, 2]}}
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            before = clock.now()
-            s.sendto(json.dumps(frame).encode(), ("127.0.0.1", tracker.source.port))
-            s.sendto(b"not json", ("127.0.0.1", tracker.source.port))
-        got: list = []
-        deadline = time.monotonic() + 5
-        while len(got) < 2 and time.monotonic() < deadline:
-            got += tracker.frames_until(clock.now())
-            time.sleep(0.01)
-    finally:
-        tracker.close()
-    assert len(got) == 2
-    assert before <= got[0]["t"] <= clock.now()  # the sender's t = 5 s meant nothing here
-    assert got[0]["joints"] == frame["joints"]
-    assert got[1] == b"not json"
-    assert VisionPipeline().process(got[1]).body is None  # rejected and counted there
+def test_the_ros_source_without_ros_hardware_says_how_to_get_it():
+    from app.session.runner import SessionRunner
 
-
-@pytest.mark.skipif(not CSV.exists(), reason="the shared Kinect recording is not here")
-def test_a_recording_plays_as_a_live_tracker():
-    clock = WallClock()
-    tracker = open_tracker(parse_tracker(f"file:{CSV}"), clock.now)
-    got: list = []
-    deadline = time.monotonic() + 10
-    while len(got) < 5 and time.monotonic() < deadline:
-        got += tracker.frames_until(clock.now())
-        time.sleep(0.02)
-    tracker.close()
-    assert len(got) >= 5
-    vision = VisionPipeline()
-    assert all(vision.process(f).body is not None for f in got[1:])  # accepted, times increasing
+    runner = SessionRunner(world=sim_world(), clock=SimulatedClock())
+    with pytest.raises(InvalidInputError, match="--tracker ros"):
+        runner.choose_source(SourceSpec("ros"))
+    assert runner.source.kind == "simulated"
 
 
 def test_the_robot_without_ros_says_exactly_what_to_install(monkeypatch):

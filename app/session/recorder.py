@@ -14,13 +14,14 @@ Two ways to fail: ``strict`` (batch runs) raises the storage error; otherwise
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 from sqlmodel import Session
 
-from app.errors import DressingError
+from app.errors import DressingError, StorageError
 from app.learning.constraints import ConstraintModel
 from app.storage import episodes as ep_store
 from app.storage import repository as repo
@@ -29,6 +30,22 @@ from app.storage.frames import FrameRecorder
 
 EVENT_BATCH = 20  # events per transaction (the finish event flushes at once)
 STORAGE_ERRORS = (DressingError, SQLAlchemyError, OSError)
+
+
+@dataclass(frozen=True)
+class UserInfo:
+    """A user row as the console lists it."""
+
+    id: int
+    name: str
+    height_m: float | None
+    seated: bool
+    notes: str = ""
+
+    @property
+    def label(self) -> str:
+        h = "" if self.height_m is None else f"{self.height_m:.2f} m"
+        return f"{self.name} ({h}{', seated' if self.seated else ''})"
 
 
 class Recorder:
@@ -75,14 +92,39 @@ class Recorder:
     # --- users -----------------------------------------------------------------------------
 
     def user(self, name: str, height_m: float | None, seated: bool, notes: str = "") -> int | None:
-        """The row id of the user named ``name``, created if new; None on failure."""
+        """The row id of the user named ``name``, created if new; None on failure.
+
+        A user of that name stored with another body is refused (UserConflictError, raised
+        when strict, else the warning), never merged: its records are another person's.
+        """
 
         def find_or_create() -> int:
             with self.session() as s:
-                u = repo.find_user(s, name) or repo.create_user(s, name, height_m, seated, notes=notes)
+                if height_m is None:
+                    u = repo.find_user(s, name) or repo.create_user(s, name, None, seated, notes=notes)
+                else:
+                    u = repo.user_for_body(s, name, height_m, seated, notes)
                 return int(u.id)  # type: ignore[arg-type]
 
         return self.guard("cannot read the user", find_or_create)
+
+    def create_user(self, name: str, height_m: float | None, seated: bool, notes: str = "") -> int:
+        """A new real user; raises InvalidInputError (name taken, bad height) or StorageError."""
+        if self.engine is None:
+            raise StorageError(f"the database is not available: {self.warning or self.where}")
+        with self.session() as s:
+            u = repo.create_user(s, name.strip(), height_m, seated, notes=notes)
+            return int(u.id)  # type: ignore[arg-type]
+
+    def users(self) -> tuple[UserInfo, ...]:
+        """Every user in the database, by name ("" on failure: the warning says why)."""
+
+        def read() -> tuple[UserInfo, ...]:
+            with self.session() as s:
+                rows = sorted(repo.list_users(s), key=lambda u: u.name.lower())
+                return tuple(UserInfo(int(u.id), u.name, u.height_m, u.seated, u.notes) for u in rows)  # type: ignore[arg-type]
+
+        return self.guard("cannot read the users", read, default=())
 
     def user_for_profile(self, profile, name: str | None = None) -> int | None:
         """The user row of a simulated person (named after the profile unless ``name``)."""
@@ -115,6 +157,7 @@ class Recorder:
         info: dict[str, Any] | None = None,
         simulated: bool = True,
         event_batch: int = EVENT_BATCH,
+        source: str = "simulated",
     ) -> EpisodeRecording:
         """A recording of a new episode (one that records nothing if the database failed)."""
         if self.engine is None or user_id is None:
@@ -122,7 +165,9 @@ class Recorder:
 
         def begin() -> int:
             with self.session() as s:
-                row = ep_store.start_episode(s, user_id, task, policy, seed, simulated=simulated, info=info)
+                row = ep_store.start_episode(
+                    s, user_id, task, policy, seed, simulated=simulated, info=info, source=source
+                )
                 return int(row.id)  # type: ignore[arg-type]
 
         eid = self.guard("cannot start an episode record", begin)

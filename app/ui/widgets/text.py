@@ -99,6 +99,22 @@ def hardware_markdown(status) -> str:
             how = "chosen" if status.pinned else "nearest"
             who = f"user {status.chosen} ({how}) of {len(status.users)} seen"
         tracker = f"tracker: OpenNI on /tf, {who}"
+        return f"{robot}  \n{tracker}"
+    return robot
+
+
+def source_markdown(state) -> str:
+    """The person source: what it is, frames/s, rejects with reasons, the last frame's age."""
+    src = state.source
+    lines = [f"**{src.label or '-'}**"]
+    age = "-" if src.last_frame_age_s is None else f"{src.last_frame_age_s:.2f} s"
+    lines.append(f"{src.fps:.1f} frames/s · {src.accepted} accepted · last frame {age} ago")
+    if src.rejected:
+        lines.append(
+            "rejected: " + ", ".join(f"{reason.replace('_', ' ')} {n}" for reason, n in src.rejected)
+        )
     else:
-        tracker = f"tracker: {status.tracker} ({status.frames} frames)"
-    return f"{robot}  \n{tracker}"
+        lines.append("rejected: none")
+    if state.screen_url:
+        lines.append(f"person's screen: {state.screen_url}")
+    return "  \n".join(lines)
