@@ -119,15 +119,16 @@ def test_a_whole_hat_episode_runs_through_ros(episodes):
 def test_an_estop_on_the_state_topic_ends_the_episode_and_says_why(episodes):
     r = episodes["estop"]
     assert r["outcome"] == "robot_fault", r
-    assert r["faults"] and r["faults"][0][0] == "estop", r["faults"]
-    assert "e-stop" in r["faults"][0][1]
+    # (on a loaded machine a transient "joint states quiet" may come first: it holds, then clears)
+    assert r["faults"] and r["faults"][-1][0] == "estop", r["faults"]
+    assert "e-stop" in r["faults"][-1][1]
     assert not r["moving_after"]
 
 
 def test_killing_the_master_halts_the_arm(episodes):
     r = episodes["master_kill"]
     assert r["outcome"] == "robot_fault", r
-    assert r["faults"][0][0] == "master_lost", r["faults"]
+    assert r["faults"][-1][0] == "master_lost", r["faults"]
     assert r["speeds_after"] and max(r["speeds_after"]) < 1e-9, r["speeds_after"]  # held still
     s = r["standin"]
     assert s["enabled"] and not s["stopped"]  # the stand-in did not stop by itself: the app held it

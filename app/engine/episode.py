@@ -156,6 +156,7 @@ class Episode:
         self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
         self._lost_shown = False
         self._robot_fault_since: float | None = None
+        self._robot_fault_why = ""
         self._recent_parts: deque[tuple[float, np.ndarray]] = deque(maxlen=30)
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
@@ -301,11 +302,12 @@ class Episode:
         found = report(self.t) if report is not None else None
         if found is None:
             if self._robot_fault_since is not None:
-                self._robot_fault_since = None
+                self._robot_fault_since, self._robot_fault_why = None, ""
                 self.emit(ev.RobotBack(self._rel(), self._line()))
             return False
-        if self._robot_fault_since is None:
-            self._robot_fault_since = self.t
+        if self._robot_fault_since is None or found.why != self._robot_fault_why:
+            self._robot_fault_since = self.t if self._robot_fault_since is None else self._robot_fault_since
+            self._robot_fault_why = found.why  # a new kind of fault is told too (quiet, then e-stop)
             if self.robot.is_moving(self.t):
                 self._halt(found.why)
             self.emit(ev.RobotFault(self._rel(), self._line(), **found.payload()))
@@ -329,7 +331,6 @@ class Episode:
 
     def _restore_screen(self) -> None:
         self._lost_shown = False
-        self._robot_fault_since: float | None = None
         if self.phase is Phase.AWAIT_RESPONSE and self.requests:
             r = self.requests[self.request_index]
             self._show(r, r.text)
