@@ -77,6 +77,7 @@ class OpenNiTfSource:
         self.received = 0  # transforms heard
         self.ignored = 0  # transforms not from the tracker (other parents, other names)
         self.dropped = 0  # frames lost to a full queue
+        self.oversized = 0  # never: a transform has a fixed size (counted like the network sources)
         self.skewed = 0  # frames whose stamp was too far from their arrival
         self.frames = 0  # complete frames of any user
         self.chosen: int | None = None
