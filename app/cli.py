@@ -47,15 +47,25 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--profile", default="tall", help="the simulated person's profile under models/users/")
     p.add_argument(
         "--source",
+        "--tracker",
         default="simulated",
-        help="person source: simulated[:PROFILE], udp:PORT, websocket:PORT or recording:PATH (jsonl or csv)",
+        help="person source: simulated[:PROFILE], ros (OpenNI on /tf), udp:PORT, websocket:PORT (ws:PORT) "
+        "or recording:PATH (file:PATH; jsonl or csv)",
     )
     p.add_argument(
         "--coarse",
         action="store_true",
         help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
     )
+    _add_hardware_options(p)
     p.set_defaults(_impl="app.ui.run:main")
+
+
+def _add_hardware_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", choices=["sim", "ros"], default="sim", help="a simulated Baxter or a real one")
+    p.add_argument("--ros-master-uri", default=None, help="default: $ROS_MASTER_URI, else localhost")
+    p.add_argument("--ros-ip", default=None, help="this machine's address for ROS (default: $ROS_IP)")
+    p.add_argument("--camera", default=None, help="camera TOML (default: models/camera/kinect_head.toml)")
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
@@ -73,6 +83,10 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
     v.set_defaults(_impl="app.bench.vision:main")
+    r = bsub.add_parser("ros", help="command echo and /tf latencies through a real rosmaster")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.add_argument("--quick", action="store_true", help="30 samples instead of 300")
+    r.set_defaults(_impl="app.bench.ros:main")
     s = bsub.add_parser("screen", help="prompt -> person's screen page latency, in Chromium")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--prompts", type=int, default=40, help="prompts to publish (default 40)")

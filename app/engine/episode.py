@@ -99,6 +99,7 @@ class EpisodeSettings:
     still_m: float = 0.025  # [m] the tighter stillness test before the arm starts
     lost_message_s: float = 3.0  # [s] tracker lost this long: ask the user to come back into view
     lost_timeout_s: float = 60.0  # [s] tracker lost this long: the episode ends
+    robot_lost_timeout_s: float = 10.0  # [s] a transient robot fault (joint states quiet) this long: ends
 
 
 class Episode:
@@ -156,6 +157,8 @@ class Episode:
         self.planner_failures = 0
         self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
         self._lost_shown = False
+        self._robot_fault_since: float | None = None
+        self._robot_fault_why = ""
         self._recent_parts: deque[tuple[float, np.ndarray]] = deque(maxlen=30)
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
@@ -222,6 +225,8 @@ class Episode:
         if self.safety is not None:
             self.safety.tick(self, t)
         self.robot.settle(t)
+        if self._check_robot():
+            return
         self.user.robot_state(self.robot.is_moving(t), self.robot.gripper_positions(t))
         if self._check_lost():
             return
@@ -290,6 +295,31 @@ class Episode:
         parts = {p: [*map(float, bp.position), bp.yaw] for p, bp in self.body.parts.items()}
         self.emit(ev.UserStopped(self._rel(), self._line(), parts=parts))
         self._relax_constraints()
+
+    def _check_robot(self) -> bool:
+        """A robot reporting a fault (``fault(t)``: :class:`RobotFaultReport`) halts the arm at once.
+
+        A transient fault (a stream gone quiet) holds the episode, as a lost tracker does, until it
+        clears (the halted motion is re-planned) or lasts ``robot_lost_timeout_s``; any other
+        (e-stop, disabled, master lost) ends the episode. True while phases must not run.
+        """
+        report = getattr(self.robot, "fault", None)
+        found = report(self.t) if report is not None else None
+        if found is None:
+            if self._robot_fault_since is not None:
+                self._robot_fault_since, self._robot_fault_why = None, ""
+                self.emit(ev.RobotBack(self._rel(), self._line()))
+            return False
+        if self._robot_fault_since is None or found.why != self._robot_fault_why:
+            self._robot_fault_since = self.t if self._robot_fault_since is None else self._robot_fault_since
+            self._robot_fault_why = found.why  # a new kind of fault is told too (quiet, then e-stop)
+            if self.robot.is_moving(self.t):
+                self._halt(found.why)
+            self.emit(ev.RobotFault(self._rel(), self._line(), **found.payload()))
+        if found.transient and self.t - self._robot_fault_since < self.settings.robot_lost_timeout_s:
+            return True
+        self._finish("robot_fault", f"the robot stopped: {found.message}")
+        return True
 
     def _check_lost(self) -> bool:
         """Tracker lost for long: ask the user back into view; give up after ``lost_timeout_s``."""

@@ -227,6 +227,27 @@ class TrackerBack(EpisodeEvent):
 
 
 @dataclass(frozen=True)
+class RobotFault(EpisodeEvent):
+    """The robot must not move (e-stop, disabled, connection lost): the arm holds; the episode ends
+    (or, while a transient fault lasts, holds)."""
+
+    kind: ClassVar[str] = "robot_fault"
+    why: str = ""
+    """"estop", "disabled", "robot_error", "master_lost", "joint_states_quiet", "state_quiet", ..."""
+    message: str = ""
+    """What the robot side reported, in words for the operator."""
+    transient: bool = False
+    """The episode holds until the robot is back (``RobotBack``) instead of ending."""
+
+
+@dataclass(frozen=True)
+class RobotBack(EpisodeEvent):
+    """A transient robot fault cleared: the episode goes on (a halted motion is re-planned)."""
+
+    kind: ClassVar[str] = "robot_back"
+
+
+@dataclass(frozen=True)
 class ModeChanged(EpisodeEvent):
     kind: ClassVar[str] = "mode_changed"
     mode: str = ""
@@ -237,7 +258,7 @@ class ModeChanged(EpisodeEvent):
 class EpisodeFinished(EpisodeEvent):
     kind: ClassVar[str] = "episode_finished"
     outcome: str = ""
-    """"success", "no_placement", "round_limit", "aborted" or "time_limit"."""
+    """"success", "no_placement", "round_limit", "aborted", "time_limit", "tracker_lost" or "robot_fault"."""
     message: str = ""
     requests: int = 0
     duration_s: float = 0.0
@@ -265,6 +286,8 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
         ConstraintChanged,
         TrackerLost,
         TrackerBack,
+        RobotFault,
+        RobotBack,
         ModeChanged,
         EpisodeFinished,
     )

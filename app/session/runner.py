@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 from app.body.person import Placement
 from app.clock import Clock, SimulatedClock, WallClock
 from app.engine.episode import Episode, EpisodeSettings
-from app.errors import DressingError, WrongTypeError
+from app.errors import DressingError, InvalidInputError, WrongTypeError
 from app.feasible.placements import BodySize, FeasibleSetParams
 from app.learning.constraints import ConstraintModel
 from app.screen.state import ScreenState
@@ -95,6 +95,8 @@ class SessionState:
     source_kind: str = "simulated"
     screen_url: str = ""
     """Where the person's screen page is served ("" when it is not)."""
+    hardware: object = None
+    """app.hardware.HardwareStatus of a real robot or ROS tracker, None when all is simulated."""
 
 
 class SessionRunner:
@@ -109,10 +111,14 @@ class SessionRunner:
         feasible_params: FeasibleSetParams | None = None,
         episode_settings: EpisodeSettings | None = None,
         world: World | None = None,
+        hardware=None,
+        camera=None,
     ) -> None:
         self.settings = settings
         self.clock = clock or WallClock()
-        self.world = world or World(feasible_params, planner=planner, on_build=self._building)
+        self.world = world or World(feasible_params, planner=planner, on_build=self._building, camera=camera)
+        self.hardware = hardware
+        """app.hardware.Hardware: a real robot or ROS tracker shared by the episodes (None: simulated)."""
         self.recorder = recorder
         self.episode_settings = episode_settings or EpisodeSettings()
         load_template(settings.task)  # a bad task name fails here
@@ -198,6 +204,11 @@ class SessionRunner:
         if isinstance(c, cmd.StartEpisode):
             self._start_episode(c)
             return
+        if isinstance(c, cmd.SelectTrackedUser):
+            if self.hardware is None:
+                raise InvalidInputError("no ROS tracker to choose a user of (run with --tracker ros)")
+            self.hardware.select_user(c.user)
+            return
         if isinstance(c, cmd.CreateUser):
             self._create_user(c)
             return
@@ -235,15 +246,28 @@ class SessionRunner:
         """The person source of the next episodes; a live port is opened now (a taken one raises)."""
         if spec.kind in ("udp", "websocket"):
             live = open_live(spec)
-            if self._live is not None:
-                self._live.close()
+            self._close_live()
             self._live = live
             spec = SourceSpec(spec.kind, port=live.port)
-        elif self._live is not None:
-            self._live.close()
-            self._live = None
+        elif spec.kind == "ros":
+            live = None if self.hardware is None else self.hardware.tracker_source
+            if live is None:
+                raise InvalidInputError(
+                    "the ROS tracker opens when the app starts: run it with --tracker ros"
+                )
+            self._close_live()
+            self._live = live
+        else:
+            self._close_live()
         self._source = spec
         self.notify(f"Person source: {spec.label} (from the next episode).", "info")
+
+    def _close_live(self) -> None:
+        """Close the live port (a ROS tracker belongs to the hardware and stays open)."""
+        hw_source = None if self.hardware is None else self.hardware.tracker_source
+        if self._live is not None and self._live is not hw_source:
+            self._live.close()
+        self._live = None
 
     def _building(self, busy: bool) -> None:
         self._status = PREPARING if busy else ""
@@ -297,6 +321,8 @@ class SessionRunner:
         settings = replace(self.episode_settings, policy=c.policy, seed=s.seed)
         name = user.name if user is not None else profile.name
         self._rate = FrameRate()
+        hw = self.hardware
+        real = {} if hw is None else {"robot": hw.robot_side(), "screens": tuple(hw.screens())}
         if simulated:
             sim = simulated_episode(
                 self.world,
@@ -309,6 +335,7 @@ class SessionRunner:
                 user_name=name,
                 sinks=sinks,
                 frame_sinks=frame_sinks,
+                **real,
             )
             self.episode, self._user = sim.episode, sim.user
         else:
@@ -322,6 +349,7 @@ class SessionRunner:
                 user_name=name,
                 sinks=sinks,
                 frame_sinks=frame_sinks,
+                **real,
             )
             self._user = side
         if c.mode != "auto":
@@ -403,6 +431,7 @@ class SessionRunner:
             source=self._source_stats(),
             source_kind=self._source.kind,
             screen_url=self.screen_url,
+            hardware=None if self.hardware is None else self.hardware.status(),
         )
 
     def _source_stats(self) -> SourceStats:
@@ -458,8 +487,7 @@ class SessionRunner:
                 self._stop.wait(max(0.0, due - self.clock.now()))
         finally:
             self._end_episode("the app was stopped")
-            if self._live is not None:
-                self._live.close()
+            self._close_live()
             self._publish()
 
     def _end_failed(self, error: Exception) -> None:

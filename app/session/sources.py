@@ -25,7 +25,8 @@ from app.errors import InvalidInputError
 from app.skeleton import SkeletonFrame
 from app.vision.sources import UdpSource, WebSocketSource, format_of, jsonl_frames, kinect2_csv_frames
 
-SOURCE_KINDS = ("simulated", "udp", "websocket", "recording")
+SOURCE_KINDS = ("simulated", "udp", "websocket", "recording", "ros")
+ALIASES = {"sim": "simulated", "ws": "websocket", "file": "recording"}  # --tracker's short forms
 FPS_WINDOW_S = 2.0  # [s] frames per second over this window
 
 
@@ -58,12 +59,17 @@ class SourceSpec:
             return f"simulated person ({self.profile})"
         if self.kind == "recording":
             return f"recording {Path(self.path).name} at 1x"
+        if self.kind == "ros":
+            return "OpenNI tracker on ROS /tf"
         return f"live tracker, {self.kind.upper()} port {self.port}"
 
     @staticmethod
     def parse(text: str, profile: str = "tall") -> SourceSpec:
-        """``simulated``, ``udp:PORT``, ``websocket:PORT`` or ``recording:PATH`` (the command line's form)."""
+        """``simulated``, ``ros``, ``udp:PORT``, ``websocket:PORT`` or ``recording:PATH`` (command line)."""
         kind, _, rest = text.partition(":")
+        kind = ALIASES.get(kind, kind)
+        if kind == "ros" and not rest:
+            return SourceSpec("ros")
         if kind == "simulated":
             return SourceSpec("simulated", profile=rest or profile)
         if kind in ("udp", "websocket"):
@@ -76,7 +82,7 @@ class SourceSpec:
         if kind == "recording":
             return SourceSpec("recording", path=rest)
         raise InvalidInputError(
-            f"unknown person source {text!r} (valid: simulated[:PROFILE], udp:PORT, websocket:PORT, "
+            f"unknown person source {text!r} (valid: simulated[:PROFILE], ros, udp:PORT, websocket:PORT, "
             "recording:PATH)"
         )
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from app.body.person import Placement
 from app.clock import Clock
 from app.engine.episode import Episode, EpisodeSettings
+from app.engine.screens import WithScreens
 from app.engine.simulated_robot import SimulatedBaxter
 from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
 from app.learning.constraints import ConstraintModel
@@ -37,6 +38,7 @@ class World:
         show_progress: bool = False,
         planner=None,
         on_build: Callable[[bool], None] | None = None,
+        camera=None,
     ):
         self.baxter = default_baxter()
         if planner is None:
@@ -44,7 +46,8 @@ class World:
 
             planner = Planner(self.baxter)
         self.planner = planner
-        self.camera = load_camera()
+        self.camera = camera if camera is not None else load_camera()
+        """The tracker's CameraModel (T_world_camera); models/camera/kinect_head.toml by default."""
         self.params = params or FeasibleSetParams()
         self.show_progress = show_progress
         self.on_build = on_build
@@ -110,11 +113,12 @@ class World:
 
 @dataclass
 class SimulatedEpisode:
-    """An engine with the simulated person and Baxter it runs on."""
+    """An engine with the simulated person and the Baxter it runs on."""
 
     episode: Episode
     user: SimulatedUser
-    robot: SimulatedBaxter
+    robot: object
+    """A SimulatedBaxter, or the real robot given."""
 
 
 def simulated_episode(
@@ -130,8 +134,14 @@ def simulated_episode(
     user_name: str | None = None,
     sinks: tuple = (),
     frame_sinks: tuple = (),
+    robot=None,
+    screens: tuple = (),
 ) -> SimulatedEpisode:
-    """One episode of ``template`` for the simulated person of ``profile`` at ``start``."""
+    """One episode of ``template`` for the simulated person of ``profile`` at ``start``.
+
+    ``robot``: a real robot instead of the simulated Baxter; ``screens``: more screens
+    for the prompts (see :func:`episode_for`).
+    """
     user = SimulatedUser(profile, world.camera, seed=settings.seed, clock=clock, start=start)
     episode, robot = episode_for(
         world,
@@ -143,6 +153,8 @@ def simulated_episode(
         user_name=profile.name if user_name is None else user_name,
         sinks=sinks,
         frame_sinks=frame_sinks,
+        robot=robot,
+        screens=screens,
     )
     return SimulatedEpisode(episode, user, robot)
 
@@ -158,9 +170,17 @@ def episode_for(
     user_name: str = "",
     sinks: tuple = (),
     frame_sinks: tuple = (),
-) -> tuple[Episode, SimulatedBaxter]:
-    """An engine for any person's side (simulated, a live tracker, a recording) and a simulated Baxter."""
-    robot = SimulatedBaxter(world.baxter)
+    robot=None,
+    screens: tuple = (),
+) -> tuple[Episode, object]:
+    """An engine for any person's side (simulated, a live tracker, a recording) and a Baxter.
+
+    The Baxter is simulated unless a real ``robot`` (a RobotSide, :mod:`app.hardware`) is given;
+    ``screens`` (``screen(request, text)``, e.g. Baxter's head display) also show every prompt.
+    """
+    robot = robot if robot is not None else SimulatedBaxter(world.baxter)
+    if screens:
+        user_side = WithScreens(user_side, screens)
     episode = Episode(
         load_template(world.template_file(template)),
         user_side,

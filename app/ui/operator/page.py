@@ -59,17 +59,60 @@ def _feasible_params(args: argparse.Namespace):
     return COARSE
 
 
+def _hardware(args: argparse.Namespace, source: SourceSpec, clock):
+    """The real robot and ROS tracker of --robot ros / --tracker ros (None: none)."""
+    robot = getattr(args, "robot", "sim")
+    if robot == "sim" and source.kind != "ros":
+        return None
+    from app.hardware import Hardware
+    from app.robot.model import default_baxter
+
+    hw = Hardware(
+        robot,
+        ros_tracker=source.kind == "ros",
+        baxter=default_baxter,
+        clock=clock,
+        ros_master_uri=getattr(args, "ros_master_uri", None),
+        ros_ip=getattr(args, "ros_ip", None),
+    )
+    print(hw.describe(), flush=True)
+    return hw
+
+
+def _camera(args: argparse.Namespace):
+    """The tracker's camera model of --camera (T_world_camera); None: the default Kinect on the head."""
+    path = getattr(args, "camera", None)
+    if path is None:
+        return None
+    from app.vision.camera import load_camera
+
+    return load_camera(path)
+
+
 def main(args: argparse.Namespace, seconds: float | None) -> int:
     profile = getattr(args, "profile", "tall")
     load_profile(profile)  # a bad profile fails here, before anything starts
     source = SourceSpec.parse(getattr(args, "source", "simulated"), profile)
     settings = LiveSettings(task=args.task, seed=args.seed, profile=source.profile)
+    camera = _camera(args)  # a bad camera file fails here too
+    clock = WallClock()
+    hardware = _hardware(args, source, clock)  # a missing ROS or robot fails before viser starts
     # The person's screen page first: a taken port is an error before anything starts.
     screen = ScreenServer(args.host, getattr(args, "screen_port", DEFAULT_SCREEN_PORT)).start()
     print(f"Person's screen: {screen.url}", flush=True)
     with session(args.host, args.port, CAMERA_POSITION, CAMERA_LOOK_AT) as run:
         run.closers.insert(0, screen.close)  # closed last, after the runner
-        runner, view = console(run, settings, getattr(args, "db", None), _feasible_params(args))
+        if hardware is not None:
+            run.closers.insert(0, hardware.close)  # closed last: after the runner held the arm
+        runner, view = console(
+            run,
+            settings,
+            getattr(args, "db", None),
+            _feasible_params(args),
+            clock=clock,
+            hardware=hardware,
+            camera=camera,
+        )
         runner.screen_url = screen.url
         runner.on_screen = screen.publish
         if source.kind != "simulated":
@@ -85,13 +128,21 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
     return 0
 
 
-def console(run, settings: LiveSettings, db: str | None, feasible_params=None, clock=None):
+def console(
+    run, settings: LiveSettings, db: str | None, feasible_params=None, clock=None, hardware=None, camera=None
+):
     """The runner, the view and one panel per browser in a run session (-> (runner, view))."""
     recorder = Recorder(db)
     if recorder.warning:
         print(recorder.warning, flush=True)
     runner = SessionRunner(
-        run.planner, settings, recorder=recorder, feasible_params=feasible_params, clock=clock
+        run.planner,
+        settings,
+        recorder=recorder,
+        feasible_params=feasible_params,
+        clock=clock,
+        hardware=hardware,
+        camera=camera,
     )
     if recorder.warning:
         runner.notify(recorder.warning, "warning")
@@ -113,6 +164,7 @@ def console(run, settings: LiveSettings, db: str | None, feasible_params=None, c
             state.policy or settings.policy,
             state.task or settings.task,
             settings.start,
+            None if hardware is None else (hardware.robot_kind, "ros" if hardware.tracker_source else ""),
         )
         with lock:
             if view is None:

@@ -18,6 +18,8 @@ from app.session import commands as cmd
 
 PROMPT_PREVIEW_WIDTH = 512  # [px] width of the screen preview in the panel
 POLICIES = ("fewest-requests", "paper")
+ROS_SOURCE = {"OpenNI tracker (ROS /tf)": "ros"}  # offered when the app was started with --tracker ros
+TRACKED_USERS = ("nearest", "1", "2", "3", "4", "5", "6")  # OpenNI numbers its users from 1
 PROFILE_USER = "(the simulated person's own record)"
 SOURCES = {
     "simulated person": "simulated",
@@ -58,7 +60,9 @@ class OperatorPanel:
         policy: str,
         task: str,
         start: Placement,
+        hardware: tuple[str, str] | None = None,
     ) -> None:
+        """``hardware``: (robot, tracker) of a run with real parts: ("ros", "ros"), ("ros", ""), ..."""
         self.client = client
         self._put = put
         gui.configure_theme(control_width="large")
@@ -68,6 +72,15 @@ class OperatorPanel:
         self._control = gui.add_markdown("")
         self.take_control = gui.add_button("Take control", color="orange")
         self.take_control.on_click(lambda _: self.send(cmd.TakeControl()))
+        self._hardware = None
+        if hardware is not None:  # (robot, tracker) kinds of a run with real parts
+            with gui.add_folder("Hardware"):
+                self._hardware = gui.add_markdown("")
+                if hardware[1] == "ros":
+                    self.tracked_user = gui.add_dropdown(
+                        "Tracked user", TRACKED_USERS, initial_value="nearest"
+                    )
+                    self.tracked_user.on_update(lambda _: self._put_tracked_user())
         self._user_ids: dict[str, int | None] = {PROFILE_USER: None}
         self._wanted_user = ""
         with gui.add_folder("Episode"):
@@ -89,7 +102,8 @@ class OperatorPanel:
             self.create_button = gui.add_button("Create user", color="green")
             self.create_button.on_click(lambda _: self._create_user())
         with gui.add_folder("Person source", expand_by_default=False):
-            self.source_kind = gui.add_dropdown("Source", tuple(SOURCES), initial_value="simulated person")
+            sources = (*SOURCES, *ROS_SOURCE) if hardware is not None and hardware[1] == "ros" else SOURCES
+            self.source_kind = gui.add_dropdown("Source", tuple(sources), initial_value="simulated person")
             self.source_port = gui.add_number("Tracker port", 9100, min=0, max=65535, step=1)
             self.source_path = gui.add_text("Recording file", "")
             self.source_button = gui.add_button("Use this source")
@@ -153,7 +167,7 @@ class OperatorPanel:
         )
 
     def _choose_source(self) -> None:
-        kind = SOURCES[self.source_kind.value]
+        kind = {**SOURCES, **ROS_SOURCE}[self.source_kind.value]
         self.send(
             cmd.ChooseSource(
                 kind=kind,
@@ -167,6 +181,14 @@ class OperatorPanel:
         button = gui.add_button(label, color=colour)  # type: ignore[arg-type]
         button.on_click(lambda _: self.send(command))
         return button
+
+    def _put_tracked_user(self) -> None:
+        v = self.tracked_user.value
+        self.send(cmd.SelectTrackedUser(user=0 if v == "nearest" else int(v)))
+
+    def set_hardware(self, markdown: str) -> None:
+        if self._hardware is not None and self._changed("hardware", markdown):
+            self._hardware.content = markdown
 
     def _put_placement(self) -> None:
         yaw = float(np.deg2rad(self.yaw.value))

@@ -20,6 +20,7 @@ from app.ui.widgets.text import (
     constraints_markdown,
     describe_event,
     events_markdown,
+    hardware_markdown,
     source_markdown,
     status_markdown,
 )
@@ -126,6 +127,7 @@ class OperatorView:
         panel.set_tracker_lost(s.tracking == "lost" and state.running)
         panel.set_source(source_markdown(state))
         panel.set_status(status_markdown(state))
+        panel.set_hardware(hardware_markdown(state.hardware))
         last = "" if s.last_event is None else describe_event(s.last_event)
         panel.set_algorithms(algorithms_html(s.line, last))
         panel.set_events(events_markdown(s.recent))

@@ -31,6 +31,8 @@ def _event_words(e: ev.EpisodeEvent) -> str:
         return f"operator: {e.mode}"
     if isinstance(e, ev.NoPlacement):
         return f"no placement fits: {e.advice}"
+    if isinstance(e, ev.RobotFault):
+        return f"ROBOT STOPPED: {e.message}" + (" (waiting for it)" if e.transient else "")
     if isinstance(e, ev.EpisodeFinished):
         return f"finished: {e.outcome} ({e.message})"
     goal = getattr(e, "goal", "")
@@ -78,6 +80,27 @@ def constraints_markdown(snapshot) -> str:
         state = "" if active is None else (" · **active**" if active else " · ignored this round")
         rows.append(f"`{c.text}` conf {c.confidence():.2f} (Ns {c.ns}, Nf {c.nf}){lock}{state}")
     return "  \n".join(rows)
+
+
+def hardware_markdown(status) -> str:
+    """The real robot and tracker (an app.hardware.HardwareStatus): ok, or what is wrong."""
+    if status is None:
+        return ""
+    if status.robot == "ros":
+        robot = (
+            f"**robot: STOPPED, {status.robot_fault}**" if status.robot_fault else "robot: Baxter (ROS) ok"
+        )
+    else:
+        robot = "robot: simulated"
+    if status.tracker == "ros":
+        if status.chosen is None:
+            who = "nobody tracked"
+        else:
+            how = "chosen" if status.pinned else "nearest"
+            who = f"user {status.chosen} ({how}) of {len(status.users)} seen"
+        tracker = f"tracker: OpenNI on /tf, {who}"
+        return f"{robot}  \n{tracker}"
+    return robot
 
 
 def source_markdown(state) -> str:
