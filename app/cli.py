@@ -54,6 +54,12 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
     v.set_defaults(_impl="app.bench.vision:main")
+    s = bsub.add_parser("stillness", help="halt latency after a move and false moves under tracker noise")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--quick", action="store_true", help="a small subset, for smoke tests")
+    s.add_argument("--seeds", type=int, default=20, help="moves per kind and noise level")
+    s.add_argument("--write-profiles", metavar="DIR", help="write the noisy table1 profiles and exit")
+    s.set_defaults(_impl="app.bench.stillness:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:

@@ -89,7 +89,7 @@ def test_tracker_lost_mid_motion_halts_then_replans_when_back():
 def test_step_mode_runs_one_algorithm_line_per_step():
     episode, clock, robot = make_episode()
     episode.command("step")
-    advance(episode, clock, 3)
+    advance(episode, clock, 10)  # the noise floor is measured in 8 s, then settle_s
     assert episode.phase is Phase.WAIT_STILL  # nothing runs without a step
     episode.step_once()
     advance(episode, clock, 0.1)

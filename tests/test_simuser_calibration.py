@@ -15,7 +15,8 @@ from app.simuser.noise import joint_noise_sd
 from app.simuser.profile import load_profile
 from app.simuser.user import SimulatedUser
 from app.vision.camera import load_camera
-from app.vision.pipeline import VisionPipeline
+from app.vision.pipeline import VisionPipeline, VisionSettings
+from app.vision.stillness import StillnessSettings
 
 CAMERA = load_camera()
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "kinect2"
@@ -25,7 +26,8 @@ def person_side_s(name: str, seed: int) -> float:
     """Seconds from a 0.4 m 'forwards' prompt to vision seeing the person stopped again."""
     clock = SimulatedClock()
     user = SimulatedUser(load_profile(name), CAMERA, seed=seed, clock=clock, start=Placement(1.35, 0.0, 0.0))
-    vision = VisionPipeline(CAMERA)
+    # the noise floor measured in 1.5 s instead of 8: the person's side, not the floor's start-up
+    vision = VisionPipeline(CAMERA, VisionSettings(stillness=StillnessSettings(min_history_s=1.5)))
     stopped_at = []
     shown = None
     while clock.now() < 20.0:

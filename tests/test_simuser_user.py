@@ -15,7 +15,8 @@ from app.requests import RepositioningRequest
 from app.simuser.profile import load_profile
 from app.simuser.user import SimulatedUser
 from app.vision.camera import load_camera
-from app.vision.pipeline import VisionPipeline
+from app.vision.pipeline import VisionPipeline, VisionSettings
+from app.vision.stillness import StillnessSettings
 
 CAMERA = load_camera()
 
@@ -33,7 +34,9 @@ class Watch:
         self.strict = strict  # every frame must pass the validator
         self.clock = SimulatedClock()
         self.user = SimulatedUser(profile, CAMERA, seed=seed, clock=self.clock, start=start)
-        self.vision = VisionPipeline(CAMERA)
+        # the noise floor measured in 1.5 s instead of 8 (tests/test_vision_stillness.py tests the
+        # default): these tests watch the person from their first seconds
+        self.vision = VisionPipeline(CAMERA, VisionSettings(stillness=StillnessSettings(min_history_s=1.5)))
         self.user_transitions: list[tuple[float, str]] = []
         self.tracker_events: list[tuple[float, str]] = []
         self.frames = 0

@@ -54,7 +54,7 @@ def test_step_mode_runs_exactly_one_phase_per_step():
     runner = _runner()
     runner.put(StartEpisode("tall", "fewest-requests"))
     runner.put(SetMode("step"))
-    runner.step_for(3.0)  # the person is still by now, but nothing runs without a step
+    runner.step_for(10.0)  # still by now (the noise floor takes 8 s), but nothing runs without a step
     assert runner.state.phase == "wait_still" and runner.state.mode == "step"
     runner.put(StepOnce())
     runner.step_for(2.0)
@@ -88,7 +88,7 @@ def test_a_broken_database_is_a_warning_and_the_episode_still_runs(tmp_path):
     assert not storage.available and "not being recorded" in storage.warning
     runner = _runner(storage)
     runner.put(StartEpisode("tall", "fewest-requests"))
-    runner.step_for(3.0)
+    runner.step_for(10.0)
     s = runner.state
     assert s.running and s.phase != "wait_still" and s.episode_id is None
     assert "Storage" in status_markdown(s)

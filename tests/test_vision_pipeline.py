@@ -31,22 +31,23 @@ def test_a_camera_frame_comes_out_in_world_with_body_parts():
 
 def test_rejected_frames_are_counted_and_reach_nothing_downstream():
     p = VisionPipeline(CAMERA, VisionSettings(gamma_s=0.3))
-    for k in range(15):
+    for k in range(300):  # the noise floor is measured over the first 8 s
         p.process(_frame(k / 30))
     assert p.is_stopped()
     body = p.body
-    bad = _frame(1.0)
+    bad = _frame(10.0)
     bad["joints"]["left_hand"] = [float("nan")] * 3
     upd = p.process(bad)
     assert upd.rejected == "non_finite" and upd.body is None and upd.frame is None and upd.transitions == ()
     upd = p.process("garbage")
     assert upd.rejected == "not_json" and "JSON" in upd.detail
     assert p.body is body and p.is_stopped()  # the stop state did not see them
-    assert p.rejected == {"non_finite": 1, "not_json": 1} and p.accepted == 15
+    assert p.rejected == {"non_finite": 1, "not_json": 1} and p.accepted == 300
 
 
 def test_stop_transitions_come_through_the_pipeline():
-    p = VisionPipeline(CAMERA, VisionSettings(gamma_s=0.5, confirm_s=0.1))
+    # the paper's rule on raw joints (no filter, fixed epsilon): stopped after gamma + confirm
+    p = VisionPipeline(CAMERA, VisionSettings(gamma_s=0.5, confirm_s=0.1, filter_alpha=None, stillness=None))
     seen = []
     for k in range(60):
         arm = ArmPose(flexion=min(max(k - 30, 0), 10) * 0.12)  # raises the right arm from frame 30

@@ -37,6 +37,7 @@ import numpy as np
 from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
+from app.engine.stillness_text import stillness_text
 from app.goals import PoseGoal
 from app.interaction.planner import plan_interactions, rebase_request
 from app.learning.feasible import BodySize, estimate_body_size
@@ -93,7 +94,10 @@ class EpisodeSettings:
     settle_s: float = 1.0  # [s] the user must have been stopped this long before the arm starts:
     # the paper's stop test cannot see motion slower than epsilon / gamma (a slow end of a turn)
     still_window_s: float = 0.4  # [s] and
-    still_m: float = 0.025  # [m] the tighter stillness test before the arm starts
+    still_m: float = 0.025  # [m] the tighter stillness test before the arm starts: the user's stillness
+    # tolerance (a therapist raises it for a person with tremor), motion beyond the tracker's noise
+    still_message_s: float = 10.0  # [s] not still this long while waiting: tell the operator why
+    still_timeout_s: float = 60.0  # [s] not still this long while waiting: the episode ends, explained
     lost_message_s: float = 3.0  # [s] tracker lost this long: ask the user to come back into view
     lost_timeout_s: float = 60.0  # [s] tracker lost this long: the episode ends
 
@@ -156,6 +160,9 @@ class Episode:
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
         self._user_name = user_name
+        self._wait_since: float | None = None  # since when the engine has waited for stillness [s]
+        self._wait_told = False
+        self.pre_motion = None  # the vision's last pre-motion verdict (app.vision.stillness.PreMotion)
 
     # ------------------------------------------------------------------ plumbing
     def emit(self, event: ev.EpisodeEvent) -> None:
@@ -213,6 +220,8 @@ class Episode:
         self.robot.settle(t)
         self.user.robot_state(self.robot.is_moving(t), self.robot.gripper_positions(t))
         if self._check_lost():
+            return
+        if self._watch_stillness():
             return
         if self._rel() > self.settings.max_duration_s:
             if self.robot.is_moving(t):
@@ -338,10 +347,49 @@ class Episode:
         if not (self._ready() and self.t - self.stopped_since >= self.settings.settle_s - 1e-9):
             return False
         recent = [p for t, p in self._recent_parts if t >= self.t - self.settings.still_window_s]
+        pre_motion = getattr(self.vision, "pre_motion", None)
+        s = self.settings
+        self.pre_motion = pre_motion(s.still_window_s, s.still_m) if pre_motion is not None else None
+        if self.pre_motion is not None:  # filtered parts, motion beyond the measured noise
+            return self.pre_motion.still
         if len(recent) < 2:
             return False
         spread = np.ptp(np.array(recent), axis=0).max()
         return bool(spread <= self.settings.still_m)
+
+    def _watch_stillness(self) -> bool:
+        """Waiting for stillness: a word to the operator, then an explained end (settings ``still_*``)."""
+        waiting = (
+            self.phase in (Phase.WAIT_STILL, Phase.HALTED)
+            and self.mode in ("auto", "step")
+            and self.tracker_ok
+            and not self.robot.is_moving(self.t)
+        )
+        if not waiting:
+            self._wait_since, self._wait_told = None, False
+            return False
+        if self._wait_since is None:
+            self._wait_since = self.t
+        waited = self.t - self._wait_since
+        if waited >= self.settings.still_timeout_s - 1e-9:
+            self._finish("not_still", stillness_text(self, waited))
+            return True
+        if waited >= self.settings.still_message_s - 1e-9 and not self._wait_told:
+            self._wait_told = True
+            noise = getattr(self.vision, "noise_m", None)
+            pm = self.pre_motion
+            self.emit(
+                ev.StillnessWait(
+                    self._rel(),
+                    self._line(),
+                    waited_s=round(waited, 1),
+                    noise_mm=None if noise is None else round(noise * 1000, 1),
+                    tolerance_mm=round(self.settings.still_m * 1000, 1),
+                    too_noisy=bool(pm is not None and pm.too_noisy),
+                    text=stillness_text(self, waited),
+                )
+            )
+        return False
 
     # ------------------------------------------------------------------ phases
     def _run_phase(self) -> bool:

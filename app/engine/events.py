@@ -184,6 +184,23 @@ class TrackerBack(EpisodeEvent):
 
 
 @dataclass(frozen=True)
+class StillnessWait(EpisodeEvent):
+    """The engine has waited ``waited_s`` for the person to look still: the operator's word on why."""
+
+    kind: ClassVar[str] = "stillness_wait"
+    waited_s: float = 0.0
+    """How long the engine has waited [s]."""
+    noise_mm: float | None = None
+    """The tracker's noise the vision measured [mm] (head and torso), None if not measured."""
+    tolerance_mm: float = 0.0
+    """The user's stillness tolerance in use [mm]."""
+    too_noisy: bool = False
+    """The noise alone spreads the person wider than the tolerance: the tracker cannot show them still."""
+    text: str = ""
+    """The message for the operator's console, in full."""
+
+
+@dataclass(frozen=True)
 class ModeChanged(EpisodeEvent):
     kind: ClassVar[str] = "mode_changed"
     mode: str = ""
@@ -194,7 +211,8 @@ class ModeChanged(EpisodeEvent):
 class EpisodeFinished(EpisodeEvent):
     kind: ClassVar[str] = "episode_finished"
     outcome: str = ""
-    """"success", "no_placement", "round_limit", "aborted" or "time_limit"."""
+    """"success", "no_placement", "round_limit", "aborted", "not_still", "tracker_lost",
+    "planner_error" or "time_limit"."""
     message: str = ""
     requests: int = 0
     duration_s: float = 0.0
@@ -220,6 +238,7 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
         ConstraintChanged,
         TrackerLost,
         TrackerBack,
+        StillnessWait,
         ModeChanged,
         EpisodeFinished,
     )

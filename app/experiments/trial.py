@@ -18,7 +18,7 @@ and collisions against the simulated person's ground truth:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -52,6 +52,8 @@ class TrialSpec:
     policy: str = "fewest-requests"
     template: str = "hat"
     constraints: ConstraintModel = field(default_factory=ConstraintModel)
+    still_m: float | None = None
+    """The user's stillness tolerance [m]; None: the engine's default."""
 
 
 @dataclass(frozen=True)
@@ -166,6 +168,11 @@ class _Audit:
         self._grid_joints = j.copy()
 
 
+def _settings(spec: TrialSpec, max_duration_s: float) -> EpisodeSettings:
+    s = EpisodeSettings(policy=spec.policy, seed=spec.seed, max_duration_s=max_duration_s)
+    return s if spec.still_m is None else replace(s, still_m=spec.still_m)
+
+
 def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -> TrialResult:
     """Run one episode to its outcome on a simulated clock."""
     wall0 = time.perf_counter()
@@ -183,7 +190,7 @@ def run_trial(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -
         vision,
         world.feasible_sets,
         spec.constraints,
-        EpisodeSettings(policy=spec.policy, seed=spec.seed, max_duration_s=max_duration_s),
+        _settings(spec, max_duration_s),
         user_name=spec.profile.name,
         sinks=(lambda e: events.append((e.kind, e.t, e.to_payload())),),
         frame_sinks=(frames.append,),

@@ -1,5 +1,11 @@
 """The per-frame vision pipeline: validate -> world -> body parts -> stop detection.
 
+Stop detection runs on filtered joints (app.vision.smoothing) with thresholds
+scaled by the noise floor measured from the stream (app.vision.stillness);
+``VisionUpdate.body`` stays the unfiltered body parts (instantiation and the
+expectations use the tracker's latest joints). ``VisionSettings(filter_alpha=None,
+stillness=None)`` is the paper's rule on raw frames.
+
 Rejected frames stop at the first step: they are counted by reason
 (``rejected``) and never reach the body parts, the stop detector, planning
 or learning. Valid frames also feed the watchdog; ``tick(now)`` lets it
@@ -9,13 +15,17 @@ report a lost tracker when frames stop coming.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from app.body.parts import BodyState
 from app.skeleton import SkeletonFrame
 from app.vision.body_parts import MIN_CONFIDENCE, body_state
 from app.vision.camera import CameraModel, load_camera
 from app.vision.frames import FrameRejected, FrameValidator, TrackerRange
+from app.vision.smoothing import DEFAULT_ALPHA, JointFilter
+from app.vision.stillness import PreMotion, Stillness, StillnessSettings
 from app.vision.stop import USER, StopDetector, StopTransition
 from app.vision.watchdog import TrackerEvent, Watchdog
 
@@ -43,6 +53,21 @@ class VisionSettings:
     """No valid frame for this long [s] -> "tracker_lost"."""
     tracker_range: TrackerRange = field(default_factory=TrackerRange)
     """Where joints may be, per frame."""
+    filter_alpha: float | None = DEFAULT_ALPHA
+    """Position gain of the joint filter the stop tests see; None: raw joints."""
+    stillness: StillnessSettings | None = field(default_factory=StillnessSettings)
+    """Noise-scaled stop thresholds; None: the fixed epsilon."""
+
+    def stillness_settings(self) -> StillnessSettings:
+        """The noise-aware tests' settings, with this pipeline's gamma, epsilon and gap."""
+        assert self.stillness is not None
+        return replace(
+            self.stillness,
+            gamma_s=self.gamma_s,
+            epsilon_m=self.epsilon_m,
+            epsilon_rad=self.epsilon_rad,
+            max_gap_s=self.max_gap_s,
+        )
 
     def stop_detector(self) -> StopDetector:
         return StopDetector(self.gamma_s, self.epsilon_m, self.epsilon_rad, self.max_gap_s, self.confirm_s)
@@ -75,8 +100,20 @@ class VisionPipeline:
         self.validator = FrameValidator(self.settings.tracker_range)
         self.stop = self.settings.stop_detector()
         self.watchdog = Watchdog(self.settings.watchdog_timeout_s)
+        s = self.settings
+        self.filter = JointFilter(s.filter_alpha, s.min_confidence, s.max_gap_s) if s.filter_alpha else None
+        self.stillness = Stillness(s.stillness_settings()) if s.stillness is not None else None
+        # the paper's test on the raw positions too (orientation left to the filtered test): the
+        # filter's onset lag must not delay a halt beyond what the raw joints show
+        self.stop_raw = (
+            StopDetector(s.gamma_s, s.epsilon_m, math.pi * 0.999, s.max_gap_s, s.confirm_s)
+            if self.filter is not None and self.stillness is not None
+            else None
+        )
         self.frame: SkeletonFrame | None = None
         self.body: BodyState | None = None
+        self.still_body: BodyState | None = None
+        """Body parts of the filtered joints: what the stop tests judge."""
 
     @property
     def rejected(self) -> dict[str, int]:
@@ -98,11 +135,33 @@ class VisionPipeline:
             return VisionUpdate(None, e.reason, e.detail, None)
         world = self.camera.to_world(frame)
         body = body_state(world, self.body, self.settings.min_confidence)
-        transitions = self.stop.update(body)
+        if self.filter is not None:
+            smooth = self.filter.update(world)
+            still_body = body_state(smooth, self.still_body, self.settings.min_confidence)
+        else:
+            smooth, still_body = world, body
+        moving = None
+        if self.stillness is not None:
+            moving = self.stillness.update(smooth, still_body, body)
+            self.stop.set_thresholds(self.stillness.epsilon_m, self.stillness.epsilon_rad)
+            if self.stop_raw is not None:
+                self.stop_raw.set_thresholds(self.stillness.epsilon_raw_m, np.full(4, math.pi * 0.999))
+                self.stop_raw.update(body)
+                moving = moving | ~np.array(self.stop_raw.holds)
+        transitions = self.stop.update(still_body, moving)
         events = self.watchdog.feed(world.t if t_received is None else t_received)
-        self.frame, self.body = world, body
+        self.frame, self.body, self.still_body = world, body, still_body
         return VisionUpdate(world, None, None, body, tuple(transitions), tuple(events))
 
     def tick(self, now: float) -> list[TrackerEvent]:
         """The clock reached ``now`` [s]: the watchdog's events."""
         return self.watchdog.tick(now)
+
+    @property
+    def noise_m(self) -> float | None:
+        """The tracker's measured noise [m] (head and torso), or None without the noise-aware tests."""
+        return self.stillness.noise_m if self.stillness is not None else None
+
+    def pre_motion(self, window_s: float, tolerance_m: float) -> PreMotion | None:
+        """The pre-motion stillness test on the filtered parts, or None without the noise-aware tests."""
+        return self.stillness.pre_motion(window_s, tolerance_m) if self.stillness is not None else None

@@ -156,12 +156,8 @@ class StopDetector:
             raise InvalidInputError(f"stop detector epsilon_rad must be < pi; got {epsilon_rad!r}")
         self.gamma_s, self.epsilon_m, self.epsilon_rad = gamma_s, epsilon_m, epsilon_rad
         self.max_gap_s, self.confirm_s = max_gap_s, confirm_s
-        chord = 2.0 * math.sin(epsilon_rad / 4.0)  # |q_k - q_t| at angle epsilon, signs aligned
-        flip = math.sqrt(2.0 + 2.0 * math.cos(epsilon_rad / 2.0))  # ... with opposite signs
-        self._thr = np.tile([epsilon_m, chord], _NP)  # per (part, position|quat) group
-        self._thr2 = self._thr**2
-        self._flip2 = np.tile([np.inf, flip**2], _NP)
-        self._cos_half = math.cos(epsilon_rad / 2.0)
+        self._eps_m = self._eps_rad = np.zeros(0)
+        self.set_thresholds(np.full(_NP, epsilon_m), np.full(_NP, epsilon_rad))
         self.exact_checks = 0
         self.reset()
 
@@ -174,14 +170,34 @@ class StopDetector:
         self._stopped = dict.fromkeys(STOP_PARTS, False)
         self._previous = [False] * _NP
         self._since: list[float | None] = [None] * _NP  # since when each part's condition has held [s]
+        self.holds: tuple[bool, ...] = (False,) * _NP
 
     def is_stopped(self, part: str = USER) -> bool:
         if part not in self._stopped:
             raise UnknownNameError("stop part", part, STOP_PARTS)
         return self._stopped[part]
 
-    def update(self, state: BodyState) -> list[StopTransition]:
-        """Add one sample; the transitions it causes (empty most of the time)."""
+    def set_thresholds(self, epsilon_m: np.ndarray, epsilon_rad: np.ndarray) -> None:
+        """Thresholds per part (BODY_PARTS order) [m] and [rad], e.g. raised with a measured noise floor."""
+        eps = np.asarray(epsilon_m, dtype=float)
+        rad = np.asarray(epsilon_rad, dtype=float)
+        assert eps.shape == rad.shape == (_NP,) and (eps > 0).all() and ((rad > 0) & (rad < math.pi)).all()
+        if np.array_equal(eps, self._eps_m) and np.array_equal(rad, self._eps_rad):
+            return
+        self._eps_m, self._eps_rad = eps.copy(), rad.copy()
+        chord = 2.0 * np.sin(rad / 4.0)  # |q_k - q_t| at angle epsilon, signs aligned
+        flip = np.sqrt(2.0 + 2.0 * np.cos(rad / 2.0))  # ... with opposite signs
+        self._thr = np.stack([eps, chord], axis=1).ravel()  # per (part, position|quat) group
+        self._thr2 = self._thr**2
+        self._flip2 = np.stack([np.full(_NP, np.inf), flip**2], axis=1).ravel()
+        self._cos_half = np.cos(rad / 2.0)
+
+    def update(self, state: BodyState, moving: np.ndarray | None = None) -> list[StopTransition]:
+        """Add one sample; the transitions it causes (empty most of the time).
+
+        ``moving`` (4,) bool, optional: parts another test (the onset test of
+        app.vision.stillness) sees moving at this sample; their condition does not hold.
+        """
         t = float(state.t)
         if self._last_t is not None and not t > self._last_t:
             raise InvalidInputError(f"stop detector: t must increase; got {t} after {self._last_t}")
@@ -191,6 +207,9 @@ class StopDetector:
         if q.pop_older(t - self.gamma_s):
             self._covered = True
         holds = self._decide(v) if self._covered else [False] * _NP
+        self.holds = tuple(holds)  # the paper's condition per part at this sample (before ``moving``)
+        if moving is not None:
+            holds = [h and not bool(m) for h, m in zip(holds, moving, strict=True)]
         stopped = []
         for i, h in enumerate(holds):
             since = self._since[i] if h else None
@@ -241,10 +260,10 @@ class StopDetector:
         self.exact_checks += 1
         w = self._queue.samples()[:, 7 * i : 7 * i + 7]
         d = w[:, :3] - v[7 * i : 7 * i + 3]
-        if float((d * d).sum(axis=1).max()) >= self.epsilon_m**2:
+        if float((d * d).sum(axis=1).max()) >= self._eps_m[i] ** 2:
             return False
         dots = np.abs(w[:, 3:] @ v[7 * i + 3 : 7 * i + 7])
-        return bool(dots.min() > self._cos_half)
+        return bool(dots.min() > self._cos_half[i])
 
     def _transitions(self, t: float, stopped: list[bool]) -> list[StopTransition]:
         if stopped == self._previous:

@@ -1,0 +1,248 @@
+"""Stillness under a noisy tracker: the noise floor measured from the frames, and the tests it scales.
+
+The stop test of the paper (app.vision.stop) and the stricter test before
+the arm starts compare motion with fixed thresholds (epsilon 4 cm; 25 mm).
+A tracker twice as noisy as the shipped default (Kinect v1 skeletons at
+2-3 m) wanders by more than that on its own, so a still person never looks
+still. Here the tests compare motion with what noise alone produces,
+measured on the stream itself, on the filtered joints (app.vision.smoothing):
+
+- **noise floor** per body part: a robust scale of the change of its
+  (filtered) position over the stop window gamma, per axis:
+  ``sigma = q25(|b_t - b_{t - gamma}|) / 0.3186`` (the 25th percentile of
+  |N(0, s)| is 0.3186 s) over the last ``history_s``, sampled every
+  ``sample_every`` frames. A low quantile, so that a person who moves for up
+  to three quarters of the time does not raise it. Until ``min_history_s``
+  of samples there is no floor, and every part counts as moving (a still
+  person is judged still ~8 s after the stream starts: the noise is correlated over
+  seconds, and fewer samples misjudge it; a dropout keeps the floor).
+  The same for the *relative* position of each part (part minus the mean of
+  the trunk joints) over the short lag ``onset_lag_s``.
+- **paper's test**: epsilon per part = clip(k_eps sigma, epsilon, epsilon_max):
+  the default epsilon while the tracker is as quiet as the shipped default
+  (k_eps sigma < epsilon), raised with the noise up to ``epsilon_max``.
+- **onset test**: a part whose position relative to the trunk changed by
+  more than max(k_onset sigma_rel, onset_min_m) within ``onset_lag_s`` is
+  moving at once, for gamma: the tracker's noise is largely common to the
+  whole skeleton (it fits the body at once), so a part moving on its own (a
+  head's 3 cm lean, an arm's raise) stands out of the noise well before it
+  leaves an epsilon of 4-8 cm. A whole-body shift is seen by the paper's
+  test alone.
+- **pre-motion test**: the spread (peak to peak per axis) of each part over
+  the engine's window, less what noise alone spreads in that window
+  (``k_spread sigma``, in quadrature: independent sources add variances),
+  must stay within the user's stillness tolerance. When the noise alone
+  already spreads the head or torso wider than the tolerance, the tracker
+  cannot show this person still: :attr:`PreMotion.too_noisy`, and the
+  engine tells the operator (check the tracker, or a therapist raises the
+  tolerance of a person with tremor).
+
+Constants, set with ``python -m app bench stillness`` on the simulated
+tracker (noise 6-15 mm) and on the Kinect v2 recordings of data/kinect2: a
+still person's window deviation reaches ~4 sigma (max over 10 minutes),
+its relative 0.2 s change ~4.5 sigma_rel, and one axis's 0.4 s spread
+~2 sigma at the 95th percentile.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.body.parts import BODY_PARTS, BodyState
+from app.skeleton import JOINT_INDEX, SkeletonFrame
+
+_NP = len(BODY_PARTS)
+_TRUNK_JOINTS = ("neck", "torso", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
+_TRUNK = np.array([JOINT_INDEX[n] for n in _TRUNK_JOINTS])
+_Q, _ZQ = 0.25, 0.3186  # quantile of |change| used, and its value for a unit normal
+_Q_CHI3 = 1.1081 / math.sqrt(3.0)  # ... of the norm of 3 unit normals (chi, 3 dof), spread over 3 axes
+_TRUNK_PARTS = np.array([BODY_PARTS.index("head"), BODY_PARTS.index("torso")])
+
+
+@dataclass(frozen=True)
+class StillnessSettings:
+    """Knobs of the noise-aware tests (module docstring)."""
+
+    gamma_s: float = 0.6
+    """The stop window [s] (the paper's gamma): the lag of the noise floor."""
+    epsilon_m: float = 0.04
+    """The paper's epsilon [m]: the least threshold of its test."""
+    epsilon_max_m: float = 0.08
+    """The most the noise may raise epsilon to [m]."""
+    k_eps: float = 5.0
+    """epsilon = k_eps sigma when that is above epsilon_m."""
+    epsilon_rad: float = math.radians(10.0)
+    """The paper's epsilon on orientations [rad]: the least threshold."""
+    epsilon_max_rad: float = math.radians(25.0)
+    """The most the noise may raise it to [rad]."""
+    k_eps_rad: float = 6.0
+    """epsilon_rad = k_eps_rad sigma_rad when that is above epsilon_rad."""
+    onset_lag_s: float = 0.2
+    """Lag [s] of the onset test."""
+    k_onset: float = 5.0
+    """Onset threshold in units of the relative noise floor."""
+    onset_min_m: float = 0.012
+    """Least onset threshold [m]."""
+    k_spread: float = 1.4
+    """Noise allowance of the pre-motion test [sigma]: noise alone spreads a part's widest axis
+    over 0.4 s by 1.2-1.4 sigma (median), 2.2-2.5 sigma (95th percentile)."""
+    history_s: float = 30.0
+    """Trailing history [s] of the noise floor."""
+    min_history_s: float = 8.0
+    """Before this much history [s], the prior."""
+    prior_sigma_m: float = 0.0065
+    """Noise floor [m] before it is measured (the shipped 6 mm tracker's)."""
+    prior_sigma_rel_m: float = 0.003
+    """Relative noise floor [m] before it is measured."""
+    prior_sigma_rad: float = math.radians(1.0)
+    """Orientation noise floor [rad] before it is measured."""
+    sample_every: int = 3
+    """Frames between noise-floor samples."""
+    max_gap_s: float = 0.2
+    """A longer gap between frames restarts the lags (no change is measured across a dropout)."""
+
+
+@dataclass(frozen=True)
+class PreMotion:
+    """The pre-motion test's verdict."""
+
+    still: bool
+    """Every part's spread, less noise, within the tolerance (and the tracker can show it)."""
+    too_noisy: bool
+    """Noise alone spreads the head or torso wider than the tolerance."""
+    spread_m: float
+    """Largest spread [m] of a part on one axis over the window."""
+    noise_spread_m: float
+    """What noise alone spreads the head or torso by [m]."""
+
+
+class Stillness:
+    """Noise floor and noise-scaled thresholds of one skeleton stream, fed filtered frames."""
+
+    def __init__(self, settings: StillnessSettings | None = None, fps: float = 30.0):
+        self.s = settings or StillnessSettings()
+        self.fps = fps
+        self._cap = int(math.ceil(max(self.s.gamma_s, 1.0) * fps * 2)) + 4
+        n_hist = int(math.ceil(self.s.history_s * fps / self.s.sample_every))
+        self._hist = np.zeros((n_hist, 4, _NP, 3))  # |change| over gamma (abs, raw), onset lag (rel), angle
+        self._n_hist = 0
+        self._min_hist = int(self.s.min_history_s * fps / self.s.sample_every)
+        self.sigma = np.full(_NP, self.s.prior_sigma_m)
+        """Noise floor [m] per part: per-axis scale of the change over gamma."""
+        self.sigma_rel = np.full(_NP, self.s.prior_sigma_rel_m)
+        """Relative noise floor [m] per part over the onset lag."""
+        self.sigma_raw = np.full(_NP, self.s.prior_sigma_m)
+        """Noise floor [m] per part of the unfiltered positions."""
+        self.sigma_rad = np.full(_NP, self.s.prior_sigma_rad)
+        """Orientation noise floor [rad] per part: per-axis scale of the rotation over gamma."""
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the recent frames (the noise floor's history stays: the tracker is the same)."""
+        self._t = np.full(self._cap, -np.inf)
+        self._pos = np.zeros((self._cap, _NP, 3))
+        self._rel = np.zeros((self._cap, _NP, 3))
+        self._quat = np.zeros((self._cap, _NP, 4))
+        self._raw = np.zeros((self._cap, _NP, 3))
+        self._i = -1
+        self._n = 0
+        self._frames = 0
+        self._onset_until = np.full(_NP, -np.inf)
+
+    # ------------------------------------------------------------------ feeding
+    def update(self, frame: SkeletonFrame, body: BodyState, raw: BodyState | None = None) -> np.ndarray:
+        """Add one filtered frame and its body parts (and the unfiltered parts);
+        (4,) bool: parts the onset test sees moving."""
+        t = float(body.t)
+        if self._n and t - self._t[self._i] > self.s.max_gap_s:
+            self.reset()
+        pos = np.array([body.parts[p].position for p in BODY_PARTS])
+        quat = np.array([body.parts[p].quat for p in BODY_PARTS])
+        ref = frame.joints[_TRUNK].mean(axis=0)
+        self._i = (self._i + 1) % self._cap
+        self._t[self._i], self._pos[self._i], self._rel[self._i] = t, pos, pos - ref
+        self._quat[self._i] = quat
+        self._raw[self._i] = pos if raw is None else [raw.parts[p].position for p in BODY_PARTS]
+        self._n = min(self._n + 1, self._cap)
+        self._frames += 1
+        onset = np.zeros(_NP, dtype=bool)
+        j_on = self._at(t - self.s.onset_lag_s)
+        if j_on is not None:
+            d_rel = self._rel[self._i] - self._rel[j_on]
+            thr = np.maximum(self.s.k_onset * self.sigma_rel, self.s.onset_min_m)
+            fired = np.einsum("ij,ij->i", d_rel, d_rel) > thr * thr
+            self._onset_until[fired] = t + self.s.gamma_s
+            onset = self._onset_until >= t
+            if self._frames % self.s.sample_every == 0:
+                j_g = self._at(t - self.s.gamma_s)
+                if j_g is not None:
+                    dots = np.abs(np.einsum("ij,ij->i", quat, self._quat[j_g]))
+                    angle = 2.0 * np.arccos(np.minimum(dots, 1.0))  # (4,) rotation over gamma [rad]
+                    # a rotation's angle is the norm of its 3 small per-axis angles: spread it alike
+                    d_raw = np.abs(self._raw[self._i] - self._raw[j_g])
+                    self._sample(np.abs(pos - self._pos[j_g]), np.abs(d_rel), angle / math.sqrt(3.0), d_raw)
+        if not self.measured:  # no noise floor yet: nobody can be judged still
+            onset[:] = True
+        return onset
+
+    def _at(self, t_lag: float) -> int | None:
+        """Ring index of the newest sample at or before ``t_lag``, if it is within a frame of it."""
+        ts = self._t
+        older = ts <= t_lag + 1e-6
+        if not older.any():
+            return None
+        j = int(np.argmax(np.where(older, ts, -np.inf)))
+        return j if t_lag - ts[j] <= 1.0 / self.fps + 1e-6 else None
+
+    def _sample(self, d_abs: np.ndarray, d_rel: np.ndarray, angle: np.ndarray, d_raw: np.ndarray) -> None:
+        k = self._n_hist % len(self._hist)
+        self._hist[k] = (d_abs, d_rel, np.repeat(angle[:, None], 3, axis=1), d_raw)
+        self._n_hist += 1
+        if self._n_hist >= self._min_hist and self._n_hist % 5 == 0:
+            h = self._hist[: min(self._n_hist, len(self._hist))]
+            q = np.quantile(h.transpose(1, 2, 0, 3).reshape(4, _NP, -1), _Q, axis=2)  # (kind, part)
+            self.sigma, self.sigma_rel, self.sigma_raw = q[0] / _ZQ, q[1] / _ZQ, q[3] / _ZQ
+            self.sigma_rad = q[2] / _Q_CHI3
+
+    # ------------------------------------------------------------------ verdicts
+    @property
+    def measured(self) -> bool:
+        """Whether the noise floor has been measured (else it is the prior)."""
+        return self._n_hist >= self._min_hist
+
+    @property
+    def epsilon_m(self) -> np.ndarray:
+        """(4,) the paper's epsilon per part [m], raised with the noise."""
+        return np.clip(self.s.k_eps * self.sigma, self.s.epsilon_m, self.s.epsilon_max_m)
+
+    @property
+    def epsilon_raw_m(self) -> np.ndarray:
+        """(4,) epsilon per part [m] for the unfiltered positions (their own noise floor)."""
+        return np.clip(self.s.k_eps * self.sigma_raw, self.s.epsilon_m, self.s.epsilon_max_m)
+
+    @property
+    def epsilon_rad(self) -> np.ndarray:
+        """(4,) the paper's orientation epsilon per part [rad], raised with the noise."""
+        return np.clip(self.s.k_eps_rad * self.sigma_rad, self.s.epsilon_rad, self.s.epsilon_max_rad)
+
+    @property
+    def noise_m(self) -> float:
+        """The tracker's noise [m]: the mean floor of head and torso."""
+        return float(self.sigma[_TRUNK_PARTS].mean())
+
+    def pre_motion(self, window_s: float, tolerance_m: float) -> PreMotion:
+        """Are the parts still within ``tolerance_m`` beyond noise over the last ``window_s``?"""
+        if self._n < 2 or not self.measured:
+            return PreMotion(False, False, math.inf, 0.0)
+        t = self._t[self._i]
+        recent = self._t >= t - window_s - 1e-6
+        p = self._pos[recent]
+        spread = np.ptp(p, axis=0).max(axis=1)  # (4,) largest axis spread per part
+        noise = self.s.k_spread * self.sigma
+        excess = np.sqrt(np.maximum(spread**2 - noise**2, 0.0))
+        too_noisy = bool(noise[_TRUNK_PARTS].mean() > tolerance_m)
+        still = bool(len(p) >= 2 and (excess <= tolerance_m).all() and not too_noisy)
+        return PreMotion(still, too_noisy, float(spread.max()), float(noise[_TRUNK_PARTS].mean()))

@@ -1,0 +1,121 @@
+"""Stillness under a noisy tracker, through the real vision pipeline with the simulated tracker's frames.
+
+Noise levels are the trunk's per-axis sd; elbows, knees, hands and feet are
+scaled alike (app.bench.stillness.noisy_profile). The latency budget is
+today's: the paper's rule on raw joints at the shipped 6 mm noise halts on a
+6-12 cm move within 11-13 frames (``python -m app bench stillness``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.bench.stillness import MOVE_AT_S, _frames, noisy_profile
+from app.errors import InvalidInputError
+from app.simuser.profile import load_profile
+from app.skeleton import SkeletonFrame
+from app.vision.camera import load_camera
+from app.vision.pipeline import VisionPipeline, VisionSettings
+from app.vision.smoothing import JointFilter, onset_lag_frames
+
+CAMERA = load_camera()
+BUDGET_FRAMES = 12  # [frames at 30 Hz] today's halt latency on a move of a few cm (module docstring)
+PAPER_RAW = VisionSettings(filter_alpha=None, stillness=None)
+
+
+def seated(noise_mm: float):
+    return noisy_profile(load_profile("tall_wheelchair"), noise_mm / 1000)
+
+
+def judge(frames, settings=None):
+    """(user transitions [(t, state)], pipeline) of frames through a fresh pipeline."""
+    vp = VisionPipeline(CAMERA, settings)
+    out = []
+    for f in frames:
+        out += [(tr.t, tr.state) for tr in vp.process(f).transitions if tr.part == "user"]
+    return out, vp
+
+
+def latency_frames(transitions) -> float:
+    before = [s for t, s in transitions if t < MOVE_AT_S]
+    assert before and before[-1] == "stopped", "the person was judged still before the move"
+    after = [t for t, s in transitions if t >= MOVE_AT_S and s == "moving"]
+    return round((after[0] - MOVE_AT_S) * 30) if after else np.inf
+
+
+@pytest.mark.parametrize("noise_mm", [6, 12])
+def test_a_still_person_under_tracker_noise_is_judged_still(noise_mm):
+    frames = _frames(seated(noise_mm), seed=7, duration_s=60.0, move=None)
+    transitions, vp = judge(frames)
+    assert transitions[0][1] == "stopped" and transitions[0][0] < 10.0  # the floor takes 8 s
+    assert [s for t, s in transitions if t > 10.0] == []  # no "moving" in 50 s of stillness
+    assert vp.noise_m * 1000 == pytest.approx(noise_mm, rel=0.35)  # measured from the frames
+    assert vp.pre_motion(0.4, 0.025).still or vp.pre_motion(0.4, 0.025).spread_m < 0.045
+
+
+def test_the_papers_fixed_epsilon_sees_a_still_person_moving_under_12_mm_noise():
+    transitions, _ = judge(_frames(seated(12), seed=7, duration_s=60.0, move=None), PAPER_RAW)
+    assert sum(s == "moving" for t, s in transitions if t > 10.0) > 20  # the bug of issue 16
+
+
+def test_a_3_cm_head_move_is_judged_moving_within_the_budget():
+    lat = [latency_frames(judge(_frames(seated(6), s, MOVE_AT_S + 2.5, "head_3cm"))[0]) for s in range(5)]
+    assert max(lat) <= BUDGET_FRAMES, lat
+    today = [
+        latency_frames(judge(_frames(seated(6), s, MOVE_AT_S + 2.5, "head_3cm"), PAPER_RAW)[0])
+        for s in range(5)
+    ]
+    assert np.median(lat) < np.median(today)  # the onset test sees it sooner than epsilon does
+
+
+def test_under_12_mm_noise_a_3_cm_head_move_is_mostly_seen_within_the_budget():
+    lat = [latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "head_3cm"))[0]) for s in range(6)]
+    assert sum(x <= BUDGET_FRAMES for x in lat) >= 3, lat  # 3 cm is ~3 noise sd over the lag
+
+
+@pytest.mark.parametrize("move", ["arm_12cm", "shift_6cm", "shift_12cm"])
+def test_moves_of_a_few_cm_halt_no_later_than_today(move):
+    for seed in range(3):
+        new = latency_frames(judge(_frames(seated(6), seed, MOVE_AT_S + 2.5, move))[0])
+        today = latency_frames(judge(_frames(seated(6), seed, MOVE_AT_S + 2.5, move), PAPER_RAW)[0])
+        assert new <= min(today + 1, BUDGET_FRAMES + 1), (
+            seed,
+            new,
+            today,
+        )  # +1: epsilon from a measured floor
+
+
+def test_the_filter_follows_a_steady_move_without_lag_and_restarts_after_a_gap():
+    f = JointFilter(alpha=0.35)
+    base = np.zeros((15, 3))
+    for k in range(60):  # 1 cm per frame along x
+        out = f.update(SkeletonFrame(k / 30, base + [0.01 * k, 0.0, 0.0]))
+    assert out.joints[:, 0] == pytest.approx(0.59, abs=1e-3)  # a constant velocity: no steady lag
+    out = f.update(SkeletonFrame(3.0, base))  # 1 s gap: starts again at the measurement
+    assert np.allclose(out.joints, 0.0)
+    assert 1 <= onset_lag_frames(0.35) <= 3
+    rng = np.random.default_rng(0)
+    g = JointFilter(alpha=0.35)
+    raw = rng.normal(0, 0.01, (300, 15, 3))
+    smooth = np.array([g.update(SkeletonFrame(k / 30, raw[k])).joints for k in range(300)])
+    assert smooth[30:].std() < 0.7 * raw[30:].std()  # white jitter cut
+
+
+def test_untrusted_joints_coast_then_hold():
+    f = JointFilter(alpha=0.5, max_coast_s=0.1)
+    conf = np.ones(15)
+    for k in range(10):
+        f.update(SkeletonFrame(k / 30, np.full((15, 3), 0.01 * k), confidence=conf))
+    low = conf.copy()
+    low[0] = 0.0
+    outs = [f.update(SkeletonFrame((10 + k) / 30, np.full((15, 3), 5.0), confidence=low)) for k in range(8)]
+    assert outs[-1].joints[0, 0] < 0.2  # the untrusted head did not jump to the bad value
+    assert outs[-1].joints[0, 0] == pytest.approx(outs[-2].joints[0, 0])  # it holds after coasting
+
+
+def test_bad_filter_and_stillness_settings_are_refused():
+    with pytest.raises(InvalidInputError, match="alpha"):
+        JointFilter(alpha=0.0)
+    with pytest.raises(InvalidInputError, match="alpha"):
+        JointFilter(alpha=float("nan"))
