@@ -13,7 +13,8 @@ from app.errors import StorageError
 from app.storage import check_connection, create_engine_for, create_user, init_db, memory_engine
 from app.storage.db import DEFAULT_PATH, default_url, safe_url, session_scope
 
-TABLES = {"users", "constraints", "constraint_edits", "episodes", "events", "frame_chunks", "accounts"}
+TABLES = {"users", "constraints", "constraint_edits", "episodes", "events", "frame_chunks", "accounts",
+          "user_setting_edits"}  # fmt: skip
 
 
 def test_default_database_is_the_sqlite_file_under_db():
@@ -40,7 +41,9 @@ def test_migration_creates_exactly_the_models_schema(tmp_path):
     assert diff == []
     init_db(engine)  # idempotent: already at head
     with engine.connect() as c:
-        assert c.execute(text("SELECT version_num FROM alembic_version")).scalar() == "0001"
+        assert (
+            c.execute(text("SELECT version_num FROM alembic_version")).scalar() == "0006"
+        )  # the integrator chains the migrations: the head then changes
 
 
 def test_in_memory_database_keeps_its_schema_across_sessions():

@@ -94,3 +94,14 @@ def test_episode_events_and_frames_round_trip_on_postgres(engine):
         r = load_episode(s, eid)
     assert [e.payload for e in r.events] == [{"v": None}, {"xs": [1, 2]}]
     assert len(r.frames) == 25 and abs(r.frames[-1].joints[0, 0] - 0.524) < 1e-3
+
+
+def test_the_stillness_tolerance_and_its_audit_on_postgres(engine):
+    from app.storage.user_settings import set_stillness_tolerance, setting_history, stillness_tolerance
+
+    with Session(engine) as s:
+        u = create_user(s, "ann")
+        set_stillness_tolerance(s, u, 0.04, who="dr_lee", why="tremor")
+        set_stillness_tolerance(s, u, 0.03, who="dr_lee", why="better")
+        assert stillness_tolerance(s, "ann") == 0.03
+        assert [(e.before, e.after) for e in setting_history(s, u)] == [(None, 0.04), (0.04, 0.03)]

@@ -50,6 +50,22 @@ class User(SQLModel, table=True):
     seated: bool = False  # uses a wheelchair
     notes: str = ""
     created: datetime = _when()
+    stillness_tolerance_m: float | None = None  # [m] the engine's pre-motion stillness tolerance for
+    # this person (a therapist raises it for tremor); None: the default. Audited in user_setting_edits.
+
+
+class UserSettingEdit(SQLModel, table=True):
+    """Audit record of a user setting that the engine uses (like a limit): who, when, before, after, why."""
+
+    __tablename__ = "user_setting_edits"
+    id: int | None = Field(default=None, primary_key=True)
+    user_id: int = _fk("users.id")
+    setting: str  # e.g. "stillness_tolerance_m"
+    who: str  # an account's username
+    when: datetime = _when()
+    before: float | None = None
+    after: float | None = None
+    why: str = ""
 
 
 class ConstraintRow(SQLModel, table=True):

@@ -154,6 +154,10 @@ class EpisodeRunner:
         self._feasible(self.template.name, BodySize.binned(profile.height_m, profile.seated))
         user_id, stored = (None, None) if self.storage is None else self.storage.user(profile)
         constraints = stored if stored is not None else self._models.get(profile_name, ConstraintModel())
+        tolerance = None if self.storage is None else self.storage.stillness_tolerance(user_id)
+        episode_settings = replace(self.episode_settings, policy=policy, seed=s.seed)
+        if tolerance is not None:  # the therapist's setting for this person (issue 16)
+            episode_settings = replace(episode_settings, still_m=tolerance)
         self._recording = None
         if self.storage is not None:
             self._recording = self.storage.start(user_id, s.task, policy, s.seed, profile_name)
@@ -171,7 +175,7 @@ class EpisodeRunner:
             VisionPipeline(self.camera),
             self._feasible,
             constraints,
-            replace(self.episode_settings, policy=policy, seed=s.seed),
+            episode_settings,
             user_name=profile.name,
             sinks=(self._on_event, *(rec.sinks if rec else ())),
             frame_sinks=rec.frame_sinks if rec else (),

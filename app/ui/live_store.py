@@ -23,6 +23,7 @@ from app.learning.constraints import ConstraintModel
 from app.simuser.profile import UserProfile
 from app.storage import episodes as ep_store
 from app.storage import repository as repo
+from app.storage import user_settings
 from app.storage.db import create_engine_for, init_db, safe_url
 from app.storage.frames import FrameRecorder
 
@@ -73,6 +74,17 @@ class LiveStorage:
         except STORAGE_ERRORS as e:
             self._warn("cannot read the user", e)
             return None, None
+
+    def stillness_tolerance(self, user_id: int | None) -> float | None:
+        """The user's stored stillness tolerance [m] (None: the default, or the database failed)."""
+        if self.engine is None or user_id is None:
+            return None
+        try:
+            with self.session() as s:
+                return user_settings.stillness_tolerance(s, user_id)
+        except STORAGE_ERRORS as e:
+            self._warn("cannot read the user's stillness tolerance", e)
+            return None
 
     def start(self, user_id: int | None, task: str, policy: str, seed: int, profile: str) -> EpisodeRecording:
         """A recording of a new episode (one that records nothing if the database failed)."""

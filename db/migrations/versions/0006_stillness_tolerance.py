@@ -1,0 +1,46 @@
+"""A per-user stillness tolerance and the audit of user settings (issue 16).
+
+Revision ID: 0006
+Revises: 0001
+Create Date: 2026-12-16
+"""
+
+from collections.abc import Sequence
+
+import sqlalchemy as sa
+import sqlmodel
+from alembic import op
+
+revision: str = "0006"
+down_revision: str | None = "0001"
+branch_labels: str | Sequence[str] | None = None
+depends_on: str | Sequence[str] | None = None
+
+
+def upgrade() -> None:
+    with op.batch_alter_table("users", schema=None) as batch_op:
+        batch_op.add_column(sa.Column("stillness_tolerance_m", sa.Float(), nullable=True))
+
+    op.create_table(
+        "user_setting_edits",
+        sa.Column("id", sa.Integer(), nullable=False),
+        sa.Column("user_id", sa.Integer(), nullable=False),
+        sa.Column("setting", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
+        sa.Column("who", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
+        sa.Column("when", sa.DateTime(timezone=True), nullable=False),
+        sa.Column("before", sa.Float(), nullable=True),
+        sa.Column("after", sa.Float(), nullable=True),
+        sa.Column("why", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
+        sa.ForeignKeyConstraint(["user_id"], ["users.id"], ondelete="CASCADE"),
+        sa.PrimaryKeyConstraint("id"),
+    )
+    with op.batch_alter_table("user_setting_edits", schema=None) as batch_op:
+        batch_op.create_index(batch_op.f("ix_user_setting_edits_user_id"), ["user_id"], unique=False)
+
+
+def downgrade() -> None:
+    with op.batch_alter_table("user_setting_edits", schema=None) as batch_op:
+        batch_op.drop_index(batch_op.f("ix_user_setting_edits_user_id"))
+    op.drop_table("user_setting_edits")
+    with op.batch_alter_table("users", schema=None) as batch_op:
+        batch_op.drop_column("stillness_tolerance_m")
