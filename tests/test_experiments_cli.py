@@ -9,7 +9,7 @@ from sqlmodel import Session, select
 
 from app.cli import main
 from app.storage.db import create_engine_for
-from app.storage.models import Episode, EventRow, FrameChunk
+from app.storage.models import EpisodeRow, EventRow, FrameChunk
 
 pytestmark = pytest.mark.slow
 
@@ -51,7 +51,7 @@ def test_table1_reports_every_case_beside_the_paper_and_stores_episodes(tmp_path
     assert (safety["arm_moved_while_user_moving"], safety["collisions"], safety["episodes"]) == (0, 0, 8)
     assert out["wall_s"] > 0
     with Session(create_engine_for(f"sqlite:///{db}")) as s:
-        episodes = s.exec(select(Episode)).all()
+        episodes = s.exec(select(EpisodeRow)).all()
         assert len(episodes) == 8 and all(e.outcome for e in episodes)
         kinds = {r.kind for r in s.exec(select(EventRow))}
         assert {"episode_started", "goals_instantiated", "plan_attempted", "episode_finished"} <= kinds
@@ -81,3 +81,19 @@ def test_bad_arguments_exit_2_with_a_clear_message(capsys):
     assert "nobody_like_this" in err and "tall" in err  # names the valid profiles
     assert main(["simulate", "table1", "--db", "nosuchdb://x"]) == 2
     assert "database" in capsys.readouterr().err
+
+
+def test_tasks_reports_every_template_for_the_person_given(capsys):
+    args = ["simulate", "tasks", "--trials", "1", "--coarse", "--json", "--user", "tall"]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [(p["task"], p["user"]) for p in out["pairs"]] == [
+        ("backpack", "tall"),
+        ("hat", "tall"),
+        ("jacket_sleeve", "tall"),
+    ]
+    for p in out["pairs"]:
+        assert p["trials"] == 1 and sum(p["outcomes"].values()) == 1
+        assert {"success_rate", "requests_mean", "time_mean_s", "collisions", "episodes"} <= set(p)
+    assert out["safety"]["episodes"] == 3 and out["safety"]["collisions"] == 0
+    assert main(["simulate", "tasks", "--trials", "0"]) == 2

@@ -36,15 +36,18 @@ import numpy as np
 
 from app.body.parts import BodyState
 from app.engine import events as ev
+from app.engine.payloads import grid_payload, trajectory_payload
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
 from app.engine.stillness_text import stillness_text
-from app.goals import PoseGoal
+from app.errors import UnknownNameError
+from app.feasible.placements import BodySize, estimate_body_size
 from app.interaction.planner import plan_interactions, rebase_request
-from app.learning.feasible import BodySize, estimate_body_size
+from app.interaction.posture import posture_targets
 from app.learning.selection import SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
+from app.tasks.goals import PoseGoal
 from app.tasks.template import Template, instantiate
 from app.vision.expectation import verify_expectation
 
@@ -183,7 +186,7 @@ class Episode:
     def command(self, mode: str) -> None:
         """Operator command: "auto", "step", "paused" or "aborted" (handed over by the UI)."""
         if mode not in MODES:
-            raise ValueError(f"unknown mode {mode!r} (valid: {', '.join(MODES)})")
+            raise UnknownNameError("mode", mode, MODES)
         if self.done or mode == self.mode:
             return
         self.mode = mode
@@ -212,6 +215,10 @@ class Episode:
                     policy=self.settings.policy,
                     seed=self.settings.seed,
                     constraints=[c.text for c in self.constraints.constraints],
+                    known=[c.to_dict() for c in self.constraints.constraints],
+                    clock_t0=t,
+                    q0={a: self.robot.q(a, t).tolist() for a in ("left", "right")},
+                    mode=self.mode,
                 )
             )
         if self.done:
@@ -235,6 +242,8 @@ class Episode:
                 return
             before = (self.phase, self.request_index, self.goal_index)
             progressed = self._run_phase()
+            if self.phase is not before[0] and not self.done:  # the console's line highlight
+                self.emit(ev.PhaseChanged(self._rel(), self._line(), phase=self.phase.value))
             if self.mode == "step" and progressed:
                 self._steps_allowed -= 1
             if not progressed or before == (self.phase, self.request_index, self.goal_index):
@@ -297,16 +306,34 @@ class Episode:
             return True
         if lost_for >= self.settings.lost_message_s and not self._lost_shown:
             self._lost_shown = True
-            self.user.show(None, "I cannot see you. Please come back in front of me.")
+            self._show(None, "I cannot see you. Please come back in front of me.")
         return False
 
     def _restore_screen(self) -> None:
         self._lost_shown = False
         if self.phase is Phase.AWAIT_RESPONSE and self.requests:
             r = self.requests[self.request_index]
-            self.user.show(r, r.text)
+            self._show(r, r.text)
         else:
-            self.user.show(None, "Thank you. Please stay still.")
+            self._show(None, "Thank you. Please stay still.")
+
+    def _show(self, request: RepositioningRequest | None, text: str) -> None:
+        """Put text on Baxter's screen and say so (the person's screen page and replay follow it)."""
+        self.user.show(request, text)
+        r = request
+        of = len(self.requests) if r is not None else 0
+        self.emit(
+            ev.ScreenShown(
+                self._rel(),
+                self._line(),
+                text=text,
+                action="" if r is None else r.action,
+                amount=0.0 if r is None else float(r.amount),
+                part="" if r is None else r.part,
+                index=0 if r is None else self.request_index + 1,
+                of=of,
+            )
+        )
 
     def _halt(self, why: str) -> None:
         self.robot.halt_all(self.t)
@@ -321,7 +348,7 @@ class Episode:
     def _finish(self, outcome: str, message: str) -> None:
         self.outcome = outcome
         self.phase = Phase.DONE
-        self.user.show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
+        self._show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
         self.emit(
             ev.EpisodeFinished(
                 self._rel(),
@@ -406,8 +433,33 @@ class Episode:
             self.phase = Phase.WAIT_STILL
             return True
         self._instantiate("A1.3")
-        self.phase = Phase.PLAN
+        if self.goal_index == 0 and not self._task_possible():
+            return True
+        self.phase = Phase.SELECT if self.goal_index == 0 and self._posture_targets() else Phase.PLAN
         return True
+
+    def _task_possible(self) -> bool:
+        """No placement at all serves this task for this body: say so before any request."""
+        if len(self.feasible_sets(self.template.name, self._body_size())):
+            return True
+        self.emit(
+            ev.NoPlacement(
+                self._rel(),
+                "A1.6",
+                active_constraints=[],
+                advice=f"The robot cannot do the {self.template.name} task for a person of this size "
+                "and posture at any placement: please ask a therapist to review the task.",
+            )
+        )
+        self._finish("no_placement", "no placement of the feasible set serves this task")
+        return False
+
+    def _posture_targets(self) -> dict[str, float]:
+        """Arm heights the task wants and the tracked arms are not at (up/down requests)."""
+        assert self.body is not None
+        size = self._body_size()
+        P = self.feasible_sets(self.template.name, size)
+        return posture_targets(self.template, P, self.body, size.seated)
 
     def _instantiate(self, line: str) -> None:
         assert self.body is not None and self.frame is not None
@@ -417,7 +469,16 @@ class Episode:
             ev.GoalsInstantiated(
                 self._rel(),
                 line,
-                goals=[{"name": g.name, "arm": g.arm, "pose": g.pose.as_list()} for g in self.goals],
+                goals=[
+                    {
+                        "name": g.name,
+                        "arm": g.arm,
+                        "pose": g.pose.as_list(),
+                        "tolerance": g.tolerance.tolist(),
+                    }
+                    for g in self.goals
+                ],
+                grid=grid_payload(self.grid),
             )
         )
 
@@ -467,10 +528,20 @@ class Episode:
                     arm=goal.arm,
                     duration_s=res.trajectory.duration,
                     waypoints=res.path.tolist(),
+                    trajectory=trajectory_payload(res.trajectory),
                 )
             )
         else:
-            self.emit(ev.ExecutionResumed(self._rel(), "A2.9", goal=goal.name))
+            self.emit(
+                ev.ExecutionResumed(
+                    self._rel(),
+                    "A2.9",
+                    goal=goal.name,
+                    arm=goal.arm,
+                    duration_s=res.trajectory.duration,
+                    trajectory=trajectory_payload(res.trajectory),
+                )
+            )
         self.replan = False
         self.phase = Phase.EXECUTE
         return True
@@ -530,6 +601,7 @@ class Episode:
                 active_constraints=[c.text for c in active],
                 ignored_constraints=[c.text for c in ignored],
                 candidates=sel.candidates,
+                active_uids=[c.uid for c in active],
             )
         )
         self.phase = Phase.PLAN_INTERACTIONS
@@ -550,7 +622,7 @@ class Episode:
     def _phase_plan_interactions(self) -> bool:  # A1.7
 
         assert self.body is not None
-        self.requests = plan_interactions(self.body, self.target)
+        self.requests = plan_interactions(self.body, self.target, z_targets=self._posture_targets())
         self.request_index = 0
         if not self.requests:  # already there (within tolerance) but infeasible: select again
             self.phase = Phase.SELECT
@@ -569,7 +641,7 @@ class Episode:
                 r,
                 *self.requests[self.request_index + 1 :],
             )
-        self.user.show(r, r.text)
+        self._show(r, r.text)
         self.n_requests += 1
         self.request_t = self.t
         self.moved_since_request = False
@@ -619,7 +691,7 @@ class Episode:
                 return True
         else:
             self._learn(self.constraints.infer(r, result, self.body))
-        self.user.show(None, "Thank you. Please stay still.")
+        self._show(None, "Thank you. Please stay still.")
         self.phase = Phase.WAIT_STILL  # back to A1.3: re-instantiate where the user is
         return True
 

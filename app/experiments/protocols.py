@@ -28,9 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.body.person import Placement
-from app.experiments.trial import SimWorld, TrialResult, TrialSpec, run_trial
+from app.errors import InfeasibleTaskError
+from app.experiments.trial import TrialResult, TrialSpec, run_trial
+from app.feasible.placements import BodySize
 from app.learning.constraints import ConstraintModel
-from app.learning.feasible import BodySize
+from app.session.world import World
 from app.simuser.profile import UserProfile, load_profile
 
 PAPER_TABLE1 = {
@@ -75,18 +77,18 @@ def jitter(p: Placement, rng: np.random.Generator, d_m: float = 0.03, d_deg: flo
     )
 
 
-def feasible_start(world: SimWorld, profile: UserProfile, template: str) -> Placement:
+def feasible_start(world: World, profile: UserProfile, template: str) -> Placement:
     """A robust placement of P near the comfortable spot: case A starts reachable."""
     P = world.feasible_sets(template, BodySize.binned(profile.height_m, profile.seated))
     idx = np.flatnonzero(P.robust) if P.robust.any() else np.flatnonzero(P.feasible)
     if len(idx) == 0:
-        raise RuntimeError(f"{profile.name}: the {template} task has no feasible placement at all")
+        raise InfeasibleTaskError(f"{profile.name}: the {template} task has no feasible placement at all")
     d = P.placements[idx] - np.array(COMFORT)
     x, y, yaw = P.placements[idx[int(np.argmin(np.einsum("ij,ij->i", d, d)))]]
     return Placement(float(x), float(y), float(yaw))
 
 
-def table1_specs(world: SimWorld, s: ProtocolSettings, user: UserProfile | None = None) -> list[TrialSpec]:
+def table1_specs(world: World, s: ProtocolSettings, user: UserProfile | None = None) -> list[TrialSpec]:
     """Every trial of Table 1 (or, with ``user``, cases A and B for that profile and its own limits)."""
     rng = np.random.default_rng(s.seed)
     cases: dict[str, Sequence[UserProfile]]
@@ -106,7 +108,7 @@ def table1_specs(world: SimWorld, s: ProtocolSettings, user: UserProfile | None 
 
 
 def run_specs(
-    world: SimWorld,
+    world: World,
     specs: Sequence[TrialSpec],
     workers: int = 1,
     on_result: Callable[[TrialResult], None] | None = None,
@@ -131,7 +133,7 @@ def run_specs(
     return results
 
 
-_WORLD: SimWorld | None = None
+_WORLD: World | None = None
 
 
 def _run_in_worker(spec: TrialSpec) -> TrialResult:
@@ -151,12 +153,12 @@ def learned(model: ConstraintModel, profile: UserProfile, tol_m: float = 0.06, t
 def summarize(results: Iterable[TrialResult]) -> dict:
     rs = list(results)
     ok = [r for r in rs if r.success]
-    times = np.array([r.duration_s for r in ok]) if ok else np.array([np.nan])
+    times = np.array([r.duration_s for r in ok])
     reqs = np.array([r.requests for r in rs], dtype=float)
     return {
         "trials": len(rs),
         "success_rate": len(ok) / len(rs) if rs else 0.0,
-        "time_mean_s": float(np.mean(times)),
+        "time_mean_s": float(np.mean(times)) if ok else None,  # no success: unknown (JSON null)
         "time_sd_s": float(np.std(times, ddof=1)) if len(ok) > 1 else 0.0,
         "requests_mean": float(np.mean(reqs)) if rs else 0.0,
         "requests_sd": float(np.std(reqs, ddof=1)) if len(rs) > 1 else 0.0,

@@ -8,34 +8,21 @@ top of the pedestal (DESIGN section 2).
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
+from app.arms import ARM_JOINT_SUFFIXES, ARMS, ArmName, check_arm, gripper_frame  # noqa: F401 (re-exported)
 from app.errors import ConfigError, UnknownNameError
 from app.geometry import Pose
+from app.paths import MODELS_DIR
 from app.robot.assets import baxter_assets
+from app.tomlfile import read_toml
 
-ArmName = Literal["left", "right"]
-ARMS: tuple[str, ...] = ("left", "right")
-ARM_JOINT_SUFFIXES = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 ROBOT_CONFIG = MODELS_DIR / "robot" / "baxter.toml"
-
-
-def check_arm(arm: str) -> ArmName:
-    if arm not in ARMS:
-        raise UnknownNameError("arm", arm, ARMS)
-    return arm  # type: ignore[return-value]
-
-
-def gripper_frame(arm: str) -> str:
-    return f"{check_arm(arm)}_gripper"
 
 
 @dataclass(frozen=True)
@@ -50,10 +37,7 @@ class RobotConfig:
     @staticmethod
     def load(path: Path = ROBOT_CONFIG) -> RobotConfig:
         f = str(path)
-        try:
-            raw = tomllib.loads(Path(path).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as e:
-            raise ConfigError(f, None, f"cannot read robot config: {e}") from None
+        raw = read_toml(path, "robot config")
         try:
             T = raw["T_world_base"]
             pose = Pose(np.array(T["position"], float), np.array(T["quat"], float))

@@ -23,7 +23,7 @@ from app.body.parts import BodyState
 from app.skeleton import SkeletonFrame
 from app.vision.body_parts import MIN_CONFIDENCE, body_state
 from app.vision.camera import CameraModel, load_camera
-from app.vision.frames import FrameRejected, FrameValidator, TrackerRange
+from app.vision.frames import MAX_TIME_JUMP_S, FrameRejected, FrameValidator, TrackerRange
 from app.vision.smoothing import DEFAULT_ALPHA, JointFilter
 from app.vision.stillness import PreMotion, Stillness, StillnessSettings
 from app.vision.stop import USER, StopDetector, StopTransition
@@ -53,6 +53,8 @@ class VisionSettings:
     """No valid frame for this long [s] -> "tracker_lost"."""
     tracker_range: TrackerRange = field(default_factory=TrackerRange)
     """Where joints may be, per frame."""
+    max_time_jump_s: float = MAX_TIME_JUMP_S
+    """Longest step of ``t`` [s] between accepted frames (app.vision.frames ``time_jump``)."""
     filter_alpha: float | None = DEFAULT_ALPHA
     """Position gain of the joint filter the stop tests see; None: raw joints."""
     stillness: StillnessSettings | None = field(default_factory=StillnessSettings)
@@ -97,7 +99,7 @@ class VisionPipeline:
     def __init__(self, camera: CameraModel | None = None, settings: VisionSettings | None = None):
         self.camera = camera if camera is not None else load_camera()
         self.settings = settings or VisionSettings()
-        self.validator = FrameValidator(self.settings.tracker_range)
+        self.validator = FrameValidator(self.settings.tracker_range, self.settings.max_time_jump_s)
         self.stop = self.settings.stop_detector()
         self.watchdog = Watchdog(self.settings.watchdog_timeout_s)
         s = self.settings
@@ -114,6 +116,7 @@ class VisionPipeline:
         self.body: BodyState | None = None
         self.still_body: BodyState | None = None
         """Body parts of the filtered joints: what the stop tests judge."""
+        self._reanchored = 0
 
     @property
     def rejected(self) -> dict[str, int]:
@@ -124,6 +127,12 @@ class VisionPipeline:
     def accepted(self) -> int:
         return self.validator.accepted
 
+    @property
+    def stats(self) -> dict:
+        """The counts for the console: accepted, rejected by reason, clock jumps believed."""
+        v = self.validator
+        return {"accepted": v.accepted, "rejected": dict(v.rejected), "reanchored": v.reanchored}
+
     def is_stopped(self, part: str = USER) -> bool:
         return self.stop.is_stopped(part)
 
@@ -133,6 +142,9 @@ class VisionPipeline:
             frame = self.validator.validate(raw)
         except FrameRejected as e:
             return VisionUpdate(None, e.reason, e.detail, None)
+        if self.validator.reanchored != self._reanchored:  # the stream's clock jumped: a new history
+            self._reanchored = self.validator.reanchored
+            self.stop, self.body = self.settings.stop_detector(), None
         world = self.camera.to_world(frame)
         body = body_state(world, self.body, self.settings.min_confidence)
         if self.filter is not None:

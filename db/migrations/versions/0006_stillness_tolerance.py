@@ -1,7 +1,7 @@
 """A per-user stillness tolerance and the audit of user settings (issue 16).
 
 Revision ID: 0006
-Revises: 0001
+Revises: 0004
 Create Date: 2026-12-16
 """
 
@@ -12,7 +12,7 @@ import sqlmodel
 from alembic import op
 
 revision: str = "0006"
-down_revision: str | None = "0001"
+down_revision: str | None = "0004"  # chained after main's 0004 on merging main
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

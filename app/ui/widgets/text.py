@@ -1,0 +1,97 @@
+"""The console's words: events, status, constraints (plain text from snapshots, no viser)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.engine import events as ev
+
+
+def _event_words(e: ev.EpisodeEvent) -> str:
+    if isinstance(e, ev.RequestShown):
+        return f'request {e.index}/{e.of}: "{e.text}"'
+    if isinstance(e, ev.PlanAttempted):
+        return f"plan to {e.goal}: {e.status}" + (f" ({e.reason})" if e.reason else "")
+    if isinstance(e, ev.ExecutionStarted):
+        return f"arm moves to {e.goal} ({e.duration_s:.1f} s)"
+    if isinstance(e, ev.ExecutionHalted):
+        return f"arm halted: {e.why.replace('_', ' ')}"
+    if isinstance(e, ev.PlacementChosen):
+        x, y, yaw = e.placement
+        return f"new placement x {x:.2f} m, y {y:.2f} m, yaw {np.rad2deg(yaw):.0f} deg ({e.candidates} fit)"
+    if isinstance(e, ev.ExpectationChecked):
+        return f"{e.action.replace('_', ' ')}: " + ("done as asked" if e.met else "fell short")
+    if isinstance(e, ev.ConstraintChanged):
+        return f"constraint {e.change}: {e.constraint}"
+    if isinstance(e, ev.ScreenShown):
+        return f'screen: "{e.text}"'
+    if isinstance(e, ev.PhaseChanged):
+        return f"phase {e.phase.replace('_', ' ')}"
+    if isinstance(e, ev.ModeChanged):
+        return f"operator: {e.mode}"
+    if isinstance(e, ev.NoPlacement):
+        return f"no placement fits: {e.advice}"
+    if isinstance(e, ev.EpisodeFinished):
+        return f"finished: {e.outcome} ({e.message})"
+    goal = getattr(e, "goal", "")
+    return e.kind.replace("_", " ") + (f" {goal}" if goal else "")
+
+
+def describe_event(e: ev.EpisodeEvent) -> str:
+    """One line for the panel: time, algorithm line, what happened."""
+    return f"{e.t:5.1f} s · {e.line} · {_event_words(e)}"
+
+
+def status_markdown(state) -> str:
+    """Phase, algorithm line, mode, user, requests, time and outcome of a SessionState."""
+    s = state.snapshot
+    lines = []
+    if state.status:
+        lines.append(f"**{state.status}**")
+    if s.phase:
+        mode = "" if s.mode == "auto" else f" ({s.mode})"
+        lines.append(f"phase **{s.phase.replace('_', ' ')}**{mode} · line {s.line}")
+        lines.append(f"user {s.user or state.profile} · {state.task} · {state.policy}")
+        lines.append(f"requests {s.requests} · {s.t:.0f} s · tracking: {s.tracking}")
+    if s.outcome:
+        lines.append(f"outcome: **{s.outcome}**")
+    if state.episode_id is not None:
+        lines.append(f"recorded as episode {state.episode_id}")
+    if state.storage_warning:
+        lines.append(f"⚠ {state.storage_warning}")
+    return "  \n".join(lines) or "Starting ..."
+
+
+def events_markdown(events) -> str:
+    """The recent events of a snapshot, described, newest last."""
+    return "  \n".join(describe_event(e) for e in events) if events else "-"
+
+
+def constraints_markdown(snapshot) -> str:
+    """Each constraint with its confidence, evidence and whether it is active this round."""
+    if not snapshot.constraints:
+        return "none learned yet"
+    rows = []
+    for c in snapshot.constraints:
+        lock = " (locked)" if c.locked else ""
+        active = snapshot.is_active(c)
+        state = "" if active is None else (" · **active**" if active else " · ignored this round")
+        rows.append(f"`{c.text}` conf {c.confidence():.2f} (Ns {c.ns}, Nf {c.nf}){lock}{state}")
+    return "  \n".join(rows)
+
+
+def source_markdown(state) -> str:
+    """The person source: what it is, frames/s, rejects with reasons, the last frame's age."""
+    src = state.source
+    lines = [f"**{src.label or '-'}**"]
+    age = "-" if src.last_frame_age_s is None else f"{src.last_frame_age_s:.2f} s"
+    lines.append(f"{src.fps:.1f} frames/s · {src.accepted} accepted · last frame {age} ago")
+    if src.rejected:
+        lines.append(
+            "rejected: " + ", ".join(f"{reason.replace('_', ' ')} {n}" for reason, n in src.rejected)
+        )
+    else:
+        lines.append("rejected: none")
+    if state.screen_url:
+        lines.append(f"person's screen: {state.screen_url}")
+    return "  \n".join(lines)
