@@ -77,3 +77,24 @@ def test_the_operator_can_end_the_episode_after_the_message():
         assert clock.now() < 30.0
     episode.command("aborted")  # the operator reads the message and ends it
     assert episode.done and episode.outcome == "aborted"
+
+
+def test_the_console_shows_the_message_in_large_type():
+    from types import SimpleNamespace
+
+    from app.engine import events as ev
+    from app.snapshot import Snapshot, reduce
+    from app.ui.widgets.text import describe_event, status_markdown
+
+    text = (
+        "The person has not looked still for 10 s: tracker noise 16 mm, the stillness tolerance is 12 mm: ..."
+    )
+    e = ev.StillnessWait(
+        10.0, "A1.3", waited_s=10.0, noise_mm=16.0, tolerance_mm=12.0, too_noisy=True, text=text
+    )
+    s = reduce(Snapshot(), e)
+    state = SimpleNamespace(snapshot=s, status="", profile="tall", task="hat", policy="paper",
+                            episode_id=None, storage_warning="")  # fmt: skip
+    assert status_markdown(state).startswith(f"## ⚠ {text}")
+    assert describe_event(e).endswith(f"operator: {text}")
+    assert ev.event_from_payload(e.kind, e.to_payload()) == e  # stored and replayed alike

@@ -136,7 +136,12 @@ def _execute(s: Snapshot, e, arm: str, payload: dict) -> Snapshot:
 
 @_event.register
 def _(e: ev.ExecutionStarted, s: Snapshot) -> Snapshot:
-    return _execute(s, e, e.arm, e.trajectory)
+    return _execute(replace(s, message=""), e, e.arm, e.trajectory)  # still after all: no more warning
+
+
+@_event.register
+def _(e: ev.StillnessWait, s: Snapshot) -> Snapshot:
+    return replace(s, line=e.line, message=e.text)  # the operator's word (issue 16)
 
 
 @_event.register

@@ -29,6 +29,8 @@ def _event_words(e: ev.EpisodeEvent) -> str:
         return f"phase {e.phase.replace('_', ' ')}"
     if isinstance(e, ev.ModeChanged):
         return f"operator: {e.mode}"
+    if isinstance(e, ev.StillnessWait):
+        return f"operator: {e.text}"
     if isinstance(e, ev.NoPlacement):
         return f"no placement fits: {e.advice}"
     if isinstance(e, ev.EpisodeFinished):
@@ -53,6 +55,8 @@ def status_markdown(state) -> str:
         lines.append(f"phase **{s.phase.replace('_', ' ')}**{mode} · line {s.line}")
         lines.append(f"user {s.user or state.profile} · {state.task} · {state.policy}")
         lines.append(f"requests {s.requests} · {s.t:.0f} s · tracking: {s.tracking}")
+    if s.message and not s.outcome:  # the engine's word while it waits (stillness_wait): large type
+        lines.insert(0, f"## ⚠ {s.message}")
     if s.outcome:
         lines.append(f"outcome: **{s.outcome}**")
     if state.episode_id is not None:
