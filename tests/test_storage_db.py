@@ -13,7 +13,8 @@ from app.errors import StorageError
 from app.storage import check_connection, create_engine_for, create_user, init_db, memory_engine
 from app.storage.db import DEFAULT_PATH, default_url, safe_url, session_scope
 
-TABLES = {"users", "constraints", "constraint_edits", "episodes", "events", "frame_chunks", "accounts"}
+TABLES = {"users", "constraints", "constraint_edits", "episodes", "events", "frame_chunks", "accounts",
+          "user_setting_edits"}  # fmt: skip
 
 
 def test_default_database_is_the_sqlite_file_under_db():

@@ -32,6 +32,7 @@ from app.errors import DressingError, StorageError
 from app.learning.constraints import ConstraintModel
 from app.storage import episodes as ep_store
 from app.storage import repository as repo
+from app.storage import user_settings
 from app.storage.db import create_engine_for, init_db, safe_url
 from app.storage.frames import FrameRecorder
 
@@ -162,6 +163,17 @@ class Recorder:
                 return repo.load_constraint_model(s, user_id)
 
         return self.guard("cannot read the user's constraints", load)
+
+    def stillness_tolerance(self, user_id: int | None) -> float | None:
+        """The user's stored stillness tolerance [m]; None: the default, no database, or a failure."""
+        if user_id is None:
+            return None
+
+        def load() -> float | None:
+            with self.session() as s:
+                return user_settings.stillness_tolerance(s, user_id)
+
+        return self.guard("cannot read the user's stillness tolerance", load)
 
     # --- episodes --------------------------------------------------------------------------
 

@@ -319,6 +319,9 @@ class SessionRunner:
             *(self._recording.frame_sinks if self._recording else ()),
         )
         settings = replace(self.episode_settings, policy=c.policy, seed=s.seed)
+        tolerance = None if rec is None else rec.stillness_tolerance(user_id)
+        if tolerance is not None:  # the therapist's setting for this person (issue 16)
+            settings = replace(settings, still_m=tolerance)
         name = user.name if user is not None else profile.name
         self._rate = FrameRate()
         hw = self.hardware
