@@ -6,7 +6,7 @@ import os
 import tempfile
 from functools import cache
 
-from app.learning.feasible import FeasibleSetParams
+from app.feasible.placements import FeasibleSetParams
 
 # Coarse lattice (10 cm, 10 cm, 15 deg): enough to find placements, quick to build.
 TEST_PARAMS = FeasibleSetParams(
@@ -16,7 +16,7 @@ TEST_PARAMS = FeasibleSetParams(
 
 @cache
 def sim_world():
-    from app.experiments.trial import SimWorld
+    from app.session.world import World
 
     os.environ.setdefault("DRESSING_CACHE_DIR", tempfile.mkdtemp(prefix="dressing-test-cache-"))
-    return SimWorld(TEST_PARAMS)
+    return World(TEST_PARAMS)

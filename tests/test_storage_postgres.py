@@ -94,3 +94,63 @@ def test_episode_events_and_frames_round_trip_on_postgres(engine):
         r = load_episode(s, eid)
     assert [e.payload for e in r.events] == [{"v": None}, {"xs": [1, 2]}]
     assert len(r.frames) == 25 and abs(r.frames[-1].joints[0, 0] - 0.524) < 1e-3
+
+
+def test_the_stillness_tolerance_and_its_audit_on_postgres(engine):
+    from app.storage.user_settings import set_stillness_tolerance, setting_history, stillness_tolerance
+
+    with Session(engine) as s:
+        u = create_user(s, "ann")
+        set_stillness_tolerance(s, u, 0.04, who="dr_lee", why="tremor")
+        set_stillness_tolerance(s, u, 0.03, who="dr_lee", why="better")
+        assert stillness_tolerance(s, "ann") == 0.03
+        assert [(e.before, e.after) for e in setting_history(s, u)] == [(None, 0.04), (0.04, 0.03)]
+
+
+def test_unfinished_episodes_of_dead_writers_are_marked_interrupted_on_postgres(engine):
+    import socket
+    import subprocess
+    import sys
+
+    from app.storage.episodes import finish_episode, list_episodes, mark_interrupted, recorder_id
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    with Session(engine) as s:
+        u = create_user(s, "pg-ann", 1.7)
+        gone = start_episode(s, u, "hat", "paper")
+        gone.info = {"recorder": {"host": socket.gethostname(), "pid": dead.pid}}
+        s.add(gone)
+        s.commit()
+        mine = start_episode(s, u, "hat", "paper")
+        assert mine.info["recorder"] == recorder_id()
+        done = start_episode(s, u, "hat", "paper")
+        finish_episode(s, done.id, "success", 0, 1.0, {"events": 0, "frames": 0})
+        assert mark_interrupted(s) == 1
+        outcomes = {e.id: e.outcome for e in list_episodes(s)}
+    assert outcomes == {gone.id: "interrupted", mine.id: None, done.id: "success"}
+
+
+def test_episode_list_source_and_json_round_trip_on_postgres(engine):
+    from app.storage.episode_io import export_episode, import_episode
+    from app.storage.episode_list import list_summaries
+    from app.storage.models import EpisodeRow
+
+    with Session(engine) as s:
+        u = create_user(s, "ann")
+        ep = start_episode(s, u, "hat", "paper", source="live")
+        append_events(
+            s, ep.id, [(0, 0.0, "episode_started", {}), (1, 3.5, "request_shown", {"text": "Please"})]
+        )
+        rec = FrameRecorder(lambda: Session(engine), ep.id)
+        for i in range(40):
+            rec.add(SkeletonFrame(i / 30, np.full((15, 3), 0.5 + i / 1000)))
+        rec.flush()
+        (row,) = list_summaries(s, outcome="interrupted")
+        assert (row.source, row.duration_s, row.n_requests) == ("live", 3.5, 1)
+        doc = export_episode(s, ep.id)
+        new = import_episode(s, doc)
+        again = export_episode(s, new)
+        assert s.get(EpisodeRow, new).source == "live"
+    doc["episode"].pop("id"), again["episode"].pop("id")
+    assert again == doc and len(doc["frames"]) == 40

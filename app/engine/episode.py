@@ -36,15 +36,19 @@ import numpy as np
 
 from app.body.parts import BodyState
 from app.engine import events as ev
+from app.engine.payloads import grid_payload, trajectory_payload
 from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
+from app.engine.stillness_text import stillness_text
 from app.engine.variants import PlanWait, Variants
-from app.goals import PoseGoal
+from app.errors import UnknownNameError
+from app.feasible.placements import BodySize, estimate_body_size
 from app.interaction.planner import plan_interactions, rebase_request
-from app.learning.feasible import BodySize, estimate_body_size
+from app.interaction.posture import posture_targets
 from app.learning.selection import SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
+from app.tasks.goals import PoseGoal
 from app.tasks.template import Template, instantiate
 from app.vision.expectation import verify_expectation
 
@@ -94,9 +98,13 @@ class EpisodeSettings:
     settle_s: float = 1.0  # [s] the user must have been stopped this long before the arm starts:
     # the paper's stop test cannot see motion slower than epsilon / gamma (a slow end of a turn)
     still_window_s: float = 0.4  # [s] and
-    still_m: float = 0.025  # [m] the tighter stillness test before the arm starts
+    still_m: float = 0.025  # [m] the tighter stillness test before the arm starts: the user's stillness
+    # tolerance (a therapist raises it for a person with tremor), motion beyond the tracker's noise
+    still_message_s: float = 10.0  # [s] not still this long while waiting: tell the operator why
+    still_timeout_s: float = 60.0  # [s] not still this long while waiting: the episode ends, explained
     lost_message_s: float = 3.0  # [s] tracker lost this long: ask the user to come back into view
     lost_timeout_s: float = 60.0  # [s] tracker lost this long: the episode ends
+    robot_lost_timeout_s: float = 10.0  # [s] a transient robot fault (joint states quiet) this long: ends
     variants: Variants = Variants()  # the paper's choices beside ours (app/engine/variants.py)
 
 
@@ -117,6 +125,7 @@ class Episode:
         user_name: str = "",
         sinks: tuple[Callable[[ev.EpisodeEvent], None], ...] = (),
         frame_sinks: tuple[Callable[[SkeletonFrame], None], ...] = (),
+        safety=None,
     ):
         self.template = template
         self.user, self.robot, self.planner, self.vision = user, robot, planner, vision
@@ -155,10 +164,16 @@ class Episode:
         self._plan_wait: PlanWait | None = None  # a plan the robot waits for (variants.plan_time)
         self.excluded: list[tuple[float, float, float]] = []  # placements where planning failed
         self._lost_shown = False
+        self._robot_fault_since: float | None = None
+        self._robot_fault_why = ""
         self._recent_parts: deque[tuple[float, np.ndarray]] = deque(maxlen=30)
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
         self._user_name = user_name
+        self.safety = safety  # SafetyMonitor (app.engine.safety): scales the arms' speed every tick
+        self._wait_since: float | None = None  # since when the engine has waited for stillness [s]
+        self._wait_told = False
+        self.pre_motion = None  # the vision's last pre-motion verdict (app.vision.stillness.PreMotion)
 
     # ------------------------------------------------------------------ plumbing
     def emit(self, event: ev.EpisodeEvent) -> None:
@@ -179,7 +194,7 @@ class Episode:
     def command(self, mode: str) -> None:
         """Operator command: "auto", "step", "paused" or "aborted" (handed over by the UI)."""
         if mode not in MODES:
-            raise ValueError(f"unknown mode {mode!r} (valid: {', '.join(MODES)})")
+            raise UnknownNameError("mode", mode, MODES)
         if self.done or mode == self.mode:
             return
         self.mode = mode
@@ -208,14 +223,24 @@ class Episode:
                     policy=self.settings.policy,
                     seed=self.settings.seed,
                     constraints=[c.text for c in self.constraints.constraints],
+                    known=[c.to_dict() for c in self.constraints.constraints],
+                    clock_t0=t,
+                    q0={a: self.robot.q(a, t).tolist() for a in ("left", "right")},
+                    mode=self.mode,
                 )
             )
         if self.done:
             return
         self._take_frames(t)
+        if self.safety is not None:
+            self.safety.tick(self, t)
         self.robot.settle(t)
+        if self._check_robot():
+            return
         self.user.robot_state(self.robot.is_moving(t), self.robot.gripper_positions(t))
         if self._check_lost():
+            return
+        if self._watch_stillness():
             return
         if self._rel() > self.settings.max_duration_s:
             if self.robot.is_moving(t):
@@ -229,6 +254,8 @@ class Episode:
                 return
             before = (self.phase, self.request_index, self.goal_index)
             progressed = self._run_phase()
+            if self.phase is not before[0] and not self.done:  # the console's line highlight
+                self.emit(ev.PhaseChanged(self._rel(), self._line(), phase=self.phase.value))
             if self.mode == "step" and progressed:
                 self._steps_allowed -= 1
             if not progressed or before == (self.phase, self.request_index, self.goal_index):
@@ -281,6 +308,31 @@ class Episode:
         self.emit(ev.UserStopped(self._rel(), self._line(), parts=parts))
         self._relax_constraints()
 
+    def _check_robot(self) -> bool:
+        """A robot reporting a fault (``fault(t)``: :class:`RobotFaultReport`) halts the arm at once.
+
+        A transient fault (a stream gone quiet) holds the episode, as a lost tracker does, until it
+        clears (the halted motion is re-planned) or lasts ``robot_lost_timeout_s``; any other
+        (e-stop, disabled, master lost) ends the episode. True while phases must not run.
+        """
+        report = getattr(self.robot, "fault", None)
+        found = report(self.t) if report is not None else None
+        if found is None:
+            if self._robot_fault_since is not None:
+                self._robot_fault_since, self._robot_fault_why = None, ""
+                self.emit(ev.RobotBack(self._rel(), self._line()))
+            return False
+        if self._robot_fault_since is None or found.why != self._robot_fault_why:
+            self._robot_fault_since = self.t if self._robot_fault_since is None else self._robot_fault_since
+            self._robot_fault_why = found.why  # a new kind of fault is told too (quiet, then e-stop)
+            if self.robot.is_moving(self.t):
+                self._halt(found.why)
+            self.emit(ev.RobotFault(self._rel(), self._line(), **found.payload()))
+        if found.transient and self.t - self._robot_fault_since < self.settings.robot_lost_timeout_s:
+            return True
+        self._finish("robot_fault", f"the robot stopped: {found.message}")
+        return True
+
     def _check_lost(self) -> bool:
         """Tracker lost for long: ask the user back into view; give up after ``lost_timeout_s``."""
         if self.tracker_ok or self.lost_since is None:
@@ -291,16 +343,34 @@ class Episode:
             return True
         if lost_for >= self.settings.lost_message_s and not self._lost_shown:
             self._lost_shown = True
-            self.user.show(None, "I cannot see you. Please come back in front of me.")
+            self._show(None, "I cannot see you. Please come back in front of me.")
         return False
 
     def _restore_screen(self) -> None:
         self._lost_shown = False
         if self.phase is Phase.AWAIT_RESPONSE and self.requests:
             r = self.requests[self.request_index]
-            self.user.show(r, r.text)
+            self._show(r, r.text)
         else:
-            self.user.show(None, "Thank you. Please stay still.")
+            self._show(None, "Thank you. Please stay still.")
+
+    def _show(self, request: RepositioningRequest | None, text: str) -> None:
+        """Put text on Baxter's screen and say so (the person's screen page and replay follow it)."""
+        self.user.show(request, text)
+        r = request
+        of = len(self.requests) if r is not None else 0
+        self.emit(
+            ev.ScreenShown(
+                self._rel(),
+                self._line(),
+                text=text,
+                action="" if r is None else r.action,
+                amount=0.0 if r is None else float(r.amount),
+                part="" if r is None else r.part,
+                index=0 if r is None else self.request_index + 1,
+                of=of,
+            )
+        )
 
     def _halt(self, why: str) -> None:
         self.robot.halt_all(self.t)
@@ -315,7 +385,7 @@ class Episode:
     def _finish(self, outcome: str, message: str) -> None:
         self.outcome = outcome
         self.phase = Phase.DONE
-        self.user.show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
+        self._show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
         self.emit(
             ev.EpisodeFinished(
                 self._rel(),
@@ -341,10 +411,49 @@ class Episode:
         if not (self._ready() and self.t - self.stopped_since >= self.settings.settle_s - 1e-9):
             return False
         recent = [p for t, p in self._recent_parts if t >= self.t - self.settings.still_window_s]
+        pre_motion = getattr(self.vision, "pre_motion", None)
+        s = self.settings
+        self.pre_motion = pre_motion(s.still_window_s, s.still_m) if pre_motion is not None else None
+        if self.pre_motion is not None:  # filtered parts, motion beyond the measured noise
+            return self.pre_motion.still
         if len(recent) < 2:
             return False
         spread = np.ptp(np.array(recent), axis=0).max()
         return bool(spread <= self.settings.still_m)
+
+    def _watch_stillness(self) -> bool:
+        """Waiting for stillness: a word to the operator, then an explained end (settings ``still_*``)."""
+        waiting = (
+            self.phase in (Phase.WAIT_STILL, Phase.HALTED)
+            and self.mode in ("auto", "step")
+            and self.tracker_ok
+            and not self.robot.is_moving(self.t)
+        )
+        if not waiting:
+            self._wait_since, self._wait_told = None, False
+            return False
+        if self._wait_since is None:
+            self._wait_since = self.t
+        waited = self.t - self._wait_since
+        if waited >= self.settings.still_timeout_s - 1e-9:
+            self._finish("not_still", stillness_text(self, waited))
+            return True
+        if waited >= self.settings.still_message_s - 1e-9 and not self._wait_told:
+            self._wait_told = True
+            noise = getattr(self.vision, "noise_m", None)
+            pm = self.pre_motion
+            self.emit(
+                ev.StillnessWait(
+                    self._rel(),
+                    self._line(),
+                    waited_s=round(waited, 1),
+                    noise_mm=None if noise is None else round(noise * 1000, 1),
+                    tolerance_mm=round(self.settings.still_m * 1000, 1),
+                    too_noisy=bool(pm is not None and pm.too_noisy),
+                    text=stillness_text(self, waited),
+                )
+            )
+        return False
 
     # ------------------------------------------------------------------ phases
     def _run_phase(self) -> bool:
@@ -361,8 +470,33 @@ class Episode:
             self.phase = Phase.WAIT_STILL
             return True
         self._instantiate("A1.3")
-        self.phase = Phase.PLAN
+        if self.goal_index == 0 and not self._task_possible():
+            return True
+        self.phase = Phase.SELECT if self.goal_index == 0 and self._posture_targets() else Phase.PLAN
         return True
+
+    def _task_possible(self) -> bool:
+        """No placement at all serves this task for this body: say so before any request."""
+        if len(self.feasible_sets(self.template.name, self._body_size())):
+            return True
+        self.emit(
+            ev.NoPlacement(
+                self._rel(),
+                "A1.6",
+                active_constraints=[],
+                advice=f"The robot cannot do the {self.template.name} task for a person of this size "
+                "and posture at any placement: please ask a therapist to review the task.",
+            )
+        )
+        self._finish("no_placement", "no placement of the feasible set serves this task")
+        return False
+
+    def _posture_targets(self) -> dict[str, float]:
+        """Arm heights the task wants and the tracked arms are not at (up/down requests)."""
+        assert self.body is not None
+        size = self._body_size()
+        P = self.feasible_sets(self.template.name, size)
+        return posture_targets(self.template, P, self.body, size.seated)
 
     def _instantiate(self, line: str) -> None:
         assert self.body is not None and self.frame is not None
@@ -372,7 +506,16 @@ class Episode:
             ev.GoalsInstantiated(
                 self._rel(),
                 line,
-                goals=[{"name": g.name, "arm": g.arm, "pose": g.pose.as_list()} for g in self.goals],
+                goals=[
+                    {
+                        "name": g.name,
+                        "arm": g.arm,
+                        "pose": g.pose.as_list(),
+                        "tolerance": g.tolerance.tolist(),
+                    }
+                    for g in self.goals
+                ],
+                grid=grid_payload(self.grid),
             )
         )
 
@@ -427,10 +570,20 @@ class Episode:
                     arm=goal.arm,
                     duration_s=res.trajectory.duration,
                     waypoints=res.path.tolist(),
+                    trajectory=trajectory_payload(res.trajectory),
                 )
             )
         else:
-            self.emit(ev.ExecutionResumed(self._rel(), "A2.9", goal=goal.name))
+            self.emit(
+                ev.ExecutionResumed(
+                    self._rel(),
+                    "A2.9",
+                    goal=goal.name,
+                    arm=goal.arm,
+                    duration_s=res.trajectory.duration,
+                    trajectory=trajectory_payload(res.trajectory),
+                )
+            )
         self.replan = False
         self.phase = Phase.EXECUTE
         return True
@@ -490,6 +643,7 @@ class Episode:
                 active_constraints=[c.text for c in active],
                 ignored_constraints=[c.text for c in ignored],
                 candidates=sel.candidates,
+                active_uids=[c.uid for c in active],
             )
         )
         self.phase = Phase.PLAN_INTERACTIONS
@@ -510,7 +664,7 @@ class Episode:
     def _phase_plan_interactions(self) -> bool:  # A1.7
 
         assert self.body is not None
-        self.requests = plan_interactions(self.body, self.target)
+        self.requests = plan_interactions(self.body, self.target, z_targets=self._posture_targets())
         self.request_index = 0
         if not self.requests:  # already there (within tolerance) but infeasible: select again
             # (with the paper's failure handling, a pose chosen after a stop short may be where the
@@ -532,7 +686,7 @@ class Episode:
                 r,
                 *self.requests[self.request_index + 1 :],
             )
-        self.user.show(r, r.text)
+        self._show(r, r.text)
         self.n_requests += 1
         self.request_t = self.t
         self.moved_since_request = False
@@ -587,7 +741,7 @@ class Episode:
             if self.settings.variants.failure_handling == "reselect":  # the paper's: a new pose at once
                 self.phase = Phase.SELECT
                 return True
-        self.user.show(None, "Thank you. Please stay still.")
+        self._show(None, "Thank you. Please stay still.")
         self.phase = Phase.WAIT_STILL  # back to A1.3: re-instantiate where the user is
         return True
 

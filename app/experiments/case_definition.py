@@ -24,16 +24,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from app.experiments.trial import SimWorld, TrialResult, TrialSpec, run_trial
+from app.experiments.trial import TrialResult, TrialSpec, run_trial
+from app.feasible.placements import BodySize
 from app.interaction.expectations import axis_tolerance
 from app.interaction.planner import DEFAULT_TOLERANCE
-from app.learning.feasible import BodySize
+from app.session.world import World
 
 FIRST_POSES: tuple[str, ...] = ("any", "user-infeasible")
 MAX_DRAWS = 1000  # C keeps about 1 draw in 14 (each stopped about 2 s into the episode)
 
 
-def user_infeasible(world: SimWorld, spec: TrialSpec, placement) -> bool:
+def user_infeasible(world: World, spec: TrialSpec, placement) -> bool:
     """The person, placed at ``placement`` (x, y, yaw), would have a part beyond a limit (and tolerance)."""
     P = world.feasible_sets(spec.template, BodySize.binned(spec.profile.height_m, spec.profile.seated))
     d = P.placements - np.asarray(placement, dtype=float)
@@ -46,7 +47,7 @@ def user_infeasible(world: SimWorld, spec: TrialSpec, placement) -> bool:
     )
 
 
-def run_case(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) -> TrialResult:
+def run_case(world: World, spec: TrialSpec, max_duration_s: float = 400.0) -> TrialResult:
     """One trial of ``spec``'s case: as drawn, or (``first_pose``) redrawn until the case holds."""
     if spec.first_pose == "any" or not spec.profile.limits:
         return run_trial(world, spec, max_duration_s)
@@ -66,7 +67,7 @@ def run_case(world: SimWorld, spec: TrialSpec, max_duration_s: float = 400.0) ->
 class _FirstPose:
     """``stop_if`` for run_trial: stop at the first pose chosen when the person could reach it."""
 
-    def __init__(self, world: SimWorld, spec: TrialSpec):
+    def __init__(self, world: World, spec: TrialSpec):
         self.world, self.spec = world, spec
         self.judged = False
         self.stopped = False

@@ -18,19 +18,19 @@ and the time to load a 20k-voxel grid.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 
+from app import jsonout
 from app.body.capsules import skeleton_grid
 from app.body.person import HEAD_CENTRE, PersonModel, Placement, wheelchair
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.robot.collision import CollisionChecker, gripper_touch_links
 from app.robot.ik import IKResult, IKSettings, IKSolver
 from app.robot.model import default_baxter
 from app.skeleton import JOINT_INDEX
+from app.tasks.goals import PoseGoal
 
 HAT_QUAT = np.array([0.0, 0.70710678, 0.0, 0.70710678])
 HAT_TOL = np.array([0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 0.05])
@@ -174,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     out = run(args.n, args.seed, args.goal, args.repeat)
     if args.random:
         out.update(random_pose_figures(args.random, args.seed))
-    print(json.dumps(out, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
+    print(jsonout.dumps(out, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in out.items()))
     return 0
 
 

@@ -16,6 +16,7 @@ from sqlalchemy import (
     Column,
     DateTime,
     ForeignKey,
+    Index,
     Integer,
     LargeBinary,
     UniqueConstraint,
@@ -50,6 +51,22 @@ class User(SQLModel, table=True):
     seated: bool = False  # uses a wheelchair
     notes: str = ""
     created: datetime = _when()
+    stillness_tolerance_m: float | None = None  # [m] the engine's pre-motion stillness tolerance for
+    # this person (a therapist raises it for tremor); None: the default. Audited in user_setting_edits.
+
+
+class UserSettingEdit(SQLModel, table=True):
+    """Audit record of a user setting that the engine uses (like a limit): who, when, before, after, why."""
+
+    __tablename__ = "user_setting_edits"
+    id: int | None = Field(default=None, primary_key=True)
+    user_id: int = _fk("users.id")
+    setting: str  # e.g. "stillness_tolerance_m"
+    who: str  # an account's username
+    when: datetime = _when()
+    before: float | None = None
+    after: float | None = None
+    why: str = ""
 
 
 class ConstraintRow(SQLModel, table=True):
@@ -95,16 +112,22 @@ class ConstraintEdit(SQLModel, table=True):
     why: str = ""
 
 
-class Episode(SQLModel, table=True):
+class EpisodeRow(SQLModel, table=True):
     """One dressing episode (Algorithm 1 run) of one user."""
 
     __tablename__ = "episodes"
+    __table_args__ = (
+        CheckConstraint("source IN ('simulated', 'live', 'recording')", name="ck_episodes_source"),
+        Index("ix_episodes_started", "started"),
+    )
     id: int | None = Field(default=None, primary_key=True)
     user_id: int = _fk("users.id")
     task: str
     policy: str
     seed: int = 0
     simulated: bool = True  # episode time is simulated time
+    source: str = Field(default="simulated", sa_column_kwargs={"server_default": "simulated"})
+    """Where the person's frames came from: "simulated", "live" (a tracker) or "recording" (a file)."""
     started: datetime = _when()  # wall clock
     finished: datetime | None = _when(nullable=True)
     outcome: str | None = None

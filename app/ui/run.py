@@ -1,21 +1,18 @@
-"""``python -m app run``: the viser app.
+"""``python -m app run``: the viser app, and the run session every page starts in.
 
-By default the live view (:mod:`app.ui.live_app`): dressing episodes with the
-simulated user. ``--demo reach`` runs the older reach demo
-(:mod:`app.ui.reach_demo`): Baxter reaching the goals around a static person.
-
-Both start viser on ``--host``/``--port`` (0: any free port; a taken port makes
-viser bind the next one, so the URL printed is the real one), the planner
-worker, the scene and the panel, then run until Ctrl-C (or for
-``--headless-seconds``) and shut everything down in order.
+The operator's console (:mod:`app.ui.operator.page`) starts viser on
+``--host``/``--port`` (0: any free port; a taken port is an error: viser
+would silently bind the next one), the planner worker, the scene
+and the panels, then runs until Ctrl-C (or for ``--headless-seconds``) and
+shuts everything down in order.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import queue
 import signal
+import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -23,21 +20,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.body.person import Placement
-from app.clock import WallClock
-from app.errors import PlanningError
+from app.errors import InvalidInputError
 from app.planning.worker import PlannerWorker
-from app.robot.model import default_baxter
 from app.tasks import load_template
-from app.ui.panel import ControlPanel
-from app.ui.reach_demo import DemoSettings, ReachDemo
-from app.ui.scene import SceneView
 
 CAMERA_POSITION = (2.4, -2.0, 1.9)  # [m] the operator's first view: from the person's front left
 CAMERA_LOOK_AT = (0.35, 0.0, 1.1)
-# Where the simulated person (1.75 m) starts. The hat goal was planned from the tucked home of
-# models/robot/baxter.toml for x = 0.7 .. 1.0 m; at 0.65 m every IK solution above the head collided.
-START_PLACEMENT = Placement(0.75, 0.0, 0.0)
 
 
 def start_server(host: str, port: int, camera_position=CAMERA_POSITION, look_at=CAMERA_LOOK_AT):
@@ -45,10 +33,33 @@ def start_server(host: str, port: int, camera_position=CAMERA_POSITION, look_at=
     import viser
 
     server = viser.ViserServer(host=host, port=port, verbose=False)
+    if port != 0 and server.get_port() != port:  # viser moves to the next free port without a word
+        moved_to = server.get_port()
+        server.stop()
+        raise InvalidInputError(
+            f"--port {port} on {host} is taken (viser would have moved to {moved_to}); "
+            "valid: a free port, or 0 for any free one"
+        )
     server.gui.set_panel_label("Dressing assistant")
     server.initial_camera.position = camera_position
     server.initial_camera.look_at = look_at
     return server
+
+
+def check_port(host: str, port: int) -> None:
+    """InvalidInputError if ``port`` is out of range or taken: before the planner and viser start."""
+    if not 0 <= port <= 65535:
+        raise InvalidInputError(f"--port must be in [0, 65535]; got {port}")
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server binds: TIME_WAIT is free
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            raise InvalidInputError(
+                f"--port {port} on {host} is taken ({e.strerror}); valid: a free port, or 0 for any"
+            ) from None
 
 
 def start_planner() -> PlannerWorker:
@@ -58,14 +69,6 @@ def start_planner() -> PlannerWorker:
         return PlannerWorker()
     finally:
         signal.signal(signal.SIGINT, previous)
-
-
-def _warm_up(planner: PlannerWorker, panel: ControlPanel) -> None:
-    """Wait for the worker here, not in the first plan: a plan waiting for it would delay shutdown."""
-    try:
-        planner.warm_up()
-    except PlanningError as e:  # shown; every plan will then report it too
-        panel.set_status(f"The planner is not available: {e}")
 
 
 class CtrlC:
@@ -101,6 +104,7 @@ def session(
     """
     ctrl_c = CtrlC()
     previous = signal.signal(signal.SIGINT, ctrl_c)
+    previous_term = signal.signal(signal.SIGTERM, ctrl_c)  # kill / systemd stop: as Ctrl-C
     run = Session(ctrl_c, start_planner())  # first: it loads Baxter in its own process meanwhile
     try:
         run.server = server = start_server(host, port, camera_position, look_at)
@@ -120,16 +124,7 @@ def session(
                 run.server.stop()  # type: ignore[attr-defined]
             time.sleep(0.05)  # let viser's thread print its last line before the prompt returns
         signal.signal(signal.SIGINT, previous)
-
-
-def _loop(demo: ReachDemo, clock: WallClock, seconds: float | None, fps: float, ctrl_c: CtrlC) -> None:
-    end = None if seconds is None else clock.now() + seconds
-    period = 1.0 / fps
-    tick = clock.now()
-    while not ctrl_c.pressed and (end is None or clock.now() < end):
-        demo.step()
-        tick = max(tick + period, clock.now())  # never try to catch up on missed frames
-        clock.sleep_until(tick)
+        signal.signal(signal.SIGTERM, previous_term)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -138,26 +133,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"error: --headless-seconds must be > 0; got {seconds}", file=sys.stderr)
         return 2
     load_template(args.task)  # a bad task name fails here, before anything starts
-    if getattr(args, "demo", None) == "reach":
-        return _main_reach(args, seconds)
-    from app.ui import live_app
+    check_port(args.host, args.port)
+    from app.ui.operator import page
 
-    return live_app.main(args, seconds)
-
-
-def _main_reach(args: argparse.Namespace, seconds: float | None) -> int:
-    settings = DemoSettings(task=args.task, seed=args.seed, placement=START_PLACEMENT)
-    with session(args.host, args.port) as run:
-        commands: queue.Queue = queue.Queue()
-        p = settings.placement
-        panel = ControlPanel(run.server, commands, (p.x, p.y, p.yaw), task=args.task)
-        panel.set_status("Loading Baxter ...")
-        view = SceneView(run.server)
-        clock = WallClock()
-        demo = ReachDemo(view, run.planner, default_baxter(), settings, panel, clock, commands)
-        run.closers.append(demo.close)
-        panel.set_status("Starting the planner ...")
-        _warm_up(run.planner, panel)
-        demo.start()
-        _loop(demo, clock, seconds, settings.fps, run.ctrl_c)
-    return 0
+    return page.main(args, seconds)
