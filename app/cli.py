@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 
+from app.auth.cli import add_parser as _add_accounts
 from app.errors import DressingError
 
 
@@ -111,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Personalized robot-assisted dressing with Baxter (Klee et al. 2015).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in (_add_run, _add_bench, _add_vision, _add_simulate):
+    for add in (_add_run, _add_bench, _add_vision, _add_simulate, _add_accounts):
         add(sub)
     return parser
 

@@ -49,3 +49,19 @@ class PlanningError(DressingError):
 
 class StorageError(DressingError):
     """The database cannot be reached or refused an operation."""
+
+
+class AccessError(DressingError):
+    """A login failed, a session ended, or a role may not do what was asked."""
+
+
+class LoginError(AccessError):
+    """Wrong username or password, an inactive account, or an account locked out for a while."""
+
+
+class PermissionDeniedError(AccessError):
+    """The account's role may not do this (the message names the roles that may)."""
+
+
+class BindingRefusedError(AccessError):
+    """The app may not listen on this address (no admin account for a non-loopback bind)."""

@@ -13,7 +13,16 @@ from app.errors import StorageError
 from app.storage import check_connection, create_engine_for, create_user, init_db, memory_engine
 from app.storage.db import DEFAULT_PATH, default_url, safe_url, session_scope
 
-TABLES = {"users", "constraints", "constraint_edits", "episodes", "events", "frame_chunks", "accounts"}
+TABLES = {
+    "users",
+    "constraints",
+    "constraint_edits",
+    "episodes",
+    "events",
+    "frame_chunks",
+    "accounts",
+    "audit_events",
+}
 
 
 def test_default_database_is_the_sqlite_file_under_db():
@@ -40,7 +49,7 @@ def test_migration_creates_exactly_the_models_schema(tmp_path):
     assert diff == []
     init_db(engine)  # idempotent: already at head
     with engine.connect() as c:
-        assert c.execute(text("SELECT version_num FROM alembic_version")).scalar() == "0001"
+        assert c.execute(text("SELECT version_num FROM alembic_version")).scalar() == "0003"
 
 
 def test_in_memory_database_keeps_its_schema_across_sessions():

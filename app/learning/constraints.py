@@ -28,8 +28,9 @@ The rules, exactly as DESIGN section 3 and made precise here:
   inside a locked bound infers a separate learned constraint.
 - **Active** for one pose selection with probability conf (one seeded draw per
   constraint, in order); a locked constraint is always active.
-- conf = Ns / (Ns + Nf), or the configurable initial confidence while both are
-  0; a newly inferred constraint starts at Ns = Nf = 0. The learner bumps
+- conf = Ns / (Ns + Nf), or while both are 0 the confidence a therapist gave
+  the constraint (``conf0``), else the configurable initial confidence; a newly
+  inferred constraint starts at Ns = Nf = 0. The learner bumps
   ``version`` when it changes a bound (storage's optimistic lock); counters
   alone leave it.
 """
@@ -89,6 +90,8 @@ class Constraint:
     """Bumped by every change of bound, op, lock or note (optimistic locking)."""
     note: str = ""
     """Free text (a therapist's reason, "wheelchair")."""
+    conf0: float | None = None
+    """The confidence a therapist gave it: conf while Ns = Nf = 0 (None: the engine's initial one)."""
     id: int | None = None
     """Database row id, None until stored."""
     uid: str = ""
@@ -103,6 +106,8 @@ class Constraint:
             raise InvalidInputError(f"constraint source must be one of {SOURCES}; got {self.source!r}")
         if not np.isfinite(self.bound):
             raise InvalidInputError(f"constraint bound must be finite; got {self.bound!r}")
+        if self.conf0 is not None and not 0.0 <= self.conf0 <= 1.0:
+            raise InvalidInputError(f"a starting confidence must be in [0, 1]; got {self.conf0!r}")
         if self.ns < 0 or self.nf < 0 or self.version < 1:
             raise InvalidInputError(f"constraint counters must be >= 0 and version >= 1; got {self!r}")
         object.__setattr__(self, "bound", float(self.bound))
@@ -110,9 +115,12 @@ class Constraint:
             object.__setattr__(self, "uid", uuid.uuid4().hex)
 
     def confidence(self, initial: float = 1.0) -> float:
-        """conf = Ns / (Ns + Nf) in [0, 1]; ``initial`` while there is no evidence yet."""
+        """conf = Ns / (Ns + Nf) in [0, 1]; while there is no evidence yet the therapist's
+        starting confidence ``conf0``, or ``initial`` for a learned one."""
         n = self.ns + self.nf
-        return float(min(1.0, max(0.0, initial))) if n == 0 else self.ns / n
+        if n == 0:
+            return float(min(1.0, max(0.0, initial if self.conf0 is None else self.conf0)))
+        return self.ns / n
 
     def slack(self, value: float | np.ndarray) -> float | np.ndarray:
         """How far ``value`` is inside the allowed side [m] or [rad]; negative when forbidden."""

@@ -10,8 +10,9 @@ import hashlib
 import hmac
 import secrets
 
+from sqlalchemy import func
 from sqlalchemy.exc import IntegrityError
-from sqlmodel import Session, select
+from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError, UnknownNameError
 from app.storage.models import Account
@@ -73,12 +74,53 @@ def authenticate(session: Session, username: str, password: str) -> Account | No
 
 @storage_op("changing a password")
 def set_password(session: Session, username: str, password: str) -> None:
-    account = session.exec(select(Account).where(Account.username == username)).first()
-    if account is None:
-        raise UnknownNameError("account", username, [])
+    account = get_account(session, username)
     account.password_hash = hash_password(password)
+    account.failed_logins, account.locked_until = 0, None
     session.add(account)
     session.commit()
+
+
+@storage_op("reading accounts")
+def find_account(session: Session, username: str) -> Account | None:
+    return session.exec(
+        select(Account).where(Account.username == username).execution_options(populate_existing=True)
+    ).first()
+
+
+@storage_op("reading accounts")
+def get_account(session: Session, username: str) -> Account:
+    """The account by username; UnknownNameError lists the existing ones."""
+    account = find_account(session, username)
+    if account is None:
+        raise UnknownNameError("account", username, [a.username for a in list_accounts(session)][:20])
+    return account
+
+
+@storage_op("reading accounts")
+def list_accounts(session: Session) -> list[Account]:
+    return list(session.exec(select(Account).order_by(Account.username)))
+
+
+@storage_op("disabling an account")
+def disable_account(session: Session, username: str) -> Account:
+    """Nobody can log in with it any more; the account and what it did stay on record."""
+    account = get_account(session, username)
+    account.active = False
+    session.add(account)
+    session.commit()
+    session.refresh(account)
+    return account
+
+
+@storage_op("reading accounts")
+def count_accounts(session: Session, role: str | None = None, active_only: bool = True) -> int:
+    q = select(func.count()).select_from(Account)
+    if role is not None:
+        q = q.where(Account.role == role)
+    if active_only:
+        q = q.where(col(Account.active).is_(True))
+    return int(session.exec(q).one())
 
 
 _DUMMY = hash_password("not-a-real-password")

@@ -1,5 +1,6 @@
 """Database tables (SQLModel): users, their constraints and the audit of every edit,
-episodes with their events and recorded skeleton frames, and accounts.
+episodes with their events and recorded skeleton frames, accounts and the audit of
+logins and record changes.
 
 Times are UTC. The schema is created by the Alembic migration under
 ``db/migrations`` (``init_db``), which a test keeps identical to these tables.
@@ -49,6 +50,7 @@ class User(SQLModel, table=True):
     height_m: float | None = None  # [m], for the feasible set's body size
     seated: bool = False  # uses a wheelchair
     notes: str = ""
+    active: bool = True  # False: deactivated by a therapist (kept with their history, never deleted)
     created: datetime = _when()
 
 
@@ -62,6 +64,7 @@ class ConstraintRow(SQLModel, table=True):
         CheckConstraint("axis IN ('x', 'y', 'z', 'yaw')", name="ck_constraints_axis"),
         CheckConstraint("source IN ('learned', 'therapist')", name="ck_constraints_source"),
         CheckConstraint("version >= 1", name="ck_constraints_version"),
+        CheckConstraint("conf0 IS NULL OR (conf0 >= 0 AND conf0 <= 1)", name="ck_constraints_conf0"),
     )
     id: int | None = Field(default=None, primary_key=True)
     uid: str = Field(unique=True, index=True)
@@ -76,6 +79,7 @@ class ConstraintRow(SQLModel, table=True):
     locked: bool = False
     version: int = 1
     note: str = ""
+    conf0: float | None = None  # the confidence a therapist gave it, while Ns = Nf = 0
     created: datetime = _when()
     updated: datetime = _when()
     deleted: datetime | None = _when(nullable=True)  # set when a therapist removes it
@@ -155,3 +159,22 @@ class Account(SQLModel, table=True):
     role: str = "operator"
     active: bool = True
     created: datetime = _when()
+    failed_logins: int = 0  # consecutive wrong passwords since the last login or lock-out
+    locked_until: datetime | None = _when(nullable=True)  # no login before then (too many failures)
+    last_login: datetime | None = _when(nullable=True)
+
+
+class AuditEvent(SQLModel, table=True):
+    """Audit of who did what outside the constraints: logins, failures, lock-outs, refused
+    actions, account and user-record changes (constraint edits are in ConstraintEdit)."""
+
+    __tablename__ = "audit_events"
+    id: int | None = Field(default=None, primary_key=True)
+    when: datetime = _when()
+    who: str  # an account's username, or what was typed at a failed login
+    client: str = ""  # the client's address ("127.0.0.1:53122") or "cli"
+    action: str = Field(index=True)  # "login", "login_failed", "locked_out", "refused", "user_edit", ...
+    target: str = Field(default="", index=True)  # "user:3", "account:dr_lee", ...
+    detail: str = ""  # why, or what was refused
+    before: dict | None = Field(default=None, sa_column=Column(JSON, nullable=True))
+    after: dict | None = Field(default=None, sa_column=Column(JSON, nullable=True))

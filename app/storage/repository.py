@@ -22,16 +22,23 @@ from sqlmodel import Session, col, select
 from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.learning.constraints import Constraint, ConstraintChange, ConstraintModel
 from app.storage.db import error_reason, safe_url
-from app.storage.models import ConstraintEdit, ConstraintRow, User, utcnow
+from app.storage.models import AuditEvent, ConstraintEdit, ConstraintRow, User, utcnow
 
 P = ParamSpec("P")
 R = TypeVar("R")
-EDITABLE = ("part", "axis", "op", "bound", "source", "locked", "note")
+EDITABLE = ("part", "axis", "op", "bound", "source", "locked", "note", "conf0")
 LEARNER = "learner"
 
 
 class ConstraintConflictError(StorageError):
-    """Someone else changed the constraint since it was read: reload and try again."""
+    """Someone else changed the constraint since it was read: reload and try again.
+
+    ``current`` is the constraint as the database now holds it (None if it was removed).
+    """
+
+    def __init__(self, message: str, current: Constraint | None = None) -> None:
+        super().__init__(message)
+        self.current = current
 
 
 def storage_op(what: str) -> Callable[[Callable[P, R]], Callable[P, R]]:
@@ -91,22 +98,77 @@ def get_user(session: Session, name_or_id: str | int) -> User:
 
 
 @storage_op("reading users")
-def list_users(session: Session) -> list[User]:
-    return list(session.exec(select(User).order_by(User.name)))
+def list_users(session: Session, include_inactive: bool = True) -> list[User]:
+    q = select(User).order_by(User.name)
+    if not include_inactive:
+        q = q.where(col(User.active).is_(True))
+    return list(session.exec(q))
+
+
+USER_FIELDS = ("name", "height_m", "seated", "notes", "active")
 
 
 @storage_op("updating a user")
 def update_user(session: Session, user: User | int | str, **fields: Any) -> User:
     u = _user(session, user)
-    allowed = ("name", "height_m", "seated", "notes")
-    for k, v in fields.items():
-        if k not in allowed:
-            raise InvalidInputError(f"unknown user field {k!r} (valid: {', '.join(allowed)})")
-        setattr(u, k, v)
+    _set_user_fields(session, u, fields)
     session.add(u)
     session.commit()
     session.refresh(u)
     return u
+
+
+@storage_op("editing a user record")
+def edit_user(
+    session: Session, user: User | int | str, who: str, why: str, client: str = "", **fields: Any
+) -> User:
+    """A person's change of a user record (name, height, seated, notes, active), audited in the
+    same transaction (AuditEvent "user_edit": who, when, before -> after, why)."""
+    u = _user(session, user)
+    before = _user_record(u)
+    _set_user_fields(session, u, fields)
+    after = _user_record(u)
+    session.add(u)
+    session.add(
+        AuditEvent(
+            who=who,
+            client=client,
+            action="user_edit",
+            target=f"user:{u.id}",
+            detail=why,
+            before={k: v for k, v in before.items() if after[k] != v},
+            after={k: v for k, v in after.items() if before[k] != v},
+        )
+    )
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        raise InvalidInputError(f"a user named {fields.get('name')!r} already exists") from None
+    session.refresh(u)
+    return u
+
+
+def _set_user_fields(session: Session, u: User, fields: dict[str, Any]) -> None:
+    for k in fields:
+        if k not in USER_FIELDS:
+            raise InvalidInputError(f"unknown user field {k!r} (valid: {', '.join(USER_FIELDS)})")
+    if "name" in fields:
+        name = fields["name"]
+        if not isinstance(name, str) or not name.strip():
+            raise InvalidInputError("a user needs a non-empty name or code")
+        other = find_user(session, name)
+        if other is not None and other.id != u.id:
+            raise InvalidInputError(f"a user named {name!r} already exists")
+    h = fields.get("height_m")
+    if h is not None and not 0.5 <= h <= 2.5:
+        raise InvalidInputError(f"height_m must be in [0.5, 2.5] m; got {h!r}")
+    for k, v in fields.items():
+        setattr(u, k, v)
+
+
+def _user_record(u: User) -> dict[str, Any]:
+    return {k: getattr(u, k) for k in USER_FIELDS}
 
 
 @storage_op("deleting a user")
@@ -133,6 +195,7 @@ def to_constraint(row: ConstraintRow) -> Constraint:
         locked=row.locked,
         version=row.version,
         note=row.note,
+        conf0=row.conf0,
         id=row.id,
         uid=row.uid,
     )
@@ -230,6 +293,12 @@ def delete_constraint(session: Session, uid: str, expected_version: int, who: st
     session.commit()
 
 
+@storage_op("reading a constraint")
+def get_constraint(session: Session, uid: str) -> Constraint:
+    """The constraint as stored (also a removed one)."""
+    return to_constraint(_row(session, uid))
+
+
 def _row(session: Session, uid: str) -> ConstraintRow:
     row = session.exec(select(ConstraintRow).where(ConstraintRow.uid == uid)).first()
     if row is None:
@@ -239,22 +308,34 @@ def _row(session: Session, uid: str) -> ConstraintRow:
 
 
 def _versioned_update(
-    session: Session, row: ConstraintRow, expected: int, values: dict[str, Any], rollback: bool
+    session: Session,
+    row: ConstraintRow,
+    expected: int,
+    values: dict[str, Any],
+    rollback: bool,
+    unlocked_only: bool = False,
 ) -> None:
-    """UPDATE ... WHERE version = expected; ConstraintConflictError (after a rollback if asked) if stale."""
+    """UPDATE ... WHERE version = expected (and not locked, for the learner);
+    ConstraintConflictError (after a rollback if asked) carrying the current value if stale."""
     what = f"constraint {row.part}.{row.axis} {row.op} {row.bound:.3f}"
     stmt = (
         update(ConstraintRow)
         .where(col(ConstraintRow.uid) == row.uid, col(ConstraintRow.version) == expected)
         .values(**values, version=expected + 1, updated=utcnow())
     )
+    if unlocked_only:
+        stmt = stmt.where(col(ConstraintRow.locked).is_(False))
     if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]
-        now = session.exec(select(ConstraintRow.version).where(ConstraintRow.uid == row.uid)).first()
+        session.expire(row)
+        current = _row(session, row.uid)
+        now = None if current.deleted is not None else to_constraint(current)
         if rollback:
             session.rollback()
+        state = "removed" if now is None else f"now {now.text}{' (locked)' if now.locked else ''}"
         raise ConstraintConflictError(
-            f"{what} was changed by someone else (version {now}, expected {expected}): "
-            "reload the user's constraints and try again"
+            f"{what} was changed by someone else (version {current.version}, expected {expected}; {state}): "
+            "reload the user's constraints and try again",
+            now,
         )
     session.expire(row)
 
@@ -311,9 +392,18 @@ def _apply(session: Session, row: ConstraintRow, ch: ConstraintChange, on_confli
     assert ch.before is not None
     dns, dnf = ch.after.ns - ch.before.ns, ch.after.nf - ch.before.nf
     moved = {k: getattr(ch.after, k) for k in EDITABLE if getattr(ch.after, k) != getattr(ch.before, k)}
+    if moved and row.locked:
+        moved = {}  # a therapist locked it: the learner only counts (DESIGN section 3)
     if moved:
         try:
-            _versioned_update(session, row, ch.before.version, moved, rollback=on_conflict != "keep_theirs")
+            _versioned_update(
+                session,
+                row,
+                ch.before.version,
+                moved,
+                rollback=on_conflict != "keep_theirs",
+                unlocked_only=True,
+            )
         except ConstraintConflictError:
             if on_conflict != "keep_theirs":
                 raise  # the whole batch was rolled back

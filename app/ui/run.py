@@ -138,11 +138,29 @@ def main(args: argparse.Namespace) -> int:
         print(f"error: --headless-seconds must be > 0; got {seconds}", file=sys.stderr)
         return 2
     load_template(args.task)  # a bad task name fails here, before anything starts
+    check_binding_of(args)  # before anything binds: no admin account, no network address
     if getattr(args, "demo", None) == "reach":
         return _main_reach(args, seconds)
     from app.ui import live_app
 
     return live_app.main(args, seconds)
+
+
+def check_binding_of(args: argparse.Namespace) -> None:
+    """BindingRefusedError (the CLI prints it, exit 2) if ``--host`` is not loopback and the
+    database has no admin account (app.auth.binding)."""
+    from app.auth.binding import check_binding, is_loopback
+
+    if is_loopback(args.host):
+        return
+    from app.storage.db import create_engine_for, init_db
+
+    engine = create_engine_for(getattr(args, "db", None))
+    try:
+        init_db(engine)
+        check_binding(args.host, engine, getattr(args, "db", None))
+    finally:
+        engine.dispose()
 
 
 def _main_reach(args: argparse.Namespace, seconds: float | None) -> int:

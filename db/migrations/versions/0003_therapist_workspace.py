@@ -1,0 +1,62 @@
+"""Therapist workspace: users can be deactivated, a therapist's starting confidence per
+constraint, login failures and lock-outs on accounts, and the audit of logins and record changes.
+
+Revision ID: 0003
+Revises: 0001
+Create Date: 2026-12-16
+"""
+
+from collections.abc import Sequence
+
+import sqlalchemy as sa
+import sqlmodel
+from alembic import op
+
+revision: str = "0003"
+down_revision: str | None = "0001"
+branch_labels: str | Sequence[str] | None = None
+depends_on: str | Sequence[str] | None = None
+
+
+def upgrade() -> None:
+    with op.batch_alter_table("users", schema=None) as b:
+        b.add_column(sa.Column("active", sa.Boolean(), nullable=False, server_default=sa.true()))
+    with op.batch_alter_table("constraints", schema=None) as b:
+        b.add_column(sa.Column("conf0", sa.Float(), nullable=True))
+        b.create_check_constraint("ck_constraints_conf0", "conf0 IS NULL OR (conf0 >= 0 AND conf0 <= 1)")
+    with op.batch_alter_table("accounts", schema=None) as b:
+        b.add_column(sa.Column("failed_logins", sa.Integer(), nullable=False, server_default="0"))
+        b.add_column(sa.Column("locked_until", sa.DateTime(timezone=True), nullable=True))
+        b.add_column(sa.Column("last_login", sa.DateTime(timezone=True), nullable=True))
+    op.create_table(
+        "audit_events",
+        sa.Column("id", sa.Integer(), nullable=False),
+        sa.Column("when", sa.DateTime(timezone=True), nullable=False),
+        sa.Column("who", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
+        sa.Column("client", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
+        sa.Column("action", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
+        sa.Column("target", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
+        sa.Column("detail", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
+        sa.Column("before", sa.JSON(), nullable=True),
+        sa.Column("after", sa.JSON(), nullable=True),
+        sa.PrimaryKeyConstraint("id"),
+    )
+    with op.batch_alter_table("audit_events", schema=None) as b:
+        b.create_index(b.f("ix_audit_events_action"), ["action"], unique=False)
+        b.create_index(b.f("ix_audit_events_target"), ["target"], unique=False)
+
+
+def downgrade() -> None:
+    with op.batch_alter_table("audit_events", schema=None) as b:
+        b.drop_index(b.f("ix_audit_events_target"))
+        b.drop_index(b.f("ix_audit_events_action"))
+    op.drop_table("audit_events")
+    with op.batch_alter_table("accounts", schema=None) as b:
+        b.drop_column("last_login")
+        b.drop_column("locked_until")
+        b.drop_column("failed_logins")
+    with op.batch_alter_table("constraints", schema=None) as b:
+        b.drop_constraint("ck_constraints_conf0", type_="check")
+        b.drop_column("conf0")
+    with op.batch_alter_table("users", schema=None) as b:
+        b.drop_column("active")
