@@ -322,3 +322,40 @@ def test_changes_serialise_for_events_and_the_audit_log():
     assert p["kind"] == "inferred" and p["before"] is None
     assert Constraint.from_dict(p["after"]) == changes[0].after
     assert changes[0].text == changes[0].after.text
+
+
+# ---------------------------------------------------------------- therapists' work
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from(["forwards", "backwards", "left", "right", "up", "down"]), st.floats(0.0, 1.5)
+        ),
+        min_size=1,
+        max_size=8,
+    ),
+    st.floats(0.6, 1.3),
+)
+def test_no_episode_ever_changes_a_locked_constraint(steps, bound):
+    locked = Constraint("torso", "x", ">", bound, source="therapist", locked=True, note="chair", conf0=0.4)
+    model = ConstraintModel((locked,))
+    start = body_state(x=1.0)
+    for action, fraction in steps:
+        stop = expected_body(start, action, 0.3 * fraction)
+        model, changes = model.learn(make_request(action, 0.3, "torso", start), None, stop)
+        now = model.by_uid(locked.uid)
+        kept = ("part", "axis", "op", "bound", "locked", "note", "conf0", "version", "source")
+        assert all(getattr(now, k) == getattr(locked, k) for k in kept)
+        assert all(ch.kind == "confidence_changed" for ch in changes if ch.after.uid == locked.uid)
+
+
+def test_a_therapists_limit_starts_at_the_confidence_the_therapist_gives():
+    c = Constraint.parse("head.x > 0.9", source="therapist", conf0=0.25)
+    assert c.confidence() == 0.25 and c.confidence(initial=1.0) == 0.25
+    assert Constraint.parse("head.x > 0.9").confidence(0.6) == 0.6  # a learned one: the engine's initial
+    assert c.replace(ns=3, nf=1).confidence() == 0.75  # then the evidence: Ns / (Ns + Nf)
+    rng = np.random.default_rng(1)
+    drawn = [len(ConstraintModel((c,)).active(rng, initial_confidence=1.0)) for _ in range(2000)]
+    assert 0.2 < np.mean(drawn) < 0.3  # active with the therapist's confidence, not the initial 1.0
+    with pytest.raises(InvalidInputError, match=r"starting confidence must be in \[0, 1\]"):
+        c.replace(conf0=1.5)

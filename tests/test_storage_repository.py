@@ -204,3 +204,15 @@ def test_concurrent_counter_updates_from_two_processes_lose_nothing(file_engine)
     assert [p.wait(timeout=120) for p in procs] == [0, 0]
     with Session(file_engine) as s:
         assert load_constraint_model(s, "ann").by_uid(c.uid).ns == 200
+
+
+def test_a_lock_made_during_an_episode_keeps_the_bound_and_the_counts(session):
+    u = create_user(session, "ann")
+    model = save_constraint_changes(session, u, learn_forwards(ConstraintModel(), 0.5)[1])
+    head = model.find("head", "x")[0]
+    edit_constraint(session, head.uid, head.version, "dr_lee", "keep it", locked=True)  # mid-episode
+    stale = learn_forwards(model, 0.25)[1]  # the episode still holds the unlocked version 1
+    for mode in ("raise", "keep_theirs"):
+        stored = save_constraint_changes(session, u, stale, on_conflict=mode).by_uid(head.uid)
+        assert stored.locked and stored.bound == head.bound and stored.version == 2
+    assert stored.ns == 2  # both saves counted
