@@ -166,8 +166,9 @@ class AuthService:
         )
 
     # -------------------------------------------------------------------- sessions
-    def check(self, token: str | None) -> AuthSession | None:
-        """The session of ``token`` if still valid (touched: its idle time restarts), else None."""
+    def check(self, token: str | None, touch: bool = True) -> AuthSession | None:
+        """The session of ``token`` if still valid, else None; ``touch`` (a use of the session)
+        restarts its idle time."""
         if not token:
             return None
         now = self.now()
@@ -179,7 +180,8 @@ class AuthService:
                 del self._sessions[token]
                 expired = session
             else:
-                self._sessions[token] = session = replace(session, last_seen=now)
+                if touch:
+                    self._sessions[token] = session = replace(session, last_seen=now)
                 return session
         with Session(self.engine) as s:
             idle = self.settings.idle_timeout_s / 60
@@ -193,12 +195,14 @@ class AuthService:
             )
         return None
 
-    def logout(self, token: str) -> None:
+    def logout(self, token: str, why: str = "") -> None:
         with self._lock:
             session = self._sessions.pop(token, None)
         if session is not None:
             with Session(self.engine) as s:
-                audit.record(s, "logout", session.username, session.client, f"account:{session.username}")
+                audit.record(
+                    s, "logout", session.username, session.client, f"account:{session.username}", why
+                )
 
     def sessions(self) -> list[AuthSession]:
         with self._lock:

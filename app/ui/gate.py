@@ -1,0 +1,156 @@
+"""Who sees what in each browser: the login, then the pages the account's role may open.
+
+With no account in the database and a loopback bind the app is open: every browser goes
+straight in as ``local`` (the ``make run`` default). Otherwise a browser sees only the
+login form (:class:`~app.ui.widgets.login.LoginForm`) until it logs in; then a page
+chooser with the pages its role may open. A session idle longer than the auth service's
+timeout is ended by :meth:`Gate.tick` (the browser is back at the login, told why); a
+closed browser logs out. Everything is audited by :class:`~app.auth.service.AuthService`.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from app.auth.policy import Principal
+from app.auth.service import AuthService
+from app.errors import LoginError
+from app.ui.widgets.login import LoginForm
+
+PageFactory = Callable[[object, Callable[[], Principal | None], Callable[[], None]], object]
+"""(client, current principal, log out) -> a page with ``remove()`` and optionally ``poll()``."""
+
+
+@dataclass(frozen=True)
+class PageSpec:
+    name: str
+    action: str
+    """The policy action a role needs to open it (app.auth.policy)."""
+    factory: PageFactory
+
+
+def client_address(server, client) -> str:
+    """The browser's address and port as viser's websocket saw it ("127.0.0.1:53122")."""
+    try:
+        conn = server._websock_server._live_connections[client.client_id]  # not public in viser 1.1
+        host, port = conn.remote_address[:2]
+        return f"{host}:{port}"
+    except (AttributeError, KeyError, TypeError, ValueError):
+        return f"client {client.client_id}"
+
+
+@dataclass
+class _Browser:
+    client: object
+    address: str
+    token: str | None = None
+    principal: Principal | None = None
+    page: object | None = None
+    page_name: str = ""
+    login: LoginForm | None = None
+    chooser: object | None = None
+    extra: list = field(default_factory=list)
+
+
+class Gate:
+    def __init__(self, server, auth: AuthService, pages: list[PageSpec]) -> None:
+        self.server, self.auth, self.pages = server, auth, pages
+        self._browsers: dict[int, _Browser] = {}
+        self._lock = threading.RLock()
+        server.on_client_connect(self._connected)
+        server.on_client_disconnect(self._disconnected)
+
+    # ------------------------------------------------------------------ connections
+    def _connected(self, client) -> None:
+        b = _Browser(client, client_address(self.server, client))
+        with self._lock:
+            self._browsers[client.client_id] = b
+        open_as = self.auth.open_principal(b.address)
+        if open_as is not None:
+            b.principal = open_as
+            self._enter(b)
+        else:
+            self._show_login(b)
+
+    def _disconnected(self, client) -> None:
+        with self._lock:
+            b = self._browsers.pop(client.client_id, None)
+        if b is not None and b.token is not None:
+            self.auth.logout(b.token, "browser closed")
+
+    def principal_of(self, client_id: int) -> Principal | None:
+        """The principal of a browser now (None once its session expired or it logged out)."""
+        b = self._browsers.get(client_id)
+        if b is None or b.principal is None:
+            return None
+        if b.token is not None and self.auth.check(b.token) is None:
+            return None
+        return b.principal
+
+    # ------------------------------------------------------------------------ login
+    def _show_login(self, b: _Browser, note: str = "") -> None:
+        def attempt(username: str, password: str) -> str | None:
+            try:
+                session = self.auth.login(username, password, b.address)
+            except LoginError as e:
+                return str(e)
+            b.token, b.principal = session.token, session.principal
+            self._enter(b)
+            return None
+
+        b.login = LoginForm(b.client.gui, attempt, note)
+
+    def _enter(self, b: _Browser) -> None:
+        p = b.principal
+        assert p is not None
+        allowed = [s for s in self.pages if p.may(s.action)]
+        b.client.gui.reset()
+        b.login = None
+        if not allowed:
+            b.client.gui.add_markdown(f"Logged in as **{p.username}** ({p.role}): no page for this role.")
+            return
+        if len(allowed) > 1:
+            names = tuple(s.name for s in allowed)
+            b.chooser = chooser = b.client.gui.add_dropdown("Page", names, initial_value=names[0])
+            chooser.on_update(lambda _: self._open(b, chooser.value))
+        self._open(b, allowed[0].name)
+
+    def _open(self, b: _Browser, name: str) -> None:
+        with self._lock:
+            if b.page is not None and b.page_name == name:
+                return
+            if b.page is not None:
+                b.page.remove()  # type: ignore[attr-defined]
+            spec = next(s for s in self.pages if s.name == name)
+            b.page_name = name
+            b.page = spec.factory(
+                b.client, lambda: self.principal_of(b.client.client_id), lambda: self.logout(b)
+            )
+
+    def logout(self, b: _Browser, note: str = "Logged out.") -> None:
+        with self._lock:
+            if b.token is not None:
+                self.auth.logout(b.token)
+            b.token = b.principal = None
+            if b.page is not None:
+                b.page.remove()  # type: ignore[attr-defined]
+            b.page, b.page_name = None, ""
+            b.client.gui.reset()
+            self._show_login(b, note)
+
+    # ------------------------------------------------------------------------- tick
+    def tick(self) -> None:
+        """End expired sessions and let pages refresh (call about once a second)."""
+        with self._lock:
+            browsers = list(self._browsers.values())
+        for b in browsers:
+            if b.token is not None and self.auth.check(b.token, touch=False) is None:
+                b.token = None
+                minutes = self.auth.settings.idle_timeout_s / 60
+                self.logout(b, f"Your session ended after {minutes:.0f} min without use: log in again.")
+                continue
+            poll = getattr(b.page, "poll", None)
+            if poll is not None:
+                poll()
