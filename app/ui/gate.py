@@ -14,13 +14,14 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from app.auth.policy import Principal
-from app.auth.service import AuthService
+from app.auth.policy import OPEN, Principal
+from app.auth.service import LOCAL, AuthService
 from app.errors import LoginError
 from app.ui.widgets.login import LoginForm
 
 PageFactory = Callable[[object, Callable[[], Principal | None], Callable[[], None]], object]
-"""(client, current principal, log out) -> a page with ``remove()`` and optionally ``poll()``."""
+"""(client, current principal, log out) -> a page with ``close()`` (its own cleanup; the gate
+clears the browser's GUI) and optionally ``poll()`` (about once a second)."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,7 @@ class _Browser:
 class Gate:
     def __init__(self, server, auth: AuthService, pages: list[PageSpec]) -> None:
         self.server, self.auth, self.pages = server, auth, pages
+        self.warning = ""
         self._browsers: dict[int, _Browser] = {}
         self._lock = threading.RLock()
         server.on_client_connect(self._connected)
@@ -77,7 +79,11 @@ class Gate:
     def _disconnected(self, client) -> None:
         with self._lock:
             b = self._browsers.pop(client.client_id, None)
-        if b is not None and b.token is not None:
+        if b is None:
+            return
+        if b.page is not None:
+            b.page.close()  # type: ignore[attr-defined]
+        if b.token is not None:
             self.auth.logout(b.token, "browser closed")
 
     def principal_of(self, client_id: int) -> Principal | None:
@@ -154,3 +160,79 @@ class Gate:
             poll = getattr(b.page, "poll", None)
             if poll is not None:
                 poll()
+
+
+TICK_S = 1.0  # [s] idle sessions are ended and pages refreshed this often
+
+
+class GateTicker:
+    """Calls :meth:`Gate.tick` on its own thread until :meth:`close`."""
+
+    def __init__(self, gate: Gate) -> None:
+        self.gate = gate
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="gate-ticker", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(TICK_S):
+            try:
+                self.gate.tick()
+            except Exception as e:  # a database hiccup must not end the ticking: say it, go on
+                print(f"warning: login sessions could not be checked: {e}", flush=True)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+
+
+def start_gate(run, args, recorder, console: PageFactory) -> Gate:
+    """The gate of ``python -m app run``: accounts and audit in the app's database (``--db``),
+    the console for roles that run episodes, the therapist workspace for every role (read-only
+    for operators). Ticks until the run's session closes."""
+    from app.auth.binding import is_loopback
+    from app.storage.db import create_engine_for, init_db
+    from app.ui.therapist.page import TherapistPage
+    from app.workspace.service import Workspace
+
+    engine = getattr(recorder, "engine", None)
+    warning = ""
+    if engine is None:
+        try:
+            engine = create_engine_for(getattr(args, "db", None))
+            init_db(engine)
+        except Exception as e:  # the binding check passed on loopback: run open, and say so
+            engine = None
+            warning = f"warning: no database for logins ({e}); the app runs open on loopback"
+    pages = [PageSpec("Operator console", "run_episodes", console)]
+    if engine is not None:
+        auth = AuthService(engine, loopback=is_loopback(args.host))
+        workspace = Workspace(engine, auth)
+        pages.append(
+            PageSpec(
+                "Therapist workspace", "view_limits", lambda c, p, out: TherapistPage(c, workspace, p, out)
+            )
+        )
+    else:
+        auth = _OpenAuth()
+    gate = Gate(run.server, auth, pages)  # type: ignore[arg-type]
+    gate.warning = warning
+    ticker = GateTicker(gate)
+    run.closers.append(ticker.close)
+    return gate
+
+
+class _OpenAuth:
+    """Without a database on loopback: everyone is ``local`` (as before accounts existed)."""
+
+    class settings:  # noqa: N801
+        idle_timeout_s = 30 * 60.0
+
+    def open_principal(self, client: str) -> Principal:
+        return Principal(LOCAL, OPEN, client)
+
+    def check(self, token, touch: bool = True):
+        return None
+
+    def logout(self, token, why: str = "") -> None:
+        pass

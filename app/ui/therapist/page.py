@@ -51,10 +51,7 @@ class TherapistPage:
         gui = client.gui
         gui.configure_theme(control_width="large")
         p = self._viewer = principal()
-        who = "-" if p is None else f"**{p.username}** ({p.role})"
-        self.header = gui.add_markdown(f"### Therapist workspace\nLogged in as {who}")
-        if on_logout is not None:
-            gui.add_button("Log out").on_click(lambda _: on_logout())
+        self.header = gui.add_markdown("### Therapist workspace")
         if p is not None and not p.may("edit_limits"):
             gui.add_markdown(f"**Read only:** {p.role} accounts may not change limits.")
         self.user = gui.add_dropdown("User", (NONE,), initial_value=NONE)
@@ -293,7 +290,7 @@ class TherapistPage:
             raise _nothing("choose a user first")
         u = self.ws.deactivate_user(self._me(), self.user_id, self.rec_reason.value)  # type: ignore[arg-type]
         self.rec_reason.value = ""
-        self._say(f"**{u.name}** deactivated: kept with their history, no longer offered for episodes.")
+        self._say(f"**{u.name}** deactivated: kept with their history, never deleted.")
         self._load_users_keep(u)
 
     def _load_users_keep(self, u: UserView) -> None:
@@ -355,8 +352,8 @@ class TherapistPage:
         self.client.send_file_download(f"history_{name}.csv", text.encode())
         self._say(f"History of {name} exported ({text.count(chr(10)) - 1} changes).")
 
-    def remove(self) -> None:
-        self.client.gui.reset()
+    def close(self) -> None:
+        """Leave the page: its 3D stand goes (the gate clears the GUI)."""
         self.client.scene.remove_by_name(self.stand.root)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from app.body.capsules import capsule_body
 from app.body.person import PersonModel, Placement
 from app.skeleton import SkeletonFrame
-from app.ui import shapes
+from app.ui.scene import shapes
 from app.vision.body_parts import body_state
 from app.workspace.limits import to_display, unit_of
 from app.workspace.service import ConstraintView
