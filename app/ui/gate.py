@@ -112,38 +112,53 @@ class Gate:
         p = b.principal
         assert p is not None
         allowed = [s for s in self.pages if p.may(s.action)]
-        b.client.gui.reset()
-        b.login = None
         if not allowed:
+            b.client.gui.reset()
             b.client.gui.add_markdown(f"Logged in as **{p.username}** ({p.role}): no page for this role.")
             return
-        if len(allowed) > 1:
-            names = tuple(s.name for s in allowed)
-            b.chooser = chooser = b.client.gui.add_dropdown("Page", names, initial_value=names[0])
-            chooser.on_update(lambda _: self._open(b, chooser.value))
         self._open(b, allowed[0].name)
+
+    def _header(self, b: _Browser, name: str) -> None:
+        """Who is logged in, Log out, and the pages this role may open."""
+        p = b.principal
+        assert p is not None
+        gui = b.client.gui
+        if b.token is not None:
+            gui.add_markdown(f"Logged in as **{p.username}** ({p.role})")
+            gui.add_button("Log out").on_click(lambda _: self.logout(b))
+        names = tuple(s.name for s in self.pages if p.may(s.action))
+        if len(names) > 1:
+            chooser = gui.add_dropdown("Page", names, initial_value=name)
+            chooser.on_update(lambda _: self._open(b, chooser.value))
 
     def _open(self, b: _Browser, name: str) -> None:
         with self._lock:
             if b.page is not None and b.page_name == name:
                 return
-            if b.page is not None:
-                b.page.remove()  # type: ignore[attr-defined]
+            self._close_page(b)
+            b.client.gui.reset()
+            b.login = None
+            self._header(b, name)
             spec = next(s for s in self.pages if s.name == name)
             b.page_name = name
             b.page = spec.factory(
                 b.client, lambda: self.principal_of(b.client.client_id), lambda: self.logout(b)
             )
 
+    def _close_page(self, b: _Browser) -> None:
+        if b.page is not None:
+            b.page.close()  # type: ignore[attr-defined]
+        b.page, b.page_name = None, ""
+
     def logout(self, b: _Browser, note: str = "Logged out.") -> None:
         with self._lock:
             if b.token is not None:
                 self.auth.logout(b.token)
             b.token = b.principal = None
-            if b.page is not None:
-                b.page.remove()  # type: ignore[attr-defined]
-            b.page, b.page_name = None, ""
+            self._close_page(b)
             b.client.gui.reset()
+            cam = self.server.initial_camera  # a page may have turned the view to its own corner
+            b.client.camera.position, b.client.camera.look_at = cam.position, cam.look_at
             self._show_login(b, note)
 
     # ------------------------------------------------------------------------- tick

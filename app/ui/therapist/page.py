@@ -48,6 +48,7 @@ class TherapistPage:
         self.selected: str | None = None
         self._plots: list = []
         self._seen: tuple = ()
+        self.closed = False
         gui = client.gui
         gui.configure_theme(control_width="large")
         p = self._viewer = principal()
@@ -119,6 +120,8 @@ class TherapistPage:
             except PermissionDeniedError as e:
                 self._say(f"**Refused:** {e}")
                 self.client.add_notification("Refused", str(e), color="red", auto_close_seconds=8.0)
+                if self._viewer is not None and self._viewer.may("view_limits"):
+                    self._reload(keep_selection=True)  # the planes back where the stored limits are
             except DressingError as e:
                 self._say(f"**Not saved:** {e}")
 
@@ -173,7 +176,7 @@ class TherapistPage:
     def poll(self) -> None:
         """Called about once a second: redraw when someone else changed this user's limits."""
         with self._lock:
-            if self.user_id is None or self._viewer is None:
+            if self.closed or self.user_id is None or self._viewer is None:
                 return
             try:  # as the viewer who opened the page: polling is not a use of the session
                 now = self.ws.constraints(self._viewer, self.user_id)
@@ -354,7 +357,9 @@ class TherapistPage:
 
     def close(self) -> None:
         """Leave the page: its 3D stand goes (the gate clears the GUI)."""
-        self.client.scene.remove_by_name(self.stand.root)
+        with self._lock:
+            self.closed = True
+            self.client.scene.remove_by_name(self.stand.root)
 
 
 def _text(c, bound: float) -> str:
