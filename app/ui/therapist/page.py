@@ -56,14 +56,14 @@ class TherapistPage:
         if p is not None and not p.may("edit_limits"):
             gui.add_markdown(f"**Read only:** {p.role} accounts may not change limits.")
         self.user = gui.add_dropdown("User", (NONE,), initial_value=NONE)
-        self.user.on_update(lambda _: self._guard(self._pick_user))
+        self.user.on_update(lambda e: e.client is not None and self._guard(self._pick_user))
         self.message = gui.add_markdown("")
         tabs = gui.add_tab_group()
         with tabs.add_tab("Limits"):
             self.table = gui.add_html("")
             with gui.add_folder("Change a limit"):
                 self.which = gui.add_dropdown("Limit", (NONE,), initial_value=NONE)
-                self.which.on_update(lambda _: self._guard(self._pick_limit))
+                self.which.on_update(lambda e: e.client is not None and self._guard(self._pick_limit))
                 self.bound = gui.add_number("New bound", 0.0, step=0.5)
                 self.bound.on_update(self._bound_typed)
                 self.reason = gui.add_text("Reason", "", hint="why: stored with the change")
@@ -92,6 +92,8 @@ class TherapistPage:
             self.rec_reason = gui.add_text("Why the change", "", hint="stored with the change")
             gui.add_button("Save record", color="green").on_click(lambda _: self._guard(self._save_record))
             gui.add_button("Deactivate user", color="red").on_click(lambda _: self._guard(self._deactivate))
+            self.new_name = gui.add_text("New user", "", hint="name or code of a new user record")
+            gui.add_button("Add user").on_click(lambda _: self._guard(self._add_user))
         with tabs.add_tab("History") as self.history_tab:
             gui.add_button("Export CSV").on_click(lambda _: self._guard(self._export))
             self.history = gui.add_html("", order=1000.0)
@@ -132,11 +134,11 @@ class TherapistPage:
         return self._principal()
 
     # -------------------------------------------------------------------------- users
-    def _load_users(self) -> None:
+    def _load_users(self, prefer: str | None = None) -> None:
         users = self.ws.users(self._me())  # type: ignore[arg-type]
         names = tuple(f"{u.name}{'' if u.active else ' (inactive)'}" for u in users) or (NONE,)
         self._users = {n: u for n, u in zip(names, users, strict=False)}
-        current = self.user.value if self.user.value in names else names[0]
+        current = next((n for n in (prefer, self.user.value) if n in names), names[0])
         self.user.options = names
         self.user.value = current
         self._pick_user()
@@ -296,9 +298,14 @@ class TherapistPage:
         self._say(f"**{u.name}** deactivated: kept with their history, never deleted.")
         self._load_users_keep(u)
 
+    def _add_user(self) -> None:
+        u = self.ws.add_user(self._me(), self.new_name.value.strip(), None, False, "", self.rec_reason.value)  # type: ignore[arg-type]
+        self.new_name.value = self.rec_reason.value = ""
+        self._say(f"User **{u.name}** added: fill in the record and save it.")
+        self._load_users_keep(u)
+
     def _load_users_keep(self, u: UserView) -> None:
-        self.user.value = f"{u.name}{'' if u.active else ' (inactive)'}"
-        self._load_users()
+        self._load_users(prefer=f"{u.name}{'' if u.active else ' (inactive)'}")
 
     # ------------------------------------------------------------------------ history
     def _draw_history(self) -> None:
