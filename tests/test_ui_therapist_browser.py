@@ -4,6 +4,7 @@ operator cannot edit (refused, shown and audited); five wrong passwords lock the
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -42,7 +43,11 @@ def _wait_text(page, text: str, timeout: int = LONG) -> None:
 def _login(page, user: str, password: str) -> None:
     _field(page, "Username").fill(user, timeout=LONG)
     _field(page, "Password").fill(password, timeout=LONG)
-    page.get_by_role("button", name="Log in").click(timeout=LONG)
+    button = page.get_by_role("button", name="Log in")
+    try:
+        button.click(timeout=60_000)
+    except Exception:  # once, under heavy load, a transient viser overlay took the pointer for minutes
+        button.dispatch_event("click")
 
 
 def _scene(page, path) -> np.ndarray:
@@ -53,12 +58,31 @@ def _scene(page, path) -> np.ndarray:
     return img[:, : int(img.shape[1] * 0.6)].astype(int)  # the 3D view, left of the panel
 
 
+def _handle_tip(page, path) -> tuple[int, int]:
+    """Where the drag handle's arrow head is on the screen: its saturated red, right of the view's
+    axes icon and left of the panel."""
+    import cv2
+
+    page.screenshot(path=str(path), timeout=LONG)
+    img = cv2.imread(str(path))
+    h, w = img.shape[:2]
+    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    red = (hsv[..., 1] > 180) & (hsv[..., 2] > 180) & ((hsv[..., 0] < 8) | (hsv[..., 0] > 165))
+    red[int(h * 0.85) :, :] = False
+    red[:, :100] = red[:, int(w * 0.62) :] = False
+    ys, xs = np.nonzero(red)
+    assert len(xs) > 30, "no drag handle in the 3D view"
+    tip = xs > xs.max() - 14
+    return int(np.median(xs[tip])), int(np.median(ys[tip]))
+
+
 def _seed(db: str) -> str:
     engine = create_engine_for(db)
     init_db(engine)
     with Session(engine) as s:
         create_account(s, "dr_lee", "good-password", "therapist")
         create_account(s, "op", "operator-pass", "operator")
+        create_account(s, "dr_kim", "kims-password", "therapist")
         create_user(s, "ann", 1.62, True, "wheelchair")
     ws = Workspace(engine, AuthService(engine))
     return ws.add_limit(
@@ -83,12 +107,33 @@ def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(chromium, 
             assert "Start episode" not in _text(page)  # nothing but the login before logging in
             page.screenshot(path=str(tmp_path / "login.png"), timeout=LONG)
 
+            # Five wrong passwords lock an account, even for the right password after.
+            for i in range(5):
+                _login(page, "dr_kim", f"wrong-password-{i}")
+                if i < 4:
+                    _wait_text(page, f"{4 - i} more wrong password")
+            _wait_text(page, "is locked for")
+            _login(page, "dr_kim", "kims-password")
+            time.sleep(2.0)
+            _wait_text(page, "is locked for")
+            locked_text = _text(page)
+            page.screenshot(path=str(tmp_path / "locked.png"), timeout=LONG)
             # A therapist logs in and sees ann's limit.
             _login(page, "dr_lee", "good-password")
             _wait_text(page, "Therapist workspace")
             _wait_text(page, "90.0 cm")
             time.sleep(3.0)
             before = _scene(page, tmp_path / "before.png")
+            # drags the plane's handle: the number follows (nothing is stored yet)
+            x0, y0 = _handle_tip(page, tmp_path / "handle.png")
+            page.mouse.move(x0, y0)
+            page.mouse.down()
+            for k in range(1, 11):
+                page.mouse.move(x0 + 6 * k, y0 + 2 * k)
+                time.sleep(0.2)
+            page.mouse.up()
+            _wait_text(page, "Dragged to")
+            dragged = re.search(r"Dragged to ([0-9.]+) cm", _text(page))
             # edits the bound with a reason: the plane moves, the table and the history show it
             _field(page, "New bound").fill("120", timeout=LONG)
             _field(page, "Reason").fill("measured again at the clinic", timeout=LONG)
@@ -122,25 +167,16 @@ def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(chromium, 
             page.get_by_role("button", name="Log out").click(timeout=LONG)
             _wait_text(page, "Logged out")
 
-            # Five wrong passwords lock the therapist's account, even for the right one after.
-            for i in range(5):
-                _login(page, "dr_lee", f"wrong-password-{i}")
-                _wait_text(page, "Not logged in", timeout=LONG)
-                if i < 4:
-                    _wait_text(page, f"{4 - i} more wrong password")
-            _wait_text(page, "is locked for")
-            _login(page, "dr_lee", "good-password")
-            time.sleep(2.0)
-            _wait_text(page, "is locked for")
-            locked_text = _text(page)
-            page.screenshot(path=str(tmp_path / "locked.png"), timeout=LONG)
             browser.close()
     finally:
         code = app.interrupt()
+    assert dragged is not None and float(dragged.group(1)) > 92.0, (
+        "dragging the handle did not move the bound"
+    )
     assert moved.sum() > 500, "the limit plane did not move in the 3D view"
     assert "head.x > 0.900" in history and "head.x > 1.200" in history and "dr_lee" in history
     assert "op (operator) may not change a user's limits" in refused_text
-    assert "Therapist workspace" not in locked_text or "Logged in as" not in locked_text
+    assert "Logged in as" not in locked_text
     engine = create_engine_for(db)
     with Session(engine) as s:
         events = [(e.action, e.who) for e in audit.events(s)]
@@ -150,8 +186,9 @@ def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(chromium, 
     assert (
         now.uid == uid and now.bound == pytest.approx(1.2) and now.version == 2
     )  # the operator's edit never landed
-    assert ("login", "dr_lee") in events and ("login", "op") in events and ("locked_out", "dr_lee") in events
-    assert [e.action for e in audit.events(Session(engine), who="dr_lee")].count("login_failed") == 6
+    assert ("login", "dr_lee") in events and ("login", "op") in events and ("locked_out", "dr_kim") in events
+    assert ("login", "dr_kim") not in events
+    assert [e.action for e in audit.events(Session(engine), who="dr_kim")].count("login_failed") == 6
     assert refused and refused[-1].who == "op" and refused[-1].client.startswith("127.0.0.1:")
     assert code == 0, app.output
     _assert_clean(app.output)
