@@ -10,6 +10,7 @@ from _sim import sim_world
 from app.clock import SimulatedClock
 from app.engine.episode import Episode, EpisodeSettings, Phase
 from app.engine.simulated_robot import SimulatedBaxter
+from app.errors import UnknownNameError
 from app.experiments import protocols as pr
 from app.learning.constraints import ConstraintModel
 from app.simuser.profile import load_profile
@@ -89,7 +90,7 @@ def test_tracker_lost_mid_motion_halts_then_replans_when_back():
 def test_step_mode_runs_one_algorithm_line_per_step():
     episode, clock, robot = make_episode()
     episode.command("step")
-    advance(episode, clock, 3)
+    advance(episode, clock, 10)  # the noise floor is measured in 8 s, then settle_s
     assert episode.phase is Phase.WAIT_STILL  # nothing runs without a step
     episode.step_once()
     advance(episode, clock, 0.1)
@@ -118,5 +119,5 @@ def test_pause_halts_the_arm_and_abort_ends_the_episode():
     assert not episode.done
     episode.command("aborted")
     assert episode.done and episode.outcome == "aborted"
-    with pytest.raises(ValueError, match="auto"):
+    with pytest.raises(UnknownNameError, match="auto"):
         episode.command("faster")

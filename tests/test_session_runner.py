@@ -60,7 +60,7 @@ def test_step_mode_runs_exactly_one_phase_per_step():
     runner = _runner()
     runner.put(StartEpisode(profile="tall"))
     runner.put(SetMode(mode="step"))
-    runner.step_for(3.0)  # the person is still by now, but nothing runs without a step
+    runner.step_for(10.0)  # still by now (the noise floor takes 8 s), but nothing runs without a step
     s = runner.state.snapshot
     assert s.phase == "wait_still" and s.mode == "step"
     runner.put(StepOnce())
@@ -96,7 +96,7 @@ def test_a_broken_database_is_a_warning_and_the_episode_still_runs(tmp_path):
     assert not storage.available and "not being recorded" in storage.warning
     runner = _runner(storage)
     runner.put(StartEpisode(profile="tall"))
-    runner.step_for(3.0)
+    runner.step_for(10.0)
     s = runner.state
     assert s.running and s.snapshot.phase != "wait_still" and s.episode_id is None
     assert "Storage" in status_markdown(s)
@@ -156,7 +156,7 @@ def test_headless_live_view_runs_then_exits_zero(tmp_path):
     sim_world()  # the coarse feasible sets land in the cache dir the app is given
     env = {**os.environ, "DRESSING_CACHE_DIR": os.environ["DRESSING_CACHE_DIR"]}
     cmd = [sys.executable, "-m", "app", "run", "--headless-seconds", "5", "--port", str(_free_port())]
-    cmd += ["--coarse", "--db", _url(tmp_path)]
+    cmd += ["--coarse", "--db", _url(tmp_path), "--screen-port", "0"]
     out = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "Dressing assistant: http://" in out.stdout

@@ -15,6 +15,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from app.errors import UnknownNameError
+
 
 def _plain(v: Any) -> Any:
     """JSON-friendly copy of a value (numpy arrays and scalars become lists and floats)."""
@@ -225,6 +227,44 @@ class TrackerBack(EpisodeEvent):
 
 
 @dataclass(frozen=True)
+class RobotFault(EpisodeEvent):
+    """The robot must not move (e-stop, disabled, connection lost): the arm holds; the episode ends
+    (or, while a transient fault lasts, holds)."""
+
+    kind: ClassVar[str] = "robot_fault"
+    why: str = ""
+    """"estop", "disabled", "robot_error", "master_lost", "joint_states_quiet", "state_quiet", ..."""
+    message: str = ""
+    """What the robot side reported, in words for the operator."""
+    transient: bool = False
+    """The episode holds until the robot is back (``RobotBack``) instead of ending."""
+
+
+@dataclass(frozen=True)
+class RobotBack(EpisodeEvent):
+    """A transient robot fault cleared: the episode goes on (a halted motion is re-planned)."""
+
+    kind: ClassVar[str] = "robot_back"
+
+
+@dataclass(frozen=True)
+class StillnessWait(EpisodeEvent):
+    """The engine has waited ``waited_s`` for the person to look still: the operator's word on why."""
+
+    kind: ClassVar[str] = "stillness_wait"
+    waited_s: float = 0.0
+    """How long the engine has waited [s]."""
+    noise_mm: float | None = None
+    """The tracker's noise the vision measured [mm] (head and torso), None if not measured."""
+    tolerance_mm: float = 0.0
+    """The user's stillness tolerance in use [mm]."""
+    too_noisy: bool = False
+    """The noise alone spreads the person wider than the tolerance: the tracker cannot show them still."""
+    text: str = ""
+    """The message for the operator's console, in full."""
+
+
+@dataclass(frozen=True)
 class ModeChanged(EpisodeEvent):
     kind: ClassVar[str] = "mode_changed"
     mode: str = ""
@@ -235,7 +275,8 @@ class ModeChanged(EpisodeEvent):
 class EpisodeFinished(EpisodeEvent):
     kind: ClassVar[str] = "episode_finished"
     outcome: str = ""
-    """"success", "no_placement", "round_limit", "aborted" or "time_limit"."""
+    """"success", "no_placement", "round_limit", "aborted", "not_still", "tracker_lost",
+    "planner_error", "time_limit" or "robot_fault"."""
     message: str = ""
     requests: int = 0
     duration_s: float = 0.0
@@ -263,6 +304,9 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
         ConstraintChanged,
         TrackerLost,
         TrackerBack,
+        RobotFault,
+        RobotBack,
+        StillnessWait,
         ModeChanged,
         EpisodeFinished,
     )
@@ -270,10 +314,10 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
 
 
 def event_from_payload(kind: str, payload: dict[str, Any]) -> EpisodeEvent:
-    """Rebuild a stored event (for replay); unknown kinds raise KeyError with the valid ones."""
+    """Rebuild a stored event (for replay); unknown kinds raise UnknownNameError (a KeyError)."""
     try:
         cls = EVENT_TYPES[kind]
     except KeyError:
-        raise KeyError(f"unknown event kind {kind!r} (valid: {', '.join(EVENT_TYPES)})") from None
+        raise UnknownNameError("event kind", kind, tuple(EVENT_TYPES)) from None
     names = {f.name for f in dataclasses.fields(cls)}
     return cls(**{k: v for k, v in payload.items() if k in names})

@@ -18,7 +18,7 @@ and collisions against the simulated person's ground truth:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -46,6 +46,8 @@ class TrialSpec:
     policy: str = "fewest-requests"
     template: str = "hat"
     constraints: ConstraintModel = field(default_factory=ConstraintModel)
+    still_m: float | None = None
+    """The user's stillness tolerance [m]; None: the engine's default."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,8 @@ class TrialResult:
     unsafe_at: tuple = ()
     """(t, why) of the first turn-taking violations, for diagnosis."""
     wall_s: float = 0.0
+    safety: dict = field(default_factory=dict)
+    """The safety monitor's figures: min_clearance_m, slowed_s, protective_stops."""
 
     @property
     def success(self) -> bool:
@@ -136,6 +140,11 @@ class _Audit:
         self._grid_joints = j.copy()
 
 
+def _settings(spec: TrialSpec, max_duration_s: float) -> EpisodeSettings:
+    s = EpisodeSettings(policy=spec.policy, seed=spec.seed, max_duration_s=max_duration_s)
+    return s if spec.still_m is None else replace(s, still_m=spec.still_m)
+
+
 def run_trial(world: World, spec: TrialSpec, max_duration_s: float = 400.0) -> TrialResult:
     """Run one episode to its outcome on a simulated clock."""
     wall0 = time.perf_counter()
@@ -149,7 +158,8 @@ def run_trial(world: World, spec: TrialSpec, max_duration_s: float = 400.0) -> T
         clock,
         spec.start,
         spec.constraints,
-        EpisodeSettings(policy=spec.policy, seed=spec.seed, max_duration_s=max_duration_s),
+        _settings(spec, max_duration_s),
+        user_name=spec.profile.name,
         sinks=(lambda e: events.append((e.kind, e.t, e.to_payload())),),
         frame_sinks=(frames.append,),
     )
@@ -179,4 +189,5 @@ def run_trial(world: World, spec: TrialSpec, max_duration_s: float = 400.0) -> T
         coincident_starts=audit.coincident_starts,
         collided_at=tuple(audit.collided_at),
         wall_s=time.perf_counter() - wall0,
+        safety=episode.safety.figures() if episode.safety is not None else {},
     )

@@ -27,6 +27,8 @@ class StartEpisode(Command):
     policy: str = "fewest-requests"
     task: str = "hat"
     user_id: int | None = None
+    mode: str = "auto"
+    """"step" holds the episode before its first line: each Step runs one."""
 
 
 @dataclass(frozen=True)
@@ -73,3 +75,10 @@ class ChooseSource(Command):
     port: int = 0
     path: str = ""
     profile: str = "tall"
+
+
+@dataclass(frozen=True)
+class SelectTrackedUser(Command):
+    """Follow OpenNI user ``user`` of a ROS tracker (0: the nearest user, the default)."""
+
+    user: int = 0

@@ -16,13 +16,15 @@ from dataclasses import dataclass
 from app.body.person import Placement
 from app.clock import Clock
 from app.engine.episode import Episode, EpisodeSettings
+from app.engine.screens import WithScreens
 from app.engine.simulated_robot import SimulatedBaxter
+from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
 from app.learning.constraints import ConstraintModel
-from app.learning.feasible import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
 from app.robot.model import default_baxter
 from app.simuser.profile import UserProfile
 from app.simuser.user import SimulatedUser
 from app.tasks.loader import load_template
+from app.tasks.template import Template
 from app.vision.camera import load_camera
 from app.vision.pipeline import VisionPipeline
 
@@ -36,6 +38,7 @@ class World:
         show_progress: bool = False,
         planner=None,
         on_build: Callable[[bool], None] | None = None,
+        camera=None,
     ):
         self.baxter = default_baxter()
         if planner is None:
@@ -43,13 +46,34 @@ class World:
 
             planner = Planner(self.baxter)
         self.planner = planner
-        self.camera = load_camera()
+        self.camera = camera if camera is not None else load_camera()
+        """The tracker's CameraModel (T_world_camera); models/camera/kinect_head.toml by default."""
         self.params = params or FeasibleSetParams()
         self.show_progress = show_progress
         self.on_build = on_build
         """Called with True before a feasible set is built (slow) and False after."""
         self._sets: dict[tuple[str, BodySize], FeasibleSet] = {}
+        self.last_set: FeasibleSet | None = None
+        """The feasible set asked for last (the console draws its placements)."""
         self._audit: dict = {}
+        self._files: dict[str, str] = {}  # template name -> the file it was loaded from
+        self.safety = True
+        """Run the safety monitor (app.engine.safety: speed and separation) in every episode."""
+        self._clearance: dict | None = None
+
+    def load_task(self, task: str) -> Template:
+        """The template of a task name or file; that file is then the one its feasible sets come from.
+
+        (``run --task PATH``: the engine asks by the template's name, which alone would
+        mean ``models/tasks/<name>.toml``.)
+        """
+        template = load_template(task)
+        self._files[template.name] = str(task)
+        return template
+
+    def template_file(self, template: str) -> str:
+        """The file (or name) a template of this name was loaded from."""
+        return self._files.get(template, template)
 
     def feasible_sets(self, template: str, body: BodySize) -> FeasibleSet:
         """The engine's feasible sets: from memory, the disk cache, or built (slow, once)."""
@@ -58,11 +82,25 @@ class World:
             if self.on_build:
                 self.on_build(True)
             try:
-                self._sets[key] = feasible_set(template, body, self.params, show_progress=self.show_progress)
+                source = self.template_file(template)
+                self._sets[key] = feasible_set(source, body, self.params, show_progress=self.show_progress)
             finally:
                 if self.on_build:
                     self.on_build(False)
+        self.last_set = self._sets[key]
         return self._sets[key]
+
+    def safety_monitor(self):
+        """A fresh safety monitor for one episode (the arms' sphere models are built once); or None."""
+        if not self.safety:
+            return None
+        from app.engine.safety import ArmClearance, SafetyMonitor
+
+        if self._clearance is None:
+            self._clearance = {
+                a: ArmClearance(self.baxter, a, self.audit_checker(a)) for a in ("left", "right")
+            }
+        return SafetyMonitor(self.baxter, arms=self._clearance)
 
     def audit_checker(self, arm: str):
         """A collision checker of the true scene (for the trials' audit), one per arm."""
@@ -75,11 +113,12 @@ class World:
 
 @dataclass
 class SimulatedEpisode:
-    """An engine with the simulated person and Baxter it runs on."""
+    """An engine with the simulated person and the Baxter it runs on."""
 
     episode: Episode
     user: SimulatedUser
-    robot: SimulatedBaxter
+    robot: object
+    """A SimulatedBaxter, or the real robot given."""
 
 
 def simulated_episode(
@@ -95,21 +134,65 @@ def simulated_episode(
     user_name: str | None = None,
     sinks: tuple = (),
     frame_sinks: tuple = (),
+    robot=None,
+    screens: tuple = (),
 ) -> SimulatedEpisode:
-    """One episode of ``template`` for the simulated person of ``profile`` at ``start``."""
+    """One episode of ``template`` for the simulated person of ``profile`` at ``start``.
+
+    ``robot``: a real robot instead of the simulated Baxter; ``screens``: more screens
+    for the prompts (see :func:`episode_for`).
+    """
     user = SimulatedUser(profile, world.camera, seed=settings.seed, clock=clock, start=start)
-    robot = SimulatedBaxter(world.baxter)
-    episode = Episode(
-        load_template(template),
+    episode, robot = episode_for(
+        world,
         user,
+        template,
+        constraints,
+        settings,
+        planner=planner,
+        user_name=profile.name if user_name is None else user_name,
+        sinks=sinks,
+        frame_sinks=frame_sinks,
+        robot=robot,
+        screens=screens,
+    )
+    return SimulatedEpisode(episode, user, robot)
+
+
+def episode_for(
+    world: World,
+    user_side,
+    template: str,
+    constraints: ConstraintModel,
+    settings: EpisodeSettings,
+    *,
+    planner=None,
+    user_name: str = "",
+    sinks: tuple = (),
+    frame_sinks: tuple = (),
+    robot=None,
+    screens: tuple = (),
+) -> tuple[Episode, object]:
+    """An engine for any person's side (simulated, a live tracker, a recording) and a Baxter.
+
+    The Baxter is simulated unless a real ``robot`` (a RobotSide, :mod:`app.hardware`) is given;
+    ``screens`` (``screen(request, text)``, e.g. Baxter's head display) also show every prompt.
+    """
+    robot = robot if robot is not None else SimulatedBaxter(world.baxter)
+    if screens:
+        user_side = WithScreens(user_side, screens)
+    episode = Episode(
+        load_template(world.template_file(template)),
+        user_side,
         robot,
         planner or world.planner,
         VisionPipeline(world.camera),
         world.feasible_sets,
         constraints,
         settings,
-        user_name=profile.name if user_name is None else user_name,
+        user_name=user_name,
         sinks=sinks,
         frame_sinks=frame_sinks,
+        safety=world.safety_monitor(),
     )
-    return SimulatedEpisode(episode, user, robot)
+    return episode, robot

@@ -18,11 +18,13 @@ import numpy as np
 
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload, trajectory_from_payload
+from app.errors import WrongTypeError
 from app.geometry import Pose
-from app.goals import PoseGoal
 from app.learning.constraints import Constraint
+from app.screen.state import ScreenState
 from app.skeleton import SkeletonFrame
-from app.snapshot.state import ARMS, N_RECENT, ArmMotion, PlannedPath, Screen, Snapshot, Tick
+from app.snapshot.state import ARMS, N_RECENT, ArmMotion, PlannedPath, Snapshot, Tick
+from app.tasks.goals import PoseGoal
 
 
 def _ro(a) -> np.ndarray:
@@ -32,7 +34,7 @@ def _ro(a) -> np.ndarray:
 
 
 def reduce(s: Snapshot, item: object) -> Snapshot:
-    """The snapshot after ``item`` (an event, a SkeletonFrame or a Tick); unknown items raise TypeError."""
+    """The snapshot after ``item`` (an event, SkeletonFrame or Tick); other items raise WrongTypeError."""
     if isinstance(item, Tick):
         return _tick(s, float(item.t))
     if isinstance(item, SkeletonFrame):
@@ -40,7 +42,7 @@ def reduce(s: Snapshot, item: object) -> Snapshot:
     if isinstance(item, ev.EpisodeEvent):
         s = _event(item, s)
         return replace(s, last_event=item, recent=(*s.recent, item)[-N_RECENT:])
-    raise TypeError(f"reduce takes engine events, SkeletonFrames or Ticks; got {type(item).__name__}")
+    raise WrongTypeError(f"reduce takes engine events, SkeletonFrames or Ticks; got {type(item).__name__}")
 
 
 def reduce_all(s: Snapshot, items) -> Snapshot:
@@ -59,7 +61,7 @@ def _tick(s: Snapshot, t: float) -> Snapshot:
 
 def _frame(s: Snapshot, f: SkeletonFrame) -> Snapshot:
     if f.frame != "world":
-        raise ValueError("the snapshot takes world-frame skeletons (convert camera frames first)")
+        raise WrongTypeError("the snapshot takes world-frame skeletons (convert camera frames first)")
     tracking = "tracked" if s.tracking in ("none", "lost") else s.tracking
     return replace(
         s, skeleton=f.joints, skeleton_t=f.t - s.clock_t0, confidence=f.confidence, tracking=tracking
@@ -135,7 +137,12 @@ def _execute(s: Snapshot, e, arm: str, payload: dict) -> Snapshot:
 
 @_event.register
 def _(e: ev.ExecutionStarted, s: Snapshot) -> Snapshot:
-    return _execute(s, e, e.arm, e.trajectory)
+    return _execute(replace(s, message=""), e, e.arm, e.trajectory)  # still after all: no more warning
+
+
+@_event.register
+def _(e: ev.StillnessWait, s: Snapshot) -> Snapshot:
+    return replace(s, line=e.line, message=e.text)  # the operator's word (issue 16)
 
 
 @_event.register
@@ -170,7 +177,8 @@ def _(e: ev.RequestShown, s: Snapshot) -> Snapshot:
 
 @_event.register
 def _(e: ev.ScreenShown, s: Snapshot) -> Snapshot:
-    screen = Screen(e.text, e.action, float(e.amount), e.part, int(e.index), int(e.of))
+    of = max(int(e.of), int(e.index))
+    screen = ScreenState(e.text, e.action or None, e.part, float(e.amount), int(e.index), of)
     return replace(s, line=e.line, screen=screen)
 
 

@@ -201,7 +201,7 @@ class GateTicker:
         self._thread.join(5.0)
 
 
-def start_gate(run, args, recorder, console: PageFactory) -> Gate:
+def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -> Gate:
     """The gate of ``python -m app run``: accounts and audit in the app's database (``--db``),
     the console for roles that run episodes, the therapist workspace for every role (read-only
     for operators). Ticks until the run's session closes."""
@@ -214,14 +214,14 @@ def start_gate(run, args, recorder, console: PageFactory) -> Gate:
     warning = ""
     if engine is None:
         try:
-            engine = create_engine_for(getattr(args, "db", None))
+            engine = create_engine_for(db)
             init_db(engine)
         except Exception as e:  # the binding check passed on loopback: run open, and say so
             engine = None
             warning = f"warning: no database for logins ({e}); the app runs open on loopback"
     pages = [PageSpec("Operator console", "run_episodes", console)]
     if engine is not None:
-        auth = AuthService(engine, loopback=is_loopback(args.host))
+        auth = AuthService(engine, loopback=is_loopback(host))
         workspace = Workspace(engine, auth)
         pages.append(
             PageSpec(

@@ -29,8 +29,12 @@ def _event_words(e: ev.EpisodeEvent) -> str:
         return f"phase {e.phase.replace('_', ' ')}"
     if isinstance(e, ev.ModeChanged):
         return f"operator: {e.mode}"
+    if isinstance(e, ev.StillnessWait):
+        return f"operator: {e.text}"
     if isinstance(e, ev.NoPlacement):
         return f"no placement fits: {e.advice}"
+    if isinstance(e, ev.RobotFault):
+        return f"ROBOT STOPPED: {e.message}" + (" (waiting for it)" if e.transient else "")
     if isinstance(e, ev.EpisodeFinished):
         return f"finished: {e.outcome} ({e.message})"
     goal = getattr(e, "goal", "")
@@ -53,6 +57,8 @@ def status_markdown(state) -> str:
         lines.append(f"phase **{s.phase.replace('_', ' ')}**{mode} · line {s.line}")
         lines.append(f"user {s.user or state.profile} · {state.task} · {state.policy}")
         lines.append(f"requests {s.requests} · {s.t:.0f} s · tracking: {s.tracking}")
+    if s.message and not s.outcome:  # the engine's word while it waits (stillness_wait): large type
+        lines.insert(0, f"## ⚠ {s.message}")
     if s.outcome:
         lines.append(f"outcome: **{s.outcome}**")
     if state.episode_id is not None:
@@ -78,3 +84,41 @@ def constraints_markdown(snapshot) -> str:
         state = "" if active is None else (" · **active**" if active else " · ignored this round")
         rows.append(f"`{c.text}` conf {c.confidence():.2f} (Ns {c.ns}, Nf {c.nf}){lock}{state}")
     return "  \n".join(rows)
+
+
+def hardware_markdown(status) -> str:
+    """The real robot and tracker (an app.hardware.HardwareStatus): ok, or what is wrong."""
+    if status is None:
+        return ""
+    if status.robot == "ros":
+        robot = (
+            f"**robot: STOPPED, {status.robot_fault}**" if status.robot_fault else "robot: Baxter (ROS) ok"
+        )
+    else:
+        robot = "robot: simulated"
+    if status.tracker == "ros":
+        if status.chosen is None:
+            who = "nobody tracked"
+        else:
+            how = "chosen" if status.pinned else "nearest"
+            who = f"user {status.chosen} ({how}) of {len(status.users)} seen"
+        tracker = f"tracker: OpenNI on /tf, {who}"
+        return f"{robot}  \n{tracker}"
+    return robot
+
+
+def source_markdown(state) -> str:
+    """The person source: what it is, frames/s, rejects with reasons, the last frame's age."""
+    src = state.source
+    lines = [f"**{src.label or '-'}**"]
+    age = "-" if src.last_frame_age_s is None else f"{src.last_frame_age_s:.2f} s"
+    lines.append(f"{src.fps:.1f} frames/s · {src.accepted} accepted · last frame {age} ago")
+    if src.rejected:
+        lines.append(
+            "rejected: " + ", ".join(f"{reason.replace('_', ' ')} {n}" for reason, n in src.rejected)
+        )
+    else:
+        lines.append("rejected: none")
+    if state.screen_url:
+        lines.append(f"person's screen: {state.screen_url}")
+    return "  \n".join(lines)
