@@ -13,6 +13,7 @@ import os
 import signal
 import sys
 
+from app.auth.cli import add_parser as _add_accounts
 from app.errors import DressingError
 from app.experiments.options import add_protocol_arguments
 
@@ -178,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Personalized robot-assisted dressing with Baxter (Klee et al. 2015).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in (_add_run, _add_bench, _add_vision, _add_simulate, _add_episodes):
+    for add in (_add_run, _add_bench, _add_vision, _add_simulate, _add_episodes, _add_accounts):
         add(sub)
     return parser
 

@@ -22,6 +22,7 @@ from app.session.runner import LiveSettings, SessionRunner
 from app.session.sources import SourceSpec
 from app.simuser.profile import available_profiles, load_profile
 from app.tasks.loader import list_templates
+from app.ui.gate import start_gate
 from app.ui.operator.panel import OperatorPanel
 from app.ui.operator.view import OperatorView
 from app.ui.run import CtrlC, session
@@ -112,6 +113,7 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
             clock=clock,
             hardware=hardware,
             camera=camera,
+            host=args.host,
         )
         runner.screen_url = screen.url
         runner.on_screen = screen.publish
@@ -129,7 +131,14 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
 
 
 def console(
-    run, settings: LiveSettings, db: str | None, feasible_params=None, clock=None, hardware=None, camera=None
+    run,
+    settings: LiveSettings,
+    db: str | None,
+    feasible_params=None,
+    clock=None,
+    hardware=None,
+    camera=None,
+    host: str = "127.0.0.1",
 ):
     """The runner, the view and one panel per browser in a run session (-> (runner, view))."""
     recorder = Recorder(db)
@@ -178,9 +187,15 @@ def console(
         if view is not None:
             view.remove_client(client.client_id)
 
-    # Panels first: a browser that connects while Baxter's meshes load gets its panel at once.
-    run.server.on_client_connect(connect)  # type: ignore[attr-defined]
-    run.server.on_client_disconnect(disconnect)  # type: ignore[attr-defined]
+    def page(client, principal, logout) -> ConsolePage:
+        connect(client)
+        return ConsolePage(client, disconnect)
+
+    # Panels first: a browser that connects while Baxter's meshes load gets its panel at once
+    # (after the login, when accounts exist: app.ui.gate).
+    gate = start_gate(run, host, db, recorder, page)
+    if gate.warning:
+        print(gate.warning, flush=True)
     scene = SceneView(run.server)
     with lock:
         view = OperatorView(run.server, scene, runner.world.baxter, lambda: runner.world.last_set)
@@ -188,6 +203,17 @@ def console(
             view.add_client(client, panel, 0)
         panels.clear()
     return runner, view
+
+
+class ConsolePage:
+    """The console as one of the gate's pages (app.ui.gate): closing it stops drawing its panel."""
+
+    def __init__(self, client, disconnect) -> None:
+        self.client, self._disconnect = client, disconnect
+        client.camera.position, client.camera.look_at = CAMERA_POSITION, CAMERA_LOOK_AT  # back from a page
+
+    def close(self) -> None:
+        self._disconnect(self.client)
 
 
 def _stop(runner: SessionRunner) -> None:

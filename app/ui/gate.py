@@ -1,0 +1,253 @@
+"""Who sees what in each browser: the login, then the pages the account's role may open.
+
+With no account in the database and a loopback bind the app is open: every browser goes
+straight in as ``local`` (the ``make run`` default). Otherwise a browser sees only the
+login form (:class:`~app.ui.widgets.login.LoginForm`) until it logs in; then a page
+chooser with the pages its role may open. A session idle longer than the auth service's
+timeout is ended by :meth:`Gate.tick` (the browser is back at the login, told why); a
+closed browser logs out. Everything is audited by :class:`~app.auth.service.AuthService`.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from app.auth.policy import OPEN, Principal
+from app.auth.service import LOCAL, AuthService
+from app.errors import LoginError
+from app.ui.widgets.login import LoginForm
+
+PageFactory = Callable[[object, Callable[[], Principal | None], Callable[[], None]], object]
+"""(client, current principal, log out) -> a page with ``close()`` (its own cleanup; the gate
+clears the browser's GUI) and optionally ``poll()`` (about once a second)."""
+
+
+@dataclass(frozen=True)
+class PageSpec:
+    name: str
+    action: str
+    """The policy action a role needs to open it (app.auth.policy)."""
+    factory: PageFactory
+
+
+def client_address(server, client) -> str:
+    """The browser's address and port as viser's websocket saw it ("127.0.0.1:53122")."""
+    try:
+        conn = server._websock_server._live_connections[client.client_id]  # not public in viser 1.1
+        host, port = conn.remote_address[:2]
+        return f"{host}:{port}"
+    except (AttributeError, KeyError, TypeError, ValueError):
+        return f"client {client.client_id}"
+
+
+@dataclass
+class _Browser:
+    client: object
+    address: str
+    token: str | None = None
+    principal: Principal | None = None
+    page: object | None = None
+    page_name: str = ""
+    login: LoginForm | None = None
+    chooser: object | None = None
+    extra: list = field(default_factory=list)
+
+
+class Gate:
+    def __init__(self, server, auth: AuthService, pages: list[PageSpec]) -> None:
+        self.server, self.auth, self.pages = server, auth, pages
+        self.warning = ""
+        self._browsers: dict[int, _Browser] = {}
+        self._lock = threading.RLock()
+        server.on_client_connect(self._connected)
+        server.on_client_disconnect(self._disconnected)
+
+    # ------------------------------------------------------------------ connections
+    def _connected(self, client) -> None:
+        b = _Browser(client, client_address(self.server, client))
+        with self._lock:
+            self._browsers[client.client_id] = b
+        open_as = self.auth.open_principal(b.address)
+        if open_as is not None:
+            b.principal = open_as
+            self._enter(b)
+        else:
+            self._show_login(b)
+
+    def _disconnected(self, client) -> None:
+        with self._lock:
+            b = self._browsers.pop(client.client_id, None)
+        if b is None:
+            return
+        if b.page is not None:
+            b.page.close()  # type: ignore[attr-defined]
+        if b.token is not None:
+            self.auth.logout(b.token, "browser closed")
+
+    def principal_of(self, client_id: int) -> Principal | None:
+        """The principal of a browser now (None once its session expired or it logged out)."""
+        b = self._browsers.get(client_id)
+        if b is None or b.principal is None:
+            return None
+        if b.token is not None and self.auth.check(b.token) is None:
+            return None
+        return b.principal
+
+    # ------------------------------------------------------------------------ login
+    def _show_login(self, b: _Browser, note: str = "") -> None:
+        def attempt(username: str, password: str) -> str | None:
+            try:
+                session = self.auth.login(username, password, b.address)
+            except LoginError as e:
+                return str(e)
+            b.token, b.principal = session.token, session.principal
+            self._enter(b)
+            return None
+
+        b.login = LoginForm(b.client.gui, attempt, note)
+
+    def _enter(self, b: _Browser) -> None:
+        p = b.principal
+        assert p is not None
+        allowed = [s for s in self.pages if p.may(s.action)]
+        if not allowed:
+            b.client.gui.reset()
+            b.client.gui.add_markdown(f"Logged in as **{p.username}** ({p.role}): no page for this role.")
+            return
+        self._open(b, allowed[0].name)
+
+    def _header(self, b: _Browser, name: str) -> None:
+        """Who is logged in, Log out, and the pages this role may open."""
+        p = b.principal
+        assert p is not None
+        gui = b.client.gui
+        if b.token is not None:
+            gui.add_markdown(f"Logged in as **{p.username}** ({p.role})")
+            gui.add_button("Log out").on_click(lambda _: self.logout(b))
+        names = tuple(s.name for s in self.pages if p.may(s.action))
+        if len(names) > 1:
+            chooser = gui.add_dropdown("Page", names, initial_value=name)
+            chooser.on_update(lambda _: self._open(b, chooser.value))
+
+    def _open(self, b: _Browser, name: str) -> None:
+        with self._lock:
+            if b.page is not None and b.page_name == name:
+                return
+            self._close_page(b)
+            b.client.gui.reset()
+            b.login = None
+            self._header(b, name)
+            spec = next(s for s in self.pages if s.name == name)
+            b.page_name = name
+            b.page = spec.factory(
+                b.client, lambda: self.principal_of(b.client.client_id), lambda: self.logout(b)
+            )
+
+    def _close_page(self, b: _Browser) -> None:
+        if b.page is not None:
+            b.page.close()  # type: ignore[attr-defined]
+        b.page, b.page_name = None, ""
+
+    def logout(self, b: _Browser, note: str = "Logged out.") -> None:
+        with self._lock:
+            if b.token is not None:
+                self.auth.logout(b.token)
+            b.token = b.principal = None
+            self._close_page(b)
+            b.client.gui.reset()
+            cam = self.server.initial_camera  # a page may have turned the view to its own corner
+            b.client.camera.position, b.client.camera.look_at = cam.position, cam.look_at
+            self._show_login(b, note)
+
+    # ------------------------------------------------------------------------- tick
+    def tick(self) -> None:
+        """End expired sessions and let pages refresh (call about once a second)."""
+        with self._lock:
+            browsers = list(self._browsers.values())
+        for b in browsers:
+            if b.token is not None and self.auth.check(b.token, touch=False) is None:
+                b.token = None
+                minutes = self.auth.settings.idle_timeout_s / 60
+                self.logout(b, f"Your session ended after {minutes:.0f} min without use: log in again.")
+                continue
+            poll = getattr(b.page, "poll", None)
+            if poll is not None:
+                poll()
+
+
+TICK_S = 1.0  # [s] idle sessions are ended and pages refreshed this often
+
+
+class GateTicker:
+    """Calls :meth:`Gate.tick` on its own thread until :meth:`close`."""
+
+    def __init__(self, gate: Gate) -> None:
+        self.gate = gate
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="gate-ticker", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(TICK_S):
+            try:
+                self.gate.tick()
+            except Exception as e:  # a database hiccup must not end the ticking: say it, go on
+                print(f"warning: login sessions could not be checked: {e}", flush=True)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+
+
+def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -> Gate:
+    """The gate of ``python -m app run``: accounts and audit in the app's database (``--db``),
+    the console for roles that run episodes, the therapist workspace for every role (read-only
+    for operators). Ticks until the run's session closes."""
+    from app.auth.binding import is_loopback
+    from app.storage.db import create_engine_for, init_db
+    from app.ui.therapist.page import TherapistPage
+    from app.workspace.service import Workspace
+
+    engine = getattr(recorder, "engine", None)
+    warning = ""
+    if engine is None:
+        try:
+            engine = create_engine_for(db)
+            init_db(engine)
+        except Exception as e:  # the binding check passed on loopback: run open, and say so
+            engine = None
+            warning = f"warning: no database for logins ({e}); the app runs open on loopback"
+    pages = [PageSpec("Operator console", "run_episodes", console)]
+    if engine is not None:
+        auth = AuthService(engine, loopback=is_loopback(host))
+        workspace = Workspace(engine, auth)
+        pages.append(
+            PageSpec(
+                "Therapist workspace", "view_limits", lambda c, p, out: TherapistPage(c, workspace, p, out)
+            )
+        )
+    else:
+        auth = _OpenAuth()
+    gate = Gate(run.server, auth, pages)  # type: ignore[arg-type]
+    gate.warning = warning
+    ticker = GateTicker(gate)
+    run.closers.append(ticker.close)
+    return gate
+
+
+class _OpenAuth:
+    """Without a database on loopback: everyone is ``local`` (as before accounts existed)."""
+
+    class settings:  # noqa: N801
+        idle_timeout_s = 30 * 60.0
+
+    def open_principal(self, client: str) -> Principal:
+        return Principal(LOCAL, OPEN, client)
+
+    def check(self, token, touch: bool = True):
+        return None
+
+    def logout(self, token, why: str = "") -> None:
+        pass
