@@ -39,7 +39,7 @@ def after_first_failure(result) -> list[str]:
     i = next(i for i, (k, p) in enumerate(kinds) if k == "expectation_checked" and not p["met"])
     out = []
     for k, _ in kinds[i + 1 :]:
-        if k == "constraint_changed":
+        if k in ("constraint_changed", "phase_changed", "screen_shown"):  # bookkeeping, not actions
             continue
         out.append(k)
         if k == "plan_attempted":
