@@ -14,7 +14,7 @@ from sqlmodel import Session
 from app.cli import main
 from app.errors import InvalidInputError
 from app.storage import append_events, create_engine_for, create_user, finish_episode, init_db, memory_engine
-from app.storage.db import ALEMBIC_INI, MIGRATIONS_DIR
+from app.storage.db import ALEMBIC_INI, MIGRATIONS_DIR, foreign_keys_off
 from app.storage.episode_list import list_summaries
 from app.storage.episodes import start_episode
 from app.storage.models import EpisodeRow
@@ -118,7 +118,7 @@ def test_migration_0004_gives_stored_episodes_the_simulated_source(tmp_path):
     engine = create_engine_for(url)
     cfg = Config(str(ALEMBIC_INI))
     cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
-    with engine.begin() as conn:
+    with engine.connect() as conn, foreign_keys_off(conn), conn.begin():
         cfg.attributes["connection"] = conn
         command.upgrade(cfg, "0001")
         conn.execute(

@@ -154,3 +154,14 @@ def test_episode_list_source_and_json_round_trip_on_postgres(engine):
         assert s.get(EpisodeRow, new).source == "live"
     doc["episode"].pop("id"), again["episode"].pop("id")
     assert again == doc and len(doc["frames"]) == 40
+
+
+def test_upgrading_an_old_database_keeps_every_row_on_postgres(engine):
+    from tests.test_storage_db import ROWS_0001, fill_at_revision_0001, row_counts
+
+    with engine.begin() as c:
+        c.execute(text("DROP SCHEMA public CASCADE"))
+        c.execute(text("CREATE SCHEMA public"))
+    fill_at_revision_0001(engine)
+    init_db(engine)
+    assert row_counts(engine) == ROWS_0001

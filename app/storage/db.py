@@ -18,7 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import Engine, create_engine, event, text
+from sqlalchemy import Connection, Engine, create_engine, event, text
 from sqlalchemy.engine import URL, make_url
 from sqlalchemy.exc import ArgumentError, SQLAlchemyError
 from sqlalchemy.pool import StaticPool
@@ -120,11 +120,53 @@ def init_db(engine: Engine) -> None:
     cfg = Config(str(ALEMBIC_INI))
     cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
     try:
-        with engine.begin() as conn:
+        with engine.connect() as conn, foreign_keys_off(conn), conn.begin():
             cfg.attributes["connection"] = conn
             command.upgrade(cfg, "head")
+            check_foreign_keys(conn)
     except (SQLAlchemyError, CommandError) as e:
         raise StorageError(f"cannot migrate database {safe_url(engine.url)}: {error_reason(e)}") from None
+
+
+@contextmanager
+def foreign_keys_off(conn: Connection) -> Iterator[None]:
+    """SQLite: foreign keys off on ``conn`` while it migrates, on again afterwards.
+
+    Alembic's batch mode changes a SQLite table by copying it, dropping it and renaming the copy;
+    with foreign keys on, the DROP deletes every row that refers to the table through its
+    ON DELETE CASCADE (adding a column to ``users`` deleted every episode and constraint of every
+    user). SQLite ignores the pragma inside a transaction, so it is set before one begins and
+    read back. No-op on other databases (they alter tables in place).
+    """
+    if conn.dialect.name != "sqlite":
+        yield
+        return
+    _set_foreign_keys(conn, False)
+    try:
+        yield
+    finally:
+        _set_foreign_keys(conn, True)
+
+
+def _set_foreign_keys(conn: Connection, on: bool) -> None:
+    if conn.in_transaction():
+        conn.commit()
+    conn.exec_driver_sql(f"PRAGMA foreign_keys={'ON' if on else 'OFF'}")
+    now = conn.exec_driver_sql("PRAGMA foreign_keys").scalar()
+    conn.commit()
+    if bool(now) != on:
+        state = "on" if on else "off"
+        raise StorageError(f"SQLite did not turn foreign keys {state} (inside a transaction?)")
+
+
+def check_foreign_keys(conn: Connection) -> None:
+    """SQLite: every reference still resolves (``PRAGMA foreign_key_check``), else StorageError."""
+    if conn.dialect.name != "sqlite":
+        return
+    bad = conn.exec_driver_sql("PRAGMA foreign_key_check").fetchall()
+    if bad:
+        tables = sorted({row[0] for row in bad})
+        raise StorageError(f"the migration left {len(bad)} rows whose references do not resolve in {tables}")
 
 
 def memory_engine() -> Engine:

@@ -3,6 +3,10 @@
 ``app.storage.db.init_db`` passes its own connection in
 ``config.attributes["connection"]`` (so in-memory SQLite works); from the
 command line the database is ``-x url=...`` or the default SQLite file.
+A connection handed in must have SQLite's foreign keys off
+(``app.storage.db.foreign_keys_off``, as ``init_db`` does): batch mode drops
+and re-creates tables, and a DROP with foreign keys on cascades to the rows
+that refer to the table.
 """
 
 from logging.config import fileConfig
@@ -11,13 +15,18 @@ from alembic import context
 from sqlmodel import SQLModel
 
 import app.storage.models  # noqa: F401  (registers the tables on SQLModel.metadata)
-from app.storage.db import create_engine_for
+from app.storage.db import check_foreign_keys, create_engine_for, foreign_keys_off
 
 config = context.config
 target_metadata = SQLModel.metadata
 
 
 def run(connection) -> None:
+    if connection.dialect.name == "sqlite" and connection.exec_driver_sql("PRAGMA foreign_keys").scalar():
+        raise RuntimeError(
+            "SQLite's foreign keys are on: a batch migration would delete the rows that refer to the "
+            "tables it re-creates; migrate inside app.storage.db.foreign_keys_off(connection)"
+        )
     context.configure(
         connection=connection,
         target_metadata=target_metadata,
@@ -36,6 +45,7 @@ else:
         fileConfig(config.config_file_name)
     url = context.get_x_argument(as_dictionary=True).get("url")
     engine = create_engine_for(url)
-    with engine.connect() as conn:
+    with engine.connect() as conn, foreign_keys_off(conn):
         run(conn)
+        check_foreign_keys(conn)
         conn.commit()
