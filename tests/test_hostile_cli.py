@@ -18,7 +18,9 @@ from app.cli import main
 from app.errors import ConfigError
 from app.experiments.protocols import summarize
 from app.experiments.report import table1_table
+from app.experiments.trial import TrialResult
 from app.jsonout import dumps
+from app.learning.constraints import ConstraintModel
 from app.session.recorder import Recorder
 from app.simuser.profile import load_profile
 from app.storage import repository as repo
@@ -73,10 +75,11 @@ def test_plot_into_a_missing_folder_fails_before_the_run(capsys, tmp_path):
 
 
 def test_a_case_without_success_is_null_in_json_and_a_dash_in_the_table():
-    class Failed:
-        success, duration_s, requests, outcome = False, 30.0, 2, "no_placement"
+    def failed(seed: int) -> TrialResult:  # a real result (a stand-in falls behind its fields)
+        return TrialResult("A", "tall", seed, "no_placement", 30.0, 2, 0, 0, (), ConstraintModel())
 
-    case = summarize([Failed(), Failed()])
+    case = summarize([failed(0), failed(1)])
+    assert case["trials"] == 2 and case["success_rate"] == 0.0 and case["discarded_draws"] == 0
     assert case["time_mean_s"] is None
     text = json.dumps(case, allow_nan=False)  # valid JSON: no NaN
     assert json.loads(text)["time_mean_s"] is None
