@@ -71,8 +71,6 @@ def browser_page(tmp_path):
 # in one place so that it stays visible; remove a line when its test passes again.
 KNOWN_FAILING_AFTER_MERGE = {
     "tests/test_experiments_cli.py::test_tasks_reports_every_template_for_the_person_given",
-    "tests/test_hostile_cli.py::test_a_case_without_success_is_null_in_json_and_a_dash_in_the_table",
-    "tests/test_ui_operator.py::test_the_panels_step_button_reaches_the_runner_and_the_highlight_moves",
     "tests/test_vision_analyze.py::test_json_report_of_a_real_recording",
     "tests/test_vision_analyze.py::test_camera_frame_positions_and_stop_settings",
     "tests/test_vision_analyze.py::test_text_report",

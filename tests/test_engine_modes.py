@@ -104,6 +104,34 @@ def test_step_mode_runs_one_algorithm_line_per_step():
     assert episode.outcome == "success"
 
 
+def test_the_operators_time_before_a_step_is_not_the_persons_stillness_nor_the_time_limit():
+    """A person still for longer than the stillness timeout and the time limit while the operator
+    reads the console: the episode waits for Step, it does not end not_still or time_limit."""
+    episode, clock, robot = make_episode(still_timeout_s=12.0, max_duration_s=20.0)
+    episode.command("step")
+    advance(episode, clock, 30)
+    assert not episode.done, [e.kind for e in episode.events]
+    assert "stillness_wait" not in [e.kind for e in episode.events]
+    assert episode.phase is Phase.WAIT_STILL
+    episode.step_once()
+    advance(episode, clock, 0.1)
+    assert episode.phase is Phase.INSTANTIATE
+
+
+def test_steps_pressed_while_a_phase_waits_release_one_phase_not_a_burst():
+    episode, clock, robot = make_episode()
+    episode.command("step")
+    for _ in range(3):  # pressed while the person is not yet judged still (the noise takes 8 s)
+        episode.step_once()
+        advance(episode, clock, 0.5)
+    assert episode.phase is Phase.WAIT_STILL
+    advance(episode, clock, 10)
+    assert episode.phase is Phase.INSTANTIATE, "one press pending: one phase ran once the person was still"
+    episode.step_once()
+    advance(episode, clock, 0.1)
+    assert episode.phase is Phase.PLAN
+
+
 def test_pause_halts_the_arm_and_abort_ends_the_episode():
     episode, clock, robot = make_episode()
     for _ in range(30 * 30):

@@ -76,7 +76,7 @@ def test_the_panels_step_button_reaches_the_runner_and_the_highlight_moves(serve
     p.policy.value = "fewest-requests"
     p.start_in_step.value = True
     _press(p.start_button)
-    runner.step_for(3.0)
+    runner.step_for(10.0)  # the person is judged still by now (the noise floor takes 8 s)
     held = runner.state.snapshot
     assert held.phase == "wait_still" and held.mode == "step", "held at its first phase"
     _press(p.step_button)

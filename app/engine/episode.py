@@ -22,7 +22,9 @@ Turn-taking (DESIGN section 3): the arm moves only while the user is
 stopped; whenever vision reports the user moving or the tracker lost, the arm
 halts at once, whatever the phase. Modes: ``auto`` runs phases as far as they
 can go; ``step`` runs one phase per :meth:`Episode.step_once`; ``paused``
-halts the arm and holds; ``aborted`` halts and ends the episode.
+halts the arm and holds; ``aborted`` halts and ends the episode. Time the
+operator holds the episode (paused, or in step mode before the next Step)
+counts neither towards its time limit nor as waiting for the person to be still.
 """
 
 from __future__ import annotations
@@ -169,6 +171,7 @@ class Episode:
         self._recent_parts: deque[tuple[float, np.ndarray]] = deque(maxlen=30)
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
+        self._held_s = 0.0  # [s] episode time the operator held it (paused, or waiting for Step)
         self._user_name = user_name
         self.safety = safety  # SafetyMonitor (app.engine.safety): scales the arms' speed every tick
         self._wait_since: float | None = None  # since when the engine has waited for stillness [s]
@@ -205,12 +208,22 @@ class Episode:
             self._finish("aborted", "stopped by the operator")
 
     def step_once(self) -> None:
-        """In step mode, allow one more phase to run."""
-        self._steps_allowed += 1
+        """In step mode, allow the next phase to run (when it can: a phase may wait for the person).
+
+        One line per press: presses while a step is still pending add none, so that a phase that
+        waited does not release a burst of phases after it.
+        """
+        self._steps_allowed = 1
+
+    def _held(self) -> bool:
+        """The operator holds the episode: paused, or in step mode with no step pending."""
+        return self.mode == "paused" or (self.mode == "step" and self._steps_allowed <= 0)
 
     # ------------------------------------------------------------------ main loop
     def tick(self, t: float) -> None:
         """Advance to time t [s]: take the tracker's frames, keep turn-taking safe, run phases."""
+        if self.t_start is not None and self._held():  # held by the operator since the last tick
+            self._held_s += max(0.0, t - self.t)
         self.t = t
         if self.t_start is None:
             self.t_start = t
@@ -242,7 +255,7 @@ class Episode:
             return
         if self._watch_stillness():
             return
-        if self._rel() > self.settings.max_duration_s:
+        if self._rel() - self._held_s > self.settings.max_duration_s:  # the operator's holds do not count
             if self.robot.is_moving(t):
                 self._halt("time_limit")
             self._finish("time_limit", f"no success within {self.settings.max_duration_s:.0f} s")
@@ -423,9 +436,10 @@ class Episode:
 
     def _watch_stillness(self) -> bool:
         """Waiting for stillness: a word to the operator, then an explained end (settings ``still_*``)."""
-        waiting = (
+        waiting = (  # for the person, not for the operator's Step
             self.phase in (Phase.WAIT_STILL, Phase.HALTED)
             and self.mode in ("auto", "step")
+            and not self._held()
             and self.tracker_ok
             and not self.robot.is_moving(self.t)
         )
