@@ -27,6 +27,7 @@ def test_a_valid_request_is_frozen_and_read_only():
     with pytest.raises(ValueError):
         req.q_start[0] = 1.0
     assert req.effective_budget_s == pytest.approx(0.55)
+    assert req.wall_cap_s == pytest.approx(4 * 0.55)  # CPU-time budgets, capped at 4x in wall time
 
 
 @pytest.mark.parametrize(

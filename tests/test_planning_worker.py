@@ -106,9 +106,9 @@ def test_overrun_is_a_timeout_and_the_next_request_works(worker):
     assert worker.plan(_req()).ok
 
 
-def test_default_timeout_is_the_budget_plus_the_margin(worker):
-    res = worker.plan(_req(HANG))  # 0.2 s budget + 1.0 s margin
-    assert res.status == "timeout" and "1.20 s" in res.reason
+def test_default_timeout_is_the_budgets_wall_clock_cap_plus_the_margin(worker):
+    res = worker.plan(_req(HANG))  # 0.2 s budget (CPU time), capped at 4 x 0.2 s, + 1.0 s margin
+    assert res.status == "timeout" and "1.80 s" in res.reason
     assert worker.plan(_req()).ok
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import atexit
 import gc
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -24,6 +23,8 @@ import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
+
+from app.budget import Budget
 
 SegmentFree = Callable[[np.ndarray, np.ndarray], bool]
 
@@ -45,6 +46,10 @@ class RRTResult:
     """Wall-clock time of ``solve`` [ms]."""
     checks: int
     """Validity checks OMPL asked for."""
+    cpu_ms: float = 0.0
+    """CPU time of ``solve`` in this thread [ms]: what the budget counts."""
+    budget_hit: str | None = None
+    """None, or how the budget ended the search: "cpu" (spent) or "wall" (the wall-clock cap)."""
 
 
 def _reseed(seed: int) -> None:
@@ -122,7 +127,10 @@ def rrt_connect(
     Motions (tree edges) are checked by ``segment_free(qa, qb)`` when given (the planner passes
     its dense segment check, so every edge of the result already meets the re-check density);
     otherwise by OMPL at joint-space (L2) steps of ``resolution_rad`` [rad]. ``seed`` seeds OMPL's
-    random numbers (reproducible for the same inputs, up to the time budget cutting the search).
+    random numbers (reproducible for the same inputs, up to the budget cutting the search).
+    ``time_budget_s`` [s] is this thread's CPU time, capped at ``app.budget.WALL_FACTOR`` times it
+    in wall-clock time: OMPL's own timed condition counts wall-clock time, so on a busy host it
+    cut the search short and feasible goals came back infeasible.
     """
     _reseed(seed)
     n = len(lower)
@@ -146,9 +154,10 @@ def rrt_connect(
         planner.setRange(float(range_rad))
     planner.setProblemDefinition(pdef)
     planner.setup()
-    t0 = time.perf_counter()
-    status = planner.solve(float(time_budget_s))
-    elapsed = (time.perf_counter() - t0) * 1e3
+    budget = Budget(time_budget_s)
+    ptc = ob.PlannerTerminationCondition(budget.spent)  # evaluated in this thread, no timer thread
+    status = planner.solve(ptc)
+    elapsed = budget.wall_s() * 1e3
     solved = bool(pdef.hasExactSolution())
     path = np.zeros((0, n))
     if solved:  # copy now: the states dangle once the planner is cleared
@@ -156,5 +165,5 @@ def rrt_connect(
         path = np.array([[sol.getState(k)[i] for i in range(n)] for k in range(sol.getStateCount())])
         del sol
     planner.clear()
-    del planner, pdef, si, valid, validator
-    return RRTResult(solved, path, str(status), elapsed, checks[0])
+    del planner, pdef, si, valid, validator, ptc
+    return RRTResult(solved, path, str(status), elapsed, checks[0], budget.cpu_s() * 1e3, budget.hit)

@@ -16,7 +16,9 @@ Order (DESIGN section 3, "Motion"):
 4. otherwise RRT-Connect (OMPL) within ``time_budget_s``, its tree edges
    checked by the same dense segment check (an OMPL MotionValidator calling
    ours), then shortcutting within ``simplify_budget_s`` (shortcuts checked
-   the same way);
+   the same way); both budgets, and the IK's, are CPU time of the planning
+   thread with a wall-clock cap of 4x (``app.budget``), so that a request
+   gets the same search on a busy host as on a quiet one;
 5. the dense re-check of the final path (``app.planning.recheck``: steps of
    at most 0.01 rad and 1 cm of gripper motion): every segment must have
    passed the dense check in this request's environment; segments already
@@ -35,6 +37,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from app.body.occupancy import OccupancyGrid
+from app.budget import WALL_FACTOR
 from app.errors import InvalidInputError
 from app.geometry import Pose
 from app.planning.ompl_rrt import rrt_connect
@@ -277,9 +280,12 @@ class Planner:
         )  # fmt: skip
         t = clock.add("plan", t)
         if not rrt.solved:
+            spent = f"{req.time_budget_s:g} s of CPU time"
+            if rrt.budget_hit == "wall":
+                spent = f"{req.time_budget_s * WALL_FACTOR:g} s (the wall-clock cap: the host is busy)"
             return PlanResult.failure(
                 "no_path",
-                f"RRT-Connect found no collision-free path in {req.time_budget_s:g} s ({rrt.status})",
+                f"RRT-Connect found no collision-free path in {spent} ({rrt.status})",
                 plan_method="rrt_connect",
             )
         simple = shortcut_path(rrt.path, seg.segment_free, req.simplify_budget_s, req.seed)

@@ -9,19 +9,22 @@ Random shortcuts shorten the path but add waypoints, and the trajectory
 rests at every waypoint (``app.planning.trajectory``), so they are off by
 default: vertex reduction alone gives the fewest stops. A shortcut is taken only when its segment
 passes ``segment_free`` (the planner passes the dense check, so a simplified
-path rarely fails the final re-check). The budget is looked at before every
-segment check; one check may overrun it by its own duration (about a
+path rarely fails the final re-check). The budget is the calling thread's
+CPU time, capped at 4x in wall-clock time (``app.budget``), so that a busy
+host simplifies as far as a quiet one; it is looked at before every segment
+check, and one check may overrun it by its own duration (about a
 millisecond). Segments of the input path are assumed free (the planner
 checked them); the final dense re-check verifies everything.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from app.budget import Budget
 
 SegmentFree = Callable[[np.ndarray, np.ndarray], bool]
 MIN_GAIN_RAD = 1e-3  # [rad] a random shortcut must shorten the path by this much (so the phase ends)
@@ -44,22 +47,7 @@ def path_length(path: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
 
 
-class _Budget:
-    def __init__(self, budget_s: float):
-        self.t0 = time.perf_counter()
-        self.deadline = self.t0 + budget_s
-        self.hit = False
-
-    def left(self) -> bool:
-        if time.perf_counter() >= self.deadline:
-            self.hit = True
-        return not self.hit
-
-    def elapsed_ms(self) -> float:
-        return (time.perf_counter() - self.t0) * 1e3
-
-
-def _reduce_vertices(path: np.ndarray, free: SegmentFree, budget: _Budget) -> tuple[np.ndarray, int]:
+def _reduce_vertices(path: np.ndarray, free: SegmentFree, budget: Budget) -> tuple[np.ndarray, int]:
     keep = [0]
     i, checks, last = 0, 0, len(path) - 1
     while i < last:
@@ -85,7 +73,7 @@ def _point_at(path: np.ndarray, cum: np.ndarray, d: float) -> tuple[int, np.ndar
 
 
 def _random_shortcuts(
-    path: np.ndarray, free: SegmentFree, budget: _Budget, rng: np.random.Generator, max_failures: int
+    path: np.ndarray, free: SegmentFree, budget: Budget, rng: np.random.Generator, max_failures: int
 ) -> tuple[np.ndarray, int]:
     checks, failures = 0, 0
     while len(path) > 2 and failures < max_failures and budget.left():
@@ -109,17 +97,17 @@ def _random_shortcuts(
 def shortcut_path(
     path: np.ndarray, segment_free: SegmentFree, budget_s: float, seed: int = 0, random_tries: int = 0
 ) -> SimplifyResult:
-    """Simplify a (K, 7) path, keeping its endpoints, within ``budget_s`` [s] (0: no simplification).
+    """Simplify a (K, 7) path, keeping its endpoints, within ``budget_s`` [s] of CPU time (0: none).
 
     ``random_tries``: consecutive failed random shortcuts after which phase (2) stops (0: skip it).
     """
     path = np.asarray(path, dtype=float)
-    budget = _Budget(budget_s)
+    budget = Budget(budget_s)
     if len(path) <= 2 or budget_s <= 0:
-        return SimplifyResult(path.copy(), budget.elapsed_ms(), 0, False)
+        return SimplifyResult(path.copy(), budget.wall_s() * 1e3, 0, False)
     path, n1 = _reduce_vertices(path, segment_free, budget)
     n2 = 0
     if random_tries > 0:
         rng = np.random.default_rng(seed)
         path, n2 = _random_shortcuts(path, segment_free, budget, rng, random_tries)
-    return SimplifyResult(path, budget.elapsed_ms(), n1 + n2, budget.hit)
+    return SimplifyResult(path, budget.wall_s() * 1e3, n1 + n2, budget.hit is not None)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from app.body.occupancy import OccupancyGrid
+from app.budget import WALL_FACTOR
 from app.errors import InvalidInputError
 from app.geometry import Pose
 from app.robot.model import check_arm
@@ -70,9 +71,9 @@ class PlanRequest:
     seed: int = 0
     """Seed of IK restarts and of RRT-Connect's sampler: same request, same answer."""
     time_budget_s: float = 0.5
-    """Wall-clock budget of RRT-Connect [s]."""
+    """Budget of RRT-Connect [s]: the planning thread's CPU time, capped at 4x in wall-clock time."""
     simplify_budget_s: float = 0.05
-    """Wall-clock budget of path simplification [s]."""
+    """Budget of path simplification [s], counted the same way."""
     speed_ratio: float | None = None
     """Fraction of the velocity and acceleration limits; None: the robot config's (0.3)."""
     other_arm_q: np.ndarray | None = None
@@ -121,8 +122,14 @@ class PlanRequest:
 
     @property
     def effective_budget_s(self) -> float:
-        """Planning plus simplification budget [s]: what the worker's overrun guard adds its margin to."""
+        """Planning plus simplification budget [s] (CPU time)."""
         return self.time_budget_s + self.simplify_budget_s
+
+    @property
+    def wall_cap_s(self) -> float:
+        """The most wall-clock time those budgets may take [s] (``app.budget.WALL_FACTOR`` x):
+        what the worker's overrun guard adds its margin to."""
+        return self.effective_budget_s * WALL_FACTOR
 
 
 def _empty_path() -> np.ndarray:

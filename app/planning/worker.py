@@ -22,9 +22,10 @@ once (``Planner.preload``), so a grid sent ahead with :meth:`set_grid`
 (e.g. when the person stops) costs the next request nothing.
 
 A worker that dies (crash, SIGKILL) is reported as a PlanResult with status
-"error"; one that does not answer within the request's budget plus a margin
-is killed and reported as "timeout". Either way a new worker is started at
-once, so the next request works.
+"error"; one that does not answer within its budgets' wall-clock cap
+(``PlanRequest.wall_cap_s``) plus a margin is killed and reported as
+"timeout". Either way a new worker is started at once, so the next request
+works.
 """
 
 from __future__ import annotations
@@ -270,7 +271,7 @@ class PlannerWorker:
 
     @_serialized
     def plan(self, request: PlanRequest, timeout_s: float | None = None) -> PlanResult:
-        """Plan in the worker. ``timeout_s`` default: the request's budgets plus ``margin_s``."""
+        """Plan in the worker. ``timeout_s`` default: the budgets' wall-clock cap plus ``margin_s``."""
         if not isinstance(request, PlanRequest):
             raise InvalidInputError(f"plan() needs a PlanRequest; got {type(request).__name__}")
         try:
@@ -278,7 +279,7 @@ class PlannerWorker:
         except PlanningError as e:
             return PlanResult.failure("error", str(e))
         t0 = time.perf_counter()
-        limit = request.effective_budget_s + self.margin_s if timeout_s is None else float(timeout_s)
+        limit = request.wall_cap_s + self.margin_s if timeout_s is None else float(timeout_s)
         self._rid += 1
         try:
             token = self._send_grid(request.grid)

@@ -13,7 +13,8 @@ asked. A solution that collides is followed by attempts moved both ways along
 its self-motion (the elbow's swivel, the one redundant degree of freedom):
 near the person or Baxter's head the free solutions are often a small arc of
 it. The first collision-free success is returned. Runs are reproducible for a
-given ``seed`` unless the time budget cuts the search short.
+given ``seed`` unless the time budget cuts the search short (a CPU-time budget:
+the same on a busy host as on a quiet one, up to its wall-clock cap).
 
 Speed (``python -m app.robot.bench_ik``, the hat goal over 1.55-1.95 m people):
 median ~0.3 ms CPU, 3 Newton steps; see that module for the protocol.
@@ -38,6 +39,7 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
+from app.budget import Budget
 from app.errors import InvalidInputError
 from app.geometry import Pose
 from app.robot.collision import CollisionChecker
@@ -63,7 +65,8 @@ class IKSettings:
     max_joint_step: float = 0.5  # [rad]
     """Largest change of any joint in one step."""
     time_budget_s: float = 0.05  # [s]
-    """Wall-clock limit of one solve; ends the search early (results then depend on timing)."""
+    """CPU-time limit of one solve (this thread's; capped at 4x in wall-clock time, ``app.budget``):
+    ends the search early. Counted in CPU time so that a busy host searches as far as a quiet one."""
     table_seeds: int = 12
     """Nearest seed-table entries tried before random restarts (0: no table)."""
     table_size: int = 100_000
@@ -158,6 +161,7 @@ class IKSolver:
     def solve(self, goal: PoseGoal, seed: int = 0, q_hint: np.ndarray | None = None) -> IKResult:
         """A collision-free configuration whose gripper pose satisfies ``goal``, or why there is none."""
         t0 = time.perf_counter()
+        budget = Budget(self.settings.time_budget_s)  # CPU time of this thread, capped in wall time
         self._check(goal, q_hint)
         s = self.settings
         target = self._target(goal)
@@ -194,7 +198,7 @@ class IKSolver:
             err = self.kernel.residual
             if err < best_err:
                 best_q, best_err = q, err
-            if attempts > s.max_restarts or time.perf_counter() - t0 > s.time_budget_s:
+            if attempts > s.max_restarts or budget.spent():
                 break
         if collided:
             msg = f"all {collided} solutions found collide (with the robot or the person)"
