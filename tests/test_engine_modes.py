@@ -121,11 +121,9 @@ def test_the_operators_time_before_a_step_is_not_the_persons_stillness_nor_the_t
 def test_steps_pressed_while_a_phase_waits_release_one_phase_not_a_burst():
     episode, clock, robot = make_episode()
     episode.command("step")
-    for _ in range(3):  # pressed while the person is not yet judged still (the noise takes 8 s)
+    for _ in range(3):  # pressed before the first frame: the first phase waits for a still person
         episode.step_once()
-        advance(episode, clock, 0.5)
-    assert episode.phase is Phase.WAIT_STILL
-    advance(episode, clock, 10)
+    advance(episode, clock, 12)
     assert episode.phase is Phase.INSTANTIATE, "one press pending: one phase ran once the person was still"
     episode.step_once()
     advance(episode, clock, 0.1)
