@@ -72,14 +72,36 @@ def start_planner() -> PlannerWorker:
 
 
 class CtrlC:
-    """SIGINT handler that also remembers: some loaders (meshes) swallow KeyboardInterrupt."""
+    """SIGINT and SIGTERM: remember the press; raise KeyboardInterrupt only while the app starts.
+
+    Python's own handler raises KeyboardInterrupt wherever the main thread is. Inside a finalizer
+    (``__del__``, a weakref callback, the garbage collector) or an atexit function Python prints
+    it as "ignored", with its traceback, and goes on; inside a closer it skips the closers after
+    it. So the handler raises only while the app starts (loading Baxter's meshes takes seconds;
+    some loaders swallow KeyboardInterrupt, hence the flag too). Once the app runs (the draw loop
+    looks at the flag 15 times a second) and through the whole shutdown it only sets the flag,
+    and a KeyboardInterrupt that Python would print as ignored is dropped (:meth:`unraisable`):
+    the press is not lost, shutdown is already under way or about to be.
+    """
 
     def __init__(self) -> None:
         self.pressed = False
+        self.raising = True
+        """Raise KeyboardInterrupt on a press (while starting); else only set ``pressed``."""
 
     def __call__(self, signum: int, frame: object) -> None:
         self.pressed = True
-        raise KeyboardInterrupt
+        if self.raising:
+            raise KeyboardInterrupt
+
+    def unraisable(self, previous: Callable) -> Callable:
+        """A ``sys.unraisablehook`` that drops the KeyboardInterrupt of a press, passing on the rest."""
+
+        def hook(unraisable) -> None:
+            if not (self.pressed and isinstance(unraisable.exc_value, KeyboardInterrupt)):
+                previous(unraisable)
+
+        return hook
 
 
 @dataclass
@@ -87,7 +109,7 @@ class Session:
     """What an app run holds: Ctrl-C, the planner worker, viser, and what to close first."""
 
     ctrl_c: CtrlC
-    planner: PlannerWorker
+    planner: PlannerWorker | None = None
     server: object | None = None
     closers: list[Callable[[], None]] = field(default_factory=list)
     """Closed in reverse order before the planner and viser stop (episode runner, demo)."""
@@ -99,14 +121,18 @@ def session(
 ) -> Iterator[Session]:
     """Ctrl-C handling, the planner worker and viser for one app run; everything stopped in order after.
 
-    Ctrl-C inside the block ends it quietly ("stopping ..."); a second Ctrl-C during shutdown
-    must not leave orphans (worker processes, viser's thread), so shutdown goes on regardless.
+    Ctrl-C inside the block ends it quietly ("stopping ..."); further presses during shutdown
+    change nothing (:class:`CtrlC`): every closer runs, so no orphan is left (worker processes,
+    viser's thread) and nothing is printed but "stopping ...".
     """
     ctrl_c = CtrlC()
     previous = signal.signal(signal.SIGINT, ctrl_c)
     previous_term = signal.signal(signal.SIGTERM, ctrl_c)  # kill / systemd stop: as Ctrl-C
-    run = Session(ctrl_c, start_planner())  # first: it loads Baxter in its own process meanwhile
+    previous_hook = sys.unraisablehook
+    sys.unraisablehook = ctrl_c.unraisable(previous_hook)
+    run = Session(ctrl_c)
     try:
+        run.planner = start_planner()  # first: it loads Baxter in its own process meanwhile
         run.server = server = start_server(host, port, camera_position, look_at)
         shown_host = "localhost" if host in ("0.0.0.0", "") else host
         print(f"Dressing assistant: http://{shown_host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
@@ -114,17 +140,21 @@ def session(
     except KeyboardInterrupt:
         pass
     finally:
+        ctrl_c.raising = False  # from here on a press only sets the flag: every closer runs
         if ctrl_c.pressed:
             print("\nstopping ...", flush=True)
-        with contextlib.suppress(KeyboardInterrupt):
-            for close in reversed(run.closers):
+        closers = list(reversed(run.closers))
+        if run.planner is not None:
+            closers.append(run.planner.close)
+        if run.server is not None:
+            closers.append(run.server.stop)  # type: ignore[attr-defined]
+        for close in closers:
+            with contextlib.suppress(KeyboardInterrupt):  # raised by another handler, if any
                 close()
-            run.planner.close()
-            if run.server is not None:
-                run.server.stop()  # type: ignore[attr-defined]
-            time.sleep(0.05)  # let viser's thread print its last line before the prompt returns
+        time.sleep(0.05)  # let viser's thread print its last line before the prompt returns
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, previous_term)
+        sys.unraisablehook = previous_hook
 
 
 def main(args: argparse.Namespace) -> int:

@@ -36,6 +36,7 @@ CAMERA_LOOK_AT = (0.75, 0.35, 0.95)  # [m]
 
 
 def _draw_loop(view: OperatorView, runner: SessionRunner, seconds: float | None, ctrl_c: CtrlC) -> None:
+    ctrl_c.raising = False  # running: a press sets the flag this loop looks at (app.ui.run.CtrlC)
     clock = WallClock()
     end = None if seconds is None else clock.now() + seconds
     due = clock.now()

@@ -1,0 +1,84 @@
+"""``python -m app run``'s shutdown: Ctrl-C held down while the app stops runs every closer, quietly.
+
+In process: the run session of app.ui.run with its real planner worker and viser server; the
+signals are real SIGINTs to this process, sent every few milliseconds from another thread.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import threading
+import time
+
+import pytest
+
+from app.ui.run import CtrlC, session
+
+pytest.importorskip("viser")
+
+
+def _busy(seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:  # working, as a runner storing its episode does: signals land here
+        pass
+
+
+def test_ctrl_c_held_down_through_shutdown_runs_every_closer_and_prints_no_traceback(capfd):
+    after: list[int] = []
+    pytest_handler = signal.signal(signal.SIGINT, lambda s, f: after.append(s))  # what session restores
+    held, done = threading.Event(), threading.Event()
+
+    def hold_ctrl_c() -> None:
+        held.wait()
+        while not done.is_set():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.003)
+
+    presser = threading.Thread(target=hold_ctrl_c, daemon=True)
+    presser.start()
+    closed: list[str] = []
+
+    def closer(name: str):
+        def close() -> None:
+            _busy(0.3)
+            closed.append(name)
+
+        return close
+
+    try:
+        with session("127.0.0.1", 0) as run:
+            port = run.server.get_port()  # type: ignore[attr-defined]
+            run.closers += [closer("screen"), closer("runner")]
+            held.set()
+            while not run.ctrl_c.pressed:  # the app runs until Ctrl-C
+                time.sleep(0.01)
+            _busy(0.2)  # the draw loop's last frame, pressed again meanwhile
+    finally:
+        done.set()
+        presser.join()
+        signal.signal(signal.SIGINT, pytest_handler)
+    assert closed == ["runner", "screen"], "every closer ran, in reverse order"
+    assert run.planner is not None and run.planner.pid is None, "the planner worker was stopped"
+    with pytest.raises(OSError), socket.create_connection(("127.0.0.1", port), timeout=2):
+        pass  # viser stopped
+    out, err = capfd.readouterr()
+    assert "stopping" in out
+    for bad in ("Traceback", "Exception ignored", "KeyboardInterrupt"):
+        assert bad not in out + err, out + err
+
+
+def test_a_press_python_would_print_as_ignored_is_dropped_and_other_errors_are_not():
+    class Unraisable:
+        def __init__(self, exc: BaseException):
+            self.exc_value = exc
+
+    seen: list[BaseException] = []
+    ctrl_c = CtrlC()
+    hook = ctrl_c.unraisable(lambda u: seen.append(u.exc_value))
+    hook(Unraisable(KeyboardInterrupt()))  # not pressed: not ours, passed on
+    ctrl_c.pressed = True
+    hook(Unraisable(KeyboardInterrupt()))  # raised by a press inside a finalizer: dropped
+    hook(Unraisable(ValueError("a real error")))
+    assert [type(e) for e in seen] == [KeyboardInterrupt, ValueError]
