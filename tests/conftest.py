@@ -70,7 +70,6 @@ def browser_page(tmp_path):
 # console's step wiring met each other only at the merge). Each is a real defect to fix, listed here
 # in one place so that it stays visible; remove a line when its test passes again.
 KNOWN_FAILING_AFTER_MERGE = {
-    "tests/test_experiments_cli.py::test_tasks_reports_every_template_for_the_person_given",
     "tests/test_vision_analyze.py::test_json_report_of_a_real_recording",
     "tests/test_vision_analyze.py::test_camera_frame_positions_and_stop_settings",
     "tests/test_vision_analyze.py::test_text_report",

@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import asdict
 
 import numpy as np
 
+from app.engine.variants import Variants
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
+from app.experiments.options import resolve
 from app.experiments.trial import TrialResult, TrialSpec
 from app.feasible.placements import BodySize
 from app.session.recorder import Recorder
@@ -28,16 +31,19 @@ from app.tasks.loader import list_templates
 DEFAULT_TRIALS = 3
 
 
-def task_specs(templates, profiles, trials: int, seed: int, policy: str) -> list[TrialSpec]:
+def task_specs(
+    templates, profiles, trials: int, seed: int, policy: str, variants: Variants | None = None
+) -> list[TrialSpec]:
     """``trials`` specs per (template, profile), seeds drawn from ``seed`` in that order."""
     rng = np.random.default_rng(seed)
+    variants = variants or Variants()
     specs = []
     for template in templates:
         for profile in profiles:
             for _ in range(trials):
                 s = int(rng.integers(2**31))
                 start = pr.jitter(profile.start, np.random.default_rng(s), 0.05)
-                specs.append(TrialSpec(profile.name, profile, start, s, policy, template))
+                specs.append(TrialSpec(profile.name, profile, start, s, policy, template, variants=variants))
     return specs
 
 
@@ -54,6 +60,10 @@ def main(args) -> int:
     trials = args.trials if args.trials is not None else DEFAULT_TRIALS
     if trials < 1:
         raise InvalidInputError(f"--trials must be at least 1; got {trials}")
+    choices = resolve(args)  # --policy, --as-paper, --failure-handling, ... as for table1
+    if choices.taught:
+        raise InvalidInputError("--taught is for 'simulate learning' (section 4.2); tasks starts untaught")
+    variants = Variants(**choices.variant_fields)
     profiles = [load_profile(args.user)] if args.user else [load_profile(n) for n in available_profiles()]
     templates = list_templates()
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
@@ -66,14 +76,14 @@ def main(args) -> int:
     for template in templates:
         for p in profiles:
             world.feasible_sets(template, BodySize.binned(p.height_m, p.seated))
-    specs = task_specs(templates, profiles, trials, args.seed, args.policy)
+    specs = task_specs(templates, profiles, trials, args.seed, choices.policy, variants)
     users: dict[str, int] = {}
 
     def save(r: TrialResult, template: str) -> None:
         if r.user not in users:
             profile = next(p for p in profiles if p.name == r.user)
             users[r.user] = store.user_for_profile(profile, f"sim-tasks-{r.user}")
-        store.save(users[r.user], r, args.policy, template, learn=False)
+        store.save(users[r.user], r, choices.policy, template, learn=False)
 
     results: list[tuple[str, TrialResult]] = []
     for spec in specs:
@@ -89,7 +99,9 @@ def main(args) -> int:
         "protocol": "tasks",
         "pairs": pairs,
         "safety": pr.safety([r for _, r in results]),
-        "policy": args.policy,
+        "policy": choices.policy,
+        "variants": asdict(variants),
+        "preset": choices.preset,
         "wall_s": round(time.perf_counter() - wall0, 2),
     }
     print(json.dumps(out) if args.json else tasks_table(out))
