@@ -130,7 +130,7 @@ def _add_vision(sub: argparse._SubParsersAction) -> None:
         help="frame of the reported positions",
     )
     a.add_argument("--gamma", type=float, default=None, help="stop time window gamma [s]")
-    a.add_argument("--epsilon", type=float, default=None, help="stop threshold epsilon [m]")
+    a.add_argument("--epsilon", type=float, default=None, help="stop threshold epsilon [m], used as given")
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.add_argument(
         "--camera",

@@ -74,12 +74,6 @@ KNOWN_FAILING_AFTER_MERGE = {
     "tests/test_hostile_cli.py::test_a_case_without_success_is_null_in_json_and_a_dash_in_the_table",
     "tests/test_storage_episode_list.py::test_migration_0004_gives_stored_episodes_the_simulated_source",
     "tests/test_ui_operator.py::test_the_panels_step_button_reaches_the_runner_and_the_highlight_moves",
-    "tests/test_vision_analyze.py::test_json_report_of_a_real_recording",
-    "tests/test_vision_analyze.py::test_camera_frame_positions_and_stop_settings",
-    "tests/test_vision_analyze.py::test_text_report",
-    "tests/test_vision_stop.py::test_real_recording_steps_back_stands_raises_the_right_hand_twice_and_steps_forward",
-    "tests/test_vision_stop.py::test_real_recordings_arms_move_while_the_torso_stays",
-    "tests/test_vision_stop.py::test_real_recording_of_a_person_standing_still_is_stopped_after_gamma",
 }
 
 

@@ -44,11 +44,13 @@ def latency_frames(transitions) -> float:
     return round((after[0] - MOVE_AT_S) * 30) if after else np.inf
 
 
-@pytest.mark.parametrize("noise_mm", [6, 12])
-def test_a_still_person_under_tracker_noise_is_judged_still(noise_mm):
+@pytest.mark.parametrize("noise_mm, first_stop_s", [(6, 1.0), (12, 10.0)])
+def test_a_still_person_under_tracker_noise_is_judged_still(noise_mm, first_stop_s):
     frames = _frames(seated(noise_mm), seed=7, duration_s=60.0, move=None)
     transitions, vp = judge(frames)
-    assert transitions[0][1] == "stopped" and transitions[0][0] < 10.0  # the floor takes 8 s
+    # at the shipped noise, stopped after gamma (the floor assumed until it is measured, in 8 s);
+    # at twice that, once the floor is measured at the latest
+    assert transitions[0][1] == "stopped" and transitions[0][0] < first_stop_s
     assert [s for t, s in transitions if t > 10.0] == []  # no "moving" in 50 s of stillness
     assert vp.noise_m * 1000 == pytest.approx(noise_mm, rel=0.35)  # measured from the frames
     assert vp.pre_motion(0.4, 0.025).still or vp.pre_motion(0.4, 0.025).spread_m < 0.045

@@ -193,12 +193,44 @@ def _moving_spans(segs, start: float, end: float) -> list[tuple[float, float]]:
     return [(a, b) for s, a, b in segs if s == "moving" and b > start and a < end]
 
 
+def _positions(name: str, part: str) -> tuple[np.ndarray, np.ndarray]:
+    """(times [s from the first frame], positions [m]) of a part over a recording's accepted frames."""
+    pipeline, ts, ps = VisionPipeline(), [], []
+    for item in FileSource(recording(name)):
+        upd = pipeline.process(item.raw)
+        if upd.body is not None:
+            ts.append(upd.body.t)
+            ps.append(upd.body[part].position)
+    return np.array(ts) - ts[0], np.array(ps)
+
+
+def _moved_m(name: str, part: str, start: float, end: float) -> float:
+    """Largest horizontal spread [m] of a part's recorded position over [start, end]."""
+    t, p = _positions(name, part)
+    return float(np.ptp(p[(t >= start) & (t <= end)][:, :2], axis=0).max())
+
+
 def test_real_recording_steps_back_stands_raises_the_right_hand_twice_and_steps_forward():
     segs = _segments("joints")
-    # steps back in the first 2 s, then the trunk stands still until the step forward at ~9.5 s
+    # steps back in the first 2 s (the head still 14 mm back from 1.9 to 2.3 s, so it is stopped
+    # gamma after that, ~2.65 s), then the trunk stands still until the step forward, which starts
+    # slowly at ~8.6 s (the torso 3 cm forward by 9.4 s) and is seen at ~9.5 s by epsilon alone
     for part in ("torso", "head", "left_arm"):
-        assert _stopped_over(segs[part], 2.5, 9.3), (part, segs[part])
-        assert segs[part][-1][0] == "moving" and segs[part][-1][1] > 9.0
+        assert segs[part][-1][0] == "moving" and segs[part][-1][1] > 8.6, (part, segs[part])
+        assert _moved_m("joints", part, segs[part][-1][1], segs[part][-1][1] + 0.6) > 0.03  # a real move
+    assert _stopped_over(segs["torso"], 2.7, 9.3), segs["torso"]
+    assert _stopped_over(segs["left_arm"], 2.7, 8.9), segs["left_arm"]
+    # the head leans ~3 cm with the second hand raise (4.8-5.5 s): a move of the head the
+    # robot must halt for (issue 16); stopped before and after it, moving once, within the raise
+    head = _moving_spans(segs["head"], 2.7, 8.9)
+    assert len(head) <= 1, segs["head"]
+    if head:
+        ((a, b),) = head
+        assert _stopped_over(segs["head"], 2.7, a) and _stopped_over(segs["head"], b, 8.9), segs["head"]
+        assert any(ra <= a and b <= rb + 0.1 for ra, rb in _moving_spans(segs["right_arm"], 3.0, 9.0))
+        assert _moved_m("joints", "head", a - 0.2, b) > 0.025  # the recorded head really moved
+    else:
+        assert _stopped_over(segs["head"], 2.7, 8.9), segs["head"]
     # ... while the right hand goes up twice: two moving spans between 3 and 9 s
     raises = _moving_spans(segs["right_arm"], 3.0, 9.0)
     assert len(raises) >= 2 and raises[0][1] - raises[0][0] > 1.0

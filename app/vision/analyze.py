@@ -117,8 +117,10 @@ def main(args) -> int:
     settings = VisionSettings()
     if args.gamma is not None:
         settings = replace(settings, gamma_s=args.gamma)
-    if args.epsilon is not None:
+    if args.epsilon is not None:  # the threshold asked for, not raised with the measured noise
         settings = replace(settings, epsilon_m=args.epsilon)
+        if settings.stillness is not None:
+            settings = replace(settings, stillness=replace(settings.stillness, epsilon_max_m=args.epsilon))
     try:
         settings.stop_detector()  # validates gamma and epsilon
     except InvalidInputError as e:

@@ -13,9 +13,12 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   |N(0, s)| is 0.3186 s) over the last ``history_s``, sampled every
   ``sample_every`` frames. A low quantile, so that a person who moves for up
   to three quarters of the time does not raise it. Until ``min_history_s``
-  of samples there is no floor, and every part counts as moving (a still
-  person is judged still ~8 s after the stream starts: the noise is correlated over
-  seconds, and fewer samples misjudge it; a dropout keeps the floor).
+  of samples (8 s: the noise is correlated over seconds, and fewer samples
+  misjudge it; a dropout keeps the floor) the floor is the prior, what the
+  shipped 6 mm tracker measures: the thresholds are then the paper's, the
+  least they can be, so a still person at the shipped noise is judged still
+  after gamma, and a noisier tracker's person looks moving now and then
+  until the floor is measured.
   The same for the *relative* position of each part (part minus the mean of
   the trunk joints) over the short lag ``onset_lag_s``.
 - **paper's test**: epsilon per part = clip(k_eps sigma, epsilon, epsilon_max):
@@ -27,7 +30,10 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   whole skeleton (it fits the body at once), so a part moving on its own (a
   head's 3 cm lean, an arm's raise) stands out of the noise well before it
   leaves an epsilon of 4-8 cm. A whole-body shift is seen by the paper's
-  test alone.
+  test alone. The part must also have moved in the world more than the
+  trunk reference did: a real tracker's trunk joints slide as the arms move
+  (the shoulders and hips of data/kinect2's chicken-wing gesture move 2-3 cm
+  in 0.3 s while the head stays), which is no move of the head.
 - **pre-motion test**: the spread (peak to peak per axis) of each part over
   the engine's window, less what noise alone spreads in that window
   (``k_spread sigma``, in quadrature: independent sources add variances),
@@ -95,8 +101,9 @@ class StillnessSettings:
     """Before this much history [s], the prior."""
     prior_sigma_m: float = 0.0065
     """Noise floor [m] before it is measured (the shipped 6 mm tracker's)."""
-    prior_sigma_rel_m: float = 0.003
-    """Relative noise floor [m] before it is measured."""
+    prior_sigma_rel_m: tuple[float, ...] = (0.003, 0.002, 0.0045, 0.0045)
+    """Relative noise floor [m] per part (BODY_PARTS order) before it is measured: what the
+    shipped 6 mm tracker measures (an arm's joints are noisier than the trunk's)."""
     prior_sigma_rad: float = math.radians(1.0)
     """Orientation noise floor [rad] before it is measured."""
     sample_every: int = 3
@@ -132,7 +139,7 @@ class Stillness:
         self._min_hist = int(self.s.min_history_s * fps / self.s.sample_every)
         self.sigma = np.full(_NP, self.s.prior_sigma_m)
         """Noise floor [m] per part: per-axis scale of the change over gamma."""
-        self.sigma_rel = np.full(_NP, self.s.prior_sigma_rel_m)
+        self.sigma_rel = np.array(self.s.prior_sigma_rel_m, dtype=float)
         """Relative noise floor [m] per part over the onset lag."""
         self.sigma_raw = np.full(_NP, self.s.prior_sigma_m)
         """Noise floor [m] per part of the unfiltered positions."""
@@ -173,7 +180,13 @@ class Stillness:
         if j_on is not None:
             d_rel = self._rel[self._i] - self._rel[j_on]
             thr = np.maximum(self.s.k_onset * self.sigma_rel, self.s.onset_min_m)
-            fired = np.einsum("ij,ij->i", d_rel, d_rel) > thr * thr
+            d_abs = pos - self._pos[j_on]
+            d_ref = d_abs - d_rel  # how far the trunk reference itself moved (the same for every part)
+            # the part moved on its own, and more than the reference did: a real tracker's trunk
+            # joints slide as the arms move (Kinect v2, data/kinect2), which is no move of the head
+            fired = (np.einsum("ij,ij->i", d_rel, d_rel) > thr * thr) & (
+                np.einsum("ij,ij->i", d_abs, d_abs) > np.einsum("ij,ij->i", d_ref, d_ref)
+            )
             self._onset_until[fired] = t + self.s.gamma_s
             onset = self._onset_until >= t
             if self._frames % self.s.sample_every == 0:
@@ -184,8 +197,6 @@ class Stillness:
                     # a rotation's angle is the norm of its 3 small per-axis angles: spread it alike
                     d_raw = np.abs(self._raw[self._i] - self._raw[j_g])
                     self._sample(np.abs(pos - self._pos[j_g]), np.abs(d_rel), angle / math.sqrt(3.0), d_raw)
-        if not self.measured:  # no noise floor yet: nobody can be judged still
-            onset[:] = True
         return onset
 
     def _at(self, t_lag: float) -> int | None:
@@ -235,7 +246,7 @@ class Stillness:
 
     def pre_motion(self, window_s: float, tolerance_m: float) -> PreMotion:
         """Are the parts still within ``tolerance_m`` beyond noise over the last ``window_s``?"""
-        if self._n < 2 or not self.measured:
+        if self._n < 2:
             return PreMotion(False, False, math.inf, 0.0)
         t = self._t[self._i]
         recent = self._t >= t - window_s - 1e-6
