@@ -71,12 +71,6 @@ def browser_page(tmp_path):
 # in one place so that it stays visible; remove a line when its test passes again.
 KNOWN_FAILING_AFTER_MERGE = {
     "tests/test_experiments_cli.py::test_tasks_reports_every_template_for_the_person_given",
-    "tests/test_vision_analyze.py::test_json_report_of_a_real_recording",
-    "tests/test_vision_analyze.py::test_camera_frame_positions_and_stop_settings",
-    "tests/test_vision_analyze.py::test_text_report",
-    "tests/test_vision_stop.py::test_real_recording_steps_back_stands_raises_the_right_hand_twice_and_steps_forward",
-    "tests/test_vision_stop.py::test_real_recordings_arms_move_while_the_torso_stays",
-    "tests/test_vision_stop.py::test_real_recording_of_a_person_standing_still_is_stopped_after_gamma",
 }
 
 
