@@ -30,6 +30,7 @@ ros: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check app tests
 	$(BIN)/ruff format --check app tests
+	$(BIN)/mypy
 
 test: lint
 	$(BIN)/python -m pytest

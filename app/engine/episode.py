@@ -28,22 +28,33 @@ halts the arm and holds; ``aborted`` halts and ends the episode.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from app.body.occupancy import OccupancyGrid
 from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.payloads import grid_payload, trajectory_payload
-from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
+from app.engine.ports import (
+    ConstraintsPort,
+    FeasibleSets,
+    PlannerPort,
+    RobotSide,
+    Update,
+    UserSide,
+    VisionPort,
+)
 from app.engine.stillness_text import stillness_text
 from app.engine.variants import PlanWait, Variants
+from app.engine.vocabulary import LINES, MODES, HaltReason, Mode, Outcome, Phase
 from app.errors import UnknownNameError
 from app.feasible.placements import BodySize, estimate_body_size
 from app.interaction.planner import plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
+from app.learning.constraints import ConstraintChange
 from app.learning.selection import SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
@@ -51,36 +62,11 @@ from app.skeleton import SkeletonFrame
 from app.tasks.goals import PoseGoal
 from app.tasks.template import Template, instantiate
 from app.vision.expectation import verify_expectation
+from app.vision.stillness import PreMotion
+from app.vision.watchdog import TrackerEvent
 
-
-class Phase(StrEnum):
-    WAIT_STILL = "wait_still"
-    INSTANTIATE = "instantiate"
-    PLAN = "plan"
-    EXECUTE = "execute"
-    HALTED = "halted"
-    SELECT = "select"
-    PLAN_INTERACTIONS = "plan_interactions"
-    REQUEST = "request"
-    AWAIT_RESPONSE = "await_response"
-    CHECK = "check"
-    DONE = "done"
-
-
-LINES = {
-    Phase.WAIT_STILL: "A1.3",
-    Phase.INSTANTIATE: "A1.3",
-    Phase.PLAN: "A2.3",
-    Phase.EXECUTE: "A2.6",
-    Phase.HALTED: "A2.8",
-    Phase.SELECT: "A1.6",
-    Phase.PLAN_INTERACTIONS: "A1.7",
-    Phase.REQUEST: "A1.8",
-    Phase.AWAIT_RESPONSE: "A1.8",
-    Phase.CHECK: "A1.8",
-    Phase.DONE: "A1.2",
-}
-MODES = ("auto", "step", "paused", "aborted")
+if TYPE_CHECKING:
+    from app.engine.safety import SafetyMonitor
 
 
 @dataclass(frozen=True)
@@ -117,15 +103,15 @@ class Episode:
         user: UserSide,
         robot: RobotSide,
         planner: PlannerPort,
-        vision,
+        vision: VisionPort,
         feasible_sets: FeasibleSets,
-        constraints,
+        constraints: ConstraintsPort,
         settings: EpisodeSettings = EpisodeSettings(),
         *,
         user_name: str = "",
         sinks: tuple[Callable[[ev.EpisodeEvent], None], ...] = (),
         frame_sinks: tuple[Callable[[SkeletonFrame], None], ...] = (),
-        safety=None,
+        safety: SafetyMonitor | None = None,
     ):
         self.template = template
         self.user, self.robot, self.planner, self.vision = user, robot, planner, vision
@@ -137,10 +123,10 @@ class Episode:
         self.rng = np.random.default_rng(settings.seed)
         self.selection = SelectionSettings(policy=settings.policy)  # type: ignore[arg-type]
         self.events: list[ev.EpisodeEvent] = []
-        self.changes: list = []  # ConstraintChange records, in order, for storage
+        self.changes: list[ConstraintChange] = []  # ConstraintChange records, in order, for storage
         self.phase = Phase.WAIT_STILL
-        self.mode = "auto"
-        self.outcome: str | None = None
+        self.mode: Mode = "auto"
+        self.outcome: Outcome | None = None
         self.t = 0.0
         self.t_start: float | None = None
         self.body: BodyState | None = None
@@ -151,7 +137,7 @@ class Episode:
         self.lost_since: float | None = None
         self.goals: tuple[PoseGoal, ...] = ()
         self.goal_index = 0
-        self.grid = None
+        self.grid: OccupancyGrid | None = None
         self.replan = False
         self.rounds = 0
         self.requests: tuple[RepositioningRequest, ...] = ()
@@ -173,7 +159,7 @@ class Episode:
         self.safety = safety  # SafetyMonitor (app.engine.safety): scales the arms' speed every tick
         self._wait_since: float | None = None  # since when the engine has waited for stillness [s]
         self._wait_told = False
-        self.pre_motion = None  # the vision's last pre-motion verdict (app.vision.stillness.PreMotion)
+        self.pre_motion: PreMotion | None = None  # the vision's last pre-motion verdict
 
     # ------------------------------------------------------------------ plumbing
     def emit(self, event: ev.EpisodeEvent) -> None:
@@ -191,7 +177,7 @@ class Episode:
     def done(self) -> bool:
         return self.phase is Phase.DONE
 
-    def command(self, mode: str) -> None:
+    def command(self, mode: Mode) -> None:
         """Operator command: "auto", "step", "paused" or "aborted" (handed over by the UI)."""
         if mode not in MODES:
             raise UnknownNameError("mode", mode, MODES)
@@ -264,7 +250,7 @@ class Episode:
     def _take_frames(self, t: float) -> None:
         for raw in self.user.frames_until(t):
             upd = self.vision.process(raw)
-            if upd.body is not None:
+            if upd.body is not None and upd.frame is not None:
                 self.body, self.frame = upd.body, upd.frame
                 self.tracker_ok = True  # a valid frame: tracked (a loss comes as an event)
                 self._recent_frames.append(upd.frame)
@@ -279,7 +265,7 @@ class Episode:
             self._tracker_events(upd.tracker_events)
         self._tracker_events(self.vision.tick(t))
 
-    def _tracker_events(self, names) -> None:
+    def _tracker_events(self, names: Iterable[TrackerEvent]) -> None:
         for name in names:
             if name == "tracker_lost":
                 self.tracker_ok = False
@@ -372,7 +358,7 @@ class Episode:
             )
         )
 
-    def _halt(self, why: str) -> None:
+    def _halt(self, why: HaltReason | str) -> None:  # str: the robot's fault kind
         self.robot.halt_all(self.t)
         current = self.goals[self.goal_index] if self.goal_index < len(self.goals) else None
         goal, arm = (current.name, current.arm) if current else ("", "right")
@@ -382,7 +368,7 @@ class Episode:
         if self.phase is Phase.EXECUTE:
             self.phase = Phase.HALTED
 
-    def _finish(self, outcome: str, message: str) -> None:
+    def _finish(self, outcome: Outcome, message: str) -> None:
         self.outcome = outcome
         self.phase = Phase.DONE
         self._show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
@@ -411,9 +397,8 @@ class Episode:
         if not (self._ready() and self.t - self.stopped_since >= self.settings.settle_s - 1e-9):
             return False
         recent = [p for t, p in self._recent_parts if t >= self.t - self.settings.still_window_s]
-        pre_motion = getattr(self.vision, "pre_motion", None)
         s = self.settings
-        self.pre_motion = pre_motion(s.still_window_s, s.still_m) if pre_motion is not None else None
+        self.pre_motion = self.vision.pre_motion(s.still_window_s, s.still_m)
         if self.pre_motion is not None:  # filtered parts, motion beyond the measured noise
             return self.pre_motion.still
         if len(recent) < 2:
@@ -440,7 +425,7 @@ class Episode:
             return True
         if waited >= self.settings.still_message_s - 1e-9 and not self._wait_told:
             self._wait_told = True
-            noise = getattr(self.vision, "noise_m", None)
+            noise = self.vision.noise_m
             pm = self.pre_motion
             self.emit(
                 ev.StillnessWait(
@@ -457,7 +442,7 @@ class Episode:
 
     # ------------------------------------------------------------------ phases
     def _run_phase(self) -> bool:
-        return getattr(self, f"_phase_{self.phase.value}")()
+        return _PHASE_STEPS[self.phase](self)
 
     def _phase_wait_still(self) -> bool:
         if not self._settled() or self.robot.is_moving(self.t):
@@ -649,7 +634,7 @@ class Episode:
         self.phase = Phase.PLAN_INTERACTIONS
         return True
 
-    def _body_size(self):
+    def _body_size(self) -> BodySize:
         """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""
         sizes = [estimate_body_size(f) for f in self._recent_frames]
         seated = sum(s.seated for s in sizes) * 2 > len(sizes)
@@ -753,7 +738,7 @@ class Episode:
             self.constraints.relax(self.body, self.settings.relax_margin_m, self.settings.relax_margin_rad)
         )
 
-    def _learn(self, update) -> None:
+    def _learn(self, update: Update) -> None:
         model, changes = update
         self.constraints = model
         self.changes += changes
@@ -769,3 +754,18 @@ class Episode:
                     reason=ch.reason,
                 )
             )
+
+
+_PHASE_STEPS: dict[Phase, Callable[[Episode], bool]] = {
+    Phase.WAIT_STILL: Episode._phase_wait_still,
+    Phase.INSTANTIATE: Episode._phase_instantiate,
+    Phase.PLAN: Episode._phase_plan,
+    Phase.EXECUTE: Episode._phase_execute,
+    Phase.HALTED: Episode._phase_halted,
+    Phase.SELECT: Episode._phase_select,
+    Phase.PLAN_INTERACTIONS: Episode._phase_plan_interactions,
+    Phase.REQUEST: Episode._phase_request,
+    Phase.AWAIT_RESPONSE: Episode._phase_await_response,
+    Phase.CHECK: Episode._phase_check,
+}
+"""What each phase runs (DONE runs nothing: ``tick`` returns first); True when it made progress."""

@@ -10,12 +10,16 @@ with :func:`event_from_payload`. Every event names the line of Algorithm 1
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NoReturn
 
 import numpy as np
 
+from app.engine.vocabulary import Mode, Outcome
 from app.errors import UnknownNameError
+from app.learning.constraints import ChangeKind
+from app.planning.types import PlanStatus
 
 
 def _plain(v: Any) -> Any:
@@ -31,15 +35,49 @@ def _plain(v: Any) -> Any:
     return v
 
 
+class ReadOnlyDict(dict[str, Any]):
+    """A dict that refuses changes: an event's mappings are shared by every consumer of the stream.
+
+    A ``dict`` still (JSON, ``==`` with a dict, ``isinstance`` hold), so payload code needs no change.
+    """
+
+    def _refuse(self, *_: object, **__: object) -> NoReturn:
+        raise TypeError("an event's values are read-only: copy it (dict(...)) to change it")
+
+    __setitem__ = __delitem__ = _refuse
+    clear = pop = popitem = setdefault = update = __ior__ = _refuse
+
+    def __reduce__(self) -> tuple[type[ReadOnlyDict], tuple[dict[str, Any]]]:
+        return ReadOnlyDict, (dict(self),)  # pickling would otherwise refill it item by item
+
+
+def freeze(v: Any) -> Any:
+    """A read-only deep copy: lists become tuples, dicts ReadOnlyDicts, arrays read-only arrays."""
+    if isinstance(v, np.ndarray):
+        a = v.copy()
+        a.flags.writeable = False
+        return a
+    if isinstance(v, dict):
+        return v if isinstance(v, ReadOnlyDict) else ReadOnlyDict({str(k): freeze(x) for k, x in v.items()})
+    if isinstance(v, list | tuple):
+        return tuple(freeze(x) for x in v)
+    return v
+
+
 @dataclass(frozen=True)
 class EpisodeEvent:
-    """Base of all events."""
+    """Base of all events. Fields typed ``Sequence``/``Mapping`` hold tuples and read-only dicts
+    (:func:`freeze` runs on every field): no consumer can change what another one sees."""
 
     t: float
     """Episode time [s] (simulated or wall clock, from the episode's start)."""
     line: str
     """Algorithm line executing: "A1.3" is Algorithm 1 line 3, "A2.7" Algorithm 2 line 7."""
     kind: ClassVar[str] = "event"
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, freeze(getattr(self, f.name)))
 
     def to_payload(self) -> dict[str, Any]:
         return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
@@ -52,24 +90,24 @@ class EpisodeStarted(EpisodeEvent):
     task: str = ""
     policy: str = ""
     seed: int = 0
-    constraints: list[str] = field(default_factory=list)
+    constraints: Sequence[str] = ()
     """Constraints known at the start, as text ("head.x > 0.900 (conf 1.00)")."""
-    known: list[dict] = field(default_factory=list)
+    known: Sequence[Mapping[str, Any]] = ()
     """The same constraints, every field (``Constraint.to_dict``), for replay."""
     clock_t0: float = 0.0
     """Clock time [s] of the episode's start (tracked frames carry clock times)."""
-    q0: dict = field(default_factory=dict)
+    q0: Mapping[str, Sequence[float]] = field(default_factory=dict)
     """arm -> (7,) joint angles [rad] at the start."""
-    mode: str = "auto"
+    mode: Mode = "auto"
     """The operator's mode at the start (a console may choose step before the first tick)."""
 
 
 @dataclass(frozen=True)
 class GoalsInstantiated(EpisodeEvent):
     kind: ClassVar[str] = "goals_instantiated"
-    goals: list[dict] = field(default_factory=list)
+    goals: Sequence[Mapping[str, Any]] = ()
     """Per goal: name, arm, pose [x, y, z, qx, qy, qz, qw] in world, tolerance (7,)."""
-    grid: dict | None = None
+    grid: Mapping[str, Any] | None = None
     """The occupancy grid planned around (``app.engine.payloads.grid_payload``)."""
 
 
@@ -77,23 +115,29 @@ class GoalsInstantiated(EpisodeEvent):
 class PlanAttempted(EpisodeEvent):
     kind: ClassVar[str] = "plan_attempted"
     goal: str = ""
-    status: str = ""
-    """"ok", "unreachable", "no_path", "error" or "timeout"."""
+    status: PlanStatus | None = None
+    """The planner's answer (``app.planning.types.PlanStatus``)."""
     reason: str = ""
-    timings_ms: dict = field(default_factory=dict)
+    timings_ms: Mapping[str, float] = field(default_factory=dict)
     replan: bool = False
 
 
 @dataclass(frozen=True)
-class ExecutionStarted(EpisodeEvent):
-    kind: ClassVar[str] = "execution_started"
+class ArmMotionEvent(EpisodeEvent):
+    """An arm sets off along a timed trajectory towards a goal (the shape of two events)."""
+
     goal: str = ""
     arm: str = ""
     duration_s: float = 0.0
-    waypoints: list = field(default_factory=list)
-    """(K, 7) joint waypoints [rad] of the path."""
-    trajectory: dict = field(default_factory=dict)
+    trajectory: Mapping[str, Any] = field(default_factory=dict)
     """The timed trajectory the arm follows from ``t`` (``app.engine.payloads``)."""
+
+
+@dataclass(frozen=True)
+class ExecutionStarted(ArmMotionEvent):
+    kind: ClassVar[str] = "execution_started"
+    waypoints: Sequence[Sequence[float]] = ()
+    """(K, 7) joint waypoints [rad] of the path."""
 
 
 @dataclass(frozen=True)
@@ -101,25 +145,22 @@ class ExecutionHalted(EpisodeEvent):
     kind: ClassVar[str] = "execution_halted"
     goal: str = ""
     why: str = ""
-    """"user_moving", "tracker_lost", "operator_pause" or "operator_stop"."""
-    q: list = field(default_factory=list)
+    """A ``HaltReason`` (``app.engine.vocabulary``), or the robot's fault kind (``RobotFault.why``)."""
+    q: Sequence[float] = ()
 
 
 @dataclass(frozen=True)
-class ExecutionResumed(EpisodeEvent):
+class ExecutionResumed(ArmMotionEvent):
+    """After a halt, the arm follows the re-planned trajectory."""
+
     kind: ClassVar[str] = "execution_resumed"
-    goal: str = ""
-    arm: str = ""
-    duration_s: float = 0.0
-    trajectory: dict = field(default_factory=dict)
-    """The re-planned timed trajectory the arm follows from ``t``."""
 
 
 @dataclass(frozen=True)
 class GoalReached(EpisodeEvent):
     kind: ClassVar[str] = "goal_reached"
     goal: str = ""
-    q: list = field(default_factory=list)
+    q: Sequence[float] = ()
 
 
 @dataclass(frozen=True)
@@ -132,40 +173,28 @@ class GoalInfeasible(EpisodeEvent):
 @dataclass(frozen=True)
 class PlacementChosen(EpisodeEvent):
     kind: ClassVar[str] = "placement_chosen"
-    placement: list = field(default_factory=list)
+    placement: Sequence[float] = ()
     """[x, y, yaw] of the person chosen from the feasible set."""
     policy: str = ""
-    active_constraints: list[str] = field(default_factory=list)
-    ignored_constraints: list[str] = field(default_factory=list)
+    active_constraints: Sequence[str] = ()
+    ignored_constraints: Sequence[str] = ()
     candidates: int = 0
     """Placements of P that satisfied the active constraints."""
-    active_uids: list[str] = field(default_factory=list)
+    active_uids: Sequence[str] = ()
     """uids of the constraints active in this round (the others were ignored)."""
 
 
 @dataclass(frozen=True)
 class NoPlacement(EpisodeEvent):
     kind: ClassVar[str] = "no_placement"
-    active_constraints: list[str] = field(default_factory=list)
+    active_constraints: Sequence[str] = ()
     advice: str = ""
 
 
 @dataclass(frozen=True)
-class RequestShown(EpisodeEvent):
-    kind: ClassVar[str] = "request_shown"
-    action: str = ""
-    amount: float = 0.0
-    part: str = ""
-    text: str = ""
-    index: int = 0
-    of: int = 0
+class PromptEvent(EpisodeEvent):
+    """Words on Baxter's screen and the request they show, if any (the shape of two events)."""
 
-
-@dataclass(frozen=True)
-class ScreenShown(EpisodeEvent):
-    """What Baxter's screen shows from now on: a request, or a plain message."""
-
-    kind: ClassVar[str] = "screen_shown"
     text: str = ""
     action: str = ""
     """The request's action ("forwards", "turn_left", ...), "" for a plain message."""
@@ -177,17 +206,32 @@ class ScreenShown(EpisodeEvent):
 
 
 @dataclass(frozen=True)
+class RequestShown(PromptEvent):
+    """Algorithm 1 line 8 asks the person to move (a ``ScreenShown`` with the same words follows)."""
+
+    kind: ClassVar[str] = "request_shown"
+
+
+@dataclass(frozen=True)
+class ScreenShown(PromptEvent):
+    """What Baxter's screen shows from now on: a request, or a plain message."""
+
+    kind: ClassVar[str] = "screen_shown"
+
+
+@dataclass(frozen=True)
 class PhaseChanged(EpisodeEvent):
     """The engine entered a phase (``line`` is the phase's line)."""
 
     kind: ClassVar[str] = "phase_changed"
     phase: str = ""
+    """The phase entered: an ``app.engine.vocabulary.Phase`` value ("plan", "await_response", ...)."""
 
 
 @dataclass(frozen=True)
 class UserStopped(EpisodeEvent):
     kind: ClassVar[str] = "user_stopped"
-    parts: dict = field(default_factory=dict)
+    parts: Mapping[str, Sequence[float]] = field(default_factory=dict)
     """part -> [x, y, z, yaw] where the user stopped."""
 
 
@@ -201,18 +245,18 @@ class ExpectationChecked(EpisodeEvent):
     kind: ClassVar[str] = "expectation_checked"
     action: str = ""
     met: bool = False
-    shortfall: dict = field(default_factory=dict)
+    shortfall: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     """part -> {axis: signed shortfall [m] or [rad]} where the expectation was missed."""
 
 
 @dataclass(frozen=True)
 class ConstraintChanged(EpisodeEvent):
     kind: ClassVar[str] = "constraint_changed"
-    change: str = ""
-    """"inferred", "updated", "relaxed" or "confidence_changed"."""
+    change: ChangeKind | None = None
+    """What learning did (``app.learning.constraints.ChangeKind``)."""
     constraint: str = ""
-    before: dict | None = None
-    after: dict | None = None
+    before: Mapping[str, Any] | None = None
+    after: Mapping[str, Any] | None = None
     reason: str = ""
 
 
@@ -267,16 +311,15 @@ class StillnessWait(EpisodeEvent):
 @dataclass(frozen=True)
 class ModeChanged(EpisodeEvent):
     kind: ClassVar[str] = "mode_changed"
-    mode: str = ""
-    """"auto", "step", "paused" or "aborted"."""
+    mode: Mode | None = None
+    """The operator's new mode (``app.engine.vocabulary.Mode``)."""
 
 
 @dataclass(frozen=True)
 class EpisodeFinished(EpisodeEvent):
     kind: ClassVar[str] = "episode_finished"
-    outcome: str = ""
-    """"success", "no_placement", "round_limit", "aborted", "not_still", "tracker_lost",
-    "planner_error", "time_limit" or "robot_fault"."""
+    outcome: Outcome | None = None
+    """How it ended: one of ``app.engine.vocabulary.OUTCOMES`` (``OUTCOME_MEANINGS`` in words)."""
     message: str = ""
     requests: int = 0
     duration_s: float = 0.0

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import base64
 import zlib
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -48,7 +49,7 @@ def trajectory_payload(traj: JointTrajectory) -> dict[str, Any]:
     return out
 
 
-def trajectory_from_payload(d: dict[str, Any]) -> JointTrajectory:
+def trajectory_from_payload(d: Mapping[str, Any]) -> JointTrajectory:
     """The trajectory of :func:`trajectory_payload`; a damaged payload raises InvalidInputError."""
     try:
         fields = {k: np.array(d[k], dtype=int if k == "phase_seg" else float) for k in _TRAJ_ARRAYS}
@@ -85,7 +86,7 @@ def grid_payload(grid: OccupancyGrid | None) -> dict[str, Any] | None:
     }
 
 
-def grid_from_payload(d: dict[str, Any] | None) -> OccupancyGrid | None:
+def grid_from_payload(d: Mapping[str, Any] | None) -> OccupancyGrid | None:
     """The grid of :func:`grid_payload` (voxel centres in bitmap order)."""
     if d is None:
         return None

@@ -1,7 +1,8 @@
 """What the episode engine needs from the world, as small protocols.
 
 The engine talks to the person's side (Baxter's screen and the skeleton
-tracker), the robot, the planner and the feasible sets only through these,
+tracker), the vision, the robot and the planner (the paper's ``motion``), the
+feasible sets and the user's constraints only through these,
 so the same engine runs on the simulated user and Baxter, on a live tracker,
 in the UI (planner in a worker process) and in batch runs (planner in
 process).
@@ -10,16 +11,21 @@ process).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from app.body.occupancy import OccupancyGrid
+from app.body.parts import BodyState
 from app.feasible.placements import BodySize, FeasibleSet
+from app.learning.constraints import Constraint, ConstraintChange, InferenceRule
 from app.planning.trajectory import JointTrajectory
 from app.planning.types import PlanRequest, PlanResult
 from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
+from app.vision.pipeline import VisionUpdate
+from app.vision.stillness import PreMotion
+from app.vision.watchdog import TrackerEvent
 
 
 class UserSide(Protocol):
@@ -28,7 +34,7 @@ class UserSide(Protocol):
     def show(self, request: RepositioningRequest | None, text: str) -> None:
         """Put ``text`` on Baxter's screen (``request`` is None for plain messages)."""
 
-    def frames_until(self, t: float) -> list[dict]:
+    def frames_until(self, t: float) -> list[dict[str, Any]]:
         """Raw tracker frames (DESIGN section 4 format) with times up to t [s]."""
 
     def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
@@ -49,13 +55,12 @@ class RobotFaultReport:
     transient: bool = False
     """It may clear by itself (a stream went quiet): the engine holds and goes on after it."""
 
-    def payload(self) -> dict:
+    def payload(self) -> dict[str, Any]:
         return {"why": self.why, "message": self.message, "transient": self.transient}
 
 
 class RobotSide(Protocol):
-    """The robot. A real one also has ``fault(t) -> RobotFaultReport | None``: the engine halts the
-    arm at once on a fault and ends the episode, or holds it while a transient fault lasts."""
+    """The robot (the paper's ``motion`` with the planner). A real one is also :class:`FaultReporting`."""
 
     def q(self, arm: str, t: float) -> np.ndarray: ...
 
@@ -68,6 +73,74 @@ class RobotSide(Protocol):
     def settle(self, t: float) -> None: ...
 
     def gripper_positions(self, t: float) -> np.ndarray: ...
+
+
+class SpeedScaledRobot(RobotSide, Protocol):
+    """A robot whose arms' speed along their paths can be scaled (the safety monitor's, ISO/TS 15066)."""
+
+    def qd(self, arm: str, t: float) -> np.ndarray:
+        """(7,) joint velocities [rad/s] at t."""
+
+    def speed_scale(self, arm: str) -> float:
+        """The arm's speed scale in [0, 1]."""
+
+    def set_speed_scale(self, arm: str, scale: float, t: float) -> None:
+        """From t on, the arm follows its path at ``scale`` of the planned speed."""
+
+
+class FaultReporting(Protocol):
+    """A robot that can refuse to move: the engine halts the arm at once on a fault and ends the
+    episode, or holds it while a transient fault lasts."""
+
+    def fault(self, t: float) -> RobotFaultReport | None: ...
+
+
+class VisionPort(Protocol):
+    """The paper's ``vision``: raw tracker frames in, the body, stop transitions and tracker events out
+    (``app.vision.pipeline.VisionPipeline``)."""
+
+    def process(self, raw: dict[str, Any]) -> VisionUpdate:
+        """Validate one raw frame and update the stop detector and the watchdog."""
+
+    def tick(self, now: float) -> list[TrackerEvent]:
+        """The clock reached ``now`` [s]: "tracker_lost" when frames stopped coming."""
+
+    @property
+    def noise_m(self) -> float | None:
+        """The tracker's measured noise [m], or None when not measured."""
+
+    def pre_motion(self, window_s: float, tolerance_m: float) -> PreMotion | None:
+        """The pre-motion stillness verdict over the last ``window_s`` [s], or None (then the engine
+        tests the raw parts' spread)."""
+
+
+Update = tuple["ConstraintsPort", list[ConstraintChange]]
+"""A learning step's result: the new constraints and what changed, in order."""
+
+
+class ConstraintsPort(Protocol):
+    """The paper's ``constraints``: one user's limits, learnt from stops short and relaxed when passed
+    (``app.learning.constraints.ConstraintModel``, a frozen value: learning returns a new one)."""
+
+    @property
+    def constraints(self) -> tuple[Constraint, ...]: ...
+
+    def active(self, rng: np.random.Generator, initial_confidence: float = 1.0) -> list[Constraint]:
+        """The constraints to respect in this round (each drawn with its confidence)."""
+
+    def relax(self, body: BodyState, margin_m: float = ..., margin_rad: float = ...) -> Update:
+        """The user went past bounds by more than the margins: those bounds are relaxed."""
+
+    def infer(
+        self,
+        request: RepositioningRequest,
+        result: Any = None,
+        body: BodyState | None = None,
+        margin_m: float = ...,
+        margin_rad: float = ...,
+        rule: InferenceRule = ...,
+    ) -> Update:
+        """The user stopped short of ``request``: new or tightened bounds on its axis."""
 
 
 class PlannerPort(Protocol):

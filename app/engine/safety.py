@@ -32,16 +32,22 @@ from __future__ import annotations
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import pinocchio as pin
 
-from app.body.capsules import capsule_body
+from app.arms import ARMS
+from app.body.capsules import CapsuleBody, capsule_body
 from app.body.person import Placement, wheelchair
+from app.engine.ports import SpeedScaledRobot
 from app.errors import ConfigError
 from app.feasible.placements import estimate_body_size
 from app.robot.collision import CollisionChecker
-from app.robot.model import ARMS, ROBOT_CONFIG, BaxterModel
+from app.robot.model import ROBOT_CONFIG, BaxterModel
+
+if TYPE_CHECKING:
+    from app.engine.episode import Episode
 
 SPEED_WINDOW_S = 0.3  # [s] the person's speed: displacement of the body parts over this window
 FULL_SPEED = 0.999  # a scale at or above this is full speed
@@ -105,10 +111,14 @@ class ArmClearance:
         R = np.array([self.data.oMi[j].rotation for j in self.joint])
         t = np.array([self.data.oMi[j].translation for j in self.joint])
         base = np.einsum("kij,kj->ki", R, self.local) + t
-        return base @ self.R_base.T + self.t_base
+        return np.asarray(base @ self.R_base.T + self.t_base)
 
 
-def _box_distance(points: np.ndarray, boxes, placement: Placement) -> np.ndarray:
+Boxes = tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...]
+"""Wheelchair boxes as (centre, half extents) [m] in the person frame."""
+
+
+def _box_distance(points: np.ndarray, boxes: Boxes, placement: Placement) -> np.ndarray:
     """(N,) distance [m] of world points to the nearest of boxes given in the person frame."""
     c, s = np.cos(placement.yaw), np.sin(placement.yaw)
     local = points - np.array([placement.x, placement.y, 0.0])
@@ -123,7 +133,12 @@ def _box_distance(points: np.ndarray, boxes, placement: Placement) -> np.ndarray
 class SafetyMonitor:
     """Scales the arms' speed by their clearance to the person (see the module docstring)."""
 
-    def __init__(self, baxter: BaxterModel, settings: SafetySettings | None = None, arms=None):
+    def __init__(
+        self,
+        baxter: BaxterModel,
+        settings: SafetySettings | None = None,
+        arms: dict[str, ArmClearance] | None = None,
+    ):
         self.settings = settings or SafetySettings.load()
         self.arms: dict[str, ArmClearance] = arms or {a: ArmClearance(baxter, a) for a in ARMS}
         self.min_clearance_m = float("inf")
@@ -132,21 +147,22 @@ class SafetyMonitor:
         self._stopped = False
         self._t: float | None = None
         self._body_key: int | None = None
-        self._body = None
+        self._body: tuple[CapsuleBody, Boxes, Placement] | None = None
 
-    def _obstacles(self, episode):
+    def _obstacles(self, episode: Episode) -> tuple[CapsuleBody, Boxes, Placement]:
         """Capsules of the tracked body and the wheelchair boxes with their placement (cached per frame)."""
-        frame = episode.frame
-        if id(frame) != self._body_key:
+        frame, tracked = episode.frame, episode.body
+        assert frame is not None and tracked is not None  # tick() measures only with a tracked body
+        if id(frame) != self._body_key or self._body is None:
             self._body_key = id(frame)
             body = capsule_body(frame.joints, margin=0.0)
             seated = estimate_body_size(frame).seated
-            torso = episode.body["torso"].position
-            place = Placement(float(torso[0]), float(torso[1]), float(episode.body.user_yaw))
+            torso = tracked["torso"].position
+            place = Placement(float(torso[0]), float(torso[1]), float(tracked.user_yaw))
             self._body = (body, wheelchair().boxes if seated else (), place)
         return self._body
 
-    def clearance(self, episode, arm: str, q: np.ndarray) -> float:
+    def clearance(self, episode: Episode, arm: str, q: np.ndarray) -> float:
         body, boxes, place = self._obstacles(episode)
         c = self.arms[arm].centres(q)
         d = body.distance(c)
@@ -154,7 +170,7 @@ class SafetyMonitor:
             d = np.minimum(d, _box_distance(c, boxes, place))
         return float(np.min(d - self.arms[arm].radii))
 
-    def human_speed(self, episode) -> float:
+    def human_speed(self, episode: Episode) -> float:
         s = self.settings
         if not (episode.tracker_ok and episode.user_stopped) or not episode._recent_parts:
             return s.human_speed_mps
@@ -164,11 +180,11 @@ class SafetyMonitor:
             return s.human_speed_mps
         t0, p0 = old[-1]
         v = float(np.max(np.linalg.norm(p_now - p0, axis=1))) / max(t_now - t0, 1e-6)
-        return max(s.still_human_speed_mps, v)
+        return max(float(s.still_human_speed_mps), v)
 
-    def tick(self, episode, t: float) -> None:
+    def tick(self, episode: Episode, t: float) -> None:
         """Measure, then set each moving arm's speed scale (ramped at most dt / T_s per tick)."""
-        robot, s = episode.robot, self.settings
+        robot, s = cast(SpeedScaledRobot, episode.robot), self.settings  # the monitor needs the scale
         dt = 0.0 if self._t is None else max(0.0, t - self._t)
         self._t = t
         moving = [a for a in ARMS if robot.is_moving(t, a)]
@@ -203,7 +219,7 @@ class SafetyMonitor:
             self.protective_stops += 1
         self._stopped = stopped_now
 
-    def figures(self) -> dict:
+    def figures(self) -> dict[str, Any]:
         return {
             "min_clearance_m": None
             if not np.isfinite(self.min_clearance_m)

@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.arms import ARMS, check_arm
 from app.planning.trajectory import JointTrajectory
-from app.robot.model import ARMS, BaxterModel, check_arm
+from app.robot.model import BaxterModel
 
 STOPPED_SCALE = 0.02  # a halt at a speed scale below this is at rest at once (a few mm/s at most)
 

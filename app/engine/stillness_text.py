@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
-def stillness_text(episode, waited_s: float) -> str:
+if TYPE_CHECKING:
+    from app.engine.episode import Episode
+
+
+def stillness_text(episode: Episode, waited_s: float) -> str:
     """Why the person does not look still, with the measured noise and the tolerance in use.
 
     The tracker is blamed only when its noise alone spreads the person wider
@@ -11,7 +16,7 @@ def stillness_text(episode, waited_s: float) -> str:
     the person keeps moving (tremor, fidgeting) and a therapist may raise the
     user's stillness tolerance.
     """
-    noise = getattr(episode.vision, "noise_m", None)
+    noise = episode.vision.noise_m
     tol_mm = episode.settings.still_m * 1000
     noise_txt = "tracker noise not measured" if noise is None else f"tracker noise {noise * 1000:.0f} mm"
     head = f"The person has not looked still for {waited_s:.0f} s"

@@ -33,13 +33,16 @@ paper's way as a setting, so that its experiments can be run as written:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 from app.errors import InvalidInputError
-from app.learning.constraints import INFERENCE_RULES
+from app.learning.constraints import INFERENCE_RULES, InferenceRule
 from app.planning.types import PlanResult
 
-FAILURE_HANDLINGS: tuple[str, ...] = ("replan", "reselect")
-PLAN_TIMES: tuple[str, ...] = ("none", "measured", "modelled")
+FailureHandling = Literal["replan", "reselect"]
+FAILURE_HANDLINGS: tuple[FailureHandling, ...] = get_args(FailureHandling)
+PlanTime = Literal["none", "measured", "modelled"]
+PLAN_TIMES: tuple[PlanTime, ...] = get_args(PlanTime)
 MODELLED_PLAN_S = 1.0
 """[s] one plan attempt when ``plan_time = "modelled"``: the paper's case A (11.6 s: the robot
 plans once and moves) minus this simulation's case A without planning time (10.5 s)."""
@@ -49,9 +52,9 @@ plans once and moves) minus this simulation's case A without planning time (10.5
 class Variants:
     """How the engine handles a failed expectation, learns from it, and counts planning time."""
 
-    failure_handling: str = "replan"
-    inference_rule: str = "shortfall"
-    plan_time: str = "none"
+    failure_handling: FailureHandling = "replan"
+    inference_rule: InferenceRule = "shortfall"
+    plan_time: PlanTime = "none"
     modelled_plan_s: float = MODELLED_PLAN_S
     """[s] per plan attempt, used when ``plan_time == "modelled"``."""
 

@@ -29,6 +29,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,7 +37,7 @@ from app.body import person as person_ratios
 from app.body.capsules import skeleton_grid
 from app.body.occupancy import OccupancyGrid
 from app.body.parts import AXES, BODY_PARTS
-from app.body.person import PersonModel, Placement, wheelchair
+from app.body.person import ArmPose, PersonModel, Placement, wheelchair
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
 from app.paths import PROJECT_ROOT
@@ -48,7 +49,7 @@ from app.robot.ik import IKSettings, IKSolver
 from app.robot.model import ROBOT_CONFIG, default_baxter
 from app.skeleton import SkeletonFrame
 from app.tasks.loader import load_template, template_path
-from app.tasks.template import instantiate
+from app.tasks.template import Template, instantiate
 from app.vision.body_parts import body_state
 from app.vision.camera import load_camera
 from app.vision.frames import TrackerRange
@@ -157,7 +158,8 @@ class FeasibleSet:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             p = meta["params"]
-            params = FeasibleSetParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in p.items()})
+            fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in p.items()}
+            params = FeasibleSetParams(**fields)
             return FeasibleSet(
                 meta["template"],
                 BodySize(**meta["body"]),
@@ -177,20 +179,22 @@ def robust_mask(feasible: np.ndarray, params: FeasibleSetParams) -> np.ndarray:
     for axis in range(3):
         for shift in (1, -1):
             nb = np.roll(f, shift, axis=axis)
-            edge = [slice(None)] * 3
+            edge: list[slice | int] = [slice(None)] * 3
             edge[axis] = 0 if shift == 1 else -1
             nb[tuple(edge)] = False  # off the lattice counts as infeasible
             r &= nb
     return r.ravel()
 
 
-def posture_arms(template, seated: bool) -> tuple:
+def posture_arms(template: Template, seated: bool) -> tuple[ArmPose | None, ArmPose | None]:
     """(left, right) ArmPose the template wants of this posture; None: the person's resting arm."""
     wanted = template.posture(seated)
     return wanted.get("left_arm"), wanted.get("right_arm")
 
 
-def part_values_at(person: PersonModel, placements: np.ndarray, arms: tuple = (None, None)) -> np.ndarray:
+def part_values_at(
+    person: PersonModel, placements: np.ndarray, arms: tuple[Any, ...] = (None, None)
+) -> np.ndarray:
     """(N, 4, 4) body-part coordinates at each placement, by the vision module's own rule.
 
     A placement moves the whole body rigidly, so the parts are computed once in
@@ -215,7 +219,10 @@ VISIBILITY_MARGIN = 0.1  # [m] inside the tracker's range, for noise and small m
 
 
 def visible_mask(
-    person: PersonModel, placements: np.ndarray, margin: float = VISIBILITY_MARGIN, arms: tuple = (None, None)
+    person: PersonModel,
+    placements: np.ndarray,
+    margin: float = VISIBILITY_MARGIN,
+    arms: tuple[Any, ...] = (None, None),
 ) -> np.ndarray:
     """(N,) placements where the tracker (default camera) accepts every joint, with a margin.
 
@@ -241,7 +248,7 @@ def visible_mask(
     lateral = np.abs(cam_pts[..., :2]).max(axis=-1)
     lo, hi = rng.camera_depth
     ok = (z >= lo + margin) & (z <= hi - margin) & (lateral <= rng.camera_lateral - margin)
-    return ok.all(axis=1)
+    return np.asarray(ok.all(axis=1))
 
 
 def set_key(template_text: str, body: BodySize, params: FeasibleSetParams) -> str:
@@ -261,6 +268,10 @@ def set_key(template_text: str, body: BodySize, params: FeasibleSetParams) -> st
 
 
 ProgressFn = Callable[[int, int], None]
+
+
+def _no_bar() -> None:
+    """No progress bar to close."""
 
 
 def _tqdm_progress(total: int, desc: str) -> tuple[ProgressFn, Callable[[], None]]:
@@ -318,7 +329,9 @@ class _PlacementChecker:
     """Checks one candidate placement: each arm can start (its home configuration is clear of the
     person) and every goal has a collision-free IK solution, in the planner's padded model."""
 
-    def __init__(self, template, person: PersonModel, placements: np.ndarray, params: FeasibleSetParams):
+    def __init__(
+        self, template: Template, person: PersonModel, placements: np.ndarray, params: FeasibleSetParams
+    ):
 
         baxter = default_baxter()
         boxes = wheelchair().boxes if person.seated else ()
@@ -354,11 +367,11 @@ class _PlacementChecker:
                 return False
         state = body_state(SkeletonFrame(0.0, self.person.skeleton(Placement(x, y, yaw), *self.arms)))
         solvers = self.thorough if thorough else self.quick
-        qs = []
+        qs: list[np.ndarray] = []
         for k, goal in enumerate(instantiate(self.template, state)):
             q_hint = hint[k] if hint is not None and k < len(hint) else None
             res = solvers[goal.arm].solve(goal, seed=self.params.ik_seed, q_hint=q_hint)
-            if res.status != "ok":
+            if res.status != "ok" or res.q is None:
                 return False
             qs.append(res.q)
         self.solutions[i] = qs
@@ -377,7 +390,7 @@ def _neighbours(i: int, shape: tuple[int, int, int]) -> list[int]:
     return out
 
 
-_CHECKERS: dict[tuple, _PlacementChecker] = {}  # per process: built once, reused for every chunk
+_CHECKERS: dict[tuple[Any, ...], _PlacementChecker] = {}  # per process: built once, reused for every chunk
 
 
 def _checker_for(template_name: str, body: BodySize, params: FeasibleSetParams) -> _PlacementChecker:
@@ -401,7 +414,9 @@ def _quick_chunk(job: tuple[str, BodySize, FeasibleSetParams, np.ndarray]) -> di
     return found
 
 
-def _quick_pass(jobs: list, workers: int, progress: ProgressFn | None, done: int, n: int) -> dict:
+def _quick_pass(
+    jobs: list[Any], workers: int, progress: ProgressFn | None, done: int, n: int
+) -> dict[int, list[np.ndarray]]:
     solutions: dict[int, list[np.ndarray]] = {}
     if workers > 1 and len(jobs) > 1:
         import multiprocessing as mp
@@ -444,7 +459,7 @@ def _check_placements(
     allowed = np.ones(n, dtype=bool) if candidates is None else candidates
     coarse = np.flatnonzero((ix % 2 == 0) & (iy % 2 == 0) & allowed)
 
-    def jobs(indices: np.ndarray) -> list:
+    def jobs(indices: np.ndarray) -> list[Any]:
         parts = np.array_split(indices, max(1, min(40, len(indices) // 100)))
         return [(template_name, body, params, p) for p in parts if len(p)]
 
@@ -505,7 +520,8 @@ def feasible_set(
             return FeasibleSet.load(path)
         except (OSError, ValueError, KeyError):
             pass  # a corrupt cache entry is rebuilt
-    progress, close = (None, lambda: None)
+    progress: ProgressFn | None = None
+    close: Callable[[], None] = _no_bar
     if show_progress:
         progress, close = _tqdm_progress(
             params.n_candidates, f"feasible set {template_name} {body.height_m} m"
@@ -519,7 +535,7 @@ def feasible_set(
     return fs
 
 
-def estimate_body_size(frame_world) -> BodySize:
+def estimate_body_size(frame_world: SkeletonFrame) -> BodySize:
     """Height and posture of a tracked person from one world-frame skeleton frame.
 
     Seated when the thighs are closer to horizontal than vertical; height from

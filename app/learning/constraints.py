@@ -44,9 +44,9 @@ from __future__ import annotations
 import dataclasses
 import re
 import uuid
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -61,7 +61,7 @@ Source = Literal["learned", "therapist"]
 SOURCES: tuple[str, ...] = ("learned", "therapist")
 ChangeKind = Literal["inferred", "updated", "relaxed", "confidence_changed"]
 InferenceRule = Literal["shortfall", "every-part"]
-INFERENCE_RULES: tuple[str, ...] = ("shortfall", "every-part")
+INFERENCE_RULES: tuple[InferenceRule, ...] = get_args(InferenceRule)
 MARGIN_M = 0.03  # [m] beyond a bound before the user counts as having passed it
 MARGIN_RAD = 0.06  # [rad] the same for yaw
 _TEXT = re.compile(r"^\s*(\w+)\.(\w+)\s*([<>])\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -159,7 +159,7 @@ class Constraint:
         return dataclasses.asdict(self)
 
     @staticmethod
-    def from_dict(d: dict[str, Any]) -> Constraint:
+    def from_dict(d: Mapping[str, Any]) -> Constraint:
         names = {f.name for f in dataclasses.fields(Constraint)}
         return Constraint(**{k: v for k, v in d.items() if k in names})
 
@@ -318,10 +318,17 @@ class ConstraintModel:
             changes += more
         return model, changes
 
-    def learn(self, request: RepositioningRequest, result: Any, body: BodyState, **margins: float) -> Update:
+    def learn(
+        self,
+        request: RepositioningRequest,
+        result: Any,
+        body: BodyState,
+        margin_m: float = MARGIN_M,
+        margin_rad: float = MARGIN_RAD,
+    ) -> Update:
         """``relax`` then ``infer``, for callers that do not relax at every stop themselves."""
-        model, relaxed = self.relax(body, **margins)
-        model, inferred = model.infer(request, result, body, **margins)
+        model, relaxed = self.relax(body, margin_m, margin_rad)
+        model, inferred = model.infer(request, result, body, margin_m, margin_rad)
         return model, relaxed + inferred
 
     def _stop_short(self, part: str, axis: str, op: str, v: float, margin: float, why: str) -> Update:

@@ -21,6 +21,7 @@ import numpy as np
 
 from app.errors import UnknownNameError
 from app.feasible.placements import FeasibleSet
+from app.learning.constraints import Constraint
 
 Policy = Literal["paper", "fewest-requests"]
 POLICIES: tuple[str, ...] = ("paper", "fewest-requests")
@@ -55,7 +56,7 @@ class Selection:
 
 
 def constraint_mask(
-    P: FeasibleSet, constraints: Sequence, margins: bool, settings: SelectionSettings
+    P: FeasibleSet, constraints: Sequence[Constraint], margins: bool, settings: SelectionSettings
 ) -> np.ndarray:
     """(N,) candidates whose part values satisfy every constraint (optionally with a margin)."""
     mask = np.ones(len(P.placements), dtype=bool)
@@ -97,7 +98,7 @@ def request_count(
 def select_placement(
     P: FeasibleSet,
     current: Sequence[float],
-    active: Sequence,
+    active: Sequence[Constraint],
     settings: SelectionSettings,
     rng: np.random.Generator,
     excluded: Sequence[Sequence[float]] = (),
@@ -115,7 +116,7 @@ def select_placement(
     n_req, travel = request_count(P, cur, settings)
     if settings.policy == "paper":
         i = int(rng.choice(np.flatnonzero(satisfying)))
-        return Selection(tuple(map(float, P.placements[i])), n_sat, int(n_req[i]), float(travel[i]))
+        return Selection(_placement(P, i), n_sat, int(n_req[i]), float(travel[i]))
     notes: list[str] = []
     pool = satisfying & P.robust & constraint_mask(P, active, True, settings)
     if not pool.any():
@@ -127,4 +128,9 @@ def select_placement(
     idx = np.flatnonzero(pool)
     order = np.lexsort((travel[idx], n_req[idx]))  # fewest requests first, then least travel
     i = int(idx[order[0]])
-    return Selection(tuple(map(float, P.placements[i])), n_sat, int(n_req[i]), float(travel[i]), tuple(notes))
+    return Selection(_placement(P, i), n_sat, int(n_req[i]), float(travel[i]), tuple(notes))
+
+
+def _placement(P: FeasibleSet, i: int) -> tuple[float, float, float]:
+    x, y, yaw = map(float, P.placements[i])
+    return x, y, yaw

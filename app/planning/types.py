@@ -9,7 +9,7 @@ limits" is checked by the planner itself (it raises the same error type).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 
@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from app.planning.trajectory import JointTrajectory
 
 PlanStatus = Literal["ok", "unreachable", "no_path", "error", "timeout"]
-PLAN_STATUSES: tuple[str, ...] = ("ok", "unreachable", "no_path", "error", "timeout")
+PLAN_STATUSES: tuple[PlanStatus, ...] = get_args(PlanStatus)
 PlanMethod = Literal["none", "direct", "rrt_connect"]
 TIMING_KEYS: tuple[str, ...] = ("environment", "ik", "plan", "simplify", "recheck", "timing", "total")
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from app.engine.vocabulary import Mode
+
 
 @dataclass(frozen=True)
 class Command:
@@ -27,15 +29,15 @@ class StartEpisode(Command):
     policy: str = "fewest-requests"
     task: str = "hat"
     user_id: int | None = None
-    mode: str = "auto"
+    mode: Mode = "auto"
     """"step" holds the episode before its first line: each Step runs one."""
 
 
 @dataclass(frozen=True)
 class SetMode(Command):
-    """Operator mode: "auto", "step", "paused" or "aborted" (Stop robot)."""
+    """Operator mode (``app.engine.vocabulary.Mode``; "aborted" is Stop robot)."""
 
-    mode: str = "auto"
+    mode: Mode = "auto"
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ came ``FRAME_LEAD_S`` earlier: it stays before the events of its tick.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
+from typing import Any
 
 from app.engine import events as ev
 from app.skeleton import SkeletonFrame
@@ -20,7 +21,7 @@ from app.snapshot.state import Snapshot, Tick
 FRAME_LEAD_S = 1e-4  # [s] far above the storage's rounding (0.5 us), far below a tick (33 ms)
 
 
-def stored_events(rows: Iterable) -> list[ev.EpisodeEvent]:
+def stored_events(rows: Iterable[Any]) -> list[ev.EpisodeEvent]:
     """Engine events from stored rows (``StoredEvent`` or anything with kind and payload)."""
     out = []
     for r in rows:
@@ -37,7 +38,9 @@ def record_items(
     """(episode time, item) of an episode's events and frames, in the order the live run saw them."""
     start = next((e for e in events if isinstance(e, ev.EpisodeStarted)), None)
     t0 = 0.0 if start is None else start.clock_t0
-    keyed = [((-1.0, 0, 0) if e is start else (e.t, 1, i), e) for i, e in enumerate(events)]
+    keyed: list[tuple[tuple[float, int, int], object]] = [
+        ((-1.0, 0, 0) if e is start else (e.t, 1, i), e) for i, e in enumerate(events)
+    ]
     keyed += [((f.t - t0 - FRAME_LEAD_S, 0, i), f) for i, f in enumerate(frames)]
     keyed.sort(key=lambda k: k[0])
     return [(k[0], item) for k, item in keyed]

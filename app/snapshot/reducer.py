@@ -11,13 +11,16 @@ simulated Baxter's at every tick.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import replace
 from functools import singledispatch
+from typing import Any
 
 import numpy as np
 
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload, trajectory_from_payload
+from app.engine.vocabulary import Phase
 from app.errors import WrongTypeError
 from app.geometry import Pose
 from app.learning.constraints import Constraint
@@ -27,8 +30,8 @@ from app.snapshot.state import ARMS, N_RECENT, ArmMotion, PlannedPath, Snapshot,
 from app.tasks.goals import PoseGoal
 
 
-def _ro(a) -> np.ndarray:
-    a = np.array(a, dtype=float)
+def _ro(values: object) -> np.ndarray:
+    a: np.ndarray = np.array(values, dtype=float)
     a.setflags(write=False)
     return a
 
@@ -45,7 +48,7 @@ def reduce(s: Snapshot, item: object) -> Snapshot:
     raise WrongTypeError(f"reduce takes engine events, SkeletonFrames or Ticks; got {type(item).__name__}")
 
 
-def reduce_all(s: Snapshot, items) -> Snapshot:
+def reduce_all(s: Snapshot, items: Iterable[object]) -> Snapshot:
     for item in items:
         s = reduce(s, item)
     return s
@@ -88,7 +91,7 @@ def _(e: ev.EpisodeStarted, s: Snapshot) -> Snapshot:
         policy=e.policy,
         seed=e.seed,
         clock_t0=e.clock_t0,
-        phase="wait_still",
+        phase=Phase.WAIT_STILL.value,
         line=e.line,
         mode=e.mode,
         motions=motions,
@@ -121,7 +124,7 @@ def _(e: ev.PlanAttempted, s: Snapshot) -> Snapshot:
     return replace(s, line=e.line, path=None)  # a new plan replaces the last; a failed one has none
 
 
-def _execute(s: Snapshot, e, arm: str, payload: dict) -> Snapshot:
+def _execute(s: Snapshot, e: ev.ArmMotionEvent, arm: str, payload: Mapping[str, Any]) -> Snapshot:
     if not payload or arm not in ARMS or not s.motions:
         return replace(s, line=e.line)
     traj = trajectory_from_payload(payload)
@@ -155,7 +158,7 @@ def _(e: ev.ExecutionHalted, s: Snapshot) -> Snapshot:
     motions = tuple(
         m if m.trajectory is None else replace(m, trajectory=m.trajectory.halt(e.t - m.t0)) for m in s.motions
     )
-    phase = "halted" if s.phase == "execute" else s.phase
+    phase = Phase.HALTED.value if s.phase == Phase.EXECUTE else s.phase
     return replace(s, line=e.line, motions=motions, phase=phase)
 
 
@@ -215,9 +218,9 @@ def _(e: ev.ConstraintChanged, s: Snapshot) -> Snapshot:
 
 @_event.register
 def _(e: ev.ModeChanged, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, mode=e.mode)
+    return replace(s, line=e.line, mode=e.mode or s.mode)
 
 
 @_event.register
 def _(e: ev.EpisodeFinished, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, phase="done", outcome=e.outcome, message=e.message, path=None)
+    return replace(s, line=e.line, phase=Phase.DONE.value, outcome=e.outcome, message=e.message, path=None)

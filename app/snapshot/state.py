@@ -14,6 +14,7 @@ import numpy as np
 
 from app.body.occupancy import OccupancyGrid
 from app.engine.events import EpisodeEvent
+from app.engine.vocabulary import Mode, Outcome
 from app.learning.constraints import Constraint
 from app.planning.trajectory import JointTrajectory
 from app.screen.state import ScreenState
@@ -72,17 +73,17 @@ class Snapshot:
     clock_t0: float = 0.0
     """Clock time [s] of the episode's start (frames carry clock times)."""
     phase: str = ""
-    """The engine's phase ("plan", "await_response", ...), "" before the start."""
+    """The engine's phase (an ``app.engine.vocabulary.Phase`` value), "" before the start."""
     line: str = ""
     """Algorithm line executing ("A1.8"): the last event's or the phase's."""
-    mode: str = "auto"
-    outcome: str | None = None
+    mode: Mode = "auto"
+    outcome: Outcome | None = None
     message: str = ""
     requests: int = 0
     """Requests shown so far."""
     motions: tuple[ArmMotion, ...] = ()
     """Per arm in ``ARMS`` order: what it does (for :attr:`q` at later times)."""
-    q: dict = field(default_factory=dict)
+    q: dict[str, np.ndarray] = field(default_factory=dict)
     """arm -> (7,) joint angles [rad] at ``t``."""
     robot_moving: bool = False
     skeleton: np.ndarray | None = None

@@ -17,21 +17,14 @@ from typing import Any
 from sqlalchemy import case, func, or_
 from sqlmodel import Session, col, select
 
+from app.engine.vocabulary import OUTCOMES
 from app.errors import InvalidInputError
 from app.storage.models import EpisodeRow, EventRow, FrameChunk, User
 from app.storage.repository import _user, storage_op
 
 INTERRUPTED = "interrupted"
-KNOWN_OUTCOMES = (
-    "success",
-    "no_placement",
-    "round_limit",
-    "aborted",
-    "time_limit",
-    "tracker_lost",
-    "planner_error",
-    INTERRUPTED,
-)
+KNOWN_OUTCOMES: tuple[str, ...] = (*OUTCOMES, INTERRUPTED)
+"""What the outcome filter offers: the engine's outcomes, and an episode that never finished."""
 
 
 @dataclass(frozen=True)

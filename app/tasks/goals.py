@@ -41,7 +41,9 @@ class PoseGoal:
     def errors(self, achieved: Pose) -> np.ndarray:
         """(7,) |P_d - P*_d| per dimension, quaternion sign chosen so q == -q."""
         q = quat_align_sign(achieved.quat, self.pose.quat)
-        return np.abs(np.concatenate([self.pose.position - achieved.position, self.pose.quat - q]))
+        return np.asarray(
+            np.abs(np.concatenate([self.pose.position - achieved.position, self.pose.quat - q]))
+        )
 
     def is_satisfied_by(self, achieved: Pose) -> bool:
         """The paper's test: every dimension within its tolerance."""

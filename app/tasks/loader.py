@@ -22,7 +22,7 @@ Layout (every field checked; errors name the file, the field and what is valid):
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -90,7 +90,7 @@ def parse_template(raw: dict[str, Any], file: str, stem: str | None = None) -> T
     return Template(name=name, description=description, goals=parsed, postures=postures)
 
 
-def _postures(raw: Any, file: str) -> tuple:
+def _postures(raw: Any, file: str) -> tuple[Any, ...]:
     """``[posture.seated] left_arm = {flexion_deg = 50, abduction_deg = 12, elbow_deg = 9}``."""
     if not isinstance(raw, dict):
         raise ConfigError(file, "posture", "must be a table", "[posture.seated] / [posture.standing]")
@@ -162,7 +162,7 @@ def _choice(
     if v not in valid:
         problem = "missing" if v is None else f"{v!r} is not known"
         raise ConfigError(file, f"{where}.{key}", problem, ", ".join(valid))
-    return v
+    return str(v)
 
 
 def _numbers(table: dict[str, Any], key: str, n: int, file: str, where: str) -> np.ndarray:
@@ -187,5 +187,5 @@ def _tolerance(v: Any, file: str, field: str) -> np.ndarray:
     return a
 
 
-def _is_number(x: Any) -> bool:
+def _is_number(x: Any) -> TypeGuard[int | float]:
     return isinstance(x, int | float) and not isinstance(x, bool)

@@ -11,9 +11,12 @@ seconds of stillness. A file with no valid frame is an error (exit 2).
 
 from __future__ import annotations
 
+import argparse
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +46,7 @@ def analyze(
     frame: str = "world",
     settings: VisionSettings | None = None,
     camera: CameraModel | None = None,
-) -> dict:
+) -> dict[str, Any]:
     """The report as a JSON-ready dict (see the module docstring)."""
     if frame not in ("world", "camera"):
         raise InvalidInputError(f"--frame must be 'world' or 'camera'; got {frame!r}")
@@ -79,7 +82,7 @@ def analyze(
     }
 
 
-def _segment_json(s: _Segment, to_frame) -> dict:
+def _segment_json(s: _Segment, to_frame: Callable[[np.ndarray], np.ndarray]) -> dict[str, Any]:
     mean = to_frame(np.mean(s.positions, axis=0)[None])[0]
     return {
         "state": s.state,
@@ -113,7 +116,7 @@ def camera_for(path: str, format: str | None, camera: str | None) -> CameraModel
     return load_camera(p)
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     settings = VisionSettings()
     if args.gamma is not None:
         settings = replace(settings, gamma_s=args.gamma)
@@ -134,7 +137,7 @@ def main(args) -> int:
     return 0
 
 
-def _text(report: dict, settings: VisionSettings) -> str:
+def _text(report: dict[str, Any], settings: VisionSettings) -> str:
     lines = [
         f"{report['frames']} frames over {report['duration_s']:.2f} s; rejected: "
         + (", ".join(f"{k} {v}" for k, v in report["rejected"].items()) or "none"),

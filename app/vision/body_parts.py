@@ -63,7 +63,7 @@ def body_state(
     most of the cost at this size (the pipeline runs it on every frame).
     """
     assert frame_world.frame == "world", "body parts are computed from world joints"
-    j: list[Vec] = frame_world.joints.tolist()  # type: ignore[assignment]  # rows index like tuples
+    j: list[Vec] = frame_world.joints.tolist()  # rows index like tuples
     ok = (frame_world.confidence >= min_confidence).tolist()
     prev = previous.parts if previous is not None else None
     lateral = _lateral(j, ok, previous)
@@ -72,8 +72,8 @@ def body_state(
     pelvis = _mid(j[_LH], j[_RH])
     if prev is not None and not (ok[_NECK] and ok[_LH] and ok[_RH]):
         held["torso"] = prev["torso"]
-        q_torso: Quat = tuple(prev["torso"].quat.tolist())  # type: ignore[assignment]
-        up: Vec = tuple(prev["torso"].pose.rotation[:, 2].tolist())  # type: ignore[assignment]
+        q_torso: Quat = tuple(prev["torso"].quat.tolist())
+        up: Vec = tuple(prev["torso"].pose.rotation[:, 2].tolist())
     else:
         up = _unit(_sub(j[_NECK], pelvis))
         y = _unit(_sub(lateral, _scale(up, _dot(lateral, up))))
@@ -109,7 +109,7 @@ def _lateral(j: list[Vec], ok: list[bool], previous: BodyState | None) -> Vec:
     pairs = [(a, b) for a, b in ((_LS, _RS), (_LH, _RH)) if ok[a] and ok[b]]
     if not pairs:
         if previous is not None:
-            return tuple(previous["torso"].pose.rotation[:, 1].tolist())  # type: ignore[return-value]
+            return tuple(previous["torso"].pose.rotation[:, 1].tolist())
         pairs = [(_LS, _RS), (_LH, _RH)]
     v = (0.0, 0.0, 0.0)
     for a, b in pairs:

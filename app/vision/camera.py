@@ -73,11 +73,11 @@ class CameraModel:
 
     def to_world_points(self, pts: np.ndarray) -> np.ndarray:
         """(N, 3) camera-space points -> world."""
-        return np.asarray(pts, dtype=float) @ self._R.T + self._p
+        return np.asarray(np.asarray(pts, dtype=float) @ self._R.T + self._p)
 
     def to_camera_points(self, pts: np.ndarray) -> np.ndarray:
         """(N, 3) world points -> camera space."""
-        return (np.asarray(pts, dtype=float) - self._p) @ self._R
+        return np.asarray((np.asarray(pts, dtype=float) - self._p) @ self._R)
 
     def to_world(self, frame: SkeletonFrame) -> SkeletonFrame:
         """A camera-frame skeleton in world (a world one is returned as is)."""

@@ -22,15 +22,16 @@ skeleton grid's). It sees the camera-facing surface only.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-from app.body.capsules import Box, CapsuleBody
+from app.body.capsules import CapsuleBody
 from app.body.occupancy import DEFAULT_RESOLUTION, OccupancyGrid
 from app.body.person import Placement
+from app.body.voxel_columns import Box
 from app.errors import InvalidInputError
 from app.geometry import rot_z
 from app.vision.camera import CameraModel
@@ -79,7 +80,13 @@ def render_depth(
     return np.where(valid, np.round(depth * 1000.0), 0).astype(np.uint16)
 
 
-def _draw(depth: np.ndarray, camera: CameraModel, centres: np.ndarray, radius: float, hit) -> None:
+def _draw(
+    depth: np.ndarray,
+    camera: CameraModel,
+    centres: np.ndarray,
+    radius: float,
+    hit: Callable[[np.ndarray], np.ndarray],
+) -> None:
     """Z-buffer ``hit(directions) -> depth`` over the pixels the bounding spheres can cover."""
     box = _pixel_box(camera, centres, radius)
     if box is None:
@@ -116,7 +123,7 @@ def _ray_sphere(d: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
 
 def _ray_capsule(d: np.ndarray, a: np.ndarray, b: np.ndarray, r: float) -> np.ndarray:
     """Nearest t of rays t * d entering the capsule a-b: the first of its side and end spheres."""
-    t = np.minimum(_ray_sphere(d, a, r), _ray_sphere(d, b, r))
+    t: np.ndarray = np.minimum(_ray_sphere(d, a, r), _ray_sphere(d, b, r))
     axis = b - a
     length = float(np.linalg.norm(axis))
     if length < 1e-9:
@@ -133,7 +140,7 @@ def _ray_capsule(d: np.ndarray, a: np.ndarray, b: np.ndarray, r: float) -> np.nd
         ts = (-B - np.sqrt(np.maximum(disc, 0.0))) / A
     s = float(w @ u) + ts * du  # where along the axis the side is hit
     side = (disc >= 0) & (A > 1e-12) & (ts > 0) & (s >= 0) & (s <= length)
-    return np.where(side, np.minimum(t, ts), t)
+    return np.asarray(np.where(side, np.minimum(t, ts), t))
 
 
 def _ray_box(d: np.ndarray, c: np.ndarray, h: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -226,7 +233,7 @@ def unique_voxels(points: np.ndarray, resolution: float) -> np.ndarray:
         ijk = np.column_stack([idx // (dims[1] * dims[2]), (idx // dims[2]) % dims[1], idx % dims[2]])
     else:
         ijk = np.unique(k, axis=0)
-    return (ijk + lo).astype(float)
+    return np.asarray(ijk + lo, dtype=float)
 
 
 def _check_image(depth_mm: np.ndarray, camera: CameraModel | None = None) -> np.ndarray:

@@ -50,13 +50,13 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from app.body import person as anthro
 from app.errors import InvalidInputError
-from app.skeleton import BONES, JOINT_INDEX, JOINT_NAMES, SkeletonFrame
+from app.skeleton import BONES, JOINT_INDEX, JOINT_NAMES, FrameName, SkeletonFrame
 from app.vision.joint_sets import (  # noqa: F401  (re-exported: the mappings belong to the format)
     AZURE_KINECT_JOINTS,
     JOINT_SETS,
@@ -65,6 +65,9 @@ from app.vision.joint_sets import (  # noqa: F401  (re-exported: the mappings be
     from_kinect2,
     map_joint_set,
 )
+
+if TYPE_CHECKING:
+    from app.vision.camera import CameraModel
 
 REASONS: tuple[str, ...] = (
     "not_json",
@@ -108,7 +111,7 @@ class TrackerRange:
     may lie anywhere, even behind the sensor (a foot below a person 0.6 m away)."""
 
     @staticmethod
-    def for_camera(camera, slack_m: float = 0.1) -> TrackerRange:
+    def for_camera(camera: CameraModel, slack_m: float = 0.1) -> TrackerRange:
         """The range of one camera model: its depth range with ``slack_m``, measured joints only."""
         return TrackerRange(
             camera_depth=(max(0.0, camera.min_depth_m - slack_m), camera.max_depth_m + slack_m),
@@ -153,7 +156,7 @@ class FrameValidator:
         """Times the stream's clock was believed to have jumped (see ``time_jump``)."""
         self._jumped: list[float] = []  # times of the frames in a row rejected as a jump
 
-    def validate(self, obj: dict | str | bytes | SkeletonFrame) -> SkeletonFrame:
+    def validate(self, obj: dict[str, Any] | str | bytes | SkeletonFrame) -> SkeletonFrame:
         """The frame as a SkeletonFrame, or raises FrameRejected (and counts it)."""
         try:
             frame = self._check(obj)
@@ -231,7 +234,7 @@ class FrameValidator:
             raise FrameRejected("bad_units", f"declared {units!r} but the values look like {looks}")
         return 1.0 if units == "m" else 1e-3
 
-    def _check_range(self, joints: np.ndarray, frame: str, conf=None) -> None:
+    def _check_range(self, joints: np.ndarray, frame: str, conf: np.ndarray | None = None) -> None:
         r = self.range
         if frame == "camera" and r.measured_only and conf is not None:
             measured = np.asarray(conf, dtype=float) >= 1.0
@@ -268,7 +271,7 @@ class FrameValidator:
         )
 
 
-def _parse(obj: Any) -> dict:
+def _parse(obj: Any) -> dict[str, Any]:
     if isinstance(obj, (str, bytes, bytearray)):
         try:
             obj = json.loads(obj)
@@ -279,7 +282,7 @@ def _parse(obj: Any) -> dict:
     return obj
 
 
-def _time(obj: dict) -> float:
+def _time(obj: dict[str, Any]) -> float:
     t = obj.get("t")
     if isinstance(t, bool) or not isinstance(t, (int, float)):
         raise FrameRejected("bad_field", f"'t' must be a number of seconds; got {t!r}")
@@ -292,14 +295,14 @@ def _time(obj: dict) -> float:
     return t
 
 
-def _frame_name(obj: dict) -> str:
+def _frame_name(obj: dict[str, Any]) -> FrameName:
     frame = obj.get("frame", "camera")
-    if frame not in ("camera", "world"):
-        raise FrameRejected("bad_field", f"'frame' must be 'camera' or 'world'; got {frame!r}")
-    return frame
+    if frame == "camera" or frame == "world":
+        return "camera" if frame == "camera" else "world"
+    raise FrameRejected("bad_field", f"'frame' must be 'camera' or 'world'; got {frame!r}")
 
 
-def _joints(obj: dict) -> tuple[np.ndarray, np.ndarray]:
+def _joints(obj: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """(15, 3) joints in the frame's units and (15,) confidences."""
     joints = obj.get("joints")
     if not isinstance(joints, dict):
@@ -326,7 +329,11 @@ def _joints(obj: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _named_values(
-    values: dict, names: tuple[str, ...], what: str, shape: tuple, default: float | None = None
+    values: dict[str, Any],
+    names: tuple[str, ...],
+    what: str,
+    shape: tuple[int, ...],
+    default: float | None = None,
 ) -> np.ndarray:
     unknown = values.keys() - _NAME_SETS[names]
     if unknown:
@@ -380,7 +387,7 @@ def checked_frame(t: float, joints: np.ndarray, frame: str, confidence: np.ndarr
     return out
 
 
-def frame_to_json(frame: SkeletonFrame) -> dict:
+def frame_to_json(frame: SkeletonFrame) -> dict[str, Any]:
     """The wire format of a SkeletonFrame (metres), e.g. for recording."""
     return {
         "t": frame.t,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +30,7 @@ from app.vision.stillness import PreMotion, Stillness, StillnessSettings
 from app.vision.stop import USER, StopDetector, StopTransition
 from app.vision.watchdog import TrackerEvent, Watchdog
 
-RawFrame = dict | str | bytes | SkeletonFrame
+RawFrame = dict[str, Any] | str | bytes | SkeletonFrame
 """A frame as a source delivers it: parsed JSON, JSON text, or an already built frame."""
 
 
@@ -128,7 +129,7 @@ class VisionPipeline:
         return self.validator.accepted
 
     @property
-    def stats(self) -> dict:
+    def stats(self) -> dict[str, Any]:
         """The counts for the console: accepted, rejected by reason, clock jumps believed."""
         v = self.validator
         return {"accepted": v.accepted, "rejected": dict(v.rejected), "reanchored": v.reanchored}

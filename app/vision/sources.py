@@ -35,18 +35,24 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Protocol
+from typing import IO, TYPE_CHECKING, Any, Protocol, Self
 
 from app import jsonout
 from app.errors import InvalidInputError
 from app.skeleton import JOINT_NAMES, SkeletonFrame
-from app.vision.frames import frame_to_json, from_kinect2
-from app.vision.joint_sets import KINECT2_JOINTS
+from app.vision.frames import frame_to_json
+from app.vision.joint_sets import KINECT2_JOINTS, from_kinect2
+
+if TYPE_CHECKING:
+    from websockets.asyncio.server import ServerConnection
+
+Clock = Callable[[], float]
+"""Seconds, monotonic (``time.monotonic``, or a simulated clock in tests)."""
 
 FORMATS = ("jsonl", "kinect2-csv")
 MAX_MESSAGE_BYTES = 2**20  # a frame is ~2 kB; anything above 1 MiB is not a frame
 WS_HARD_MAX_BYTES = 2**24  # the WebSocket library buffers at most this much of one message
-RawFrame = dict | str | bytes | SkeletonFrame
+RawFrame = dict[str, Any] | str | bytes | SkeletonFrame
 
 
 @dataclass(frozen=True)
@@ -111,7 +117,7 @@ class FileSource:
             yield Received(raw, self.clock())
 
 
-def jsonl_frames(path: Path) -> Iterator[dict | str]:
+def jsonl_frames(path: Path) -> Iterator[dict[str, Any] | str]:
     """Each non-empty line, parsed if it is JSON, else as text (the validator rejects it)."""
     with open(path, encoding="utf-8", errors="replace") as f:
         for line in f:
@@ -124,7 +130,7 @@ def jsonl_frames(path: Path) -> Iterator[dict | str]:
                 yield line
 
 
-def kinect2_csv_frames(path: Path) -> Iterator[dict]:
+def kinect2_csv_frames(path: Path) -> Iterator[dict[str, Any]]:
     """Kinect v2 CSV rows (timestamp in 100 ns ticks, 25 x (x, y, z, state)) as wire-format frames."""
     import numpy as np
 
@@ -212,17 +218,22 @@ class _QueueSource:
         while not (self._closed.is_set() and not self._queue):
             yield from self.poll(0.05)
 
-    def __enter__(self):
+    def close(self) -> None:
+        raise NotImplementedError  # each source closes its own socket or server
+
+    def __enter__(self) -> Self:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
 class UdpSource(_QueueSource):
     """Frames as UDP datagrams, one JSON object each."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 0, max_queue: int = 1000, clock=time.monotonic):
+    def __init__(
+        self, host: str = "127.0.0.1", port: int = 0, max_queue: int = 1000, clock: Clock = time.monotonic
+    ):
         super().__init__(host, port, max_queue, clock)
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -258,7 +269,9 @@ class UdpSource(_QueueSource):
 class WebSocketSource(_QueueSource):
     """Frames as WebSocket messages (text or binary), one JSON object each."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 0, max_queue: int = 1000, clock=time.monotonic):
+    def __init__(
+        self, host: str = "127.0.0.1", port: int = 0, max_queue: int = 1000, clock: Clock = time.monotonic
+    ):
         super().__init__(host, port, max_queue, clock)
         self._ready = threading.Event()
         self._startup_error: Exception | None = None
@@ -289,7 +302,7 @@ class WebSocketSource(_QueueSource):
         async with server:
             await self._stop.wait()
 
-    async def _handle(self, websocket) -> None:
+    async def _handle(self, websocket: ServerConnection) -> None:
         from websockets.exceptions import ConnectionClosed
 
         try:
@@ -343,11 +356,11 @@ class Recorder:
     def __enter__(self) -> Recorder:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-def _as_object(raw: RawFrame) -> dict | None:
+def _as_object(raw: RawFrame) -> dict[str, Any] | None:
     if isinstance(raw, SkeletonFrame):
         return frame_to_json(raw)
     if isinstance(raw, dict):

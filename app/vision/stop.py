@@ -118,7 +118,7 @@ class _MaxQueue:
         if self.start == self.back:
             return self.back_max
         front = self.front_max[self.start - self.front0]
-        return front if self.back == self.n else np.maximum(front, self.back_max)
+        return front if self.back == self.n else np.asarray(np.maximum(front, self.back_max))
 
     def samples(self) -> np.ndarray:
         """(n, D) view of every vector in the window, oldest first."""
@@ -220,7 +220,7 @@ class StopDetector:
         return self._transitions(t, stopped)
 
     def _vector(self, state: BodyState, t: float) -> np.ndarray:
-        arrays = []
+        arrays: list[np.ndarray | tuple[float]] = []
         for name in BODY_PARTS:
             p = state.parts[name]
             arrays += [p.position, p.quat]
