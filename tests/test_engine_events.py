@@ -39,3 +39,21 @@ def test_unknown_kind_names_the_valid_ones():
 def test_kinds_are_unique():
     kinds = [cls.kind for cls in ev.EVENT_TYPES.values()]
     assert len(kinds) == len(set(kinds))
+
+
+def test_an_events_values_cannot_be_changed_by_a_consumer_and_survive_pickling():
+    import pickle
+
+    q0 = {"left": [0.0] * 7}
+    e = ev.EpisodeStarted(0.0, "A1.1", constraints=["head.x > 0.9"], q0=q0, known=[{"part": "head"}])
+    q0["left"][0] = 1.0  # the caller's own list: the event kept a copy
+    assert e.q0["left"][0] == 0.0 and e.constraints == ("head.x > 0.9",)
+    with pytest.raises(TypeError, match="read-only"):
+        e.known[0]["part"] = "torso"  # type: ignore[index]
+    with pytest.raises(AttributeError):
+        e.q0["left"].append(1.0)  # type: ignore[attr-defined]
+    stopped = ev.UserStopped(1.0, "A1.3", parts={"head": np.array([0.9, 0.0, 1.6, 0.0])})
+    with pytest.raises(ValueError):
+        stopped.parts["head"][0] = 0.0
+    back = pickle.loads(pickle.dumps(e))
+    assert back == e and json.dumps(back.to_payload())
