@@ -61,7 +61,7 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     else:
         s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
         q = np.array([(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s])
-    q = q / np.linalg.norm(q)
+    q = np.asarray(q / np.linalg.norm(q))
     return -q if q[3] < 0 else q
 
 
@@ -106,6 +106,22 @@ def quat_from_yaw(yaw: float) -> np.ndarray:
 def yaw_of_matrix(R: np.ndarray) -> float:
     """Heading [rad] of a frame's x axis projected on the floor, about +z."""
     return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def pose_tolerance(values: object, what: str) -> np.ndarray:
+    """A read-only (7,) tolerance on a pose: x, y, z [m] and qx, qy, qz, qw, each positive and finite.
+
+    ``what`` names the tolerance in the error ("goal tolerance", "expectation tolerance").
+    """
+    try:
+        tol = np.array(values, dtype=float)
+    except (TypeError, ValueError):  # not numbers at all
+        tol = np.zeros(0)
+    if tol.shape != (7,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
+        valid = "7 positive finite numbers (x y z [m], qx qy qz qw)"
+        raise InvalidInputError(f"{what} must be {valid}; got {values!r}")
+    tol.setflags(write=False)
+    return tol
 
 
 def wrap_angle(a: float) -> float:
@@ -179,7 +195,7 @@ class Pose:
     def transform_points(self, pts: np.ndarray) -> np.ndarray:
         """Map (N, 3) points from this pose's child frame to its parent frame."""
         pts = np.asarray(pts, dtype=float)
-        return pts @ self.rotation.T + self.position
+        return np.asarray(pts @ self.rotation.T + self.position)
 
     def as_list(self) -> list[float]:
         """[x, y, z, qx, qy, qz, qw], the paper's P_i without tolerances."""

@@ -1,4 +1,4 @@
-"""Repositioning requests and their expectations (paper section 3.4).
+"""Repositioning requests (paper section 3.4); their expectations are ``app.expectation``'s.
 
 The eight motion actions, phrased from the user's side (DESIGN section 2):
 forwards (towards the robot) is -x, backwards +x, left (the user's left) -y,
@@ -12,8 +12,9 @@ from typing import Literal
 
 import numpy as np
 
-from app.body.parts import BodyPartPose, check_part
+from app.body.parts import check_part
 from app.errors import InvalidInputError, UnknownNameError
+from app.expectation import Expectation
 
 Action = Literal["forwards", "backwards", "left", "right", "up", "down", "turn_left", "turn_right"]
 ACTIONS: tuple[str, ...] = (
@@ -55,27 +56,6 @@ def check_action(name: str) -> Action:
 
 
 @dataclass(frozen=True)
-class Expectation:
-    """e = <b, L, TOL>: where body part b should be once the user stops."""
-
-    expected: BodyPartPose
-    """L: the expected pose of the part, in world."""
-    tolerance: np.ndarray
-    """(7,) TOL for x, y, z [m] and qx, qy, qz, qw."""
-
-    @property
-    def part(self) -> str:
-        return self.expected.part
-
-    def __post_init__(self) -> None:
-        tol = np.array(self.tolerance, dtype=float)
-        if tol.shape != (7,) or np.any(~np.isfinite(tol)) or np.any(tol <= 0):
-            raise InvalidInputError(f"expectation tolerance must be 7 positive numbers; got {tol!r}")
-        tol.setflags(write=False)
-        object.__setattr__(self, "tolerance", tol)
-
-
-@dataclass(frozen=True)
 class RepositioningRequest:
     """One motion action asked of the user, e.g. forwards(0.3) on the torso."""
 
@@ -100,6 +80,11 @@ class RepositioningRequest:
         return ACTION_AXIS[self.action]
 
     @property
+    def sign(self) -> float:
+        """+1 when the action increases the part's coordinate on ``axis``, -1 when it decreases it."""
+        return ACTION_SIGN[self.action]
+
+    @property
     def signed_delta(self) -> float:
         """Change of the part's coordinate on ``axis`` that the request asks for."""
-        return ACTION_SIGN[self.action] * self.amount
+        return self.sign * self.amount

@@ -124,3 +124,14 @@ def test_bad_positions_are_refused_and_poses_are_read_only():
     p = Pose(np.zeros(3))
     with pytest.raises(ValueError):
         p.position[0] = 1.0
+
+
+@pytest.mark.parametrize("bad", [[0.05] * 6, [0.05] * 6 + [0.0], [0.05] * 6 + [float("nan")], "wide", None])
+def test_a_pose_tolerance_that_is_not_seven_positive_numbers_names_what_is_valid(bad):
+    from app.errors import InvalidInputError
+    from app.geometry import pose_tolerance
+
+    with pytest.raises(InvalidInputError, match=r"goal tolerance must be 7 positive finite numbers \(x y z"):
+        pose_tolerance(bad, "goal tolerance")
+    tol = pose_tolerance([0.05] * 7, "goal tolerance")
+    assert tol.shape == (7,) and not tol.flags.writeable

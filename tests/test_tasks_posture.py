@@ -83,7 +83,7 @@ def test_up_request_on_an_arm_expects_only_its_height():
     (req,) = plan_interactions(rest, (1.0, 0.0, 0.0), z_targets={"left_arm": z})
     assert (req.action, req.part) == ("up", "left_arm")
     assert req.text.startswith("Please raise your left arm")
-    from app.vision.expectation import verify_expectation
+    from app.expectation import verify_expectation
 
     assert verify_expectation(req.expectations, lifted).met
     assert not verify_expectation(req.expectations, rest).met  # not lifted: not met

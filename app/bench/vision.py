@@ -28,12 +28,11 @@ from app import jsonout
 from app.body.capsules import capsule_body, skeleton_grid
 from app.body.parts import BodyPartPose
 from app.body.person import ArmPose, PersonModel, Placement, wheelchair
+from app.expectation import Expectation, verify_expectation
 from app.geometry import Pose
-from app.requests import Expectation
 from app.skeleton import JOINT_NAMES
 from app.vision.camera import CameraModel, load_camera
 from app.vision.depth import DepthNoise, depth_grid, render_depth
-from app.vision.expectation import verify_expectation
 from app.vision.pipeline import VisionPipeline
 
 

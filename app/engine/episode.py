@@ -51,6 +51,7 @@ from app.engine.stillness_text import stillness_text
 from app.engine.variants import PlanWait, Variants
 from app.engine.vocabulary import LINES, MODES, HaltReason, Mode, Outcome, Phase
 from app.errors import UnknownNameError
+from app.expectation import verify_expectation
 from app.feasible.placements import BodySize, estimate_body_size
 from app.interaction.planner import plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
@@ -61,7 +62,6 @@ from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
 from app.tasks.goals import PoseGoal
 from app.tasks.template import Template, instantiate
-from app.vision.expectation import verify_expectation
 from app.vision.stillness import PreMotion
 from app.vision.watchdog import TrackerEvent
 

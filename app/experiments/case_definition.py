@@ -24,9 +24,9 @@ from dataclasses import replace
 
 import numpy as np
 
+from app.expectation import axis_tolerance
 from app.experiments.trial import TrialResult, TrialSpec, run_trial
 from app.feasible.placements import BodySize
-from app.interaction.expectations import axis_tolerance
 from app.interaction.planner import DEFAULT_TOLERANCE
 from app.session.world import World
 

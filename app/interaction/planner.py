@@ -22,9 +22,10 @@ import numpy as np
 
 from app.body.parts import BODY_PARTS, BodyPartPose, BodyState, check_part
 from app.errors import InvalidInputError
-from app.geometry import Pose, quat_from_yaw, quat_multiply, rot_z, wrap_angle
+from app.expectation import Expectation
+from app.geometry import Pose, pose_tolerance, quat_from_yaw, quat_multiply, rot_z, wrap_angle
 from app.interaction.phrasing import phrase
-from app.requests import ACTION_AXIS, ACTION_SIGN, Expectation, RepositioningRequest, check_action
+from app.requests import ACTION_AXIS, ACTION_SIGN, RepositioningRequest, check_action
 
 DEFAULT_TOLERANCE = (0.06, 0.06, 0.06, 0.08, 0.08, 0.08, 0.08)
 """Expectation TOL: x, y, z [m] (a person places themselves to a few cm) and
@@ -45,9 +46,7 @@ class InteractionSettings:
     def __post_init__(self) -> None:
         if not (self.skip_m > 0 and self.skip_rad > 0):
             raise InvalidInputError(f"skip tolerances must be positive; got {self.skip_m}, {self.skip_rad}")
-        tol = np.asarray(self.tolerance, dtype=float)
-        if tol.shape != (7,) or np.any(~np.isfinite(tol)) or np.any(tol <= 0):
-            raise InvalidInputError(f"expectation tolerance must be 7 positive numbers; got {self.tolerance}")
+        pose_tolerance(self.tolerance, "expectation tolerance")
 
 
 ARM_LIFT_XY_TOL_M = 0.3  # [m] an arm lifted by shoulder flexion also swings forwards (~0.1-0.2 m)
@@ -90,11 +89,11 @@ def expected_body(current: BodyState, action: str, amount: float, part: str = "t
             parts[name] = bp
         elif axis == "yaw":
             p = pivot + rot_z(delta) @ (bp.position - pivot)
-            parts[name] = BodyPartPose(name, Pose(p, quat_multiply(quat_from_yaw(delta), bp.quat)))
+            parts[name] = BodyPartPose(bp.part, Pose(p, quat_multiply(quat_from_yaw(delta), bp.quat)))
         else:
             step = np.zeros(3)
             step["xyz".index(axis)] = delta
-            parts[name] = BodyPartPose(name, Pose(bp.position + step, bp.quat))
+            parts[name] = BodyPartPose(bp.part, Pose(bp.position + step, bp.quat))
     turned = axis == "yaw" and part == "torso"
     user_yaw = wrap_angle(current.user_yaw + delta) if turned else current.user_yaw
     return BodyState(t=current.t, parts=parts, user_yaw=user_yaw)

@@ -52,7 +52,7 @@ import numpy as np
 
 from app.body.parts import AXES, BodyState, check_axis, check_part
 from app.errors import InvalidInputError
-from app.interaction.expectations import fell_short
+from app.expectation import fell_short
 from app.requests import ACTION_AXIS, ACTION_SIGN, RepositioningRequest
 
 Op = Literal[">", "<"]

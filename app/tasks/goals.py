@@ -11,8 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.arms import check_arm
-from app.errors import InvalidInputError
-from app.geometry import Pose, quat_align_sign
+from app.geometry import Pose, pose_tolerance, quat_align_sign
 
 
 @dataclass(frozen=True)
@@ -30,13 +29,7 @@ class PoseGoal:
 
     def __post_init__(self) -> None:
         check_arm(self.arm)
-        tol = np.array(self.tolerance, dtype=float)
-        if tol.shape != (7,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
-            raise InvalidInputError(
-                f"goal tolerance must be 7 positive finite numbers (x y z qx qy qz qw); got {tol!r}"
-            )
-        tol.setflags(write=False)
-        object.__setattr__(self, "tolerance", tol)
+        object.__setattr__(self, "tolerance", pose_tolerance(self.tolerance, "goal tolerance"))
 
     def errors(self, achieved: Pose) -> np.ndarray:
         """(7,) |P_d - P*_d| per dimension, quaternion sign chosen so q == -q."""

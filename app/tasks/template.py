@@ -24,7 +24,7 @@ from app.arms import check_arm
 from app.body.parts import BodyState, check_part
 from app.body.person import ArmPose
 from app.errors import InvalidInputError
-from app.geometry import Pose, quat_from_yaw
+from app.geometry import Pose, pose_tolerance, quat_from_yaw
 from app.tasks.goals import PoseGoal
 
 Reference = Literal["pose", "upright"]
@@ -57,11 +57,7 @@ class TemplateGoal:
         check_part(self.part)
         if self.reference not in REFERENCES:
             raise InvalidInputError(f"goal reference must be one of {REFERENCES}; got {self.reference!r}")
-        tol = np.array(self.tolerance, dtype=float)
-        if tol.shape != (7,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
-            raise InvalidInputError(f"goal tolerance must be 7 positive finite numbers; got {tol!r}")
-        tol.setflags(write=False)
-        object.__setattr__(self, "tolerance", tol)
+        object.__setattr__(self, "tolerance", pose_tolerance(self.tolerance, "goal tolerance"))
 
     def T_world_reference(self, body: BodyState) -> Pose:
         """The frame the offset is written in, from the tracked part."""

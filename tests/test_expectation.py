@@ -12,11 +12,10 @@ from hypothesis import strategies as st
 
 from app.body.parts import BodyPartPose, BodyState
 from app.errors import InvalidInputError, UnknownNameError
+from app.expectation import Expectation, verify_expectation
 from app.geometry import Pose, quat_from_axis_angle, quat_from_yaw, quat_multiply
-from app.requests import Expectation
 from app.skeleton import SkeletonFrame
 from app.vision.body_parts import body_state
-from app.vision.expectation import verify_expectation
 
 TOL = np.array([0.05, 0.05, 0.05, 0.1, 0.1, 0.1, 0.1])
 
