@@ -90,3 +90,21 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(
                 pytest.mark.xfail(reason="known failure after the session's merges", strict=False)
             )
+
+
+@pytest.fixture
+def downgrade_db():
+    """``alembic downgrade base`` on an engine: every migration's downgrade, newest first."""
+    from alembic import command
+    from alembic.config import Config
+
+    from app.storage.db import ALEMBIC_INI, MIGRATIONS_DIR
+
+    def downgrade(engine) -> None:
+        cfg = Config(str(ALEMBIC_INI))
+        cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+        with engine.begin() as conn:
+            cfg.attributes["connection"] = conn
+            command.downgrade(cfg, "base")
+
+    return downgrade

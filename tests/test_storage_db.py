@@ -103,3 +103,14 @@ def test_safe_url_hides_passwords():
     assert "pw" not in safe_url("postgresql+psycopg2://u:pw@h/db")
     engine = memory_engine()
     check_connection(engine)
+
+
+def test_every_migration_downgrades_and_the_chain_upgrades_again(tmp_path, downgrade_db):
+    engine = create_engine_for(f"sqlite:///{tmp_path / 'm.sqlite'}")
+    init_db(engine)
+    downgrade_db(engine)
+    assert set(inspect(engine).get_table_names()) <= {"alembic_version"}
+    init_db(engine)
+    with engine.connect() as c:
+        diff = compare_metadata(MigrationContext.configure(c, opts={"compare_type": True}), SQLModel.metadata)
+    assert diff == []

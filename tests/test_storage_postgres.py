@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
-from sqlalchemy import text
+from sqlalchemy import inspect, text
 from sqlmodel import Session, SQLModel
 
 from app.learning.constraints import Constraint
@@ -154,3 +154,14 @@ def test_episode_list_source_and_json_round_trip_on_postgres(engine):
         assert s.get(EpisodeRow, new).source == "live"
     doc["episode"].pop("id"), again["episode"].pop("id")
     assert again == doc and len(doc["frames"]) == 40
+
+
+def test_every_migration_downgrades_and_the_chain_upgrades_again_on_postgres(engine, downgrade_db):
+    downgrade_db(engine)
+    assert set(inspect(engine).get_table_names()) <= {"alembic_version"}
+    init_db(engine)
+    with engine.connect() as c:
+        assert (
+            compare_metadata(MigrationContext.configure(c, opts={"compare_type": True}), SQLModel.metadata)
+            == []
+        )

@@ -11,6 +11,8 @@ import sqlalchemy as sa
 import sqlmodel
 from alembic import op
 
+from app.storage.migration_ops import create_table
+
 
 revision: str = '0001'
 down_revision: str | None = None
@@ -19,7 +21,7 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    op.create_table('accounts',
+    create_table('accounts',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('username', sqlmodel.sql.sqltypes.AutoString(), nullable=False),
     sa.Column('password_hash', sqlmodel.sql.sqltypes.AutoString(), nullable=False),
@@ -27,24 +29,22 @@ def upgrade() -> None:
     sa.Column('active', sa.Boolean(), nullable=False),
     sa.Column('created', sa.DateTime(timezone=True), nullable=False),
     sa.CheckConstraint("role IN ('operator', 'therapist', 'admin')", name='ck_accounts_role'),
-    sa.PrimaryKeyConstraint('id')
+    sa.PrimaryKeyConstraint('id'),
+    unique=('username',)
     )
-    with op.batch_alter_table('accounts', schema=None) as batch_op:
-        batch_op.create_index(batch_op.f('ix_accounts_username'), ['username'], unique=True)
 
-    op.create_table('users',
+    create_table('users',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('name', sqlmodel.sql.sqltypes.AutoString(), nullable=False),
     sa.Column('height_m', sa.Float(), nullable=True),
     sa.Column('seated', sa.Boolean(), nullable=False),
     sa.Column('notes', sqlmodel.sql.sqltypes.AutoString(), nullable=False),
     sa.Column('created', sa.DateTime(timezone=True), nullable=False),
-    sa.PrimaryKeyConstraint('id')
+    sa.PrimaryKeyConstraint('id'),
+    unique=('name',)
     )
-    with op.batch_alter_table('users', schema=None) as batch_op:
-        batch_op.create_index(batch_op.f('ix_users_name'), ['name'], unique=True)
 
-    op.create_table('constraints',
+    create_table('constraints',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('uid', sqlmodel.sql.sqltypes.AutoString(), nullable=False),
     sa.Column('user_id', sa.Integer(), nullable=False),
@@ -67,13 +67,11 @@ def upgrade() -> None:
     sa.CheckConstraint('ns >= 0 AND nf >= 0', name='ck_constraints_counts'),
     sa.CheckConstraint('version >= 1', name='ck_constraints_version'),
     sa.ForeignKeyConstraint(['user_id'], ['users.id'], ondelete='CASCADE'),
-    sa.PrimaryKeyConstraint('id')
+    sa.PrimaryKeyConstraint('id'),
+    index=('user_id',), unique=('uid',)
     )
-    with op.batch_alter_table('constraints', schema=None) as batch_op:
-        batch_op.create_index(batch_op.f('ix_constraints_uid'), ['uid'], unique=True)
-        batch_op.create_index(batch_op.f('ix_constraints_user_id'), ['user_id'], unique=False)
 
-    op.create_table('episodes',
+    create_table('episodes',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('user_id', sa.Integer(), nullable=False),
     sa.Column('task', sqlmodel.sql.sqltypes.AutoString(), nullable=False),
@@ -87,12 +85,11 @@ def upgrade() -> None:
     sa.Column('duration_s', sa.Float(), nullable=True),
     sa.Column('info', sa.JSON(), nullable=False),
     sa.ForeignKeyConstraint(['user_id'], ['users.id'], ondelete='CASCADE'),
-    sa.PrimaryKeyConstraint('id')
+    sa.PrimaryKeyConstraint('id'),
+    index=('user_id',)
     )
-    with op.batch_alter_table('episodes', schema=None) as batch_op:
-        batch_op.create_index(batch_op.f('ix_episodes_user_id'), ['user_id'], unique=False)
 
-    op.create_table('constraint_edits',
+    create_table('constraint_edits',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('constraint_id', sa.Integer(), nullable=False),
     sa.Column('episode_id', sa.Integer(), nullable=True),
@@ -103,13 +100,11 @@ def upgrade() -> None:
     sa.Column('why', sqlmodel.sql.sqltypes.AutoString(), nullable=False),
     sa.ForeignKeyConstraint(['constraint_id'], ['constraints.id'], ondelete='CASCADE'),
     sa.ForeignKeyConstraint(['episode_id'], ['episodes.id'], ondelete='SET NULL'),
-    sa.PrimaryKeyConstraint('id')
+    sa.PrimaryKeyConstraint('id'),
+    index=('constraint_id', 'episode_id',)
     )
-    with op.batch_alter_table('constraint_edits', schema=None) as batch_op:
-        batch_op.create_index(batch_op.f('ix_constraint_edits_constraint_id'), ['constraint_id'], unique=False)
-        batch_op.create_index(batch_op.f('ix_constraint_edits_episode_id'), ['episode_id'], unique=False)
 
-    op.create_table('events',
+    create_table('events',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('episode_id', sa.Integer(), nullable=False),
     sa.Column('seq', sa.Integer(), nullable=False),
@@ -118,12 +113,11 @@ def upgrade() -> None:
     sa.Column('payload', sa.JSON(), nullable=False),
     sa.ForeignKeyConstraint(['episode_id'], ['episodes.id'], ondelete='CASCADE'),
     sa.PrimaryKeyConstraint('id'),
-    sa.UniqueConstraint('episode_id', 'seq', name='uq_events_episode_seq')
+    sa.UniqueConstraint('episode_id', 'seq', name='uq_events_episode_seq'),
+    index=('episode_id',)
     )
-    with op.batch_alter_table('events', schema=None) as batch_op:
-        batch_op.create_index(batch_op.f('ix_events_episode_id'), ['episode_id'], unique=False)
 
-    op.create_table('frame_chunks',
+    create_table('frame_chunks',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('episode_id', sa.Integer(), nullable=False),
     sa.Column('seq', sa.Integer(), nullable=False),
@@ -135,41 +129,16 @@ def upgrade() -> None:
     sa.Column('data', sa.LargeBinary(), nullable=False),
     sa.ForeignKeyConstraint(['episode_id'], ['episodes.id'], ondelete='CASCADE'),
     sa.PrimaryKeyConstraint('id'),
-    sa.UniqueConstraint('episode_id', 'seq', name='uq_frame_chunks_episode_seq')
+    sa.UniqueConstraint('episode_id', 'seq', name='uq_frame_chunks_episode_seq'),
+    index=('episode_id',)
     )
-    with op.batch_alter_table('frame_chunks', schema=None) as batch_op:
-        batch_op.create_index(batch_op.f('ix_frame_chunks_episode_id'), ['episode_id'], unique=False)
 
 
-
-def downgrade() -> None:
-    with op.batch_alter_table('frame_chunks', schema=None) as batch_op:
-        batch_op.drop_index(batch_op.f('ix_frame_chunks_episode_id'))
-
+def downgrade() -> None:  # a dropped table takes its indexes with it
     op.drop_table('frame_chunks')
-    with op.batch_alter_table('events', schema=None) as batch_op:
-        batch_op.drop_index(batch_op.f('ix_events_episode_id'))
-
     op.drop_table('events')
-    with op.batch_alter_table('constraint_edits', schema=None) as batch_op:
-        batch_op.drop_index(batch_op.f('ix_constraint_edits_episode_id'))
-        batch_op.drop_index(batch_op.f('ix_constraint_edits_constraint_id'))
-
     op.drop_table('constraint_edits')
-    with op.batch_alter_table('episodes', schema=None) as batch_op:
-        batch_op.drop_index(batch_op.f('ix_episodes_user_id'))
-
     op.drop_table('episodes')
-    with op.batch_alter_table('constraints', schema=None) as batch_op:
-        batch_op.drop_index(batch_op.f('ix_constraints_user_id'))
-        batch_op.drop_index(batch_op.f('ix_constraints_uid'))
-
     op.drop_table('constraints')
-    with op.batch_alter_table('users', schema=None) as batch_op:
-        batch_op.drop_index(batch_op.f('ix_users_name'))
-
     op.drop_table('users')
-    with op.batch_alter_table('accounts', schema=None) as batch_op:
-        batch_op.drop_index(batch_op.f('ix_accounts_username'))
-
     op.drop_table('accounts')

@@ -12,6 +12,8 @@ import sqlalchemy as sa
 import sqlmodel
 from alembic import op
 
+from app.storage.migration_ops import add_columns, create_table, drop_columns
+
 revision: str = "0003"
 down_revision: str | None = "0006"  # chained after main's 0006 on merging main
 branch_labels: str | Sequence[str] | None = None
@@ -19,16 +21,17 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    with op.batch_alter_table("users", schema=None) as b:
-        b.add_column(sa.Column("active", sa.Boolean(), nullable=False, server_default=sa.true()))
+    add_columns("users", sa.Column("active", sa.Boolean(), nullable=False, server_default=sa.true()))
     with op.batch_alter_table("constraints", schema=None) as b:
         b.add_column(sa.Column("conf0", sa.Float(), nullable=True))
         b.create_check_constraint("ck_constraints_conf0", "conf0 IS NULL OR (conf0 >= 0 AND conf0 <= 1)")
-    with op.batch_alter_table("accounts", schema=None) as b:
-        b.add_column(sa.Column("failed_logins", sa.Integer(), nullable=False, server_default="0"))
-        b.add_column(sa.Column("locked_until", sa.DateTime(timezone=True), nullable=True))
-        b.add_column(sa.Column("last_login", sa.DateTime(timezone=True), nullable=True))
-    op.create_table(
+    add_columns(
+        "accounts",
+        sa.Column("failed_logins", sa.Integer(), nullable=False, server_default="0"),
+        sa.Column("locked_until", sa.DateTime(timezone=True), nullable=True),
+        sa.Column("last_login", sa.DateTime(timezone=True), nullable=True),
+    )
+    create_table(
         "audit_events",
         sa.Column("id", sa.Integer(), nullable=False),
         sa.Column("when", sa.DateTime(timezone=True), nullable=False),
@@ -40,23 +43,14 @@ def upgrade() -> None:
         sa.Column("before", sa.JSON(), nullable=True),
         sa.Column("after", sa.JSON(), nullable=True),
         sa.PrimaryKeyConstraint("id"),
+        index=("action", "target"),
     )
-    with op.batch_alter_table("audit_events", schema=None) as b:
-        b.create_index(b.f("ix_audit_events_action"), ["action"], unique=False)
-        b.create_index(b.f("ix_audit_events_target"), ["target"], unique=False)
 
 
 def downgrade() -> None:
-    with op.batch_alter_table("audit_events", schema=None) as b:
-        b.drop_index(b.f("ix_audit_events_target"))
-        b.drop_index(b.f("ix_audit_events_action"))
     op.drop_table("audit_events")
-    with op.batch_alter_table("accounts", schema=None) as b:
-        b.drop_column("last_login")
-        b.drop_column("locked_until")
-        b.drop_column("failed_logins")
+    drop_columns("accounts", "last_login", "locked_until", "failed_logins")
     with op.batch_alter_table("constraints", schema=None) as b:
         b.drop_constraint("ck_constraints_conf0", type_="check")
         b.drop_column("conf0")
-    with op.batch_alter_table("users", schema=None) as b:
-        b.drop_column("active")
+    drop_columns("users", "active")

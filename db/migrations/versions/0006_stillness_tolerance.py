@@ -11,6 +11,8 @@ import sqlalchemy as sa
 import sqlmodel
 from alembic import op
 
+from app.storage.migration_ops import add_columns, create_table, drop_columns
+
 revision: str = "0006"
 down_revision: str | None = "0004"  # chained after main's 0004 on merging main
 branch_labels: str | Sequence[str] | None = None
@@ -18,10 +20,8 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    with op.batch_alter_table("users", schema=None) as batch_op:
-        batch_op.add_column(sa.Column("stillness_tolerance_m", sa.Float(), nullable=True))
-
-    op.create_table(
+    add_columns("users", sa.Column("stillness_tolerance_m", sa.Float(), nullable=True))
+    create_table(
         "user_setting_edits",
         sa.Column("id", sa.Integer(), nullable=False),
         sa.Column("user_id", sa.Integer(), nullable=False),
@@ -33,14 +33,10 @@ def upgrade() -> None:
         sa.Column("why", sqlmodel.sql.sqltypes.AutoString(), nullable=False),
         sa.ForeignKeyConstraint(["user_id"], ["users.id"], ondelete="CASCADE"),
         sa.PrimaryKeyConstraint("id"),
+        index=("user_id",),
     )
-    with op.batch_alter_table("user_setting_edits", schema=None) as batch_op:
-        batch_op.create_index(batch_op.f("ix_user_setting_edits_user_id"), ["user_id"], unique=False)
 
 
 def downgrade() -> None:
-    with op.batch_alter_table("user_setting_edits", schema=None) as batch_op:
-        batch_op.drop_index(batch_op.f("ix_user_setting_edits_user_id"))
     op.drop_table("user_setting_edits")
-    with op.batch_alter_table("users", schema=None) as batch_op:
-        batch_op.drop_column("stillness_tolerance_m")
+    drop_columns("users", "stillness_tolerance_m")
