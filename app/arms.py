@@ -2,19 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
-from app.errors import UnknownNameError
+from app.errors import check_name
 
 ArmName = Literal["left", "right"]
-ARMS: tuple[str, ...] = ("left", "right")
+ARMS: tuple[ArmName, ...] = get_args(ArmName)
 ARM_JOINT_SUFFIXES = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 
 
 def check_arm(arm: str) -> ArmName:
-    if arm not in ARMS:
-        raise UnknownNameError("arm", arm, ARMS)
-    return arm  # type: ignore[return-value]
+    return check_name("arm", arm, ARMS)
 
 
 def gripper_frame(arm: str) -> str:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from typing import TypeVar
+
+N = TypeVar("N", bound=str)
+
 
 class DressingError(Exception):
     """Base class of every error this project raises on purpose."""
@@ -41,6 +45,15 @@ class UnknownNameError(InvalidInputError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message
         return self.args[0]
+
+
+def check_name(kind: str, name: object, valid: tuple[N, ...]) -> N:
+    """``name`` if it is one of ``valid`` (typed as the ``Literal`` they are), else UnknownNameError
+    naming the valid ones: the one check behind ``check_part``, ``check_axis``, ``check_arm``, ..."""
+    for v in valid:
+        if v == name:
+            return v
+    raise UnknownNameError(kind, name, valid)
 
 
 class PlanningError(DressingError):

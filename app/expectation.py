@@ -28,7 +28,7 @@ from typing import Protocol
 
 import numpy as np
 
-from app.body.parts import BodyPartPose, BodyState
+from app.body.parts import BodyPartName, BodyPartPose, BodyState
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import pose_tolerance, quat_align_sign, wrap_angle
 
@@ -56,7 +56,7 @@ class Expectation:
     """(7,) TOL for x, y, z [m] and qx, qy, qz, qw."""
 
     @property
-    def part(self) -> str:
+    def part(self) -> BodyPartName:
         return self.expected.part
 
     def __post_init__(self) -> None:

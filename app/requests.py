@@ -8,26 +8,17 @@ right +y, up/down +-z, turn_left +theta about +z, turn_right -theta.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
-from app.body.parts import check_part
-from app.errors import InvalidInputError, UnknownNameError
+from app.body.parts import Axis, check_part
+from app.errors import InvalidInputError, check_name
 from app.expectation import Expectation
 
 Action = Literal["forwards", "backwards", "left", "right", "up", "down", "turn_left", "turn_right"]
-ACTIONS: tuple[str, ...] = (
-    "forwards",
-    "backwards",
-    "left",
-    "right",
-    "up",
-    "down",
-    "turn_left",
-    "turn_right",
-)
-ACTION_AXIS: dict[str, str] = {
+ACTIONS: tuple[Action, ...] = get_args(Action)
+ACTION_AXIS: dict[str, Axis] = {
     "forwards": "x",
     "backwards": "x",
     "left": "y",
@@ -50,9 +41,7 @@ ACTION_SIGN: dict[str, float] = {
 
 
 def check_action(name: str) -> Action:
-    if name not in ACTIONS:
-        raise UnknownNameError("action", name, ACTIONS)
-    return name  # type: ignore[return-value]
+    return check_name("action", name, ACTIONS)
 
 
 @dataclass(frozen=True)

@@ -9,31 +9,27 @@ whole part poses. The rule that derives each part from the joints is in
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
-from app.errors import UnknownNameError
+from app.errors import check_name
 from app.geometry import Pose, yaw_of_matrix
 
-BODY_PARTS: tuple[str, ...] = ("head", "torso", "left_arm", "right_arm")
-AXES: tuple[str, ...] = ("x", "y", "z", "yaw")
 BodyPartName = Literal["head", "torso", "left_arm", "right_arm"]
 Axis = Literal["x", "y", "z", "yaw"]
+BODY_PARTS: tuple[BodyPartName, ...] = get_args(BodyPartName)
+AXES: tuple[Axis, ...] = get_args(Axis)
 POSE_DIMENSIONS: tuple[str, ...] = ("x", "y", "z", "qx", "qy", "qz", "qw")
 """The paper's 7 dimensions of a pose, in the order of tolerance vectors."""
 
 
 def check_part(name: str) -> BodyPartName:
-    if name not in BODY_PARTS:
-        raise UnknownNameError("body part", name, BODY_PARTS)
-    return name  # type: ignore[return-value]
+    return check_name("body part", name, BODY_PARTS)
 
 
 def check_axis(name: str) -> Axis:
-    if name not in AXES:
-        raise UnknownNameError("axis", name, AXES)
-    return name  # type: ignore[return-value]
+    return check_name("axis", name, AXES)
 
 
 @dataclass(frozen=True)

@@ -56,7 +56,7 @@ from app.feasible.placements import BodySize, estimate_body_size
 from app.interaction.planner import plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
 from app.learning.constraints import ConstraintChange
-from app.learning.selection import SelectionSettings, select_placement
+from app.learning.selection import Policy, SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
@@ -71,7 +71,7 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class EpisodeSettings:
-    policy: str = "fewest-requests"
+    policy: Policy = "fewest-requests"
     seed: int = 0
     initial_confidence: float = 1.0  # the paper's starting confidence
     max_rounds: int = 6  # pose selections before the episode gives up
@@ -121,7 +121,7 @@ class Episode:
         self.sinks = list(sinks)
         self.frame_sinks = list(frame_sinks)
         self.rng = np.random.default_rng(settings.seed)
-        self.selection = SelectionSettings(policy=settings.policy)  # type: ignore[arg-type]
+        self.selection = SelectionSettings(policy=settings.policy)
         self.events: list[ev.EpisodeEvent] = []
         self.changes: list[ConstraintChange] = []  # ConstraintChange records, in order, for storage
         self.phase = Phase.WAIT_STILL

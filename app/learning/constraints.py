@@ -50,13 +50,13 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from app.body.parts import AXES, BodyState, check_axis, check_part
-from app.errors import InvalidInputError
+from app.body.parts import AXES, Axis, BodyPartName, BodyState, check_axis, check_part
+from app.errors import InvalidInputError, check_name
 from app.expectation import fell_short
 from app.requests import ACTION_AXIS, ACTION_SIGN, RepositioningRequest
 
 Op = Literal[">", "<"]
-OPS: tuple[str, ...] = (">", "<")
+OPS: tuple[Op, ...] = get_args(Op)
 Source = Literal["learned", "therapist"]
 SOURCES: tuple[str, ...] = ("learned", "therapist")
 ChangeKind = Literal["inferred", "updated", "relaxed", "confidence_changed"]
@@ -173,7 +173,9 @@ class Constraint:
                 f"e.g. 'head.x > 0.9' (axes: {', '.join(AXES)}; yaw in radians)"
             )
         part, axis, op, bound = m.groups()
-        return Constraint(check_part(part), check_axis(axis), op, float(bound), **fields)  # type: ignore[arg-type]
+        return Constraint(
+            check_part(part), check_axis(axis), check_name("operator", op, OPS), float(bound), **fields
+        )
 
 
 @dataclass(frozen=True)
@@ -331,7 +333,9 @@ class ConstraintModel:
         model, inferred = model.infer(request, result, body, margin_m, margin_rad)
         return model, relaxed + inferred
 
-    def _stop_short(self, part: str, axis: str, op: str, v: float, margin: float, why: str) -> Update:
+    def _stop_short(
+        self, part: BodyPartName, axis: Axis, op: Op, v: float, margin: float, why: str
+    ) -> Update:
         model, changes, updated = self, [], False
         for c in self.find(part, axis, op):
             passed = -c.slack(v)
@@ -353,7 +357,7 @@ class ConstraintModel:
             model = model.with_constraint(new)
         stricter = all(c.slack(v) > margin for c in self.find(part, axis, op) if c.locked)
         if not updated and stricter:
-            new = Constraint(part, axis, op, v)  # type: ignore[arg-type]
+            new = Constraint(part, axis, op, v)
             changes.append(ConstraintChange("inferred", None, new, why))
             model = model.with_constraint(new)
         return model, changes

@@ -22,7 +22,7 @@ Layout (every field checked; errors name the file, the field and what is valid):
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, TypeGuard
+from typing import Any, TypeGuard, TypeVar
 
 import numpy as np
 
@@ -42,6 +42,8 @@ ARM_PARTS = ("left_arm", "right_arm")
 ARM_FIELDS = ("flexion_deg", "abduction_deg", "elbow_deg")
 GOAL_FIELDS = ("name", "arm", "part", "reference", "position", "quat", "tolerance")
 QUAT_NORM_TOL = 1e-3  # |1 - |q|| allowed: written to 8 digits, a quaternion is within 1e-8
+
+N = TypeVar("N", bound=str)  # one of a template field's valid names
 
 
 def list_templates(tasks_dir: Path = TASKS_DIR) -> list[str]:
@@ -136,7 +138,7 @@ def _goal(g: Any, file: str, where: str, default_tol: np.ndarray | None) -> Temp
         tol = default_tol
     else:
         raise ConfigError(file, f"{where}.tolerance", "missing (and no top-level tolerance)", _TOL_VALID)
-    return TemplateGoal(name, arm, part, Pose(position, quat / norm), tol, reference)  # type: ignore[arg-type]
+    return TemplateGoal(name, arm, part, Pose(position, quat / norm), tol, reference)
 
 
 _TOL_VALID = "7 positive numbers: x y z [m], qx qy qz qw"
@@ -156,13 +158,14 @@ def _string(table: dict[str, Any], key: str, file: str, prefix: str) -> str:
 
 
 def _choice(
-    table: dict[str, Any], key: str, valid: tuple[str, ...], file: str, where: str, default: str | None = None
-) -> str:
+    table: dict[str, Any], key: str, valid: tuple[N, ...], file: str, where: str, default: str | None = None
+) -> N:
     v = table.get(key, default)
-    if v not in valid:
-        problem = "missing" if v is None else f"{v!r} is not known"
-        raise ConfigError(file, f"{where}.{key}", problem, ", ".join(valid))
-    return str(v)
+    for name in valid:
+        if name == v:
+            return name
+    problem = "missing" if v is None else f"{v!r} is not known"
+    raise ConfigError(file, f"{where}.{key}", problem, ", ".join(valid))
 
 
 def _numbers(table: dict[str, Any], key: str, n: int, file: str, where: str) -> np.ndarray:

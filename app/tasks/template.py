@@ -16,7 +16,7 @@ turns the goals with them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from app.geometry import Pose, pose_tolerance, quat_from_yaw
 from app.tasks.goals import PoseGoal
 
 Reference = Literal["pose", "upright"]
-REFERENCES: tuple[str, ...] = ("pose", "upright")
+REFERENCES: tuple[Reference, ...] = get_args(Reference)
 """How a goal follows its part: ``pose`` uses the part's full pose (a raised arm
 tilts the goal with it); ``upright`` uses the part's position and yaw only, so
 that tracker noise in a head's pitch or a leaning trunk does not tilt a goal

@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from app.body.parts import BODY_PARTS, BodyPartPose, BodyState
+from app.body.parts import BODY_PARTS, BodyPartName, BodyPartPose, BodyState, check_part
 from app.geometry import Pose
 from app.skeleton import JOINT_INDEX, SkeletonFrame
 
@@ -67,7 +67,7 @@ def body_state(
     ok = (frame_world.confidence >= min_confidence).tolist()
     prev = previous.parts if previous is not None else None
     lateral = _lateral(j, ok, previous)
-    fresh: dict[str, tuple[Vec, Quat]] = {}
+    fresh: dict[BodyPartName, tuple[Vec, Quat]] = {}
     held: dict[str, BodyPartPose] = {}
     pelvis = _mid(j[_LH], j[_RH])
     if prev is not None and not (ok[_NECK] and ok[_LH] and ok[_RH]):
@@ -84,7 +84,7 @@ def body_state(
     else:
         fresh["head"] = (j[_HEAD], _qmul(_swing(up, _unit(_sub(j[_HEAD], j[_NECK]))), q_torso))
     for side, (s, e, h) in _ARM.items():
-        name = f"{side}_arm"
+        name = check_part(f"{side}_arm")
         if prev is not None and not (ok[s] and ok[e] and ok[h]):
             held[name] = prev[name]
         else:
@@ -190,7 +190,7 @@ def _quat_from_axes(x: Vec, y: Vec, z: Vec) -> Quat:
     return (sign * q[0] / n, sign * q[1] / n, sign * q[2] / n, sign * q[3] / n)
 
 
-def _poses(fresh: dict[str, tuple[Vec, Quat]]) -> dict[str, BodyPartPose]:
+def _poses(fresh: dict[BodyPartName, tuple[Vec, Quat]]) -> dict[str, BodyPartPose]:
     """BodyPartPoses built in one read-only array, without Pose's checks.
 
     The values are finite and the quaternions unit by construction; Pose's
@@ -200,10 +200,10 @@ def _poses(fresh: dict[str, tuple[Vec, Quat]]) -> dict[str, BodyPartPose]:
         return {}
     a = np.array([(*p, *q) for p, q in fresh.values()])
     a.setflags(write=False)  # its slices are read-only too
-    out = {}
+    out: dict[str, BodyPartPose] = {}
     for row, name in zip(a, fresh, strict=True):
         pose = object.__new__(Pose)
         object.__setattr__(pose, "position", row[:3])
         object.__setattr__(pose, "quat", row[3:])
-        out[name] = BodyPartPose(name, pose)  # type: ignore[arg-type]
+        out[name] = BodyPartPose(name, pose)
     return out

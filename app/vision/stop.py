@@ -270,7 +270,7 @@ class StopDetector:
             return []
         self._previous = stopped
         out: list[StopTransition] = []
-        now = dict(zip(BODY_PARTS, stopped, strict=True))
+        now: dict[str, bool] = dict(zip(BODY_PARTS, stopped, strict=True))
         now[USER] = all(stopped)
         for part in STOP_PARTS:
             if now[part] != self._stopped[part]:
