@@ -170,3 +170,14 @@ def test_a_migration_with_sqlite_foreign_keys_on_is_refused_before_it_deletes_an
         cfg.attributes["connection"] = conn
         command.upgrade(cfg, "head")
     assert row_counts(engine) == ROWS_0001
+
+
+def test_every_migration_downgrades_and_the_chain_upgrades_again(tmp_path, downgrade_db):
+    engine = create_engine_for(f"sqlite:///{tmp_path / 'm.sqlite'}")
+    init_db(engine)
+    downgrade_db(engine)
+    assert set(inspect(engine).get_table_names()) <= {"alembic_version"}
+    init_db(engine)
+    with engine.connect() as c:
+        diff = compare_metadata(MigrationContext.configure(c, opts={"compare_type": True}), SQLModel.metadata)
+    assert diff == []
