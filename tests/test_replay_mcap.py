@@ -9,9 +9,11 @@ from mcap_protobuf.decoder import DecoderFactory
 from sqlmodel import Session
 
 from app.cli import main
+from app.engine import events as ev
 from app.replay.arm_motion import ArmMotion
 from app.replay.mcap_export import TOPICS, export_mcap, frame_time_offset, screen_texts
 from app.robot.model import default_baxter
+from app.snapshot import record_items, snapshots_at, stored_events
 from app.storage import create_engine_for, init_db, memory_engine
 from app.storage.episodes import get_episode, read_events
 from app.storage.frames import read_frames
@@ -94,11 +96,6 @@ def test_log_messages_name_the_line_and_the_request_text(exported):
         assert lg.message.startswith("A1.8 request_shown") and text in lg.message
 
 
-@pytest.mark.xfail(
-    reason="the safety monitor's speed scaling is not in the stored record yet: a slowed motion is "
-    "replayed at full speed (known defect, to be fixed by recording the scale changes)",
-    strict=False,
-)
 def test_link_transforms_follow_the_arm_to_the_goal_reached(exported):
     path, _, ep, events, _ = exported
     baxter = default_baxter()
@@ -126,7 +123,17 @@ def test_arm_motion_rebuilt_from_events_matches_the_stored_motion(exported):
         start.t, reached.t, 20
     ):  # the path timed again (older episodes) gives the same motion
         assert np.allclose(old.q(arm, t), motion.q(arm, t), atol=1e-9)
-    (t0, t1), *_ = motion.motion_spans()
+    # the safety monitor slowed this motion near the person: the record holds every scale change, and
+    # the rebuilt motion ends when the goal was reached, later than the trajectory's own duration
+    assert any(e.kind == "speed_scaled" and e.payload["arm"] == arm for e in events)
+    assert reached.t - start.t > start.payload["duration_s"] + 0.1
+    ends = [t1 for t0, t1 in motion.motion_spans() if start.t <= t0 < reached.t]
+    assert max(ends) == pytest.approx(reached.t, abs=0.04)
+    # an episode stored before the scale changes were recorded replays at full speed
+    unscaled = ArmMotion(
+        default_baxter(), [(e.t, e.kind, e.payload) for e in events if e.kind != "speed_scaled"]
+    )
+    (t0, t1), *_ = unscaled.motion_spans()
     assert t1 - t0 == pytest.approx(start.payload["duration_s"], abs=1e-9)
     assert np.allclose(motion.q(arm, reached.t), reached.payload["q"], atol=1e-6)
     assert np.allclose(motion.q(arm, 0.0), default_baxter().arm(arm).home)
@@ -147,3 +154,35 @@ def test_cli_exports_mcap(tmp_path, capsys):
         == 2
     )
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_replay_puts_the_arm_where_the_robot_was_at_every_goal_and_halt(exported):
+    """The snapshot reducer (live console and replay) folds the safety monitor's scale changes in."""
+    _, _, _, rows, frames = exported
+    events = stored_events(rows)
+    checked = []  # (event time, arm, the robot's joints then)
+    arm = "right"
+    for e in events:
+        if isinstance(e, ev.ExecutionStarted | ev.ExecutionResumed):
+            arm = e.arm or arm
+        elif isinstance(e, ev.GoalReached | ev.ExecutionHalted) and len(e.q) == 7:
+            checked.append((e.t, arm, np.array(e.q)))
+    assert checked and any(isinstance(e, ev.SpeedScaled) for e in events)
+
+    def misses(evs) -> int:
+        """Goals and halts where the arm is not where the robot was, or was at rest a tick before."""
+        times = [x for t, _, _ in checked for x in (t - 0.04, t)]  # the engine sees the end within a tick
+        snaps = list(snapshots_at(record_items(evs, frames), times))
+        return sum(
+            (not before.robot_moving) + (not np.allclose(at.q[a], q, atol=1e-6))
+            for (_, a, q), before, at in zip(checked, snaps[::2], snaps[1::2], strict=True)
+        )
+
+    assert misses(events) == 0
+    assert misses([e for e in events if not isinstance(e, ev.SpeedScaled)]) > 0  # without them: at rest
+    # the MCAP's joint motion and the replay's snapshots agree all along the slowed motion
+    motion = ArmMotion(default_baxter(), [(e.t, e.kind, e.payload) for e in rows])
+    times = motion.sample_times()
+    for t, snap in zip(times, snapshots_at(record_items(events, frames), times), strict=True):
+        for a in ("left", "right"):
+            assert np.allclose(snap.q[a], motion.q(a, float(t)), atol=1e-6), (t, a)

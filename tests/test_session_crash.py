@@ -11,9 +11,11 @@ import time
 from pathlib import Path
 
 import pytest
+from sqlalchemy import text
 from sqlmodel import Session, select
 
-from app.snapshot import final_snapshot, record_items, stored_events
+from app.engine import events as ev
+from app.snapshot import ARMS, Snapshot, final_snapshot, record_items, reduce, stored_events
 from app.storage import episodes as ep_store
 from app.storage.db import create_engine_for
 from app.storage.models import EpisodeRow
@@ -44,14 +46,17 @@ while True:  # episodes one after another until killed
 def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
     url = f"sqlite:///{tmp_path / 'crash.sqlite'}"
     rng = random.Random(9)
-    for _ in range(2):
+    for i in range(2):
         proc = subprocess.Popen(
             [sys.executable, "-c", RUN, url], cwd=ROOT, stdout=subprocess.PIPE, text=True, env=os.environ
         )
         assert proc.stdout is not None and proc.stdout.readline().strip() == "recording"
+        if i == 0:  # the first kill comes while the safety monitor's speed changes are being written
+            _wait_for(url, "speed_scaled", proc)
         time.sleep(rng.uniform(0.5, 5.0))  # mid-episode: events, frames and learning being written
         proc.send_signal(signal.SIGKILL)
         proc.wait(30)
+    scaled = 0
     with Session(create_engine_for(url)) as session:
         episodes = session.exec(select(EpisodeRow)).all()
         assert episodes, "something was committed before the kills"
@@ -64,5 +69,36 @@ def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
             assert record.events[0].kind == "episode_started"
             s = final_snapshot(record_items(stored_events(record.events), record.frames))
             assert s.started and s.user == "short_wheelchair", "a cut-off record still replays"
-            if row.outcome is not None:
+            scaled += _speed_record_is_gapless(stored_events(record.events))
+            if row.outcome not in (None, "interrupted"):  # (a later start marks a killed one interrupted)
                 assert s.outcome == row.outcome, "a finished episode replays to its stored outcome"
+    assert scaled > 0, "the safety monitor's speed scaling was recorded before the kills"
+
+
+def _speed_record_is_gapless(events) -> int:
+    """Replaying up to each recorded speed change gives the robot's own trajectory clock then: no change
+    was lost in between (a kill cuts the record's tail only). Returns the changes checked."""
+    s, n = Snapshot(), 0
+    for e in events:
+        if isinstance(e, ev.SpeedScaled) and e.tau is not None and s.motions:
+            m = s.motions[ARMS.index(e.arm)]
+            assert m.trajectory is not None and abs(m.tau(e.t) - e.tau) < 1e-6, (e, m.tau(e.t))
+            n += 1
+        s = reduce(s, e)
+    return n
+
+
+def _wait_for(url: str, kind: str, proc: subprocess.Popen, timeout_s: float = 300.0) -> None:
+    """Until the record holds an event of ``kind`` (the recorder commits within 0.5 s)."""
+    engine = create_engine_for(url)
+    deadline = time.monotonic() + timeout_s
+    try:
+        while time.monotonic() < deadline:
+            assert proc.poll() is None, "the session ended before it could be killed"
+            with engine.connect() as c:
+                if c.execute(text("SELECT count(*) FROM events WHERE kind = :k"), {"k": kind}).scalar():
+                    return
+            time.sleep(0.2)
+        raise AssertionError(f"no {kind} event was recorded in {timeout_s:.0f} s")
+    finally:
+        engine.dispose()

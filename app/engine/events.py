@@ -265,6 +265,42 @@ class StillnessWait(EpisodeEvent):
 
 
 @dataclass(frozen=True)
+class SpeedScaled(EpisodeEvent):
+    """The safety monitor (ISO/TS 15066, ``app.engine.safety``) changed an arm's speed scale: from ``t`` on
+    the arm's trajectory plays at ``scale`` (its own clock advances ``scale`` s per s; 0 holds it)."""
+
+    kind: ClassVar[str] = "speed_scaled"
+    arm: str = ""
+    scale: float = 1.0
+    """The new scale in [0, 1]."""
+    tau: float | None = None
+    """The trajectory's own clock [s] at ``t`` (None: the arm follows no trajectory)."""
+    clearance_m: float | None = None
+    """The arm's clearance to the person [m] that set it."""
+
+
+@dataclass(frozen=True)
+class ProtectiveStop(EpisodeEvent):
+    """The arm came inside the protective separation: it brakes to rest on its path and holds."""
+
+    kind: ClassVar[str] = "protective_stop"
+    arm: str = ""
+    clearance_m: float = 0.0
+    """The arm's clearance to the person [m]."""
+    stop_distance_m: float = 0.0
+    """The protective separation S_p(0) [m] it fell below."""
+
+
+@dataclass(frozen=True)
+class ProtectiveResume(EpisodeEvent):
+    """The person is clear again: the held arm speeds up along its path."""
+
+    kind: ClassVar[str] = "protective_resume"
+    arm: str = ""
+    clearance_m: float = 0.0
+
+
+@dataclass(frozen=True)
 class ModeChanged(EpisodeEvent):
     kind: ClassVar[str] = "mode_changed"
     mode: str = ""
@@ -307,6 +343,9 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
         RobotFault,
         RobotBack,
         StillnessWait,
+        SpeedScaled,
+        ProtectiveStop,
+        ProtectiveResume,
         ModeChanged,
         EpisodeFinished,
     )

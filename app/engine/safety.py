@@ -38,6 +38,7 @@ import pinocchio as pin
 
 from app.body.capsules import capsule_body
 from app.body.person import Placement, wheelchair
+from app.engine.events import ProtectiveResume, ProtectiveStop, SpeedScaled
 from app.errors import ConfigError
 from app.feasible.placements import estimate_body_size
 from app.robot.collision import CollisionChecker
@@ -130,6 +131,7 @@ class SafetyMonitor:
         self.slowed_s = 0.0
         self.protective_stops = 0
         self._stopped = False
+        self._arm_stopped: dict[str, bool] = {}  # arm -> inside the protective separation (as recorded)
         self._t: float | None = None
         self._body_key: int | None = None
         self._body = None
@@ -172,6 +174,9 @@ class SafetyMonitor:
         dt = 0.0 if self._t is None else max(0.0, t - self._t)
         self._t = t
         moving = [a for a in ARMS if robot.is_moving(t, a)]
+        for a in ARMS:
+            if a not in moving:
+                self._arm_stopped.pop(a, None)  # the motion ended (reached or halted): its stop with it
         if not moving or episode.frame is None or episode.body is None:
             self._stopped = False
             return
@@ -196,12 +201,31 @@ class SafetyMonitor:
                 target = 1.0 if nominal <= 1e-6 else min(1.0, v / nominal)
             step = dt / s.stopping_time_s if s.stopping_time_s > 0 else 1.0
             new = float(np.clip(target, scale - step, scale + step)) if dt > 0 else target
-            robot.set_speed_scale(arm, max(0.0, min(1.0, new)), t)
+            new = max(0.0, min(1.0, new))
+            robot.set_speed_scale(arm, new, t)
+            self._record(episode, arm, scale, new, d, stop_d, d < stop_d, t)
             if new < FULL_SPEED:
                 self.slowed_s += dt
         if stopped_now and not self._stopped:
             self.protective_stops += 1
         self._stopped = stopped_now
+
+    def _record(self, episode, arm, old, new, clearance, stop_d, stopped, t) -> None:
+        """Every change of the scale, and each protective stop and resume, as events of the record
+        (so that replay and export move the arm as it moved)."""
+        rel, line = episode._rel(), episode._line()
+        if stopped != self._arm_stopped.get(arm, False):
+            self._arm_stopped[arm] = stopped
+            if stopped:
+                episode.emit(
+                    ProtectiveStop(rel, line, arm=arm, clearance_m=clearance, stop_distance_m=stop_d)
+                )
+            else:
+                episode.emit(ProtectiveResume(rel, line, arm=arm, clearance_m=clearance))
+        if new != old:
+            clock = getattr(episode.robot, "trajectory_clock", None)
+            tau = clock(arm, t) if clock is not None else None
+            episode.emit(SpeedScaled(rel, line, arm=arm, scale=new, tau=tau, clearance_m=clearance))
 
     def figures(self) -> dict:
         return {

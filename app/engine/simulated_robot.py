@@ -60,6 +60,11 @@ class SimulatedBaxter:
             return np.zeros(7)
         return m.trajectory.sample(m.tau(t))[1] * m.scale
 
+    def trajectory_clock(self, arm: str, t: float) -> float | None:
+        """The arm's trajectory's own clock [s] at time t (None when it follows none)."""
+        m = self._arms[check_arm(arm)]
+        return None if m.trajectory is None else m.tau(t)
+
     def speed_scale(self, arm: str) -> float:
         return self._arms[check_arm(arm)].scale
 

@@ -51,6 +51,8 @@ MARKED = {
     "tracker_lost": "tracker",
     "no_placement": "infeasible",
     "mode_changed": "operator",
+    "protective_stop": "safety",
+    "protective_resume": "safety",
     "episode_finished": "end",
 }
 """Event kinds marked on the timeline, and the marker's class."""
@@ -238,6 +240,12 @@ def _marker(i: int, e: ev.EpisodeEvent) -> Marker:
         "tracker_lost": "tracker lost",
         "no_placement": "no placement",
         "mode_changed": f"mode {p.get('mode', '')}",
+        "protective_stop": f"protective stop: {p.get('arm', '')} arm {_cm(p.get('clearance_m'))} away",
+        "protective_resume": f"clear again: {p.get('arm', '')} arm {_cm(p.get('clearance_m'))} away",
         "episode_finished": f"{p.get('outcome', '')}: {p.get('message', '')}",
     }.get(e.kind, e.kind)
     return Marker(i, float(e.t), e.kind, MARKED[e.kind], e.line, str(label)[:120])
+
+
+def _cm(m) -> str:
+    return "?" if m is None else f"{100 * float(m):.0f} cm"

@@ -5,8 +5,8 @@ frames (world, clock time) and :class:`~app.snapshot.state.Tick` (time goes
 on). The function is pure: the same items in the same order give the same
 snapshots, whether they come live from an episode or from its stored record
 (:mod:`app.snapshot.record`). The robot's joints are rebuilt from the timed
-trajectories the execution events carry and the halts, so they equal the
-simulated Baxter's at every tick.
+trajectories the execution events carry, the halts and the safety monitor's
+speed scale changes, so they equal the simulated Baxter's at every tick.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import numpy as np
 
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload, trajectory_from_payload
+from app.engine.simulated_robot import STOPPED_SCALE
 from app.errors import WrongTypeError
 from app.geometry import Pose
 from app.learning.constraints import Constraint
@@ -39,6 +40,8 @@ def reduce(s: Snapshot, item: object) -> Snapshot:
         return _tick(s, float(item.t))
     if isinstance(item, SkeletonFrame):
         return _frame(s, item)
+    if isinstance(item, ev.SpeedScaled):  # every tick while slowed: the arm's timing, not news for the list
+        return _event(item, s)
     if isinstance(item, ev.EpisodeEvent):
         s = _event(item, s)
         return replace(s, last_event=item, recent=(*s.recent, item)[-N_RECENT:])
@@ -125,7 +128,8 @@ def _execute(s: Snapshot, e, arm: str, payload: dict) -> Snapshot:
     if not payload or arm not in ARMS or not s.motions:
         return replace(s, line=e.line)
     traj = trajectory_from_payload(payload)
-    m = ArmMotion(traj.start_q, traj, e.t)
+    scale = s.motions[ARMS.index(arm)].scale  # the robot keeps its speed scale from one motion to the next
+    m = ArmMotion(traj.start_q, traj, e.t, 0.0, scale)
     return replace(
         s,
         line=e.line,
@@ -150,13 +154,31 @@ def _(e: ev.ExecutionResumed, s: Snapshot) -> Snapshot:
     return _execute(s, e, e.arm, e.trajectory)
 
 
+def _halted(m: ArmMotion, t: float) -> ArmMotion:
+    """The arm told to halt at t, as the robot halts it (``SimulatedBaxter.halt``)."""
+    if m.trajectory is None:
+        return m
+    if m.scale < STOPPED_SCALE:  # held by a protective stop: at rest where it is
+        return replace(m, q_rest=_ro(m.q(t)), trajectory=None)
+    tau = m.tau(t)
+    return replace(m, trajectory=m.trajectory.halt(tau), t0=t, tau0=tau)
+
+
 @_event.register
 def _(e: ev.ExecutionHalted, s: Snapshot) -> Snapshot:
-    motions = tuple(
-        m if m.trajectory is None else replace(m, trajectory=m.trajectory.halt(e.t - m.t0)) for m in s.motions
-    )
+    motions = tuple(_halted(m, e.t) for m in s.motions)
     phase = "halted" if s.phase == "execute" else s.phase
     return replace(s, line=e.line, motions=motions, phase=phase)
+
+
+@_event.register
+def _(e: ev.SpeedScaled, s: Snapshot) -> Snapshot:
+    if e.arm not in ARMS or not s.motions:
+        return replace(s, line=e.line)
+    m = s.motions[ARMS.index(e.arm)]
+    tau = m.tau(e.t) if e.tau is None or m.trajectory is None else float(e.tau)
+    m = replace(m, t0=e.t, tau0=tau, scale=float(e.scale))
+    return replace(s, line=e.line, motions=_motion(s, e.arm, m))
 
 
 @_event.register

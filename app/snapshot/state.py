@@ -33,20 +33,28 @@ class Tick:
 
 @dataclass(frozen=True)
 class ArmMotion:
-    """One arm: at rest at ``q_rest``, or following ``trajectory`` since episode time ``t0`` [s]."""
+    """One arm: at rest at ``q_rest``, or following ``trajectory``, whose own clock read ``tau0`` [s] at
+    episode time ``t0`` [s] and advances ``scale`` s per s since (the safety monitor's speed scale,
+    as the robot plays it: 0 holds the arm on its path)."""
 
     q_rest: np.ndarray
     trajectory: JointTrajectory | None = None
     t0: float = 0.0
+    tau0: float = 0.0
+    scale: float = 1.0
+
+    def tau(self, t: float) -> float:
+        """The trajectory's own clock [s] at episode time t."""
+        return self.tau0 + self.scale * (t - self.t0)
 
     def q(self, t: float) -> np.ndarray:
         """(7,) joint angles [rad] at episode time t."""
         if self.trajectory is None:
             return self.q_rest
-        return self.trajectory.sample(t - self.t0)[0]
+        return self.trajectory.sample(self.tau(t))[0]
 
     def moving(self, t: float) -> bool:
-        return self.trajectory is not None and t - self.t0 < self.trajectory.duration
+        return self.trajectory is not None and self.tau(t) < self.trajectory.duration
 
 
 @dataclass(frozen=True)
