@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
-from sqlalchemy import text
+from sqlalchemy import inspect, text
 from sqlmodel import Session, SQLModel
 
 from app.learning.constraints import Constraint
@@ -165,3 +165,14 @@ def test_upgrading_an_old_database_keeps_every_row_on_postgres(engine):
     fill_at_revision_0001(engine)
     init_db(engine)
     assert row_counts(engine) == ROWS_0001
+
+
+def test_every_migration_downgrades_and_the_chain_upgrades_again_on_postgres(engine, downgrade_db):
+    downgrade_db(engine)
+    assert set(inspect(engine).get_table_names()) <= {"alembic_version"}
+    init_db(engine)
+    with engine.connect() as c:
+        assert (
+            compare_metadata(MigrationContext.configure(c, opts={"compare_type": True}), SQLModel.metadata)
+            == []
+        )
