@@ -10,6 +10,7 @@ viser stop. A browser closing never stops an episode.
 from __future__ import annotations
 
 import argparse
+import signal
 import threading
 
 from app.clock import WallClock
@@ -128,6 +129,11 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
         runner.put(StartEpisode(profile=settings.profile, policy=settings.policy, task=settings.task))
         runner.start()  # the planner and feasible sets get ready while the meshes load
         _draw_loop(view, runner, seconds, run.ctrl_c)
+    # Stopped: everything is closed and the process only exits now. A Ctrl-C held down would
+    # interrupt Python's own exit (an "ignored" KeyboardInterrupt traceback, exit -2): ignored;
+    # a kill (SIGTERM) ends the process at once, with nothing left to close.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     return 0
 
 
