@@ -91,6 +91,8 @@ class EpisodeSettings:
     max_rounds: int = 6  # pose selections before the episode gives up
     max_duration_s: float = 600.0  # [s] episode time limit
     response_timeout_s: float = 15.0  # [s] no movement after a request: ask again, then judge
+    response_min_s: float = 0.4  # [s] nobody reacts to a request sooner (reading it, then moving): a
+    # move seen before is not the response (the tail of the previous move, a tracker glitch)
     plan_budget_s: float = 0.5  # [s] RRT-Connect budget per goal
     planner_retries: int = 1  # a crashed or overrun planner is retried this often
     relax_margin_m: float = 0.03  # [m] beyond a bound before the user counts as having passed it
@@ -276,6 +278,8 @@ class Episode:
             for tr in upd.transitions:
                 if tr.part == "user":
                     self._on_user_transition(tr.state == "stopped")
+                elif tr.state == "moving":
+                    self._on_part_moving(tr.part)
             self._tracker_events(upd.tracker_events)
         self._tracker_events(self.vision.tick(t))
 
@@ -298,7 +302,6 @@ class Episode:
         self.user_stopped = stopped
         self.stopped_since = self.t
         if not stopped:
-            self.moved_since_request = True
             self.emit(ev.UserMoving(self._rel(), self._line()))
             if self.robot.is_moving(self.t):
                 self._halt("user_moving")  # A2.7: the robot halts at once
@@ -307,6 +310,20 @@ class Episode:
         parts = {p: [*map(float, bp.position), bp.yaw] for p, bp in self.body.parts.items()}
         self.emit(ev.UserStopped(self._rel(), self._line(), parts=parts))
         self._relax_constraints()
+
+    def _on_part_moving(self, part: str) -> None:
+        """The response to a request is a move of the part it asks to move, once the user could react.
+
+        Another part's move (an arm while asked to step back) or any move seen sooner than
+        ``response_min_s`` after the request is not an answer to it: judged, it would fail (and
+        the paper's inference would learn a limit where there is none). A move seen sooner that
+        goes on into the real answer is not counted either: the request is then asked again.
+        """
+        if self.phase is not Phase.AWAIT_RESPONSE:
+            return
+        r = self.requests[self.request_index]
+        if part == r.part and self.t - self.request_t >= self.settings.response_min_s - 1e-9:
+            self.moved_since_request = True
 
     def _check_robot(self) -> bool:
         """A robot reporting a fault (``fault(t)``: :class:`RobotFaultReport`) halts the arm at once.
