@@ -1,4 +1,4 @@
-"""Repositioning requests and their expectations (paper section 3.4).
+"""Repositioning requests (paper section 3.4); their expectations are ``app.expectation``'s.
 
 The eight motion actions, phrased from the user's side (DESIGN section 2):
 forwards (towards the robot) is -x, backwards +x, left (the user's left) -y,
@@ -8,25 +8,17 @@ right +y, up/down +-z, turn_left +theta about +z, turn_right -theta.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
-from app.body.parts import BodyPartPose, check_part
-from app.errors import InvalidInputError, UnknownNameError
+from app.body.parts import Axis, check_part
+from app.errors import InvalidInputError, check_name
+from app.expectation import Expectation
 
 Action = Literal["forwards", "backwards", "left", "right", "up", "down", "turn_left", "turn_right"]
-ACTIONS: tuple[str, ...] = (
-    "forwards",
-    "backwards",
-    "left",
-    "right",
-    "up",
-    "down",
-    "turn_left",
-    "turn_right",
-)
-ACTION_AXIS: dict[str, str] = {
+ACTIONS: tuple[Action, ...] = get_args(Action)
+ACTION_AXIS: dict[str, Axis] = {
     "forwards": "x",
     "backwards": "x",
     "left": "y",
@@ -49,30 +41,7 @@ ACTION_SIGN: dict[str, float] = {
 
 
 def check_action(name: str) -> Action:
-    if name not in ACTIONS:
-        raise UnknownNameError("action", name, ACTIONS)
-    return name  # type: ignore[return-value]
-
-
-@dataclass(frozen=True)
-class Expectation:
-    """e = <b, L, TOL>: where body part b should be once the user stops."""
-
-    expected: BodyPartPose
-    """L: the expected pose of the part, in world."""
-    tolerance: np.ndarray
-    """(7,) TOL for x, y, z [m] and qx, qy, qz, qw."""
-
-    @property
-    def part(self) -> str:
-        return self.expected.part
-
-    def __post_init__(self) -> None:
-        tol = np.array(self.tolerance, dtype=float)
-        if tol.shape != (7,) or np.any(~np.isfinite(tol)) or np.any(tol <= 0):
-            raise InvalidInputError(f"expectation tolerance must be 7 positive numbers; got {tol!r}")
-        tol.setflags(write=False)
-        object.__setattr__(self, "tolerance", tol)
+    return check_name("action", name, ACTIONS)
 
 
 @dataclass(frozen=True)
@@ -100,6 +69,11 @@ class RepositioningRequest:
         return ACTION_AXIS[self.action]
 
     @property
+    def sign(self) -> float:
+        """+1 when the action increases the part's coordinate on ``axis``, -1 when it decreases it."""
+        return ACTION_SIGN[self.action]
+
+    @property
     def signed_delta(self) -> float:
         """Change of the part's coordinate on ``axis`` that the request asks for."""
-        return ACTION_SIGN[self.action] * self.amount
+        return self.sign * self.amount

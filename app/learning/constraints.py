@@ -44,24 +44,24 @@ from __future__ import annotations
 import dataclasses
 import re
 import uuid
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 
-from app.body.parts import AXES, BodyState, check_axis, check_part
-from app.errors import InvalidInputError
-from app.interaction.expectations import fell_short
+from app.body.parts import AXES, Axis, BodyPartName, BodyState, check_axis, check_part
+from app.errors import InvalidInputError, check_name
+from app.expectation import fell_short
 from app.requests import ACTION_AXIS, ACTION_SIGN, RepositioningRequest
 
 Op = Literal[">", "<"]
-OPS: tuple[str, ...] = (">", "<")
+OPS: tuple[Op, ...] = get_args(Op)
 Source = Literal["learned", "therapist"]
 SOURCES: tuple[str, ...] = ("learned", "therapist")
 ChangeKind = Literal["inferred", "updated", "relaxed", "confidence_changed"]
 InferenceRule = Literal["shortfall", "every-part"]
-INFERENCE_RULES: tuple[str, ...] = ("shortfall", "every-part")
+INFERENCE_RULES: tuple[InferenceRule, ...] = get_args(InferenceRule)
 MARGIN_M = 0.03  # [m] beyond a bound before the user counts as having passed it
 MARGIN_RAD = 0.06  # [rad] the same for yaw
 _TEXT = re.compile(r"^\s*(\w+)\.(\w+)\s*([<>])\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -159,7 +159,7 @@ class Constraint:
         return dataclasses.asdict(self)
 
     @staticmethod
-    def from_dict(d: dict[str, Any]) -> Constraint:
+    def from_dict(d: Mapping[str, Any]) -> Constraint:
         names = {f.name for f in dataclasses.fields(Constraint)}
         return Constraint(**{k: v for k, v in d.items() if k in names})
 
@@ -173,7 +173,9 @@ class Constraint:
                 f"e.g. 'head.x > 0.9' (axes: {', '.join(AXES)}; yaw in radians)"
             )
         part, axis, op, bound = m.groups()
-        return Constraint(check_part(part), check_axis(axis), op, float(bound), **fields)  # type: ignore[arg-type]
+        return Constraint(
+            check_part(part), check_axis(axis), check_name("operator", op, OPS), float(bound), **fields
+        )
 
 
 @dataclass(frozen=True)
@@ -318,13 +320,22 @@ class ConstraintModel:
             changes += more
         return model, changes
 
-    def learn(self, request: RepositioningRequest, result: Any, body: BodyState, **margins: float) -> Update:
+    def learn(
+        self,
+        request: RepositioningRequest,
+        result: Any,
+        body: BodyState,
+        margin_m: float = MARGIN_M,
+        margin_rad: float = MARGIN_RAD,
+    ) -> Update:
         """``relax`` then ``infer``, for callers that do not relax at every stop themselves."""
-        model, relaxed = self.relax(body, **margins)
-        model, inferred = model.infer(request, result, body, **margins)
+        model, relaxed = self.relax(body, margin_m, margin_rad)
+        model, inferred = model.infer(request, result, body, margin_m, margin_rad)
         return model, relaxed + inferred
 
-    def _stop_short(self, part: str, axis: str, op: str, v: float, margin: float, why: str) -> Update:
+    def _stop_short(
+        self, part: BodyPartName, axis: Axis, op: Op, v: float, margin: float, why: str
+    ) -> Update:
         model, changes, updated = self, [], False
         for c in self.find(part, axis, op):
             passed = -c.slack(v)
@@ -346,7 +357,7 @@ class ConstraintModel:
             model = model.with_constraint(new)
         stricter = all(c.slack(v) > margin for c in self.find(part, axis, op) if c.locked)
         if not updated and stricter:
-            new = Constraint(part, axis, op, v)  # type: ignore[arg-type]
+            new = Constraint(part, axis, op, v)
             changes.append(ConstraintChange("inferred", None, new, why))
             model = model.with_constraint(new)
         return model, changes
