@@ -154,3 +154,23 @@ def test_history_csv_and_plots(ws):
     assert rows[0] == ["when", "who", "what", "before", "after", "why", "episode_id", "constraint_uid"]
     assert rows[1][1:3] == ["dr_lee", "head.x > 0.900"] and rows[1][5] == "chair, with a comma"
     assert [r[1] for r in rows[2:]] == ["learner"] * 3 and rows[2][6] == "1" and rows[1][7] == c.uid
+
+
+def test_a_therapist_sets_the_stillness_tolerance_with_a_reason_an_operator_may_not(ws):
+    from app.storage.user_settings import setting_history
+
+    assert ws.stillness_tolerance_mm(LEE, "ann") is None  # the engine's default
+    assert ws.set_stillness_tolerance_mm(LEE, "ann", 40, "essential tremor") == 40.0
+    assert ws.stillness_tolerance_mm(OP, "ann") == 40.0  # the operator sees it
+    with pytest.raises(PermissionDeniedError, match=r"op \(operator\) may not"):
+        ws.set_stillness_tolerance_mm(OP, "ann", 90, "try")
+    with pytest.raises(InvalidInputError, match="reason"):
+        ws.set_stillness_tolerance_mm(LEE, "ann", 30, " ")
+    with pytest.raises(InvalidInputError, match="10-100 mm; got 500.0 mm"):
+        ws.set_stillness_tolerance_mm(LEE, "ann", 500, "typo")
+    with Session(ws.engine) as s:
+        h = setting_history(s, "ann")
+        refused = audit.events(s, actions=["refused"])
+    assert [(e.who, e.before, e.after, e.why) for e in h] == [("dr_lee", None, 0.04, "essential tremor")]
+    assert len(refused) == 1 and refused[0].target == "user:ann"
+    assert ws.stillness_tolerance_mm(LEE, "ann") == 40.0

@@ -21,7 +21,7 @@ from app.auth.policy import Principal
 from app.auth.service import AuthService, aware
 from app.errors import InvalidInputError
 from app.learning.constraints import Constraint
-from app.storage import audit
+from app.storage import audit, user_settings
 from app.storage import repository as repo
 from app.storage.models import ConstraintEdit, User
 from app.workspace import history as hist
@@ -191,6 +191,27 @@ class Workspace:
         why = _reason(why)
         with self._session() as s:
             return UserView.of(repo.edit_user(s, user, p.username, why, p.client, **fields))
+
+    # ------------------------------------------------------------ user settings
+    def stillness_tolerance_mm(self, p: Principal, user: int | str) -> float | None:
+        """The user's stillness tolerance [mm] (app.storage.user_settings), None for the default."""
+        self.auth.authorize(p, "view_limits", f"user:{user}")
+        with self._session() as s:
+            value = user_settings.stillness_tolerance(s, user)
+        return None if value is None else round(value * 1000, 1)
+
+    def set_stillness_tolerance_mm(
+        self, p: Principal, user: int | str, value_mm: float | None, why: str
+    ) -> float | None:
+        """Set (None: back to the default) how far [mm] the person may move beyond the tracker's
+        noise and count as still before the arm starts: a limit of the person, audited like one."""
+        self.auth.authorize(p, "edit_limits", f"user:{user}")
+        why = _reason(why)
+        value_m = None if value_mm is None else float(value_mm) / 1000
+        with self._session() as s:
+            u = user_settings.set_stillness_tolerance(s, user, value_m, p.username, why)
+            value = u.stillness_tolerance_m
+        return None if value is None else round(value * 1000, 1)
 
     def deactivate_user(self, p: Principal, user: int | str, why: str) -> UserView:
         """The user is kept with their history; the operator console no longer offers them."""

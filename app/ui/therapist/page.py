@@ -18,9 +18,11 @@ import numpy as np
 
 from app.auth.policy import Principal
 from app.body.parts import BODY_PARTS
+from app.engine.episode import EpisodeSettings
 from app.errors import DressingError, PermissionDeniedError
 from app.requests import ACTIONS
 from app.storage.repository import ConstraintConflictError
+from app.storage.user_settings import TOLERANCE_RANGE_M
 from app.ui.therapist.stand import Stand
 from app.ui.therapist.tables import constraint_label, constraints_html, history_html
 from app.workspace.limits import PHRASES, PlainLimit, from_display, to_display, unit_of
@@ -28,6 +30,7 @@ from app.workspace.service import ConstraintView, UserView, Workspace
 
 NONE = "(none)"
 DIRECTION_WORDS = {f"{a}: {PHRASES[a].replace('cannot ', '')}": a for a in ACTIONS}
+DEFAULT_STILL_MM = round(EpisodeSettings().still_m * 1000, 1)  # the engine's default tolerance
 COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
 
 
@@ -83,6 +86,13 @@ class TherapistPage:
                 self.add_reason = gui.add_text("Why this limit", "", hint="stored with the limit")
                 self.add = gui.add_button("Add limit", color="green")
                 self.add.on_click(lambda _: self._guard(self._add))
+            with gui.add_folder("Stillness tolerance", expand_by_default=False):
+                self.still_state = gui.add_markdown("")
+                lo, hi = (round(v * 1000) for v in TOLERANCE_RANGE_M)
+                self.still_mm = gui.add_number("Tolerance [mm]", DEFAULT_STILL_MM, min=lo, max=hi, step=1.0)
+                self.still_reason = gui.add_text("Why (tremor?)", "", hint="stored with the change")
+                self.still_save = gui.add_button("Save tolerance", color="green")
+                self.still_save.on_click(lambda _: self._guard(self._save_stillness))
         with tabs.add_tab("Record"):
             self.rec_name = gui.add_text("Name or code", "")
             self.rec_height = gui.add_number("Height [m]", 1.7, min=0.5, max=2.5, step=0.01)
@@ -152,6 +162,7 @@ class TherapistPage:
             self.rec_height.value = u.height_m or 1.7
             self.rec_state.content = "Active" if u.active else "**Inactive** (kept with the history)"
             self.stand.set_body(u.height_m, u.seated)
+        self._show_stillness()
         self._reload()
 
     def _reload(self, keep_selection: bool = False) -> None:
@@ -272,6 +283,31 @@ class TherapistPage:
         self.selected = c.uid
         self._say(f"Added: **{limit.text}** ({c.text}).")
         self._reload(keep_selection=True)
+
+    # ---------------------------------------------------------------- stillness tolerance
+    def _show_stillness(self, value_mm: float | None | str = "read") -> None:
+        if self.user_id is None:
+            self.still_state.content = ""
+            return
+        if value_mm == "read":
+            value_mm = self.ws.stillness_tolerance_mm(self._me(), self.user_id)  # type: ignore[arg-type]
+        shown = DEFAULT_STILL_MM if value_mm is None else float(value_mm)  # type: ignore[arg-type]
+        self.still_mm.value = shown
+        self.still_state.content = (
+            f"Now **{shown:.0f} mm**{' (the default)' if value_mm is None else ''}: how far this person "
+            "may move, beyond the tracker's noise, and still count as still before the arm starts. "
+            "Raise it for a tremor."
+        )
+
+    def _save_stillness(self) -> None:
+        if self.user_id is None:
+            raise _nothing("choose a user first")
+        value = self.ws.set_stillness_tolerance_mm(
+            self._me(), self.user_id, float(self.still_mm.value), self.still_reason.value
+        )  # type: ignore[arg-type]
+        self.still_reason.value = ""
+        self._say(f"Stillness tolerance saved: **{value:.0f} mm** (used from the next episode).")
+        self._show_stillness(value)
 
     # ------------------------------------------------------------------------- record
     def _save_record(self) -> None:
