@@ -118,6 +118,7 @@ class VisionPipeline:
         self.still_body: BodyState | None = None
         """Body parts of the filtered joints: what the stop tests judge."""
         self._reanchored = 0
+        self._floor_version = -1  # the noise floor's version the stop thresholds were set from
 
     @property
     def rejected(self) -> dict[str, int]:
@@ -146,6 +147,7 @@ class VisionPipeline:
         if self.validator.reanchored != self._reanchored:  # the stream's clock jumped: a new history
             self._reanchored = self.validator.reanchored
             self.stop, self.body = self.settings.stop_detector(), None
+            self._floor_version = -1  # its thresholds from the floor again
         world = self.camera.to_world(frame)
         body = body_state(world, self.body, self.settings.min_confidence)
         if self.filter is not None:
@@ -156,9 +158,12 @@ class VisionPipeline:
         moving = None
         if self.stillness is not None:
             moving = self.stillness.update(smooth, still_body, body)
-            self.stop.set_thresholds(self.stillness.epsilon_m, self.stillness.epsilon_rad)
+            if self.stillness.version != self._floor_version:  # the floor changed: new thresholds
+                self._floor_version = self.stillness.version
+                self.stop.set_thresholds(self.stillness.epsilon_m, self.stillness.epsilon_rad)
+                if self.stop_raw is not None:
+                    self.stop_raw.set_thresholds(self.stillness.epsilon_raw_m, np.full(4, math.pi * 0.999))
             if self.stop_raw is not None:
-                self.stop_raw.set_thresholds(self.stillness.epsilon_raw_m, np.full(4, math.pi * 0.999))
                 self.stop_raw.update(body)
                 moving = moving | ~np.array(self.stop_raw.holds)
         transitions = self.stop.update(still_body, moving)

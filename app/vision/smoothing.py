@@ -86,6 +86,11 @@ class JointFilter:
         if self._x is None or self._t is None or t - self._t > self.max_gap_s:
             self._x, self._v = z.copy(), np.zeros_like(z)
             self._coast = np.zeros(len(z))
+        elif (frame.confidence >= self.min_confidence).all():  # the usual frame: every joint trusted
+            p = self._x + self._v
+            r = z - p
+            self._x, self._v = p + self.alpha * r, self._v + self.beta * r
+            self._coast[:] = 0.0
         else:
             ok = frame.confidence >= self.min_confidence
             p = self._x + self._v

@@ -63,6 +63,8 @@ from app.skeleton import JOINT_INDEX, SkeletonFrame
 _NP = len(BODY_PARTS)
 _TRUNK_JOINTS = ("neck", "torso", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
 _TRUNK = np.array([JOINT_INDEX[n] for n in _TRUNK_JOINTS])
+_TRUNK_W = np.zeros(len(JOINT_INDEX))  # the trunk reference as one product: mean of the trunk joints
+_TRUNK_W[_TRUNK] = 1.0 / len(_TRUNK)
 _Q, _ZQ = 0.25, 0.3186  # quantile of |change| used, and its value for a unit normal
 _Q_CHI3 = 1.1081 / math.sqrt(3.0)  # ... of the norm of 3 unit normals (chi, 3 dof), spread over 3 axes
 _TRUNK_PARTS = np.array([BODY_PARTS.index("head"), BODY_PARTS.index("torso")])
@@ -145,6 +147,8 @@ class Stillness:
         """Noise floor [m] per part of the unfiltered positions."""
         self.sigma_rad = np.full(_NP, self.s.prior_sigma_rad)
         """Orientation noise floor [rad] per part: per-axis scale of the rotation over gamma."""
+        self.version = 0
+        """Counts the floor's updates: the thresholds change only when it does."""
         self.reset()
 
     def reset(self) -> None:
@@ -168,7 +172,7 @@ class Stillness:
             self.reset()
         pos = np.array([body.parts[p].position for p in BODY_PARTS])
         quat = np.array([body.parts[p].quat for p in BODY_PARTS])
-        ref = frame.joints[_TRUNK].mean(axis=0)
+        ref = _TRUNK_W @ frame.joints
         self._i = (self._i + 1) % self._cap
         self._t[self._i], self._pos[self._i], self._rel[self._i] = t, pos, pos - ref
         self._quat[self._i] = quat
@@ -184,9 +188,9 @@ class Stillness:
             d_ref = d_abs - d_rel  # how far the trunk reference itself moved (the same for every part)
             # the part moved on its own, and more than the reference did: a real tracker's trunk
             # joints slide as the arms move (Kinect v2, data/kinect2), which is no move of the head
-            fired = (np.einsum("ij,ij->i", d_rel, d_rel) > thr * thr) & (
-                np.einsum("ij,ij->i", d_abs, d_abs) > np.einsum("ij,ij->i", d_ref, d_ref)
-            )
+            d = np.stack((d_rel, d_abs, d_ref))
+            sq = np.einsum("kij,kij->ki", d, d)
+            fired = (sq[0] > thr * thr) & (sq[1] > sq[2])
             self._onset_until[fired] = t + self.s.gamma_s
             onset = self._onset_until >= t
             if self._frames % self.s.sample_every == 0:
@@ -217,6 +221,7 @@ class Stillness:
             q = np.quantile(h.transpose(1, 2, 0, 3).reshape(4, _NP, -1), _Q, axis=2)  # (kind, part)
             self.sigma, self.sigma_rel, self.sigma_raw = q[0] / _ZQ, q[1] / _ZQ, q[3] / _ZQ
             self.sigma_rad = q[2] / _Q_CHI3
+            self.version += 1
 
     # ------------------------------------------------------------------ verdicts
     @property
