@@ -121,3 +121,19 @@ def test_bad_filter_and_stillness_settings_are_refused():
         JointFilter(alpha=0.0)
     with pytest.raises(InvalidInputError, match="alpha"):
         JointFilter(alpha=float("nan"))
+
+
+def test_a_second_episode_on_the_same_tracker_starts_from_its_measured_noise_floor():
+    first = judge(_frames(seated(12), seed=7, duration_s=20.0, move=None))[1]
+    later = _frames(seated(12), seed=8, duration_s=6.0, move=None)
+    fresh, carried = VisionPipeline(CAMERA), VisionPipeline(CAMERA)
+    carried.adopt_noise_floor(first)
+    still = {"fresh": [], "carried": []}
+    for f in later:
+        for name, vp in (("fresh", fresh), ("carried", carried)):
+            vp.process(f)
+            if f["t"] > 1.0:
+                still[name].append(vp.is_stopped() and vp.pre_motion(0.4, 0.025).still)
+    assert carried.noise_m * 1000 == pytest.approx(12, rel=0.35)  # known from the first second
+    assert np.mean(still["carried"]) > 0.9  # the arm may start after a second or two, not after 8 s
+    assert np.mean(still["fresh"]) < 0.6  # (a fresh stream's person looks moving at times)

@@ -276,6 +276,7 @@ class SessionRunner:
 
     def _start_episode(self, c: cmd.StartEpisode) -> None:
         self._end_episode("a new episode was started")
+        before = (self.episode, self._source)  # the live tracker's noise floor carries over
         source = self._source
         if source.kind == "simulated" and c.profile and c.profile != source.profile:
             source = self._source = SourceSpec("simulated", profile=c.profile)
@@ -355,6 +356,10 @@ class SessionRunner:
                 **real,
             )
             self._user = side
+            if before[0] is not None and before[1] == source:  # the same tracker as the last episode
+                adopt = getattr(self.episode.vision, "adopt_noise_floor", None)
+                if adopt is not None:
+                    adopt(before[0].vision)
         if c.mode != "auto":
             self.episode.command(c.mode)
         self._snapshot = Snapshot()

@@ -175,6 +175,11 @@ class VisionPipeline:
         """The clock reached ``now`` [s]: the watchdog's events."""
         return self.watchdog.tick(now)
 
+    def adopt_noise_floor(self, other: VisionPipeline) -> None:
+        """Take the noise floor ``other`` measured on the same tracker (the previous episode's)."""
+        if self.stillness is not None and other.stillness is not None and other.stillness.measured:
+            self.stillness.adopt_floor(other.stillness)
+
     @property
     def noise_m(self) -> float | None:
         """The tracker's measured noise [m] (head and torso), or None without the noise-aware tests."""

@@ -223,6 +223,17 @@ class Stillness:
             self.sigma_rad = q[2] / _Q_CHI3
             self.version += 1
 
+    def adopt_floor(self, other: Stillness) -> None:
+        """Start from the noise floor another stream of the same tracker measured (and go on
+        measuring): an episode after the first need not wait ``min_history_s`` for it."""
+        if other._hist.shape != self._hist.shape:
+            return  # other settings: that floor does not fit
+        self._hist[:] = other._hist
+        self._n_hist = other._n_hist
+        self.sigma, self.sigma_rel = other.sigma.copy(), other.sigma_rel.copy()
+        self.sigma_raw, self.sigma_rad = other.sigma_raw.copy(), other.sigma_rad.copy()
+        self.version += 1
+
     # ------------------------------------------------------------------ verdicts
     @property
     def measured(self) -> bool:
