@@ -44,7 +44,7 @@ class UnknownNameError(InvalidInputError, KeyError):
         super().__init__(f"unknown {kind} {name!r} (valid: {', '.join(map(str, valid))})")
 
     def __str__(self) -> str:  # KeyError would quote the message
-        return self.args[0]
+        return str(self.args[0])
 
 
 def check_name(kind: str, name: object, valid: tuple[N, ...]) -> N:

@@ -92,7 +92,7 @@ class SkeletonFrame:
 
     def joint(self, name: str) -> np.ndarray:
         """(3,) position of the named joint."""
-        return self.joints[joint_index(name)]
+        return np.asarray(self.joints[joint_index(name)])
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {n: self.joints[i] for i, n in enumerate(JOINT_NAMES)}

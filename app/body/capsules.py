@@ -148,7 +148,7 @@ class CapsuleBody:
         t = np.clip(np.einsum("nmi,mi->nm", d, u) / L2, 0.0, 1.0)
         closest = d - t[:, :, None] * u[None, :, :]
         dist = np.sqrt(np.einsum("nmi,nmi->nm", closest, closest)) - self.radius[None, :]
-        return dist.min(axis=1)
+        return np.asarray(dist.min(axis=1))
 
 
 def estimate_height(joints: np.ndarray) -> float:

@@ -67,7 +67,7 @@ class Placement:
 
     def to_world(self, pts_person: np.ndarray) -> np.ndarray:
         """Map (N, 3) points from the person frame to world."""
-        return np.asarray(pts_person) @ rot_z(self.yaw).T + np.array([self.x, self.y, 0.0])
+        return np.asarray(np.asarray(pts_person) @ rot_z(self.yaw).T + np.array([self.x, self.y, 0.0]))
 
 
 @dataclass(frozen=True)
@@ -198,7 +198,9 @@ def arm_angles(arm: ArmPose) -> np.ndarray:
     return np.array([arm.flexion, arm.abduction, arm.elbow])
 
 
-def _arm_joints_batch(shoulder: np.ndarray, ang: np.ndarray, sign: float, H: float):
+def _arm_joints_batch(
+    shoulder: np.ndarray, ang: np.ndarray, sign: float, H: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Vectorised :func:`_arm_joints`: shoulder (N, 3), ang (N, 3) -> elbow, palm (N, 3)."""
     f, a, e = ang[:, 0], ang[:, 1], ang[:, 2]
     ca = np.cos(a)

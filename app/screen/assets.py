@@ -34,7 +34,9 @@ def icons() -> dict[str, tuple[Polygon, ...]]:
 
 def _polygon(action: str, points: object) -> Polygon:
     try:
-        poly = tuple((float(x), float(y)) for x, y in points)  # type: ignore[union-attr]  # JSON lists
+        if not isinstance(points, list):
+            raise TypeError("not a list")
+        poly = tuple((float(x), float(y)) for x, y in points)
     except (TypeError, ValueError) as e:
         raise ConfigError(str(ICONS_PATH), action, "a polygon is not a list of [x, y]") from e
     if len(poly) < 3 or not all(0 <= c <= ICON_BOX for p in poly for c in p):

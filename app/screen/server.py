@@ -19,7 +19,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from app.errors import DressingError
-from app.screen.assets import STATIC_DIR
+from app.paths import STATIC_DIR
 from app.screen.state import ScreenState
 
 DEFAULT_PORT = 8090  # the replay app takes 8081
@@ -64,7 +64,7 @@ class ScreenServer:
     @property
     def url(self) -> str:
         host, port = self._httpd.server_address[:2]
-        return f"http://{host}:{port}/"
+        return f"http://{host!s}:{port}/"
 
     @property
     def state(self) -> ScreenState:

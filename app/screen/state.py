@@ -42,7 +42,9 @@ class ScreenState:
             raise InvalidInputError(f"screen step {self.step} is past the last step ({self.steps})")
 
     @classmethod
-    def for_request(cls, request: RepositioningRequest | None, text: str, step: int = 0, steps: int = 0):
+    def for_request(
+        cls, request: RepositioningRequest | None, text: str, step: int = 0, steps: int = 0
+    ) -> ScreenState:
         """The screen for ``request`` (None: a plain message such as "Please stay still")."""
         if request is None:
             return cls(text=text)
