@@ -88,7 +88,7 @@ def _to_state(si: ob.SpaceInformation, q: np.ndarray) -> ob.State:
     return s
 
 
-class _DenseMotionValidator(ob.MotionValidator):
+class _DenseMotionValidator(ob.MotionValidator):  # type: ignore[misc]  # OMPL's bindings: no types
     """OMPL motion checks answered by the caller's dense segment check (``segment_free(qa, qb)``).
 
     Holds no reference to the SpaceInformation (that would be a cycle through C++).

@@ -61,7 +61,7 @@ def _grow_along(a: np.ndarray, axis: int, n: int) -> np.ndarray:
 def _interior(o: np.ndarray) -> np.ndarray:
     """Cells (of o[1:-1, 1:-1, 1:-1]) that are occupied with all six face neighbours occupied."""
     c = o[1:-1, 1:-1, 1:-1]
-    return (
+    return np.asarray(
         c & o[:-2, 1:-1, 1:-1] & o[2:, 1:-1, 1:-1] & o[1:-1, :-2, 1:-1] & o[1:-1, 2:, 1:-1]
         & o[1:-1, 1:-1, :-2] & o[1:-1, 1:-1, 2:]
     )  # fmt: skip

@@ -48,7 +48,7 @@ from app.planning.trajectory import time_arm_path
 from app.planning.types import TIMING_KEYS, PlanRequest, PlanResult
 from app.robot.collision import CollisionChecker
 from app.robot.ik import IKSettings, IKSolver
-from app.robot.model import BaxterModel, default_baxter
+from app.robot.model import ArmModel, BaxterModel, default_baxter
 from app.tasks.goals import PoseGoal
 
 
@@ -248,7 +248,9 @@ class Planner:
         checker = self.checker(arm)
         return SegmentChecker(checker.is_valid, fk, self.settings.recheck, checker.first_invalid)
 
-    def _direct(self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock):
+    def _direct(
+        self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock
+    ) -> PlanResult | None:
         t = time.perf_counter()
         free = seg.segment_free(req.q_start, q_goal)
         clock.add("plan", t)
@@ -256,7 +258,9 @@ class Planner:
             return None
         return PlanResult("ok", "", path=np.vstack([req.q_start, q_goal]), plan_method="direct")
 
-    def _direct_alternatives(self, req: PlanRequest, q_tried: np.ndarray, seg: SegmentChecker, clock: _Clock):
+    def _direct_alternatives(
+        self, req: PlanRequest, q_tried: np.ndarray, seg: SegmentChecker, clock: _Clock
+    ) -> PlanResult | None:
         """The first free straight segment to another IK solution of the goal, nearest first (or None)."""
         t = time.perf_counter()
         alts = self.ik_solver(req.arm).alternatives(
@@ -307,7 +311,7 @@ class Planner:
         )
 
 
-def _check_limits(arm, q: np.ndarray, what: str) -> None:
+def _check_limits(arm: ArmModel, q: np.ndarray, what: str) -> None:
     bad = [
         f"{name} = {v:.3f} (limits [{lo:.3f}, {hi:.3f}])"
         for name, v, lo, hi in zip(arm.joint_names, q, arm.lower, arm.upper, strict=True)

@@ -119,7 +119,7 @@ def segment_samples(
         P = many(Q) if many is not None else np.array([gripper_position(q) for q in Q])
         worst = float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1)))
         if worst <= settings.max_gripper_step_m:
-            return Q
+            return np.asarray(Q)
         n = int(np.ceil(n * worst / settings.max_gripper_step_m * 1.05)) + 1
     raise AssertionError("gripper step bound not met after refinement")  # FK is smooth: unreachable
 
@@ -176,7 +176,9 @@ def check_segment(
     return free, checks + more, bad
 
 
-def _first_free(Q: np.ndarray, is_valid: Validity, first_invalid: FirstInvalid | None):
+def _first_free(
+    Q: np.ndarray, is_valid: Validity, first_invalid: FirstInvalid | None
+) -> tuple[bool, int, np.ndarray | None]:
     """(all valid, checks made, first invalid row) of the rows of Q, in order."""
     if first_invalid is not None:
         k = first_invalid(Q)

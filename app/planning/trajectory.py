@@ -25,8 +25,8 @@ from app.errors import InvalidInputError
 _EPS = 1e-12
 
 
-def _ro(a: np.ndarray, dtype: type = float) -> np.ndarray:
-    a = np.array(a, dtype=dtype)
+def _ro(values: object, dtype: type = float) -> np.ndarray:
+    a: np.ndarray = np.array(values, dtype=dtype)
     a.setflags(write=False)
     return a
 
@@ -62,12 +62,12 @@ class JointTrajectory:
 
     @property
     def start_q(self) -> np.ndarray:
-        return self.waypoints[0]
+        return np.asarray(self.waypoints[0])
 
     @property
     def end_q(self) -> np.ndarray:
         """(7,) where the arm rests at and after ``duration`` [rad]."""
-        return self.waypoints[-1]
+        return np.asarray(self.waypoints[-1])
 
     def _state(self, t: float) -> tuple[int, float, float, float]:
         """(segment, s, s', s'') at time t in [0, duration)."""
@@ -142,7 +142,11 @@ def _dedupe(path: np.ndarray) -> np.ndarray:
     return path[keep]
 
 
-def _segment_phases(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[float, list[tuple]]:
+Phase = tuple[float, float, float, float]
+"""One constant-acceleration phase of a segment: (duration [s], s0, v0 [1/s], a [1/s^2])."""
+
+
+def _segment_phases(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[float, list[Phase]]:
     """Largest path acceleration and the (duration, s0, v0, a) phases of one rest-to-rest segment."""
     d = np.abs(delta)
     moving = d > _EPS
@@ -176,7 +180,7 @@ def time_parameterize(
         raise InvalidInputError("velocity and acceleration limits must be 7 positive numbers each")
     path = _dedupe(path)
     t = 0.0
-    rows: list[tuple] = []
+    rows: list[tuple[float, int, float, float, float]] = []
     seg_acc = []
     for k in range(len(path) - 1):
         acc, phases = _segment_phases(path[k + 1] - path[k], vmax, amax)
@@ -185,7 +189,7 @@ def time_parameterize(
             if dur > 0:
                 rows.append((t, k, s0, v0, a))
                 t += dur
-    cols = list(zip(*rows, strict=True)) if rows else [[], [], [], [], []]
+    cols: list[tuple[float, ...]] = list(zip(*rows, strict=True)) if rows else [(), (), (), (), ()]
     return JointTrajectory(
         waypoints=_ro(path),
         seg_q0=_ro(path[:-1].reshape(-1, 7)),

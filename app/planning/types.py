@@ -13,11 +13,11 @@ from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 
+from app.arms import check_arm
 from app.body.occupancy import OccupancyGrid
 from app.budget import WALL_FACTOR
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.robot.model import check_arm
 from app.tasks.goals import PoseGoal
 
 if TYPE_CHECKING:
@@ -116,9 +116,9 @@ class PlanRequest:
                 )
             if g.frame != "world" and self.T_world_grid is None:
                 raise InvalidInputError(f"grid is in frame {g.frame!r}: T_world_grid is required")
-        if self.T_world_grid is not None and not isinstance(self.T_world_grid, Pose):
-            kind = type(self.T_world_grid).__name__
-            raise InvalidInputError(f"T_world_grid must be a Pose or None; got {kind}")
+        given: object = self.T_world_grid  # from untyped callers: checked, not trusted
+        if given is not None and not isinstance(given, Pose):
+            raise InvalidInputError(f"T_world_grid must be a Pose or None; got {type(given).__name__}")
 
     @property
     def effective_budget_s(self) -> float:

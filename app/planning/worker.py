@@ -41,11 +41,15 @@ import traceback
 from collections.abc import Callable
 from dataclasses import replace
 from multiprocessing.connection import Connection, wait
-from typing import Any
+from typing import Any, TypeVar
 
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError, PlanningError
-from app.planning.types import PlanRequest, PlanResult
+from app.planning.types import PlanRequest, PlanResult, PlanStatus
+
+T = TypeVar("T")
+Message = tuple[Any, ...]
+"""A message on the worker's pipe: (kind, request id, payload...)."""
 
 DIED = "_died"  # what _receive says when the worker is gone
 DEFAULT_MARGIN_S = 2.0  # [s] beyond the request's budgets: IK, re-check, timing, messages
@@ -103,7 +107,7 @@ def _serve(conn: Connection, factory: Callable[[], Any]) -> None:
             conn.send(("stats", msg[1], stats))
 
 
-def _answer(planner: Any, rid: int, request: PlanRequest, grid: OccupancyGrid | None) -> tuple:
+def _answer(planner: Any, rid: int, request: PlanRequest, grid: OccupancyGrid | None) -> Message:
     try:
         if grid is not None:
             request = replace(request, grid=grid)
@@ -116,11 +120,11 @@ def _answer(planner: Any, rid: int, request: PlanRequest, grid: OccupancyGrid | 
         return ("result", rid, PlanResult.failure("error", reason))
 
 
-def _serialized(method: Callable) -> Callable:
+def _serialized(method: Callable[..., T]) -> Callable[..., T]:
     """Run the method under the worker's lock (GUI callbacks may call from several threads)."""
 
     @functools.wraps(method)
-    def locked(self: PlannerWorker, *args: Any, **kwargs: Any) -> Any:
+    def locked(self: PlannerWorker, *args: Any, **kwargs: Any) -> T:
         with self._lock:
             return method(self, *args, **kwargs)
 
@@ -138,7 +142,7 @@ class PlannerWorker:
         context: str = "spawn",
     ):
         """``factory`` (picklable, top level) builds the planner inside the worker."""
-        self._ctx = mp.get_context(context)
+        self._ctx: Any = mp.get_context(context)  # typeshed's BaseContext lacks Process (a context has it)
         self._factory = factory
         self.margin_s = margin_s
         self.start_timeout_s = start_timeout_s
@@ -230,13 +234,14 @@ class PlannerWorker:
 
     # --- requests ------------------------------------------------------------------------------
 
-    def _receive(self, timeout_s: float) -> tuple | None:
+    def _receive(self, timeout_s: float) -> Message | None:
         """Next message; ``(DIED,)`` when the worker is gone; None when ``timeout_s`` passed."""
         assert self._conn is not None and self._proc is not None
         ready = wait([self._conn, self._proc.sentinel], timeout=timeout_s)
         if self._conn in ready:
             try:
-                return self._conn.recv()
+                msg: Message = self._conn.recv()
+                return msg
             except (EOFError, OSError):  # its end of the pipe closed: it died (maybe not yet reaped)
                 return (DIED,)
         return (DIED,) if ready else None
@@ -298,14 +303,15 @@ class PlannerWorker:
                 continue  # a grid acknowledgement, or a late answer to an earlier request
             if msg[0] == "invalid":
                 raise InvalidInputError(msg[2])
-            return msg[2]
+            result: PlanResult = msg[2]
+            return result
 
-    def _failed(self, status: str, reason: str) -> PlanResult:
+    def _failed(self, status: PlanStatus, reason: str) -> PlanResult:
         self._restart()
-        return PlanResult.failure(status, f"{reason}; the worker was restarted")  # type: ignore[arg-type]
+        return PlanResult.failure(status, f"{reason}; the worker was restarted")
 
     @_serialized
-    def stats(self, timeout_s: float = 5.0) -> dict:
+    def stats(self, timeout_s: float = 5.0) -> dict[str, Any]:
         """The worker's pid, peak resident memory [MB], validity checks and octree builds so far."""
         self._ensure_ready(self.start_timeout_s)
         self._rid += 1
@@ -314,9 +320,10 @@ class PlannerWorker:
         msg = self._await("stats", self._rid, timeout_s)
         if msg is None:
             raise PlanningError("the planner worker did not report its statistics")
-        return msg[2]
+        stats: dict[str, Any] = msg[2]
+        return stats
 
-    def _await(self, kind: str, key: int, timeout_s: float) -> tuple | None:
+    def _await(self, kind: str, key: int, timeout_s: float) -> Message | None:
         """The message (kind, key, ...), skipping others; None on timeout or the worker's death."""
         t0 = time.perf_counter()
         while (left := timeout_s - (time.perf_counter() - t0)) > 0:
