@@ -322,4 +322,4 @@ def _check_limits(arm: ArmModel, q: np.ndarray, what: str) -> None:
 
 
 def _with(result: PlanResult, **changes: object) -> PlanResult:
-    return replace(result, **changes)  # type: ignore[arg-type]
+    return replace(result, **changes)  # type: ignore[arg-type]  # fields by name, checked by replace

@@ -20,11 +20,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from app.robot.batch_fk import ChainFK, is_z_chain
+
+if TYPE_CHECKING:
+    from app.robot.model import ArmModel  # pinocchio: imported only to type
 
 Validity = Callable[[np.ndarray], bool]
 FirstInvalid = Callable[[np.ndarray], int]
@@ -66,10 +70,10 @@ class GripperFK:
     hundreds per segment.
     """
 
-    def __init__(self, arm_model: object):
-        model = arm_model.model  # type: ignore[attr-defined]
+    def __init__(self, arm_model: ArmModel):
+        model = arm_model.model
         self._model, self._data = model, model.createData()
-        self._fid = arm_model.gripper_frame_id  # type: ignore[attr-defined]
+        self._fid = arm_model.gripper_frame_id
         frame = model.frames[self._fid]
         chain = is_z_chain(model) and frame.parentJoint == model.njoints - 1
         self._chain = ChainFK(model) if chain else None
@@ -86,7 +90,7 @@ class GripperFK:
         return ChainFK.points(self._chain.placements(Q)[-1], self._tip[None])[:, :, 0]
 
 
-def gripper_position_fn(arm_model: object) -> GripperFK:
+def gripper_position_fn(arm_model: ArmModel) -> GripperFK:
     """The gripper position of an ``ArmModel`` at q, in the arm's base frame (:class:`GripperFK`)."""
     return GripperFK(arm_model)
 

@@ -17,10 +17,14 @@ which stays on the checked path and always stops before the segment's end.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.errors import InvalidInputError
+
+if TYPE_CHECKING:
+    from app.robot.model import ArmModel  # pinocchio: imported only to type
 
 _EPS = 1e-12
 
@@ -206,11 +210,6 @@ def time_parameterize(
     )
 
 
-def time_arm_path(arm_model: object, path: np.ndarray, speed_ratio: float) -> JointTrajectory:
+def time_arm_path(arm_model: ArmModel, path: np.ndarray, speed_ratio: float) -> JointTrajectory:
     """:func:`time_parameterize` with an ``ArmModel``'s URDF velocity and configured acceleration limits."""
-    return time_parameterize(
-        path,
-        arm_model.velocity_limits,  # type: ignore[attr-defined]
-        arm_model.acceleration_limits,  # type: ignore[attr-defined]
-        speed_ratio,
-    )
+    return time_parameterize(path, arm_model.velocity_limits, arm_model.acceleration_limits, speed_ratio)

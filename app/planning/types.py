@@ -45,7 +45,7 @@ def joint_vector(name: str, q: object) -> np.ndarray:
 
 def _positive(name: str, v: object, allow_zero: bool = False) -> float:
     try:
-        f = float(v)  # type: ignore[arg-type]
+        f = float(v)  # type: ignore[arg-type]  # any object: float() is the check
     except (TypeError, ValueError):
         raise InvalidInputError(f"{name} must be a number [s]; got {v!r}") from None
     if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
@@ -171,4 +171,4 @@ class PlanResult:
     @staticmethod
     def failure(status: PlanStatus, reason: str, **kw: object) -> PlanResult:
         assert status != "ok" and status in PLAN_STATUSES
-        return PlanResult(status=status, reason=reason, **kw)  # type: ignore[arg-type]
+        return PlanResult(status=status, reason=reason, **kw)  # type: ignore[arg-type]  # fields by name

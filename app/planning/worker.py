@@ -288,7 +288,8 @@ class PlannerWorker:
         self._rid += 1
         try:
             token = self._send_grid(request.grid)
-            self._conn.send(("plan", self._rid, replace(request, grid=None), token))  # type: ignore[union-attr]
+            assert self._conn is not None  # _ensure_ready started the worker
+            self._conn.send(("plan", self._rid, replace(request, grid=None), token))
         except (OSError, ValueError):
             return self._failed("error", "the planner worker's pipe broke before the request was sent")
         while True:
