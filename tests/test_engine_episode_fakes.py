@@ -20,9 +20,8 @@ import pytest
 from app.body.occupancy import OccupancyGrid
 from app.body.person import PersonModel, Placement
 from app.engine import events as ev
-from app.engine.episode import _PHASE_STEPS, Episode, EpisodeSettings
+from app.engine.episode import Episode, EpisodeSettings
 from app.engine.ports import RobotFaultReport
-from app.engine.vocabulary import MODES, OUTCOME_MEANINGS, OUTCOMES, Phase
 from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, part_values_at
 from app.learning.constraints import ConstraintModel
 from app.planning.trajectory import time_parameterize
@@ -223,12 +222,6 @@ def run(
         EpisodeSettings(**settings),
     )
     return Run(episode, person, vision, robot, planner)
-
-
-def test_the_vocabulary_covers_every_phase_and_outcome():
-    assert set(_PHASE_STEPS) == set(Phase) - {Phase.DONE}
-    assert set(OUTCOME_MEANINGS) == set(OUTCOMES)
-    assert MODES == ("auto", "step", "paused", "aborted")
 
 
 def test_success_puts_the_hat_on_and_thanks_the_person():

@@ -63,15 +63,17 @@ OUTCOMES: tuple[Outcome, ...] = get_args(Outcome)
 
 OUTCOME_MEANINGS: dict[Outcome, str] = {
     "success": "every goal of the task reached",
-    "no_placement": "no placement the robot can reach satisfies the user's limits (or serves the task)",
-    "round_limit": "the robot gave up after EpisodeSettings.max_rounds pose selections",
-    "aborted": "stopped by the operator",
-    "not_still": "the person never looked still for EpisodeSettings.still_timeout_s",
-    "tracker_lost": "the tracker lost the person for EpisodeSettings.lost_timeout_s",
-    "planner_error": "the planner crashed or overran more often than EpisodeSettings.planner_retries",
-    "time_limit": "no success within EpisodeSettings.max_duration_s",
-    "robot_fault": "the robot stopped (e-stop, disabled, connection lost) or stayed quiet too long",
+    "no_placement": "no placement the robot can reach satisfies the user's limits (or none serves the task)",
+    "round_limit": "the robot gave up after `max_rounds` pose selections",
+    "aborted": "stopped by the operator (Stop robot)",
+    "not_still": "the person did not look still for `still_timeout_s` (the operator was told why first)",
+    "tracker_lost": "the tracker lost the person for `lost_timeout_s`",
+    "planner_error": "the planner crashed or overran more than `planner_retries` times",
+    "time_limit": "no success within `max_duration_s`",
+    "robot_fault": "the robot stopped (e-stop, disabled, connection lost) or a stream stayed quiet for "
+    "`robot_lost_timeout_s`",
 }
+"""Each outcome in words (the settings named are ``EpisodeSettings``'); the README's table is this."""
 
 HaltReason = Literal["user_moving", "tracker_lost", "operator_pause", "operator_stop", "time_limit"]
 """Why the engine itself halted a moving arm (a robot's fault halts it too, named by the robot's
