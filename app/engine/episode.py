@@ -42,6 +42,7 @@ from app.engine import events as ev
 from app.engine.payloads import grid_payload, trajectory_payload
 from app.engine.ports import (
     ConstraintsPort,
+    FaultReporting,
     FeasibleSets,
     PlannerPort,
     RobotSide,
@@ -314,8 +315,7 @@ class Episode:
         clears (the halted motion is re-planned) or lasts ``robot_lost_timeout_s``; any other
         (e-stop, disabled, master lost) ends the episode. True while phases must not run.
         """
-        report = getattr(self.robot, "fault", None)
-        found = report(self.t) if report is not None else None
+        found = self.robot.fault(self.t) if isinstance(self.robot, FaultReporting) else None
         if found is None:
             if self._robot_fault_since is not None:
                 self._robot_fault_since, self._robot_fault_why = None, ""

@@ -11,7 +11,7 @@ process).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -88,6 +88,7 @@ class SpeedScaledRobot(RobotSide, Protocol):
         """From t on, the arm follows its path at ``scale`` of the planned speed."""
 
 
+@runtime_checkable
 class FaultReporting(Protocol):
     """A robot that can refuse to move: the engine halts the arm at once on a fault and ends the
     episode, or holds it while a transient fault lasts."""
