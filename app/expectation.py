@@ -22,7 +22,7 @@ expectation's tolerance on that axis (DESIGN section 3).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -30,6 +30,7 @@ import numpy as np
 
 from app.body.parts import BodyPartName, BodyPartPose, BodyState
 from app.errors import InvalidInputError, UnknownNameError
+from app.frozen import ReadOnlyDict
 from app.geometry import pose_tolerance, quat_align_sign, wrap_angle
 
 
@@ -73,7 +74,7 @@ class PartCheck:
     """(7,) actual - expected: x, y, z [m], qx, qy, qz, qw (sign-aligned)."""
     within: np.ndarray
     """(7,) bools: |error| <= tolerance per dimension."""
-    shortfall: dict[str, float]
+    shortfall: Mapping[str, float]
     """axis -> expected - actual, for the axes (x, y, z [m], yaw [rad]) that missed."""
 
 
@@ -83,7 +84,7 @@ class ExpectationResult:
 
     met: bool
     """Every expected part met its expectation."""
-    parts: dict[str, PartCheck]
+    parts: Mapping[str, PartCheck]
     """part name -> its check, for each expected part."""
 
     def failed_parts(self) -> list[str]:
@@ -106,7 +107,7 @@ def verify_expectation(
         if e.part not in actual.parts:
             raise UnknownNameError("body part in the body state", e.part, tuple(actual.parts))
         parts[e.part] = _check(e, actual.parts[e.part], t)
-    return ExpectationResult(all(c.met for c in parts.values()), parts)
+    return ExpectationResult(all(c.met for c in parts.values()), ReadOnlyDict(parts))
 
 
 def _tolerances(expected: Sequence[Expectation], tolerances: np.ndarray | None) -> list[np.ndarray]:
@@ -131,7 +132,7 @@ def _check(e: Expectation, actual: BodyPartPose, tol: np.ndarray) -> PartCheck:
         shortfall["yaw"] = wrap_angle(e.expected.yaw - actual.yaw)
     err.setflags(write=False)
     within.setflags(write=False)
-    return PartCheck(bool(within.all()), err, within, shortfall)
+    return PartCheck(bool(within.all()), err, within, ReadOnlyDict(shortfall))
 
 
 def axis_tolerance(tolerance: np.ndarray, axis: str) -> float:

@@ -12,12 +12,13 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, NoReturn
+from typing import Any, ClassVar
 
 import numpy as np
 
 from app.engine.vocabulary import Mode, Outcome
 from app.errors import UnknownNameError
+from app.frozen import freeze
 from app.learning.constraints import ChangeKind
 from app.planning.types import PlanStatus
 
@@ -32,35 +33,6 @@ def _plain(v: Any) -> Any:
         return {str(k): _plain(x) for k, x in v.items()}
     if isinstance(v, list | tuple):
         return [_plain(x) for x in v]
-    return v
-
-
-class ReadOnlyDict(dict[str, Any]):
-    """A dict that refuses changes: an event's mappings are shared by every consumer of the stream.
-
-    A ``dict`` still (JSON, ``==`` with a dict, ``isinstance`` hold), so payload code needs no change.
-    """
-
-    def _refuse(self, *_: object, **__: object) -> NoReturn:
-        raise TypeError("an event's values are read-only: copy it (dict(...)) to change it")
-
-    __setitem__ = __delitem__ = _refuse
-    clear = pop = popitem = setdefault = update = __ior__ = _refuse
-
-    def __reduce__(self) -> tuple[type[ReadOnlyDict], tuple[dict[str, Any]]]:
-        return ReadOnlyDict, (dict(self),)  # pickling would otherwise refill it item by item
-
-
-def freeze(v: Any) -> Any:
-    """A read-only deep copy: lists become tuples, dicts ReadOnlyDicts, arrays read-only arrays."""
-    if isinstance(v, np.ndarray):
-        a = v.copy()
-        a.flags.writeable = False
-        return a
-    if isinstance(v, dict):
-        return v if isinstance(v, ReadOnlyDict) else ReadOnlyDict({str(k): freeze(x) for k, x in v.items()})
-    if isinstance(v, list | tuple):
-        return tuple(freeze(x) for x in v)
     return v
 
 

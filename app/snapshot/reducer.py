@@ -23,6 +23,7 @@ from app.engine.payloads import grid_from_payload, trajectory_from_payload
 from app.engine.simulated_robot import STOPPED_SCALE
 from app.engine.vocabulary import Phase
 from app.errors import WrongTypeError
+from app.frozen import freeze
 from app.geometry import Pose
 from app.learning.constraints import Constraint
 from app.screen.state import ScreenState
@@ -60,7 +61,7 @@ def reduce_all(s: Snapshot, items: Iterable[object]) -> Snapshot:
 def _tick(s: Snapshot, t: float) -> Snapshot:
     if not s.motions:
         return replace(s, t=t)
-    q = {a: m.q(t) for a, m in zip(ARMS, s.motions, strict=True)}
+    q = freeze({a: m.q(t) for a, m in zip(ARMS, s.motions, strict=True)})
     moving = any(m.moving(t) for m in s.motions)
     return replace(s, t=t, q=q, robot_moving=moving)
 

@@ -8,6 +8,7 @@ what is not in an event or a frame is not in a snapshot.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 from app.body.occupancy import OccupancyGrid
 from app.engine.events import EpisodeEvent
 from app.engine.vocabulary import Mode, Outcome
+from app.frozen import ReadOnlyDict
 from app.learning.constraints import Constraint
 from app.planning.trajectory import JointTrajectory
 from app.screen.state import ScreenState
@@ -91,7 +93,7 @@ class Snapshot:
     """Requests shown so far."""
     motions: tuple[ArmMotion, ...] = ()
     """Per arm in ``ARMS`` order: what it does (for :attr:`q` at later times)."""
-    q: dict[str, np.ndarray] = field(default_factory=dict)
+    q: Mapping[str, np.ndarray] = field(default_factory=ReadOnlyDict)
     """arm -> (7,) joint angles [rad] at ``t``."""
     robot_moving: bool = False
     skeleton: np.ndarray | None = None
