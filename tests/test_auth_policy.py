@@ -13,6 +13,7 @@ def test_who_may_do_what():
     assert not allowed("therapist", "manage_accounts") and not allowed("operator", "manage_accounts")
     assert all(allowed("admin", a) for a in ACTIONS)
     assert all(allowed(r, "stop_robot") for r in ("operator", "therapist", "admin"))
+    assert roles_for("replay_episodes") == ("operator", "therapist", "admin")  # every logged-in role
     assert all(allowed(OPEN, a) for a in ACTIONS)  # the open app on loopback, no accounts
     assert roles_for("manage_accounts") == ("admin",)
     assert set(POLICY) == set(ACTIONS)

@@ -23,6 +23,7 @@ POLICY: dict[str, tuple[str, frozenset[str]]] = {
     "run_episodes": ("run dressing episodes", frozenset({"operator", "admin"})),
     "view_limits": ("see a user's limits", frozenset({"operator", "therapist", "admin"})),
     "view_history": ("see a user's history", frozenset({"operator", "therapist", "admin"})),
+    "replay_episodes": ("replay past episodes", frozenset({"operator", "therapist", "admin"})),
     "edit_limits": ("change a user's limits", frozenset({"therapist", "admin"})),
     "edit_users": ("change user records", frozenset({"therapist", "admin"})),
     "export_history": ("export a user's history", frozenset({"therapist", "admin"})),

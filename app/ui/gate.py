@@ -228,6 +228,9 @@ def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -
                 "Therapist workspace", "view_limits", lambda c, p, out: TherapistPage(c, workspace, p, out)
             )
         )
+        from app.ui.replay import in_app as replay
+
+        pages.append(PageSpec(replay.TITLE, replay.ACTION, replay.page_factory(engine)))
     else:
         auth = _OpenAuth()
     gate = Gate(run.server, auth, pages)  # type: ignore[arg-type]

@@ -60,8 +60,13 @@ def episodes_markdown(rows) -> str:
 class ReplayPlayer:
     """The browser and replay page of one client (``client.gui``, ``client.scene``)."""
 
-    def __init__(self, client, catalog: EpisodeCatalog, load_robot: bool = True):
+    def __init__(
+        self, client, catalog: EpisodeCatalog, load_robot: bool = True, scene_target=None, allowed=None
+    ):
+        """``scene_target``: what the scene draws into (default the client; the app's page gives one
+        placed beside the live scene); ``allowed``: the gate's current principal (None: logged out)."""
         self.client, self.catalog = client, catalog
+        self._allowed = allowed
         self.replay: EpisodeReplay | None = None
         self.t = 0.0
         self.playing = False
@@ -108,7 +113,7 @@ class ReplayPlayer:
         self._ids: dict[str, int] = {}
         self._jumps: dict[str, float] = {}
         self.refresh()  # the list first: the robot's meshes take a few seconds to load
-        self.scene = SceneView(client, load_robot=load_robot)
+        self.scene = SceneView(scene_target or client, load_robot=load_robot)
         self._thread = threading.Thread(target=self._play_loop, daemon=True, name="replay-player")
         self._thread.start()
 
@@ -149,6 +154,9 @@ class ReplayPlayer:
         self.open(eid)
 
     def open(self, episode_id: int) -> None:
+        if self._allowed is not None and self._allowed() is None:
+            self.notify("Logged out", "Your session has ended: log in again to replay episodes.")
+            return
         try:
             replay = self.catalog.open(episode_id)
         except DressingError as e:
