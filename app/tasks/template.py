@@ -16,7 +16,7 @@ turns the goals with them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -24,11 +24,11 @@ from app.arms import check_arm
 from app.body.parts import BodyState, check_part
 from app.body.person import ArmPose
 from app.errors import InvalidInputError
-from app.geometry import Pose, quat_from_yaw
+from app.geometry import Pose, pose_tolerance, quat_from_yaw
 from app.tasks.goals import PoseGoal
 
 Reference = Literal["pose", "upright"]
-REFERENCES: tuple[str, ...] = ("pose", "upright")
+REFERENCES: tuple[Reference, ...] = get_args(Reference)
 """How a goal follows its part: ``pose`` uses the part's full pose (a raised arm
 tilts the goal with it); ``upright`` uses the part's position and yaw only, so
 that tracker noise in a head's pitch or a leaning trunk does not tilt a goal
@@ -57,11 +57,7 @@ class TemplateGoal:
         check_part(self.part)
         if self.reference not in REFERENCES:
             raise InvalidInputError(f"goal reference must be one of {REFERENCES}; got {self.reference!r}")
-        tol = np.array(self.tolerance, dtype=float)
-        if tol.shape != (7,) or not np.all(np.isfinite(tol)) or np.any(tol <= 0):
-            raise InvalidInputError(f"goal tolerance must be 7 positive finite numbers; got {tol!r}")
-        tol.setflags(write=False)
-        object.__setattr__(self, "tolerance", tol)
+        object.__setattr__(self, "tolerance", pose_tolerance(self.tolerance, "goal tolerance"))
 
     def T_world_reference(self, body: BodyState) -> Pose:
         """The frame the offset is written in, from the tracked part."""
