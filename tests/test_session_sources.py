@@ -6,6 +6,7 @@ import json
 import socket
 import time
 
+import numpy as np
 import pytest
 from _sim import TEST_PARAMS, sim_world
 from _vision import person_joints, recording, wire
@@ -135,3 +136,19 @@ def test_hostile_datagrams_on_the_live_port_are_counted_and_the_session_goes_on(
     assert dict(st.source.rejected) == {"not_json": 1, "non_finite": 2}
     assert st.source.accepted >= 25 and st.snapshot.skeleton is not None
     runner.stop()
+
+
+def test_a_seated_user_on_a_live_tracker_gets_the_wheelchair_in_the_grid():
+    from app.body.person import PersonModel, Placement
+    from app.skeleton import SkeletonFrame
+
+    frame = SkeletonFrame(0.0, PersonModel(1.62, True).skeleton(Placement(1.0, 0.0, 0.0)))
+
+    def wheel_voxels(seated) -> int:  # beside the hips, below the armrests: only a wheel is there
+        side = TrackerSide(SourceSpec("udp", port=0), SimulatedClock(), seated=seated)
+        pts = side.occupancy_grid(frame).points
+        return int(np.sum((np.abs(pts[:, 1]) > 0.27) & (pts[:, 2] < 0.5)))
+
+    assert wheel_voxels(True) > 100, "the user's record says seated: the wheels are obstacles"
+    assert wheel_voxels(None) > 100, "no record: the tracked posture is seated"
+    assert wheel_voxels(False) == 0

@@ -29,6 +29,7 @@ from app.screen.state import ScreenState
 from app.session import commands as cmd
 from app.session.recorder import EpisodeRecording, Recorder, UserInfo
 from app.session.sources import FrameRate, SourceSpec, SourceStats, TrackerSide, open_live
+from app.session.stop import RobotGuard, StoppablePlanner, StopPressed
 from app.session.world import World, episode_for, simulated_episode
 from app.simuser.profile import load_profile
 from app.snapshot import Snapshot, Tick, reduce
@@ -130,6 +131,7 @@ class SessionRunner:
         self.on_snapshot: Callable[[Snapshot], None] | None = None
         """Tests: called with every snapshot the reducer makes after a Tick."""
         self._recording: EpisodeRecording | None = None
+        self._guard: RobotGuard | None = None
         self._finalized = False
         self._user = None
         self._pending: list = []
@@ -156,8 +158,20 @@ class SessionRunner:
     # --- commands --------------------------------------------------------------------------
 
     def put(self, command: object) -> None:
-        """Hand a command to the runner (safe from any thread)."""
+        """Hand a command to the runner (safe from any thread); Stop robot acts at once."""
+        if isinstance(command, cmd.SetMode) and command.mode == "aborted":
+            self.stop_robot()
         self.commands.put(command)
+
+    def stop_robot(self) -> None:
+        """Hold the arm now, from the calling thread, even while a tick plans (app.session.stop).
+
+        The episode then ends "aborted" in the runner's thread when the Stop command is applied
+        (at the latest when the plan in flight returns; that plan never moves the arm).
+        """
+        guard = self._guard
+        if guard is not None and not guard.stopped.is_set():
+            guard.stop(self.clock.now())
 
     def put_notice(self, text: str, level: str = "error") -> None:
         """A notification from another thread (applied between ticks)."""
@@ -342,7 +356,8 @@ class SessionRunner:
             )
             self.episode, self._user = sim.episode, sim.user
         else:
-            side = TrackerSide(source, self.clock, self._live)
+            seated = None if user is None else user.seated  # the user's record: the wheelchair in the grid
+            side = TrackerSide(source, self.clock, self._live, seated=seated)
             self.episode, _ = episode_for(
                 self.world,
                 side,
@@ -355,6 +370,9 @@ class SessionRunner:
                 **real,
             )
             self._user = side
+        e = self.episode
+        self._guard = RobotGuard(e.robot)  # Stop robot acts from the pressing thread
+        e.robot, e.planner = self._guard, StoppablePlanner(e.planner, self._guard.stopped)
         if c.mode != "auto":
             self.episode.command(c.mode)
         self._snapshot = Snapshot()
@@ -408,7 +426,10 @@ class SessionRunner:
         self._reduce()  # a Stop or Pause shows in this tick's snapshot
         e = self.episode
         if e is not None and not e.done:
-            e.tick(self.clock.now())
+            try:
+                e.tick(self.clock.now())
+            except StopPressed:  # pressed while this tick planned: the plan is dropped, the Stop applied now
+                self._drain()
         self._reduce()
         self._finalize()  # also after an abort by command
         if self._warning() and self._warning() != warning:

@@ -146,11 +146,13 @@ class TrackerSide:
     """The ``UserSide`` of a real person: frames from a live port or a recording, no simulation.
 
     ``show`` only remembers the text (Baxter's screen follows the engine's
-    ScreenShown events); the occupancy grid is the tracked skeleton's capsules.
+    ScreenShown events); the occupancy grid is the tracked skeleton's capsules, plus the
+    wheelchair's boxes at the tracked placement for a seated person (``seated``: the chosen
+    user's record; None: judged from each frame's posture, as the safety monitor does).
     """
 
-    def __init__(self, spec: SourceSpec, clock, live=None) -> None:
-        self.spec, self.clock = spec, clock
+    def __init__(self, spec: SourceSpec, clock, live=None, seated: bool | None = None) -> None:
+        self.spec, self.clock, self.seated = spec, clock, seated
         self.live = live  # an open UdpSource / WebSocketSource (kept by the runner across episodes)
         self.text = ""
         self._offset: float | None = None
@@ -170,8 +172,17 @@ class TrackerSide:
 
     def occupancy_grid(self, frame: SkeletonFrame):
         from app.body.capsules import skeleton_grid
+        from app.body.person import Placement, wheelchair
+        from app.feasible.placements import estimate_body_size
+        from app.vision.body_parts import body_state
 
-        return skeleton_grid(frame.joints, 0.02)
+        seated = estimate_body_size(frame).seated if self.seated is None else self.seated
+        if not seated:
+            return skeleton_grid(frame.joints, 0.02)
+        body = body_state(frame)
+        torso = body["torso"].position
+        place = Placement(float(torso[0]), float(torso[1]), float(body.user_yaw))
+        return skeleton_grid(frame.joints, 0.02, boxes=wheelchair().boxes, box_frame=place)
 
     def set_placement(self, placement) -> None:
         pass  # a real person is moved by asking them, not by a slider
