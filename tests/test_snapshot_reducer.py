@@ -44,6 +44,9 @@ def _same(a: Snapshot, b: Snapshot, t: float) -> None:
     if a.grid is not None:
         np.testing.assert_allclose(a.grid.points, b.grid.points, atol=1e-9)
     assert (a.path is None) == (b.path is None), f"planned path {where}"
+    assert (a.feasible is None) == (b.feasible is None), f"P {where}"
+    if a.feasible is not None:
+        np.testing.assert_array_equal(a.feasible, b.feasible, err_msg=f"P {where}")
 
 
 @pytest.mark.slow
@@ -68,6 +71,9 @@ def test_a_stored_episode_reduces_to_the_live_snapshots_tick_by_tick(tmp_path):
     assert moved > 30, "the robot moved during the episode: its joints were compared in motion"
     assert any(s.path is not None for s in live.values()) and any(s.grid is not None for s in live.values())
     assert replayed[-1].screen.text == final.screen.text
+    p = final.feasible  # P from the record: the console's points, drawn without the runner
+    assert p is not None and p.shape[1] == 3 and len(p) > 10
+    assert np.min(np.linalg.norm(p[:, :2] - final.placement[:2], axis=1)) < 1e-3, "the choice is in P"
 
 
 def test_the_reducer_follows_a_request_and_a_learned_constraint():
@@ -86,6 +92,11 @@ def test_the_reducer_follows_a_request_and_a_learned_constraint():
     assert [c.text for c in s.constraints] == ["head.x > 0.900"] and s.is_active(s.constraints[0]) is None
     s = reduce(s, ev.PlacementChosen(4.0, "A1.6", placement=[1.0, 0.0, 0.0], active_uids=["c1"]))
     assert s.is_active(s.constraints[0]) is True and s.placement == (1.0, 0.0, 0.0)
+    assert s.feasible is None
+    P = [[1.0, 0.0, 0.0], [1.1, 0.1, 0.2]]
+    s = reduce(s, ev.PlacementChosen(4.0, "A1.6", placement=[1.0, 0.0, 0.0], feasible=P))
+    s = reduce(s, ev.PlacementChosen(9.0, "A1.6", placement=[1.1, 0.1, 0.2]))  # the same P: not repeated
+    np.testing.assert_array_equal(s.feasible, P)
     with pytest.raises(WrongTypeError, match="engine events, SkeletonFrames or Ticks"):
         reduce(s, "head.x > 0.9")
 

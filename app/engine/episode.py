@@ -634,6 +634,8 @@ class Episode:
             self._finish("no_placement", "no feasible placement satisfies the active constraints")
             return True
         self.target = sel.placement
+        told, self._p_told = getattr(self, "_p_told", None), P  # P in the record once per set
+        feasible = [] if P is told else np.round(P.placements[P.feasible], 3).tolist()
         self.emit(
             ev.PlacementChosen(
                 self._rel(),
@@ -644,6 +646,7 @@ class Episode:
                 ignored_constraints=[c.text for c in ignored],
                 candidates=sel.candidates,
                 active_uids=[c.uid for c in active],
+                feasible=feasible,
             )
         )
         self.phase = Phase.PLAN_INTERACTIONS

@@ -141,6 +141,9 @@ class PlacementChosen(EpisodeEvent):
     """Placements of P that satisfied the active constraints."""
     active_uids: list[str] = field(default_factory=list)
     """uids of the constraints active in this round (the others were ignored)."""
+    feasible: list = field(default_factory=list)
+    """[[x, y, yaw], ...] every placement of the feasible set P this selection drew from (mm,
+    mrad); empty when it is the set of the episode's previous selection (the consoles draw it)."""
 
 
 @dataclass(frozen=True)

@@ -167,7 +167,12 @@ def _(e: ev.GoalReached, s: Snapshot) -> Snapshot:
 @_event.register
 def _(e: ev.PlacementChosen, s: Snapshot) -> Snapshot:
     x, y, yaw = (float(v) for v in e.placement)
-    return replace(s, line=e.line, placement=(x, y, yaw), active=frozenset(e.active_uids))
+    s = replace(s, line=e.line, placement=(x, y, yaw), active=frozenset(e.active_uids))
+    if e.feasible:  # a new P (else the previous selection's)
+        p = np.asarray(e.feasible, dtype=float).reshape(-1, 3)
+        p.setflags(write=False)
+        s = replace(s, feasible=p)
+    return s
 
 
 @_event.register

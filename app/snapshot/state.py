@@ -100,6 +100,8 @@ class Snapshot:
     path: PlannedPath | None = None
     placement: tuple[float, float, float] | None = None
     """Requested placement (x, y, yaw) of the person, from the last selection."""
+    feasible: np.ndarray | None = None
+    """(N, 3) the feasible placements P (x, y, yaw) the last selection drew from; None before."""
     screen: ScreenState = field(default_factory=ScreenState)
     """Baxter's screen: text, the request's action, part and amount, step i of n."""
     constraints: tuple[Constraint, ...] = ()

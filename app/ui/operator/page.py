@@ -198,7 +198,7 @@ def console(
         print(gate.warning, flush=True)
     scene = SceneView(run.server)
     with lock:
-        view = OperatorView(run.server, scene, runner.world.baxter, lambda: runner.world.last_set)
+        view = OperatorView(run.server, scene, runner.world.baxter)
         for client, panel in panels.values():
             view.add_client(client, panel, 0)
         panels.clear()

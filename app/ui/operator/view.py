@@ -42,10 +42,8 @@ def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
 class OperatorView:
     """Turns :class:`SessionState` values into viser updates (call :meth:`draw` from one thread)."""
 
-    def __init__(self, server, scene: SceneView, baxter, feasible=None) -> None:
+    def __init__(self, server, scene: SceneView, baxter) -> None:
         self.server, self.scene, self.baxter = server, scene, baxter
-        self.feasible = feasible
-        """Callable -> the FeasibleSet in use (or None), for drawing P."""
         self._shown: dict[str, object] = {}
         self._panels: dict[int, tuple[object, OperatorPanel]] = {}
         self._notice_seen: dict[int, int] = {}
@@ -101,9 +99,9 @@ class OperatorView:
             sc.set_ghost(None if ghost is None else shapes.moved_skeleton(s.skeleton, s.placement))
         panels = self.panels
         show_p = bool(panels[0].show_placements.value) if panels else False
-        fs = self.feasible() if self.feasible is not None else None
-        if self._changed("placements", (id(fs), show_p), lambda a, b: a == b):
-            sc.set_placements(None if fs is None or not show_p else fs.placements[fs.feasible])
+        p = s.feasible  # P as the episode's record has it (replay draws the same)
+        if self._changed("placements", (id(p), show_p), lambda a, b: a == b):
+            sc.set_placements(None if p is None or not show_p else p)
         if panels:
             sc.grid_visible = bool(panels[0].show_grid.value)
         if self._changed("grid", s.grid):
