@@ -7,7 +7,7 @@ import socket
 import numpy as np
 import pytest
 
-from app.body.capsules import skeleton_grid
+from app.body.capsules import capsule_body, skeleton_grid
 from app.body.person import PersonModel, Placement
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import Pose
@@ -99,3 +99,19 @@ def test_bad_input_is_refused_with_the_reason(view):
         view.set_path(np.zeros((3, 2)))
     with pytest.raises(UnknownNameError, match="head"):
         view.set_constraints([("nose", "x", ">", 1.0)])
+
+
+def test_a_moving_person_is_sent_as_transforms_not_new_meshes(view):
+    model = PersonModel(1.7)
+    view.set_person(model.skeleton(Placement(1.2, 0.0, 0.0)))
+    figure = view._person
+    first = figure.meshes_sent
+    assert first >= 10, "one mesh per capsule, once"
+    for k in range(1, 20):  # the person walks 40 cm towards Baxter and turns
+        joints = model.skeleton(Placement(1.2 - 0.02 * k, 0.01 * k, 0.02 * k))
+        view.set_person(joints)
+    assert figure.meshes_sent == first, "a move sends transforms only"
+    head = _node(view, "/person/head")
+    assert head.position == pytest.approx(capsule_body(joints, margin=0.0).p0[0], abs=1e-6)
+    view.set_person(PersonModel(1.5).skeleton(Placement(1.0, 0.0, 0.0)))  # another body: new meshes
+    assert figure.meshes_sent > first

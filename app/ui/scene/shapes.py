@@ -145,6 +145,14 @@ def capsules_mesh(p0: np.ndarray, p1: np.ndarray, radius: np.ndarray) -> tuple[n
     return np.vstack(verts), np.vstack(faces).astype(np.uint32)
 
 
+def capsule_pose(p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(position (3,), rotation (3, 3)) of a capsule drawn from its origin along +z, for p0 -> p1."""
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    axis = p1 - p0
+    length = float(np.linalg.norm(axis))
+    return p0, (_rotation_z_to(axis / length) if length > 1e-9 else np.eye(3))
+
+
 def polyline_segments(points: np.ndarray) -> np.ndarray:
     """(N-1, 2, 3) segments joining consecutive points of an (N, 3) polyline."""
     p = np.asarray(points, dtype=float)

@@ -65,6 +65,63 @@ PART_JOINT = {"head": "head", "torso": "torso", "left_arm": "left_elbow", "right
 DEFAULT_ANCHOR = np.array([0.9, 0.0, 1.0])  # [m] where constraint planes centre with no person drawn
 
 
+REMESH_M = 0.02  # [m] a capsule's length changed this much (a new person, a bad frame): new mesh
+
+
+class CapsuleFigure:
+    """A body drawn as one mesh per capsule, each moved by its transform.
+
+    A moving person costs a position and an orientation per capsule (tens of bytes)
+    instead of a new mesh (~100 kB): a capsule's mesh is sent again only when its
+    length or radius changes by more than ``REMESH_M`` (a tracker's bones keep their
+    lengths within a few mm), or the colour changes.
+    """
+
+    def __init__(self, scene, root: str, opacity: float | None = None) -> None:
+        self.scene, self.root, self.opacity = scene, root, opacity
+        self._shape: np.ndarray | None = None  # (M, 2) length, radius of each capsule's mesh
+        self._colour: tuple[int, int, int] | None = None
+        self._nodes: list = []
+        self.meshes_sent = 0
+        """Capsule meshes sent so far (the rest were transforms)."""
+
+    def draw(self, joints: np.ndarray, colour: tuple[int, int, int]) -> None:
+        body = capsule_body(joints, margin=0.0)
+        lengths = np.linalg.norm(body.p1 - body.p0, axis=1)
+        shape = np.column_stack([lengths, body.radius])
+        old = self._shape
+        if old is None or old.shape != shape.shape or self._colour != tuple(colour):
+            self.remove()
+            self.scene.add_frame(self.root, show_axes=False)
+            old, self._nodes = None, [None] * len(body.names)
+            self._shape, self._colour = shape.copy(), tuple(colour)
+        extra = {} if self.opacity is None else {"opacity": self.opacity}
+        for i, name in enumerate(body.names):
+            position, R = shapes.capsule_pose(body.p0[i], body.p1[i])
+            q = wxyz(matrix_to_quat(R))
+            node = self._nodes[i]
+            if old is not None and node is not None and np.all(np.abs(old[i] - shape[i]) <= REMESH_M):
+                node.position, node.wxyz = position, q
+                continue
+            v, f = shapes.capsules_mesh(np.zeros((1, 3)), [[0.0, 0.0, lengths[i]]], [body.radius[i]])
+            self._nodes[i] = self.scene.add_mesh_simple(
+                f"{self.root}/{name}",
+                v,
+                f,
+                color=colour,
+                flat_shading=False,
+                position=position,
+                wxyz=q,
+                **extra,
+            )
+            self._shape[i] = shape[i]  # type: ignore[index]
+            self.meshes_sent += 1
+
+    def remove(self) -> None:
+        self.scene.remove_by_name(self.root)
+        self._shape, self._colour, self._nodes = None, None, []
+
+
 def wxyz(quat_xyzw: np.ndarray) -> np.ndarray:
     """viser's (w, x, y, z) from the project's (qx, qy, qz, qw)."""
     q = np.asarray(quat_xyzw, dtype=float)
@@ -111,6 +168,8 @@ class SceneView:
         self._names: tuple[str, ...] = ()
         self._display: str | None = None
         self._yourdf: yourdfpy.URDF | None = None
+        self._person = CapsuleFigure(server.scene, "/person")
+        self._ghost = CapsuleFigure(server.scene, "/ghost", opacity=0.3)
         scene = server.scene
         scene.set_up_direction("+z")
         scene.add_grid("/floor", width=4.0, height=4.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
@@ -179,20 +238,20 @@ class SceneView:
     # --- the person ------------------------------------------------------------------------
 
     def set_person(self, joints: np.ndarray | None, colour: tuple[int, int, int] = PERSON_COLOUR) -> None:
-        """Draw a (15, 3) world skeleton [m] as capsules (the body without safety margin); None hides it."""
+        """Draw a (15, 3) world skeleton [m] as capsules (the body without safety margin); None hides it.
+
+        A move sends transforms, not meshes (:class:`CapsuleFigure`)."""
         if joints is None:
             self._person_joints = None
-            self.server.scene.remove_by_name("/person")
+            self._person.remove()
             return
         j = np.asarray(joints, dtype=float)
         if j.shape != (N_JOINTS, 3) or not np.all(np.isfinite(j)):
             raise InvalidInputError(
                 f"person joints must be (15, 3) finite positions [m]; got shape {j.shape}"
             )
-        body = capsule_body(j, margin=0.0)
-        vertices, faces = shapes.capsules_mesh(body.p0, body.p1, body.radius)
         self._person_joints = j
-        self.server.scene.add_mesh_simple("/person", vertices, faces, color=colour, flat_shading=False)
+        self._person.draw(j, colour)
 
     def set_grid(
         self,
@@ -246,11 +305,9 @@ class SceneView:
     def set_ghost(self, joints: np.ndarray | None) -> None:
         """A translucent person at the requested placement ((15, 3) world joints); None removes it."""
         if joints is None:
-            self.server.scene.remove_by_name("/ghost")
+            self._ghost.remove()
             return
-        body = capsule_body(np.asarray(joints, dtype=float), margin=0.0)
-        vertices, faces = shapes.capsules_mesh(body.p0, body.p1, body.radius)
-        self.server.scene.add_mesh_simple("/ghost", vertices, faces, color=GHOST_COLOUR, opacity=0.3)
+        self._ghost.draw(np.asarray(joints, dtype=float), GHOST_COLOUR)
 
     def set_placements(self, placements: np.ndarray | None, visible: bool = True) -> None:
         """The feasible placements P ((N, 3) x, y, yaw) as points on the floor; None removes them."""
