@@ -50,43 +50,35 @@ def read_password(confirm: bool = True) -> str:
 def main(args: argparse.Namespace) -> int:
     from sqlmodel import Session
 
-    from app.storage import accounts as acc
-    from app.storage import audit
+    from app.auth import admin
     from app.storage.db import create_engine_for, init_db
 
     engine = create_engine_for(args.db)
     init_db(engine)
     who = _system_user()
-    with Session(engine) as s:
-        cmd = args.accounts_cmd
-        if cmd == "list":
-            rows = [_row(a) for a in acc.list_accounts(s)]
-            if args.json:
-                print(json.dumps(rows, indent=1))
-            else:
-                _print_table(rows)
-            return 0
-        if cmd == "add":
-            if args.role not in acc.ROLES:  # before asking for a password
-                from app.errors import UnknownNameError
+    cmd = args.accounts_cmd
+    if cmd == "list":
+        rows = [_row(a) for a in admin.list_rows(engine)]
+        if args.json:
+            print(json.dumps(rows, indent=1))
+        else:
+            _print_table(rows)
+        return 0
+    if cmd == "add":
+        with Session(engine) as s:
+            admin.check_new(s, args.name, args.role)  # before asking for a password
+        a = admin.add_account(engine, args.name, args.role, read_password(), who, "cli")
+        print(f"account {a.username!r} ({a.role}) created")
+    elif cmd == "passwd":
+        from app.storage import accounts as acc
 
-                raise UnknownNameError("role", args.role, acc.ROLES)
-            if acc.find_account(s, args.name) is not None:
-                raise InvalidInputError(
-                    f"an account named {args.name!r} already exists (change it with passwd)"
-                )
-            a = acc.create_account(s, args.name, read_password(), args.role)
-            audit.record(s, "account_add", who, "cli", f"account:{a.username}", a.role)
-            print(f"account {a.username!r} ({a.role}) created")
-        elif cmd == "passwd":
+        with Session(engine) as s:
             acc.get_account(s, args.name)  # unknown name: before asking for a password
-            acc.set_password(s, args.name, read_password())
-            audit.record(s, "account_passwd", who, "cli", f"account:{args.name}")
-            print(f"password of {args.name!r} changed")
-        elif cmd == "disable":
-            acc.disable_account(s, args.name)
-            audit.record(s, "account_disable", who, "cli", f"account:{args.name}")
-            print(f"account {args.name!r} disabled (kept on record; nobody can log in with it)")
+        admin.reset_password(engine, args.name, read_password(), who, "cli")
+        print(f"password of {args.name!r} changed")
+    elif cmd == "disable":
+        admin.disable(engine, args.name, who, "cli")
+        print(f"account {args.name!r} disabled (kept on record; nobody can log in with it)")
     return 0
 
 

@@ -80,6 +80,7 @@ class AuthService:
     ) -> None:
         self.engine, self.settings, self.loopback, self.now = engine, settings, loopback, now
         self._sessions: dict[str, AuthSession] = {}
+        self._ended: dict[str, str] = {}  # token -> why its session ended (for the browser's note)
         self._lock = threading.Lock()
 
     # ----------------------------------------------------------------- open or not
@@ -178,6 +179,8 @@ class AuthService:
                 return None
             if (now - session.last_seen).total_seconds() > self.settings.idle_timeout_s:
                 del self._sessions[token]
+                minutes = self.settings.idle_timeout_s / 60
+                self._ended[token] = f"Your session ended after {minutes:.0f} min without use: log in again."
                 expired = session
             else:
                 if touch:
@@ -203,6 +206,21 @@ class AuthService:
                 audit.record(
                     s, "logout", session.username, session.client, f"account:{session.username}", why
                 )
+
+    def end_sessions_of(self, username: str, why: str) -> int:
+        """Log out every session of ``username`` (its account was disabled); how many ended."""
+        with self._lock:
+            tokens = [t for t, x in self._sessions.items() if x.username == username]
+            for t in tokens:
+                self._ended[t] = f"Logged out: {why}."
+        for t in tokens:
+            self.logout(t, why)
+        return len(tokens)
+
+    def ended_why(self, token: str) -> str:
+        """Why the session of ``token`` ended ("" if it did not, or nobody said)."""
+        with self._lock:
+            return self._ended.get(token, "")
 
     def sessions(self) -> list[AuthSession]:
         with self._lock:

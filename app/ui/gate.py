@@ -33,12 +33,20 @@ class PageSpec:
 
 
 def client_address(server, client) -> str:
-    """The browser's address and port as viser's websocket saw it ("127.0.0.1:53122")."""
+    """The browser's address and port as viser's websocket saw it ("127.0.0.1:53122").
+
+    viser 1.1 has no public way to read it: this is the one place that reaches into its
+    websocket server, and tests/test_ui_gate.py fails loudly if viser changes that. A
+    connection already gone is named by its client id.
+    """
     try:
-        conn = server._websock_server._live_connections[client.client_id]  # not public in viser 1.1
+        conn = server._websock_server._live_connections[client.client_id]
         host, port = conn.remote_address[:2]
         return f"{host}:{port}"
-    except (AttributeError, KeyError, TypeError, ValueError):
+    except KeyError:  # closed between its connect callback and here
+        return f"client {client.client_id}"
+    except AttributeError:  # viser changed: the audit still names the client, and says why not more
+        print("warning: viser no longer exposes the client's address; audited by client id", flush=True)
         return f"client {client.client_id}"
 
 
@@ -97,6 +105,9 @@ class Gate:
 
     # ------------------------------------------------------------------------ login
     def _show_login(self, b: _Browser, note: str = "") -> None:
+        # viser's scene is one for every browser: hide all of it in this one until it logs in
+        b.client.scene.set_global_visibility(False)
+
         def attempt(username: str, password: str) -> str | None:
             try:
                 session = self.auth.login(username, password, b.address)
@@ -111,6 +122,7 @@ class Gate:
     def _enter(self, b: _Browser) -> None:
         p = b.principal
         assert p is not None
+        b.client.scene.set_global_visibility(True)
         allowed = [s for s in self.pages if p.may(s.action)]
         if not allowed:
             b.client.gui.reset()
@@ -128,7 +140,7 @@ class Gate:
             gui.add_button("Log out").on_click(lambda _: self.logout(b))
         names = tuple(s.name for s in self.pages if p.may(s.action))
         if len(names) > 1:
-            chooser = gui.add_dropdown("Page", names, initial_value=name)
+            chooser = b.chooser = gui.add_dropdown("Page", names, initial_value=name)
             chooser.on_update(lambda _: self._open(b, chooser.value))
 
     def _open(self, b: _Browser, name: str) -> None:
@@ -168,9 +180,12 @@ class Gate:
             browsers = list(self._browsers.values())
         for b in browsers:
             if b.token is not None and self.auth.check(b.token, touch=False) is None:
+                why = getattr(self.auth, "ended_why", lambda t: "")(b.token)
                 b.token = None
                 minutes = self.auth.settings.idle_timeout_s / 60
-                self.logout(b, f"Your session ended after {minutes:.0f} min without use: log in again.")
+                self.logout(
+                    b, why or f"Your session ended after {minutes:.0f} min without use: log in again."
+                )
                 continue
             poll = getattr(b.page, "poll", None)
             if poll is not None:
@@ -207,6 +222,7 @@ def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -
     for operators). Ticks until the run's session closes."""
     from app.auth.binding import is_loopback
     from app.storage.db import create_engine_for, init_db
+    from app.ui.accounts.page import AccountsPage
     from app.ui.therapist.page import TherapistPage
     from app.workspace.service import Workspace
 
@@ -227,6 +243,9 @@ def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -
             PageSpec(
                 "Therapist workspace", "view_limits", lambda c, p, out: TherapistPage(c, workspace, p, out)
             )
+        )
+        pages.append(
+            PageSpec("Accounts", "manage_accounts", lambda c, p, out: AccountsPage(c, engine, auth, p))
         )
     else:
         auth = _OpenAuth()

@@ -24,36 +24,47 @@ def fold_password(hidden: str, shown: str) -> str:
     return hidden[:k] + rest
 
 
+class MaskedText:
+    """A text field that shows bullets; :attr:`secret` is what was typed (kept on the server)."""
+
+    def __init__(self, gui, label: str, hint: str = "shown as bullets") -> None:
+        self.secret = ""
+        self.field = gui.add_text(label, "", hint=hint)
+        self.field.on_update(self._typed)
+
+    def _typed(self, event) -> None:
+        if event.client is None:  # our own bullets echoing back
+            return
+        shown = self.field.value
+        self.secret = fold_password(self.secret, shown)
+        masked = BULLET * len(self.secret)
+        if shown != masked:
+            self.field.value = masked
+
+    def clear(self) -> None:
+        self.secret = ""
+        self.field.value = ""
+
+
 class LoginForm:
     """Username, password (masked), "Log in"; ``on_login(username, password)`` returns an error or None."""
 
     def __init__(self, gui, on_login: Callable[[str, str], str | None], note: str = "") -> None:
         self._gui, self._on_login = gui, on_login
-        self._password = ""
         self.title = gui.add_markdown("## Dressing assistant: log in")
         self.username = gui.add_text("Username", "")
-        self.password = gui.add_text("Password", "", hint="shown as bullets")
-        self.password.on_update(self._typed)
+        self._masked = MaskedText(gui, "Password")
+        self.password = self._masked.field
         self.button = gui.add_button("Log in", color="green")
         self.button.on_click(lambda _: self.submit())
         self.message = gui.add_markdown(note)
         self.handles = [self.title, self.username, self.password, self.button, self.message]
 
-    def _typed(self, event) -> None:
-        if event.client is None:  # our own bullets echoing back
-            return
-        shown = self.password.value
-        self._password = fold_password(self._password, shown)
-        masked = BULLET * len(self._password)
-        if shown != masked:
-            self.password.value = masked
-
     def submit(self) -> None:
         self.message.content = "Checking ..."
-        error = self._on_login(self.username.value.strip(), self._password)
+        error = self._on_login(self.username.value.strip(), self._masked.secret)
         if error is not None:  # (on success the page replaced this form)
-            self._password = ""
-            self.password.value = ""
+            self._masked.clear()
             self.message.content = f"**Not logged in:** {error}"
 
     def remove(self) -> None:
