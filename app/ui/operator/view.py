@@ -81,8 +81,9 @@ class OperatorView:
             self._draw_scene(state)
         with self._lock:
             clients = list(self._panels.values())
+        texts = self._panel_texts(state) if clients else {}  # once per draw, not per browser
         for client, panel in clients:
-            self._draw_panel(state, client, panel)
+            self._draw_panel(state, client, panel, texts)
 
     def _draw_scene(self, state: SessionState) -> None:
         sc, s = self.scene, state.snapshot
@@ -118,18 +119,30 @@ class OperatorView:
             sc.set_constraints(s.constraints, active=active)
         self._image = sc.set_screen(s.screen)
 
-    def _draw_panel(self, state: SessionState, client, panel: OperatorPanel) -> None:
+    @staticmethod
+    def _panel_texts(state: SessionState) -> dict[str, str]:
+        s = state.snapshot
+        last = "" if s.last_event is None else describe_event(s.last_event)
+        return {
+            "source": source_markdown(state),
+            "status": status_markdown(state),
+            "hardware": hardware_markdown(state.hardware),
+            "algorithms": algorithms_html(s.line, last),
+            "events": events_markdown(s.recent),
+            "constraints": constraints_markdown(s),
+        }
+
+    def _draw_panel(self, state: SessionState, client, panel: OperatorPanel, texts: dict[str, str]) -> None:
         s = state.snapshot
         panel.set_control(state.controller)
         panel.set_users(state.users)
         panel.set_tracker_lost(s.tracking == "lost" and state.running)
-        panel.set_source(source_markdown(state))
-        panel.set_status(status_markdown(state))
-        panel.set_hardware(hardware_markdown(state.hardware))
-        last = "" if s.last_event is None else describe_event(s.last_event)
-        panel.set_algorithms(algorithms_html(s.line, last))
-        panel.set_events(events_markdown(s.recent))
-        panel.set_constraints(constraints_markdown(s))
+        panel.set_source(texts["source"])
+        panel.set_status(texts["status"])
+        panel.set_hardware(texts["hardware"])
+        panel.set_algorithms(texts["algorithms"])
+        panel.set_events(texts["events"])
+        panel.set_constraints(texts["constraints"])
         if self._image is not None:
             panel.set_prompt(s.screen, self._image)
         seen = self._notice_seen.get(client.client_id, 0)

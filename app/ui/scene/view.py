@@ -65,6 +65,36 @@ PART_JOINT = {"head": "head", "torso": "torso", "left_arm": "left_elbow", "right
 DEFAULT_ANCHOR = np.array([0.9, 0.0, 1.0])  # [m] where constraint planes centre with no person drawn
 
 
+DISPLAY_FACE_SHARE = 0.12  # Baxter's visual meshes keep this share of their faces (412k -> ~70k)
+DISPLAY_MIN_FACES = 1500  # ... but no mesh goes below this many (small parts stay as they are)
+
+
+def decimated(urdf: yourdfpy.URDF) -> int:
+    """Simplify the URDF's visual meshes in place for the browsers; the faces left in all.
+
+    Baxter's DAE meshes have 412k faces: ~11 MB to every browser and seconds per frame in
+    software GL. Quadric decimation keeps the shapes; each mesh keeps its material's colour
+    (the meshes have no textures). The planner's models are not touched.
+    """
+    import trimesh
+
+    total = 0
+    for name, g in list(urdf.scene.geometry.items()):
+        n = len(getattr(g, "faces", ()))
+        target = max(DISPLAY_MIN_FACES, int(n * DISPLAY_FACE_SHARE))
+        if n <= target:
+            total += n
+            continue
+        s = g.simplify_quadric_decimation(face_count=target)
+        if isinstance(g.visual, trimesh.visual.ColorVisuals):
+            s.visual = trimesh.visual.ColorVisuals(s, face_colors=g.visual.main_color)
+        else:
+            s.visual = trimesh.visual.TextureVisuals(material=g.visual.material)
+        urdf.scene.geometry[name] = s
+        total += len(s.faces)
+    return total
+
+
 REMESH_M = 0.02  # [m] a capsule's length changed this much (a new person, a bad frame): new mesh
 
 
@@ -160,6 +190,7 @@ class SceneView:
         self.config = config or RobotConfig.load()
         self._joints: dict[str, float] = {}
         self._screen_text: ScreenState | None = None
+        self._screen_image: np.ndarray | None = None
         self._person_joints: np.ndarray | None = None
         self._grid_visible = True
         self._grid: viser.PointCloudHandle | None = None
@@ -186,6 +217,7 @@ class SceneView:
             load_meshes=True,
             filename_handler=lambda fname: yourdfpy.filename_handler_magic(fname, dir=assets.urdf.parent),
         )
+        decimated(urdf)
         self._urdf = ViserUrdf(self.server, urdf, root_node_name=ROBOT_ROOT)
         self._yourdf = urdf
         self._names = self._urdf.get_actuated_joint_names()
@@ -404,10 +436,12 @@ class SceneView:
     def set_screen(self, screen: str | ScreenState) -> np.ndarray:
         """Show a prompt (text or ScreenState) on Baxter's head display; the RGB image (1024 x 600)."""
         state = ScreenState(text=screen) if isinstance(screen, str) else screen.with_seq(0)
+        if state == self._screen_text and self._screen_image is not None:
+            return self._screen_image  # drawn 15 times a second: render only a new prompt
         image = render_prompt(state, SCREEN_WIDTH, SCREEN_HEIGHT)
-        if state == self._screen_text or self._display is None:
+        self._screen_text, self._screen_image = state, image
+        if self._display is None:
             return image
-        self._screen_text = state
         # The display's front is its +z; viser images face -z with rows going down +y:
         # turn pi about x, then the URDF's 15 deg tilt.
         q = quat_multiply(
