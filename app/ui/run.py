@@ -72,13 +72,22 @@ def start_planner() -> PlannerWorker:
 
 
 class CtrlC:
-    """SIGINT handler that also remembers: some loaders (meshes) swallow KeyboardInterrupt."""
+    """SIGINT handler that also remembers: some loaders (meshes) swallow KeyboardInterrupt.
+
+    Once shutdown has begun (:attr:`stopping`) a Ctrl-C only says so: raising there would
+    skip the remaining steps (the episode's record, the planner worker, viser) and print a
+    traceback from wherever it landed.
+    """
 
     def __init__(self) -> None:
         self.pressed = False
+        self.stopping = False
 
     def __call__(self, signum: int, frame: object) -> None:
         self.pressed = True
+        if self.stopping:
+            print("still stopping: the episode is being stored ...", flush=True)
+            return
         raise KeyboardInterrupt
 
 
@@ -114,6 +123,7 @@ def session(
     except KeyboardInterrupt:
         pass
     finally:
+        ctrl_c.stopping = True  # from here on a Ctrl-C does not cut the shutdown short
         if ctrl_c.pressed:
             print("\nstopping ...", flush=True)
         with contextlib.suppress(KeyboardInterrupt):
