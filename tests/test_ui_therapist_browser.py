@@ -43,11 +43,7 @@ def _wait_text(page, text: str, timeout: int = LONG) -> None:
 def _login(page, user: str, password: str) -> None:
     _field(page, "Username").fill(user, timeout=LONG)
     _field(page, "Password").fill(password, timeout=LONG)
-    button = page.get_by_role("button", name="Log in")
-    try:
-        button.click(timeout=60_000)
-    except Exception:  # once, under heavy load, a transient viser overlay took the pointer for minutes
-        button.dispatch_event("click")
+    page.get_by_role("button", name="Log in").click(timeout=LONG)
 
 
 def _scene(page, path) -> np.ndarray:
