@@ -115,3 +115,26 @@ def test_a_moving_person_is_sent_as_transforms_not_new_meshes(view):
     assert head.position == pytest.approx(capsule_body(joints, margin=0.0).p0[0], abs=1e-6)
     view.set_person(PersonModel(1.5).skeleton(Placement(1.0, 0.0, 0.0)))  # another body: new meshes
     assert figure.meshes_sent > first
+
+
+def test_baxters_meshes_are_simplified_for_the_browsers_without_losing_their_surface():
+    import yourdfpy
+
+    from app.robot.assets import baxter_assets
+    from app.ui.scene.view import decimated
+
+    assets = baxter_assets()
+
+    def load():
+        return yourdfpy.URDF.load(
+            assets.urdf,
+            build_scene_graph=True,
+            load_meshes=True,
+            filename_handler=lambda fname: yourdfpy.filename_handler_magic(fname, dir=assets.urdf.parent),
+        )
+
+    full, simple = load(), load()
+    faces = decimated(simple)
+    assert faces < 0.3 * sum(len(g.faces) for g in full.scene.geometry.values())
+    for name, g in full.scene.geometry.items():  # no part shredded (the DAE's loose vertices once did)
+        assert simple.scene.geometry[name].area >= 0.7 * g.area, name

@@ -65,33 +65,44 @@ PART_JOINT = {"head": "head", "torso": "torso", "left_arm": "left_elbow", "right
 DEFAULT_ANCHOR = np.array([0.9, 0.0, 1.0])  # [m] where constraint planes centre with no person drawn
 
 
-DISPLAY_FACE_SHARE = 0.12  # Baxter's visual meshes keep this share of their faces (412k -> ~70k)
+DISPLAY_FACE_SHARES = (0.15,)  # Baxter's visual meshes keep this share of their faces
 DISPLAY_MIN_FACES = 1500  # ... but no mesh goes below this many (small parts stay as they are)
+DISPLAY_MIN_AREA = 0.7  # ... and a simplified mesh keeps this share of its surface, else it is kept whole
+# (the pedestal's doubled inner faces go first: 0.75 of its area at any share; every other part >= 0.86)
 
 
 def decimated(urdf: yourdfpy.URDF) -> int:
     """Simplify the URDF's visual meshes in place for the browsers; the faces left in all.
 
     Baxter's DAE meshes have 412k faces: ~11 MB to every browser and seconds per frame in
-    software GL. Quadric decimation keeps the shapes; each mesh keeps its material's colour
-    (the meshes have no textures). The planner's models are not touched.
+    software GL. Quadric decimation (after merging the DAE's per-face vertices, without which
+    it shreds the torso and pedestal: 7 % of their area left) keeps the shapes; a mesh that
+    loses more than ``1 - DISPLAY_MIN_AREA`` of its surface is kept whole. Each keeps its
+    material's colour (the meshes have no textures). The planner's models are not touched.
     """
     import trimesh
 
     total = 0
     for name, g in list(urdf.scene.geometry.items()):
         n = len(getattr(g, "faces", ()))
-        target = max(DISPLAY_MIN_FACES, int(n * DISPLAY_FACE_SHARE))
-        if n <= target:
-            total += n
-            continue
-        s = g.simplify_quadric_decimation(face_count=target)
-        if isinstance(g.visual, trimesh.visual.ColorVisuals):
-            s.visual = trimesh.visual.ColorVisuals(s, face_colors=g.visual.main_color)
-        else:
-            s.visual = trimesh.visual.TextureVisuals(material=g.visual.material)
-        urdf.scene.geometry[name] = s
-        total += len(s.faces)
+        best = g
+        for share in DISPLAY_FACE_SHARES:
+            target = max(DISPLAY_MIN_FACES, int(n * share))
+            if n <= target:
+                break
+            merged = g.copy()
+            merged.merge_vertices(merge_tex=True, merge_norm=True)
+            s = merged.simplify_quadric_decimation(face_count=target)
+            if s.area >= DISPLAY_MIN_AREA * g.area:
+                best = s
+                break
+        if best is not g:
+            if isinstance(g.visual, trimesh.visual.ColorVisuals):
+                best.visual = trimesh.visual.ColorVisuals(best, face_colors=g.visual.main_color)
+            else:
+                best.visual = trimesh.visual.TextureVisuals(material=g.visual.material)
+            urdf.scene.geometry[name] = best
+        total += len(best.faces)
     return total
 
 
