@@ -71,15 +71,6 @@ def browser_page(tmp_path):
 # in one place so that it stays visible; remove a line when its test passes again.
 KNOWN_FAILING_AFTER_MERGE = {
     "tests/test_experiments_cli.py::test_tasks_reports_every_template_for_the_person_given",
-    "tests/test_hostile_cli.py::test_a_case_without_success_is_null_in_json_and_a_dash_in_the_table",
-    "tests/test_storage_episode_list.py::test_migration_0004_gives_stored_episodes_the_simulated_source",
-    "tests/test_ui_operator.py::test_the_panels_step_button_reaches_the_runner_and_the_highlight_moves",
-    "tests/test_vision_analyze.py::test_json_report_of_a_real_recording",
-    "tests/test_vision_analyze.py::test_camera_frame_positions_and_stop_settings",
-    "tests/test_vision_analyze.py::test_text_report",
-    "tests/test_vision_stop.py::test_real_recording_steps_back_stands_raises_the_right_hand_twice_and_steps_forward",
-    "tests/test_vision_stop.py::test_real_recordings_arms_move_while_the_torso_stays",
-    "tests/test_vision_stop.py::test_real_recording_of_a_person_standing_still_is_stopped_after_gamma",
 }
 
 
@@ -90,3 +81,21 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(
                 pytest.mark.xfail(reason="known failure after the session's merges", strict=False)
             )
+
+
+@pytest.fixture
+def downgrade_db():
+    """``alembic downgrade base`` on an engine: every migration's downgrade, newest first."""
+    from alembic import command
+    from alembic.config import Config
+
+    from app.storage.db import ALEMBIC_INI, MIGRATIONS_DIR, foreign_keys_off
+
+    def downgrade(engine) -> None:
+        cfg = Config(str(ALEMBIC_INI))
+        cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+        with engine.connect() as conn, foreign_keys_off(conn), conn.begin():
+            cfg.attributes["connection"] = conn
+            command.downgrade(cfg, "base")
+
+    return downgrade

@@ -111,7 +111,7 @@ def test_an_admin_manages_accounts_in_the_browser_with_the_rules_and_audit_of_th
     w, b = browse()
     _log_in(w, b, "ada", "correct horse")
     w.set_value(b.chooser, "Accounts")
-    wait_for(lambda: b.page_name == "Accounts", "the Accounts page")
+    wait_for(lambda: isinstance(b.page, AccountsPage), "the Accounts page")
     page = b.page
 
     def press(button) -> str:

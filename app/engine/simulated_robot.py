@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.arms import ARMS, check_arm
 from app.planning.trajectory import JointTrajectory
-from app.robot.model import ARMS, BaxterModel, check_arm
+from app.robot.model import BaxterModel
 
 STOPPED_SCALE = 0.02  # a halt at a speed scale below this is at rest at once (a few mm/s at most)
 
@@ -59,6 +60,11 @@ class SimulatedBaxter:
         if m.trajectory is None:
             return np.zeros(7)
         return m.trajectory.sample(m.tau(t))[1] * m.scale
+
+    def trajectory_clock(self, arm: str, t: float) -> float | None:
+        """The arm's trajectory's own clock [s] at time t (None when it follows none)."""
+        m = self._arms[check_arm(arm)]
+        return None if m.trajectory is None else m.tau(t)
 
     def speed_scale(self, arm: str) -> float:
         return self._arms[check_arm(arm)].scale

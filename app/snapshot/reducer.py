@@ -5,19 +5,23 @@ frames (world, clock time) and :class:`~app.snapshot.state.Tick` (time goes
 on). The function is pure: the same items in the same order give the same
 snapshots, whether they come live from an episode or from its stored record
 (:mod:`app.snapshot.record`). The robot's joints are rebuilt from the timed
-trajectories the execution events carry and the halts, so they equal the
-simulated Baxter's at every tick.
+trajectories the execution events carry, the halts and the safety monitor's
+speed scale changes, so they equal the simulated Baxter's at every tick.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import replace
 from functools import singledispatch
+from typing import Any
 
 import numpy as np
 
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload, trajectory_from_payload
+from app.engine.simulated_robot import STOPPED_SCALE
+from app.engine.vocabulary import Phase
 from app.errors import WrongTypeError
 from app.geometry import Pose
 from app.learning.constraints import Constraint
@@ -27,8 +31,8 @@ from app.snapshot.state import ARMS, N_RECENT, ArmMotion, PlannedPath, Snapshot,
 from app.tasks.goals import PoseGoal
 
 
-def _ro(a) -> np.ndarray:
-    a = np.array(a, dtype=float)
+def _ro(values: object) -> np.ndarray:
+    a: np.ndarray = np.array(values, dtype=float)
     a.setflags(write=False)
     return a
 
@@ -39,13 +43,15 @@ def reduce(s: Snapshot, item: object) -> Snapshot:
         return _tick(s, float(item.t))
     if isinstance(item, SkeletonFrame):
         return _frame(s, item)
+    if isinstance(item, ev.SpeedScaled):  # every tick while slowed: the arm's timing, not news for the list
+        return _event(item, s)
     if isinstance(item, ev.EpisodeEvent):
         s = _event(item, s)
         return replace(s, last_event=item, recent=(*s.recent, item)[-N_RECENT:])
     raise WrongTypeError(f"reduce takes engine events, SkeletonFrames or Ticks; got {type(item).__name__}")
 
 
-def reduce_all(s: Snapshot, items) -> Snapshot:
+def reduce_all(s: Snapshot, items: Iterable[object]) -> Snapshot:
     for item in items:
         s = reduce(s, item)
     return s
@@ -88,7 +94,7 @@ def _(e: ev.EpisodeStarted, s: Snapshot) -> Snapshot:
         policy=e.policy,
         seed=e.seed,
         clock_t0=e.clock_t0,
-        phase="wait_still",
+        phase=Phase.WAIT_STILL.value,
         line=e.line,
         mode=e.mode,
         motions=motions,
@@ -121,11 +127,12 @@ def _(e: ev.PlanAttempted, s: Snapshot) -> Snapshot:
     return replace(s, line=e.line, path=None)  # a new plan replaces the last; a failed one has none
 
 
-def _execute(s: Snapshot, e, arm: str, payload: dict) -> Snapshot:
+def _execute(s: Snapshot, e: ev.ArmMotionEvent, arm: str, payload: Mapping[str, Any]) -> Snapshot:
     if not payload or arm not in ARMS or not s.motions:
         return replace(s, line=e.line)
     traj = trajectory_from_payload(payload)
-    m = ArmMotion(traj.start_q, traj, e.t)
+    scale = s.motions[ARMS.index(arm)].scale  # the robot keeps its speed scale from one motion to the next
+    m = ArmMotion(traj.start_q, traj, e.t, 0.0, scale)
     return replace(
         s,
         line=e.line,
@@ -150,13 +157,31 @@ def _(e: ev.ExecutionResumed, s: Snapshot) -> Snapshot:
     return _execute(s, e, e.arm, e.trajectory)
 
 
+def _halted(m: ArmMotion, t: float) -> ArmMotion:
+    """The arm told to halt at t, as the robot halts it (``SimulatedBaxter.halt``)."""
+    if m.trajectory is None:
+        return m
+    if m.scale < STOPPED_SCALE:  # held by a protective stop: at rest where it is
+        return replace(m, q_rest=_ro(m.q(t)), trajectory=None)
+    tau = m.tau(t)
+    return replace(m, trajectory=m.trajectory.halt(tau), t0=t, tau0=tau)
+
+
 @_event.register
 def _(e: ev.ExecutionHalted, s: Snapshot) -> Snapshot:
-    motions = tuple(
-        m if m.trajectory is None else replace(m, trajectory=m.trajectory.halt(e.t - m.t0)) for m in s.motions
-    )
-    phase = "halted" if s.phase == "execute" else s.phase
+    motions = tuple(_halted(m, e.t) for m in s.motions)
+    phase = Phase.HALTED.value if s.phase == Phase.EXECUTE else s.phase
     return replace(s, line=e.line, motions=motions, phase=phase)
+
+
+@_event.register
+def _(e: ev.SpeedScaled, s: Snapshot) -> Snapshot:
+    if e.arm not in ARMS or not s.motions:
+        return replace(s, line=e.line)
+    m = s.motions[ARMS.index(e.arm)]
+    tau = m.tau(e.t) if e.tau is None or m.trajectory is None else float(e.tau)
+    m = replace(m, t0=e.t, tau0=tau, scale=float(e.scale))
+    return replace(s, line=e.line, motions=_motion(s, e.arm, m))
 
 
 @_event.register
@@ -220,9 +245,9 @@ def _(e: ev.ConstraintChanged, s: Snapshot) -> Snapshot:
 
 @_event.register
 def _(e: ev.ModeChanged, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, mode=e.mode)
+    return replace(s, line=e.line, mode=e.mode or s.mode)
 
 
 @_event.register
 def _(e: ev.EpisodeFinished, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, phase="done", outcome=e.outcome, message=e.message, path=None)
+    return replace(s, line=e.line, phase=Phase.DONE.value, outcome=e.outcome, message=e.message, path=None)
