@@ -41,6 +41,10 @@ def _wait_text(page, text: str, timeout: int = LONG) -> None:
 
 
 def _login(page, user: str, password: str) -> None:
+    # viser's panel takes no pointer events while its websocket is down (its DisconnectedGate,
+    # what once held the Log in button for minutes under load), and it reconnects only while
+    # the page has the focus: give it the focus, so a dropped connection comes back at once.
+    page.bring_to_front()
     _field(page, "Username").fill(user, timeout=LONG)
     _field(page, "Password").fill(password, timeout=LONG)
     page.get_by_role("button", name="Log in").click(timeout=LONG)
