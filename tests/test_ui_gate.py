@@ -150,3 +150,21 @@ def test_an_admin_manages_accounts_in_the_browser_with_the_rules_and_audit_of_th
     w.set_value(page.account, "ada")
     wait_for(lambda: page.account.value == "ada", "choosing")
     assert "cannot disable the account you are logged in with" in press(page.disable_button)
+
+
+def test_an_operator_on_the_accounts_page_is_refused_and_the_refusal_audited(app):
+    """Reached some other way (a stale page after a role change): every action asks again."""
+    from types import SimpleNamespace
+
+    from app.auth.policy import Principal
+
+    engine, _, gate, _, _ = app
+    operator = Principal("olly", "operator", "127.0.0.1:5")
+    browser = SimpleNamespace(gui=gate.server.gui, client_id=0)
+    page = AccountsPage(browser, engine, gate.auth, lambda: operator)
+    page.new_name.value = "mallory"
+    page.new_password.secret = "long enough"
+    page.add()
+    assert "may not manage accounts" in page.message.content and "mallory" not in page.table.content
+    (refused,) = _audit(engine, "refused")
+    assert (refused.who, refused.target) == ("olly", "account:mallory")
