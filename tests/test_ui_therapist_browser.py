@@ -41,13 +41,13 @@ def _wait_text(page, text: str, timeout: int = LONG) -> None:
 
 
 def _login(page, user: str, password: str) -> None:
+    # viser's panel takes no pointer events while its websocket is down (its DisconnectedGate,
+    # what once held the Log in button for minutes under load), and it reconnects only while
+    # the page has the focus: give it the focus, so a dropped connection comes back at once.
+    page.bring_to_front()
     _field(page, "Username").fill(user, timeout=LONG)
     _field(page, "Password").fill(password, timeout=LONG)
-    button = page.get_by_role("button", name="Log in")
-    try:
-        button.click(timeout=60_000)
-    except Exception:  # once, under heavy load, a transient viser overlay took the pointer for minutes
-        button.dispatch_event("click")
+    page.get_by_role("button", name="Log in").click(timeout=LONG)
 
 
 def _scene(page, path) -> np.ndarray:

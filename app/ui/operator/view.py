@@ -42,10 +42,8 @@ def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
 class OperatorView:
     """Turns :class:`SessionState` values into viser updates (call :meth:`draw` from one thread)."""
 
-    def __init__(self, server, scene: SceneView, baxter, feasible=None) -> None:
+    def __init__(self, server, scene: SceneView, baxter) -> None:
         self.server, self.scene, self.baxter = server, scene, baxter
-        self.feasible = feasible
-        """Callable -> the FeasibleSet in use (or None), for drawing P."""
         self._shown: dict[str, object] = {}
         self._panels: dict[int, tuple[object, OperatorPanel]] = {}
         self._notice_seen: dict[int, int] = {}
@@ -83,8 +81,9 @@ class OperatorView:
             self._draw_scene(state)
         with self._lock:
             clients = list(self._panels.values())
+        texts = self._panel_texts(state) if clients else {}  # once per draw, not per browser
         for client, panel in clients:
-            self._draw_panel(state, client, panel)
+            self._draw_panel(state, client, panel, texts)
 
     def _draw_scene(self, state: SessionState) -> None:
         sc, s = self.scene, state.snapshot
@@ -101,9 +100,9 @@ class OperatorView:
             sc.set_ghost(None if ghost is None else shapes.moved_skeleton(s.skeleton, s.placement))
         panels = self.panels
         show_p = bool(panels[0].show_placements.value) if panels else False
-        fs = self.feasible() if self.feasible is not None else None
-        if self._changed("placements", (id(fs), show_p), lambda a, b: a == b):
-            sc.set_placements(None if fs is None or not show_p else fs.placements[fs.feasible])
+        p = s.feasible  # P as the episode's record has it (replay draws the same)
+        if self._changed("placements", (id(p), show_p), lambda a, b: a == b):
+            sc.set_placements(None if p is None or not show_p else p)
         if panels:
             sc.grid_visible = bool(panels[0].show_grid.value)
         if self._changed("grid", s.grid):
@@ -120,18 +119,30 @@ class OperatorView:
             sc.set_constraints(s.constraints, active=active)
         self._image = sc.set_screen(s.screen)
 
-    def _draw_panel(self, state: SessionState, client, panel: OperatorPanel) -> None:
+    @staticmethod
+    def _panel_texts(state: SessionState) -> dict[str, str]:
+        s = state.snapshot
+        last = "" if s.last_event is None else describe_event(s.last_event)
+        return {
+            "source": source_markdown(state),
+            "status": status_markdown(state),
+            "hardware": hardware_markdown(state.hardware),
+            "algorithms": algorithms_html(s.line, last),
+            "events": events_markdown(s.recent),
+            "constraints": constraints_markdown(s),
+        }
+
+    def _draw_panel(self, state: SessionState, client, panel: OperatorPanel, texts: dict[str, str]) -> None:
         s = state.snapshot
         panel.set_control(state.controller)
         panel.set_users(state.users)
         panel.set_tracker_lost(s.tracking == "lost" and state.running)
-        panel.set_source(source_markdown(state))
-        panel.set_status(status_markdown(state))
-        panel.set_hardware(hardware_markdown(state.hardware))
-        last = "" if s.last_event is None else describe_event(s.last_event)
-        panel.set_algorithms(algorithms_html(s.line, last))
-        panel.set_events(events_markdown(s.recent))
-        panel.set_constraints(constraints_markdown(s))
+        panel.set_source(texts["source"])
+        panel.set_status(texts["status"])
+        panel.set_hardware(texts["hardware"])
+        panel.set_algorithms(texts["algorithms"])
+        panel.set_events(texts["events"])
+        panel.set_constraints(texts["constraints"])
         if self._image is not None:
             panel.set_prompt(s.screen, self._image)
         seen = self._notice_seen.get(client.client_id, 0)
