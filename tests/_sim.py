@@ -1,9 +1,11 @@
-"""A shared simulated world for end-to-end tests: coarse feasible sets cached under a temp dir."""
+"""A shared simulated world for end-to-end tests: coarse feasible sets in the run's one cache dir.
+
+tests/conftest.py sets ``DRESSING_CACHE_DIR`` (if unset) before any test, so the tests' own
+subprocesses find the sets this world built.
+"""
 
 from __future__ import annotations
 
-import os
-import tempfile
 from functools import cache
 
 from app.feasible.placements import FeasibleSetParams
@@ -18,5 +20,4 @@ TEST_PARAMS = FeasibleSetParams(
 def sim_world():
     from app.session.world import World
 
-    os.environ.setdefault("DRESSING_CACHE_DIR", tempfile.mkdtemp(prefix="dressing-test-cache-"))
     return World(TEST_PARAMS)

@@ -3,66 +3,43 @@
 from __future__ import annotations
 
 import os
-import signal
-import socket
-import subprocess
-import time
 
 import pytest
 
-from app.bench.screen import CHROMIUM, CHROMIUM_ARGS  # one list of Chromium flags for tests and benches
+from app.bench import chromium as _chromium
+from app.bench.chromium import CHROMIUM
+from app.paths import PROJECT_ROOT
+
+# One cache of seed tables and feasible sets for the whole run, the tests' own subprocesses
+# (``python -m app run``, ``simulate``) included: each is computed once, not once per temp dir.
+# The app's default, so that ``make run`` after ``make test`` finds them built (and vice versa).
+os.environ.setdefault("DRESSING_CACHE_DIR", str(PROJECT_ROOT / ".cache"))
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+@pytest.fixture(scope="session")
+def chromium(tmp_path_factory):
+    """The DevTools URL of one Debian Chromium for the whole run, in its own process group.
 
-
-def end_group(proc: subprocess.Popen) -> None:
-    """End a process started with ``start_new_session`` and everything it started."""
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        time.sleep(0.3)
+    Each test attaches with Playwright (``_chromium.connect``) and opens its own context
+    (``browser.new_context()``): no cookies or pages are shared between tests, and
+    ``browser.close()`` closes that context and detaches, leaving Chromium running.
+    """
+    if not CHROMIUM.exists():
+        pytest.skip(_chromium.MISSING)
+    with _chromium.Chromium(tmp_path_factory.mktemp("chromium-profile")) as browser:
+        yield browser.cdp_url
 
 
 @pytest.fixture
-def browser_page(tmp_path):
-    """A Playwright page in Debian's Chromium, run in its own process group and ended after the test."""
-    if not CHROMIUM.exists():
-        pytest.skip("Debian's chromium is not installed (apt-get install -y chromium)")
+def browser_page(chromium):
+    """A Playwright page in a fresh context of the shared Chromium, closed after the test."""
     sync_api = pytest.importorskip("playwright.sync_api")
-    port = free_port()
-    proc = subprocess.Popen(
-        [
-            str(CHROMIUM),
-            *CHROMIUM_ARGS,
-            f"--remote-debugging-port={port}",
-            f"--user-data-dir={tmp_path / 'p'}",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
-        with sync_api.sync_playwright() as p:
-            end = time.monotonic() + 120  # a loaded machine starts Chromium slowly
-            while True:
-                try:
-                    browser = p.chromium.connect_over_cdp(f"http://127.0.0.1:{port}", timeout=120_000)
-                    break
-                except Exception:
-                    if time.monotonic() > end:
-                        raise
-                    time.sleep(0.3)
-            page = browser.contexts[0].new_page() if browser.contexts else browser.new_page()
-            yield page
-            browser.close()
-    finally:
-        end_group(proc)
+    with sync_api.sync_playwright() as p:
+        browser = _chromium.connect(p, chromium)
+        context = browser.new_context()
+        yield context.new_page()
+        context.close()
+        browser.close()
 
 
 # Tests that failed in a clean clone after this session's parallel merges (stillness under noise

@@ -14,11 +14,6 @@ from app.storage.models import EpisodeRow, EventRow, FrameChunk
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(autouse=True)
-def cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("DRESSING_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
-
-
 def test_table1_reports_every_case_beside_the_paper_and_stores_episodes(tmp_path, capsys):
     db = tmp_path / "runs.sqlite"
     args = [

@@ -15,11 +15,6 @@ from app.storage.models import ConstraintEdit
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(autouse=True)
-def cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("DRESSING_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
-
-
 def test_taught_learning_starts_from_the_persons_true_limits_and_runs_only_the_trials(tmp_path, capsys):
     db = f"sqlite:///{tmp_path / 'taught.sqlite'}"
     args = ["simulate", "learning", "--taught", "--trials", "2", "--coarse", "--json", "--db", db]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import socket
 import subprocess
 import sys
@@ -26,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _runner(recorder: Recorder | None = None) -> SessionRunner:
-    world = sim_world()  # also points DRESSING_CACHE_DIR at a temp dir (coarse sets, built once)
+    world = sim_world()  # coarse sets, built once in the run's cache dir
     return SessionRunner(
         world.planner, clock=SimulatedClock(), recorder=recorder, feasible_params=TEST_PARAMS
     )
@@ -154,10 +153,9 @@ def _free_port() -> int:
 @pytest.mark.slow
 def test_headless_live_view_runs_then_exits_zero(tmp_path):
     sim_world()  # the coarse feasible sets land in the cache dir the app is given
-    env = {**os.environ, "DRESSING_CACHE_DIR": os.environ["DRESSING_CACHE_DIR"]}
     cmd = [sys.executable, "-m", "app", "run", "--headless-seconds", "5", "--port", str(_free_port())]
     cmd += ["--coarse", "--db", _url(tmp_path), "--screen-port", "0"]
-    out = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=240)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "Dressing assistant: http://" in out.stdout
     assert "Traceback" not in out.stdout + out.stderr

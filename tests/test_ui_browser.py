@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 import re
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -19,31 +18,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from app.bench.chromium import CHROMIUM, MISSING
+from app.bench.chromium import connect as _connect  # noqa: F401 - also used by the other browser tests
+from app.bench.chromium import end_group as _end_group
+from app.bench.chromium import free_port as _free_port
+
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 URL_LINE = re.compile(r"Dressing assistant: (http://\S+)")
 
 pytestmark = [
     pytest.mark.slow,
-    pytest.mark.skipif(
-        not CHROMIUM.exists(), reason="Debian's chromium is not installed (apt-get install -y chromium)"
-    ),
+    pytest.mark.skipif(not CHROMIUM.exists(), reason=MISSING),
 ]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class _App:
@@ -97,57 +83,16 @@ class _App:
             _end_group(self.proc)
 
 
-def _end_group(proc: subprocess.Popen) -> None:
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        time.sleep(0.3)
-
-
 def _assert_clean(output: str) -> None:
     for bad in ("Traceback", "leaked", "Error:"):
         assert bad not in output, f"{bad!r} in the app's output:\n{output}"
-
-
-@pytest.fixture
-def chromium(tmp_path):
-    """Debian's Chromium with a DevTools port, in its own process group; ended after the test."""
-    port = _free_port()
-    proc = subprocess.Popen(
-        [
-            str(CHROMIUM),
-            *CHROMIUM_ARGS,
-            f"--remote-debugging-port={port}",
-            f"--user-data-dir={tmp_path / 'profile'}",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        _end_group(proc)
-
-
-def _connect(playwright, cdp_url: str, timeout_s: float = 30.0):
-    end = time.monotonic() + timeout_s
-    while True:
-        try:
-            return playwright.chromium.connect_over_cdp(cdp_url)
-        except Exception:
-            if time.monotonic() > end:
-                raise
-            time.sleep(0.3)
 
 
 def _live_args(tmp_path) -> list[str]:
     """A fresh database and the coarse feasible sets of the test cache (built once, shared)."""
     from _sim import sim_world
 
-    sim_world()  # DRESSING_CACHE_DIR -> a temp dir the subprocess inherits
+    sim_world()  # built in the run's cache dir (DRESSING_CACHE_DIR), which the subprocess inherits
     return ["--coarse", "--db", f"sqlite:///{tmp_path / 'live.sqlite'}", "--screen-port", "0"]
 
 

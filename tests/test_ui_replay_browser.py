@@ -20,7 +20,7 @@ from sqlmodel import Session
 from app.storage import create_engine_for, init_db
 from app.storage.episodes import read_events
 from tests._episodes import store_trial
-from tests.test_ui_browser import CHROMIUM, ROOT, _connect, _end_group, _free_port, chromium  # noqa: F401
+from tests.test_ui_browser import CHROMIUM, ROOT, _connect, _end_group, _free_port
 
 pytestmark = [
     pytest.mark.slow,
@@ -90,7 +90,7 @@ def _choose(page, which: str, containing: str) -> None:
     raise AssertionError(f"could not pick {containing!r} in the {which} list")
 
 
-def test_open_an_episode_and_scrub_to_a_request(chromium, tmp_path):  # noqa: F811
+def test_open_an_episode_and_scrub_to_a_request(chromium, tmp_path):
     sync_api = pytest.importorskip("playwright.sync_api")
     db = f"sqlite:///{tmp_path / 'episodes.sqlite'}"
     engine = create_engine_for(db)
@@ -104,7 +104,7 @@ def test_open_an_episode_and_scrub_to_a_request(chromium, tmp_path):  # noqa: F8
         url = app.url(timeout_s=90)
         with sync_api.sync_playwright() as p:
             browser = _connect(p, chromium)
-            ctx = browser.contexts[0] if browser.contexts else browser.new_context()
+            ctx = browser.new_context()
             page = ctx.new_page()
             page.set_viewport_size({"width": 1100, "height": 720})
             page.goto(url, timeout=90_000)

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 from sqlmodel import Session
-from test_ui_browser import _App, _assert_clean, _connect, _free_port, _live_args, chromium  # noqa: F401
+from test_ui_browser import _App, _assert_clean, _connect, _free_port, _live_args
 
 from app.auth.policy import Principal
 from app.auth.service import AuthService
@@ -90,7 +90,7 @@ def _seed(db: str) -> str:
     ).uid
 
 
-def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(chromium, tmp_path):  # noqa: F811
+def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(chromium, tmp_path):
     sync_api = pytest.importorskip("playwright.sync_api")
     args = _live_args(tmp_path)
     db = args[args.index("--db") + 1]
@@ -100,7 +100,7 @@ def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(chromium, 
         url = app.url(timeout_s=90)
         with sync_api.sync_playwright() as p:
             browser = _connect(p, chromium)
-            page = browser.contexts[0].new_page() if browser.contexts else browser.new_page()
+            page = browser.new_context().new_page()
             page.set_viewport_size({"width": 1200, "height": 760})
             page.goto(url, timeout=LONG)
             _wait_text(page, "log in")

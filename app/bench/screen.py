@@ -11,71 +11,30 @@ the same machine clock as the publisher's). Prints
 from __future__ import annotations
 
 import json
-import os
-import signal
-import socket
-import subprocess
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
+from app.bench import chromium
 from app.errors import DressingError, InvalidInputError
 from app.requests import ACTIONS
 from app.screen import ScreenServer, ScreenState
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = (
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-)
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
 
 def measure(prompts: int = 40) -> dict:
-    if not CHROMIUM.exists():
-        raise DressingError("bench screen needs Debian's Chromium: apt-get install -y chromium")
+    if not chromium.available():
+        raise DressingError(f"bench screen: {chromium.MISSING}")
     from playwright.sync_api import sync_playwright
 
-    port = _free_port()
-    with tempfile.TemporaryDirectory() as profile:
-        proc = subprocess.Popen(
-            [str(CHROMIUM), *CHROMIUM_ARGS, f"--remote-debugging-port={port}", f"--user-data-dir={profile}"],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,
-        )
-        try:
-            return _run(sync_playwright, port, prompts)
-        finally:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    with chromium.Chromium() as browser:
+        return _run(sync_playwright, browser.cdp_url, prompts)
 
 
-def _run(sync_playwright, port: int, prompts: int) -> dict:
+def _run(sync_playwright, cdp_url: str, prompts: int) -> dict:
     latencies = []
     with ScreenServer(port=0) as srv, sync_playwright() as p:
-        end = time.monotonic() + 120  # a loaded machine starts Chromium slowly
-        while True:
-            try:
-                browser = p.chromium.connect_over_cdp(f"http://127.0.0.1:{port}", timeout=120_000)
-                break
-            except Exception:
-                if time.monotonic() > end:
-                    raise
-                time.sleep(0.3)
-        page = browser.contexts[0].new_page()
+        browser = chromium.connect(p, cdp_url)
+        page = browser.new_context().new_page()
         page.goto(srv.url)
         page.wait_for_function("document.body.dataset.seq == '0'")
         for i in range(prompts):

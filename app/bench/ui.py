@@ -25,16 +25,15 @@ import json
 import os
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
+from app.bench import chromium
 from app.clock import WallClock
 from app.session.commands import StartEpisode
 from app.session.runner import LiveSettings
 
 FAST = 8.0  # clock speed-up for the memory phase
-CHROMIUM = Path("/usr/bin/chromium")
 
 
 class ScaledClock(WallClock):
@@ -107,7 +106,7 @@ class _Client:
 
 def _page_to_robot_s(url: str, timeout_s: float = 120.0) -> float | None:
     """Seconds from page load until Baxter's red shows in a Chromium screenshot."""
-    if not CHROMIUM.exists():
+    if not chromium.available():
         return None
     try:
         from playwright.sync_api import sync_playwright
@@ -115,10 +114,10 @@ def _page_to_robot_s(url: str, timeout_s: float = 120.0) -> float | None:
         return None
     import cv2
 
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=["--no-sandbox", "--disable-gpu"])
+    with chromium.Chromium() as process, sync_playwright() as p:
+        browser = chromium.connect(p, process.cdp_url)
         try:
-            page = browser.new_page(viewport={"width": 1000, "height": 700})
+            page = browser.new_context(viewport={"width": 1000, "height": 700}).new_page()
             page.set_default_timeout(timeout_s * 1000)
             t0 = time.monotonic()
             page.goto(url, timeout=int(timeout_s * 1000))

@@ -1,0 +1,94 @@
+"""Debian's Chromium for the benches and the browser tests: one path, one set of flags, one launch.
+
+Chromium runs headless with a DevTools port in a process group of its own;
+Playwright attaches over CDP (:func:`connect`), so the whole group (the
+browser and its GPU, renderer and utility processes) is ended together
+(:meth:`Chromium.close`) and no orphan keeps reconnecting to a stopped app.
+WebGL (viser's 3D view) is drawn in software: there is no GPU.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+)
+MISSING = "Debian's chromium is not installed (apt-get install -y chromium)"
+CONNECT_TIMEOUT_S = 120.0  # [s] a loaded 2-core machine starts Chromium slowly
+
+
+def available() -> bool:
+    return CHROMIUM.exists()
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def end_group(proc: subprocess.Popen, grace_s: float = 0.3) -> None:
+    """End a process started with ``start_new_session`` and everything it started (TERM, then KILL)."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(timeout=grace_s)  # the leader's exit is not the group's: KILL what is left
+
+
+class Chromium:
+    """Debian's Chromium with a DevTools port (``cdp_url``), in its own process group, until closed."""
+
+    def __init__(self, profile_dir: str | Path | None = None) -> None:
+        if not available():
+            raise FileNotFoundError(MISSING)
+        self._tmp = None if profile_dir else tempfile.TemporaryDirectory(prefix="chromium-profile-")
+        profile = Path(profile_dir) if profile_dir else Path(self._tmp.name)  # type: ignore[union-attr]
+        port = free_port()
+        self.cdp_url = f"http://127.0.0.1:{port}"
+        self.proc = subprocess.Popen(
+            [str(CHROMIUM), *CHROMIUM_ARGS, f"--remote-debugging-port={port}", f"--user-data-dir={profile}"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+
+    def close(self) -> None:
+        end_group(self.proc)
+        if self._tmp is not None:
+            self._tmp.cleanup()
+
+    def __enter__(self) -> Chromium:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def connect(playwright, cdp_url: str, timeout_s: float = CONNECT_TIMEOUT_S):
+    """Playwright's Browser attached over CDP, retried until Chromium listens (-> Browser)."""
+    end = time.monotonic() + timeout_s
+    while True:
+        try:
+            return playwright.chromium.connect_over_cdp(cdp_url, timeout=timeout_s * 1000)
+        except Exception:
+            if time.monotonic() > end:
+                raise
+            time.sleep(0.2)
