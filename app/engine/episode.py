@@ -22,75 +22,66 @@ Turn-taking (DESIGN section 3): the arm moves only while the user is
 stopped; whenever vision reports the user moving or the tracker lost, the arm
 halts at once, whatever the phase. Modes: ``auto`` runs phases as far as they
 can go; ``step`` runs one phase per :meth:`Episode.step_once`; ``paused``
-halts the arm and holds; ``aborted`` halts and ends the episode.
+halts the arm and holds; ``aborted`` halts and ends the episode. Time the
+operator holds the episode (paused, or in step mode before the next Step)
+counts neither towards its time limit nor as waiting for the person to be still.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from app.body.occupancy import OccupancyGrid
 from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.payloads import grid_payload, trajectory_payload
-from app.engine.ports import FeasibleSets, PlannerPort, RobotSide, UserSide
+from app.engine.ports import (
+    ConstraintsPort,
+    FaultReporting,
+    FeasibleSets,
+    PlannerPort,
+    RobotSide,
+    Update,
+    UserSide,
+    VisionPort,
+)
 from app.engine.stillness_text import stillness_text
 from app.engine.variants import PlanWait, Variants
+from app.engine.vocabulary import LINES, MODES, HaltReason, Mode, Outcome, Phase
 from app.errors import UnknownNameError
+from app.expectation import verify_expectation
 from app.feasible.placements import BodySize, estimate_body_size
 from app.interaction.planner import plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
-from app.learning.selection import SelectionSettings, select_placement
+from app.learning.constraints import ConstraintChange
+from app.learning.selection import Policy, SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
 from app.tasks.goals import PoseGoal
 from app.tasks.template import Template, instantiate
-from app.vision.expectation import verify_expectation
+from app.vision.stillness import PreMotion
+from app.vision.watchdog import TrackerEvent
 
-
-class Phase(StrEnum):
-    WAIT_STILL = "wait_still"
-    INSTANTIATE = "instantiate"
-    PLAN = "plan"
-    EXECUTE = "execute"
-    HALTED = "halted"
-    SELECT = "select"
-    PLAN_INTERACTIONS = "plan_interactions"
-    REQUEST = "request"
-    AWAIT_RESPONSE = "await_response"
-    CHECK = "check"
-    DONE = "done"
-
-
-LINES = {
-    Phase.WAIT_STILL: "A1.3",
-    Phase.INSTANTIATE: "A1.3",
-    Phase.PLAN: "A2.3",
-    Phase.EXECUTE: "A2.6",
-    Phase.HALTED: "A2.8",
-    Phase.SELECT: "A1.6",
-    Phase.PLAN_INTERACTIONS: "A1.7",
-    Phase.REQUEST: "A1.8",
-    Phase.AWAIT_RESPONSE: "A1.8",
-    Phase.CHECK: "A1.8",
-    Phase.DONE: "A1.2",
-}
-MODES = ("auto", "step", "paused", "aborted")
+if TYPE_CHECKING:
+    from app.engine.safety import SafetyMonitor
 
 
 @dataclass(frozen=True)
 class EpisodeSettings:
-    policy: str = "fewest-requests"
+    policy: Policy = "fewest-requests"
     seed: int = 0
     initial_confidence: float = 1.0  # the paper's starting confidence
     max_rounds: int = 6  # pose selections before the episode gives up
     max_duration_s: float = 600.0  # [s] episode time limit
     response_timeout_s: float = 15.0  # [s] no movement after a request: ask again, then judge
+    response_min_s: float = 0.4  # [s] nobody reacts to a request sooner (reading it, then moving): a
+    # move seen before is not the response (the tail of the previous move, a tracker glitch)
     plan_budget_s: float = 0.5  # [s] RRT-Connect budget per goal
     planner_retries: int = 1  # a crashed or overrun planner is retried this often
     relax_margin_m: float = 0.03  # [m] beyond a bound before the user counts as having passed it
@@ -117,15 +108,15 @@ class Episode:
         user: UserSide,
         robot: RobotSide,
         planner: PlannerPort,
-        vision,
+        vision: VisionPort,
         feasible_sets: FeasibleSets,
-        constraints,
+        constraints: ConstraintsPort,
         settings: EpisodeSettings = EpisodeSettings(),
         *,
         user_name: str = "",
         sinks: tuple[Callable[[ev.EpisodeEvent], None], ...] = (),
         frame_sinks: tuple[Callable[[SkeletonFrame], None], ...] = (),
-        safety=None,
+        safety: SafetyMonitor | None = None,
     ):
         self.template = template
         self.user, self.robot, self.planner, self.vision = user, robot, planner, vision
@@ -135,12 +126,12 @@ class Episode:
         self.sinks = list(sinks)
         self.frame_sinks = list(frame_sinks)
         self.rng = np.random.default_rng(settings.seed)
-        self.selection = SelectionSettings(policy=settings.policy)  # type: ignore[arg-type]
+        self.selection = SelectionSettings(policy=settings.policy)
         self.events: list[ev.EpisodeEvent] = []
-        self.changes: list = []  # ConstraintChange records, in order, for storage
+        self.changes: list[ConstraintChange] = []  # ConstraintChange records, in order, for storage
         self.phase = Phase.WAIT_STILL
-        self.mode = "auto"
-        self.outcome: str | None = None
+        self.mode: Mode = "auto"
+        self.outcome: Outcome | None = None
         self.t = 0.0
         self.t_start: float | None = None
         self.body: BodyState | None = None
@@ -151,7 +142,7 @@ class Episode:
         self.lost_since: float | None = None
         self.goals: tuple[PoseGoal, ...] = ()
         self.goal_index = 0
-        self.grid = None
+        self.grid: OccupancyGrid | None = None
         self.replan = False
         self.rounds = 0
         self.requests: tuple[RepositioningRequest, ...] = ()
@@ -169,11 +160,12 @@ class Episode:
         self._recent_parts: deque[tuple[float, np.ndarray]] = deque(maxlen=30)
         self._recent_frames: deque[SkeletonFrame] = deque(maxlen=31)  # for the body-size estimate
         self._steps_allowed = 0
+        self._held_s = 0.0  # [s] episode time the operator held it (paused, or waiting for Step)
         self._user_name = user_name
         self.safety = safety  # SafetyMonitor (app.engine.safety): scales the arms' speed every tick
         self._wait_since: float | None = None  # since when the engine has waited for stillness [s]
         self._wait_told = False
-        self.pre_motion = None  # the vision's last pre-motion verdict (app.vision.stillness.PreMotion)
+        self.pre_motion: PreMotion | None = None  # the vision's last pre-motion verdict
 
     # ------------------------------------------------------------------ plumbing
     def emit(self, event: ev.EpisodeEvent) -> None:
@@ -191,7 +183,7 @@ class Episode:
     def done(self) -> bool:
         return self.phase is Phase.DONE
 
-    def command(self, mode: str) -> None:
+    def command(self, mode: Mode) -> None:
         """Operator command: "auto", "step", "paused" or "aborted" (handed over by the UI)."""
         if mode not in MODES:
             raise UnknownNameError("mode", mode, MODES)
@@ -205,12 +197,22 @@ class Episode:
             self._finish("aborted", "stopped by the operator")
 
     def step_once(self) -> None:
-        """In step mode, allow one more phase to run."""
-        self._steps_allowed += 1
+        """In step mode, allow the next phase to run (when it can: a phase may wait for the person).
+
+        One line per press: presses while a step is still pending add none, so that a phase that
+        waited does not release a burst of phases after it.
+        """
+        self._steps_allowed = 1
+
+    def _held(self) -> bool:
+        """The operator holds the episode: paused, or in step mode with no step pending."""
+        return self.mode == "paused" or (self.mode == "step" and self._steps_allowed <= 0)
 
     # ------------------------------------------------------------------ main loop
     def tick(self, t: float) -> None:
         """Advance to time t [s]: take the tracker's frames, keep turn-taking safe, run phases."""
+        if self.t_start is not None and self._held():  # held by the operator since the last tick
+            self._held_s += max(0.0, t - self.t)
         self.t = t
         if self.t_start is None:
             self.t_start = t
@@ -242,7 +244,7 @@ class Episode:
             return
         if self._watch_stillness():
             return
-        if self._rel() > self.settings.max_duration_s:
+        if self._rel() - self._held_s > self.settings.max_duration_s:  # the operator's holds do not count
             if self.robot.is_moving(t):
                 self._halt("time_limit")
             self._finish("time_limit", f"no success within {self.settings.max_duration_s:.0f} s")
@@ -264,7 +266,7 @@ class Episode:
     def _take_frames(self, t: float) -> None:
         for raw in self.user.frames_until(t):
             upd = self.vision.process(raw)
-            if upd.body is not None:
+            if upd.body is not None and upd.frame is not None:
                 self.body, self.frame = upd.body, upd.frame
                 self.tracker_ok = True  # a valid frame: tracked (a loss comes as an event)
                 self._recent_frames.append(upd.frame)
@@ -276,10 +278,12 @@ class Episode:
             for tr in upd.transitions:
                 if tr.part == "user":
                     self._on_user_transition(tr.state == "stopped")
+                elif tr.state == "moving":
+                    self._on_part_moving(tr.part)
             self._tracker_events(upd.tracker_events)
         self._tracker_events(self.vision.tick(t))
 
-    def _tracker_events(self, names) -> None:
+    def _tracker_events(self, names: Iterable[TrackerEvent]) -> None:
         for name in names:
             if name == "tracker_lost":
                 self.tracker_ok = False
@@ -298,7 +302,6 @@ class Episode:
         self.user_stopped = stopped
         self.stopped_since = self.t
         if not stopped:
-            self.moved_since_request = True
             self.emit(ev.UserMoving(self._rel(), self._line()))
             if self.robot.is_moving(self.t):
                 self._halt("user_moving")  # A2.7: the robot halts at once
@@ -308,6 +311,20 @@ class Episode:
         self.emit(ev.UserStopped(self._rel(), self._line(), parts=parts))
         self._relax_constraints()
 
+    def _on_part_moving(self, part: str) -> None:
+        """The response to a request is a move of the part it asks to move, once the user could react.
+
+        Another part's move (an arm while asked to step back) or any move seen sooner than
+        ``response_min_s`` after the request is not an answer to it: judged, it would fail (and
+        the paper's inference would learn a limit where there is none). A move seen sooner that
+        goes on into the real answer is not counted either: the request is then asked again.
+        """
+        if self.phase is not Phase.AWAIT_RESPONSE:
+            return
+        r = self.requests[self.request_index]
+        if part == r.part and self.t - self.request_t >= self.settings.response_min_s - 1e-9:
+            self.moved_since_request = True
+
     def _check_robot(self) -> bool:
         """A robot reporting a fault (``fault(t)``: :class:`RobotFaultReport`) halts the arm at once.
 
@@ -315,8 +332,7 @@ class Episode:
         clears (the halted motion is re-planned) or lasts ``robot_lost_timeout_s``; any other
         (e-stop, disabled, master lost) ends the episode. True while phases must not run.
         """
-        report = getattr(self.robot, "fault", None)
-        found = report(self.t) if report is not None else None
+        found = self.robot.fault(self.t) if isinstance(self.robot, FaultReporting) else None
         if found is None:
             if self._robot_fault_since is not None:
                 self._robot_fault_since, self._robot_fault_why = None, ""
@@ -372,7 +388,7 @@ class Episode:
             )
         )
 
-    def _halt(self, why: str) -> None:
+    def _halt(self, why: HaltReason | str) -> None:  # str: the robot's fault kind
         self.robot.halt_all(self.t)
         current = self.goals[self.goal_index] if self.goal_index < len(self.goals) else None
         goal, arm = (current.name, current.arm) if current else ("", "right")
@@ -382,7 +398,7 @@ class Episode:
         if self.phase is Phase.EXECUTE:
             self.phase = Phase.HALTED
 
-    def _finish(self, outcome: str, message: str) -> None:
+    def _finish(self, outcome: Outcome, message: str) -> None:
         self.outcome = outcome
         self.phase = Phase.DONE
         self._show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
@@ -411,9 +427,8 @@ class Episode:
         if not (self._ready() and self.t - self.stopped_since >= self.settings.settle_s - 1e-9):
             return False
         recent = [p for t, p in self._recent_parts if t >= self.t - self.settings.still_window_s]
-        pre_motion = getattr(self.vision, "pre_motion", None)
         s = self.settings
-        self.pre_motion = pre_motion(s.still_window_s, s.still_m) if pre_motion is not None else None
+        self.pre_motion = self.vision.pre_motion(s.still_window_s, s.still_m)
         if self.pre_motion is not None:  # filtered parts, motion beyond the measured noise
             return self.pre_motion.still
         if len(recent) < 2:
@@ -423,9 +438,10 @@ class Episode:
 
     def _watch_stillness(self) -> bool:
         """Waiting for stillness: a word to the operator, then an explained end (settings ``still_*``)."""
-        waiting = (
+        waiting = (  # for the person, not for the operator's Step
             self.phase in (Phase.WAIT_STILL, Phase.HALTED)
             and self.mode in ("auto", "step")
+            and not self._held()
             and self.tracker_ok
             and not self.robot.is_moving(self.t)
         )
@@ -440,7 +456,7 @@ class Episode:
             return True
         if waited >= self.settings.still_message_s - 1e-9 and not self._wait_told:
             self._wait_told = True
-            noise = getattr(self.vision, "noise_m", None)
+            noise = self.vision.noise_m
             pm = self.pre_motion
             self.emit(
                 ev.StillnessWait(
@@ -457,7 +473,7 @@ class Episode:
 
     # ------------------------------------------------------------------ phases
     def _run_phase(self) -> bool:
-        return getattr(self, f"_phase_{self.phase.value}")()
+        return _PHASE_STEPS[self.phase](self)
 
     def _phase_wait_still(self) -> bool:
         if not self._settled() or self.robot.is_moving(self.t):
@@ -634,6 +650,8 @@ class Episode:
             self._finish("no_placement", "no feasible placement satisfies the active constraints")
             return True
         self.target = sel.placement
+        told, self._p_told = getattr(self, "_p_told", None), P  # P in the record once per set
+        feasible = [] if P is told else np.round(P.placements[P.feasible], 3).tolist()
         self.emit(
             ev.PlacementChosen(
                 self._rel(),
@@ -644,12 +662,13 @@ class Episode:
                 ignored_constraints=[c.text for c in ignored],
                 candidates=sel.candidates,
                 active_uids=[c.uid for c in active],
+                feasible=feasible,
             )
         )
         self.phase = Phase.PLAN_INTERACTIONS
         return True
 
-    def _body_size(self):
+    def _body_size(self) -> BodySize:
         """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""
         sizes = [estimate_body_size(f) for f in self._recent_frames]
         seated = sum(s.seated for s in sizes) * 2 > len(sizes)
@@ -753,7 +772,7 @@ class Episode:
             self.constraints.relax(self.body, self.settings.relax_margin_m, self.settings.relax_margin_rad)
         )
 
-    def _learn(self, update) -> None:
+    def _learn(self, update: Update) -> None:
         model, changes = update
         self.constraints = model
         self.changes += changes
@@ -769,3 +788,18 @@ class Episode:
                     reason=ch.reason,
                 )
             )
+
+
+_PHASE_STEPS: dict[Phase, Callable[[Episode], bool]] = {
+    Phase.WAIT_STILL: Episode._phase_wait_still,
+    Phase.INSTANTIATE: Episode._phase_instantiate,
+    Phase.PLAN: Episode._phase_plan,
+    Phase.EXECUTE: Episode._phase_execute,
+    Phase.HALTED: Episode._phase_halted,
+    Phase.SELECT: Episode._phase_select,
+    Phase.PLAN_INTERACTIONS: Episode._phase_plan_interactions,
+    Phase.REQUEST: Episode._phase_request,
+    Phase.AWAIT_RESPONSE: Episode._phase_await_response,
+    Phase.CHECK: Episode._phase_check,
+}
+"""What each phase runs (DONE runs nothing: ``tick`` returns first); True when it made progress."""

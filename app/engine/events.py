@@ -10,12 +10,17 @@ with :func:`event_from_payload`. Every event names the line of Algorithm 1
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
+from app.engine.vocabulary import Mode, Outcome
 from app.errors import UnknownNameError
+from app.frozen import freeze
+from app.learning.constraints import ChangeKind
+from app.planning.types import PlanStatus
 
 
 def _plain(v: Any) -> Any:
@@ -33,13 +38,18 @@ def _plain(v: Any) -> Any:
 
 @dataclass(frozen=True)
 class EpisodeEvent:
-    """Base of all events."""
+    """Base of all events. Fields typed ``Sequence``/``Mapping`` hold tuples and read-only dicts
+    (:func:`freeze` runs on every field): no consumer can change what another one sees."""
 
     t: float
     """Episode time [s] (simulated or wall clock, from the episode's start)."""
     line: str
     """Algorithm line executing: "A1.3" is Algorithm 1 line 3, "A2.7" Algorithm 2 line 7."""
     kind: ClassVar[str] = "event"
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, freeze(getattr(self, f.name)))
 
     def to_payload(self) -> dict[str, Any]:
         return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
@@ -52,24 +62,24 @@ class EpisodeStarted(EpisodeEvent):
     task: str = ""
     policy: str = ""
     seed: int = 0
-    constraints: list[str] = field(default_factory=list)
+    constraints: Sequence[str] = ()
     """Constraints known at the start, as text ("head.x > 0.900 (conf 1.00)")."""
-    known: list[dict] = field(default_factory=list)
+    known: Sequence[Mapping[str, Any]] = ()
     """The same constraints, every field (``Constraint.to_dict``), for replay."""
     clock_t0: float = 0.0
     """Clock time [s] of the episode's start (tracked frames carry clock times)."""
-    q0: dict = field(default_factory=dict)
+    q0: Mapping[str, Sequence[float]] = field(default_factory=dict)
     """arm -> (7,) joint angles [rad] at the start."""
-    mode: str = "auto"
+    mode: Mode = "auto"
     """The operator's mode at the start (a console may choose step before the first tick)."""
 
 
 @dataclass(frozen=True)
 class GoalsInstantiated(EpisodeEvent):
     kind: ClassVar[str] = "goals_instantiated"
-    goals: list[dict] = field(default_factory=list)
+    goals: Sequence[Mapping[str, Any]] = ()
     """Per goal: name, arm, pose [x, y, z, qx, qy, qz, qw] in world, tolerance (7,)."""
-    grid: dict | None = None
+    grid: Mapping[str, Any] | None = None
     """The occupancy grid planned around (``app.engine.payloads.grid_payload``)."""
 
 
@@ -77,23 +87,29 @@ class GoalsInstantiated(EpisodeEvent):
 class PlanAttempted(EpisodeEvent):
     kind: ClassVar[str] = "plan_attempted"
     goal: str = ""
-    status: str = ""
-    """"ok", "unreachable", "no_path", "error" or "timeout"."""
+    status: PlanStatus | None = None
+    """The planner's answer (``app.planning.types.PlanStatus``)."""
     reason: str = ""
-    timings_ms: dict = field(default_factory=dict)
+    timings_ms: Mapping[str, float] = field(default_factory=dict)
     replan: bool = False
 
 
 @dataclass(frozen=True)
-class ExecutionStarted(EpisodeEvent):
-    kind: ClassVar[str] = "execution_started"
+class ArmMotionEvent(EpisodeEvent):
+    """An arm sets off along a timed trajectory towards a goal (the shape of two events)."""
+
     goal: str = ""
     arm: str = ""
     duration_s: float = 0.0
-    waypoints: list = field(default_factory=list)
-    """(K, 7) joint waypoints [rad] of the path."""
-    trajectory: dict = field(default_factory=dict)
+    trajectory: Mapping[str, Any] = field(default_factory=dict)
     """The timed trajectory the arm follows from ``t`` (``app.engine.payloads``)."""
+
+
+@dataclass(frozen=True)
+class ExecutionStarted(ArmMotionEvent):
+    kind: ClassVar[str] = "execution_started"
+    waypoints: Sequence[Sequence[float]] = ()
+    """(K, 7) joint waypoints [rad] of the path."""
 
 
 @dataclass(frozen=True)
@@ -101,25 +117,22 @@ class ExecutionHalted(EpisodeEvent):
     kind: ClassVar[str] = "execution_halted"
     goal: str = ""
     why: str = ""
-    """"user_moving", "tracker_lost", "operator_pause" or "operator_stop"."""
-    q: list = field(default_factory=list)
+    """A ``HaltReason`` (``app.engine.vocabulary``), or the robot's fault kind (``RobotFault.why``)."""
+    q: Sequence[float] = ()
 
 
 @dataclass(frozen=True)
-class ExecutionResumed(EpisodeEvent):
+class ExecutionResumed(ArmMotionEvent):
+    """After a halt, the arm follows the re-planned trajectory."""
+
     kind: ClassVar[str] = "execution_resumed"
-    goal: str = ""
-    arm: str = ""
-    duration_s: float = 0.0
-    trajectory: dict = field(default_factory=dict)
-    """The re-planned timed trajectory the arm follows from ``t``."""
 
 
 @dataclass(frozen=True)
 class GoalReached(EpisodeEvent):
     kind: ClassVar[str] = "goal_reached"
     goal: str = ""
-    q: list = field(default_factory=list)
+    q: Sequence[float] = ()
 
 
 @dataclass(frozen=True)
@@ -132,40 +145,31 @@ class GoalInfeasible(EpisodeEvent):
 @dataclass(frozen=True)
 class PlacementChosen(EpisodeEvent):
     kind: ClassVar[str] = "placement_chosen"
-    placement: list = field(default_factory=list)
+    placement: Sequence[float] = ()
     """[x, y, yaw] of the person chosen from the feasible set."""
     policy: str = ""
-    active_constraints: list[str] = field(default_factory=list)
-    ignored_constraints: list[str] = field(default_factory=list)
+    active_constraints: Sequence[str] = ()
+    ignored_constraints: Sequence[str] = ()
     candidates: int = 0
     """Placements of P that satisfied the active constraints."""
-    active_uids: list[str] = field(default_factory=list)
+    active_uids: Sequence[str] = ()
     """uids of the constraints active in this round (the others were ignored)."""
+    feasible: Sequence[Sequence[float]] = ()
+    """[[x, y, yaw], ...] every placement of the feasible set P this selection drew from (mm,
+    mrad); empty when it is the set of the episode's previous selection (the consoles draw it)."""
 
 
 @dataclass(frozen=True)
 class NoPlacement(EpisodeEvent):
     kind: ClassVar[str] = "no_placement"
-    active_constraints: list[str] = field(default_factory=list)
+    active_constraints: Sequence[str] = ()
     advice: str = ""
 
 
 @dataclass(frozen=True)
-class RequestShown(EpisodeEvent):
-    kind: ClassVar[str] = "request_shown"
-    action: str = ""
-    amount: float = 0.0
-    part: str = ""
-    text: str = ""
-    index: int = 0
-    of: int = 0
+class PromptEvent(EpisodeEvent):
+    """Words on Baxter's screen and the request they show, if any (the shape of two events)."""
 
-
-@dataclass(frozen=True)
-class ScreenShown(EpisodeEvent):
-    """What Baxter's screen shows from now on: a request, or a plain message."""
-
-    kind: ClassVar[str] = "screen_shown"
     text: str = ""
     action: str = ""
     """The request's action ("forwards", "turn_left", ...), "" for a plain message."""
@@ -177,17 +181,32 @@ class ScreenShown(EpisodeEvent):
 
 
 @dataclass(frozen=True)
+class RequestShown(PromptEvent):
+    """Algorithm 1 line 8 asks the person to move (a ``ScreenShown`` with the same words follows)."""
+
+    kind: ClassVar[str] = "request_shown"
+
+
+@dataclass(frozen=True)
+class ScreenShown(PromptEvent):
+    """What Baxter's screen shows from now on: a request, or a plain message."""
+
+    kind: ClassVar[str] = "screen_shown"
+
+
+@dataclass(frozen=True)
 class PhaseChanged(EpisodeEvent):
     """The engine entered a phase (``line`` is the phase's line)."""
 
     kind: ClassVar[str] = "phase_changed"
     phase: str = ""
+    """The phase entered: an ``app.engine.vocabulary.Phase`` value ("plan", "await_response", ...)."""
 
 
 @dataclass(frozen=True)
 class UserStopped(EpisodeEvent):
     kind: ClassVar[str] = "user_stopped"
-    parts: dict = field(default_factory=dict)
+    parts: Mapping[str, Sequence[float]] = field(default_factory=dict)
     """part -> [x, y, z, yaw] where the user stopped."""
 
 
@@ -201,18 +220,18 @@ class ExpectationChecked(EpisodeEvent):
     kind: ClassVar[str] = "expectation_checked"
     action: str = ""
     met: bool = False
-    shortfall: dict = field(default_factory=dict)
+    shortfall: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     """part -> {axis: signed shortfall [m] or [rad]} where the expectation was missed."""
 
 
 @dataclass(frozen=True)
 class ConstraintChanged(EpisodeEvent):
     kind: ClassVar[str] = "constraint_changed"
-    change: str = ""
-    """"inferred", "updated", "relaxed" or "confidence_changed"."""
+    change: ChangeKind | None = None
+    """What learning did (``app.learning.constraints.ChangeKind``)."""
     constraint: str = ""
-    before: dict | None = None
-    after: dict | None = None
+    before: Mapping[str, Any] | None = None
+    after: Mapping[str, Any] | None = None
     reason: str = ""
 
 
@@ -265,18 +284,53 @@ class StillnessWait(EpisodeEvent):
 
 
 @dataclass(frozen=True)
+class SpeedScaled(EpisodeEvent):
+    """The safety monitor (ISO/TS 15066, ``app.engine.safety``) changed an arm's speed scale: from ``t`` on
+    the arm's trajectory plays at ``scale`` (its own clock advances ``scale`` s per s; 0 holds it)."""
+
+    kind: ClassVar[str] = "speed_scaled"
+    arm: str = ""
+    scale: float = 1.0
+    """The new scale in [0, 1]."""
+    tau: float | None = None
+    """The trajectory's own clock [s] at ``t`` (None: the arm follows no trajectory)."""
+    clearance_m: float | None = None
+    """The arm's clearance to the person [m] that set it."""
+
+
+@dataclass(frozen=True)
+class ProtectiveStop(EpisodeEvent):
+    """The arm came inside the protective separation: it brakes to rest on its path and holds."""
+
+    kind: ClassVar[str] = "protective_stop"
+    arm: str = ""
+    clearance_m: float = 0.0
+    """The arm's clearance to the person [m]."""
+    stop_distance_m: float = 0.0
+    """The protective separation S_p(0) [m] it fell below."""
+
+
+@dataclass(frozen=True)
+class ProtectiveResume(EpisodeEvent):
+    """The person is clear again: the held arm speeds up along its path."""
+
+    kind: ClassVar[str] = "protective_resume"
+    arm: str = ""
+    clearance_m: float = 0.0
+
+
+@dataclass(frozen=True)
 class ModeChanged(EpisodeEvent):
     kind: ClassVar[str] = "mode_changed"
-    mode: str = ""
-    """"auto", "step", "paused" or "aborted"."""
+    mode: Mode | None = None
+    """The operator's new mode (``app.engine.vocabulary.Mode``)."""
 
 
 @dataclass(frozen=True)
 class EpisodeFinished(EpisodeEvent):
     kind: ClassVar[str] = "episode_finished"
-    outcome: str = ""
-    """"success", "no_placement", "round_limit", "aborted", "not_still", "tracker_lost",
-    "planner_error", "time_limit" or "robot_fault"."""
+    outcome: Outcome | None = None
+    """How it ended: one of ``app.engine.vocabulary.OUTCOMES`` (``OUTCOME_MEANINGS`` in words)."""
     message: str = ""
     requests: int = 0
     duration_s: float = 0.0
@@ -307,6 +361,9 @@ EVENT_TYPES: dict[str, type[EpisodeEvent]] = {
         RobotFault,
         RobotBack,
         StillnessWait,
+        SpeedScaled,
+        ProtectiveStop,
+        ProtectiveResume,
         ModeChanged,
         EpisodeFinished,
     )

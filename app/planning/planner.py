@@ -16,7 +16,9 @@ Order (DESIGN section 3, "Motion"):
 4. otherwise RRT-Connect (OMPL) within ``time_budget_s``, its tree edges
    checked by the same dense segment check (an OMPL MotionValidator calling
    ours), then shortcutting within ``simplify_budget_s`` (shortcuts checked
-   the same way);
+   the same way); both budgets, and the IK's, are CPU time of the planning
+   thread with a wall-clock cap of 4x (``app.budget``), so that a request
+   gets the same search on a busy host as on a quiet one;
 5. the dense re-check of the final path (``app.planning.recheck``: steps of
    at most 0.01 rad and 1 cm of gripper motion): every segment must have
    passed the dense check in this request's environment; segments already
@@ -35,6 +37,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from app.body.occupancy import OccupancyGrid
+from app.budget import WALL_FACTOR
 from app.errors import InvalidInputError
 from app.geometry import Pose
 from app.planning.ompl_rrt import rrt_connect
@@ -45,7 +48,7 @@ from app.planning.trajectory import time_arm_path
 from app.planning.types import TIMING_KEYS, PlanRequest, PlanResult
 from app.robot.collision import CollisionChecker
 from app.robot.ik import IKSettings, IKSolver
-from app.robot.model import BaxterModel, default_baxter
+from app.robot.model import ArmModel, BaxterModel, default_baxter
 from app.tasks.goals import PoseGoal
 
 
@@ -245,7 +248,9 @@ class Planner:
         checker = self.checker(arm)
         return SegmentChecker(checker.is_valid, fk, self.settings.recheck, checker.first_invalid)
 
-    def _direct(self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock):
+    def _direct(
+        self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock
+    ) -> PlanResult | None:
         t = time.perf_counter()
         free = seg.segment_free(req.q_start, q_goal)
         clock.add("plan", t)
@@ -253,7 +258,9 @@ class Planner:
             return None
         return PlanResult("ok", "", path=np.vstack([req.q_start, q_goal]), plan_method="direct")
 
-    def _direct_alternatives(self, req: PlanRequest, q_tried: np.ndarray, seg: SegmentChecker, clock: _Clock):
+    def _direct_alternatives(
+        self, req: PlanRequest, q_tried: np.ndarray, seg: SegmentChecker, clock: _Clock
+    ) -> PlanResult | None:
         """The first free straight segment to another IK solution of the goal, nearest first (or None)."""
         t = time.perf_counter()
         alts = self.ik_solver(req.arm).alternatives(
@@ -277,9 +284,12 @@ class Planner:
         )  # fmt: skip
         t = clock.add("plan", t)
         if not rrt.solved:
+            spent = f"{req.time_budget_s:g} s of CPU time"
+            if rrt.budget_hit == "wall":
+                spent = f"{req.time_budget_s * WALL_FACTOR:g} s (the wall-clock cap: the host is busy)"
             return PlanResult.failure(
                 "no_path",
-                f"RRT-Connect found no collision-free path in {req.time_budget_s:g} s ({rrt.status})",
+                f"RRT-Connect found no collision-free path in {spent} ({rrt.status})",
                 plan_method="rrt_connect",
             )
         simple = shortcut_path(rrt.path, seg.segment_free, req.simplify_budget_s, req.seed)
@@ -301,7 +311,7 @@ class Planner:
         )
 
 
-def _check_limits(arm, q: np.ndarray, what: str) -> None:
+def _check_limits(arm: ArmModel, q: np.ndarray, what: str) -> None:
     bad = [
         f"{name} = {v:.3f} (limits [{lo:.3f}, {hi:.3f}])"
         for name, v, lo, hi in zip(arm.joint_names, q, arm.lower, arm.upper, strict=True)
@@ -312,4 +322,4 @@ def _check_limits(arm, q: np.ndarray, what: str) -> None:
 
 
 def _with(result: PlanResult, **changes: object) -> PlanResult:
-    return replace(result, **changes)  # type: ignore[arg-type]
+    return replace(result, **changes)  # type: ignore[arg-type]  # fields by name, checked by replace

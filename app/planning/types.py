@@ -9,21 +9,22 @@ limits" is checked by the planner itself (it raises the same error type).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 
+from app.arms import check_arm
 from app.body.occupancy import OccupancyGrid
+from app.budget import WALL_FACTOR
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.robot.model import check_arm
 from app.tasks.goals import PoseGoal
 
 if TYPE_CHECKING:
     from app.planning.trajectory import JointTrajectory
 
 PlanStatus = Literal["ok", "unreachable", "no_path", "error", "timeout"]
-PLAN_STATUSES: tuple[str, ...] = ("ok", "unreachable", "no_path", "error", "timeout")
+PLAN_STATUSES: tuple[PlanStatus, ...] = get_args(PlanStatus)
 PlanMethod = Literal["none", "direct", "rrt_connect"]
 TIMING_KEYS: tuple[str, ...] = ("environment", "ik", "plan", "simplify", "recheck", "timing", "total")
 
@@ -44,7 +45,7 @@ def joint_vector(name: str, q: object) -> np.ndarray:
 
 def _positive(name: str, v: object, allow_zero: bool = False) -> float:
     try:
-        f = float(v)  # type: ignore[arg-type]
+        f = float(v)  # type: ignore[arg-type]  # any object: float() is the check
     except (TypeError, ValueError):
         raise InvalidInputError(f"{name} must be a number [s]; got {v!r}") from None
     if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
@@ -70,9 +71,9 @@ class PlanRequest:
     seed: int = 0
     """Seed of IK restarts and of RRT-Connect's sampler: same request, same answer."""
     time_budget_s: float = 0.5
-    """Wall-clock budget of RRT-Connect [s]."""
+    """Budget of RRT-Connect [s]: the planning thread's CPU time, capped at 4x in wall-clock time."""
     simplify_budget_s: float = 0.05
-    """Wall-clock budget of path simplification [s]."""
+    """Budget of path simplification [s], counted the same way."""
     speed_ratio: float | None = None
     """Fraction of the velocity and acceleration limits; None: the robot config's (0.3)."""
     other_arm_q: np.ndarray | None = None
@@ -115,14 +116,20 @@ class PlanRequest:
                 )
             if g.frame != "world" and self.T_world_grid is None:
                 raise InvalidInputError(f"grid is in frame {g.frame!r}: T_world_grid is required")
-        if self.T_world_grid is not None and not isinstance(self.T_world_grid, Pose):
-            kind = type(self.T_world_grid).__name__
-            raise InvalidInputError(f"T_world_grid must be a Pose or None; got {kind}")
+        given: object = self.T_world_grid  # from untyped callers: checked, not trusted
+        if given is not None and not isinstance(given, Pose):
+            raise InvalidInputError(f"T_world_grid must be a Pose or None; got {type(given).__name__}")
 
     @property
     def effective_budget_s(self) -> float:
-        """Planning plus simplification budget [s]: what the worker's overrun guard adds its margin to."""
+        """Planning plus simplification budget [s] (CPU time)."""
         return self.time_budget_s + self.simplify_budget_s
+
+    @property
+    def wall_cap_s(self) -> float:
+        """The most wall-clock time those budgets may take [s] (``app.budget.WALL_FACTOR`` x):
+        what the worker's overrun guard adds its margin to."""
+        return self.effective_budget_s * WALL_FACTOR
 
 
 def _empty_path() -> np.ndarray:
@@ -164,4 +171,4 @@ class PlanResult:
     @staticmethod
     def failure(status: PlanStatus, reason: str, **kw: object) -> PlanResult:
         assert status != "ok" and status in PLAN_STATUSES
-        return PlanResult(status=status, reason=reason, **kw)  # type: ignore[arg-type]
+        return PlanResult(status=status, reason=reason, **kw)  # type: ignore[arg-type]  # fields by name

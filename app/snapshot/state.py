@@ -8,12 +8,15 @@ what is not in an event or a frame is not in a snapshot.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from app.body.occupancy import OccupancyGrid
 from app.engine.events import EpisodeEvent
+from app.engine.vocabulary import Mode, Outcome
+from app.frozen import ReadOnlyDict
 from app.learning.constraints import Constraint
 from app.planning.trajectory import JointTrajectory
 from app.screen.state import ScreenState
@@ -33,20 +36,28 @@ class Tick:
 
 @dataclass(frozen=True)
 class ArmMotion:
-    """One arm: at rest at ``q_rest``, or following ``trajectory`` since episode time ``t0`` [s]."""
+    """One arm: at rest at ``q_rest``, or following ``trajectory``, whose own clock read ``tau0`` [s] at
+    episode time ``t0`` [s] and advances ``scale`` s per s since (the safety monitor's speed scale,
+    as the robot plays it: 0 holds the arm on its path)."""
 
     q_rest: np.ndarray
     trajectory: JointTrajectory | None = None
     t0: float = 0.0
+    tau0: float = 0.0
+    scale: float = 1.0
+
+    def tau(self, t: float) -> float:
+        """The trajectory's own clock [s] at episode time t."""
+        return self.tau0 + self.scale * (t - self.t0)
 
     def q(self, t: float) -> np.ndarray:
         """(7,) joint angles [rad] at episode time t."""
         if self.trajectory is None:
             return self.q_rest
-        return self.trajectory.sample(t - self.t0)[0]
+        return self.trajectory.sample(self.tau(t))[0]
 
     def moving(self, t: float) -> bool:
-        return self.trajectory is not None and t - self.t0 < self.trajectory.duration
+        return self.trajectory is not None and self.tau(t) < self.trajectory.duration
 
 
 @dataclass(frozen=True)
@@ -72,17 +83,17 @@ class Snapshot:
     clock_t0: float = 0.0
     """Clock time [s] of the episode's start (frames carry clock times)."""
     phase: str = ""
-    """The engine's phase ("plan", "await_response", ...), "" before the start."""
+    """The engine's phase (an ``app.engine.vocabulary.Phase`` value), "" before the start."""
     line: str = ""
     """Algorithm line executing ("A1.8"): the last event's or the phase's."""
-    mode: str = "auto"
-    outcome: str | None = None
+    mode: Mode = "auto"
+    outcome: Outcome | None = None
     message: str = ""
     requests: int = 0
     """Requests shown so far."""
     motions: tuple[ArmMotion, ...] = ()
     """Per arm in ``ARMS`` order: what it does (for :attr:`q` at later times)."""
-    q: dict = field(default_factory=dict)
+    q: Mapping[str, np.ndarray] = field(default_factory=ReadOnlyDict)
     """arm -> (7,) joint angles [rad] at ``t``."""
     robot_moving: bool = False
     skeleton: np.ndarray | None = None
@@ -100,6 +111,8 @@ class Snapshot:
     path: PlannedPath | None = None
     placement: tuple[float, float, float] | None = None
     """Requested placement (x, y, yaw) of the person, from the last selection."""
+    feasible: np.ndarray | None = None
+    """(N, 3) the feasible placements P (x, y, yaw) the last selection drew from; None before."""
     screen: ScreenState = field(default_factory=ScreenState)
     """Baxter's screen: text, the request's action, part and amount, step i of n."""
     constraints: tuple[Constraint, ...] = ()

@@ -13,9 +13,12 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   |N(0, s)| is 0.3186 s) over the last ``history_s``, sampled every
   ``sample_every`` frames. A low quantile, so that a person who moves for up
   to three quarters of the time does not raise it. Until ``min_history_s``
-  of samples there is no floor, and every part counts as moving (a still
-  person is judged still ~8 s after the stream starts: the noise is correlated over
-  seconds, and fewer samples misjudge it; a dropout keeps the floor).
+  of samples (8 s: the noise is correlated over seconds, and fewer samples
+  misjudge it; a dropout keeps the floor) the floor is the prior, what the
+  shipped 6 mm tracker measures: the thresholds are then the paper's, the
+  least they can be, so a still person at the shipped noise is judged still
+  after gamma, and a noisier tracker's person looks moving now and then
+  until the floor is measured.
   The same for the *relative* position of each part (part minus the mean of
   the trunk joints) over the short lag ``onset_lag_s``.
 - **paper's test**: epsilon per part = clip(k_eps sigma, epsilon, epsilon_max):
@@ -27,7 +30,10 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   whole skeleton (it fits the body at once), so a part moving on its own (a
   head's 3 cm lean, an arm's raise) stands out of the noise well before it
   leaves an epsilon of 4-8 cm. A whole-body shift is seen by the paper's
-  test alone.
+  test alone. The part must also have moved in the world more than the
+  trunk reference did: a real tracker's trunk joints slide as the arms move
+  (the shoulders and hips of data/kinect2's chicken-wing gesture move 2-3 cm
+  in 0.3 s while the head stays), which is no move of the head.
 - **pre-motion test**: the spread (peak to peak per axis) of each part over
   the engine's window, less what noise alone spreads in that window
   (``k_spread sigma``, in quadrature: independent sources add variances),
@@ -57,6 +63,8 @@ from app.skeleton import JOINT_INDEX, SkeletonFrame
 _NP = len(BODY_PARTS)
 _TRUNK_JOINTS = ("neck", "torso", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
 _TRUNK = np.array([JOINT_INDEX[n] for n in _TRUNK_JOINTS])
+_TRUNK_W = np.zeros(len(JOINT_INDEX))  # the trunk reference as one product: mean of the trunk joints
+_TRUNK_W[_TRUNK] = 1.0 / len(_TRUNK)
 _Q, _ZQ = 0.25, 0.3186  # quantile of |change| used, and its value for a unit normal
 _Q_CHI3 = 1.1081 / math.sqrt(3.0)  # ... of the norm of 3 unit normals (chi, 3 dof), spread over 3 axes
 _TRUNK_PARTS = np.array([BODY_PARTS.index("head"), BODY_PARTS.index("torso")])
@@ -95,8 +103,9 @@ class StillnessSettings:
     """Before this much history [s], the prior."""
     prior_sigma_m: float = 0.0065
     """Noise floor [m] before it is measured (the shipped 6 mm tracker's)."""
-    prior_sigma_rel_m: float = 0.003
-    """Relative noise floor [m] before it is measured."""
+    prior_sigma_rel_m: tuple[float, ...] = (0.003, 0.002, 0.0045, 0.0045)
+    """Relative noise floor [m] per part (BODY_PARTS order) before it is measured: what the
+    shipped 6 mm tracker measures (an arm's joints are noisier than the trunk's)."""
     prior_sigma_rad: float = math.radians(1.0)
     """Orientation noise floor [rad] before it is measured."""
     sample_every: int = 3
@@ -132,12 +141,14 @@ class Stillness:
         self._min_hist = int(self.s.min_history_s * fps / self.s.sample_every)
         self.sigma = np.full(_NP, self.s.prior_sigma_m)
         """Noise floor [m] per part: per-axis scale of the change over gamma."""
-        self.sigma_rel = np.full(_NP, self.s.prior_sigma_rel_m)
+        self.sigma_rel = np.array(self.s.prior_sigma_rel_m, dtype=float)
         """Relative noise floor [m] per part over the onset lag."""
         self.sigma_raw = np.full(_NP, self.s.prior_sigma_m)
         """Noise floor [m] per part of the unfiltered positions."""
         self.sigma_rad = np.full(_NP, self.s.prior_sigma_rad)
         """Orientation noise floor [rad] per part: per-axis scale of the rotation over gamma."""
+        self.version = 0
+        """Counts the floor's updates: the thresholds change only when it does."""
         self.reset()
 
     def reset(self) -> None:
@@ -161,7 +172,7 @@ class Stillness:
             self.reset()
         pos = np.array([body.parts[p].position for p in BODY_PARTS])
         quat = np.array([body.parts[p].quat for p in BODY_PARTS])
-        ref = frame.joints[_TRUNK].mean(axis=0)
+        ref = _TRUNK_W @ frame.joints
         self._i = (self._i + 1) % self._cap
         self._t[self._i], self._pos[self._i], self._rel[self._i] = t, pos, pos - ref
         self._quat[self._i] = quat
@@ -173,7 +184,13 @@ class Stillness:
         if j_on is not None:
             d_rel = self._rel[self._i] - self._rel[j_on]
             thr = np.maximum(self.s.k_onset * self.sigma_rel, self.s.onset_min_m)
-            fired = np.einsum("ij,ij->i", d_rel, d_rel) > thr * thr
+            d_abs = pos - self._pos[j_on]
+            d_ref = d_abs - d_rel  # how far the trunk reference itself moved (the same for every part)
+            # the part moved on its own, and more than the reference did: a real tracker's trunk
+            # joints slide as the arms move (Kinect v2, data/kinect2), which is no move of the head
+            d = np.stack((d_rel, d_abs, d_ref))
+            sq = np.einsum("kij,kij->ki", d, d)
+            fired = (sq[0] > thr * thr) & (sq[1] > sq[2])
             self._onset_until[fired] = t + self.s.gamma_s
             onset = self._onset_until >= t
             if self._frames % self.s.sample_every == 0:
@@ -184,8 +201,6 @@ class Stillness:
                     # a rotation's angle is the norm of its 3 small per-axis angles: spread it alike
                     d_raw = np.abs(self._raw[self._i] - self._raw[j_g])
                     self._sample(np.abs(pos - self._pos[j_g]), np.abs(d_rel), angle / math.sqrt(3.0), d_raw)
-        if not self.measured:  # no noise floor yet: nobody can be judged still
-            onset[:] = True
         return onset
 
     def _at(self, t_lag: float) -> int | None:
@@ -206,6 +221,18 @@ class Stillness:
             q = np.quantile(h.transpose(1, 2, 0, 3).reshape(4, _NP, -1), _Q, axis=2)  # (kind, part)
             self.sigma, self.sigma_rel, self.sigma_raw = q[0] / _ZQ, q[1] / _ZQ, q[3] / _ZQ
             self.sigma_rad = q[2] / _Q_CHI3
+            self.version += 1
+
+    def adopt_floor(self, other: Stillness) -> None:
+        """Start from the noise floor another stream of the same tracker measured (and go on
+        measuring): an episode after the first need not wait ``min_history_s`` for it."""
+        if other._hist.shape != self._hist.shape:
+            return  # other settings: that floor does not fit
+        self._hist[:] = other._hist
+        self._n_hist = other._n_hist
+        self.sigma, self.sigma_rel = other.sigma.copy(), other.sigma_rel.copy()
+        self.sigma_raw, self.sigma_rad = other.sigma_raw.copy(), other.sigma_rad.copy()
+        self.version += 1
 
     # ------------------------------------------------------------------ verdicts
     @property
@@ -235,7 +262,7 @@ class Stillness:
 
     def pre_motion(self, window_s: float, tolerance_m: float) -> PreMotion:
         """Are the parts still within ``tolerance_m`` beyond noise over the last ``window_s``?"""
-        if self._n < 2 or not self.measured:
+        if self._n < 2:
             return PreMotion(False, False, math.inf, 0.0)
         t = self._t[self._i]
         recent = self._t >= t - window_s - 1e-6
