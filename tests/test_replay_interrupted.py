@@ -46,7 +46,8 @@ def test_a_killed_run_lists_as_interrupted_and_replays(tmp_path):
     assert replay.n_frames >= 600  # what was committed before the kill
     last = replay.frame(replay.n_frames - 1)
     end = replay.at(replay.duration)
-    assert end.outcome is None and end.started  # no end was stored: the replay stops at the last item
+    assert end.started and end.outcome == "interrupted"  # no end was stored: it stops at the last item
+    assert replay.at(replay.duration - 1.0).outcome is None  # and says so only there
     assert end.skeleton_t == pytest.approx(last.t - replay.clock_t0, abs=1e-6)
     # The list reads the frames' span (no event payload in SQL), the replay the clock's start: a frame apart.
     assert replay.duration == pytest.approx(row.duration_s, abs=0.07)

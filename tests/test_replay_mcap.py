@@ -23,6 +23,7 @@ pytestmark = pytest.mark.slow
 SCHEMAS = {
     "/tf": "foxglove.FrameTransforms",
     "/robot/joint_states": "foxglove.JointStates",
+    "/robot/model": "foxglove.SceneUpdate",
     "/skeleton": "foxglove.SceneUpdate",
     "/goals": "foxglove.SceneUpdate",
     "/constraints": "foxglove.SceneUpdate",
@@ -186,3 +187,30 @@ def test_replay_puts_the_arm_where_the_robot_was_at_every_goal_and_halt(exported
     for t, snap in zip(times, snapshots_at(record_items(events, frames), times), strict=True):
         for a in ("left", "right"):
             assert np.allclose(snap.q[a], motion.q(a, float(t)), atol=1e-6), (t, a)
+
+
+def test_baxters_meshes_are_in_the_file_in_the_frames_tf_moves(exported):
+    """Foxglove draws the robot from the file alone: a GLB per link, frame-locked to its /tf frame."""
+    import io
+
+    import trimesh
+
+    path, counts, ep, _, _ = exported
+    assert counts["/robot/model"] == 1
+    ((_, log_time, update),) = _read(path, ["/robot/model"])
+    assert log_time == int(round(ep.started.timestamp() * 1e9))  # at the start
+    tf_frames = {tr.child_frame_id for _, _, d in _read(path, ["/tf"])[:1] for tr in d.transforms}
+    links = {e.frame_id: e for e in update.entities}
+    assert {"torso", "pedestal", "right_upper_shoulder", "left_wrist", "right_gripper_base_link"} <= set(
+        links
+    )
+    assert set(links) <= tf_frames and all(e.frame_locked for e in update.entities)
+    faces = 0
+    for e in update.entities:
+        (model,) = e.models
+        assert model.media_type == "model/gltf-binary" and model.data[:4] == b"glTF"
+        mesh = trimesh.load(io.BytesIO(model.data), file_type="glb", force="mesh")
+        faces += len(mesh.faces)
+    assert faces > 50_000  # decimated, still Baxter's shapes
+    torso = trimesh.load(io.BytesIO(links["pedestal"].models[0].data), file_type="glb", force="mesh")
+    assert 0.4 < torso.extents.max() < 1.2  # [m] the pedestal, in metres

@@ -15,6 +15,7 @@ from sqlalchemy import text
 from sqlmodel import Session, select
 
 from app.engine import events as ev
+from app.replay.loader import EpisodeReplay
 from app.snapshot import ARMS, Snapshot, final_snapshot, record_items, reduce, stored_events
 from app.storage import episodes as ep_store
 from app.storage.db import create_engine_for
@@ -70,8 +71,10 @@ def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
             s = final_snapshot(record_items(stored_events(record.events), record.frames))
             assert s.started and s.user == "short_wheelchair", "a cut-off record still replays"
             scaled += _speed_record_is_gapless(stored_events(record.events))
-            if row.outcome not in (None, "interrupted"):  # (a later start marks a killed one interrupted)
-                assert s.outcome == row.outcome, "a finished episode replays to its stored outcome"
+            replay = EpisodeReplay(session, int(row.id))  # type: ignore[arg-type]
+            end = replay.at(replay.duration)
+            if row.outcome is not None:  # finished, or killed and marked interrupted by a later start
+                assert end.outcome == row.outcome, "the replay ends in the stored outcome"
     assert scaled > 0, "the safety monitor's speed scaling was recorded before the kills"
 
 

@@ -14,7 +14,8 @@ episode thus folds its few hundred events and as many frames, not 18,000.
 Occupancy grids (carried by the instantiation events) are decoded only for
 the snapshot asked for, a few kept: a snapshot shows the last one.
 
-An interrupted episode (no outcome) replays up to its last stored item.
+An interrupted episode (no outcome) replays up to its last stored item, where
+the snapshot's outcome is "interrupted", as the episode list says.
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ from app.storage.episodes import read_events
 from app.storage.frames import decode_arrays
 from app.storage.models import FrameChunk
 
+INTERRUPTED = "interrupted"
+INTERRUPTED_MESSAGE = "the recording ends here: the app was stopped before the episode finished"
 KEYFRAME_S = 2.0  # [s] between keyframe snapshots
 GRIDS_KEPT = 8  # decoded occupancy grids kept (~1.5 MB each for a seated person at 2 cm)
 MARKED = {
@@ -173,7 +176,10 @@ class EpisodeReplay:
                 last_event=back(id(s.last_event), s.last_event),
                 recent=tuple(back(id(e), e) for e in s.recent),
             )
-        return reduce(s, Tick(t))
+        s = reduce(s, Tick(t))
+        if self.summary.interrupted and s.outcome is None and t >= self.duration:
+            s = replace(s, outcome=INTERRUPTED, message=INTERRUPTED_MESSAGE)  # the record's end, as stored
+        return s
 
     def _grid(self, i: int) -> OccupancyGrid | None:
         if i not in self._grids:

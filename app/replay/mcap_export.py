@@ -11,6 +11,9 @@ topic                    schema           what
                                           of the joint motion rebuilt from the events), 30 Hz
                                           while an arm moves, once at the start
 ``/robot/joint_states``  JointStates      both arms' 14 joints at the same times
+``/robot/model``         SceneUpdate      Baxter's meshes, once at the start: one entity per URDF
+                                          link (a GLB, ``app.replay.robot_meshes``) in the link's
+                                          frame, frame-locked, so the robot moves with ``/tf``
 ``/skeleton``            SceneUpdate      the tracked person: joints as spheres, bones as lines
 ``/goals``               SceneUpdate      goal poses (arrow along the gripper's approach) when
                                           instantiated
@@ -34,13 +37,23 @@ from sqlmodel import Session
 
 from app.errors import InvalidInputError
 from app.replay.arm_motion import ArmMotion
+from app.replay.robot_meshes import MEDIA_TYPE, LinkModel, link_models
 from app.robot.model import ARMS, BaxterModel, default_baxter
 from app.skeleton import BONES, JOINT_INDEX, SkeletonFrame
 from app.storage.episode_io import IMPORTED, constraints_at_start_and_end
 from app.storage.episodes import get_episode, read_events
 from app.storage.frames import read_frames
 
-TOPICS = ("/tf", "/robot/joint_states", "/skeleton", "/goals", "/constraints", "/events", "/screen")
+TOPICS = (
+    "/tf",
+    "/robot/joint_states",
+    "/robot/model",
+    "/skeleton",
+    "/goals",
+    "/constraints",
+    "/events",
+    "/screen",
+)
 SCREEN_SCALE = 0.5  # the screen image at half Baxter's 1024 x 600 (text stays legible, files stay small)
 _PLANE_SIZE = 1.6  # [m] side of a drawn constraint plane
 _LEVELS = {"episode_finished": "Info", "goal_infeasible": "Warning", "execution_halted": "Warning"}
@@ -68,6 +81,7 @@ def export_mcap(
     try:
         w.open(ctx)
         motion = ArmMotion(baxter, [(e.t, e.kind, e.payload) for e in events])
+        w.robot_model(0.0, link_models())
         _robot(w, baxter, motion)
         t_offset = frame_time_offset(events, frames)
         for f in frames:
@@ -177,6 +191,7 @@ class _Writer:
         self.ch = {
             "/tf": ch.FrameTransformsChannel("/tf", context=ctx),
             "/robot/joint_states": ch.JointStatesChannel("/robot/joint_states", context=ctx),
+            "/robot/model": ch.SceneUpdateChannel("/robot/model", context=ctx),
             "/skeleton": ch.SceneUpdateChannel("/skeleton", context=ctx),
             "/goals": ch.SceneUpdateChannel("/goals", context=ctx),
             "/constraints": ch.SceneUpdateChannel("/constraints", context=ctx),
@@ -214,6 +229,29 @@ class _Writer:
             ]
         )
         self._send("/tf", t, msg)
+
+    def robot_model(self, t: float, models: tuple[LinkModel, ...]) -> None:
+        from foxglove.messages import ModelPrimitive, SceneEntity, SceneUpdate, Vector3
+
+        ts = self._stamp(t)
+        entities = [
+            SceneEntity(
+                timestamp=ts,
+                frame_id=m.link,
+                id=f"baxter/{m.link}",
+                frame_locked=True,
+                models=[
+                    ModelPrimitive(
+                        pose=_pose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)),
+                        scale=Vector3(x=1.0, y=1.0, z=1.0),
+                        data=m.glb,
+                        media_type=MEDIA_TYPE,
+                    )
+                ],
+            )
+            for m in models
+        ]
+        self._send("/robot/model", t, SceneUpdate(entities=entities))
 
     def joints(self, t: float, values: list[tuple[str, float]]) -> None:
         from foxglove.messages import JointState, JointStates
