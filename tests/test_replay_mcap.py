@@ -214,3 +214,15 @@ def test_baxters_meshes_are_in_the_file_in_the_frames_tf_moves(exported):
     assert faces > 50_000  # decimated, still Baxter's shapes
     torso = trimesh.load(io.BytesIO(links["pedestal"].models[0].data), file_type="glb", force="mesh")
     assert 0.4 < torso.extents.max() < 1.2  # [m] the pedestal, in metres
+
+
+def test_the_replay_page_says_when_the_safety_monitor_slowed_the_arm():
+    from app.replay.loader import EpisodeReplay
+    from app.ui.replay.player import _safety_words
+
+    engine = memory_engine()
+    eid = store_trial(engine)
+    with Session(engine) as s:
+        replay = EpisodeReplay(s, eid)
+    words = {_safety_words(replay.at(t)) for t in np.arange(0.0, replay.duration, 0.25)}
+    assert "" in words and any("right arm at" in w and "% speed" in w for w in words), words

@@ -22,6 +22,7 @@ import numpy as np
 from app.errors import DressingError
 from app.replay.catalog import EpisodeCatalog, Filters
 from app.replay.loader import EpisodeReplay
+from app.snapshot import ARMS
 from app.ui.scene import SceneView
 from app.ui.scene.paths import gripper_path
 from app.ui.widgets.algorithms import algorithms_html
@@ -276,7 +277,7 @@ class ReplayPlayer:
         self.status.content = (
             f"**episode {e.id}** · {e.user} · {e.task} · {e.outcome} · {e.source}  \n"
             f"**{self.t:.1f} s** of {r.duration:.1f} s · phase {s.phase.replace('_', ' ') or '-'} · "
-            f"line {s.line or '-'} · requests {s.requests} · tracking {s.tracking}"
+            f"line {s.line or '-'} · requests {s.requests} · tracking {s.tracking}{_safety_words(s)}"
         )
         if self._changed("screen", s.screen.text):
             step = max(1, image.shape[1] // PREVIEW_WIDTH)
@@ -288,6 +289,16 @@ class ReplayPlayer:
             self.algorithms.content = html
         self.constraints.content = constraints_markdown(s)
         self.recent.content = events_markdown(s.recent)
+
+
+def _safety_words(s) -> str:
+    """The safety monitor's hold on a moving arm then ("right arm at 40 % speed"), or ""."""
+    words = [
+        f"{arm} arm held (protective stop)" if m.scale < 0.02 else f"{arm} arm at {m.scale:.0%} speed"
+        for arm, m in zip(ARMS, s.motions, strict=False)
+        if m.moving(s.t) and m.scale < 0.995
+    ]
+    return "  \n**safety: " + ", ".join(words) + "**" if words else ""
 
 
 def _same_pose(a, b) -> bool:
