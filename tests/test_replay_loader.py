@@ -97,3 +97,19 @@ def test_frames_and_bad_times(stored):
     with pytest.raises(InvalidInputError, match="finite"):
         replay.at(float("nan"))
     assert replay.at(1e9).t == replay.duration  # clamped
+
+
+def test_the_replay_command_alone_serves_and_stops(tmp_path):
+    """``python -m app replay`` (the page on a server of its own, no login) starts, says where, ends."""
+    import subprocess
+    import sys
+
+    db = f"sqlite:///{tmp_path / 'r.sqlite'}"
+    out = subprocess.run(
+        [sys.executable, "-m", "app", "replay", "--db", db, "--port", "0", "--headless-seconds", "1"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "replay: http://127.0.0.1:" in out.stdout and "Traceback" not in out.stderr
