@@ -110,6 +110,10 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.add_argument("--minutes", type=float, default=10.0, help="length of the episode made (default 10)")
     r.set_defaults(_impl="app.bench.replay:main")
+    f = bsub.add_parser("feasible", help="a new person's feasible set P: build times without the cache")
+    f.add_argument("--json", action="store_true", help="print one JSON object")
+    f.add_argument("--quick", action="store_true", help="one case instead of six")
+    f.set_defaults(_impl="app.bench.feasible:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:

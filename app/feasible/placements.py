@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from app.body import person as person_ratios
 from app.body.capsules import skeleton_grid
@@ -47,7 +48,9 @@ from app.robot.assets import baxter_assets
 from app.robot.collision import CollisionChecker
 from app.robot.ik import IKSettings, IKSolver
 from app.robot.model import ROBOT_CONFIG, default_baxter
+from app.robot.octree import surface_voxels
 from app.skeleton import SkeletonFrame
+from app.tasks.goals import PoseGoal
 from app.tasks.loader import load_template, template_path
 from app.tasks.template import Template, instantiate
 from app.vision.body_parts import body_state
@@ -327,7 +330,17 @@ def _template_text(name: str) -> str:
 
 class _PlacementChecker:
     """Checks one candidate placement: each arm can start (its home configuration is clear of the
-    person) and every goal has a collision-free IK solution, in the planner's padded model."""
+    person) and every goal has a collision-free IK solution, in the planner's padded model.
+
+    The person moves rigidly from one placement to the next, so what does not need IK is done
+    once for all candidates, with the same answers as checking each on its own: the goals are
+    instantiated once in the person frame and moved (``T_place * T_person_goal``: the vision
+    rule's body state moves with the body, which a test checks); goals farther from the
+    shoulder than the arm reaches fail as the IK's own precheck would (:meth:`IKSolver.solve`);
+    and the home configuration is proven clear of the person at most placements from the
+    spheres covering the arm (:mod:`app.robot.arm_spheres`) and the distance to the nearest
+    voxel of the grid, coal being asked only where the proof fails.
+    """
 
     def __init__(
         self, template: Template, person: PersonModel, placements: np.ndarray, params: FeasibleSetParams
@@ -356,24 +369,85 @@ class _PlacementChecker:
             ik = IKSettings(max_restarts=params.ik_restarts, time_budget_s=params.ik_budget_s)
             self.thorough[arm] = IKSolver(baxter.arm(arm), c, ik)
         self.solutions: dict[int, list[np.ndarray]] = {}
+        state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(0.0, 0.0, 0.0), *self.arms)))
+        self.local_goals = instantiate(template, state)  # in the person frame (world at the origin)
+        self.reachable = self._reachable()
+        self._home_proven = {arm: self._home_clear_of_person(arm, grid) for arm in self.checkers}
+        self._home_free: dict[str, bool] = {}  # is_valid(home) where the person is proven clear of it
+        self._failures = [0] * len(self.local_goals)  # per goal: placements it failed at so far
+
+    def _reachable(self) -> np.ndarray:
+        """(N,) no goal is farther from its arm's shoulder than the arm reaches (the IK's precheck)."""
+        x, y, yaw = self.placements.T
+        c, s = np.cos(yaw), np.sin(yaw)
+        ok = np.ones(len(self.placements), dtype=bool)
+        for goal in self.local_goals:
+            ik = self.quick[goal.arm]
+            p = goal.pose.position
+            world = np.stack([c * p[0] - s * p[1] + x, s * p[0] + c * p[1] + y, np.full_like(x, p[2])], 1)
+            d = world - ik.p_wb - ik.shoulder
+            slack = float(np.sqrt(goal.tolerance[:3] @ goal.tolerance[:3]))
+            ok &= np.sqrt((d * d).sum(axis=1)) <= ik.reach + slack
+        return ok
+
+    def _home_clear_of_person(self, arm: str, grid: OccupancyGrid) -> np.ndarray:
+        """(N,) placements where no sphere covering the arm at home comes near a voxel of the grid.
+
+        A sphere of radius r whose centre is farther than r + the voxel's half diagonal (and a
+        voxel more, for the octree's quantisation) from every voxel centre cannot touch the grid.
+        """
+        from scipy.spatial import cKDTree
+
+        c = self.checkers[arm]
+        spheres = c.arm_spheres
+        data = c.model.createData()
+        pin.forwardKinematics(c.model, data, self.home[arm])
+        pairs = zip(spheres.joint, spheres.local, strict=True)
+        centres = np.array([data.oMi[int(j) + 1].act(np.asarray(p)) for j, p in pairs])  # base frame
+        world = (c.baxter.T_world_base.rotation @ centres.T).T + c.baxter.T_world_base.position
+        which = np.flatnonzero(self.reachable)  # the others fail before their home is asked about
+        x, y, yaw = (self.placements[which, k : k + 1] for k in range(3))
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        dx, dy = world[:, 0] - x, world[:, 1] - y  # (M, K): into the person frame
+        person = np.stack([cy * dx + sy * dy, -sy * dx + cy * dy, np.broadcast_to(world[:, 2], dx.shape)], -1)
+        need = spheres.radii + grid.resolution * (0.5 * np.sqrt(3.0) + 1.0)
+        tree = cKDTree(surface_voxels(grid.points, grid.resolution))  # the octree's own voxels
+        dist, _ = tree.query(person.reshape(-1, 3), distance_upper_bound=float(need.max()) + 1e-6)
+        out = np.zeros(len(self.placements), dtype=bool)
+        out[which] = (dist.reshape(dx.shape) > need).all(axis=1)
+        return out
+
+    def _home_valid(self, arm: str, i: int) -> bool:
+        c = self.checkers[arm]
+        if not self._home_proven[arm][i]:
+            return c.is_valid(self.home[arm])
+        if arm not in self._home_free:  # the same at every placement the person is proven clear at
+            self._home_free[arm] = c.is_valid(self.home[arm])
+        return self._home_free[arm]
 
     def check(self, i: int, thorough: bool, hint: list[np.ndarray] | None) -> bool:
 
+        if not self.reachable[i]:
+            return False
         x, y, yaw = self.placements[i]
         T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
         for arm, c in self.checkers.items():
             c.set_environment_pose(T)
-            if not c.is_valid(self.home[arm]):  # the arm could not even start: the person is in it
+            if not self._home_valid(arm, i):  # the arm could not even start: the person is in it
                 return False
-        state = body_state(SkeletonFrame(0.0, self.person.skeleton(Placement(x, y, yaw), *self.arms)))
         solvers = self.thorough if thorough else self.quick
-        qs: list[np.ndarray] = []
-        for k, goal in enumerate(instantiate(self.template, state)):
+        qs: list[np.ndarray] = [np.empty(0)] * len(self.local_goals)
+        # Each goal's solve depends on the goal, the seed and its hint only, so the order they are
+        # asked in changes no answer, only how soon a placement that fails is given up on.
+        for k in sorted(range(len(qs)), key=lambda k: -self._failures[k]):
+            local = self.local_goals[k]
+            goal = PoseGoal(local.arm, T.compose(local.pose), local.tolerance, local.name)
             q_hint = hint[k] if hint is not None and k < len(hint) else None
             res = solvers[goal.arm].solve(goal, seed=self.params.ik_seed, q_hint=q_hint)
             if res.status != "ok" or res.q is None:
+                self._failures[k] += 1
                 return False
-            qs.append(res.q)
+            qs[k] = res.q
         self.solutions[i] = qs
         return True
 
@@ -388,6 +462,19 @@ def _neighbours(i: int, shape: tuple[int, int, int]) -> list[int]:
             if 0 <= j[axis] < shape[axis]:
                 out.append(int(np.ravel_multi_index(j, shape)))
     return out
+
+
+def _next_to(mask: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
+    """(N,) cells with a lattice neighbour (as :func:`_neighbours`) in ``mask``."""
+    m = mask.reshape(shape)
+    out = np.zeros(shape, dtype=bool)
+    for axis in range(3):
+        lo: list[slice] = [slice(None)] * 3
+        hi: list[slice] = [slice(None)] * 3
+        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+        out[tuple(lo)] |= m[tuple(hi)]
+        out[tuple(hi)] |= m[tuple(lo)]
+    return out.ravel()
 
 
 _CHECKERS: dict[tuple[Any, ...], _PlacementChecker] = {}  # per process: built once, reused for every chunk
@@ -463,6 +550,7 @@ def _check_placements(
         parts = np.array_split(indices, max(1, min(40, len(indices) // 100)))
         return [(template_name, body, params, p) for p in parts if len(p)]
 
+    checker = _checker_for(template_name, body, params)  # before the pool forks: its workers inherit it
     solutions = _quick_pass(jobs(coarse), workers, progress, 0, n)
     ok_coarse = np.zeros(shape, dtype=bool)
     ok_coarse.ravel()[list(solutions)] = True
@@ -476,22 +564,17 @@ def _check_placements(
         progress(n, n)
     ok = np.zeros(n, dtype=bool)
     ok[list(solutions)] = True
-    checker = _checker_for(template_name, body, params)
     checker.solutions.update(solutions)
     if not ok.any():  # many goals can all fail a quick IK by chance: seed the frontier thoroughly
         for i in coarse:
             if checker.check(int(i), thorough=True, hint=None):
                 ok[i] = True
-    tried: set[int] = set()
+    tried = np.zeros(n, dtype=bool)
     for _ in range(4):
-        frontier = [
-            i
-            for i in np.flatnonzero(~ok)
-            if allowed[i] and i not in tried and any(ok[j] for j in _neighbours(int(i), shape))
-        ]
+        frontier = np.flatnonzero(~ok & allowed & ~tried & _next_to(ok, shape) & checker.reachable)
         grown = False
         for i in frontier:
-            tried.add(int(i))
+            tried[i] = True
             hint = next(checker.solutions[j] for j in _neighbours(int(i), shape) if ok[j])
             if checker.check(int(i), thorough=True, hint=hint):
                 ok[i] = grown = True

@@ -1,0 +1,78 @@
+"""The feasible set's shortcuts give the answers of checking every placement on its own.
+
+P is built with the goals moved rigidly with the person, a reach precheck for
+every placement at once and a sphere proof that the arm's home is clear of the
+person; these tests compare each shortcut with the plain check (the person's
+skeleton and body state at the placement, the template instantiated on it,
+coal asked about the home configuration), on a small lattice, for a standing
+hat and a seated sleeve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.body.person import PersonModel, Placement
+from app.feasible.placements import BodySize, FeasibleSetParams, _PlacementChecker
+from app.geometry import Pose, quat_from_yaw
+from app.skeleton import SkeletonFrame
+from app.tasks.loader import load_template
+from app.tasks.template import instantiate
+from app.vision.body_parts import body_state
+
+LATTICE = FeasibleSetParams(
+    x_range=(0.45, 1.35), y_range=(-0.5, 0.3), yaw_range_deg=(-40, 40), n_x=7, n_y=5, n_yaw=3
+)
+CASES = [("hat", BodySize(1.7, False)), ("jacket_sleeve", BodySize(1.6, True))]
+
+
+def _plain_check(checker: _PlacementChecker, i: int) -> bool:
+    """The check as it was before the shortcuts: everything at the placement itself."""
+    x, y, yaw = checker.placements[i]
+    T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
+    for arm, c in checker.checkers.items():
+        c.set_environment_pose(T)
+        if not c.is_valid(checker.home[arm]):
+            return False
+    state = body_state(SkeletonFrame(0.0, checker.person.skeleton(Placement(x, y, yaw), *checker.arms)))
+    for goal in instantiate(checker.template, state):
+        if checker.quick[goal.arm].solve(goal, seed=checker.params.ik_seed).status != "ok":
+            return False
+    return True
+
+
+def _checker(name: str, body: BodySize) -> _PlacementChecker:
+    return _PlacementChecker(
+        load_template(name), PersonModel(body.height_m, body.seated), LATTICE.candidates(), LATTICE
+    )
+
+
+@pytest.mark.parametrize("name, body", CASES)
+def test_every_placement_gets_the_plain_checks_answer(name, body):
+    checker = _checker(name, body)
+    fast = np.array([checker.check(i, thorough=False, hint=None) for i in range(LATTICE.n_candidates)])
+    plain = np.array([_plain_check(checker, i) for i in range(LATTICE.n_candidates)])
+    assert fast.any() and not fast.all(), "a lattice where some placements fail and some do not"
+    np.testing.assert_array_equal(fast, plain)
+
+
+@pytest.mark.parametrize("name, body", CASES)
+def test_home_proven_clear_only_where_coal_finds_no_contact_with_the_person(name, body):
+    checker = _checker(name, body)
+    for arm, c in checker.checkers.items():
+        proven = checker._home_proven[arm]
+        assert proven.sum() > LATTICE.n_candidates // 4, "the proof should spare most coal calls"
+        for i in np.flatnonzero(proven):
+            x, y, yaw = checker.placements[i]
+            c.set_environment_pose(Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw)))
+            assert not any("person" in pair for pair in c.collisions(checker.home[arm])), checker.placements[
+                i
+            ]
+
+
+def test_goals_out_of_the_arms_reach_are_refused_without_ik():
+    checker = _checker("hat", BodySize(1.7, False))
+    far = checker.placements[:, 0] >= 1.3
+    assert not checker.reachable[far].any()
+    assert checker.reachable[checker.placements[:, 0] <= 0.8].any()
