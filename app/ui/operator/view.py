@@ -12,8 +12,10 @@ import threading
 import numpy as np
 
 from app.session.runner import SessionState
+from app.snapshot.state import ARMS
 from app.ui.operator.panel import OperatorPanel
 from app.ui.scene import SceneView, shapes
+from app.ui.scene.clearance import ClearanceFigure, nearest_clearance, zone
 from app.ui.scene.paths import gripper_path
 from app.ui.widgets.algorithms import algorithms_html
 from app.ui.widgets.text import (
@@ -49,6 +51,8 @@ class OperatorView:
         self._notice_seen: dict[int, int] = {}
         self._lock = threading.Lock()
         self._image = None
+        self._clearance = ClearanceFigure(server.scene)
+        self._arm_spheres: dict[str, object] = {}  # arm -> ArmClearance, made at the first draw
 
     # --- browsers --------------------------------------------------------------------------
 
@@ -117,7 +121,26 @@ class OperatorView:
         anchors_at = None if s.skeleton is None else np.round(s.skeleton[0], 1).tobytes()
         if self._changed("constraints", (texts, active, anchors_at), lambda a, b: a == b):
             sc.set_constraints(s.constraints, active=active)
+        self._draw_clearance(s)
         self._image = sc.set_screen(s.screen)
+
+    def _draw_clearance(self, s) -> None:
+        """The safety monitor's clearance: arm to the nearest point of the tracked person."""
+        if s.skeleton is None or not s.q or s.done:
+            self._clearance.draw(None)
+            return
+        from app.engine.safety import ArmClearance
+
+        centres = {}
+        for arm, q in s.q.items():
+            if arm not in self._arm_spheres:
+                self._arm_spheres[arm] = ArmClearance(self.baxter, arm)
+            a = self._arm_spheres[arm]
+            centres[arm] = (a.centres(q), a.radii)  # type: ignore[attr-defined]
+        c = nearest_clearance(centres, s.skeleton)
+        motion = s.motions[ARMS.index(c.arm)] if c is not None and len(s.motions) == len(ARMS) else None
+        what = "full speed" if motion is None else zone(motion.scale, motion.moving(s.t))
+        self._clearance.draw(c, what)
 
     @staticmethod
     def _panel_texts(state: SessionState) -> dict[str, str]:
