@@ -80,6 +80,9 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     b.add_argument(
         "--padding-voxels", type=int, default=None, help="grid padding of the planner's checks (default 1)"
     )
+    b.add_argument(
+        "--set", choices=["standard", "hard"], default="standard", help="hard: the straight segment collides"
+    )
     b.set_defaults(_impl="app.bench.planning:main")
     v = bsub.add_parser("vision", help="per-frame pipeline and occupancy-grid times")
     v.add_argument("--json", action="store_true", help="print one JSON object")

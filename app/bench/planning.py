@@ -39,8 +39,10 @@ from functools import partial
 import numpy as np
 
 from app import jsonout
+from app.bench.planning_hard import hard_suite
 from app.bench.planning_problems import Problem, reachability, suite
 from app.body.occupancy import OccupancyGrid
+from app.errors import InvalidInputError
 from app.planning.ompl_rrt import rrt_connect
 from app.planning.planner import Planner, PlannerSettings
 from app.planning.recheck import RecheckSettings, SegmentChecker, dense_recheck, gripper_position_fn
@@ -50,6 +52,7 @@ from app.planning.worker import PlannerWorker, default_planner
 from app.robot.collision import CollisionChecker
 
 ARM = "right"
+SETS = ("standard", "hard")
 VERIFY = RecheckSettings(max_step_rad=0.005, max_gripper_step_m=0.005)
 
 
@@ -85,14 +88,15 @@ def _rate(ok: int, n: int) -> float | None:
 
 
 def _in_process(planner: Planner, problems: list[Problem], seed: int, s: _Samples) -> None:
-    checker = planner.checker(ARM)
-    arm = planner.baxter.arm(ARM)
-    fk = gripper_position_fn(arm)
     settings = planner.settings
     for p in problems:
-        planner.set_environment(ARM, p.grid, None)
+        checker = planner.checker(p.arm)
+        arm = planner.baxter.arm(p.arm)
+        fk = gripper_position_fn(arm)
+        start = p.start(arm.home)
+        planner.set_environment(p.arm, p.grid, None)
         t = time.perf_counter()
-        ik = planner.ik_solver(ARM).solve(p.goal, seed=seed + p.index, q_hint=arm.home)
+        ik = planner.ik_solver(p.arm).solve(p.goal, seed=seed + p.index, q_hint=start)
         s.add("ik", (time.perf_counter() - t) * 1e3)
         s.inc("ik_ok", ik.status == "ok")
         if ik.status != "ok":
@@ -100,7 +104,7 @@ def _in_process(planner: Planner, problems: list[Problem], seed: int, s: _Sample
         s.inc("plan_n")
         seg = SegmentChecker(checker.is_valid, fk, settings.recheck, checker.first_invalid)  # as the planner
         rrt = rrt_connect(
-            arm.lower, arm.upper, checker.is_valid, arm.home, ik.q, 0.5, seed + p.index,
+            arm.lower, arm.upper, checker.is_valid, start, ik.q, 0.5, seed + p.index,
             settings.rrt_resolution_rad, settings.rrt_range_rad, seg.segment_free,
         )  # fmt: skip
         s.add("plan", rrt.elapsed_ms)
@@ -110,7 +114,7 @@ def _in_process(planner: Planner, problems: list[Problem], seed: int, s: _Sample
             continue
         simple = shortcut_path(rrt.path, seg.segment_free, 0.05, seed + p.index)
         s.add("simplify", simple.elapsed_ms)
-        qs = np.linspace(arm.home, ik.q, 100)
+        qs = np.linspace(start, ik.q, 100)
         t = time.perf_counter()
         for q in qs:
             checker.is_valid(q)
@@ -137,25 +141,25 @@ def _verify(checker: CollisionChecker, p: Problem, res: PlanResult, s: _Samples)
     s.add("motion_s", traj.duration * 1e3)
 
 
-def _request(p: Problem, home: np.ndarray, seed: int, grid: OccupancyGrid | None = None) -> PlanRequest:
-    return PlanRequest(ARM, home, p.goal, grid or p.grid, seed=seed + p.index)
+def _request(p: Problem, planner: Planner, seed: int, grid: OccupancyGrid | None = None) -> PlanRequest:
+    start = p.start(planner.baxter.arm(p.arm).home)
+    return PlanRequest(p.arm, start, p.goal, grid or p.grid, seed=seed + p.index)
 
 
 def _through_worker(
     w: PlannerWorker, planner: Planner, reach: list[Problem], unreach: list[Problem], seed: int, s: _Samples
 ) -> dict:
-    home = planner.baxter.arm(ARM).home
-    exact = CollisionChecker(planner.baxter, ARM)  # the request's grid as it is, no padding
+    exact = {a: CollisionChecker(planner.baxter, a) for a in ("left", "right")}  # the grid as it is
     with w:
         w.warm_up()
         if reach:  # one untimed request: first-call costs inside the worker
-            w.plan(_request(reach[0], home, seed))
+            w.plan(_request(reach[0], planner, seed))
         for p in reach:
             build_ms = w.set_grid(p.grid, wait=True)
             if build_ms is not None:
                 s.add("environment", build_ms)
             t = time.perf_counter()
-            res = w.plan(_request(p, home, seed))
+            res = w.plan(_request(p, planner, seed))
             s.add("end_to_end", (time.perf_counter() - t) * 1e3)
             s.add(f"end_to_end_{res.plan_method}", (time.perf_counter() - t) * 1e3)
             s.inc("e2e_ok", res.ok)
@@ -165,39 +169,50 @@ def _through_worker(
             for k, v in res.timings_ms.items():
                 s.add(f"e2e_{k}", v)
             if res.ok:
-                _verify(exact, p, res, s)
+                _verify(exact[p.arm], p, res, s)
             else:
                 s.inc(f"e2e_{res.status}")
             fresh = OccupancyGrid(p.grid.points.copy(), p.grid.resolution)
             t = time.perf_counter()
-            w.plan(_request(p, home, seed, fresh))
+            w.plan(_request(p, planner, seed, fresh))
             s.add("end_to_end_new_grid", (time.perf_counter() - t) * 1e3)
         for p in unreach:
             w.set_grid(p.grid, wait=True)
             t = time.perf_counter()
-            res = w.plan(_request(p, home, seed))
+            res = w.plan(_request(p, planner, seed))
             s.add("infeasible", (time.perf_counter() - t) * 1e3)
             s.inc("infeasible_answered_unreachable", res.status == "unreachable")
         return w.stats()
 
 
-def run(quick: bool = False, seed: int = 1, padding_voxels: int | None = None) -> dict:
-    """Run the suite; returns the report (see the module docstring)."""
+def run(
+    quick: bool = False, seed: int = 1, padding_voxels: int | None = None, problem_set: str = "standard"
+) -> dict:
+    """Run the suite (``problem_set`` "standard" or "hard"); returns the report (module docstring)."""
+    if problem_set not in SETS:
+        raise InvalidInputError(f"--set must be one of {SETS}; got {problem_set!r}")
     t0 = time.perf_counter()
     settings = PlannerSettings() if padding_voxels is None else PlannerSettings(padding_voxels=padding_voxels)
     worker = PlannerWorker(partial(default_planner, settings))  # loads in its own process meanwhile
-    problems = suite(quick)
     planner = Planner(settings=settings)
-    planner.warm_up((ARM,))
-    ik_status, how = reachability(problems, planner, quick)
-    checker, home = planner.checker(ARM), planner.baxter.arm(ARM).home
+    if problem_set == "hard":
+        planner.warm_up()
+        problems, how = hard_suite(planner, quick)
+    else:
+        planner.warm_up((ARM,))
+        problems = suite(quick)
+        ik_status, how = reachability(problems, planner, quick)
     start_ok = {}
     for p in problems:
-        planner.set_environment(ARM, p.grid, None)
-        start_ok[p.index] = checker.is_valid(home)
+        planner.set_environment(p.arm, p.grid, None)
+        start_ok[p.index] = planner.checker(p.arm).is_valid(p.start(planner.baxter.arm(p.arm).home))
     usable = [p for p in problems if start_ok[p.index]]
-    reach = [p for p in usable if ik_status[p.index] == "ok"]
-    unreach = [p for p in usable if ik_status[p.index] != "ok"]
+    if problem_set == "hard":  # every goal reachable by construction: "has a solution" decides
+        reach = [p for p in usable if p.known_solution]
+        unreach = []
+    else:
+        reach = [p for p in usable if ik_status[p.index] == "ok"]
+        unreach = [p for p in usable if ik_status[p.index] != "ok"]
     s = _Samples()
     worker.warm_up()  # its loading (seconds of CPU on the other core) must not overlap the timings
     _in_process(planner, reach, seed, s)
@@ -209,8 +224,10 @@ def run(quick: bool = False, seed: int = 1, padding_voxels: int | None = None) -
         "problems_detail": {
             "total": len(problems), "reachable": len(reach), "unreachable": len(unreach),
             "start_in_collision": len(problems) - len(usable),
+            "no_known_solution": len(usable) - len(reach) - len(unreach),
             "reachability": how,
         },
+        "success_rate": _rate(c("e2e_ok", 0), len(reach)),  # over the problems with a solution
         "ik": {**_stats(s.ms.get("ik", [])), "success_rate": _rate(c("ik_ok", 0), len(reach))},
         "plan": {**_stats(s.ms.get("plan", [])), "success_rate": _rate(c("plan_ok", 0), c("plan_n", 0))},
         "plan_collision_checks": _median(s.ms.get("plan_checks", [])),
@@ -240,6 +257,7 @@ def run(quick: bool = False, seed: int = 1, padding_voxels: int | None = None) -
         "motion_duration": _stats(s.ms.get("motion_s", [])),
         "peak_rss_mb": round(max(own_rss, worker_stats["peak_rss_mb"]), 1),
         "padding_voxels": settings.padding_voxels,
+        "set": problem_set,
         "seed": seed,
         "quick": quick,
         "wall_s": round(time.perf_counter() - t0, 1),
@@ -271,6 +289,8 @@ def _table(r: dict) -> str:
         f"problems: {r['problems']} used of {d['total']} ({d['reachable']} reachable, {d['unreachable']} "
         f"unreachable, {d['start_in_collision']} with the start in collision)",
         f"reachability: {d['reachability']}",
+        f"set: {r['set']}   success rate over the problems with a solution: {r['success_rate']}"
+        f" ({d['no_known_solution']} without a known solution left out)",
         f"plan methods (end to end): {r['plan_methods']}",
         f"end to end inside the worker (medians): {r['end_to_end_breakdown']}",
         f"collision checks/s: {r['collision_checks_per_s']}   peak RSS: {r['peak_rss_mb']} MB",
@@ -287,6 +307,7 @@ def main(args) -> int:
         quick=bool(getattr(args, "quick", False)),
         seed=int(getattr(args, "seed", 1)),
         padding_voxels=getattr(args, "padding_voxels", None),
+        problem_set=getattr(args, "set", "standard"),
     )
     print(jsonout.dumps(report) if getattr(args, "json", False) else _table(report))
     return 0

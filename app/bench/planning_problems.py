@@ -72,12 +72,27 @@ class Problem:
     grid: OccupancyGrid
     """The person (and wheelchair) as voxels in world."""
     goal: PoseGoal
+    arm: str = "right"
+    """Baxter's arm that plans (the goal's)."""
+    q_start: np.ndarray | None = None
+    """(7,) start [rad]; None: the arm's home."""
+    q_goal: np.ndarray | None = None
+    """(7,) the goal configuration whose straight segment from the start collides (hard set only)."""
+    known_solution: bool = True
+    """A collision-free path is known (hard set: found offline; see ``app.bench.planning_hard``)."""
+    label: str = ""
+    """Task and goal ("backpack#2"), for the hard set."""
+
+    def start(self, home: np.ndarray) -> np.ndarray:
+        """The start configuration, ``home`` being the arm's home."""
+        return home if self.q_start is None else self.q_start
 
     @property
     def name(self) -> str:
         p = self.placement
         pose = "seated" if self.seated else "standing"
-        return f"{self.height_m:.2f}m {pose} at ({p.x:.2f}, {p.y:+.2f}, yaw {p.yaw:+.1f})"
+        what = f"{self.label} " if self.label else ""
+        return f"{what}{self.height_m:.2f}m {pose} at ({p.x:.2f}, {p.y:+.2f}, yaw {p.yaw:+.1f})"
 
 
 @cache
