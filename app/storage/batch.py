@@ -67,8 +67,8 @@ class BatchWriter(Generic[T]):
 
     def flush_due(self) -> None:
         """Write what is buffered if its oldest item has waited ``max_age_s`` or more."""
-        due = self.max_age_s is not None and self._oldest is not None
-        if due and self._buffer and self.clock() - self._oldest >= self.max_age_s:  # type: ignore[operator]
+        limit, oldest = self.max_age_s, self._oldest
+        if limit is not None and oldest is not None and self._buffer and self.clock() - oldest >= limit:
             self.flush()
 
     def flush(self) -> None:

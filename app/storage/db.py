@@ -79,7 +79,7 @@ def _sqlite_engine(u: URL, echo: bool) -> Engine:
             "sqlite://", echo=echo, poolclass=StaticPool, connect_args={"check_same_thread": False}
         )
     else:
-        path = Path(u.database)  # type: ignore[arg-type]
+        path = Path(u.database or "")  # "sqlite://" (no path) is the in-memory branch above
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as e:
@@ -189,7 +189,7 @@ def session_scope(engine: Engine) -> Iterator[Session]:
         session.close()
 
 
-def error_reason(e: SQLAlchemyError) -> str:
+def error_reason(e: Exception) -> str:
     """The first line of what the database driver said."""
     orig = getattr(e, "orig", None)
     return str(orig if orig is not None else e).strip().splitlines()[0]

@@ -19,7 +19,7 @@ import json
 import math
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from sqlmodel import Session, col, select
@@ -29,7 +29,7 @@ from app.errors import ConfigError, InvalidInputError
 from app.skeleton import N_JOINTS, SkeletonFrame
 from app.storage.episodes import SOURCES, _json_ready, get_episode, read_events
 from app.storage.frames import CHUNK_FRAMES, ENCODING, encode_frames, read_frames
-from app.storage.models import ConstraintEdit, ConstraintRow, EpisodeRow, EventRow, FrameChunk, User
+from app.storage.models import ConstraintEdit, ConstraintRow, EpisodeRow, EventRow, FrameChunk, User, row_id
 from app.storage.repository import find_user, storage_op
 
 FORMAT, VERSION = "dressing-episode", 1
@@ -84,7 +84,9 @@ def write_json(doc: dict[str, Any], path: str | Path) -> None:
         raise InvalidInputError(f"cannot write {path}: {e.strerror}") from None
 
 
-def constraints_at_start_and_end(session: Session, ep: EpisodeRow) -> tuple[list[dict], list[dict]]:
+def constraints_at_start_and_end(
+    session: Session, ep: EpisodeRow
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """The user's constraints (audit form) as they were at the start and at the end of ``ep``.
 
     Folded from the audit trail: the start is every edit up to ``started``; the end
@@ -105,8 +107,8 @@ def constraints_at_start_and_end(session: Session, ep: EpisodeRow) -> tuple[list
     return _fold(edits, start), _fold(edits, end)
 
 
-def _fold(edits: list[ConstraintEdit], until: datetime) -> list[dict]:
-    state: dict[int, dict | None] = {}
+def _fold(edits: list[ConstraintEdit], until: datetime) -> list[dict[str, Any]]:
+    state: dict[int, dict[str, Any] | None] = {}
     for e in edits:
         if _utc(e.when) <= until:
             state[e.constraint_id] = e.after
@@ -148,7 +150,8 @@ def read_json(path: str | Path) -> dict[str, Any]:
     except (ValueError, RecursionError) as e:  # a number of thousands of digits; nested too deep
         raise ConfigError(f, None, f"not readable JSON ({str(e)[:80]})", f"a {FORMAT} export") from None
     check_document(doc, f)
-    return doc
+    checked: dict[str, Any] = doc  # an object with every field checked
+    return checked
 
 
 def check_document(doc: Any, file: str = "episode") -> None:
@@ -205,15 +208,15 @@ class _Checker:
     def __init__(self, file: str):
         self.file = file
 
-    def fail(self, field: str | None, problem: str, valid: str | None = None) -> None:
+    def fail(self, field: str | None, problem: str, valid: str | None = None) -> NoReturn:
         raise ConfigError(self.file, field, problem, valid)
 
-    def dict_(self, v: Any, field: str | None) -> dict:
+    def dict_(self, v: Any, field: str | None) -> dict[str, Any]:
         if not isinstance(v, dict):
             self.fail(field, f"must be an object; got {type(v).__name__}", f"a {FORMAT} export")
         return v
 
-    def list_(self, v: Any, field: str) -> list:
+    def list_(self, v: Any, field: str) -> list[Any]:
         if not isinstance(v, list):
             self.fail(field, f"must be a list; got {type(v).__name__}")
         return v
@@ -284,7 +287,7 @@ def import_episode(session: Session, doc: dict[str, Any], file: str = "episode")
         "constraints_end": doc["constraints_end"],
     }
     row = EpisodeRow(
-        user_id=user.id,  # type: ignore[arg-type]
+        user_id=row_id(user),
         task=ep["task"],
         policy=ep["policy"],
         seed=ep["seed"],
@@ -299,13 +302,13 @@ def import_episode(session: Session, doc: dict[str, Any], file: str = "episode")
     )
     session.add(row)
     session.flush()
-    eid = int(row.id)  # type: ignore[arg-type]
+    eid = row_id(row)
     events = [
         {"episode_id": eid, "seq": e["seq"], "t": float(e["t"]), "kind": e["kind"], "payload": e["payload"]}
         for e in doc["events"]
     ]
     if events:
-        session.connection().execute(EventRow.__table__.insert(), events)  # type: ignore[attr-defined]
+        session.connection().execute(EventRow.__table__.insert(), events)  # type: ignore[attr-defined]  # SQLModel sets __table__
     for k, chunk in enumerate(_chunks([_frame_value(f, i, file) for i, f in enumerate(doc["frames"])])):
         session.add(
             FrameChunk(
@@ -323,7 +326,7 @@ def import_episode(session: Session, doc: dict[str, Any], file: str = "episode")
     return eid
 
 
-def _frame_value(f: dict, i: int, file: str) -> SkeletonFrame:
+def _frame_value(f: dict[str, Any], i: int, file: str) -> SkeletonFrame:
     j = np.array([[np.nan if v is None else v for v in r] for r in f["joints"]], dtype=float)
     try:
         return SkeletonFrame(float(f["t"]), j, f["frame"], np.array(f["confidence"], dtype=float))

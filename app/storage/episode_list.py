@@ -19,7 +19,7 @@ from sqlmodel import Session, col, select
 
 from app.engine.vocabulary import OUTCOMES
 from app.errors import InvalidInputError
-from app.storage.models import EpisodeRow, EventRow, FrameChunk, User
+from app.storage.models import EpisodeRow, EventRow, FrameChunk, User, row_id
 from app.storage.repository import _user, storage_op
 
 INTERRUPTED = "interrupted"
@@ -92,7 +92,7 @@ def list_summaries(
     if outcome is not None:
         _check_outcome(session, outcome)
         if outcome == INTERRUPTED:
-            q = q.where(or_(col(EpisodeRow.outcome).is_(None), EpisodeRow.outcome == INTERRUPTED))
+            q = q.where(or_(col(EpisodeRow.outcome).is_(None), col(EpisodeRow.outcome) == INTERRUPTED))
         else:
             q = q.where(EpisodeRow.outcome == outcome)
     lo, hi = parse_day(since, "--since"), parse_day(until, "--until")
@@ -104,9 +104,9 @@ def list_summaries(
     if limit is not None:
         q = q.limit(limit)
     rows = list(session.exec(q))
-    cut = [int(ep.id) for ep, _ in rows if ep.outcome in (None, INTERRUPTED)]  # type: ignore[arg-type]
+    cut = [row_id(ep) for ep, _ in rows if ep.outcome in (None, INTERRUPTED)]
     tails = _event_tails(session, cut)
-    return [_summary(ep, name, tails.get(int(ep.id))) for ep, name in rows]  # type: ignore[arg-type]
+    return [_summary(ep, name, tails.get(row_id(ep))) for ep, name in rows]
 
 
 def _check_outcome(session: Session, outcome: str) -> None:
@@ -149,7 +149,7 @@ def _summary(ep: EpisodeRow, user: str, tail: tuple[float, int] | None) -> Episo
         duration = duration if duration is not None else tail[0]
         requests = requests or tail[1]
     return EpisodeSummary(
-        id=int(ep.id),  # type: ignore[arg-type]
+        id=row_id(ep),
         user=user,
         task=ep.task,
         policy=ep.policy,

@@ -33,13 +33,13 @@ from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.skeleton import SkeletonFrame
 from app.storage.batch import BatchWriter
 from app.storage.frames import read_frames
-from app.storage.models import EpisodeRow, EventRow, User, utcnow
+from app.storage.models import EpisodeRow, EventRow, User, row_id, utcnow
 from app.storage.repository import _user, storage_op
 
 SOURCES = ("simulated", "live", "recording")
 """Where an episode's person was: the simulated user, a live tracker, or a recorded file."""
 EventTuple = tuple[int, float, str, dict[str, Any]]
-_EVENTS: Table = EventRow.__table__  # type: ignore[attr-defined]
+_EVENTS: Table = EventRow.__table__  # type: ignore[attr-defined]  # SQLModel sets __table__
 
 
 @storage_op("starting an episode")
@@ -57,7 +57,7 @@ def start_episode(
     if source not in SOURCES:
         raise InvalidInputError(f"unknown episode source {source!r} (valid: {', '.join(SOURCES)})")
     ep = EpisodeRow(
-        user_id=_user(session, user).id,  # type: ignore[arg-type]
+        user_id=row_id(_user(session, user)),
         task=task,
         policy=policy,
         seed=seed,
@@ -276,7 +276,8 @@ def _json_ready(payload: dict[str, Any], what: str) -> dict[str, Any]:
     """
     if not isinstance(payload, dict):
         raise InvalidInputError(f"{what}: payload must be a dict; got {type(payload).__name__}")
-    return _plain(payload, what)
+    plain: dict[str, Any] = _plain(payload, what)
+    return plain
 
 
 def _plain(v: Any, what: str) -> Any:

@@ -59,7 +59,7 @@ def encode_frames(frames: Sequence[SkeletonFrame]) -> bytes:
 def decode_frames(data: bytes, frame: str = "world") -> list[SkeletonFrame]:
     """The frames of one chunk (inverse of :func:`encode_frames`)."""
     t, joints, c = decode_arrays(data)
-    return [SkeletonFrame(float(t[i]), joints[i], frame, c[i]) for i in range(len(t))]  # type: ignore[arg-type]
+    return [SkeletonFrame(float(t[i]), joints[i], frame, c[i]) for i in range(len(t))]  # type: ignore[arg-type]  # frame: "world"/"camera", as encoded
 
 
 def decode_arrays(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -143,7 +143,7 @@ class FrameRecorder(BatchWriter[SkeletonFrame]):
                 session.commit()
             except SQLAlchemyError as e:
                 session.rollback()
-                url = safe_url(session.get_bind().url)
+                url = safe_url(session.get_bind().engine.url)
                 raise StorageError(f"recording frames failed on {url}: {error_reason(e)}") from None
         self._seq += 1
         self.frames_written += len(frames)
@@ -184,7 +184,9 @@ class ChunkInfo:
 def frame_index(session: Session, episode_id: int) -> list[ChunkInfo]:
     """The episode's chunks in order, read without their data."""
     q = (
-        select(FrameChunk.seq, FrameChunk.t0, FrameChunk.t1, FrameChunk.n_frames, FrameChunk.frame)
+        select(  # type: ignore[call-overload]  # sqlmodel types select() for up to 4 columns
+            FrameChunk.seq, FrameChunk.t0, FrameChunk.t1, FrameChunk.n_frames, FrameChunk.frame
+        )
         .where(FrameChunk.episode_id == episode_id)
         .order_by(col(FrameChunk.seq))
     )

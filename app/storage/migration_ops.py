@@ -9,6 +9,7 @@ PostgreSQL alike, so a downgrade needs only :func:`op.drop_table`.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import sqlalchemy as sa
 from alembic import op
@@ -27,7 +28,7 @@ def create_table(
             b.create_index(b.f(f"ix_{name}_{column}"), [column], unique=column in unique)
 
 
-def add_columns(table: str, *columns: sa.Column) -> None:
+def add_columns(table: str, *columns: sa.Column[Any]) -> None:
     """Add ``columns`` to ``table`` (in a batch: SQLite rebuilds the table when it must)."""
     with op.batch_alter_table(table, schema=None) as b:
         for c in columns:

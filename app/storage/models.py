@@ -9,7 +9,7 @@ Times are UTC. The schema is created by the Alembic migration under
 from __future__ import annotations
 
 from datetime import UTC, datetime
-from typing import Any
+from typing import Any, Protocol
 
 from sqlalchemy import (
     JSON,
@@ -27,6 +27,16 @@ from sqlmodel import Field, SQLModel
 
 def utcnow() -> datetime:
     return datetime.now(UTC)
+
+
+class HasId(Protocol):
+    id: int | None
+
+
+def row_id(row: HasId) -> int:
+    """The id of a stored row: the database gave it one on flush (an unflushed row is a bug)."""
+    assert row.id is not None, f"{type(row).__name__} has no id yet: flush it first"
+    return row.id
 
 
 def _when(nullable: bool = False) -> Any:
@@ -111,8 +121,8 @@ class ConstraintEdit(SQLModel, table=True):
     episode_id: int | None = _fk("episodes.id", nullable=True, ondelete="SET NULL")
     who: str  # "learner" or an account's username
     when: datetime = _when()
-    before: dict | None = Field(default=None, sa_column=Column(JSON, nullable=True))
-    after: dict | None = Field(default=None, sa_column=Column(JSON, nullable=True))
+    before: dict[str, Any] | None = Field(default=None, sa_column=Column(JSON, nullable=True))
+    after: dict[str, Any] | None = Field(default=None, sa_column=Column(JSON, nullable=True))
     why: str = ""
 
 
@@ -137,7 +147,7 @@ class EpisodeRow(SQLModel, table=True):
     outcome: str | None = None
     n_requests: int = 0
     duration_s: float | None = None  # [s] episode time
-    info: dict = Field(
+    info: dict[str, Any] = Field(
         default_factory=dict, sa_column=Column(JSON, nullable=False)
     )  # robot, models, settings
 
@@ -152,7 +162,7 @@ class EventRow(SQLModel, table=True):
     seq: int
     t: float  # [s] episode time
     kind: str
-    payload: dict = Field(default_factory=dict, sa_column=Column(JSON, nullable=False))
+    payload: dict[str, Any] = Field(default_factory=dict, sa_column=Column(JSON, nullable=False))
 
 
 class FrameChunk(SQLModel, table=True):
@@ -199,5 +209,5 @@ class AuditEvent(SQLModel, table=True):
     action: str = Field(index=True)  # "login", "login_failed", "locked_out", "refused", "user_edit", ...
     target: str = Field(default="", index=True)  # "user:3", "account:dr_lee", ...
     detail: str = ""  # why, or what was refused
-    before: dict | None = Field(default=None, sa_column=Column(JSON, nullable=True))
-    after: dict | None = Field(default=None, sa_column=Column(JSON, nullable=True))
+    before: dict[str, Any] | None = Field(default=None, sa_column=Column(JSON, nullable=True))
+    after: dict[str, Any] | None = Field(default=None, sa_column=Column(JSON, nullable=True))

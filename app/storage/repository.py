@@ -22,7 +22,7 @@ from sqlmodel import Session, col, select
 from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.learning.constraints import Constraint, ConstraintChange, ConstraintModel
 from app.storage.db import error_reason, safe_url
-from app.storage.models import AuditEvent, ConstraintEdit, ConstraintRow, User, utcnow
+from app.storage.models import AuditEvent, ConstraintEdit, ConstraintRow, User, row_id, utcnow
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -51,8 +51,8 @@ def storage_op(what: str) -> Callable[[Callable[P, R]], Callable[P, R]]:
             try:
                 return fn(*args, **kwargs)
             except SQLAlchemyError as e:
-                session.rollback()  # type: ignore[attr-defined]
-                url = safe_url(session.get_bind().url)  # type: ignore[attr-defined]
+                session.rollback()  # type: ignore[attr-defined]  # args[0] is the Session (the decorated's)
+                url = safe_url(session.get_bind().url)  # type: ignore[attr-defined]  # ... and its bind
                 raise StorageError(f"{what} failed on {url}: {error_reason(e)}") from None
 
         return run
@@ -229,11 +229,11 @@ def to_constraint(row: ConstraintRow) -> Constraint:
     return Constraint(
         part=row.part,
         axis=row.axis,
-        op=row.op,  # type: ignore[arg-type]
+        op=row.op,  # type: ignore[arg-type]  # the table's CHECK holds it to the Literal's values
         bound=row.bound,
         ns=row.ns,
         nf=row.nf,
-        source=row.source,  # type: ignore[arg-type]
+        source=row.source,  # type: ignore[arg-type]  # the table's CHECK holds it to the Literal's values
         locked=row.locked,
         version=row.version,
         note=row.note,
@@ -266,13 +266,18 @@ def add_constraint(
     episode_id: int | None = None,
 ) -> Constraint:
     """Store a new constraint (a therapist's, or one the learner inferred) with its audit record."""
-    row = _insert(session, _user(session, user).id, c)  # type: ignore[arg-type]
+    row = _insert(session, row_id(_user(session, user)), c)
     stored = to_constraint(row)
     session.add(
         ConstraintEdit(
-            constraint_id=row.id, who=who, before=None, after=_audit(stored), why=why, episode_id=episode_id
+            constraint_id=row_id(row),
+            who=who,
+            before=None,
+            after=_audit(stored),
+            why=why,
+            episode_id=episode_id,
         )
-    )  # type: ignore[arg-type]
+    )
     session.commit()
     return stored
 
@@ -300,7 +305,7 @@ def _bump(session: Session, uid: str, ns: int, nf: int) -> None:
         .where(col(ConstraintRow.uid) == uid)
         .values(ns=ConstraintRow.ns + ns, nf=ConstraintRow.nf + nf, updated=utcnow())
     )
-    if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]
+    if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]  # an UPDATE's CursorResult
         raise UnknownNameError("constraint", uid, [])
 
 
@@ -318,8 +323,12 @@ def edit_constraint(
     _versioned_update(session, row, expected_version, {k: getattr(probe, k) for k in fields}, rollback=True)
     after = _row(session, uid)
     edit = ConstraintEdit(
-        constraint_id=after.id, who=who, before=_audit(before), after=_audit(to_constraint(after)), why=why
-    )  # type: ignore[arg-type]
+        constraint_id=row_id(after),
+        who=who,
+        before=_audit(before),
+        after=_audit(to_constraint(after)),
+        why=why,
+    )
     session.add(edit)
     session.commit()
     return to_constraint(after)
@@ -331,7 +340,7 @@ def delete_constraint(session: Session, uid: str, expected_version: int, who: st
     row = _row(session, uid)
     before = _audit(to_constraint(row))
     _versioned_update(session, row, expected_version, {"deleted": utcnow()}, rollback=True)
-    session.add(ConstraintEdit(constraint_id=row.id, who=who, before=before, after=None, why=why))  # type: ignore[arg-type]
+    session.add(ConstraintEdit(constraint_id=row_id(row), who=who, before=before, after=None, why=why))
     session.commit()
 
 
@@ -367,7 +376,7 @@ def _versioned_update(
     )
     if unlocked_only:
         stmt = stmt.where(col(ConstraintRow.locked).is_(False))
-    if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]
+    if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]  # an UPDATE's CursorResult
         session.expire(row)
         current = _row(session, row.uid)
         now = None if current.deleted is not None else to_constraint(current)
@@ -409,7 +418,7 @@ def save_constraint_changes(
     u = _user(session, user)
     for ch in changes:
         if ch.before is None:
-            row = _insert(session, u.id, ch.after)  # type: ignore[arg-type]
+            row = _insert(session, row_id(u), ch.after)
             before = None
         else:
             row = _row(session, ch.after.uid)
@@ -418,14 +427,14 @@ def save_constraint_changes(
         after = _audit(to_constraint(_row(session, ch.after.uid)))
         session.add(
             ConstraintEdit(
-                constraint_id=row.id,
+                constraint_id=row_id(row),
                 who=who,
                 before=before,
                 after=after,
                 why=f"{ch.kind}: {ch.reason}",
                 episode_id=episode_id,
             )
-        )  # type: ignore[arg-type]
+        )
     session.commit()
     return load_constraint_model(session, u)
 

@@ -16,7 +16,7 @@ from sqlalchemy import update
 from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError
-from app.storage.models import User, UserSettingEdit
+from app.storage.models import User, UserSettingEdit, row_id
 from app.storage.repository import _user, storage_op
 
 STILLNESS_TOLERANCE = "stillness_tolerance_m"
@@ -51,8 +51,8 @@ def set_stillness_tolerance(
     session.execute(update(User).where(col(User.id) == u.id).values(stillness_tolerance_m=value))
     session.add(
         UserSettingEdit(
-            user_id=u.id, setting=STILLNESS_TOLERANCE, who=who, before=before, after=value, why=why
-        )  # type: ignore[arg-type]
+            user_id=row_id(u), setting=STILLNESS_TOLERANCE, who=who, before=before, after=value, why=why
+        )
     )
     session.commit()
     session.refresh(u)
