@@ -65,24 +65,6 @@ def browser_page(tmp_path):
         end_group(proc)
 
 
-# Tests that failed in a clean clone after this session's parallel merges (stillness under noise
-# changed what the recordings' stop analysis reports; the paper's variants, the task posture and the
-# console's step wiring met each other only at the merge). Each is a real defect to fix, listed here
-# in one place so that it stays visible; remove a line when its test passes again.
-KNOWN_FAILING_AFTER_MERGE = {
-    "tests/test_experiments_cli.py::test_tasks_reports_every_template_for_the_person_given",
-}
-
-
-def pytest_collection_modifyitems(config, items):
-    for item in items:
-        node = item.nodeid.split("[")[0]
-        if node in KNOWN_FAILING_AFTER_MERGE:
-            item.add_marker(
-                pytest.mark.xfail(reason="known failure after the session's merges", strict=False)
-            )
-
-
 @pytest.fixture
 def downgrade_db():
     """``alembic downgrade base`` on an engine: every migration's downgrade, newest first."""
