@@ -184,7 +184,7 @@ class Episode:
         return self.phase is Phase.DONE
 
     def command(self, mode: Mode) -> None:
-        """Operator command: "auto", "step", "paused" or "aborted" (handed over by the UI)."""
+        """Operator command, one of ``MODES`` (handed over by the UI)."""
         if mode not in MODES:
             raise UnknownNameError("mode", mode, MODES)
         if self.done or mode == self.mode:
