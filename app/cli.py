@@ -80,6 +80,9 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     b.add_argument(
         "--padding-voxels", type=int, default=None, help="grid padding of the planner's checks (default 1)"
     )
+    b.add_argument(
+        "--set", choices=["standard", "hard"], default="standard", help="hard: the straight segment collides"
+    )
     b.set_defaults(_impl="app.bench.planning:main")
     v = bsub.add_parser("vision", help="per-frame pipeline and occupancy-grid times")
     v.add_argument("--json", action="store_true", help="print one JSON object")
@@ -110,6 +113,10 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.add_argument("--minutes", type=float, default=10.0, help="length of the episode made (default 10)")
     r.set_defaults(_impl="app.bench.replay:main")
+    f = bsub.add_parser("feasible", help="a new person's feasible set P: build times without the cache")
+    f.add_argument("--json", action="store_true", help="print one JSON object")
+    f.add_argument("--quick", action="store_true", help="one case instead of six")
+    f.set_defaults(_impl="app.bench.feasible:main")
 
 
 def _add_vision(sub: argparse._SubParsersAction) -> None:
