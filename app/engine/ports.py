@@ -101,7 +101,8 @@ class VisionPort(Protocol):
     (``app.vision.pipeline.VisionPipeline``)."""
 
     def process(self, raw: dict[str, Any]) -> VisionUpdate:
-        """Validate one raw frame and update the stop detector and the watchdog."""
+        """Validate one raw frame and update the stop detector and the watchdog; the update's
+        transitions are per body part and for "user" (a request's answer is its part's move)."""
 
     def tick(self, now: float) -> list[TrackerEvent]:
         """The clock reached ``now`` [s]: "tracker_lost" when frames stopped coming."""
