@@ -23,6 +23,7 @@ from app.simuser.reach import BodyKinematics, arm_state_for_height, furthest_all
 
 _LOOKAHEAD_S = 4.0  # [s] a fidget needs the held posture to stay still this long
 _KINDS = ("left_arm", "right_arm", "shift")
+_PATH_SAMPLES = 9  # poses along a fidget checked against the grippers (every ~1.5 cm of a 12 cm one)
 
 
 class Fidgets:
@@ -94,14 +95,17 @@ class Fidgets:
         """A person who sees the robot's arm does not move a body part into its reach.
 
         True when the fidget would bring any joint closer to a gripper than
-        ``FIDGET_KEEP_AWAY_M`` and closer than it already is.
+        ``FIDGET_KEEP_AWAY_M`` and closer than it already is, anywhere on its way
+        (an arm raised by shoulder flexion swings the hand forwards and up: its
+        end can lie further from a gripper than its start while its path goes
+        through it, which put a hand through a held gripper, issue 12).
         """
         if self.grippers is None or not len(self.grippers):
             return False
-        before, after = self.kin.joints(np.stack([held, held + offset]))
-        d_before = np.linalg.norm(before[:, None] - self.grippers[None], axis=-1).min()
-        d_after = np.linalg.norm(after[:, None] - self.grippers[None], axis=-1).min()
-        return bool(d_after < cal.FIDGET_KEEP_AWAY_M and d_after < d_before)
+        path = held + np.linspace(0.0, 1.0, _PATH_SAMPLES)[:, None] * offset
+        joints = self.kin.joints(path)  # (samples, 15, 3) along the fidget's straight way in state
+        d = np.linalg.norm(joints[:, :, None] - self.grippers[None, None], axis=-1).min(axis=(1, 2))
+        return bool((d[1:] < cal.FIDGET_KEEP_AWAY_M).any() and d[1:].min() < d[0])
 
     def values(self, ts: np.ndarray) -> np.ndarray:
         return self.timeline.values(ts)
