@@ -82,3 +82,35 @@ def test_a_press_python_would_print_as_ignored_is_dropped_and_other_errors_are_n
     hook(Unraisable(KeyboardInterrupt()))  # raised by a press inside a finalizer: dropped
     hook(Unraisable(ValueError("a real error")))
     assert [type(e) for e in seen] == [KeyboardInterrupt, ValueError]
+
+
+def _pool_job(_: int) -> int:
+    os.kill(os.getppid(), 0)  # the parent is alive
+    os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C reaches the whole group, workers too
+    time.sleep(0.05)
+    return os.getpid()
+
+
+def test_forked_workers_ignore_ctrl_c_and_end_when_their_pool_ends_them(capfd):
+    """A forked pool (the feasible-set build) inherits the handler: Ctrl-C must not print a
+    KeyboardInterrupt traceback from each worker, and the pool's SIGTERM must still end them."""
+    import multiprocessing as mp
+
+    ctrl_c = CtrlC()
+    previous = signal.signal(signal.SIGINT, ctrl_c), signal.signal(signal.SIGTERM, ctrl_c)
+    try:
+        for raising in (True, False):  # forked while the app starts, and while it runs
+            ctrl_c.raising = raising
+            with mp.get_context("fork").Pool(2) as pool:
+                # a worker killed by its KeyboardInterrupt loses its job: a timeout, not a hang
+                pids = set(pool.map_async(_pool_job, range(4)).get(timeout=60))
+                workers = list(pool._pool)  # type: ignore[attr-defined]
+            for w in workers:
+                w.join(timeout=10)
+                assert w.exitcode is not None, "a worker outlived its pool"
+            assert pids and not ctrl_c.pressed, "a worker's Ctrl-C is not the app's"
+    finally:
+        signal.signal(signal.SIGINT, previous[0])
+        signal.signal(signal.SIGTERM, previous[1])
+    out, err = capfd.readouterr()
+    assert "Traceback" not in out + err and "KeyboardInterrupt" not in out + err, out + err

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import socket
 import sys
@@ -82,14 +83,24 @@ class CtrlC:
     looks at the flag 15 times a second) and through the whole shutdown it only sets the flag,
     and a KeyboardInterrupt that Python would print as ignored is dropped (:meth:`unraisable`):
     the press is not lost, shutdown is already under way or about to be.
+
+    A process forked from the app (the feasible-set build's worker pool) inherits the handler:
+    there it ignores Ctrl-C, which reaches the whole process group (the app ends its workers),
+    and dies of SIGTERM as the default does (the pool ends its workers so).
     """
 
     def __init__(self) -> None:
         self.pressed = False
         self.raising = True
         """Raise KeyboardInterrupt on a press (while starting); else only set ``pressed``."""
+        self.pid = os.getpid()
 
     def __call__(self, signum: int, frame: object) -> None:
+        if os.getpid() != self.pid:  # a forked worker
+            if signum == signal.SIGTERM:
+                signal.signal(signum, signal.SIG_DFL)
+                os.kill(os.getpid(), signum)
+            return
         self.pressed = True
         if self.raising:
             raise KeyboardInterrupt
