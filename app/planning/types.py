@@ -13,11 +13,11 @@ from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 
+from app.arms import check_arm
 from app.body.occupancy import OccupancyGrid
 from app.budget import WALL_FACTOR
 from app.errors import InvalidInputError
 from app.geometry import Pose
-from app.robot.model import check_arm
 from app.tasks.goals import PoseGoal
 
 if TYPE_CHECKING:
@@ -45,7 +45,7 @@ def joint_vector(name: str, q: object) -> np.ndarray:
 
 def _positive(name: str, v: object, allow_zero: bool = False) -> float:
     try:
-        f = float(v)  # type: ignore[arg-type]
+        f = float(v)  # type: ignore[arg-type]  # any object: float() is the check
     except (TypeError, ValueError):
         raise InvalidInputError(f"{name} must be a number [s]; got {v!r}") from None
     if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
@@ -116,9 +116,9 @@ class PlanRequest:
                 )
             if g.frame != "world" and self.T_world_grid is None:
                 raise InvalidInputError(f"grid is in frame {g.frame!r}: T_world_grid is required")
-        if self.T_world_grid is not None and not isinstance(self.T_world_grid, Pose):
-            kind = type(self.T_world_grid).__name__
-            raise InvalidInputError(f"T_world_grid must be a Pose or None; got {kind}")
+        given: object = self.T_world_grid  # from untyped callers: checked, not trusted
+        if given is not None and not isinstance(given, Pose):
+            raise InvalidInputError(f"T_world_grid must be a Pose or None; got {type(given).__name__}")
 
     @property
     def effective_budget_s(self) -> float:
@@ -171,4 +171,4 @@ class PlanResult:
     @staticmethod
     def failure(status: PlanStatus, reason: str, **kw: object) -> PlanResult:
         assert status != "ok" and status in PLAN_STATUSES
-        return PlanResult(status=status, reason=reason, **kw)  # type: ignore[arg-type]
+        return PlanResult(status=status, reason=reason, **kw)  # type: ignore[arg-type]  # fields by name

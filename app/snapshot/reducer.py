@@ -23,6 +23,7 @@ from app.engine.payloads import grid_from_payload, trajectory_from_payload
 from app.engine.simulated_robot import STOPPED_SCALE
 from app.engine.vocabulary import Phase
 from app.errors import WrongTypeError
+from app.frozen import freeze
 from app.geometry import Pose
 from app.learning.constraints import Constraint
 from app.screen.state import ScreenState
@@ -60,7 +61,7 @@ def reduce_all(s: Snapshot, items: Iterable[object]) -> Snapshot:
 def _tick(s: Snapshot, t: float) -> Snapshot:
     if not s.motions:
         return replace(s, t=t)
-    q = {a: m.q(t) for a, m in zip(ARMS, s.motions, strict=True)}
+    q = freeze({a: m.q(t) for a, m in zip(ARMS, s.motions, strict=True)})
     moving = any(m.moving(t) for m in s.motions)
     return replace(s, t=t, q=q, robot_moving=moving)
 
@@ -192,7 +193,12 @@ def _(e: ev.GoalReached, s: Snapshot) -> Snapshot:
 @_event.register
 def _(e: ev.PlacementChosen, s: Snapshot) -> Snapshot:
     x, y, yaw = (float(v) for v in e.placement)
-    return replace(s, line=e.line, placement=(x, y, yaw), active=frozenset(e.active_uids))
+    s = replace(s, line=e.line, placement=(x, y, yaw), active=frozenset(e.active_uids))
+    if e.feasible:  # a new P (else the previous selection's)
+        p = np.asarray(e.feasible, dtype=float).reshape(-1, 3)
+        p.setflags(write=False)
+        s = replace(s, feasible=p)
+    return s
 
 
 @_event.register

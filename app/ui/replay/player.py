@@ -22,6 +22,7 @@ import numpy as np
 from app.errors import DressingError
 from app.replay.catalog import EpisodeCatalog, Filters
 from app.replay.loader import EpisodeReplay
+from app.snapshot import ARMS
 from app.ui.scene import SceneView
 from app.ui.scene.paths import gripper_path
 from app.ui.widgets.algorithms import algorithms_html
@@ -60,8 +61,13 @@ def episodes_markdown(rows) -> str:
 class ReplayPlayer:
     """The browser and replay page of one client (``client.gui``, ``client.scene``)."""
 
-    def __init__(self, client, catalog: EpisodeCatalog, load_robot: bool = True):
+    def __init__(
+        self, client, catalog: EpisodeCatalog, load_robot: bool = True, scene_target=None, allowed=None
+    ):
+        """``scene_target``: what the scene draws into (default the client; the app's page gives one
+        placed beside the live scene); ``allowed``: the gate's current principal (None: logged out)."""
         self.client, self.catalog = client, catalog
+        self._allowed = allowed
         self.replay: EpisodeReplay | None = None
         self.t = 0.0
         self.playing = False
@@ -108,7 +114,7 @@ class ReplayPlayer:
         self._ids: dict[str, int] = {}
         self._jumps: dict[str, float] = {}
         self.refresh()  # the list first: the robot's meshes take a few seconds to load
-        self.scene = SceneView(client, load_robot=load_robot)
+        self.scene = SceneView(scene_target or client, load_robot=load_robot)
         self._thread = threading.Thread(target=self._play_loop, daemon=True, name="replay-player")
         self._thread.start()
 
@@ -149,6 +155,9 @@ class ReplayPlayer:
         self.open(eid)
 
     def open(self, episode_id: int) -> None:
+        if self._allowed is not None and self._allowed() is None:
+            self.notify("Logged out", "Your session has ended: log in again to replay episodes.")
+            return
         try:
             replay = self.catalog.open(episode_id)
         except DressingError as e:
@@ -268,7 +277,7 @@ class ReplayPlayer:
         self.status.content = (
             f"**episode {e.id}** · {e.user} · {e.task} · {e.outcome} · {e.source}  \n"
             f"**{self.t:.1f} s** of {r.duration:.1f} s · phase {s.phase.replace('_', ' ') or '-'} · "
-            f"line {s.line or '-'} · requests {s.requests} · tracking {s.tracking}"
+            f"line {s.line or '-'} · requests {s.requests} · tracking {s.tracking}{_safety_words(s)}"
         )
         if self._changed("screen", s.screen.text):
             step = max(1, image.shape[1] // PREVIEW_WIDTH)
@@ -280,6 +289,16 @@ class ReplayPlayer:
             self.algorithms.content = html
         self.constraints.content = constraints_markdown(s)
         self.recent.content = events_markdown(s.recent)
+
+
+def _safety_words(s) -> str:
+    """The safety monitor's hold on a moving arm then ("right arm at 40 % speed"), or ""."""
+    words = [
+        f"{arm} arm held (protective stop)" if m.scale < 0.02 else f"{arm} arm at {m.scale:.0%} speed"
+        for arm, m in zip(ARMS, s.motions, strict=False)
+        if m.moving(s.t) and m.scale < 0.995
+    ]
+    return "  \n**safety: " + ", ".join(words) + "**" if words else ""
 
 
 def _same_pose(a, b) -> bool:
