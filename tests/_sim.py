@@ -8,12 +8,11 @@ from __future__ import annotations
 
 from functools import cache
 
-from app.feasible.placements import FeasibleSetParams
+from app.experiments.cli import COARSE
 
-# Coarse lattice (10 cm, 10 cm, 15 deg): enough to find placements, quick to build.
-TEST_PARAMS = FeasibleSetParams(
-    x_range=(0.4, 1.4), y_range=(-0.6, 0.6), yaw_range_deg=(-30, 30), n_x=11, n_y=13, n_yaw=5
-)
+# Coarse lattice (10 cm, 10 cm, 15 deg): enough to find placements, quick to build. The lattice of
+# ``--coarse``, so that the tests' ``run``/``simulate --coarse`` subprocesses find the sets built here.
+TEST_PARAMS = COARSE
 
 
 @cache

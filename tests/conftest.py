@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 
 import pytest
@@ -14,6 +15,34 @@ from app.paths import PROJECT_ROOT
 # (``python -m app run``, ``simulate``) included: each is computed once, not once per temp dir.
 # The app's default, so that ``make run`` after ``make test`` finds them built (and vice versa).
 os.environ.setdefault("DRESSING_CACHE_DIR", str(PROJECT_ROOT / ".cache"))
+
+
+POLL_MS = 100
+"""How often a page re-evaluates a ``wait_for_function`` predicate [ms]. Playwright's default is on
+every animation frame (60 a second); the predicates here read ``document.body.innerText`` (a walk
+of viser's whole panel), and 60 of those a second take CPU from the page's software GL and from
+the app under test on a 2-core machine. A test may still pass ``polling=`` itself."""
+
+
+def _poll_every(ms: int) -> None:
+    """Make ``polling=ms`` the default of Playwright's ``Page.wait_for_function`` (once per process)."""
+    try:
+        from playwright.sync_api import Page
+    except ImportError:
+        return
+    wait = Page.wait_for_function
+    if getattr(wait, "polls_every_ms", None) is not None:
+        return
+
+    @functools.wraps(wait)
+    def wait_for_function(self, expression, *, arg=None, timeout=None, polling=ms):
+        return wait(self, expression, arg=arg, timeout=timeout, polling=polling)
+
+    wait_for_function.polls_every_ms = ms  # type: ignore[attr-defined]
+    Page.wait_for_function = wait_for_function  # type: ignore[method-assign]
+
+
+_poll_every(POLL_MS)
 
 
 @pytest.fixture(scope="session")
