@@ -106,8 +106,10 @@ class BaxterModel:
         assets = baxter_assets()
         self.assets = assets
         self.config = config or RobotConfig.load()
-        self.model, self.collision_model, self.visual_model = pin.buildModelsFromUrdf(
-            str(assets.urdf), package_dirs=[str(assets.share)]
+        # The collision geometry only: the visual meshes (the viewer loads its own) took ~1.6 s of CPU
+        # in every process that loads Baxter (the app, its planner worker, each simulate worker).
+        self.model, self.collision_model = pin.buildModelsFromUrdf(
+            str(assets.urdf), package_dirs=[str(assets.share)], geometry_types=[pin.GeometryType.COLLISION]
         )
         self.arms: dict[str, ArmModel] = {
             a: ArmModel(a, self.model, self.config)
