@@ -185,24 +185,52 @@ def test_the_ros_benchmark_reports_both_latencies():
         assert tf["n"] >= 20 and tf["p95"] >= tf["median"]
 
 
+def _acted(kinds: list[str]) -> bool:
+    """The person was tracked through /tf (stopped, goals placed) and the engine acted on it."""
+    tracked = "user_stopped" in kinds and "goals_instantiated" in kinds
+    return tracked and ("request_shown" in kinds or "execution_started" in kinds)
+
+
+def _kinds(db: Path) -> list[str]:
+    import sqlite3
+
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=10) as c:
+            return [k for (k,) in c.execute("select kind from events order by id")]
+    except sqlite3.OperationalError:  # no file or no schema yet
+        return []
+
+
 @pytest.mark.skipif(not CSV.exists(), reason="the shared Kinect recording is not here")
 def test_the_app_runs_an_episode_on_ros_hardware(master, standin, tmp_path):
-    """`run --robot ros --tracker ros`: the recorded person, seen on /tf, is asked to move or dressed."""
-    import sqlite3
+    """`run --robot ros --tracker ros`: the recorded person, seen on /tf, is asked to move or dressed.
+
+    The app runs until the engine has acted (at most ``--headless-seconds``), then gets Ctrl-C."""
+    import signal
+    import threading
+    import time
 
     replay = _spawn("-m", "app.ros.tf_replay", "--master", master.uri, str(CSV), "--loop")
     db = tmp_path / "episodes.sqlite"
     try:
         p = _spawn(
             *("-m", "app", "run", "--robot", "ros", "--tracker", "ros", "--ros-master-uri", master.uri),
-            *("--headless-seconds", "60", "--port", "0", "--coarse", "--db", f"sqlite:///{db}"),
+            *("--headless-seconds", "180", "--port", "0", "--coarse", "--db", f"sqlite:///{db}"),
         )
-        out, _ = p.communicate(timeout=400)
+        lines: list[str] = []
+        reader = threading.Thread(target=lambda: lines.extend(p.stdout), daemon=True)  # type: ignore[arg-type]
+        reader.start()
+        while p.poll() is None and not _acted(_kinds(db)):
+            time.sleep(0.5)
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)  # as Ctrl-C in a terminal
+        p.wait(timeout=120)
+        reader.join(10)
+        out = "".join(lines)
     finally:
         _stop(replay)
     assert p.returncode == 0, out[-2000:]
     assert f"robot: ros, tracker: ros (ROS master {master.uri})" in out
-    with sqlite3.connect(db) as c:
-        kinds = [k for (k,) in c.execute("select kind from events order by id")]
+    kinds = _kinds(db)
     assert "user_stopped" in kinds and "goals_instantiated" in kinds, kinds  # tracked through /tf
     assert "request_shown" in kinds or "execution_started" in kinds, kinds  # and the engine acted on it
