@@ -137,7 +137,7 @@ class FeasibleSet:
 
     def save(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
+        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # one per process: the test run shares its cache
         meta = json.dumps(
             {
                 "template": self.template,
