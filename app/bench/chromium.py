@@ -30,6 +30,7 @@ CHROMIUM_ARGS = (
 )
 MISSING = "Debian's chromium is not installed (apt-get install -y chromium)"
 CONNECT_TIMEOUT_S = 120.0  # [s] a loaded 2-core machine starts Chromium slowly
+ATTEMPT_S = 30.0  # [s] one CDP connection attempt
 
 
 def available() -> bool:
@@ -83,11 +84,16 @@ class Chromium:
 
 
 def connect(playwright, cdp_url: str, timeout_s: float = CONNECT_TIMEOUT_S):
-    """Playwright's Browser attached over CDP, retried until Chromium listens (-> Browser)."""
+    """Playwright's Browser attached over CDP, retried until Chromium listens (-> Browser).
+
+    Each attempt has at most ``ATTEMPT_S``: an attempt that hangs (seen once at low load) is
+    retried instead of spending the whole ``timeout_s``.
+    """
     end = time.monotonic() + timeout_s
     while True:
+        attempt_s = max(1.0, min(ATTEMPT_S, end - time.monotonic()))
         try:
-            return playwright.chromium.connect_over_cdp(cdp_url, timeout=timeout_s * 1000)
+            return playwright.chromium.connect_over_cdp(cdp_url, timeout=attempt_s * 1000)
         except Exception:
             if time.monotonic() > end:
                 raise
