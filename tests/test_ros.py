@@ -215,7 +215,7 @@ def test_the_app_runs_an_episode_on_ros_hardware(master, standin, tmp_path):
     try:
         p = _spawn(
             *("-m", "app", "run", "--robot", "ros", "--tracker", "ros", "--ros-master-uri", master.uri),
-            *("--headless-seconds", "180", "--port", "0", "--coarse", "--db", f"sqlite:///{db}"),
+            *("--headless-seconds", "120", "--port", "0", "--coarse", "--db", f"sqlite:///{db}"),
         )
         lines: list[str] = []
         reader = threading.Thread(target=lambda: lines.extend(p.stdout), daemon=True)  # type: ignore[arg-type]
