@@ -36,23 +36,26 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from app.bench.planning_problems import Problem
 from app.body.capsules import skeleton_grid
+from app.body.occupancy import OccupancyGrid
 from app.body.person import ArmPose, PersonModel, Placement, wheelchair
 from app.feasible.placements import posture_arms
 from app.robot.seeds import cache_dir
 from app.skeleton import SkeletonFrame
+from app.tasks.goals import PoseGoal
 from app.tasks.loader import load_template
 from app.tasks.template import instantiate
 from app.vision.body_parts import body_state
 
 TEMPLATES = ("jacket_sleeve", "backpack")
 HEIGHTS = (1.62, 1.72, 1.83)  # [m] the shipped profiles' sizes (short, tall) and one between
-XS = (0.7, 0.8)  # [m] where the templates' goals are served (see their comments)
-YS = (-0.1, 0.1)  # [m]
+XS = (0.7, 0.8, 0.9)  # [m] where the templates' goals are served (see their comments)
+YS = (-0.1, 0.0, 0.1)  # [m]
 YAWS = (0.0, 0.3)  # [rad]
 RAISED = ArmPose(flexion=np.radians(40.0), abduction=0.2, elbow=0.3)
 """A standing person's arm after an up request (shoulder flexion 40 deg)."""
@@ -61,7 +64,7 @@ QUICK = (  # (template, height, seated, raised, x, y, yaw): a few hard problems 
     ("jacket_sleeve", 1.83, True, False, 0.7, -0.1, 0.0),
 )
 OFFLINE_BUDGET_S = 10.0  # [s] CPU time of the offline RRT-Connect search per problem
-GENEROUS_IK = {"max_restarts": 400, "time_budget_s": 3.0, "table_seeds": 40}
+GENEROUS_IK: dict[str, Any] = {"max_restarts": 400, "time_budget_s": 3.0, "table_seeds": 40}
 SOURCES = (
     "app/robot/ik.py",
     "app/robot/collision.py",
@@ -110,7 +113,7 @@ def specs(quick: bool = False) -> list[Spec]:
     return out
 
 
-def _scene(spec: Spec):
+def _scene(spec: Spec) -> tuple[Placement, OccupancyGrid, tuple[PoseGoal, ...]]:
     person = PersonModel(spec.height_m, spec.seated)
     placement = Placement(spec.x, spec.y, spec.yaw)
     joints = person.skeleton(placement, *spec.arms())
@@ -128,24 +131,35 @@ def _cache_key(all_specs: list[Spec]) -> str:
     return h.hexdigest()[:16]
 
 
-def _offline(all_specs: list[Spec], planner: object) -> list[dict]:
+def hits_person(exact: Any, qa: np.ndarray, qb: np.ndarray, fk: Any, settings: Any) -> bool:
+    """Whether the straight segment qa -> qb, sampled at ``settings``' density, puts the arm into the
+    person's grid (or the wheelchair's boxes in it) on ``exact``, a checker holding the grid as given."""
+    from app.planning.recheck import segment_samples
+    from app.robot.collision import PERSON
+
+    for q in segment_samples(qa, qb, fk, settings):
+        if not exact.is_valid(q) and any(PERSON in pair for pair in exact.collisions(q)):
+            return True
+    return False
+
+
+def _offline(all_specs: list[Spec], planner: Any) -> list[dict[str, Any]]:
     """Per kept problem: spec index, goal index, arm, q_start, q_goal, solved offline."""
     from app.planning.ompl_rrt import rrt_connect
-    from app.planning.recheck import check_segment
     from app.robot.collision import CollisionChecker
     from app.robot.ik import IKSettings, IKSolver
 
-    baxter = planner.baxter  # type: ignore[attr-defined]
-    settings = planner.settings  # type: ignore[attr-defined]
+    baxter = planner.baxter
+    settings = planner.settings
     exact = {a: CollisionChecker(baxter, a) for a in ("left", "right")}
-    out: list[dict] = []
+    out: list[dict[str, Any]] = []
     for si, spec in enumerate(all_specs):
         _, grid, goals = _scene(spec)
         q = {a: baxter.arm(a).home for a in ("left", "right")}
         for k, goal in enumerate(goals):
             arm = goal.arm
-            checker = planner.checker(arm)  # type: ignore[attr-defined]
-            planner.set_environment(arm, grid, None)  # type: ignore[attr-defined]
+            checker = planner.checker(arm)
+            planner.set_environment(arm, grid, None)
             if not checker.is_valid(q[arm]):
                 break  # the arm cannot start here (padded grid): nor can the goals after it
             solver = IKSolver(baxter.arm(arm), checker, IKSettings(**GENEROUS_IK))
@@ -154,10 +168,10 @@ def _offline(all_specs: list[Spec], planner: object) -> list[dict]:
                 break  # the task cannot go on from here
             q_goal = np.array(ik.q, dtype=float)
             exact[arm].set_environment(grid)
-            fk = planner._segments(arm).gripper_position  # type: ignore[attr-defined]
-            free, _, _ = check_segment(q[arm], q_goal, exact[arm].is_valid, fk, settings.recheck)
-            if not free:  # hard: the straight segment hits the person (or the chair) itself
-                seg = planner._segments(arm)  # type: ignore[attr-defined]
+            fk = planner._segments(arm).gripper_position
+            if hits_person(exact[arm], q[arm], q_goal, fk, settings.recheck):  # hard: the segment hits
+                # the person (or the chair) as given, not only the planner's padding around them
+                seg = planner._segments(arm)
                 a = baxter.arm(arm)
                 rrt = rrt_connect(
                     a.lower, a.upper, checker.is_valid, q[arm], q_goal, OFFLINE_BUDGET_S, 7 + k,
@@ -172,7 +186,7 @@ def _offline(all_specs: list[Spec], planner: object) -> list[dict]:
     return out
 
 
-def hard_suite(planner: object, quick: bool = False) -> tuple[list[Problem], str]:
+def hard_suite(planner: Any, quick: bool = False) -> tuple[list[Problem], str]:
     """The hard problems (see the module docstring) and how "has a solution" was decided."""
     all_specs = specs(quick)
     path = cache_dir() / f"planning_bench_hard_{_cache_key(all_specs)}.json"
@@ -195,7 +209,7 @@ def hard_suite(planner: object, quick: bool = False) -> tuple[list[Problem], str
         except OSError:
             pass
     problems = []
-    scenes: dict[int, tuple] = {}
+    scenes: dict[int, tuple[Placement, OccupancyGrid, tuple[PoseGoal, ...]]] = {}
     for i, r in enumerate(rows):
         spec = all_specs[r["spec"]]
         if r["spec"] not in scenes:

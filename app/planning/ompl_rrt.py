@@ -121,6 +121,7 @@ def rrt_connect(
     resolution_rad: float = 0.02,
     range_rad: float | None = None,
     segment_free: SegmentFree | None = None,
+    more_goals: tuple[np.ndarray, ...] = (),
 ) -> RRTResult:
     """Plan from ``q_start`` to ``q_goal`` with RRT-Connect, checking states with ``is_valid``.
 
@@ -131,6 +132,9 @@ def rrt_connect(
     ``time_budget_s`` [s] is this thread's CPU time, capped at ``app.budget.WALL_FACTOR`` times it
     in wall-clock time: OMPL's own timed condition counts wall-clock time, so on a busy host it
     cut the search short and feasible goals came back infeasible.
+    ``more_goals``: other (7,) goal configurations (other IK solutions of the same pose goal); the
+    goal tree is rooted at all of them (OMPL's ``GoalStates``) and the path ends at whichever it
+    connects first: near a person one branch is often boxed in where another is open.
     """
     _reseed(seed)
     n = len(lower)
@@ -148,7 +152,15 @@ def rrt_connect(
         si.setMotionValidator(validator)
     si.setup()
     pdef = ob.ProblemDefinition(si)
-    pdef.setStartAndGoalStates(_to_state(si, q_start), _to_state(si, q_goal))
+    goals = None
+    if more_goals:
+        pdef.addStartState(_to_state(si, q_start))
+        goals = ob.GoalStates(si)
+        for q in (q_goal, *more_goals):
+            goals.addState(_to_state(si, q))
+        pdef.setGoal(goals)
+    else:
+        pdef.setStartAndGoalStates(_to_state(si, q_start), _to_state(si, q_goal))
     planner = og.RRTConnect(si)
     if range_rad is not None:
         planner.setRange(float(range_rad))
@@ -165,5 +177,5 @@ def rrt_connect(
         path = np.array([[sol.getState(k)[i] for i in range(n)] for k in range(sol.getStateCount())])
         del sol
     planner.clear()
-    del planner, pdef, si, valid, validator, ptc
+    del planner, pdef, si, valid, validator, ptc, goals
     return RRTResult(solved, path, str(status), elapsed, checks[0], budget.cpu_s() * 1e3, budget.hit)

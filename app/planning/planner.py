@@ -13,7 +13,9 @@ Order (DESIGN section 3, "Motion"):
    if not, the direct segments to other IK solutions of the goal (other
    elbow or wrist branches, ``PlannerSettings.direct_alternatives``),
    computed one at a time, nearest the start first, until one is free;
-4. otherwise RRT-Connect (OMPL) within ``time_budget_s``, its tree edges
+4. otherwise RRT-Connect (OMPL) within ``time_budget_s``, its goal tree rooted
+   at the IK's solution and at every alternative of step 3 (one elbow branch
+   is often boxed in by the body where another is open), its tree edges
    checked by the same dense segment check (an OMPL MotionValidator calling
    ours), then shortcutting within ``simplify_budget_s`` (shortcuts checked
    the same way); both budgets, and the IK's, are CPU time of the planning
@@ -73,6 +75,11 @@ class PlannerSettings:
     this many seed-table entries (``IKSolver.alternatives``), whose straight segments are tried,
     nearest the start first, before building trees (0: none). On the benchmark 12 made every
     problem direct."""
+    rrt_goal_roots: bool = True
+    """Root RRT-Connect's goal tree at every IK solution found by the direct alternatives (their
+    straight segments collided), not only at the first: near a person one elbow branch is often
+    boxed in where another is open. On the hard benchmark (``bench planning --set hard``) this
+    cut the tree search's tail (see README)."""
     ik: IKSettings = field(default_factory=IKSettings)
     """IK restarts and budget."""
 
@@ -229,12 +236,15 @@ class Planner:
         q_goal = np.array(ik.q, dtype=float)
         seg = self._segments(req.arm)
         result = self._direct(req, q_goal, seg, clock) if try_direct else None
+        others: list[np.ndarray] = []  # other IK solutions whose straight segments collide
         if result is None and try_direct and self.settings.direct_alternatives > 0:
-            result = self._direct_alternatives(req, q_goal, seg, clock)
+            result = self._direct_alternatives(req, q_goal, seg, clock, others)
             if result is not None:
                 q_goal = result.path[-1].copy()
         if result is None:
-            result = self._rrt(req, q_goal, seg, clock)
+            result = self._rrt(req, q_goal, seg, clock, tuple(others) if self.settings.rrt_goal_roots else ())
+            if result.ok:
+                q_goal = result.path[-1].copy()
         if not result.ok:
             return _with(result, q_goal=q_goal, ik_status=ik.status)
         t = time.perf_counter()
@@ -259,9 +269,17 @@ class Planner:
         return PlanResult("ok", "", path=np.vstack([req.q_start, q_goal]), plan_method="direct")
 
     def _direct_alternatives(
-        self, req: PlanRequest, q_tried: np.ndarray, seg: SegmentChecker, clock: _Clock
+        self,
+        req: PlanRequest,
+        q_tried: np.ndarray,
+        seg: SegmentChecker,
+        clock: _Clock,
+        blocked: list[np.ndarray],
     ) -> PlanResult | None:
-        """The first free straight segment to another IK solution of the goal, nearest first (or None)."""
+        """The first free straight segment to another IK solution of the goal, nearest first (or None).
+
+        The solutions whose segments collide are appended to ``blocked`` (for RRT-Connect's goal tree).
+        """
         t = time.perf_counter()
         alts = self.ik_solver(req.arm).alternatives(
             req.goal, self.settings.direct_alternatives, near=req.q_start, skip=(q_tried,)
@@ -271,16 +289,25 @@ class Planner:
             result = self._direct(req, q, seg, clock)
             if result is not None:
                 return result
+            blocked.append(q)
             t = time.perf_counter()
         clock.add("ik", t)
         return None
 
-    def _rrt(self, req: PlanRequest, q_goal: np.ndarray, seg: SegmentChecker, clock: _Clock) -> PlanResult:
+    def _rrt(
+        self,
+        req: PlanRequest,
+        q_goal: np.ndarray,
+        seg: SegmentChecker,
+        clock: _Clock,
+        more_goals: tuple[np.ndarray, ...] = (),
+    ) -> PlanResult:
         arm = self.baxter.arm(req.arm)
         t = time.perf_counter()
         rrt = rrt_connect(
             arm.lower, arm.upper, self.checker(req.arm).is_valid, req.q_start, q_goal, req.time_budget_s,
             req.seed, self.settings.rrt_resolution_rad, self.settings.rrt_range_rad, seg.segment_free,
+            more_goals,
         )  # fmt: skip
         t = clock.add("plan", t)
         if not rrt.solved:
