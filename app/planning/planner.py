@@ -80,6 +80,11 @@ class PlannerSettings:
     straight segments collided), not only at the first: near a person one elbow branch is often
     boxed in where another is open. On the hard benchmark (``bench planning --set hard``) this
     cut the tree search's tail (see README)."""
+    ik_collision_retries: int = 2
+    """IK runs with other seeds after one that found only colliding solutions ("in_collision"):
+    beside the body the collision-free solutions can be a small patch that one run's random
+    restarts miss (2 of 361 hard-benchmark goals, solved by a generous IK, came back unreachable).
+    Goals out of reach fail at the IK's geometric precheck and are not retried."""
     ik: IKSettings = field(default_factory=IKSettings)
     """IK restarts and budget."""
 
@@ -228,6 +233,10 @@ class Planner:
             return PlanResult.failure("no_path", f"the start configuration is in collision ({pairs})")
         t = time.perf_counter()
         ik = self.ik_solver(req.arm).solve(req.goal, seed=req.seed, q_hint=req.q_start)
+        for k in range(self.settings.ik_collision_retries):
+            if ik.status != "in_collision":
+                break
+            ik = self.ik_solver(req.arm).solve(req.goal, seed=req.seed + 7919 * (k + 1), q_hint=req.q_start)
         clock.add("ik", t)
         if ik.status != "ok":
             return PlanResult.failure(
