@@ -1,9 +1,13 @@
-"""``python -m app bench planning [--json] [--quick] [--seed N]``: the planner's official benchmark.
+"""``python -m app bench planning [--json] [--quick] [--seed N] [--set standard|hard]``: planner benchmark.
 
 Problems: :mod:`app.bench.planning_problems` (the hat goal for people of 1.55
 to 1.95 m, standing and seated, at placements in front of Baxter, each with
-its own occupancy grid; start at the right arm's home). Problems whose start
-(home) is already in collision with the person are counted and left out.
+its own occupancy grid; start at the right arm's home); with ``--set hard``
+:mod:`app.bench.planning_hard` (sleeve and strap goals whose straight segment
+from the start hits the person; both arms, starts where the previous goal
+left the arm; ``success_rate`` over the problems with a solution found
+offline). Problems whose start is already in collision with the person are
+counted and left out.
 
 Phases, all seeded:
 
