@@ -133,8 +133,8 @@ def rrt_connect(
     in wall-clock time: OMPL's own timed condition counts wall-clock time, so on a busy host it
     cut the search short and feasible goals came back infeasible.
     ``more_goals``: other (7,) goal configurations (other IK solutions of the same pose goal); the
-    goal tree is rooted at all of them (OMPL's ``GoalStates``) and the path ends at whichever it
-    connects first: near a person one branch is often boxed in where another is open.
+    goal tree is rooted at all of them at once and the path ends at whichever it connects first:
+    near a person one branch is often boxed in where another is open.
     """
     _reseed(seed)
     n = len(lower)
@@ -152,13 +152,12 @@ def rrt_connect(
         si.setMotionValidator(validator)
     si.setup()
     pdef = ob.ProblemDefinition(si)
-    goals = None
-    if more_goals:
-        pdef.addStartState(_to_state(si, q_start))
-        goals = ob.GoalStates(si)
+    if more_goals:  # solved backwards: RRT-Connect roots its start tree at every start state at
+        # once, but adds goal states to its goal tree only as that tree grows, and a boxed-in
+        # goal's tree does not grow (the path is reversed below; the algorithm is symmetric)
         for q in (q_goal, *more_goals):
-            goals.addState(_to_state(si, q))
-        pdef.setGoal(goals)
+            pdef.addStartState(_to_state(si, q))
+        pdef.setGoalState(_to_state(si, q_start))
     else:
         pdef.setStartAndGoalStates(_to_state(si, q_start), _to_state(si, q_goal))
     planner = og.RRTConnect(si)
@@ -176,6 +175,8 @@ def rrt_connect(
         sol = pdef.getSolutionPath()
         path = np.array([[sol.getState(k)[i] for i in range(n)] for k in range(sol.getStateCount())])
         del sol
+        if more_goals:
+            path = path[::-1].copy()
     planner.clear()
-    del planner, pdef, si, valid, validator, ptc, goals
+    del planner, pdef, si, valid, validator, ptc
     return RRTResult(solved, path, str(status), elapsed, checks[0], budget.cpu_s() * 1e3, budget.hit)
