@@ -101,7 +101,9 @@ def test_forked_workers_ignore_ctrl_c_and_end_when_their_pool_ends_them(capfd):
     try:
         for raising in (True, False):  # forked while the app starts, and while it runs
             ctrl_c.raising = raising
-            with mp.get_context("fork").Pool(2) as pool:
+            pool = mp.get_context("fork").Pool(2)
+            ctrl_c.raising = False  # here, in the parent, a stray signal must not end the test run
+            with pool:
                 # a worker killed by its KeyboardInterrupt loses its job: a timeout, not a hang
                 pids = set(pool.map_async(_pool_job, range(4)).get(timeout=60))
                 workers = list(pool._pool)  # type: ignore[attr-defined]
