@@ -20,9 +20,19 @@ from app.storage.episodes import start_episode
 from app.storage.models import EpisodeRow
 
 
-def _episode(s, user, task="hat", outcome="success", source="simulated", days_ago=0, requests=1):
+def _dead_pid() -> int:
+    import subprocess
+
+    p = subprocess.Popen(["true"])
+    p.wait()
+    return p.pid
+
+
+def _episode(s, user, task="hat", outcome="success", source="simulated", days_ago=0, requests=1, killed=True):
     ep = start_episode(s, user, task, "paper", source=source)
     ep.started = datetime.now(UTC) - timedelta(days=days_ago)
+    if outcome is None and killed:  # its writer is gone (this test process would still be recording it)
+        ep.info = {**ep.info, "recorder": {**ep.info["recorder"], "pid": _dead_pid()}}
     s.add(ep)
     s.commit()
     append_events(
@@ -136,3 +146,12 @@ def test_migration_0004_gives_stored_episodes_the_simulated_source(tmp_path):
         with pytest.raises(Exception, match="ck_episodes_source|CHECK"):
             s.execute(text("UPDATE episodes SET source = 'webcam'"))
             s.commit()
+
+
+def test_an_episode_whose_writer_still_runs_lists_as_recording_not_interrupted(engine):
+    with Session(engine) as s:
+        ann = create_user(s, "cy")
+        live = _episode(s, ann, outcome=None, killed=False)  # this process is its recorder, alive
+        rows = {r.id: r for r in list_summaries(s)}
+    assert rows[live].outcome == "recording" and not rows[live].interrupted
+    assert rows[3].outcome == "interrupted"

@@ -105,6 +105,7 @@ def test_log_in_open_an_episode_and_seek_to_a_request(browser_page, tmp_path):
         time.sleep(4)  # the robot's meshes arrive
         page.screenshot(path=str(tmp_path / "replay.png"), timeout=LONG)
         # An operator replays the other episode in a second browser: the first keeps its own time.
+        page.set_viewport_size({"width": 640, "height": 420})  # software GL: the first draws less meanwhile
         other = page.context.new_page()
         other.set_viewport_size({"width": 640, "height": 420})  # software GL: fewer pixels, sooner
         _login_to_replay(other, url, "op", "operator-pass")

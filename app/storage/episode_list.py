@@ -10,6 +10,7 @@ then those of its last stored events.
 
 from __future__ import annotations
 
+import socket
 from dataclasses import dataclass
 from datetime import UTC, date, datetime, time, timedelta
 from typing import Any
@@ -19,10 +20,13 @@ from sqlmodel import Session, col, select
 
 from app.engine.vocabulary import OUTCOMES
 from app.errors import InvalidInputError
+from app.storage.episodes import alive
 from app.storage.models import EpisodeRow, EventRow, FrameChunk, User, row_id
 from app.storage.repository import _user, storage_op
 
 INTERRUPTED = "interrupted"
+RECORDING = "recording"
+"""Listed for an episode still being recorded (its writer is alive on this host): not yet an outcome."""
 KNOWN_OUTCOMES: tuple[str, ...] = (*OUTCOMES, INTERRUPTED)
 """What the outcome filter offers: the engine's outcomes, and an episode that never finished."""
 
@@ -142,10 +146,23 @@ def _event_tails(session: Session, ids: list[int]) -> dict[int, tuple[float, int
     return out
 
 
+def _being_recorded(ep: EpisodeRow) -> bool:
+    """No outcome yet, and its recorder is a live process of this host: the episode is still going on."""
+    rec = (ep.info or {}).get("recorder") or {}
+    pid = rec.get("pid")
+    return (
+        ep.outcome is None
+        and ep.finished is None
+        and rec.get("host") == socket.gethostname()
+        and isinstance(pid, int)
+        and alive(pid)
+    )
+
+
 def _summary(ep: EpisodeRow, user: str, tail: tuple[float, int] | None) -> EpisodeSummary:
-    outcome = ep.outcome or INTERRUPTED
+    outcome = RECORDING if _being_recorded(ep) else ep.outcome or INTERRUPTED
     duration, requests = ep.duration_s, ep.n_requests
-    if outcome == INTERRUPTED and tail is not None:
+    if outcome in (INTERRUPTED, RECORDING) and tail is not None:
         duration = duration if duration is not None else tail[0]
         requests = requests or tail[1]
     return EpisodeSummary(

@@ -120,7 +120,8 @@ def recorder_id() -> dict[str, Any]:
     return {"host": socket.gethostname(), "pid": os.getpid()}
 
 
-def _alive(pid: int) -> bool:
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` of this host runs (this process included)."""
     if pid == os.getpid():
         return True
     try:
@@ -146,7 +147,7 @@ def mark_interrupted(session: Session) -> int:
     host, pid = info["recorder"]["host"].as_string(), info["recorder"]["pid"].as_integer()
     open_ = (col(EpisodeRow.finished).is_(None), col(EpisodeRow.outcome).is_(None))
     here = select(pid).where(*open_, host == socket.gethostname()).distinct()
-    dead = [p for p in session.exec(here) if p is not None and not _alive(int(p))]
+    dead = [p for p in session.exec(here) if p is not None and not alive(int(p))]
     whose = (host == socket.gethostname()) & pid.in_(dead) if dead else None
     nameless = host.is_(None)
     stmt = update(EpisodeRow).where(*open_, nameless if whose is None else (whose | nameless))
