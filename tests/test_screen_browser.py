@@ -59,3 +59,26 @@ def test_a_long_message_still_fits_the_window(browser_page):
         page.evaluate("document.fonts.ready")
         box = page.evaluate("document.getElementById('text').getBoundingClientRect().toJSON()")
         assert box["bottom"] <= 600 and box["top"] >= 0
+
+
+def test_letters_are_fitted_again_when_the_icon_arrives_after_the_prompt(browser_page):
+    """The arrow icons may load after the first prompt (a busy host): the icon then takes its
+    share of the width and the words must be fitted again, not left overflowing the window."""
+    page = browser_page
+    page.set_viewport_size({"width": 1280, "height": 800})
+    release = []
+
+    def late_icons(route):
+        release.append(route)
+
+    page.route("**/icons/arrows.json", late_icons)
+    with ScreenServer(port=0) as srv:
+        srv.publish(FORWARDS_1_OF_2)
+        page.goto(srv.url)
+        _shown(page, 1)
+        page.evaluate("document.fonts.ready")
+        assert not page.locator("#icon svg").count()  # words alone, fitted to the whole width
+        release[0].continue_()
+        page.wait_for_function("document.querySelectorAll('#icon svg polygon').length > 0")
+        box = page.evaluate("document.getElementById('text').getBoundingClientRect().toJSON()")
+        assert box["top"] >= 0 and box["bottom"] <= 800 and box["right"] <= 1280

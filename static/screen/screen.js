@@ -54,7 +54,8 @@
     };
   }
 
-  fetch("/icons/arrows.json").then(r => r.json()).then(j => { icons = j; drawIcon(current.action); })
+  // The icon takes its share of the width: the words are fitted again when it arrives.
+  fetch("/icons/arrows.json").then(r => r.json()).then(j => { icons = j; drawIcon(current.action); fitText(); })
     .catch(() => { icons = {}; });
   if (new URLSearchParams(location.search).has("kiosk")) document.body.classList.add("kiosk");
   button.addEventListener("click", () => document.documentElement.requestFullscreen().catch(() => {}));
