@@ -210,7 +210,9 @@ def test_the_app_runs_an_episode_on_ros_hardware(master, standin, tmp_path):
     import threading
     import time
 
-    replay = _spawn("-m", "app.ros.tf_replay", "--master", master.uri, str(CSV), "--loop")
+    # The recording's person never stands still for the engine's settle time (1 s) once they start
+    # moving (a 3 cm lean counts as a move): its pose after 0.5 s is held, a person standing still.
+    replay = _spawn("-m", "app.ros.tf_replay", "--master", master.uri, str(CSV), "--hold", "0.5")
     db = tmp_path / "episodes.sqlite"
     try:
         p = _spawn(

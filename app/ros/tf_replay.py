@@ -66,21 +66,41 @@ def main(argv: list[str] | None = None) -> int:
         "--second-user", type=int, default=None, help="also publish a copy 1 m farther as this user"
     )
     p.add_argument("--loop", action="store_true", help="start over at the end")
+    p.add_argument(
+        "--hold",
+        type=float,
+        default=None,
+        metavar="S",
+        help="after S seconds of the recording, keep publishing that pose at 30 Hz (a person standing still)",
+    )
     args = p.parse_args(argv)
+    if args.hold is not None and not args.hold >= 0:
+        p.error(f"--hold must be a number of seconds >= 0, not {args.hold}")
     from app.ros.settings import RosSettings, init_node
     from app.vision.sources import FileSource
 
     init_node(RosSettings(master_uri=args.master, ros_ip="127.0.0.1", node_name="openni_tracker_replay"))
     pub = OpenNiTfPublisher()
+
+    def publish(joints: dict) -> None:
+        pub.publish(joints, args.user)
+        if args.second_user is not None:
+            far = {n: [x, y, z + 1.0] for n, (x, y, z) in joints.items()}
+            pub.publish(far, args.second_user)
+
     while True:
+        t0 = None
         for item in FileSource(args.file, realtime=True):
             raw = item.raw
             if not isinstance(raw, dict) or not isinstance(raw.get("joints"), dict):
                 continue  # a malformed row: the real tracker would not send it either
-            pub.publish(raw["joints"], args.user)
-            if args.second_user is not None:
-                far = {n: [x, y, z + 1.0] for n, (x, y, z) in raw["joints"].items()}
-                pub.publish(far, args.second_user)
+            publish(raw["joints"])
+            t = raw.get("t")
+            t0 = t if t0 is None else t0
+            if args.hold is not None and isinstance(t, (int, float)) and t - t0 >= args.hold:
+                while True:  # the pose held: a person standing still in front of the tracker
+                    time.sleep(1 / 30)
+                    publish(raw["joints"])
         if not args.loop:
             return 0
 
