@@ -29,6 +29,7 @@ if missing_modules():
         f"ROS 1 is not installed ({', '.join(missing_modules())}): `make ros`", allow_module_level=True
     )
 
+from app.bench.ros import stop_process as _stop  # noqa: E402
 from app.ros.master import LocalMaster  # noqa: E402
 
 
@@ -37,16 +38,6 @@ def _spawn(*args: str) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, *args], cwd=ROOT, env=env, stdout=subprocess.PIPE, text=True, start_new_session=True
     )
-
-
-def _stop(p: subprocess.Popen) -> None:
-    if p.poll() is None:
-        p.terminate()
-        try:
-            p.wait(5)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(5)
 
 
 def _result(p: subprocess.Popen, timeout_s: float) -> dict:

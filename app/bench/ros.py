@@ -49,7 +49,8 @@ def _spawn(*args: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, *args], cwd=ROOT, env=env, start_new_session=True)
 
 
-def _stop(p: subprocess.Popen) -> None:
+def stop_process(p: subprocess.Popen) -> None:
+    """End a started helper process: TERM, then KILL after 5 s."""
     if p.poll() is None:
         p.terminate()
         try:
@@ -130,7 +131,7 @@ def run(quick: bool = False) -> dict:
             arrival, engine = tf_latency(n) if RECORDING.exists() else ([], [])
         finally:
             for p in procs:
-                _stop(p)
+                stop_process(p)
     return {
         "command_echo_ms": _stats(echo),
         "tf_arrival_ms": _stats(arrival),
