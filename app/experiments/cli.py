@@ -42,6 +42,10 @@ def main(args) -> int:
         from app.experiments.tasks import main as tasks_main
 
         return tasks_main(args)
+    if getattr(args, "task", None):
+        raise InvalidInputError(
+            f"--task chooses the templates of 'simulate tasks'; {args.protocol} runs the paper's hat task"
+        )
     trials = args.trials if args.trials is not None else (40 if args.protocol == "table1" else 5)
     if trials < 1:
         raise InvalidInputError(f"--trials must be at least 1; got {trials}")

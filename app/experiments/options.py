@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 
-from app.errors import InvalidInputError
+from app.errors import InvalidInputError, UnknownNameError
 
 FAILURE_HANDLINGS = ("replan", "reselect")  # app.engine.variants checks them
 INFERENCE_RULES = ("shortfall", "every-part")  # app.learning.constraints checks them
@@ -21,6 +21,14 @@ FIRST_POSES = ("any", "user-infeasible")  # app.experiments.case_definition
 
 
 def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--task",
+        action="append",
+        default=None,
+        metavar="NAME[,NAME...]",
+        help="tasks: only these templates under models/tasks (repeat the option or give a comma "
+        "list); default every template",
+    )
     p.add_argument(
         "--as-paper",
         action="store_true",
@@ -62,6 +70,18 @@ def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
         help="learning: first teach the robot a perfect model of each person, then run the "
         "trials (section 4.2); default: learn from scratch (taught with --as-paper)",
     )
+
+
+def selected_tasks(given: list[str] | None, valid: list[str]) -> list[str]:
+    """The templates ``--task`` names (each option may be a comma list), in ``valid``'s order,
+    or every one of ``valid`` when none is given; an unknown name is an error naming the valid ones."""
+    if not given:
+        return list(valid)
+    names = [n.strip() for g in given for n in g.split(",")]
+    for n in names:
+        if n not in valid:
+            raise UnknownNameError("task", n, valid)
+    return [v for v in valid if v in names]
 
 
 @dataclass(frozen=True)

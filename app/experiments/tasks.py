@@ -19,7 +19,7 @@ import numpy as np
 from app.engine.variants import Variants
 from app.errors import InvalidInputError
 from app.experiments import protocols as pr
-from app.experiments.options import resolve
+from app.experiments.options import resolve, selected_tasks
 from app.experiments.trial import TrialResult, TrialSpec
 from app.feasible.placements import BodySize
 from app.session.recorder import Recorder
@@ -63,9 +63,9 @@ def main(args) -> int:
     choices = resolve(args)  # --policy, --as-paper, --failure-handling, ... as for table1
     if choices.taught:
         raise InvalidInputError("--taught is for 'simulate learning' (section 4.2); tasks starts untaught")
+    templates = selected_tasks(args.task, list_templates())  # before the profiles: cheap errors first
     variants = Variants(**choices.variant_fields)
     profiles = [load_profile(args.user)] if args.user else [load_profile(n) for n in available_profiles()]
-    templates = list_templates()
     engine = create_engine_for("sqlite://" if args.db in (None, "memory") else args.db)
     init_db(engine)
     store = Recorder(engine, strict=True)
