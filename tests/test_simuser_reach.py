@@ -19,7 +19,7 @@ START = make_state(Placement(1.4, 0.0, 0.2), HANGING, HANGING)
 def test_part_values_are_what_vision_computes():
     rng = np.random.default_rng(0)
     states = np.repeat(START[None], 5, axis=0)
-    states[:, 4:] += rng.uniform(0, 1.0, (5, 6))
+    states[:, 4:10] += rng.uniform(0, 1.0, (5, 6))  # the arms (app.simuser.motion.ARMS)
     joints = KIN.joints(states)
     keys = tuple((p, a) for p in ("head", "torso", "left_arm", "right_arm") for a in ("x", "y", "z", "yaw"))
     values = part_values(joints, keys)

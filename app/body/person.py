@@ -226,14 +226,22 @@ def _rest_skeleton(height_m: float, seated: bool) -> np.ndarray:
 
 
 def skeletons_person_frame(
-    model: PersonModel, left: np.ndarray, right: np.ndarray, body_dz: np.ndarray | None = None
+    model: PersonModel,
+    left: np.ndarray,
+    right: np.ndarray,
+    body_dz: np.ndarray | None = None,
+    lean: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N, 15, 3) joints [m] in the person frame for N postures at once.
 
     ``left``, ``right``: (N, 3) arm angles (see :func:`arm_angles`). ``body_dz``
     (N,) [m] lowers (< 0) or raises (> 0) the body above the knees: a standing
     person bends the knees or rises on the toes, a seated one slumps or sits
-    up. The knees move by half of it, the feet stay. With ``body_dz = 0`` row i
+    up. The knees move by half of it, the feet stay. ``lean`` (N,) [rad]
+    pitches the trunk forwards (> 0, towards -x) about the line through the
+    hip joints: head, neck, torso and shoulders turn with it, and the arms
+    with the shoulders (their angles are the trunk's); hips, knees and feet
+    stay. With ``body_dz = lean = 0`` row i
     equals ``model.skeleton_person_frame(ArmPose(*left[i]), ArmPose(*right[i]))``.
     """
     left = np.atleast_2d(np.asarray(left, dtype=float))
@@ -245,10 +253,23 @@ def skeletons_person_frame(
         elbow, hand = _arm_joints_batch(shoulder, ang, sign, model.height_m)
         j[:, JOINT_INDEX[f"{side}_elbow"]] = elbow
         j[:, JOINT_INDEX[f"{side}_hand"]] = hand
+    if lean is not None:
+        th = np.broadcast_to(np.asarray(lean, dtype=float), (n,))
+        if th.any():
+            c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+            up = j[:, _UPPER_BODY]
+            dx, dz_ = up[:, :, 0], up[:, :, 2] - model.hip_height
+            up[:, :, 0] = dx * c - dz_ * s
+            up[:, :, 2] = model.hip_height + dx * s + dz_ * c
+            j[:, _UPPER_BODY] = up
     if body_dz is not None:
         dz = np.broadcast_to(np.asarray(body_dz, dtype=float), (n,))
         j[:, :, 2] += dz[:, None] * BODY_DZ_SHARE
     return j
+
+
+_UPPER_BODY = np.array([i for n, i in JOINT_INDEX.items() if not n.endswith(("hip", "knee", "foot"))])
+"""Joints a lean turns with the trunk: head, neck, torso, shoulders, elbows, hands."""
 
 
 BODY_DZ_SHARE = np.array(

@@ -50,13 +50,15 @@ from app.engine.ports import (
     UserSide,
     VisionPort,
 )
+from app.engine.response import ResponseWatch
 from app.engine.stillness_text import stillness_text
 from app.engine.variants import PlanWait, Variants
 from app.engine.vocabulary import LINES, MODES, HaltReason, Mode, Outcome, Phase
 from app.errors import UnknownNameError
 from app.expectation import verify_expectation
-from app.feasible.placements import BodySize, estimate_body_size
-from app.interaction.planner import plan_interactions, rebase_request
+from app.feasible.placements import BodySize
+from app.interaction.head_height import body_size_of, head_target
+from app.interaction.planner import POSTURE_LAST, plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
 from app.learning.constraints import ConstraintChange
 from app.learning.selection import Policy, SelectionSettings, select_placement
@@ -166,6 +168,7 @@ class Episode:
         self._wait_since: float | None = None  # since when the engine has waited for stillness [s]
         self._wait_told = False
         self.pre_motion: PreMotion | None = None  # the vision's last pre-motion verdict
+        self._response: ResponseWatch | None = None  # the asked part's track (app/engine/response.py)
 
     # ------------------------------------------------------------------ plumbing
     def emit(self, event: ev.EpisodeEvent) -> None:
@@ -486,6 +489,10 @@ class Episode:
             self.phase = Phase.WAIT_STILL
             return True
         self._instantiate("A1.3")
+        if self.goal_index == 0 and self._head_target() is not None:  # no placement, a lower head: ask it
+            self.target = self._placement_now()
+            self.phase = Phase.PLAN_INTERACTIONS
+            return True
         if self.goal_index == 0 and not self._task_possible():
             return True
         self.phase = Phase.SELECT if self.goal_index == 0 and self._posture_targets() else Phase.PLAN
@@ -512,7 +519,15 @@ class Episode:
         assert self.body is not None
         size = self._body_size()
         P = self.feasible_sets(self.template.name, size)
-        return posture_targets(self.template, P, self.body, size.seated)
+        out = posture_targets(self.template, P, self.body, size.seated)
+        head = self._head_target()
+        return out if head is None else {**out, "head": head}
+
+    def _head_target(self) -> float | None:
+        """The head height to ask for when no placement serves the task, a lower head would."""
+        assert self.body is not None
+        c = self.constraints.constraints
+        return head_target(self.template, self.feasible_sets, tuple(self._recent_frames), self.body, c)
 
     def _instantiate(self, line: str) -> None:
         assert self.body is not None and self.frame is not None
@@ -670,10 +685,7 @@ class Episode:
 
     def _body_size(self) -> BodySize:
         """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""
-        sizes = [estimate_body_size(f) for f in self._recent_frames]
-        seated = sum(s.seated for s in sizes) * 2 > len(sizes)
-        heights = [s.height_m for s in sizes if s.seated == seated]
-        return BodySize.binned(float(np.median(heights)), seated)
+        return body_size_of(self._recent_frames)
 
     def _placement_now(self) -> tuple[float, float, float]:
         assert self.body is not None
@@ -683,7 +695,8 @@ class Episode:
     def _phase_plan_interactions(self) -> bool:  # A1.7
 
         assert self.body is not None
-        self.requests = plan_interactions(self.body, self.target, z_targets=self._posture_targets())
+        z = self._posture_targets()
+        self.requests = plan_interactions(self.body, self.target, settings=POSTURE_LAST, z_targets=z)
         self.request_index = 0
         if not self.requests:  # already there (within tolerance) but infeasible: select again
             # (with the paper's failure handling, a pose chosen after a stop short may be where the
@@ -709,6 +722,7 @@ class Episode:
         self.n_requests += 1
         self.request_t = self.t
         self.moved_since_request = False
+        self._response = ResponseWatch(r, self.body) if self.body is not None else None
         self.emit(
             ev.RequestShown(
                 self._rel(),
@@ -725,6 +739,10 @@ class Episode:
         return True
 
     def _phase_await_response(self) -> bool:  # A1.8: the user moves, then stops
+        if self._response is not None and self.body is not None:  # a move the stop test cannot see
+            self._response.feed(self.t, self.body)
+            if self.t - self.request_t >= self.settings.response_min_s and self._response.answered(self.t):
+                self.moved_since_request = True
         if self.moved_since_request and self._ready():
             self.phase = Phase.CHECK
             return True

@@ -1,9 +1,11 @@
 """planInteractions (Algorithm 1 line 7): the requests that take the user to a new placement.
 
 The paper's order (section 3.4): x first, then y, then z, then the rotation,
-skipping every axis already within tolerance. x and y are asked of the whole
+skipping every axis already within tolerance (the engine asks the heights
+after the rotation: ``InteractionSettings.heights_after_turn``). x and y are asked of the whole
 user (forwards/backwards/left/right on the torso); z of the parts that have a
-height target (``up(0.2)`` on the left arm lifts only that arm); the rotation
+height target (``up(0.2)`` on the left arm lifts only that arm, ``down(0.1)`` on
+the head lowers only the head, by the knees and a lean); the rotation
 of the whole user, about the vertical axis through the torso.
 
 Each request carries expectations <b, L, TOL> for the parts it moves: the
@@ -42,6 +44,13 @@ class InteractionSettings:
     """[rad] a yaw offset this small needs no request."""
     tolerance: tuple[float, ...] = field(default=DEFAULT_TOLERANCE)
     """(7,) expectation tolerance of every request."""
+    heights_after_turn: bool = False
+    """Ask the height targets (``z_targets``: an arm lifted, the head lowered) after the turn,
+    not before it as the paper orders them. The engine does (:data:`POSTURE_LAST`): a height
+    target is the posture the task is done in, which P checked at the new placement only.
+    Lifted before the turn, while the person still faced the robot, a seated person's hand
+    came within 0.4 m of the head camera and every frame was rejected (``out_of_range``)
+    until the episode ended ``tracker_lost`` (the jacket sleeve for ``tall_wheelchair``)."""
 
     def __post_init__(self) -> None:
         if not (self.skip_m > 0 and self.skip_rad > 0):
@@ -63,6 +72,27 @@ def arm_lift_tolerance(tol: np.ndarray) -> np.ndarray:
     out[:2] = np.maximum(out[:2], ARM_LIFT_XY_TOL_M)
     out[3:] = 2.0  # any orientation (quaternion components lie in [-1, 1])
     return out
+
+
+HEAD_LOWER_X_TOL_M = 0.35  # [m] a head lowered by a lean at the hips also comes forwards (~0.3 m for 15 cm)
+
+
+def head_height_tolerance(tol: np.ndarray) -> np.ndarray:
+    """TOL of an up/down request on the head: its height, and where it stays sideways.
+
+    A person lowers the head by bending the knees (or slumping in a chair)
+    and then leaning forwards at the hips (``app.simuser.reach``): a lean
+    brings the head towards the robot and pitches it, neither of which the
+    request asked for or can be expected to a few cm.
+    """
+    out = np.array(tol, dtype=float)
+    out[0] = max(out[0], HEAD_LOWER_X_TOL_M)
+    out[3:] = 2.0  # any orientation (quaternion components lie in [-1, 1])
+    return out
+
+
+POSTURE_LAST = InteractionSettings(heights_after_turn=True)
+"""The engine's settings: the paper's order, the task's posture taken last (see the field)."""
 
 
 def parts_moved(part: str) -> tuple[str, ...]:
@@ -107,10 +137,16 @@ def make_request(
     tolerance: Sequence[float] | np.ndarray = DEFAULT_TOLERANCE,
 ) -> RepositioningRequest:
     """One request, ``action(amount)`` on ``part`` [m or rad], with expectations from ``current``."""
+    if not (isinstance(amount, (int, float, np.floating)) and np.isfinite(amount) and amount > 0):
+        raise InvalidInputError(
+            f"request amount must be positive and finite ([m] for a move, [rad] for a turn); got {amount!r}"
+        )
     after = expected_body(current, action, amount, part)
     tol = np.asarray(tolerance, dtype=float)
     if part.endswith("_arm") and ACTION_AXIS[check_action(action)] == "z":
         tol = arm_lift_tolerance(tol)
+    elif part == "head" and ACTION_AXIS[check_action(action)] == "z":
+        tol = head_height_tolerance(tol)
     expectations = tuple(Expectation(after[p], tol) for p in parts_moved(part))
     return RepositioningRequest(
         check_action(action), float(amount), part, expectations, phrase(action, amount, part)
@@ -142,13 +178,16 @@ def plan_interactions(
     for d, (neg, pos) in ((tx - cx, ("forwards", "backwards")), (ty - cy, ("left", "right"))):
         if abs(d) > settings.skip_m:
             steps.append((neg if d < 0 else pos, abs(d), "torso"))
+    heights: list[tuple[str, float, str]] = []
     for part, z in (z_targets or {}).items():
         d = float(z) - current.value(part, "z")
         if abs(d) > settings.skip_m:
-            steps.append(("down" if d < 0 else "up", abs(d), part))
+            heights.append(("down" if d < 0 else "up", abs(d), part))
+    turn: list[tuple[str, float, str]] = []
     dyaw = wrap_angle(tyaw - cyaw)
     if abs(dyaw) > settings.skip_rad:
-        steps.append(("turn_right" if dyaw < 0 else "turn_left", abs(dyaw), "torso"))
+        turn.append(("turn_right" if dyaw < 0 else "turn_left", abs(dyaw), "torso"))
+    steps += turn + heights if settings.heights_after_turn else heights + turn
     requests, body = [], current
     for action, amount, part in steps:
         requests.append(make_request(action, amount, part, body, settings.tolerance))

@@ -1,8 +1,9 @@
 """The simulated user's posture as a state vector, moved along min-jerk segments.
 
-State vector (``STATE_SIZE`` = 10): placement ``x, y`` [m] and ``yaw`` [rad],
+State vector (``STATE_SIZE`` = 11): placement ``x, y`` [m] and ``yaw`` [rad],
 ``dz`` [m] (knees bent < 0, on the toes > 0), then the left and the right
-arm's flexion, abduction, elbow [rad] (``app.body.person.ArmPose``).
+arm's flexion, abduction, elbow [rad] (``app.body.person.ArmPose``), then
+``lean`` [rad], the trunk pitched forwards about the hips (> 0).
 
 A :class:`Timeline` is a piecewise trajectory of that vector: each segment
 moves from one state to another along a straight line in state space with the
@@ -23,15 +24,20 @@ import numpy as np
 
 from app.body.person import ArmPose, Placement, arm_angles
 
-STATE_SIZE = 10
+STATE_SIZE = 11
 X, Y, YAW, DZ = 0, 1, 2, 3
 ARM_SLICE = {"left": slice(4, 7), "right": slice(7, 10)}
+ARMS = slice(4, 10)
+LEAN = 10
 FLEXION = {"left": 4, "right": 7}
 
 
-def make_state(placement: Placement, left: ArmPose, right: ArmPose, dz: float = 0.0) -> np.ndarray:
+def make_state(
+    placement: Placement, left: ArmPose, right: ArmPose, dz: float = 0.0, lean: float = 0.0
+) -> np.ndarray:
     s = np.empty(STATE_SIZE)
     s[:4] = (placement.x, placement.y, placement.yaw, dz)
+    s[LEAN] = lean
     s[ARM_SLICE["left"]] = arm_angles(left)
     s[ARM_SLICE["right"]] = arm_angles(right)
     return s

@@ -25,13 +25,14 @@ from app.body.person import (
 from app.simuser import calibration as cal
 from app.simuser.bodyview import part_values
 from app.simuser.limits import Limit
-from app.simuser.motion import ARM_SLICE, DZ, FLEXION, STATE_SIZE, YAW, X, Y
+from app.simuser.motion import ARM_SLICE, DZ, FLEXION, LEAN, STATE_SIZE, YAW, X, Y
 from app.skeleton import JOINT_NAMES
 
 _TRUNK_AND_LEGS = np.array([i for i, n in enumerate(JOINT_NAMES) if not n.endswith(("elbow", "hand"))])
 
 # The body's own range of motion (not a hidden limit: every person has it).
 DZ_RANGE = {False: (-0.25, 0.05), True: (-0.08, 0.04)}  # [m] standing: knees to toes; seated: slump
+LEAN_RANGE = (0.0, np.radians(40.0))  # [rad] trunk pitched forwards at the hips (upright .. a deep lean)
 FLEXION_RANGE = (0.0, np.radians(170.0))  # [rad] shoulder flexion (hanging .. overhead)
 ABDUCTION_RANGE = (0.0, np.radians(170.0))
 ELBOW_RANGE = (0.0, np.radians(145.0))
@@ -60,6 +61,7 @@ class BodyKinematics:
         self.lo = np.full(STATE_SIZE, -np.inf)
         self.hi = np.full(STATE_SIZE, np.inf)
         self.lo[DZ], self.hi[DZ] = lo, hi
+        self.lo[LEAN], self.hi[LEAN] = LEAN_RANGE
         for side in ("left", "right"):
             sl = ARM_SLICE[side]
             self.lo[sl] = (FLEXION_RANGE[0], ABDUCTION_RANGE[0], ELBOW_RANGE[0])
@@ -77,7 +79,9 @@ class BodyKinematics:
     def joints(self, states: np.ndarray) -> np.ndarray:
         """(N, 15, 3) world joints [m] of (N, STATE_SIZE) states."""
         s = np.atleast_2d(states)
-        j = skeletons_person_frame(self.model, s[:, ARM_SLICE["left"]], s[:, ARM_SLICE["right"]], s[:, DZ])
+        j = skeletons_person_frame(
+            self.model, s[:, ARM_SLICE["left"]], s[:, ARM_SLICE["right"]], s[:, DZ], s[:, LEAN]
+        )
         return placements_to_world(j, s[:, X], s[:, Y], s[:, YAW])
 
     def robot_distance(self, states: np.ndarray, joints: np.ndarray | None = None) -> np.ndarray:
@@ -170,3 +174,28 @@ def arm_state_for_height(kin: BodyKinematics, state: np.ndarray, side: str, dz: 
 def arm_pose_for_height(kin: BodyKinematics, state: np.ndarray, side: str, dz: float) -> ArmPose:
     s = arm_state_for_height(kin, state, side, dz)
     return ArmPose(*map(float, s[ARM_SLICE[side]]))
+
+
+def head_state_for_height(kin: BodyKinematics, state: np.ndarray, dz: float) -> np.ndarray:
+    """A state whose head is ``dz`` [m] higher (lower if < 0): the paper's up/down on the head.
+
+    Asked to lower the head, a person first bends the knees (standing) or
+    slumps (seated) within ``DZ_RANGE``, then leans the trunk forwards at the
+    hips for the rest (``LEAN_RANGE``: a lean also brings the head forwards,
+    which the request's expectation allows for). Asked to raise it, they undo
+    a lean first, then straighten (or rise on the toes, sit up). As far as the
+    body's range allows when the height cannot be reached.
+    """
+    out = kin.clamp(state)
+    goal = part_values(kin.joints(out), (("head", "z"),))[0, 0] + dz
+    for i in (DZ, LEAN) if dz < 0 else (LEAN, DZ):
+        grid = np.linspace(kin.lo[i], kin.hi[i], 81)
+        states = np.repeat(out[None], grid.size, axis=0)
+        states[:, i] = grid
+        z = part_values(kin.joints(states), (("head", "z"),))[:, 0]
+        if z.min() <= goal <= z.max():  # z is monotonic in either coordinate over its range
+            order = np.argsort(z)
+            out[i] = float(np.interp(goal, z[order], grid[order]))
+            break
+        out[i] = grid[int(np.argmin(np.abs(z - goal)))]  # as far as this coordinate goes
+    return out

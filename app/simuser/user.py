@@ -8,9 +8,11 @@ What it does (DESIGN section 6; numbers in ``app.simuser.calibration``):
   (with a small relative error) along a min-jerk profile at their speeds.
   forwards/backwards/left/right move the whole body (for any part), turns
   rotate it about the point below the pelvis, up/down on an arm raise or lower
-  that arm (shoulder flexion), up/down on head or torso bend or stretch the
-  knees. A hidden limit or the robot's base in the way ends the move short,
-  where the person then stays (``app.simuser.reach``).
+  that arm (shoulder flexion), up/down on the torso bend or stretch the knees
+  (a seated person slumps or sits up), up/down on the head do that and then
+  lean the trunk forwards at the hips, or undo the lean
+  (``app.simuser.reach.head_state_for_height``). A hidden limit or the
+  robot's base in the way ends the move short, where the person then stays (``app.simuser.reach``).
 - While the robot moves (:meth:`set_robot_moving`) the person fidgets now and
   then (Poisson, ``fidget_rate_per_min``): an arm raised by
   ``fidget_amplitude_m`` or a shift of the body, a pause, and back.
@@ -40,7 +42,9 @@ import numpy as np
 from app.body.person import (
     FOREARM_TO_PALM,
     HANGING,
+    HIP,
     ON_ARMRESTS,
+    SHOULDER,
     UPPER_ARM,
     ArmPose,
     PersonModel,
@@ -55,10 +59,16 @@ from app.requests import RepositioningRequest
 from app.simuser import calibration as cal
 from app.simuser.fidget import Fidgets
 from app.simuser.frames import FrameCache
-from app.simuser.motion import ARM_SLICE, DZ, YAW, Timeline, X, Y, make_state
+from app.simuser.motion import ARM_SLICE, ARMS, DZ, LEAN, YAW, Timeline, X, Y, make_state
 from app.simuser.noise import NoiseStream, joint_noise_sd
 from app.simuser.occlusion import Dropouts, occludes
-from app.simuser.reach import BodyKinematics, Stop, arm_state_for_height, furthest_allowed
+from app.simuser.reach import (
+    BodyKinematics,
+    Stop,
+    arm_state_for_height,
+    furthest_allowed,
+    head_state_for_height,
+)
 from app.simuser.truth import GroundTruth, Response, ground_truth_of
 from app.skeleton import JOINT_INDEX, SkeletonFrame
 
@@ -175,6 +185,8 @@ class SimulatedUser:
         """The posture the person aims for: ``delta`` [m or rad] along the request's axis."""
         if request.axis == "z" and request.part.endswith("_arm"):
             return arm_state_for_height(self.kin, start, request.part.removesuffix("_arm"), delta)
+        if request.axis == "z" and request.part == "head":  # knees or slump, then a lean
+            return head_state_for_height(self.kin, start, delta)
         s = start.copy()
         s[{"x": X, "y": Y, "z": DZ, "yaw": YAW}[request.axis]] += delta
         return s
@@ -301,8 +313,10 @@ class SimulatedUser:
         j, p = self._frames.last_world, self.state_at(t)
         radius = float(np.max(np.hypot(j[:, 0] - p[X], j[:, 1] - p[Y])))
         reach = (UPPER_ARM + FOREARM_TO_PALM) * self.model.height_m
-        arms = float(np.max(np.abs(r[4:])))
-        return math.hypot(r[X], r[Y]) + abs(r[YAW]) * radius + abs(r[DZ]) + arms * reach
+        arms = float(np.max(np.abs(r[ARMS])))
+        trunk = (SHOULDER - HIP) * self.model.height_m + reach  # a lean swings the hands furthest
+        sway = abs(r[YAW]) * radius + abs(r[LEAN]) * trunk
+        return math.hypot(r[X], r[Y]) + sway + abs(r[DZ]) + arms * reach
 
     @_locked
     def ground_truth(self) -> GroundTruth:
