@@ -17,3 +17,8 @@ def check_arm(arm: str) -> ArmName:
 
 def gripper_frame(arm: str) -> str:
     return f"{check_arm(arm)}_gripper"
+
+
+def other_arm(arm: str) -> ArmName:
+    """The arm that is not ``arm``: the one a plan for ``arm`` must keep clear of."""
+    return "left" if check_arm(arm) == "right" else "right"

@@ -57,12 +57,27 @@ class RepositioningRequest:
     """What vision should see once the user stops."""
     text: str
     """The words on Baxter's screen, from the user's side."""
+    also_parts: tuple[str, ...] = ()
+    """Further parts the same action moves at the same time, by the same amount: up(x) on both
+    arms is one request ("Please raise both arms 15 cm"), each arm with its own expectation."""
 
     def __post_init__(self) -> None:
         check_action(self.action)
         check_part(self.part)
+        object.__setattr__(self, "also_parts", tuple(self.also_parts))
+        for p in self.also_parts:
+            check_part(p)
+        if len(set(self.parts)) != len(self.parts) or ("torso" in self.parts and len(self.parts) > 1):
+            raise InvalidInputError(
+                f"a request moves distinct parts, the torso alone (it carries every part); got {self.parts}"
+            )
         if not (np.isfinite(self.amount) and self.amount > 0):
             raise InvalidInputError(f"request amount must be positive; got {self.amount!r}")
+
+    @property
+    def parts(self) -> tuple[str, ...]:
+        """Every part the request asks to move: ``part`` first, then ``also_parts``."""
+        return (self.part, *self.also_parts)
 
     @property
     def axis(self) -> str:

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from app.arms import other_arm
 from app.body.occupancy import OccupancyGrid
 from app.body.parts import BodyState
 from app.engine import events as ev
@@ -325,7 +326,7 @@ class Episode:
         if self.phase is not Phase.AWAIT_RESPONSE:
             return
         r = self.requests[self.request_index]
-        if part == r.part and self.t - self.request_t >= self.settings.response_min_s - 1e-9:
+        if part in r.parts and self.t - self.request_t >= self.settings.response_min_s - 1e-9:
             self.moved_since_request = True
 
     def _check_robot(self) -> bool:
@@ -564,6 +565,7 @@ class Episode:
                 self.grid,
                 seed=int(self.rng.integers(2**31)),
                 time_budget_s=self.settings.plan_budget_s,
+                other_arm_q=self.robot.q(other_arm(goal.arm), self.t),  # where it really is, not home
             )
             self._plan_wait = PlanWait.start(self.planner.plan(req), self.t, self.settings.variants)
         if not self._plan_wait.ready(self.t):

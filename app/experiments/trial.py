@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from app.arms import other_arm
 from app.body.capsules import skeleton_grid
 from app.body.person import Placement, wheelchair
 from app.clock import SimulatedClock
@@ -125,7 +126,13 @@ class _Audit:
             self._refresh_grid(truth)
         for arm in ("left", "right"):
             q = self.robot.q(arm, t)
-            if self.robot.is_moving(t, arm) and not self.world.audit_checker(arm).is_valid(q):
+            if not self.robot.is_moving(t, arm):
+                continue
+            checker = self.world.audit_checker(arm)
+            other = self.robot.q(other_arm(arm), t)  # the true other arm, where the plan had to keep clear
+            if not np.array_equal(other, checker.other_arm_q):
+                checker.set_other_arm(other)  # a rebuild (ms): the other arm stands still while one moves
+            if not checker.is_valid(q):
                 self.collisions += 1
                 if len(self.collided_at) < 5:
                     self.collided_at.append(

@@ -31,13 +31,19 @@ def amount_words(action: str, amount: float) -> str:
     return f"{round_to_step(amount * 100.0, STEP_CM)} cm"
 
 
-def phrase(action: str, amount: float, part: str = "torso") -> str:
-    """The screen text for ``action(amount)`` on ``part``: "Please move 30 cm towards me"."""
+def phrase(action: str, amount: float, part: str = "torso", also_parts: tuple[str, ...] = ()) -> str:
+    """The screen text for ``action(amount)`` on ``part`` (and ``also_parts``, moved alike):
+    "Please move 30 cm towards me", "Please raise both arms 15 cm"."""
     check_part(part)
+    for p in also_parts:
+        check_part(p)
     a = amount_words(action, amount)
     if part == "torso":
         return _whole_body(action, a)
     what = PART_WORDS[part]
+    if also_parts:
+        both = {part, *also_parts} == {"left_arm", "right_arm"}
+        what = "both arms" if both else " and ".join(PART_WORDS[p] for p in (part, *also_parts))
     if action in ("up", "down"):
         verb = "raise" if action == "up" else "lower"
         return f"Please {verb} {what} {a}"

@@ -26,6 +26,7 @@ from app.body.parts import BODY_PARTS, BodyPartPose, BodyState, check_part
 from app.errors import InvalidInputError
 from app.expectation import Expectation
 from app.geometry import Pose, pose_tolerance, quat_from_yaw, quat_multiply, rot_z, wrap_angle
+from app.interaction.both_arms import Step, join_arms
 from app.interaction.phrasing import phrase
 from app.requests import ACTION_AXIS, ACTION_SIGN, RepositioningRequest, check_action
 
@@ -135,28 +136,35 @@ def make_request(
     part: str,
     current: BodyState,
     tolerance: Sequence[float] | np.ndarray = DEFAULT_TOLERANCE,
+    also_parts: Sequence[str] = (),
 ) -> RepositioningRequest:
-    """One request, ``action(amount)`` on ``part`` [m or rad], with expectations from ``current``."""
+    """One request, ``action(amount)`` on ``part`` [m or rad], with expectations from ``current``.
+
+    ``also_parts``: further parts the same action moves at once (both arms), each expected
+    ``amount`` further along the action's axis, each with its own expectation."""
     if not (isinstance(amount, (int, float, np.floating)) and np.isfinite(amount) and amount > 0):
         raise InvalidInputError(
             f"request amount must be positive and finite ([m] for a move, [rad] for a turn); got {amount!r}"
         )
     after = expected_body(current, action, amount, part)
+    for p in also_parts:
+        after = expected_body(after, action, amount, p)
     tol = np.asarray(tolerance, dtype=float)
     if part.endswith("_arm") and ACTION_AXIS[check_action(action)] == "z":
         tol = arm_lift_tolerance(tol)
     elif part == "head" and ACTION_AXIS[check_action(action)] == "z":
         tol = head_height_tolerance(tol)
-    expectations = tuple(Expectation(after[p], tol) for p in parts_moved(part))
-    return RepositioningRequest(
-        check_action(action), float(amount), part, expectations, phrase(action, amount, part)
-    )
+    moved = (*parts_moved(part), *also_parts)
+    expectations = tuple(Expectation(after[p], tol) for p in moved)
+    also = tuple(also_parts)
+    words = phrase(action, amount, part, also)
+    return RepositioningRequest(check_action(action), float(amount), part, expectations, words, also)
 
 
 def rebase_request(request: RepositioningRequest, current: BodyState) -> RepositioningRequest:
     """The same request with expectations recomputed from ``current`` (where the user is now)."""
     tol = request.expectations[0].tolerance if request.expectations else DEFAULT_TOLERANCE
-    return make_request(request.action, request.amount, request.part, current, tol)
+    return make_request(request.action, request.amount, request.part, current, tol, request.also_parts)
 
 
 def plan_interactions(
@@ -174,24 +182,27 @@ def plan_interactions(
     """
     tx, ty, tyaw = _triple(target_placement, "target placement")
     cx, cy, cyaw = _triple(placement, "placement") if placement is not None else current_placement(current)
-    steps: list[tuple[str, float, str]] = []
+    steps: list[Step] = []
     for d, (neg, pos) in ((tx - cx, ("forwards", "backwards")), (ty - cy, ("left", "right"))):
         if abs(d) > settings.skip_m:
-            steps.append((neg if d < 0 else pos, abs(d), "torso"))
-    heights: list[tuple[str, float, str]] = []
+            steps.append((neg if d < 0 else pos, abs(d), "torso", ()))
+    heights: list[Step] = []
     for part, z in (z_targets or {}).items():
         d = float(z) - current.value(part, "z")
         if abs(d) > settings.skip_m:
-            heights.append(("down" if d < 0 else "up", abs(d), part))
-    turn: list[tuple[str, float, str]] = []
+            heights.append(("down" if d < 0 else "up", abs(d), part, ()))
+    heights = join_arms(heights, settings.skip_m)  # both arms to lift: one request, not two
+    turn: list[Step] = []
     dyaw = wrap_angle(tyaw - cyaw)
     if abs(dyaw) > settings.skip_rad:
-        turn.append(("turn_right" if dyaw < 0 else "turn_left", abs(dyaw), "torso"))
+        turn.append(("turn_right" if dyaw < 0 else "turn_left", abs(dyaw), "torso", ()))
     steps += turn + heights if settings.heights_after_turn else heights + turn
     requests, body = [], current
-    for action, amount, part in steps:
-        requests.append(make_request(action, amount, part, body, settings.tolerance))
-        body = expected_body(body, action, amount, part)
+    for action, amount, part, also in steps:
+        r = make_request(action, amount, part, body, settings.tolerance, also)
+        requests.append(r)
+        for p in r.parts:
+            body = expected_body(body, action, amount, p)
     return tuple(requests)
 
 

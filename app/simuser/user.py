@@ -96,6 +96,12 @@ def camera_pose(camera) -> Pose:
     return pose
 
 
+def _joined(stops: list[Stop]) -> Stop:
+    """One Stop for a request on several parts: the least fraction made, every part's reason."""
+    why = "; ".join(dict.fromkeys(s.blocked_by for s in stops if s.blocked_by is not None))
+    return Stop(min(s.fraction for s in stops), why or None)
+
+
 class SimulatedUser:
     """A person in front of Baxter, driven by screen requests, the operator and time."""
 
@@ -164,12 +170,16 @@ class SimulatedUser:
         if followed:
             start = self._base.at(t_start)
             factor = float(np.clip(1.0 + self.profile.accuracy_sd * self._rng.standard_normal(), 0.5, 1.5))
-            wanted = self._requested_state(request, start, request.signed_delta * factor)
-            target = self.kin.clamp(wanted)
-            stop = furthest_allowed(self.kin, start, target, self.profile.limits)
-            if stop.blocked_by is None and not np.allclose(target, wanted):
-                stop = Stop(1.0, "range of motion")
-            end = start + stop.fraction * (target - start)
+            end, stops = start.copy(), []
+            for part in request.parts:  # each its own move: an arm held at its limit holds the other not
+                wanted = self._requested_state(request, start, request.signed_delta * factor, part)
+                target = self.kin.clamp(wanted)
+                one = furthest_allowed(self.kin, start, target, self.profile.limits)
+                if one.blocked_by is None and not np.allclose(target, wanted):
+                    one = Stop(1.0, "range of motion")
+                end += one.fraction * (target - start)
+                stops.append(one)
+            stop = stops[0] if len(stops) == 1 else _joined(stops)
             duration = self._duration(start, end)
             self._schedule(t_start, duration, end)
         self._responding = (request, t_start + duration)
@@ -181,11 +191,15 @@ class SimulatedUser:
         """The episode engine's UserSide port: same as :meth:`show_request`."""
         self.show_request(request, text)
 
-    def _requested_state(self, request: RepositioningRequest, start: np.ndarray, delta: float) -> np.ndarray:
-        """The posture the person aims for: ``delta`` [m or rad] along the request's axis."""
-        if request.axis == "z" and request.part.endswith("_arm"):
-            return arm_state_for_height(self.kin, start, request.part.removesuffix("_arm"), delta)
-        if request.axis == "z" and request.part == "head":  # knees or slump, then a lean
+    def _requested_state(
+        self, request: RepositioningRequest, start: np.ndarray, delta: float, part: str | None = None
+    ) -> np.ndarray:
+        """The posture the person aims for: ``part`` (default the request's) ``delta`` [m or rad]
+        along the request's axis."""
+        part = request.part if part is None else part
+        if request.axis == "z" and part.endswith("_arm"):
+            return arm_state_for_height(self.kin, start, part.removesuffix("_arm"), delta)
+        if request.axis == "z" and part == "head":  # knees or slump, then a lean
             return head_state_for_height(self.kin, start, delta)
         s = start.copy()
         s[{"x": X, "y": Y, "z": DZ, "yaw": YAW}[request.axis]] += delta
