@@ -58,9 +58,7 @@ def test_rrt_connect_starved_mid_search_finds_the_path_a_quiet_host_finds():
     assert starved.elapsed_ms > 500 and starved.cpu_ms < 500 and starved.budget_hit is None
 
 
-def test_ik_starved_mid_search_goes_on_to_a_solution():
-    from _robot import goal_at
-
+def test_ik_starved_mid_search_goes_on_to_a_solution(goal_at):
     from app.robot.collision import CollisionChecker
     from app.robot.ik import IKSettings, IKSolver
     from app.robot.model import default_baxter

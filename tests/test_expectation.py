@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from _vision import person_joints
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,8 +19,12 @@ from app.vision.body_parts import body_state
 TOL = np.array([0.05, 0.05, 0.05, 0.1, 0.1, 0.1, 0.1])
 
 
-def _body(x=1.5, y=0.0, yaw=0.0) -> BodyState:
-    return body_state(SkeletonFrame(0.0, person_joints(x, y, yaw), "world"))
+@pytest.fixture(scope="module")
+def _body(person_joints):
+    def _body(x=1.5, y=0.0, yaw=0.0) -> BodyState:
+        return body_state(SkeletonFrame(0.0, person_joints(x, y, yaw), "world"))
+
+    return _body
 
 
 def _expect(body: BodyState, part: str, dx=0.0, dy=0.0, dz=0.0, yaw=0.0, tol=TOL) -> Expectation:
@@ -30,7 +33,7 @@ def _expect(body: BodyState, part: str, dx=0.0, dy=0.0, dz=0.0, yaw=0.0, tol=TOL
     return Expectation(BodyPartPose(part, pose), tol)  # type: ignore[arg-type]
 
 
-def test_a_user_where_expected_meets_every_expectation():
+def test_a_user_where_expected_meets_every_expectation(_body):
     body = _body()
     result = verify_expectation([_expect(body, p) for p in body.parts], body)
     assert result.met and set(result.parts) == set(body.parts) and result.failed_parts() == []
@@ -38,7 +41,7 @@ def test_a_user_where_expected_meets_every_expectation():
         assert check.met and check.within.all() and np.allclose(check.errors, 0) and check.shortfall == {}
 
 
-def test_a_user_who_stopped_short_of_forwards_shows_which_axis_and_how_much():
+def test_a_user_who_stopped_short_of_forwards_shows_which_axis_and_how_much(_body):
     # asked to come 0.3 m forwards (-x); stopped after 0.1 m
     start = _body(1.5)
     now = _body(1.4)
@@ -51,7 +54,7 @@ def test_a_user_who_stopped_short_of_forwards_shows_which_axis_and_how_much():
     assert check.shortfall == {"x": pytest.approx(-0.2)}  # 0.2 m further along -x was needed
 
 
-def test_a_turn_that_fell_short_reports_a_yaw_shortfall():
+def test_a_turn_that_fell_short_reports_a_yaw_shortfall(_body):
     start, now = _body(yaw=0.0), _body(yaw=0.2)
     result = verify_expectation([_expect(start, "head", yaw=0.6)], now)
     assert not result.met
@@ -59,7 +62,7 @@ def test_a_turn_that_fell_short_reports_a_yaw_shortfall():
     assert set(result.parts["head"].shortfall) == {"yaw"}
 
 
-def test_tolerances_can_be_overridden_for_all_or_per_expectation():
+def test_tolerances_can_be_overridden_for_all_or_per_expectation(_body):
     start, now = _body(1.5), _body(1.46)
     e = [_expect(start, "torso"), _expect(start, "head")]
     assert verify_expectation(e, now).met  # 4 cm is within 5 cm
@@ -69,7 +72,7 @@ def test_tolerances_can_be_overridden_for_all_or_per_expectation():
     assert not r.parts["torso"].met and r.parts["head"].met
 
 
-def test_bad_requests_are_refused():
+def test_bad_requests_are_refused(_body):
     body = _body()
     e = _expect(body, "torso")
     with pytest.raises(InvalidInputError):

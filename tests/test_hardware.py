@@ -1,6 +1,6 @@
 """Choosing the robot and tracker of a run, live trackers on the engine clock, robot faults in the engine.
 
-None of these needs ROS: tests/test_ros.py runs the ROS parts against a real master.
+None of these needs ROS: tests/ros/test_real_master.py runs the ROS parts against a real master.
 """
 
 from __future__ import annotations
@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _sim import sim_world
 
 from app.body.person import Placement
 from app.clock import SimulatedClock
@@ -45,10 +44,10 @@ def test_the_tracker_choices_of_run_and_a_bad_one_names_the_valid_forms():
             SourceSpec.parse(bad)
 
 
-def test_the_ros_source_without_ros_hardware_says_how_to_get_it():
+def test_the_ros_source_without_ros_hardware_says_how_to_get_it(sim_world):
     from app.session.runner import SessionRunner
 
-    runner = SessionRunner(world=sim_world(), clock=SimulatedClock())
+    runner = SessionRunner(world=sim_world, clock=SimulatedClock())
     with pytest.raises(InvalidInputError, match="--tracker ros"):
         runner.choose_source(SourceSpec("ros"))
     assert runner.source.kind == "simulated"
@@ -146,8 +145,8 @@ def _hat_user(world, clock):
     return SimulatedUser(profile, world.camera, seed=1, clock=clock, start=Placement(0.75, 0.0, 0.0))
 
 
-def test_a_robot_fault_halts_the_arm_ends_the_episode_and_says_why():
-    world, clock = sim_world(), SimulatedClock()
+def test_a_robot_fault_halts_the_arm_ends_the_episode_and_says_why(sim_world):
+    world, clock = sim_world, SimulatedClock()
     user = _hat_user(world, clock)
     robot = _EStoppedBaxter(world.baxter, after_s=0.5)
     episode, events = _run(robot, world, clock, user)
@@ -166,8 +165,8 @@ def test_a_robot_fault_halts_the_arm_ends_the_episode_and_says_why():
     assert again == fault
 
 
-def test_joint_states_gone_quiet_hold_the_episode_until_they_are_back_then_it_replans():
-    world, clock = sim_world(), SimulatedClock()
+def test_joint_states_gone_quiet_hold_the_episode_until_they_are_back_then_it_replans(sim_world):
+    world, clock = sim_world, SimulatedClock()
     robot = _QuietBaxter(world.baxter, after_s=0.5)
     episode, events = _run(robot, world, clock, _hat_user(world, clock))
     kinds = [e.kind for e in events]
@@ -181,8 +180,8 @@ def test_joint_states_gone_quiet_hold_the_episode_until_they_are_back_then_it_re
     assert episode.outcome == "success"
 
 
-def test_a_transient_fault_that_lasts_ends_the_episode():
-    world, clock = sim_world(), SimulatedClock()
+def test_a_transient_fault_that_lasts_ends_the_episode(sim_world):
+    world, clock = sim_world, SimulatedClock()
     robot = _QuietBaxter(world.baxter, after_s=0.5)
     robot.fault = lambda t: (
         RobotFaultReport("joint_states_quiet", "quiet", transient=True) if robot.started is not None else None

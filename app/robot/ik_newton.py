@@ -7,7 +7,7 @@ gripper's placement and its Jacobian (columns z_i x (p - o_i) and z_i, base
 axes: pinocchio's LOCAL_WORLD_ALIGNED), the paper's tolerance test, the error,
 a 6x6 Cholesky solve, the step limit and the joint-limit clamp, in ~1 us,
 against ~20 us for the same step through pinocchio from Python.
-``tests/test_robot_ik.py`` compares the kernel's kinematics with pinocchio's.
+``tests/robot/test_ik.py`` compares the kernel's kinematics with pinocchio's.
 
 Error: position error with the part inside ``box`` removed (the solver aims
 inside the tolerance box instead of at its centre, as TRAC-IK does), and the

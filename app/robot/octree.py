@@ -27,7 +27,7 @@ def surface_voxels(points: np.ndarray, resolution: float) -> np.ndarray:
     a voxel with an empty face neighbour (of the cubes around a face, edge or
     corner of the boundary, some occupied one is face-adjacent to an empty
     one). So the surface gives the same answers as the solid
-    (tests/test_robot_collision.py compares both), and an octree of ~1/4 of the
+    (tests/robot/test_collision.py compares both), and an octree of ~1/4 of the
     voxels builds and frees ~2-4x faster.
     """
     if len(points) == 0:

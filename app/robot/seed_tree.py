@@ -10,7 +10,7 @@ leaf order, so that each leaf is read from one place. The search is the usual
 exact one (nearest child first, the other only while it may hold something
 nearer than the k-th best, with the per-dimension offsets of Arya and Mount
 for the bound), in numba. Distances are computed in float64 from the float32
-features; ``tests/test_robot_seeds.py`` compares the answers with scipy's
+features; ``tests/robot/test_seeds.py`` compares the answers with scipy's
 cKDTree.
 """
 

@@ -6,7 +6,7 @@ stop, not some other point of the body model. Positions are computed here
 for many skeletons at once with vision's own rule and constants (head and
 torso joints, the arm's centre of mass from Winter's segment masses); yaw
 goes through ``app.vision.body_parts.body_state`` itself, one skeleton at a
-time. ``tests/test_simuser_reach.py`` checks the two agree.
+time. ``tests/simuser/test_reach.py`` checks the two agree.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ is taken as ~2.5 s, which leaves ~7.2 s for the person's side: from the prompt
 appearing to the vision module seeing the person stopped again (its gamma,
 0.6 s, included). That is ``PERSON_SIDE_TARGET_S``; the shipped profiles
 meet it on average for a typical 0.4 m request (measured through the vision
-pipeline by ``tests/test_simuser_calibration.py``: tall ~6 s, short ~8 s,
+pipeline by ``tests/simuser/test_calibration.py``: tall ~6 s, short ~8 s,
 in a wheelchair ~0.4 s more). Where planning takes no simulated time (the
 batch experiments), the robot's share is smaller than 2.5 s and both columns A
 and B land below the paper's by about the paper's planning and computing
@@ -68,7 +68,7 @@ above these):
   99th percentile for head and torso, 6 degrees at most for the orientations),
   and a still person shows no spurious "moving" in 30 simulated minutes with
   the vision defaults (gamma 0.6 s, epsilon 4 cm and 10 degrees; checked by
-  ``tests/test_simuser_user.py``). First-order
+  ``tests/simuser/test_user.py``). First-order
   autoregressive in time. Three quarters of the trunk's variance is common to
   the whole skeleton (1.5 s time constant: the tracker fits the whole body at
   once, so neighbouring joints err together; independent errors on neck and

@@ -36,7 +36,7 @@ def client_address(server, client) -> str:
     """The browser's address and port as viser's websocket saw it ("127.0.0.1:53122").
 
     viser 1.1 has no public way to read it: this is the one place that reaches into its
-    websocket server, and tests/test_ui_gate.py fails loudly if viser changes that. A
+    websocket server, and tests/ui/test_gate.py fails loudly if viser changes that. A
     connection already gone is named by its client id.
     """
     try:

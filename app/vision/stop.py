@@ -29,7 +29,7 @@ moving, as the new sample lies within epsilon of the whole still past;
 never delayed.
 
 Defaults, set on the Kinect v2 recordings of ``data/kinect2`` (tests in
-tests/test_vision_stop.py): gamma 0.6 s, epsilon 4 cm, 10 degrees. With
+tests/vision/test_stop.py): gamma 0.6 s, epsilon 4 cm, 10 degrees. With
 gamma 0.3 s a hand held up for a moment already counts as stopped (the first
 hand raise of joints.csv splits in two, so do the gestures of Ges02/Ges05);
 with 1.0 s every stop is reported 0.4 s later. With epsilon 3 cm the jitter

@@ -1,0 +1,106 @@
+"""The live recorder killed at random moments: what was committed stays readable and replays."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from sqlalchemy import text
+from sqlmodel import Session, select
+
+from app.engine import events as ev
+from app.replay.loader import EpisodeReplay
+from app.snapshot import ARMS, Snapshot, final_snapshot, record_items, reduce, stored_events
+from app.storage import episodes as ep_store
+from app.storage.db import create_engine_for
+from app.storage.models import EpisodeRow
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN = """
+import sys
+from tests.support.sim import TEST_PARAMS, sim_world
+from app.clock import SimulatedClock
+from app.session.commands import StartEpisode
+from app.session.recorder import Recorder
+from app.session.runner import SessionRunner
+runner = SessionRunner(sim_world().planner, clock=SimulatedClock(), recorder=Recorder(sys.argv[1]),
+                       feasible_params=TEST_PARAMS)
+said = False
+while True:  # episodes one after another until killed
+    runner.put(StartEpisode(profile="short_wheelchair"))
+    runner.step_for(1 / 30)
+    if not said and runner.episode_id is not None:
+        print("recording", flush=True)  # an episode row exists: its events and frames are being written
+        said = True
+    runner.run_until_done(120)
+"""
+
+
+@pytest.mark.slow
+def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
+    url = f"sqlite:///{tmp_path / 'crash.sqlite'}"
+    rng = random.Random(9)
+    for i in range(2):
+        proc = subprocess.Popen(
+            [sys.executable, "-c", RUN, url], cwd=ROOT, stdout=subprocess.PIPE, text=True, env=os.environ
+        )
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "recording"
+        if i == 0:  # the first kill comes while the safety monitor's speed changes are being written
+            _wait_for(url, "speed_scaled", proc)
+        time.sleep(rng.uniform(0.5, 5.0))  # mid-episode: events, frames and learning being written
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(30)
+    scaled = 0
+    with Session(create_engine_for(url)) as session:
+        episodes = session.exec(select(EpisodeRow)).all()
+        assert episodes, "something was committed before the kills"
+        for row in episodes:
+            record = ep_store.load_episode(session, int(row.id))  # type: ignore[arg-type]
+            seqs = [e.seq for e in record.events]
+            assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+            if not record.events:
+                continue
+            assert record.events[0].kind == "episode_started"
+            s = final_snapshot(record_items(stored_events(record.events), record.frames))
+            assert s.started and s.user == "short_wheelchair", "a cut-off record still replays"
+            scaled += _speed_record_is_gapless(stored_events(record.events))
+            replay = EpisodeReplay(session, int(row.id))  # type: ignore[arg-type]
+            end = replay.at(replay.duration)
+            if row.outcome is not None:  # finished, or killed and marked interrupted by a later start
+                assert end.outcome == row.outcome, "the replay ends in the stored outcome"
+    assert scaled > 0, "the safety monitor's speed scaling was recorded before the kills"
+
+
+def _speed_record_is_gapless(events) -> int:
+    """Replaying up to each recorded speed change gives the robot's own trajectory clock then: no change
+    was lost in between (a kill cuts the record's tail only). Returns the changes checked."""
+    s, n = Snapshot(), 0
+    for e in events:
+        if isinstance(e, ev.SpeedScaled) and e.tau is not None and s.motions:
+            m = s.motions[ARMS.index(e.arm)]
+            assert m.trajectory is not None and abs(m.tau(e.t) - e.tau) < 1e-6, (e, m.tau(e.t))
+            n += 1
+        s = reduce(s, e)
+    return n
+
+
+def _wait_for(url: str, kind: str, proc: subprocess.Popen, timeout_s: float = 300.0) -> None:
+    """Until the record holds an event of ``kind`` (the recorder commits within 0.5 s)."""
+    engine = create_engine_for(url)
+    deadline = time.monotonic() + timeout_s
+    try:
+        while time.monotonic() < deadline:
+            assert proc.poll() is None, "the session ended before it could be killed"
+            with engine.connect() as c:
+                if c.execute(text("SELECT count(*) FROM events WHERE kind = :k"), {"k": kind}).scalar():
+                    return
+            time.sleep(0.2)
+        raise AssertionError(f"no {kind} event was recorded in {timeout_s:.0f} s")
+    finally:
+        engine.dispose()

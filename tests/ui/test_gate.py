@@ -1,0 +1,173 @@
+"""The gate through viser's real protocol (no browser): the browser's address, the scene hidden
+until login, idle expiry on an injected clock, and the admin's Accounts page."""
+
+from __future__ import annotations
+
+import time
+from datetime import UTC, datetime, timedelta
+
+import pytest
+from sqlmodel import Session, select
+
+from app.auth.service import AuthService
+from app.storage.accounts import create_account
+from app.storage.db import create_engine_for, init_db
+from app.storage.models import AuditEvent
+from app.ui.accounts.page import AccountsPage
+from app.ui.gate import Gate, PageSpec
+from app.ui.widgets.login import BULLET
+
+viser = pytest.importorskip("viser")
+
+
+def wait_for(condition, what: str, timeout_s: float = 30.0) -> None:
+    end = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < end, f"timed out waiting for {what}"
+        time.sleep(0.02)
+
+
+class _Page:
+    def __init__(self, name: str, opened: list) -> None:
+        opened.append(name)
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.fixture
+def app(tmp_path, wire_browser):
+    engine = create_engine_for(f"sqlite:///{tmp_path / 'gate.sqlite'}")
+    init_db(engine)
+    with Session(engine) as s:
+        create_account(s, "ada", "correct horse", "admin")
+        create_account(s, "olly", "operator pw 1", "operator")
+    clock = {"now": datetime(2026, 12, 16, 9, 0, tzinfo=UTC)}
+    auth = AuthService(engine, now=lambda: clock["now"])
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    opened: list[str] = []
+    pages = [
+        PageSpec("Operator console", "run_episodes", lambda c, p, out: _Page("console", opened)),
+        PageSpec("Accounts", "manage_accounts", lambda c, p, out: AccountsPage(c, engine, auth, p)),
+    ]
+    gate = Gate(server, auth, pages)
+
+    def browse():
+        before = set(gate._browsers)
+        w = wire_browser(server.get_port())
+        wait_for(lambda: set(gate._browsers) - before, "the gate to see the browser")
+        (cid,) = set(gate._browsers) - before
+        return w, gate._browsers[cid]
+
+    yield engine, clock, gate, browse, opened
+    server.stop()
+
+
+def _log_in(w, b, username: str, password: str) -> None:
+    wait_for(lambda: b.login is not None, "the login form")
+    form = b.login
+    w.set_value(form.username, username)
+    w.set_value(form.password, password)  # the page sends what was typed; the server keeps it
+    wait_for(
+        lambda: form.username.value == username and form.password.value == BULLET * len(password), "typing"
+    )
+    w.set_value(form.button, True)
+    wait_for(lambda: b.page is not None or "Not logged in" in form.message.content, "the login")
+
+
+def _audit(engine, action: str) -> list[AuditEvent]:
+    with Session(engine) as s:
+        return list(s.exec(select(AuditEvent).where(AuditEvent.action == action)))
+
+
+def test_the_browsers_address_comes_from_viser(app):
+    """The one place that reads a private viser attribute: this fails if viser changes it."""
+    _, _, _, browse, _ = app
+    w, b = browse()
+    assert b.address == w.local_address, "the audit names the browser's real address and port"
+
+
+def test_the_scene_is_hidden_until_login_and_again_when_the_session_expires(app):
+    engine, clock, gate, browse, opened = app
+    w, b = browse()
+    wait_for(lambda: w.root_visibility() == [False], "the scene hidden at the login")
+    _log_in(w, b, "ada", "correct horse")
+    assert b.principal.username == "ada" and opened == ["console"]
+    wait_for(lambda: w.root_visibility()[-1] is True, "the scene shown after login")
+    clock["now"] += timedelta(minutes=29)
+    gate.tick()
+    assert b.principal is not None, "29 min idle: still logged in"
+    clock["now"] += timedelta(minutes=2)  # 31 min since the login, the last use
+    gate.tick()
+    assert b.principal is None and b.login is not None
+    assert "30 min without use" in b.login.message.content
+    wait_for(lambda: w.root_visibility()[-1] is False, "the scene hidden again")
+    (expired,) = _audit(engine, "expired")
+    assert expired.who == "ada" and expired.client == w.local_address
+
+
+def test_an_admin_manages_accounts_in_the_browser_with_the_rules_and_audit_of_the_cli(app):
+    engine, clock, gate, browse, _ = app
+    w_olly, olly = browse()
+    _log_in(w_olly, olly, "olly", "operator pw 1")
+    assert olly.chooser is None, "an operator has one page: no Accounts"
+    w, b = browse()
+    _log_in(w, b, "ada", "correct horse")
+    w.set_value(b.chooser, "Accounts")
+    wait_for(lambda: isinstance(b.page, AccountsPage), "the Accounts page")
+    page = b.page
+
+    def press(button) -> str:
+        before = page.message.content
+        page.message.content = ""
+        w.set_value(button, True)
+        wait_for(lambda: page.message.content, "an answer")
+        return page.message.content or before
+
+    w.set_value(page.new_name, "tess")
+    w.set_value(page.new_role, "therapist")
+    w.set_value(page.new_password.field, "short")
+    wait_for(lambda: page.new_password.secret == "short", "typing")
+    assert "at least 8 characters" in press(page.add_button)
+    w.set_value(page.new_password.field, "long enough")
+    wait_for(lambda: page.new_password.secret == "long enough", "typing")
+    assert "'tess' (therapist) created" in press(page.add_button)
+    assert "tess" in page.table.content and page.new_password.field.value == ""
+    w.set_value(page.new_name, "tess")
+    w.set_value(page.new_password.field, "another one")
+    wait_for(lambda: page.new_password.secret == "another one", "typing")
+    assert "already exists" in press(page.add_button)
+    (added,) = _audit(engine, "account_add")
+    assert (added.who, added.client, added.target) == ("ada", w.local_address, "account:tess")
+
+    w.set_value(page.account, "olly")
+    w.set_value(page.reset_to.field, "a new password")
+    wait_for(lambda: page.account.value == "olly" and page.reset_to.secret == "a new password", "typing")
+    assert "new password set for 'olly'" in press(page.reset_button)
+    assert "disabled" in press(page.disable_button)
+    assert "disabled" in page.table.content
+    gate.tick()
+    assert olly.principal is None and "disabled by ada" in olly.login.message.content
+    assert [e.who for e in _audit(engine, "account_passwd")] == ["ada"]
+    assert [e.target for e in _audit(engine, "account_disable")] == ["account:olly"]
+    w.set_value(page.account, "ada")
+    wait_for(lambda: page.account.value == "ada", "choosing")
+    assert "cannot disable the account you are logged in with" in press(page.disable_button)
+
+
+def test_an_operator_on_the_accounts_page_is_refused_and_the_refusal_audited(app):
+    """Reached some other way (a stale page after a role change): every action asks again."""
+    from types import SimpleNamespace
+
+    from app.auth.policy import Principal
+
+    engine, _, gate, _, _ = app
+    operator = Principal("olly", "operator", "127.0.0.1:5")
+    browser = SimpleNamespace(gui=gate.server.gui, client_id=0)
+    page = AccountsPage(browser, engine, gate.auth, lambda: operator)
+    page.new_name.value = "mallory"
+    page.new_password.secret = "long enough"
+    page.add()
+    assert "may not manage accounts" in page.message.content and "mallory" not in page.table.content
+    (refused,) = _audit(engine, "refused")
+    assert (refused.who, refused.target) == ("olly", "account:mallory")
