@@ -374,7 +374,32 @@ class _PlacementChecker:
         self.reachable = self._reachable()
         self._home_proven = {arm: self._home_clear_of_person(arm, grid) for arm in self.checkers}
         self._home_free: dict[str, bool] = {}  # is_valid(home) where the person is proven clear of it
-        self._failures = [0] * len(self.local_goals)  # per goal: placements it failed at so far
+        # per pass (quick, thorough) and goal: placements it failed at so far (the goals that fail
+        # most are asked first; the two passes fail on different goals)
+        self._failures = {False: [0] * len(self.local_goals), True: [0] * len(self.local_goals)}
+        self._poses = self._goal_poses()
+
+    def _goal_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """(G, N, 3) positions and (G, N, 4) unit quaternions of every goal at every placement.
+
+        ``T_place * T_person_goal`` for all placements at once: a yaw about +z and a shift.
+        """
+        x, y, yaw = self.placements.T
+        c, s = np.cos(yaw), np.sin(yaw)
+        hz, hw = np.sin(yaw / 2.0), np.cos(yaw / 2.0)  # the placement's quaternion (0, 0, hz, hw)
+        pos = np.empty((len(self.local_goals), len(x), 3))
+        quat = np.empty((len(self.local_goals), len(x), 4))
+        for k, goal in enumerate(self.local_goals):
+            p, (qx, qy, qz, qw) = goal.pose.position, goal.pose.quat
+            pos[k] = np.stack([c * p[0] - s * p[1] + x, s * p[0] + c * p[1] + y, np.full_like(x, p[2])], 1)
+            q = np.stack([hw * qx - hz * qy, hw * qy + hz * qx, hw * qz + hz * qw, hw * qw - hz * qz], 1)
+            quat[k] = q / np.linalg.norm(q, axis=1, keepdims=True)
+        return pos, quat
+
+    def goal_at(self, k: int, i: int) -> PoseGoal:
+        """Goal k of the template, in world, with the person at placement i."""
+        pos, quat = self._poses
+        return PoseGoal.of_checked(self.local_goals[k], Pose.computed(pos[k, i], quat[k, i]))
 
     def _reachable(self) -> np.ndarray:
         """(N,) no goal is farther from its arm's shoulder than the arm reaches (the IK's precheck)."""
@@ -437,15 +462,15 @@ class _PlacementChecker:
                 return False
         solvers = self.thorough if thorough else self.quick
         qs: list[np.ndarray] = [np.empty(0)] * len(self.local_goals)
+        failures = self._failures[thorough]
         # Each goal's solve depends on the goal, the seed and its hint only, so the order they are
         # asked in changes no answer, only how soon a placement that fails is given up on.
-        for k in sorted(range(len(qs)), key=lambda k: -self._failures[k]):
-            local = self.local_goals[k]
-            goal = PoseGoal(local.arm, T.compose(local.pose), local.tolerance, local.name)
+        for k in sorted(range(len(qs)), key=lambda k: -failures[k]):
+            goal = self.goal_at(k, i)
             q_hint = hint[k] if hint is not None and k < len(hint) else None
             res = solvers[goal.arm].solve(goal, seed=self.params.ik_seed, q_hint=q_hint)
             if res.status != "ok" or res.q is None:
-                self._failures[k] += 1
+                failures[k] += 1
                 return False
             qs[k] = res.q
         self.solutions[i] = qs
@@ -501,27 +526,113 @@ def _quick_chunk(job: tuple[str, BodySize, FeasibleSetParams, np.ndarray]) -> di
     return found
 
 
+HintedJob = tuple[str, BodySize, FeasibleSetParams, list[tuple[int, list[np.ndarray] | None]]]
+
+
+def _thorough_chunk(job: HintedJob) -> list[tuple[int, list[np.ndarray] | None]]:
+    """Thorough checks of some candidates, each with its own hint: (index, solutions or None)."""
+    template_name, body, params, cells = job
+    checker = _checker_for(template_name, body, params)
+    out: list[tuple[int, list[np.ndarray] | None]] = []
+    for i, hint in cells:
+        out.append((i, checker.solutions[i] if checker.check(i, thorough=True, hint=hint) else None))
+    return out
+
+
+INLINE_CELLS = 8  # fewer thorough checks than this are done in the parent: a round trip costs more
+
+
+class _Workers:
+    """The build's worker processes (forked once, after the checker is built: they inherit it), or
+    none: then every job runs here. Jobs' answers do not depend on where they run."""
+
+    def __init__(self, workers: int):
+        self.n = workers
+        self._pool: Any = None
+
+    def __enter__(self) -> _Workers:
+        if self.n > 1:
+            import multiprocessing as mp
+
+            self._pool = mp.get_context("fork").Pool(self.n)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+
+    def imap(self, fn: Callable[[Any], Any], jobs: list[Any], inline: bool = False) -> Any:
+        if self._pool is None or len(jobs) < 2 or inline:
+            return map(fn, jobs)
+        return self._pool.imap(fn, jobs)
+
+
 def _quick_pass(
-    jobs: list[Any], workers: int, progress: ProgressFn | None, done: int, n: int
+    jobs: list[Any], pool: _Workers, progress: ProgressFn | None, done: int, n: int
 ) -> dict[int, list[np.ndarray]]:
     solutions: dict[int, list[np.ndarray]] = {}
-    if workers > 1 and len(jobs) > 1:
-        import multiprocessing as mp
-
-        with mp.get_context("fork").Pool(workers) as pool:
-            results = pool.imap(_quick_chunk, jobs)
-            for found, job in zip(results, jobs, strict=True):
-                solutions.update(found)
-                done += len(job[3])
-                if progress:
-                    progress(done, n)
-        return solutions
-    for job in jobs:
-        solutions.update(_quick_chunk(job))
+    for found, job in zip(pool.imap(_quick_chunk, jobs), jobs, strict=True):
+        solutions.update(found)
         done += len(job[3])
         if progress:
             progress(done, n)
     return solutions
+
+
+def _frontier_round(
+    frontier: np.ndarray,
+    ok: np.ndarray,
+    shape: tuple[int, int, int],
+    checker: _PlacementChecker,
+    pool: _Workers,
+    job: Callable[[list[Any]], HintedJob],
+) -> bool:
+    """Thorough checks of ``frontier`` (ascending), each hinted by its first feasible neighbour.
+
+    The answers of checking the cells one after the other in ascending order, where a cell found
+    feasible earlier in the round can be a later cell's hint, but in parallel: a cell is checked
+    as soon as its hint is known, i.e. once every neighbour before the hint's (in
+    :func:`_neighbours` order) that is itself in the round has been checked and failed. Updates
+    ``ok`` and ``checker.solutions``; True when a cell was found feasible.
+    """
+    at_start = ok.copy()
+    pending = {int(i): _neighbours(int(i), shape) for i in frontier}
+    in_round = set(pending)
+    result: dict[int, bool] = {}
+    grown = False
+    while pending:
+        ready: list[tuple[int, list[np.ndarray] | None]] = []
+        for i, nbs in pending.items():
+            hint: int | None = None
+            blocked = False
+            for j in nbs:
+                if at_start[j]:
+                    hint = j
+                    break
+                if j in in_round and j < i:  # checked before i in the serial order
+                    if j not in result:
+                        blocked = True
+                        break
+                    if result[j]:
+                        hint = j
+                        break
+            if blocked:
+                continue
+            if hint is None:  # cannot happen: a frontier cell has a feasible neighbour at the start
+                raise AssertionError(f"frontier cell {i} has no feasible neighbour")
+            ready.append((i, checker.solutions[hint]))
+        for i, _ in ready:
+            del pending[i]
+        parts = [ready[k :: pool.n] for k in range(pool.n)] if len(ready) >= INLINE_CELLS else [ready]
+        jobs = [job(p) for p in parts if p]
+        for answers in pool.imap(_thorough_chunk, jobs, inline=len(jobs) < 2):
+            for i, sols in answers:
+                result[i] = sols is not None
+                if sols is not None:
+                    checker.solutions[i] = sols
+                    ok[i] = grown = True
+    return grown
 
 
 def _check_placements(
@@ -539,7 +650,8 @@ def _check_placements(
        step 1 (feasible regions are blobs: cells whose coarse neighbours all fail
        are not checked); 3. thorough retries (more restarts, hinted by a feasible
        neighbour's solution) on failed cells next to feasible ones, until the
-       set stops growing. Steps 1 and 2 run in ``workers`` processes.
+       set stops growing. Every step runs in ``workers`` processes, with the
+       answers of running it in one (:func:`_frontier_round`).
     """
     n, shape = params.n_candidates, (params.n_x, params.n_y, params.n_yaw)
     ix, iy, _ = np.unravel_index(np.arange(n), shape)
@@ -550,37 +662,38 @@ def _check_placements(
         parts = np.array_split(indices, max(1, min(40, len(indices) // 100)))
         return [(template_name, body, params, p) for p in parts if len(p)]
 
+    def hinted(cells: list[Any]) -> HintedJob:
+        return (template_name, body, params, cells)
+
     checker = _checker_for(template_name, body, params)  # before the pool forks: its workers inherit it
-    solutions = _quick_pass(jobs(coarse), workers, progress, 0, n)
-    ok_coarse = np.zeros(shape, dtype=bool)
-    ok_coarse.ravel()[list(solutions)] = True
-    near = np.zeros(shape, dtype=bool)  # within one cell in x and y of a feasible coarse cell
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            near |= np.roll(np.roll(ok_coarse, dx, axis=0), dy, axis=1)
-    fine = np.setdiff1d(np.flatnonzero(near.ravel() & allowed), coarse)
-    solutions.update(_quick_pass(jobs(fine), workers, progress, len(coarse), n))
-    if progress:
-        progress(n, n)
-    ok = np.zeros(n, dtype=bool)
-    ok[list(solutions)] = True
-    checker.solutions.update(solutions)
-    if not ok.any():  # many goals can all fail a quick IK by chance: seed the frontier thoroughly
-        for i in coarse:
-            if checker.check(int(i), thorough=True, hint=None):
-                ok[i] = True
-    tried = np.zeros(n, dtype=bool)
-    for _ in range(4):
-        frontier = np.flatnonzero(~ok & allowed & ~tried & _next_to(ok, shape) & checker.reachable)
-        grown = False
-        for i in frontier:
-            tried[i] = True
-            hint = next(checker.solutions[j] for j in _neighbours(int(i), shape) if ok[j])
-            if checker.check(int(i), thorough=True, hint=hint):
-                ok[i] = grown = True
-        if not grown:
-            break
-    _CHECKERS.clear()
+    try:
+        with _Workers(workers) as pool:
+            solutions = _quick_pass(jobs(coarse), pool, progress, 0, n)
+            ok_coarse = np.zeros(shape, dtype=bool)
+            ok_coarse.ravel()[list(solutions)] = True
+            near = np.zeros(shape, dtype=bool)  # within one cell in x and y of a feasible coarse cell
+            for dx in (-1, 0, 1):
+                for dy in (-1, 0, 1):
+                    near |= np.roll(np.roll(ok_coarse, dx, axis=0), dy, axis=1)
+            fine = np.setdiff1d(np.flatnonzero(near.ravel() & allowed), coarse)
+            solutions.update(_quick_pass(jobs(fine), pool, progress, len(coarse), n))
+            if progress:
+                progress(n, n)
+            ok = np.zeros(n, dtype=bool)
+            ok[list(solutions)] = True
+            checker.solutions.update(solutions)
+            if not ok.any():  # many goals can all fail a quick IK by chance: seed the frontier thoroughly
+                for i in coarse:
+                    if checker.check(int(i), thorough=True, hint=None):
+                        ok[i] = True
+            tried = np.zeros(n, dtype=bool)
+            for _ in range(4):
+                frontier = np.flatnonzero(~ok & allowed & ~tried & _next_to(ok, shape) & checker.reachable)
+                tried[frontier] = True
+                if not _frontier_round(frontier, ok, shape, checker, pool, hinted):
+                    break
+    finally:
+        _CHECKERS.clear()
     return ok
 
 

@@ -31,6 +31,18 @@ class PoseGoal:
         check_arm(self.arm)
         object.__setattr__(self, "tolerance", pose_tolerance(self.tolerance, "goal tolerance"))
 
+    @staticmethod
+    def of_checked(goal: PoseGoal, pose: Pose) -> PoseGoal:
+        """``goal`` moved to ``pose`` without checking again (its arm and tolerance are checked).
+
+        For hot paths that move one goal to many places (the feasible set's placements).
+        """
+        moved = object.__new__(PoseGoal)
+        fields = {"arm": goal.arm, "pose": pose, "tolerance": goal.tolerance, "name": goal.name}
+        for name, value in fields.items():
+            object.__setattr__(moved, name, value)
+        return moved
+
     def errors(self, achieved: Pose) -> np.ndarray:
         """(7,) |P_d - P*_d| per dimension, quaternion sign chosen so q == -q."""
         q = quat_align_sign(achieved.quat, self.pose.quat)
