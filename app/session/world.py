@@ -13,6 +13,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
+from app.arms import ARMS
 from app.body.person import Placement
 from app.clock import Clock
 from app.engine.episode import Episode, EpisodeSettings
@@ -56,6 +59,7 @@ class World:
         self.last_set: FeasibleSet | None = None
         """The feasible set asked for last (the console draws its placements)."""
         self._audit: dict = {}
+        self._arm_body = None  # app.robot.arm_body.ArmBody, made when an episode first needs it
         self._files: dict[str, str] = {}  # template name -> the file it was loaded from
         self.safety = True
         """Run the safety monitor (app.engine.safety: speed and separation) in every episode."""
@@ -101,6 +105,15 @@ class World:
                 a: ArmClearance(self.baxter, a, self.audit_checker(a)) for a in ("left", "right")
             }
         return SafetyMonitor(self.baxter, arms=self._clearance)
+
+    def arm_spheres_of(self, robot) -> Callable[[float], tuple[np.ndarray, np.ndarray]]:
+        """``spheres(t)``: spheres covering every link of both of ``robot``'s arms at time t (world)."""
+        from app.robot.arm_body import ArmBody
+
+        if self._arm_body is None:
+            self._arm_body = ArmBody({arm: self.audit_checker(arm) for arm in ARMS})
+        body = self._arm_body
+        return lambda t: body.spheres({arm: robot.q(arm, t) for arm in ARMS})
 
     def audit_checker(self, arm: str):
         """A collision checker of the true scene (for the trials' audit), one per arm."""
@@ -156,6 +169,8 @@ def simulated_episode(
         robot=robot,
         screens=screens,
     )
+    if hasattr(robot, "q"):  # the person keeps clear of the whole arm, not only of its grippers
+        user.see_robot_arms(world.arm_spheres_of(robot))
     return SimulatedEpisode(episode, user, robot)
 
 

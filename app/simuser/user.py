@@ -36,6 +36,7 @@ from __future__ import annotations
 import functools
 import math
 import threading
+from collections.abc import Callable
 
 import numpy as np
 
@@ -234,6 +235,13 @@ class SimulatedUser:
             self._los_blocked = occludes(self._camera_xyz, head_torso, points, cal.OCCLUSION_RADIUS_M)
         self._dropouts.update(self._now(), self._los_blocked)
 
+    @_locked
+    def see_robot_arms(self, spheres_at: Callable[[float], tuple[np.ndarray, np.ndarray]]) -> None:
+        """How the person sees the robot's whole arms: ``spheres_at(t)`` gives the centres (K, 3)
+        [m] in world and radii (K,) [m] of spheres covering every link at time t. The person's own
+        moves (fidgets and their returns) keep clear of them, not only of the grippers."""
+        self._fidgets.arm_body = lambda: spheres_at(self._now())
+
     def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
         """The episode engine's UserSide port: both of the above."""
         self.set_robot_moving(moving)
@@ -260,6 +268,9 @@ class SimulatedUser:
         t_last = self._frames.time(self._frames.index_at(t))
         if self._fidgets.next_t is not None and self._fidgets.realise(t_last, self._base):
             self._frames.invalidate(self._fidgets.changed_from)
+        held_from = self._fidgets.hold_back(t_last, t, self._base.at(t))
+        if held_from < math.inf:
+            self._frames.invalidate(held_from)
         out = self._frames.emit(t, camera, self._dropouts.lost)
         if self._frames.next_k - self._pruned_k >= 64:  # forget finished segments now and then
             self._pruned_k = self._frames.next_k
