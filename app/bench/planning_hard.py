@@ -31,9 +31,9 @@ solution. ``success_rate`` counts only those.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,7 +45,7 @@ from app.body.capsules import skeleton_grid
 from app.body.occupancy import OccupancyGrid
 from app.body.person import ArmPose, PersonModel, Placement, wheelchair
 from app.feasible.placements import posture_arms
-from app.robot.seeds import cache_dir
+from app.paths import cache_dir, write_text_atomic
 from app.skeleton import SkeletonFrame
 from app.tasks.goals import PoseGoal
 from app.tasks.loader import load_template
@@ -201,13 +201,8 @@ def hard_suite(planner: Any, quick: bool = False) -> tuple[list[Problem], str]:
     if rows is None:
         rows = _offline(all_specs, planner)
         how += ", computed now"
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(json.dumps(rows))
-            os.replace(tmp, path)
-        except OSError:
-            pass
+        with contextlib.suppress(OSError):  # a read-only cache: the answers are not kept
+            write_text_atomic(path, json.dumps(rows))
     problems = []
     scenes: dict[int, tuple[Placement, OccupancyGrid, tuple[PoseGoal, ...]]] = {}
     for i, r in enumerate(rows):

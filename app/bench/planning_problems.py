@@ -23,9 +23,9 @@ them recomputes it.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
-import os
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -36,7 +36,7 @@ from app.body.capsules import skeleton_grid
 from app.body.occupancy import OccupancyGrid
 from app.body.person import PersonModel, Placement, wheelchair
 from app.geometry import Pose, quat_from_yaw
-from app.robot.seeds import cache_dir
+from app.paths import cache_dir, write_text_atomic
 from app.skeleton import JOINT_INDEX
 from app.tasks.goals import PoseGoal
 from app.tasks.loader import load_template
@@ -160,11 +160,6 @@ def reachability(problems: list[Problem], planner: object, quick: bool = False) 
     for p in problems:
         planner.set_environment("right", p.grid, None)  # type: ignore[attr-defined]
         out[p.index] = solver.solve(p.goal, seed=12345, q_hint=checker.arm.home).status
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(out))
-        os.replace(tmp, path)
-    except OSError:
-        pass
+    with contextlib.suppress(OSError):  # a read-only cache: the answers are not kept
+        write_text_atomic(path, json.dumps(out))
     return out, f"generous IK {settings}, computed now"

@@ -41,7 +41,7 @@ from app.body.parts import AXES, BODY_PARTS
 from app.body.person import ArmPose, PersonModel, Placement, wheelchair
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
-from app.paths import PROJECT_ROOT
+from app.paths import atomic_write, cache_dir
 from app.planning.padding import pad_grid
 from app.planning.planner import PlannerSettings
 from app.robot.assets import baxter_assets
@@ -58,10 +58,6 @@ from app.vision.camera import load_camera
 from app.vision.frames import TrackerRange
 
 FORMAT_VERSION = 4  # bump when the meaning of a cached set changes
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("DRESSING_CACHE_DIR", PROJECT_ROOT / ".cache"))
 
 
 @dataclass(frozen=True)
@@ -136,8 +132,6 @@ class FeasibleSet:
         return self.part_values[:, BODY_PARTS.index(part), AXES.index(axis)]
 
     def save(self, path: Path) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # one per process: the test run shares its cache
         meta = json.dumps(
             {
                 "template": self.template,
@@ -146,15 +140,15 @@ class FeasibleSet:
                 "key": self.key,
             }
         )
-        np.savez_compressed(
-            tmp,
-            placements=self.placements,
-            feasible=self.feasible,
-            robust=self.robust,
-            part_values=self.part_values,
-            meta=np.array(meta),
-        )
-        os.replace(tmp, path)  # atomic: a killed build never leaves half a file
+        with atomic_write(path) as tmp:  # a killed build never leaves half a file
+            np.savez_compressed(
+                tmp,
+                placements=self.placements,
+                feasible=self.feasible,
+                robust=self.robust,
+                part_values=self.part_values,
+                meta=np.array(meta),
+            )
 
     @staticmethod
     def load(path: Path) -> FeasibleSet:

@@ -12,24 +12,19 @@ self-collision filter depends on it).
 from __future__ import annotations
 
 import hashlib
-import os
 from collections.abc import Iterator
 from dataclasses import dataclass
-from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from app.paths import PROJECT_ROOT
+from app.paths import atomic_write, cache_dir
 from app.robot.model import ArmModel, BaxterModel
 from app.robot.seed_tree import SeedTree
 
 SEED_TABLE_VERSION = 4  # bump when the table's content, order, features or tree change
 ORIENTATION_WEIGHT = 0.25  # [m] feature distance of a unit change of a gripper axis
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("DRESSING_CACHE_DIR", PROJECT_ROOT / ".cache"))
 
 
 def pose_features(p: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -94,7 +89,8 @@ def build_seed_table(baxter: BaxterModel, arm: ArmModel, n: int, seed: int = 123
 
     checker = CollisionChecker(baxter, arm.arm)
     rng = np.random.default_rng(seed)
-    qs, feats = [], []
+    qs: list[np.ndarray] = []
+    feats: list[np.ndarray] = []
     model, data, fid = arm.model, arm.model.createData(), arm.gripper_frame_id
     while len(qs) < n:
         q = rng.uniform(arm.lower, arm.upper)
@@ -120,11 +116,10 @@ def load_seed_table(baxter: BaxterModel, arm: ArmModel, n: int = 20000) -> SeedT
             pass  # corrupt cache: rebuild
     table = build_seed_table(baxter, arm, n)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
         assert table.tree is not None
-        np.savez(tmp, q=table.q, features=table.features, **table.tree.arrays())
-        os.replace(tmp, path)
+        with atomic_write(path) as tmp:
+            arrays: dict[str, Any] = {"q": table.q, "features": table.features, **table.tree.arrays()}
+            np.savez(tmp, **arrays)
         for stale in path.parent.glob(f"{prefix}*.npz"):  # tables of an older model or home
             if stale != path:
                 stale.unlink(missing_ok=True)

@@ -14,17 +14,18 @@ import os
 import sys
 import threading
 from pathlib import Path
+from types import ModuleType
 
+from app import paths
 from app.ros.install import require_ros
 
 PACKAGE = "baxter_core_msgs"
 MSG_DIR = Path(__file__).resolve().parent / "msg" / PACKAGE
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 _lock = threading.Lock()
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("DRESSING_CACHE_DIR", PROJECT_ROOT / ".cache")) / "ros_msgs"
+    return paths.cache_dir() / "ros_msgs"
 
 
 def _digest(files: list[Path]) -> str:
@@ -64,7 +65,7 @@ def generate(out_root: Path | None = None) -> Path:
     return root
 
 
-def baxter_msgs():
+def baxter_msgs() -> ModuleType:
     """The generated ``baxter_core_msgs.msg`` module (JointCommand, AssemblyState)."""
     with _lock:
         if f"{PACKAGE}.msg" in sys.modules:
