@@ -29,7 +29,6 @@ report: the least clearance, the time spent slowed, the protective stops.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -42,10 +41,10 @@ from app.body.capsules import CapsuleBody, capsule_body
 from app.body.person import Placement, wheelchair
 from app.engine.events import ProtectiveResume, ProtectiveStop, SpeedScaled
 from app.engine.ports import SpeedScaledRobot
-from app.errors import ConfigError
 from app.feasible.placements import estimate_body_size
 from app.robot.collision import CollisionChecker
 from app.robot.model import ROBOT_CONFIG, BaxterModel
+from app.tomlfile import load_settings
 
 if TYPE_CHECKING:
     from app.engine.episode import Episode
@@ -67,14 +66,12 @@ class SafetySettings:
 
     @staticmethod
     def load(path: Path = ROBOT_CONFIG) -> SafetySettings:
-        raw = tomllib.loads(Path(path).read_text()).get("safety", {})
-        fields = SafetySettings.__dataclass_fields__
-        for k, v in raw.items():
-            if k not in fields:
-                raise ConfigError(str(path), f"safety.{k}", "unknown field", ", ".join(fields))
-            if isinstance(v, bool) or not isinstance(v, int | float) or not (0.0 <= v < 10.0):
-                raise ConfigError(str(path), f"safety.{k}", f"must be a number in [0, 10); got {v!r}")
-        return SafetySettings(**{k: float(v) for k, v in raw.items()})
+        """``[safety]`` of a robot config file; every value a number in [0, 10)."""
+
+        def in_range(key: str, v: float) -> str | None:
+            return None if 0.0 <= v < 10.0 else f"must be a number in [0, 10); got {v!r}"
+
+        return load_settings(SafetySettings, path, "safety", "robot config", in_range)
 
     def stop_distance(self, v_h: float) -> float:
         """S_p at v_r = 0 [m]: closer than this, the arm must be at rest."""

@@ -23,7 +23,7 @@ from app.errors import ConfigError, InvalidInputError
 from app.geometry import Pose, matrix_to_quat
 from app.paths import MODELS_DIR
 from app.skeleton import SkeletonFrame
-from app.tomlfile import read_toml
+from app.tomlfile import check_keys, read_toml
 from app.vision.frames import checked_frame
 
 DEFAULT_CAMERA = MODELS_DIR / "camera" / "kinect_head.toml"
@@ -139,10 +139,9 @@ def load_camera(path: Path | str = DEFAULT_CAMERA) -> CameraModel:
     except (TypeError, ValueError) as e:
         raise ConfigError(f, "T_world_camera", str(e), "position = [x, y, z], quat or angles") from None
     intr = raw.get("intrinsics", {})
-    allowed = {"width", "height", "fx", "fy", "cx", "cy", "min_depth_m", "max_depth_m"}
-    unknown = set(intr) - allowed
-    if unknown:
-        raise ConfigError(f, f"intrinsics.{sorted(unknown)[0]}", "unknown field", ", ".join(sorted(allowed)))
+    check_keys(
+        f, "intrinsics", intr, ("width", "height", "fx", "fy", "cx", "cy", "min_depth_m", "max_depth_m")
+    )
     try:
         return CameraModel(T, **intr, name=Path(path).stem)
     except (InvalidInputError, TypeError) as e:
