@@ -75,6 +75,12 @@ OUTCOME_MEANINGS: dict[Outcome, str] = {
 }
 """Each outcome in words (the settings named are ``EpisodeSettings``'); the README's table is this."""
 
+INTERRUPTED: Literal["interrupted"] = "interrupted"
+"""A stored episode's end when its recording stopped first (the app was killed mid-episode): the
+record's, never the engine's outcome."""
+RecordOutcome = Outcome | Literal["interrupted"]
+"""How a stored episode ends: the engine's outcome, or :data:`INTERRUPTED`."""
+
 HaltReason = Literal["user_moving", "tracker_lost", "operator_pause", "operator_stop", "time_limit"]
 """Why the engine itself halted a moving arm (a robot's fault halts it too, named by the robot's
 ``RobotFaultReport.why``)."""

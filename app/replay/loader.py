@@ -23,6 +23,7 @@ from __future__ import annotations
 import bisect
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from sqlmodel import Session, col, select
@@ -30,6 +31,7 @@ from sqlmodel import Session, col, select
 from app.body.occupancy import OccupancyGrid
 from app.engine import events as ev
 from app.engine.payloads import grid_from_payload
+from app.engine.vocabulary import INTERRUPTED
 from app.errors import InvalidInputError
 from app.skeleton import SkeletonFrame
 from app.snapshot import Snapshot, Tick, reduce, stored_events
@@ -39,7 +41,6 @@ from app.storage.episodes import read_events
 from app.storage.frames import decode_arrays
 from app.storage.models import FrameChunk
 
-INTERRUPTED = "interrupted"
 INTERRUPTED_MESSAGE = "the recording ends here: the app was stopped before the episode finished"
 KEYFRAME_S = 2.0  # [s] between keyframe snapshots
 GRIDS_KEPT = 8  # decoded occupancy grids kept (~1.5 MB each for a seated person at 2 cm)
@@ -131,7 +132,7 @@ class EpisodeReplay:
         self._key_t = [k.t for k in self._keys]
 
     @classmethod
-    def open(cls, session_factory: Callable[[], Session], episode_id: int, **kw) -> EpisodeReplay:
+    def open(cls, session_factory: Callable[[], Session], episode_id: int, **kw: Any) -> EpisodeReplay:
         with session_factory() as s:
             return cls(s, episode_id, **kw)
 
@@ -253,5 +254,5 @@ def _marker(i: int, e: ev.EpisodeEvent) -> Marker:
     return Marker(i, float(e.t), e.kind, MARKED[e.kind], e.line, str(label)[:120])
 
 
-def _cm(m) -> str:
+def _cm(m: float | None) -> str:
     return "?" if m is None else f"{100 * float(m):.0f} cm"

@@ -15,7 +15,7 @@ import numpy as np
 
 from app.body.occupancy import OccupancyGrid
 from app.engine.events import EpisodeEvent
-from app.engine.vocabulary import Mode, Outcome
+from app.engine.vocabulary import Mode, RecordOutcome
 from app.frozen import ReadOnlyDict
 from app.learning.constraints import Constraint
 from app.planning.trajectory import JointTrajectory
@@ -87,7 +87,8 @@ class Snapshot:
     line: str = ""
     """Algorithm line executing ("A1.8"): the last event's or the phase's."""
     mode: Mode = "auto"
-    outcome: Outcome | None = None
+    outcome: RecordOutcome | None = None
+    """The engine's outcome; a replay of an interrupted record ends in ``INTERRUPTED``."""
     message: str = ""
     requests: int = 0
     """Requests shown so far."""

@@ -11,12 +11,11 @@ import hmac
 import secrets
 
 from sqlalchemy import func
-from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError, UnknownNameError
 from app.storage.models import Account
-from app.storage.repository import storage_op
+from app.storage.repository import commit_unique, storage_op
 
 ROLES: tuple[str, ...] = ("operator", "therapist", "admin")
 SCRYPT_N, SCRYPT_R, SCRYPT_P = 2**14, 8, 1  # ~16 MB and tens of ms per hash
@@ -53,13 +52,7 @@ def create_account(session: Session, username: str, password: str, role: str = "
         raise InvalidInputError("an account needs a non-empty username")
     account = Account(username=username, password_hash=hash_password(password), role=role)
     session.add(account)
-    try:
-        session.commit()
-    except IntegrityError:
-        session.rollback()
-        raise InvalidInputError(f"an account named {username!r} already exists") from None
-    session.refresh(account)
-    return account
+    return commit_unique(session, account, f"an account named {username!r} already exists")
 
 
 @storage_op("logging in")

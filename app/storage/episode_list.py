@@ -18,13 +18,12 @@ from typing import Any
 from sqlalchemy import case, func, or_
 from sqlmodel import Session, col, select
 
-from app.engine.vocabulary import OUTCOMES
+from app.engine.vocabulary import INTERRUPTED, OUTCOMES
 from app.errors import InvalidInputError
 from app.storage.episodes import alive
 from app.storage.models import EpisodeRow, EventRow, FrameChunk, User, row_id
 from app.storage.repository import _user, storage_op
 
-INTERRUPTED = "interrupted"
 RECORDING = "recording"
 """Listed for an episode still being recorded (its writer is alive on this host): not yet an outcome."""
 KNOWN_OUTCOMES: tuple[str, ...] = (*OUTCOMES, INTERRUPTED)

@@ -29,6 +29,7 @@ import numpy as np
 from sqlalchemy import Table, func, update
 from sqlmodel import Session, col, select
 
+from app.engine.vocabulary import INTERRUPTED
 from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.skeleton import SkeletonFrame
 from app.storage.batch import BatchWriter
@@ -110,9 +111,6 @@ def finish_episode(
     session.commit()
     session.refresh(ep)
     return ep
-
-
-INTERRUPTED = "interrupted"
 
 
 def recorder_id() -> dict[str, Any]:

@@ -17,7 +17,7 @@ from typing import Any, Literal, ParamSpec, TypeVar
 
 from sqlalchemy import update
 from sqlalchemy.exc import IntegrityError, SQLAlchemyError
-from sqlmodel import Session, col, select
+from sqlmodel import Session, SQLModel, col, select
 
 from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.learning.constraints import Constraint, ConstraintChange, ConstraintModel
@@ -73,13 +73,7 @@ def create_user(
         raise InvalidInputError(f"a user named {name!r} already exists")
     user = User(name=name, height_m=height_m, seated=seated, notes=notes)
     session.add(user)
-    try:
-        session.commit()
-    except IntegrityError:  # created by another writer in between
-        session.rollback()
-        raise InvalidInputError(f"a user named {name!r} already exists") from None
-    session.refresh(user)
-    return user
+    return commit_unique(session, user, f"a user named {name!r} already exists")  # another writer's
 
 
 @storage_op("reading users")
@@ -147,6 +141,21 @@ def list_users(session: Session, include_inactive: bool = True) -> list[User]:
     return list(session.exec(q))
 
 
+Row = TypeVar("Row", bound=SQLModel)
+
+
+def commit_unique(session: Session, row: Row, taken: str) -> Row:
+    """Commit ``row``; a unique name another writer took meanwhile (IntegrityError) rolls the
+    transaction back and raises InvalidInputError(``taken``). Returns the row as stored."""
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        raise InvalidInputError(taken) from None
+    session.refresh(row)
+    return row
+
+
 USER_FIELDS = ("name", "height_m", "seated", "notes", "active")
 
 
@@ -182,13 +191,7 @@ def edit_user(
             after={k: v for k, v in after.items() if before[k] != v},
         )
     )
-    try:
-        session.commit()
-    except IntegrityError:
-        session.rollback()
-        raise InvalidInputError(f"a user named {fields.get('name')!r} already exists") from None
-    session.refresh(u)
-    return u
+    return commit_unique(session, u, f"a user named {fields.get('name')!r} already exists")
 
 
 def _set_user_fields(session: Session, u: User, fields: dict[str, Any]) -> None:
