@@ -22,15 +22,14 @@ short teaches ``head.z > where it stopped`` as any other down request
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 
 import numpy as np
 
 from app.body.parts import BodyState
-from app.engine.ports import FeasibleSets
 from app.errors import InvalidInputError
-from app.feasible.placements import BodySize, estimate_body_size
+from app.feasible.placements import BodySize, FeasibleSet, estimate_body_size
 from app.learning.constraints import Constraint
 from app.skeleton import JOINT_INDEX, SkeletonFrame
 from app.tasks.template import Template
@@ -62,7 +61,7 @@ def _head_moved(frame: SkeletonFrame, dz: float) -> SkeletonFrame:
 
 def head_target(
     template: Template,
-    feasible_sets: FeasibleSets,
+    feasible_sets: Callable[[str, BodySize], FeasibleSet],  # the engine's FeasibleSets port
     frames: Sequence[SkeletonFrame],
     body: BodyState,
     constraints: Iterable[Constraint] = (),
