@@ -13,9 +13,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from app.clock import Clock
 from app.errors import InvalidInputError
+
+if TYPE_CHECKING:
+    from app.engine.ports import RobotSide
+    from app.engine.screens import Screen
+    from app.ros.robot_side import RosBaxter
+    from app.ros.tracker import OpenNiTfSource
 
 ROBOTS = ("sim", "ros")
 
@@ -52,8 +59,8 @@ class Hardware:
         if robot not in ROBOTS:
             raise InvalidInputError(f"unknown --robot {robot!r} (valid: {', '.join(ROBOTS)})")
         self.robot_kind = robot
-        self.robot = None
-        self.tracker_source = None
+        self.robot: RosBaxter | None = None
+        self.tracker_source: OpenNiTfSource | None = None
         """The OpenNiTfSource of --tracker ros (a live source with ``poll``), else None."""
         self.ros = None
         if robot == "sim" and not ros_tracker:
@@ -84,11 +91,11 @@ class Hardware:
         tracker = "ros" if self.tracker_source is not None else "not ros"
         return f"robot: {self.robot_kind}, tracker: {tracker}{where}"
 
-    def screens(self) -> list:
+    def screens(self) -> list[Screen]:
         """Screens besides the app's own: Baxter's head display with a real robot."""
         return [] if self.robot is None else [self.robot.show_prompt]
 
-    def robot_side(self):
+    def robot_side(self) -> RobotSide | None:
         """The real robot for a new episode, or None (simulated)."""
         if self.robot is not None:
             self.robot.new_episode()

@@ -16,6 +16,7 @@ from sqlmodel import Session
 from app.errors import InvalidInputError, UnknownNameError
 from app.storage import accounts as acc
 from app.storage import audit
+from app.storage.models import Account
 
 
 @dataclass(frozen=True)
@@ -69,5 +70,5 @@ def list_rows(engine: Engine) -> list[AccountRow]:
         return [_row(a) for a in acc.list_accounts(s)]
 
 
-def _row(a) -> AccountRow:
+def _row(a: Account) -> AccountRow:
     return AccountRow(a.username, a.role, bool(a.active), a.created, a.last_login, a.locked_until)

@@ -9,6 +9,10 @@ client ``cli``).
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from app.auth.admin import AccountRow
 import getpass
 import json
 import sys
@@ -16,7 +20,7 @@ import sys
 from app.errors import InvalidInputError
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("accounts", help="accounts that log in to the web app (operator, therapist, admin)")
     asub = p.add_subparsers(dest="accounts_cmd", required=True)
     db_help = "database URL (default: db/dressing.sqlite)"
@@ -82,7 +86,7 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _row(a) -> dict:
+def _row(a: AccountRow) -> dict[str, Any]:
     return {
         "username": a.username,
         "role": a.role,
@@ -92,7 +96,7 @@ def _row(a) -> dict:
     }
 
 
-def _print_table(rows: list[dict]) -> None:
+def _print_table(rows: list[dict[str, Any]]) -> None:
     if not rows:
         print("no accounts (the app runs open on 127.0.0.1 until one exists)")
         return

@@ -20,6 +20,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime, timedelta
+from typing import NoReturn
 
 from sqlalchemy import Engine, update
 from sqlmodel import Session, col
@@ -114,7 +115,7 @@ class AuthService:
                 update(Account)
                 .where(col(Account.id) == ok.id)
                 .values(failed_logins=0, locked_until=None, last_login=now)
-            )  # type: ignore[call-overload]
+            )
             s.commit()
             audit.record(s, "login", username, client, f"account:{username}", ok.role)
             role = ok.role
@@ -123,7 +124,9 @@ class AuthService:
             self._sessions[session.token] = session
         return session
 
-    def _failed(self, s: Session, username: str, account: Account | None, client: str, now: datetime):
+    def _failed(
+        self, s: Session, username: str, account: Account | None, client: str, now: datetime
+    ) -> NoReturn:
         """Count a wrong password (atomically, in SQL) and lock the account at the limit; raises."""
         n_max = self.settings.max_failures
         if account is None or not account.active:
@@ -133,7 +136,7 @@ class AuthService:
             update(Account)
             .where(col(Account.id) == account.id)
             .values(failed_logins=Account.failed_logins + 1)
-        )  # type: ignore[call-overload]
+        )
         s.commit()
         n = find_account(s, username).failed_logins  # type: ignore[union-attr]
         audit.record(
@@ -148,7 +151,7 @@ class AuthService:
         until = now + timedelta(seconds=self.settings.lockout_s)
         s.exec(
             update(Account).where(col(Account.id) == account.id).values(failed_logins=0, locked_until=until)
-        )  # type: ignore[call-overload]
+        )
         s.commit()
         audit.record(
             s,

@@ -115,6 +115,14 @@ class VisionPort(Protocol):
         """The pre-motion stillness verdict over the last ``window_s`` [s], or None (then the engine
         tests the raw parts' spread)."""
 
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Frames rejected so far, per reason (the console's source line)."""
+
+    @property
+    def accepted(self) -> int:
+        """Frames accepted so far."""
+
 
 Update = tuple["ConstraintsPort", list[ConstraintChange]]
 """A learning step's result: the new constraints and what changed, in order."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, cast, get_args
 
 import numpy as np
 
@@ -24,7 +24,14 @@ from app.feasible.placements import FeasibleSet
 from app.learning.constraints import Constraint
 
 Policy = Literal["paper", "fewest-requests"]
-POLICIES: tuple[str, ...] = ("paper", "fewest-requests")
+POLICIES: tuple[str, ...] = get_args(Policy)
+
+
+def as_policy(name: str) -> Policy:
+    """``name`` as a pose-selection policy; an unknown one raises with the valid names."""
+    if name not in POLICIES:
+        raise UnknownNameError("pose-selection policy", name, POLICIES)
+    return cast(Policy, name)
 
 
 @dataclass(frozen=True)
@@ -37,8 +44,7 @@ class SelectionSettings:
     yaw_travel_weight: float = 0.3  # [m/rad] turning counted as travel
 
     def __post_init__(self) -> None:
-        if self.policy not in POLICIES:
-            raise UnknownNameError("pose-selection policy", self.policy, POLICIES)
+        as_policy(self.policy)
 
 
 @dataclass(frozen=True)

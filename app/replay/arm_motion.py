@@ -18,13 +18,15 @@ from __future__ import annotations
 import bisect
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
+from app.arms import ARMS
 from app.engine.payloads import trajectory_from_payload
 from app.engine.simulated_robot import STOPPED_SCALE
 from app.planning.trajectory import JointTrajectory, time_arm_path
-from app.robot.model import ARMS, BaxterModel
+from app.robot.model import BaxterModel
 
 
 @dataclass(frozen=True)
@@ -47,11 +49,13 @@ class _Segment:
 
     def q(self, t: float) -> np.ndarray:
         if self.trajectory is not None:
-            return self.trajectory.sample(self.tau(t))[0]
+            q: np.ndarray = self.trajectory.sample(self.tau(t))[0]
+            return q
         if t >= self.t1 or self.t1 <= self.t0:
             return self.q_to.copy()
         s = (t - self.t0) / (self.t1 - self.t0)
-        return self.q_from + s * (self.q_to - self.q_from)
+        q_t: np.ndarray = self.q_from + s * (self.q_to - self.q_from)
+        return q_t
 
     def halted(self, t: float) -> list[_Segment]:
         """This motion stopped at t as the robot stops it (a straight move stops where it is)."""
@@ -73,7 +77,9 @@ class _Segment:
         return _timed(t, self.trajectory, self.tau(t) if tau is None else float(tau), scale, self.q_from)
 
 
-def _timed(t0: float, traj: JointTrajectory, tau0: float, scale: float, q_from=None) -> _Segment:
+def _timed(
+    t0: float, traj: JointTrajectory, tau0: float, scale: float, q_from: np.ndarray | None = None
+) -> _Segment:
     rest = max(traj.duration - tau0, 0.0)
     t1 = t0 + rest / scale if scale > 0 else (t0 if rest == 0 else np.inf)
     start = traj.start_q if q_from is None else q_from
@@ -83,14 +89,16 @@ def _timed(t0: float, traj: JointTrajectory, tau0: float, scale: float, q_from=N
 class ArmMotion:
     """Both arms' joint positions at any episode time [s] of one stored episode."""
 
-    def __init__(self, baxter: BaxterModel, events: Iterable[tuple[float, str, dict]]):
+    def __init__(self, baxter: BaxterModel, events: Iterable[tuple[float, str, dict[str, Any]]]) -> None:
         self.baxter = baxter
-        self.home = {a: np.array(baxter.arm(a).home, dtype=float) for a in ARMS}
+        self.home: dict[str, np.ndarray] = {a: np.array(baxter.arm(a).home, dtype=float) for a in ARMS}
         self._segs: dict[str, list[_Segment]] = {a: [] for a in ARMS}
         evs = list(events)
         self.end_t = max((t for t, _, _ in evs), default=0.0)
         """[s] the last event's time (a motion still held by a protective stop is drawn up to it)."""
-        scale = dict.fromkeys(ARMS, 1.0)  # the robot keeps its speed scale from one motion to the next
+        scale: dict[str, float] = dict.fromkeys(
+            ARMS, 1.0
+        )  # the robot keeps its speed scale from one motion to the next
         goal_arm: dict[str, str] = {}
         for i, (t, kind, p) in enumerate(evs):
             if kind == "episode_started" and p.get("q0"):

@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from app.errors import InvalidInputError
 
+if TYPE_CHECKING:
+    from sqlmodel import Session
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("episodes", help="list, show, export (JSON, MCAP) and import stored episodes")
     esub = p.add_subparsers(dest="episodes_cmd", required=True)
 
@@ -46,7 +50,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(_impl="app.ui.replay.page:main")
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     from sqlmodel import Session
 
     from app.storage.db import create_engine_for, init_db
@@ -59,7 +63,7 @@ def main(args) -> int:
         )
 
 
-def _list(s, args) -> int:
+def _list(s: Session, args: argparse.Namespace) -> int:
     from app.storage.episode_list import list_summaries
 
     if args.limit is not None and args.limit < 1:
@@ -85,7 +89,7 @@ def _list(s, args) -> int:
     return 0
 
 
-def _show(s, args) -> int:
+def _show(s: Session, args: argparse.Namespace) -> int:
     from app.storage.episode_io import constraints_at_start_and_end
     from app.storage.episode_list import summary_of
     from app.storage.episodes import get_episode, read_events
@@ -132,7 +136,7 @@ def _show(s, args) -> int:
     return 0
 
 
-def _brief(kind: str, p: dict) -> str:
+def _brief(kind: str, p: dict[str, Any]) -> str:
     keys = {
         "request_shown": ("text",),
         "episode_finished": ("outcome", "message"),
@@ -150,7 +154,7 @@ def _brief(kind: str, p: dict) -> str:
     return "  ".join(str(p[k]) for k in keys if p.get(k) not in (None, ""))[:100]
 
 
-def _export(s, args) -> int:
+def _export(s: Session, args: argparse.Namespace) -> int:
     out = Path(args.output)
     if not out.parent.exists():
         raise InvalidInputError(f"cannot write {out}: its folder {out.parent} does not exist")
@@ -168,7 +172,7 @@ def _export(s, args) -> int:
     return 0
 
 
-def _import(s, args) -> int:
+def _import(s: Session, args: argparse.Namespace) -> int:
     from app.storage.episode_io import import_episode, read_json
 
     doc = read_json(args.file)

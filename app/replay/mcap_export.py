@@ -26,23 +26,28 @@ topic                    schema           what
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 import pinocchio as pin
 from sqlmodel import Session
 
+from app.arms import ARMS
 from app.errors import InvalidInputError
 from app.replay.arm_motion import ArmMotion
 from app.replay.robot_meshes import MEDIA_TYPE, LinkModel, link_models
-from app.robot.model import ARMS, BaxterModel, default_baxter
+from app.robot.model import BaxterModel, default_baxter
 from app.skeleton import BONES, JOINT_INDEX, SkeletonFrame
 from app.storage.episode_io import IMPORTED, constraints_at_start_and_end
-from app.storage.episodes import get_episode, read_events
+from app.storage.episodes import StoredEvent, get_episode, read_events
 from app.storage.frames import read_frames
+
+if TYPE_CHECKING:
+    from foxglove.messages import Color, Pose, SceneEntity, SpherePrimitive, Timestamp
 
 TOPICS = (
     "/tf",
@@ -61,7 +66,7 @@ _LEVELS = {"episode_finished": "Info", "goal_infeasible": "Warning", "execution_
 
 def export_mcap(
     session: Session, episode_id: int, path: str | Path, baxter: BaxterModel | None = None
-) -> dict:
+) -> dict[str, int]:
     """Write the episode to ``path``; returns messages written per topic."""
     import foxglove
 
@@ -80,24 +85,24 @@ def export_mcap(
         raise InvalidInputError(f"cannot write {path}: {e}") from None
     try:
         w.open(ctx)
-        motion = ArmMotion(baxter, [(e.t, e.kind, e.payload) for e in events])
+        motion = ArmMotion(baxter, [(ev.t, ev.kind, ev.payload) for ev in events])
         w.robot_model(0.0, link_models())
         _robot(w, baxter, motion)
         t_offset = frame_time_offset(events, frames)
         for f in frames:
             w.skeleton(f.t - t_offset, f)
         _constraints(w, c0, events)
-        for e in events:
-            w.log(e.t, e.kind, e.payload)
-            if e.kind == "goals_instantiated":
-                w.goals(e.t, e.payload.get("goals") or [])
+        for ev in events:
+            w.log(ev.t, ev.kind, ev.payload)
+            if ev.kind == "goals_instantiated":
+                w.goals(ev.t, ev.payload.get("goals") or [])
         _screen(w, events)
     finally:
         writer.close()
     return dict(w.counts)
 
 
-def frame_time_offset(events, frames: list[SkeletonFrame]) -> float:
+def frame_time_offset(events: Sequence[StoredEvent], frames: list[SkeletonFrame]) -> float:
     """Clock time [s] of episode time 0 (frames carry clock times).
 
     The ``episode_started`` event's ``clock_t0``; for episodes stored before it
@@ -109,7 +114,7 @@ def frame_time_offset(events, frames: list[SkeletonFrame]) -> float:
     return frames[0].t if frames else 0.0
 
 
-def screen_texts(events) -> list[tuple[float, str]]:
+def screen_texts(events: Sequence[StoredEvent]) -> list[tuple[float, str]]:
     """(episode time, text) of every change of Baxter's screen that the events record."""
     out: list[tuple[float, str]] = [(0.0, "")]
     if any(e.kind == "screen_shown" for e in events):
@@ -132,9 +137,9 @@ def _robot(w: _Writer, baxter: BaxterModel, motion: ArmMotion) -> None:
     T = baxter.T_world_base
     oMbase = pin.SE3(T.rotation, T.position)
     for t in motion.sample_times():
-        qs = {a: motion.q(a, float(t)) for a in ARMS}
+        qs: dict[str, np.ndarray] = {a: motion.q(a, float(t)) for a in ARMS}
         pin.framesForwardKinematics(model, data, baxter.full_configuration(qs))
-        poses = []
+        poses: list[tuple[str, np.ndarray, np.ndarray]] = []
         for fid, name in links:
             M = oMbase * data.oMf[fid]
             poses.append((name, M.translation, pin.Quaternion(M.rotation).coeffs()))  # (x, y, z, w)
@@ -145,7 +150,7 @@ def _robot(w: _Writer, baxter: BaxterModel, motion: ArmMotion) -> None:
         )
 
 
-def _constraints(w: _Writer, start: list[dict], events) -> None:
+def _constraints(w: _Writer, start: list[dict[str, Any]], events: Sequence[StoredEvent]) -> None:
     state = {_key(c): c for c in start}
     w.constraints(0.0, list(state.values()))
     for e in events:
@@ -159,11 +164,11 @@ def _constraints(w: _Writer, start: list[dict], events) -> None:
         w.constraints(e.t, list(state.values()))
 
 
-def _key(c: dict) -> str:
+def _key(c: dict[str, Any]) -> str:
     return str(c.get("uid") or f"{c.get('part')}.{c.get('axis')}{c.get('op')}")
 
 
-def _screen(w: _Writer, events) -> None:
+def _screen(w: _Writer, events: Sequence[StoredEvent]) -> None:
     from app.screen.render import render_prompt
 
     last = None
@@ -181,14 +186,14 @@ def _screen(w: _Writer, events) -> None:
 class _Writer:
     """Foxglove messages on typed channels, stamped with episode time."""
 
-    def __init__(self, started: datetime):
+    def __init__(self, started: datetime) -> None:
         self.t0_ns = int(round(started.timestamp() * 1e9))
         self.counts: dict[str, int] = dict.fromkeys(TOPICS, 0)
 
     def open(self, ctx: Any) -> None:
         from foxglove import channels as ch
 
-        self.ch = {
+        self.ch: dict[str, Any] = {  # channels of eight message types, each with its log()
             "/tf": ch.FrameTransformsChannel("/tf", context=ctx),
             "/robot/joint_states": ch.JointStatesChannel("/robot/joint_states", context=ctx),
             "/robot/model": ch.SceneUpdateChannel("/robot/model", context=ctx),
@@ -202,7 +207,7 @@ class _Writer:
     def _ns(self, t: float) -> int:
         return self.t0_ns + int(round(t * 1e9))  # a frame just before the start keeps its time
 
-    def _stamp(self, t: float):
+    def _stamp(self, t: float) -> Timestamp:
         from foxglove.messages import Timestamp
 
         ns = self._ns(t)
@@ -212,7 +217,7 @@ class _Writer:
         self.ch[topic].log(msg, log_time=self._ns(t))
         self.counts[topic] += 1
 
-    def transforms(self, t: float, poses) -> None:
+    def transforms(self, t: float, poses: Sequence[tuple[str, np.ndarray, np.ndarray]]) -> None:
         from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Vector3
 
         ts = self._stamp(t)
@@ -279,7 +284,7 @@ class _Writer:
         )
         self._send("/skeleton", t, SceneUpdate(entities=[ent]))
 
-    def goals(self, t: float, goals: list[dict]) -> None:
+    def goals(self, t: float, goals: list[dict[str, Any]]) -> None:
         from foxglove.messages import ArrowPrimitive, SceneEntity, SceneUpdate, TextPrimitive
 
         ents = []
@@ -314,14 +319,14 @@ class _Writer:
             )
         self._send("/goals", t, SceneUpdate(entities=ents))
 
-    def constraints(self, t: float, cs: list[dict]) -> None:
+    def constraints(self, t: float, cs: list[dict[str, Any]]) -> None:
         from foxglove.messages import SceneEntityDeletion, SceneEntityDeletionType, SceneUpdate
 
         ents = [e for e in (_plane(self._stamp(t), c) for c in cs) if e is not None]
         clear = SceneEntityDeletion(timestamp=self._stamp(t), type=SceneEntityDeletionType.All)
         self._send("/constraints", t, SceneUpdate(deletions=[clear], entities=ents))
 
-    def log(self, t: float, kind: str, payload: dict) -> None:
+    def log(self, t: float, kind: str, payload: dict[str, Any]) -> None:
         from foxglove.messages import Log, LogLevel
 
         bulky = ("t", "line", "waypoints", "timings_ms", "trajectory", "grid", "known", "q0", "goals")
@@ -345,7 +350,7 @@ class _Writer:
         )
 
 
-def _color(r: float, g: float, b: float, a: float = 1.0):
+def _color(r: float, g: float, b: float, a: float = 1.0) -> Color:
     from foxglove.messages import Color
 
     return Color(r=r, g=g, b=b, a=a)
@@ -355,7 +360,7 @@ _GREEN = _color(0.2, 0.8, 0.3)
 _ORANGE = _color(1.0, 0.55, 0.1)
 
 
-def _pose(p, q):
+def _pose(p: Sequence[float] | np.ndarray, q: Sequence[float] | np.ndarray) -> Pose:
     from foxglove.messages import Pose, Quaternion, Vector3
 
     return Pose(
@@ -364,13 +369,13 @@ def _pose(p, q):
     )
 
 
-def _sphere(p, d: float, color):
+def _sphere(p: Sequence[float] | np.ndarray, d: float, color: Color) -> SpherePrimitive:
     from foxglove.messages import SpherePrimitive, Vector3
 
     return SpherePrimitive(pose=_pose(p, [0, 0, 0, 1]), size=Vector3(x=d, y=d, z=d), color=color)
 
 
-def _plane(stamp, c: dict):
+def _plane(stamp: Timestamp, c: dict[str, Any]) -> SceneEntity:
     """A thin translucent box on ``part.axis = bound`` (yaw limits have no plane: a label only)."""
     from foxglove.messages import CubePrimitive, SceneEntity, TextPrimitive, Vector3
 

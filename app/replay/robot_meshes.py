@@ -16,15 +16,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from app.robot.assets import baxter_assets
 
+if TYPE_CHECKING:
+    import trimesh
+
 KEEP_FRACTION = 1 / 8  # triangles kept of a mesh larger than MIN_FACES
 MIN_FACES = 2000
 MEDIA_TYPE = "model/gltf-binary"
-_GREY = (128, 128, 128, 255)
+_GREY: tuple[int, ...] = (128, 128, 128, 255)
 
 
 @dataclass(frozen=True)
@@ -43,13 +47,13 @@ def _package_path(filename: str, description: Path) -> Path:
     return Path(filename)
 
 
-def _colour(visual) -> tuple[int, ...]:
+def _colour(visual: Any) -> tuple[int, ...]:  # a trimesh visual: colour or texture
     material = getattr(visual, "material", None)
     c = getattr(material, "main_color", None) if material is not None else getattr(visual, "main_color", None)
     return _GREY if c is None else tuple(int(v) for v in np.asarray(c).ravel()[:4])
 
 
-def _plain(vertices, faces, colour):
+def _plain(vertices: np.ndarray, faces: np.ndarray, colour: tuple[int, ...]) -> trimesh.Trimesh:
     """A mesh with merged vertices, decimated, in one colour (a PBR base colour: no textures)."""
     import trimesh
     from trimesh.visual import TextureVisuals
@@ -60,9 +64,10 @@ def _plain(vertices, faces, colour):
         mesh = mesh.simplify_quadric_decimation(
             face_count=max(MIN_FACES, int(len(mesh.faces) * KEEP_FRACTION))
         )
-    mesh.visual = TextureVisuals(
-        material=PBRMaterial(baseColorFactor=colour, metallicFactor=0.1, roughnessFactor=0.6)
+    material = PBRMaterial(  # type: ignore[no-untyped-call]  # trimesh: __init__ without types
+        baseColorFactor=colour, metallicFactor=0.1, roughnessFactor=0.6
     )
+    mesh.visual = TextureVisuals(material=material)  # type: ignore[no-untyped-call]  # (likewise)
     return mesh
 
 
@@ -74,14 +79,14 @@ def link_models() -> tuple[LinkModel, ...]:
 
     assets = baxter_assets()
     urdf = yourdfpy.URDF.load(assets.urdf, build_scene_graph=False, load_meshes=False)
-    out = []
+    out: list[LinkModel] = []
     for link in urdf.robot.links:
         scene = trimesh.Scene()
         for v in link.visuals:
             g = v.geometry
             at = np.eye(4) if v.origin is None else np.asarray(v.origin, dtype=float)
             if g.mesh is not None:
-                loaded = trimesh.load(_package_path(g.mesh.filename, assets.description), force="scene")
+                loaded: Any = trimesh.load(_package_path(g.mesh.filename, assets.description), force="scene")
                 scale = np.diag([*(g.mesh.scale if g.mesh.scale is not None else (1.0, 1.0, 1.0)), 1.0])
                 for node in loaded.graph.nodes_geometry:
                     M, name = loaded.graph[node]
@@ -104,5 +109,6 @@ def link_models() -> tuple[LinkModel, ...]:
             scene.add_geometry(_plain(prim.vertices, prim.faces, colour), transform=at)
         if scene.geometry:
             faces = sum(len(m.faces) for m in scene.geometry.values())
-            out.append(LinkModel(link.name, scene.export(file_type="glb", include_normals=True), faces))
+            glb = scene.export(file_type="glb", include_normals=True)  # type: ignore[no-untyped-call]  # trimesh
+            out.append(LinkModel(link.name, glb, faces))
     return tuple(out)

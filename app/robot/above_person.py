@@ -55,7 +55,7 @@ class Heightmap:
 
 
 @njit(cache=True)
-def column_top(top, origin, inv_res, x, y):  # pragma: no cover (compiled)
+def column_top(top, origin, inv_res, x, y):  # type: ignore[no-untyped-def]  # numba types it; pragma: no cover
     """The height map's value [m] for a point (x, y) of the octree frame (-inf beyond the map)."""
     i = min(max(math.floor((x - origin[0]) * inv_res), 0), top.shape[0] - 1)
     j = min(max(math.floor((y - origin[1]) * inv_res), 0), top.shape[1] - 1)

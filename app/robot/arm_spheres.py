@@ -28,7 +28,7 @@ import pinocchio as pin
 from app.errors import ModelError
 
 
-def covering_spheres(geometry: object, placement: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+def covering_spheres(geometry: coal.CollisionGeometry, placement: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
     """Centres (K, 3) in the parent joint's frame and radii (K,) of spheres covering ``geometry``."""
     if isinstance(geometry, coal.Sphere):
         return placement.translation[None].copy(), np.array([geometry.radius])

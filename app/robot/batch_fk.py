@@ -79,11 +79,12 @@ class ChainFK:
     def points(placement: tuple[np.ndarray, np.ndarray], local: np.ndarray) -> np.ndarray:
         """(N, 3, K) positions (x y z on the middle axis) of K points given in a joint's frame (K, 3)."""
         R, p = placement
-        return ((R @ local.T) + p[:, None]).reshape(len(p) // 3, 3, -1)
+        out: np.ndarray = ((R @ local.T) + p[:, None]).reshape(len(p) // 3, 3, -1)
+        return out
 
 
 @njit(cache=True)
-def chain_step(R, p, T, Rj, tj, j, q_j):  # pragma: no cover (compiled)
+def chain_step(R, p, T, Rj, tj, j, q_j):  # type: ignore[no-untyped-def]  # numba types it; pragma: no cover
     """Compiled: move (R, p) from joint j-1's placement to joint j's at angle q_j, in place.
 
     p += R tj[j]; R = R Rj[j] Rz(q_j) (T: a 3x3 scratch). Arrays and an index, not views: a

@@ -26,7 +26,7 @@ from app.robot.batch_fk import chain_step
 
 
 @njit(cache=True)
-def scene_indices(
+def scene_indices(  # type: ignore[no-untyped-def]  # numba types it
     Q, Rj, tj, joint, local, radii, person, has_person, R_ob, t_ob, top, origin, inv_res, box_lo, box_hi, out
 ):  # pragma: no cover (compiled)
     """Fill out (N,) with the scene of each row of Q (N, n) (see the module docstring).

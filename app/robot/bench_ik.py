@@ -19,11 +19,14 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from app import jsonout
 from app.body.capsules import skeleton_grid
+from app.body.occupancy import OccupancyGrid
 from app.body.person import HEAD_CENTRE, PersonModel, Placement, wheelchair
 from app.geometry import Pose
 from app.robot.collision import CollisionChecker, gripper_touch_links
@@ -47,7 +50,7 @@ def hat_cases(n: int, seed: int) -> list[tuple[PersonModel, Placement]]:
     return out
 
 
-def person_grid(person: PersonModel, placement: Placement):
+def person_grid(person: PersonModel, placement: Placement) -> OccupancyGrid:
     boxes = wheelchair().boxes if person.seated else ()
     return skeleton_grid(person.skeleton(placement), boxes=boxes, box_frame=placement)
 
@@ -70,14 +73,20 @@ def _timed_solve(solver: IKSolver, goal: PoseGoal, repeat: int) -> tuple[IKResul
     return res, 1e3 * cpu, 1e3 * wall
 
 
-def run(n: int, seed: int, above: str = "crown", repeat: int = 1) -> dict:
+def run(n: int, seed: int, above: str = "crown", repeat: int = 1) -> dict[str, Any]:
     baxter = default_baxter()
     checker = CollisionChecker(baxter, "right")
     if above == "joint":  # the gripper holds the hat inside the inflated head: it may touch
         checker.set_touch_links(gripper_touch_links("right"))
     solver = IKSolver(baxter.arm("right"), checker)
     oracle = IKSolver(baxter.arm("right"), checker, IKSettings(max_restarts=300, time_budget_s=5.0))
-    cpu, wall, ok, iters, restarts, statuses, unreachable = [], [], [], [], [], {}, []
+    cpu: list[float] = []
+    wall: list[float] = []
+    ok: list[bool] = []
+    iters: list[int] = []
+    restarts: list[int] = []
+    statuses: dict[str, int] = {}
+    unreachable: list[float] = []
     for person, placement in hat_cases(n, seed):
         checker.set_environment(person_grid(person, placement))
         goal = hat_goal(person, placement, above)
@@ -92,7 +101,7 @@ def run(n: int, seed: int, above: str = "crown", repeat: int = 1) -> dict:
         iters.append(res.iterations)
         restarts.append(res.restarts)
 
-    def stat(v, f):
+    def stat(v: Sequence[float], f: Callable[[Sequence[float]], Any]) -> float:
         return float(f(v)) if len(v) else float("nan")
 
     return {
@@ -112,7 +121,7 @@ def run(n: int, seed: int, above: str = "crown", repeat: int = 1) -> dict:
     }
 
 
-def random_pose_figures(n: int, seed: int) -> dict:
+def random_pose_figures(n: int, seed: int) -> dict[str, Any]:
     """TRAC-IK's protocol: poses of random self-collision-free configurations, no person.
 
     Tolerance 1 mm / 0.002 per quaternion component (tighter than the hat's).
@@ -123,7 +132,8 @@ def random_pose_figures(n: int, seed: int) -> dict:
     solver = IKSolver(arm, checker)
     rng = np.random.default_rng(seed)
     tol = np.array([0.001] * 3 + [0.002] * 4)
-    ok, cpu = [], []
+    ok: list[bool] = []
+    cpu: list[float] = []
     while len(ok) < n:
         q = rng.uniform(arm.lower, arm.upper)
         if not checker.is_valid(q):
@@ -140,7 +150,7 @@ def random_pose_figures(n: int, seed: int) -> dict:
     }
 
 
-def collision_figures(checker: CollisionChecker, n: int = 5000) -> dict:
+def collision_figures(checker: CollisionChecker, n: int = 5000) -> dict[str, Any]:
     """Checks/s on random configurations with a person present; set_environment time for ~20k voxels."""
     person, placement = PersonModel(1.55), Placement(0.75, 0.0)
     grid = person_grid(person, placement)  # 20483 voxels

@@ -47,6 +47,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from app.arms import check_arm
 from app.body.occupancy import OccupancyGrid
 from app.errors import InvalidInputError
 from app.geometry import Pose
@@ -56,7 +57,7 @@ from app.robot.batch_fk import chain_arrays
 from app.robot.batch_proofs import scene_indices
 from app.robot.collision_pairs import arm_collision_geometry, fingers_name
 from app.robot.light_scenes import Scene, light_scenes
-from app.robot.model import BaxterModel, check_arm
+from app.robot.model import BaxterModel
 from app.robot.octree import lattice_offset, make_octree, surface_voxels
 
 PERSON = "person"  # name of the occupancy grid's object in collision reports
@@ -163,26 +164,28 @@ class CollisionChecker:
         spheres: Sequence[tuple[np.ndarray, float]] = (),
     ) -> None:
         """Replace the fixed primitives: boxes (T_world_box, half extents (3,) [m]), spheres (centre, r)."""
-        parsed_boxes = []
+        parsed_boxes: list[tuple[pin.SE3, np.ndarray]] = []
         for k, item in enumerate(boxes):
             try:
-                pose, half = item
-                half = np.asarray(half, dtype=float)
+                pose, half_raw = item
+                half = np.asarray(half_raw, dtype=float)
             except (TypeError, ValueError):
                 raise InvalidInputError(f"box {k} must be (Pose, half_extents (3,)); got {item!r}") from None
             if not isinstance(pose, Pose) or half.shape != (3,) or not np.all(np.isfinite(half) & (half > 0)):
                 raise InvalidInputError(f"box {k} needs a Pose and 3 positive half extents [m]; got {item!r}")
             parsed_boxes.append((self._M_base_world * _se3(pose), half))
-        parsed_spheres = []
-        for k, item in enumerate(spheres):
+        parsed_spheres: list[tuple[pin.SE3, float]] = []
+        for k, sphere in enumerate(spheres):
             try:
-                centre, radius = item
-                centre, radius = np.asarray(centre, dtype=float), float(radius)
+                centre_raw, radius_raw = sphere
+                centre, radius = np.asarray(centre_raw, dtype=float), float(radius_raw)
             except (TypeError, ValueError):
-                raise InvalidInputError(f"sphere {k} must be (centre (3,), radius); got {item!r}") from None
+                raise InvalidInputError(f"sphere {k} must be (centre (3,), radius); got {sphere!r}") from None
             bad_radius = not (np.isfinite(radius) and radius > 0)
             if centre.shape != (3,) or not np.isfinite(centre).all() or bad_radius:
-                raise InvalidInputError(f"sphere {k} needs a finite centre (3,), a radius > 0; got {item!r}")
+                raise InvalidInputError(
+                    f"sphere {k} needs a finite centre (3,), a radius > 0; got {sphere!r}"
+                )
             parsed_spheres.append((self._M_base_world * pin.SE3(np.eye(3), centre), radius))
         self._boxes, self._spheres = parsed_boxes, parsed_spheres
         self._rebuild()
@@ -249,8 +252,10 @@ class CollisionChecker:
             for prefixes in (other, HEAD_PARTS)
         ]
         groups = [members for members in groups if members]
-        boxes = [zip(*(world_box(g.geometryObjects[k]) for k in members), strict=True) for members in groups]
-        boxes = [(np.min(lo, axis=0), np.max(hi, axis=0)) for lo, hi in boxes]
+        corners = [
+            zip(*(world_box(g.geometryObjects[k]) for k in members), strict=True) for members in groups
+        ]
+        boxes = [(np.min(lo, axis=0), np.max(hi, axis=0)) for lo, hi in corners]
         self._box_lo = np.array([lo for lo, _ in boxes]).reshape(-1, 3)
         self._box_hi = np.array([hi for _, hi in boxes]).reshape(-1, 3)
         # Scene 0 is the full one; 1 + mask: without the person and the groups set in mask.

@@ -236,10 +236,14 @@ class IKSolver:
             seeds.sort(key=lambda q: float(np.abs(q - near).max()))
         return self._solutions(target, seeds, [np.asarray(q, dtype=float) for q in skip])
 
-    def _solutions(self, target: Target, seeds: list[np.ndarray], seen: list[np.ndarray]) -> Iterator:
+    def _solutions(
+        self, target: Target, seeds: list[np.ndarray], seen: list[np.ndarray]
+    ) -> Iterator[np.ndarray]:
+        checker = self.checker
+        assert checker is not None  # alternatives() asks for none without a collision model
         for q0 in seeds:
             q, ok, _ = self.kernel.run(q0, target)
-            if ok and not any(np.abs(q - o).max() < 1e-3 for o in seen) and self.checker.is_valid(q):
+            if ok and not any(np.abs(q - o).max() < 1e-3 for o in seen) and checker.is_valid(q):
                 seen.append(q)
                 yield q
 
@@ -264,7 +268,9 @@ class IKSolver:
                 out.append(np.clip(q + sign * k * s.swivel_step * t, self.arm.lower, self.arm.upper))
         return out
 
-    def _first_attempt(self, target: Target, q_hint: np.ndarray | None) -> tuple | None:
+    def _first_attempt(
+        self, target: Target, q_hint: np.ndarray | None
+    ) -> tuple[np.ndarray, bool, int] | None:
         """The first attempt as :meth:`_seeds` would start it (hint or nearest table seed), in one
         compiled call (:meth:`NewtonKernel.first_from_table`): (q, satisfied, steps), or None
         without a table. Most solves end with it; the general loop goes on from there.
@@ -340,7 +346,16 @@ class IKSolver:
         while True:
             yield rng.uniform(lo, hi)
 
-    def _fail(self, status: IKStatus, goal, q_best, iterations, restarts, t0, message) -> IKResult:
+    def _fail(
+        self,
+        status: IKStatus,
+        goal: PoseGoal,
+        q_best: np.ndarray | None,
+        iterations: int,
+        restarts: int,
+        t0: float,
+        message: str,
+    ) -> IKResult:
         errors = goal.errors(self.arm.gripper_pose(q_best)) if q_best is not None else np.full(7, np.inf)
         return IKResult(status, None, errors, iterations, restarts, _ms(t0), message)
 

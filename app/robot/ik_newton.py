@@ -128,14 +128,15 @@ class NewtonKernel:
     def nullspace(self, q: np.ndarray) -> np.ndarray:
         """(7, 7) projector on the joint motions that leave the gripper pose unchanged at q (self-motion)."""
         J = self.placement(q)[2]
-        return np.eye(7) - J.T @ np.linalg.solve(J @ J.T + self.lam * np.eye(6), J)
+        N: np.ndarray = np.eye(7) - J.T @ np.linalg.solve(J @ J.T + self.lam * np.eye(6), J)
+        return N
 
 
 # --- the compiled kernel --------------------------------------------------------------------------
 
 
 @njit(cache=True)
-def _kinematics(q, Rj, tj, R_tip, t_tip, p_out, R_out, J):  # pragma: no cover (compiled)
+def _kinematics(q, Rj, tj, R_tip, t_tip, p_out, R_out, J):  # type: ignore[no-untyped-def]  # numba types it; pragma: no cover
     """Gripper position, rotation and Jacobian (base axes) of the z-joint chain at q, into the outputs."""
     n = q.shape[0]
     R = np.eye(3)
@@ -162,7 +163,7 @@ def _kinematics(q, Rj, tj, R_tip, t_tip, p_out, R_out, J):  # pragma: no cover (
 
 
 @njit(cache=True)
-def _quaternion(R, out):  # pragma: no cover (compiled)
+def _quaternion(R, out):  # type: ignore[no-untyped-def]  # numba types it; pragma: no cover
     """(x, y, z, w) of rotation R into out: Eigen's (Shepperd's) method, as pinocchio's Quaternion(R)."""
     t = R[0, 0] + R[1, 1] + R[2, 2]
     if t > 0.0:
@@ -189,7 +190,7 @@ def _quaternion(R, out):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def _log3(R, c, out):  # pragma: no cover (compiled)
+def _log3(R, c, out):  # type: ignore[no-untyped-def]  # numba types it; pragma: no cover
     """Rotation vector of R (axis times angle in [0, pi]) into out, through its quaternion (c: scratch)."""
     _quaternion(R, c)
     if c[3] < 0.0:
@@ -200,7 +201,7 @@ def _log3(R, c, out):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def _solve_spd(A, b, x):  # pragma: no cover (compiled)
+def _solve_spd(A, b, x):  # type: ignore[no-untyped-def]  # numba types it; pragma: no cover
     """x = A^-1 b for a symmetric positive definite A (n, n), by Cholesky (A is overwritten)."""
     n = A.shape[0]
     for j in range(n):
@@ -227,7 +228,7 @@ def _solve_spd(A, b, x):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def _newton(
+def _newton(  # type: ignore[no-untyped-def]  # numba types it
     q, Rj, tj, R_tip, t_tip, lo, hi, p_t, R_t, q_t, tol_p, tol_q, box, R_wb, p_wb, lam, max_step,
     max_iterations, patience, clamp, errors, position_world, quat_world,
 ):  # pragma: no cover (compiled)  # fmt: skip
@@ -255,7 +256,7 @@ def _newton(
             e[i] = ep[i] - min(max(ep[i], -box[i]), box[i])
         _log3(R_t @ R.T, qe, w)
         e[3], e[4], e[5] = w[0], w[1], w[2]
-        err = e @ e
+        err = float(e @ e)
         residual = err
         if err < 0.81 * best:
             best, stalled = err, 0
@@ -279,7 +280,7 @@ def _newton(
 
 
 @njit(cache=True)
-def _first_from_table(
+def _first_from_table(  # type: ignore[no-untyped-def]  # numba types it
     data, dims, values, start, depth, table_q, order, hint, hint_features, use_hint, seeds_d, seeds_i, q,
     Rj, tj, R_tip, t_tip, lo, hi, p_t, R_t, q_t, tol_p, tol_q, box, R_wb, p_wb, lam, max_step,
     max_iterations, patience, clamp, errors, position_world, quat_world,

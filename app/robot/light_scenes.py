@@ -25,8 +25,9 @@ class Scene:
 
     geom: pin.GeometryModel
     data: pin.GeometryData
-    manager: object
-    callback: object
+    manager: pin.BroadPhaseManager_NaiveCollisionManager
+    """pinocchio's broadphase over the scene's pairs (pinocchio has no types: Any)."""
+    callback: pin.CollisionCallBackDefault
 
     @staticmethod
     def of(model: pin.Model, geom: pin.GeometryModel, data: pin.GeometryData | None = None) -> Scene:

@@ -43,7 +43,7 @@ class RobotConfig:
             pose = Pose(np.array(T["position"], float), np.array(T["quat"], float))
             ratio = float(raw["speed_ratio"])
             acc = np.array([float(raw["acceleration_limits"][s]) for s in ARM_JOINT_SUFFIXES])
-            home = {a: np.array(raw["home"][a], dtype=float) for a in ARMS}
+            home: dict[str, np.ndarray] = {a: np.array(raw["home"][a], dtype=float) for a in ARMS}
         except KeyError as e:
             raise ConfigError(f, str(e.args[0]), "missing") from None
         if not 0.0 < ratio <= 1.0:
@@ -111,10 +111,7 @@ class BaxterModel:
         self.model, self.collision_model = pin.buildModelsFromUrdf(
             str(assets.urdf), package_dirs=[str(assets.share)], geometry_types=[pin.GeometryType.COLLISION]
         )
-        self.arms: dict[str, ArmModel] = {
-            a: ArmModel(a, self.model, self.config)
-            for a in ARMS  # type: ignore[arg-type]
-        }
+        self.arms: dict[str, ArmModel] = {a: ArmModel(a, self.model, self.config) for a in ARMS}
         self.T_world_base = self.config.T_world_base
 
     def arm(self, name: str) -> ArmModel:
@@ -122,7 +119,7 @@ class BaxterModel:
 
     def full_configuration(self, arm_q: dict[str, np.ndarray]) -> np.ndarray:
         """(19,) configuration of the full model from per-arm (7,) values; rest neutral."""
-        q = pin.neutral(self.model)
+        q: np.ndarray = pin.neutral(self.model)
         for a, qa in arm_q.items():
             for name, v in zip(self.arm(a).joint_names, qa, strict=True):
                 q[self.model.joints[self.model.getJointId(name)].idx_q] = v

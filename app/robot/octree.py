@@ -13,7 +13,8 @@ def lattice_offset(points: np.ndarray, resolution: float) -> np.ndarray:
     k * resolution: without this shift every voxel would be quantised half a
     voxel off.
     """
-    return np.mod(points[0], resolution) - 0.5 * resolution
+    shift: np.ndarray = np.mod(points[0], resolution) - 0.5 * resolution
+    return shift
 
 
 def surface_voxels(points: np.ndarray, resolution: float) -> np.ndarray:
@@ -52,7 +53,8 @@ def surface_voxels(points: np.ndarray, resolution: float) -> np.ndarray:
         & occ[1:-1, 1:-1, :-2]
         & occ[1:-1, 1:-1, 2:]
     )
-    return points[~inner.ravel()[flat]]
+    surface: np.ndarray = points[~inner.ravel()[flat]]
+    return surface
 
 
 def make_octree(points: np.ndarray, resolution: float) -> coal.OcTree:

@@ -91,7 +91,7 @@ class SeedTree:
 
 
 @njit(cache=True)
-def _query(data, dims, values, start, depth, x, best_d, best_i):  # pragma: no cover (compiled)
+def _query(data, dims, values, start, depth, x, best_d, best_i):  # type: ignore[no-untyped-def]  # numba types it; pragma: no cover
     """k nearest (squared distances, tree entries) into best_d, best_i, kept sorted."""
     k = best_d.shape[0]
     n_dim = x.shape[0]

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from app.arms import ARM_JOINT_SUFFIXES, check_arm
 from app.errors import InvalidInputError
-from app.robot.model import ARM_JOINT_SUFFIXES, check_arm
 from app.ros.messages import baxter_msgs
 
 JOINT_STATES = "/robot/joint_states"
@@ -43,9 +45,9 @@ def arm_joint_names(arm: str) -> tuple[str, ...]:
 class JointSample:
     """The latest joint state heard."""
 
-    positions: dict
+    positions: dict[str, float]
     """joint name -> position [rad]."""
-    velocities: dict
+    velocities: dict[str, float]
     """joint name -> velocity [rad/s] (empty when the robot sends none)."""
     t_received: float
     """time.monotonic() [s] at arrival."""
@@ -56,19 +58,19 @@ class JointSample:
 class JointStates:
     """Subscriber of ``/robot/joint_states`` with the latest sample and a quiet timeout."""
 
-    def __init__(self, timeout_s: float = 0.5):
+    def __init__(self, timeout_s: float = 0.5) -> None:
         import rospy
         from sensor_msgs.msg import JointState
 
         self.timeout_s = timeout_s
         self.latest: JointSample | None = None
         self._count = 0
-        self._positions: dict = {}  # merged over messages: a message may carry some joints only
-        self._velocities: dict = {}
-        self._listeners: list = []
+        self._positions: dict[str, float] = {}  # merged over messages: a message may carry some joints only
+        self._velocities: dict[str, float] = {}
+        self._listeners: list[Callable[[JointSample], None]] = []
         self._sub = rospy.Subscriber(JOINT_STATES, JointState, self._on_msg, queue_size=10, tcp_nodelay=True)
 
-    def _on_msg(self, msg) -> None:
+    def _on_msg(self, msg: Any) -> None:
         self._count += 1
         if len(msg.position) != len(msg.name):
             return  # malformed: ignored (counted as heard, never used)
@@ -81,7 +83,7 @@ class JointStates:
         for listener in self._listeners:
             listener(self.latest)
 
-    def add_listener(self, callback) -> None:
+    def add_listener(self, callback: Callable[[JointSample], None]) -> None:
         """``callback(JointSample)`` on every message (on rospy's thread: keep it short)."""
         self._listeners.append(callback)
 
@@ -119,7 +121,7 @@ class JointStates:
 class Limb:
     """Position commands to one arm; ``stopped`` once :meth:`stop` held it where it was."""
 
-    def __init__(self, arm: str):
+    def __init__(self, arm: str) -> None:
         import rospy
 
         m = baxter_msgs()
@@ -178,7 +180,7 @@ class AssemblyStatus:
 class RobotEnable:
     """``/robot/state`` and ``/robot/set_super_enable``."""
 
-    def __init__(self, timeout_s: float = 2.0):
+    def __init__(self, timeout_s: float = 2.0) -> None:
         import rospy
         from std_msgs.msg import Bool
 
@@ -190,7 +192,7 @@ class RobotEnable:
         self._pub = rospy.Publisher(SUPER_ENABLE, Bool, queue_size=10, latch=False)
         self._sub = rospy.Subscriber(ROBOT_STATE, m.AssemblyState, self._on_msg, queue_size=10)
 
-    def _on_msg(self, msg) -> None:
+    def _on_msg(self, msg: Any) -> None:
         s = AssemblyStatus(
             bool(msg.enabled),
             bool(msg.stopped),
@@ -203,7 +205,9 @@ class RobotEnable:
             self.status = s
             self._changed.notify_all()
 
-    def wait_for(self, predicate, timeout_s: float) -> AssemblyStatus | None:
+    def wait_for(
+        self, predicate: Callable[[AssemblyStatus], bool], timeout_s: float
+    ) -> AssemblyStatus | None:
         """The first status for which ``predicate(status)`` holds, or None after ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
         with self._changed:
@@ -253,7 +257,7 @@ class RobotEnable:
 class HeadDisplay:
     """Images on Baxter's head screen."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         import rospy
         from sensor_msgs.msg import Image
 

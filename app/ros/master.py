@@ -24,7 +24,8 @@ from app.ros.settings import master_reachable
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+        port: int = s.getsockname()[1]
+        return port
 
 
 class LocalMaster:
@@ -69,7 +70,7 @@ class LocalMaster:
     def __enter__(self) -> LocalMaster:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 

@@ -21,10 +21,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.arms import ARMS, check_arm
 from app.clock import Clock
 from app.engine.ports import RobotFaultReport
 from app.planning.trajectory import JointTrajectory
-from app.robot.model import ARMS, BaxterModel, check_arm
+from app.requests import RepositioningRequest
+from app.robot.model import BaxterModel
 from app.ros.baxter import JOINT_STATES, HeadDisplay, JointStates, Limb, RobotEnable
 from app.ros.master import MasterWatch
 from app.ros.settings import RosConnectionError, RosSettings, init_node
@@ -181,7 +183,7 @@ class RosBaxter:
 
     # --- the screen ----------------------------------------------------------------------
 
-    def show_prompt(self, request, text: str) -> None:
+    def show_prompt(self, request: RepositioningRequest | None, text: str) -> None:
         """The prompt (words, direction icon) as an image on Baxter's head screen."""
         if self.display is not None:
             from app.screen.render import render_prompt

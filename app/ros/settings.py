@@ -11,6 +11,7 @@ import os
 import threading
 import urllib.parse
 from dataclasses import dataclass
+from typing import Any
 
 from app.errors import InvalidInputError
 from app.ros.install import require_ros
@@ -47,7 +48,7 @@ class RosSettings:
                 ) from None
 
     @classmethod
-    def from_env(cls, master_uri: str | None = None, ros_ip: str | None = None, **kw) -> RosSettings:
+    def from_env(cls, master_uri: str | None = None, ros_ip: str | None = None, **kw: Any) -> RosSettings:
         """Options first, then ``ROS_MASTER_URI`` / ``ROS_IP`` of the environment, then defaults."""
         return cls(
             master_uri=master_uri or os.environ.get("ROS_MASTER_URI") or DEFAULT_MASTER,
@@ -97,13 +98,13 @@ def master_reachable(master_uri: str, timeout_s: float = 1.0) -> bool:
     import xmlrpc.client
 
     class _Transport(xmlrpc.client.Transport):
-        def make_connection(self, host):
+        def make_connection(self, host: Any) -> http.client.HTTPConnection:
             conn = http.client.HTTPConnection(host, timeout=timeout_s)
             self._connection = host, conn
             return conn
 
     try:
-        code, _, _ = xmlrpc.client.ServerProxy(master_uri, transport=_Transport()).getPid("/dressing_probe")
-        return code == 1
+        answer: Any = xmlrpc.client.ServerProxy(master_uri, transport=_Transport()).getPid("/dressing_probe")
+        return bool(answer[0] == 1)  # (code, status message, pid)
     except (OSError, xmlrpc.client.Error):
         return False

@@ -27,6 +27,7 @@ import argparse
 import json
 import threading
 import time
+from typing import Any
 
 import numpy as np
 
@@ -35,12 +36,13 @@ COMMAND_TIMEOUT_S = 0.2  # [s] Baxter leaves position mode this long after the l
 
 
 class StandIn:
-    def __init__(self, rate_hz: float = 100.0, q0: dict | None = None):
+    def __init__(self, rate_hz: float = 100.0, q0: dict[str, list[float]] | None = None) -> None:
         import rospy
         from sensor_msgs.msg import Image, JointState
         from std_msgs.msg import Bool, Float64, String
 
-        from app.robot.model import ARMS, RobotConfig
+        from app.arms import ARMS
+        from app.robot.model import RobotConfig
         from app.ros.baxter import (
             JOINT_STATES,
             ROBOT_STATE,
@@ -54,15 +56,16 @@ class StandIn:
         m = baxter_msgs()
         self.rate_hz = rate_hz
         home = q0 or {a: v.tolist() for a, v in RobotConfig.load().home.items()}
-        self.names = {a: list(arm_joint_names(a)) for a in ARMS}
-        self.q = {a: np.array(home[a], dtype=float) for a in ARMS}
-        self.v = {a: np.zeros(7) for a in ARMS}
-        self.target: dict = {a: None for a in ARMS}
-        self.t_cmd = {a: -np.inf for a in ARMS}
-        self.commands = {a: 0 for a in ARMS}
+        self.names: dict[str, list[str]] = {a: list(arm_joint_names(a)) for a in ARMS}
+        self.q: dict[str, np.ndarray] = {a: np.array(home[a], dtype=float) for a in ARMS}
+        self.v: dict[str, np.ndarray] = {a: np.zeros(7) for a in ARMS}
+        self.target: dict[str, np.ndarray | None] = {a: None for a in ARMS}
+        self.t_cmd: dict[str, float] = {a: -np.inf for a in ARMS}
+        self.commands: dict[str, int] = {a: 0 for a in ARMS}
         self.bad_commands = 0
         self.enabled, self.stopped = False, False
-        self.images, self.image_size = 0, None
+        self.images = 0
+        self.image_size: list[Any] | None = None
         self.quiet_until = 0.0
         self.ticks = 0
         self._lock = threading.Lock()
@@ -81,7 +84,7 @@ class StandIn:
             rospy.Subscriber("/standin/quiet", Float64, self._on_quiet),
         ]
 
-    def _on_command(self, msg, arm: str) -> None:
+    def _on_command(self, msg: Any, arm: str) -> None:
         m = dict(zip(msg.names, msg.command, strict=False))
         if msg.mode != 1 or any(n not in m for n in self.names[arm]):
             self.bad_commands += 1
@@ -91,20 +94,20 @@ class StandIn:
             self.t_cmd[arm] = time.monotonic()
             self.commands[arm] += 1
 
-    def _on_enable(self, msg) -> None:
+    def _on_enable(self, msg: Any) -> None:
         with self._lock:
             self.enabled = bool(msg.data) and not self.stopped
 
-    def _on_estop(self, msg) -> None:
+    def _on_estop(self, msg: Any) -> None:
         with self._lock:
             self.stopped = bool(msg.data)
             if self.stopped:
                 self.enabled = False
 
-    def _on_quiet(self, msg) -> None:
+    def _on_quiet(self, msg: Any) -> None:
         self.quiet_until = time.monotonic() + float(msg.data)
 
-    def _on_image(self, msg) -> None:
+    def _on_image(self, msg: Any) -> None:
         self.images += 1
         self.image_size = [msg.width, msg.height, msg.encoding]
 
@@ -146,7 +149,7 @@ class StandIn:
             )
         self.pub_state.publish(s)
 
-    def stats(self) -> dict:
+    def stats(self) -> dict[str, Any]:
         with self._lock:
             return {
                 "ticks": self.ticks,

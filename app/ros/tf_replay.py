@@ -30,7 +30,7 @@ class OpenNiTfPublisher:
         self._pub = rospy.Publisher(topic, TFMessage, queue_size=200, tcp_nodelay=True)
         self.published = 0
 
-    def publish(self, joints: dict, user: int = 1, stamp: float | None = None) -> None:
+    def publish(self, joints: dict[str, list[float]], user: int = 1, stamp: float | None = None) -> None:
         """``joints``: name -> [x, y, z] camera space [m]; one message per joint, like the tracker."""
         import rospy
 
@@ -82,22 +82,28 @@ def main(argv: list[str] | None = None) -> int:
     init_node(RosSettings(master_uri=args.master, ros_ip="127.0.0.1", node_name="openni_tracker_replay"))
     pub = OpenNiTfPublisher()
 
-    def publish(joints: dict) -> None:
+    def publish(joints: dict[str, list[float]]) -> None:
         pub.publish(joints, args.user)
         if args.second_user is not None:
             far = {n: [x, y, z + 1.0] for n, (x, y, z) in joints.items()}
             pub.publish(far, args.second_user)
 
     while True:
-        t0 = None
+        t0: float | None = None
         for item in FileSource(args.file, realtime=True):
             raw = item.raw
             if not isinstance(raw, dict) or not isinstance(raw.get("joints"), dict):
                 continue  # a malformed row: the real tracker would not send it either
             publish(raw["joints"])
             t = raw.get("t")
-            t0 = t if t0 is None else t0
-            if args.hold is not None and isinstance(t, (int, float)) and t - t0 >= args.hold:
+            if isinstance(t, int | float):
+                t0 = float(t) if t0 is None else t0
+            if (
+                args.hold is not None
+                and isinstance(t, int | float)
+                and t0 is not None
+                and t - t0 >= args.hold
+            ):
                 while True:  # the pose held: a person standing still in front of the tracker
                     time.sleep(1 / 30)
                     publish(raw["joints"])

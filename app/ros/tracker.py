@@ -27,6 +27,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 from app.errors import InvalidInputError
 from app.skeleton import JOINT_NAMES
@@ -50,7 +51,7 @@ class TrackedUser:
 
 @dataclass
 class _Partial:
-    joints: dict = field(default_factory=dict)  # name -> [x, y, z] camera space [m]
+    joints: dict[str, list[float]] = field(default_factory=dict)  # name -> [x, y, z] camera space [m]
     stamp: float = 0.0  # newest transform stamp [s, ROS wall time]
 
 
@@ -113,7 +114,7 @@ class OpenNiTfSource:
 
     # --- receiving -----------------------------------------------------------------------
 
-    def _on_tf(self, msg) -> None:
+    def _on_tf(self, msg: Any) -> None:  # a tf2_msgs TFMessage
         for tf in msg.transforms:
             self.received += 1
             parsed = self._parse(tf)
@@ -122,7 +123,7 @@ class OpenNiTfSource:
                 continue
             self._add(*parsed)
 
-    def _parse(self, tf) -> tuple[int, str, list[float], float] | None:
+    def _parse(self, tf: Any) -> tuple[int, str, list[float], float] | None:
         if tf.header.frame_id.lstrip("/") != self.parent_frame:
             return None
         name, _, number = tf.child_frame_id.lstrip("/").rpartition("_")
@@ -169,7 +170,7 @@ class OpenNiTfSource:
             self.chosen = nearest.user
         return self.chosen
 
-    def _emit(self, user: int, joints: dict, stamp: float) -> None:
+    def _emit(self, user: int, joints: dict[str, list[float]], stamp: float) -> None:
         wall, engine = time.time(), self.clock()
         age = wall - stamp
         if abs(age) > self.max_skew_s:

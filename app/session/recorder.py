@@ -22,14 +22,17 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar, overload
 
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 from sqlmodel import Session
 
+from app.engine.events import EpisodeEvent
 from app.errors import DressingError, StorageError
 from app.learning.constraints import ConstraintChange, ConstraintModel
+from app.simuser.profile import UserProfile
+from app.skeleton import SkeletonFrame
 from app.storage import episodes as ep_store
 from app.storage import repository as repo
 from app.storage import user_settings
@@ -40,6 +43,9 @@ EVENT_BATCH = 50  # events per transaction at most (the finish event flushes at 
 EVENT_MAX_AGE_S = 0.5  # [s] a live event is committed at most this long after it happened
 FRAME_MAX_AGE_S = 2.0  # [s] live frames are committed in chunks of at most this long
 STORAGE_ERRORS = (DressingError, SQLAlchemyError, OSError)
+
+T = TypeVar("T")
+D = TypeVar("D")
 
 
 @dataclass(frozen=True)
@@ -97,7 +103,13 @@ class Recorder:
     def session(self) -> Session:
         return Session(self.engine)
 
-    def guard(self, what: str, fn: Callable, *args, default=None):
+    @overload
+    def guard(self, what: str, fn: Callable[..., T], *args: Any) -> T | None: ...
+
+    @overload
+    def guard(self, what: str, fn: Callable[..., T], *args: Any, default: D) -> T | D: ...
+
+    def guard(self, what: str, fn: Callable[..., Any], *args: Any, default: Any = None) -> Any:
         """``fn(*args)``; a storage error is raised (strict) or becomes the warning and ``default``."""
         if self.engine is None:
             return default
@@ -144,7 +156,7 @@ class Recorder:
 
         return self.guard("cannot read the users", read, default=())
 
-    def user_for_profile(self, profile, name: str | None = None) -> int | None:
+    def user_for_profile(self, profile: UserProfile, name: str | None = None) -> int | None:
         """The user row of a simulated person (named after the profile unless ``name``)."""
         return self.user(
             name or profile.name,
@@ -225,8 +237,11 @@ class Recorder:
         eid = self.guard("cannot start an episode record", begin)
         return EpisodeRecording(self, eid, user_id if eid is not None else None, event_batch, live)
 
-    def save(self, user_id: int, result, policy: str, task: str, learn: bool) -> int | None:
-        """A finished trial (its events, frames and, when ``learn``, constraint changes) as one episode."""
+    def save(self, user_id: int, result: Any, policy: str, task: str, learn: bool) -> int | None:
+        """A finished trial (its events, frames and, when ``learn``, constraint changes) as one episode.
+
+        ``result`` is an ``app.experiments.trial.TrialResult`` (not imported: that package imports this one).
+        """
         rec = self.start(
             user_id,
             task,
@@ -279,22 +294,22 @@ class EpisodeRecording:
             )
 
     @property
-    def sinks(self) -> tuple[Callable, ...]:
+    def sinks(self) -> tuple[Callable[[EpisodeEvent], None], ...]:
         return () if self._log is None else (self.event,)
 
     @property
-    def frame_sinks(self) -> tuple[Callable, ...]:
+    def frame_sinks(self) -> tuple[Callable[[SkeletonFrame], None], ...]:
         return () if self._frames is None else (self.frame,)
 
-    def event(self, event) -> None:
+    def event(self, event: EpisodeEvent) -> None:
         if self._log is not None:
             self.recorder.guard("cannot write an event", self._log, event)
 
-    def event_payload(self, kind: str, t: float, payload: dict) -> None:
+    def event_payload(self, kind: str, t: float, payload: dict[str, Any]) -> None:
         if self._log is not None:
             self.recorder.guard("cannot write an event", self._log.append, kind, t, payload)
 
-    def frame(self, frame) -> None:
+    def frame(self, frame: SkeletonFrame) -> None:
         if self._frames is not None:
             self.recorder.guard("cannot write a frame", self._frames.add, frame)
             # the frames' steady beat also commits events that wait (none may follow for a while)
@@ -305,7 +320,7 @@ class EpisodeRecording:
         outcome: str,
         n_requests: int,
         duration_s: float,
-        changes: Iterable = (),
+        changes: Iterable[ConstraintChange] = (),
         on_conflict: str = "keep_theirs",
     ) -> ConstraintModel | None:
         """Flush, store the constraint changes, then the outcome; the model as stored (None on failure).

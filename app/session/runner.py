@@ -18,22 +18,32 @@ import queue
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 from app.body.person import Placement
 from app.clock import Clock, SimulatedClock, WallClock
+from app.engine import events as ev
 from app.engine.episode import Episode, EpisodeSettings
+from app.engine.ports import ConstraintsPort, PlannerPort
 from app.errors import DressingError, InvalidInputError, WrongTypeError
 from app.feasible.placements import BodySize, FeasibleSetParams
 from app.learning.constraints import ConstraintModel
+from app.learning.selection import as_policy
 from app.screen.state import ScreenState
 from app.session import commands as cmd
 from app.session.recorder import EpisodeRecording, Recorder, UserInfo
-from app.session.sources import FrameRate, SourceSpec, SourceStats, TrackerSide, open_live
+from app.session.sources import FrameRate, LiveSource, SourceSpec, SourceStats, TrackerSide, open_live
 from app.session.stop import RobotGuard, StoppablePlanner, StopPressed
 from app.session.world import World, episode_for, simulated_episode
 from app.simuser.profile import load_profile
+from app.simuser.user import SimulatedUser
+from app.skeleton import SkeletonFrame
 from app.snapshot import Snapshot, Tick, reduce
 from app.tasks.loader import load_template
+
+if TYPE_CHECKING:
+    from app.hardware import Hardware
+    from app.vision.camera import CameraModel
 
 FPS = 30.0  # [Hz] the tracker's rate: one engine tick per frame
 START = Placement(1.35, 0.0, 0.0)  # far from Baxter: the first episode shows a request
@@ -105,15 +115,15 @@ class SessionRunner:
 
     def __init__(
         self,
-        planner=None,
+        planner: PlannerPort | None = None,
         settings: LiveSettings = LiveSettings(),
         clock: Clock | None = None,
         recorder: Recorder | None = None,
         feasible_params: FeasibleSetParams | None = None,
         episode_settings: EpisodeSettings | None = None,
         world: World | None = None,
-        hardware=None,
-        camera=None,
+        hardware: Hardware | None = None,
+        camera: CameraModel | None = None,
     ) -> None:
         self.settings = settings
         self.clock = clock or WallClock()
@@ -123,7 +133,7 @@ class SessionRunner:
         self.recorder = recorder
         self.episode_settings = episode_settings or EpisodeSettings()
         load_template(settings.task)  # a bad task name fails here
-        self.commands: queue.Queue = queue.Queue()
+        self.commands: queue.Queue[object] = queue.Queue()
         self.episode: Episode | None = None
         self.episode_id: int | None = None
         self.on_screen: Callable[[ScreenState], None] | None = None
@@ -133,10 +143,10 @@ class SessionRunner:
         self._recording: EpisodeRecording | None = None
         self._guard: RobotGuard | None = None
         self._finalized = False
-        self._user = None
-        self._pending: list = []
+        self._user: SimulatedUser | TrackerSide | None = None
+        self._pending: list[ev.EpisodeEvent | SkeletonFrame] = []
         self._snapshot = Snapshot()
-        self._models: dict[str, ConstraintModel] = {}  # learning carries over without a database too
+        self._models: dict[str, ConstraintsPort] = {}  # learning carries over without a database too
         self._profile, self._policy, self._task = settings.profile, settings.policy, settings.task
         self._user_id: int | None = None
         self._status = ""
@@ -145,7 +155,7 @@ class SessionRunner:
         self._seq = 0
         self._placement = settings.start
         self._source = settings.source or SourceSpec("simulated", profile=settings.profile)
-        self._live = None
+        self._live: LiveSource | None = None
         self._rate = FrameRate()
         self._users: tuple[UserInfo, ...] = () if recorder is None else recorder.users()
         self.screen_url = ""
@@ -259,18 +269,18 @@ class SessionRunner:
     def choose_source(self, spec: SourceSpec) -> None:
         """The person source of the next episodes; a live port is opened now (a taken one raises)."""
         if spec.kind in ("udp", "websocket"):
-            live = open_live(spec)
+            port = open_live(spec)
             self._close_live()
-            self._live = live
-            spec = SourceSpec(spec.kind, port=live.port)
+            self._live = port
+            spec = SourceSpec(spec.kind, port=port.port)
         elif spec.kind == "ros":
-            live = None if self.hardware is None else self.hardware.tracker_source
-            if live is None:
+            tracker = None if self.hardware is None else self.hardware.tracker_source
+            if tracker is None:
                 raise InvalidInputError(
                     "the ROS tracker opens when the app starts: run it with --tracker ros"
                 )
             self._close_live()
-            self._live = live
+            self._live = tracker
         else:
             self._close_live()
         self._source = spec
@@ -333,14 +343,15 @@ class SessionRunner:
             lambda f: self._rate.add(self.clock.now()),
             *(self._recording.frame_sinks if self._recording else ()),
         )
-        settings = replace(self.episode_settings, policy=c.policy, seed=s.seed)
+        settings = replace(self.episode_settings, policy=as_policy(c.policy), seed=s.seed)
         tolerance = None if rec is None else rec.stillness_tolerance(user_id)
         if tolerance is not None:  # the therapist's setting for this person (issue 16)
             settings = replace(settings, still_m=tolerance)
         name = user.name if user is not None else profile.name
         self._rate = FrameRate()
         hw = self.hardware
-        real = {} if hw is None else {"robot": hw.robot_side(), "screens": tuple(hw.screens())}
+        robot = None if hw is None else hw.robot_side()  # None: the simulated Baxter
+        screens = () if hw is None else tuple(hw.screens())
         if simulated:
             sim = simulated_episode(
                 self.world,
@@ -353,7 +364,8 @@ class SessionRunner:
                 user_name=name,
                 sinks=sinks,
                 frame_sinks=frame_sinks,
-                **real,
+                robot=robot,
+                screens=screens,
             )
             self.episode, self._user = sim.episode, sim.user
         else:
@@ -368,7 +380,8 @@ class SessionRunner:
                 user_name=name,
                 sinks=sinks,
                 frame_sinks=frame_sinks,
-                **real,
+                robot=robot,
+                screens=screens,
             )
             self._user = side
             if before[0] is not None and before[1] == source:  # the same tracker as the last episode

@@ -16,14 +16,27 @@ from __future__ import annotations
 import json
 import math
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
+from app.body.occupancy import OccupancyGrid
+from app.body.person import Placement
+from app.clock import Clock
 from app.errors import InvalidInputError
+from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
-from app.vision.sources import UdpSource, WebSocketSource, format_of, jsonl_frames, kinect2_csv_frames
+from app.vision.sources import (
+    Received,
+    UdpSource,
+    WebSocketSource,
+    format_of,
+    jsonl_frames,
+    kinect2_csv_frames,
+)
 
 SOURCE_KINDS = ("simulated", "udp", "websocket", "recording", "ros")
 ALIASES = {"sim": "simulated", "ws": "websocket", "file": "recording"}  # --tracker's short forms
@@ -101,6 +114,19 @@ class SourceStats:
     """Clock time since the last accepted frame [s], None before one."""
 
 
+class LiveSource(Protocol):
+    """A listening tracker the runner keeps across episodes: a UDP or WebSocket port, ROS /tf."""
+
+    dropped: int
+    """Oldest frames dropped because a burst filled the queue."""
+    oversized: int
+    """Messages too large to read, dropped unread."""
+
+    def poll(self, timeout: float = 0.0) -> list[Received]: ...
+
+    def close(self) -> None: ...
+
+
 class FrameRate:
     """Accepted frames per second and the last one's time, on the session clock."""
 
@@ -117,17 +143,18 @@ class FrameRate:
         return len(recent) / FPS_WINDOW_S, max(0.0, now - self._times[-1])
 
 
-def _as_dict(raw) -> dict | str | bytes:
+def _as_dict(raw: Any) -> Any:
+    """A dict frame as a dict of its own; anything else as it came (the validator rejects it)."""
     if isinstance(raw, dict):
         return dict(raw)
     try:
-        obj = json.loads(raw)
+        obj: Any = json.loads(raw)
     except (ValueError, TypeError, RecursionError):  # RecursionError: nested too deep to parse
         return raw  # the validator rejects it ("not_json"), counted with its reason
     return obj if isinstance(obj, dict) else raw
 
 
-def _finite_time(t) -> float | None:
+def _finite_time(t: object) -> float | None:
     """A frame's ``t`` as a finite float, or None (NaN, inf, a huge integer, not a number).
 
     Such a frame is rejected by the validator; it must not fix the clock offset,
@@ -136,10 +163,10 @@ def _finite_time(t) -> float | None:
     if isinstance(t, bool) or not isinstance(t, int | float):
         return None
     try:
-        t = float(t)
+        v = float(t)
     except OverflowError:
         return None
-    return t if math.isfinite(t) else None
+    return v if math.isfinite(v) else None
 
 
 class TrackerSide:
@@ -151,28 +178,34 @@ class TrackerSide:
     user's record; None: judged from each frame's posture, as the safety monitor does).
     """
 
-    def __init__(self, spec: SourceSpec, clock, live=None, seated: bool | None = None) -> None:
+    def __init__(
+        self,
+        spec: SourceSpec,
+        clock: Clock,
+        live: LiveSource | None = None,
+        seated: bool | None = None,
+    ) -> None:
         self.spec, self.clock, self.seated = spec, clock, seated
         self.live = live  # an open UdpSource / WebSocketSource (kept by the runner across episodes)
         self.text = ""
         self._offset: float | None = None
-        self._file = None
-        self._next = None
+        self._file: Iterator[dict[str, Any] | str] | None = None
+        self._next: dict[str, Any] | str | None = None
         self._t_start = clock.now()
         if spec.kind == "recording":
             fmt = format_of(spec.path, spec.format)
             path = Path(spec.path)
             self._file = kinect2_csv_frames(path) if fmt == "kinect2-csv" else jsonl_frames(path)
 
-    def show(self, request, text: str) -> None:
+    def show(self, request: RepositioningRequest | None, text: str) -> None:
         self.text = text
 
     def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
         pass
 
-    def occupancy_grid(self, frame: SkeletonFrame):
+    def occupancy_grid(self, frame: SkeletonFrame) -> OccupancyGrid:
         from app.body.capsules import skeleton_grid
-        from app.body.person import Placement, wheelchair
+        from app.body.person import wheelchair
         from app.feasible.placements import estimate_body_size
         from app.vision.body_parts import body_state
 
@@ -184,10 +217,10 @@ class TrackerSide:
         place = Placement(float(torso[0]), float(torso[1]), float(body.user_yaw))
         return skeleton_grid(frame.joints, 0.02, boxes=wheelchair().boxes, box_frame=place)
 
-    def set_placement(self, placement) -> None:
+    def set_placement(self, placement: Placement) -> None:
         pass  # a real person is moved by asking them, not by a slider
 
-    def _shift(self, raw, t_now: float):
+    def _shift(self, raw: Any, t_now: float) -> Any:
         """Frame times moved onto the session clock (offset fixed at the first frame)."""
         d = _as_dict(raw)
         if isinstance(d, dict):
@@ -198,10 +231,11 @@ class TrackerSide:
                 d["t"] = t + self._offset
         return d
 
-    def frames_until(self, t: float) -> list:
+    def frames_until(self, t: float) -> list[Any]:
+        """The raw frames due by ``t``, bad ones too (the validator rejects them with a reason)."""
         if self.live is not None:
             return [self._shift(r.raw, t) for r in self.live.poll()]
-        out = []
+        out: list[Any] = []
         while self._file is not None:
             if self._next is None:
                 self._next = next(self._file, None)
@@ -210,7 +244,7 @@ class TrackerSide:
                     break
             raw = self._next
             ft = _finite_time(raw.get("t")) if isinstance(raw, dict) else None
-            if ft is not None:
+            if ft is not None and isinstance(raw, dict):
                 if self._offset is None:
                     self._offset = self._t_start - ft
                 if ft + self._offset > t:
@@ -221,7 +255,7 @@ class TrackerSide:
         return out
 
 
-def open_live(spec: SourceSpec):
+def open_live(spec: SourceSpec) -> UdpSource | WebSocketSource:
     """The listening UDP or WebSocket source of a spec; a taken port raises with what to do."""
     try:
         if spec.kind == "udp":

@@ -13,8 +13,12 @@ the Stop (the episode ends "aborted") in that same tick.
 from __future__ import annotations
 
 import threading
+from typing import Any
 
+from app.engine.ports import PlannerPort, RobotSide
 from app.errors import DressingError
+from app.planning.trajectory import JointTrajectory
+from app.planning.types import PlanRequest, PlanResult
 
 
 class StopPressed(DressingError):
@@ -24,7 +28,7 @@ class StopPressed(DressingError):
 class RobotGuard:
     """The episode's robot side behind a lock and a Stop latch (every other call passes through)."""
 
-    def __init__(self, robot) -> None:
+    def __init__(self, robot: RobotSide) -> None:
         self._robot = robot
         self._lock = threading.RLock()
         self.stopped = threading.Event()
@@ -38,19 +42,19 @@ class RobotGuard:
             self.stopped.set()
             self._robot.halt_all(t)
 
-    def execute(self, arm: str, trajectory, t: float) -> None:
+    def execute(self, arm: str, trajectory: JointTrajectory, t: float) -> None:
         with self._lock:
             if self.stopped.is_set():  # a plan that returned just before the press
                 self.refused += 1
                 raise StopPressed("Stop robot was pressed: the trajectory is refused")
             self._robot.execute(arm, trajectory, t)
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> Any:
         value = getattr(self._robot, name)
         if not callable(value):
             return value
 
-        def locked(*args, **kwargs):
+        def locked(*args: Any, **kwargs: Any) -> Any:
             with self._lock:
                 return value(*args, **kwargs)
 
@@ -60,10 +64,10 @@ class RobotGuard:
 class StoppablePlanner:
     """The episode's planner port: a plan that returns after Stop robot raises :class:`StopPressed`."""
 
-    def __init__(self, planner, stopped: threading.Event) -> None:
+    def __init__(self, planner: PlannerPort, stopped: threading.Event) -> None:
         self._planner, self._stopped = planner, stopped
 
-    def plan(self, request):
+    def plan(self, request: PlanRequest) -> PlanResult:
         if self._stopped.is_set():
             raise StopPressed("Stop robot was pressed: no plan")
         result = self._planner.plan(request)
@@ -71,5 +75,5 @@ class StoppablePlanner:
             raise StopPressed("Stop robot was pressed while planning: the plan is dropped")
         return result
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> Any:
         return getattr(self._planner, name)

@@ -12,21 +12,31 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from app.body.person import Placement
 from app.clock import Clock
+from app.engine import events as ev
 from app.engine.episode import Episode, EpisodeSettings
-from app.engine.screens import WithScreens
+from app.engine.ports import ConstraintsPort, PlannerPort, RobotSide, UserSide
+from app.engine.screens import Screen, WithScreens
 from app.engine.simulated_robot import SimulatedBaxter
 from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, feasible_set
-from app.learning.constraints import ConstraintModel
 from app.robot.model import default_baxter
 from app.simuser.profile import UserProfile
 from app.simuser.user import SimulatedUser
+from app.skeleton import SkeletonFrame
 from app.tasks.loader import load_template
 from app.tasks.template import Template
-from app.vision.camera import load_camera
+from app.vision.camera import CameraModel, load_camera
 from app.vision.pipeline import VisionPipeline
+
+if TYPE_CHECKING:
+    from app.engine.safety import ArmClearance, SafetyMonitor
+    from app.robot.collision import CollisionChecker
+
+EventSinks = tuple[Callable[[ev.EpisodeEvent], None], ...]
+FrameSinks = tuple[Callable[[SkeletonFrame], None], ...]
 
 
 class World:
@@ -36,16 +46,16 @@ class World:
         self,
         params: FeasibleSetParams | None = None,
         show_progress: bool = False,
-        planner=None,
+        planner: PlannerPort | None = None,
         on_build: Callable[[bool], None] | None = None,
-        camera=None,
-    ):
+        camera: CameraModel | None = None,
+    ) -> None:
         self.baxter = default_baxter()
         if planner is None:
             from app.planning.planner import Planner
 
             planner = Planner(self.baxter)
-        self.planner = planner
+        self.planner: PlannerPort = planner
         self.camera = camera if camera is not None else load_camera()
         """The tracker's CameraModel (T_world_camera); models/camera/kinect_head.toml by default."""
         self.params = params or FeasibleSetParams()
@@ -55,11 +65,11 @@ class World:
         self._sets: dict[tuple[str, BodySize], FeasibleSet] = {}
         self.last_set: FeasibleSet | None = None
         """The feasible set asked for last (the console draws its placements)."""
-        self._audit: dict = {}
+        self._audit: dict[str, CollisionChecker] = {}
         self._files: dict[str, str] = {}  # template name -> the file it was loaded from
         self.safety = True
         """Run the safety monitor (app.engine.safety: speed and separation) in every episode."""
-        self._clearance: dict | None = None
+        self._clearance: dict[str, ArmClearance] | None = None
 
     def load_task(self, task: str) -> Template:
         """The template of a task name or file; that file is then the one its feasible sets come from.
@@ -90,7 +100,7 @@ class World:
         self.last_set = self._sets[key]
         return self._sets[key]
 
-    def safety_monitor(self):
+    def safety_monitor(self) -> SafetyMonitor | None:
         """A fresh safety monitor for one episode (the arms' sphere models are built once); or None."""
         if not self.safety:
             return None
@@ -102,7 +112,7 @@ class World:
             }
         return SafetyMonitor(self.baxter, arms=self._clearance)
 
-    def audit_checker(self, arm: str):
+    def audit_checker(self, arm: str) -> CollisionChecker:
         """A collision checker of the true scene (for the trials' audit), one per arm."""
         if arm not in self._audit:
             from app.robot.collision import CollisionChecker
@@ -127,15 +137,15 @@ def simulated_episode(
     template: str,
     clock: Clock,
     start: Placement,
-    constraints: ConstraintModel,
+    constraints: ConstraintsPort,
     settings: EpisodeSettings,
     *,
-    planner=None,
+    planner: PlannerPort | None = None,
     user_name: str | None = None,
-    sinks: tuple = (),
-    frame_sinks: tuple = (),
-    robot=None,
-    screens: tuple = (),
+    sinks: EventSinks = (),
+    frame_sinks: FrameSinks = (),
+    robot: RobotSide | None = None,
+    screens: tuple[Screen, ...] = (),
 ) -> SimulatedEpisode:
     """One episode of ``template`` for the simulated person of ``profile`` at ``start``.
 
@@ -161,18 +171,18 @@ def simulated_episode(
 
 def episode_for(
     world: World,
-    user_side,
+    user_side: UserSide,
     template: str,
-    constraints: ConstraintModel,
+    constraints: ConstraintsPort,
     settings: EpisodeSettings,
     *,
-    planner=None,
+    planner: PlannerPort | None = None,
     user_name: str = "",
-    sinks: tuple = (),
-    frame_sinks: tuple = (),
-    robot=None,
-    screens: tuple = (),
-) -> tuple[Episode, object]:
+    sinks: EventSinks = (),
+    frame_sinks: FrameSinks = (),
+    robot: RobotSide | None = None,
+    screens: tuple[Screen, ...] = (),
+) -> tuple[Episode, RobotSide]:
     """An engine for any person's side (simulated, a live tracker, a recording) and a Baxter.
 
     The Baxter is simulated unless a real ``robot`` (a RobotSide, :mod:`app.hardware`) is given;

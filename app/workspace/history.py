@@ -135,16 +135,16 @@ def confidence_series(session: Session, user: User | int | str, initial: float =
         .where(ConstraintRow.user_id == u.id)
         .order_by(col(ConstraintEdit.id))
     )
-    per: dict[str, list[tuple[int, dict | None]]] = {}
+    per: dict[str, list[tuple[int, dict[str, Any] | None]]] = {}
     labels: dict[str, str] = {}
     for e, c in session.exec(q):
-        k = index.get(e.episode_id, sum(1 for s in starts if s <= aware(e.when)) - 1)  # type: ignore[arg-type]
+        k = index.get(e.episode_id, sum(1 for s in starts if s <= aware(e.when)) - 1)
         per.setdefault(c.uid, []).append((k, e.after))
         labels[c.uid] = f"{c.part}.{c.axis} {c.op}"
     out = []
     for uid, changes in per.items():
         values: list[float | None] = []
-        state: dict | None = None
+        state: dict[str, Any] | None = None
         j = 0
         for k in range(len(eps)):
             while j < len(changes) and changes[j][0] <= k:

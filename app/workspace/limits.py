@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from app.body.parts import check_part
 from app.errors import InvalidInputError, UnknownNameError
@@ -83,7 +84,7 @@ class PlainLimit:
     def axis(self) -> str:
         return ACTION_AXIS[self.direction]
 
-    def constraint(self, **fields) -> Constraint:
+    def constraint(self, **fields: Any) -> Constraint:
         """The paper's constraint (``source="therapist"`` unless given)."""
         fields.setdefault("source", "therapist")
         return Constraint(

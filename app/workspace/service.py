@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime
+from typing import Any
 
 from sqlalchemy import Engine
 from sqlmodel import Session, col, select
@@ -186,7 +187,7 @@ class Workspace:
             audit.record(s, "user_add", p.username, p.client, f"user:{u.id}", why, None, after)
             return UserView.of(u)
 
-    def edit_user(self, p: Principal, user: int | str, why: str, **fields) -> UserView:
+    def edit_user(self, p: Principal, user: int | str, why: str, **fields: Any) -> UserView:
         self.auth.authorize(p, "edit_users", f"user:{user}")
         why = _reason(why)
         with self._session() as s:
