@@ -171,3 +171,30 @@ def test_an_operator_on_the_accounts_page_is_refused_and_the_refusal_audited(app
     assert "may not manage accounts" in page.message.content and "mallory" not in page.table.content
     (refused,) = _audit(engine, "refused")
     assert (refused.who, refused.target) == ("olly", "account:mallory")
+
+
+def test_the_password_field_is_cleared_before_the_answer_shows(app):
+    """The admin types again once the answer shows; a clear after it would wipe what they typed."""
+    from types import SimpleNamespace
+
+    from app.auth.policy import Principal
+
+    engine, _, gate, _, _ = app
+    admin_ = Principal("ada", "admin", "127.0.0.1:5")
+    browser = SimpleNamespace(gui=gate.server.gui, client_id=0)
+    page = AccountsPage(browser, engine, gate.auth, lambda: admin_)
+    secrets_when_answered: list[str] = []
+    say = page._say
+    page._say = lambda text, ok: (secrets_when_answered.append(page.new_password.secret), say(text, ok))[-1]
+    page.new_name.value = "tess"
+    page.new_password.secret = "short"
+    page.add()  # refused: too short
+    page.new_name.value = "tess"
+    page.new_password.secret = "long enough"
+    page.add()  # created
+    assert "created" in page.message.content
+    assert secrets_when_answered == ["", ""]
+    page.reset_to.secret = "short"
+    page.account.value = "tess"
+    page.reset()
+    assert "at least 8 characters" in page.message.content and secrets_when_answered[-1] == ""

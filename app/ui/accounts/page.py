@@ -97,10 +97,14 @@ class AccountsPage:
                     self._client(p),
                 )
             except DressingError as e:
-                self._say(str(e), False)
-                return
+                error: str | None = str(e)
+            else:
+                error = None
             finally:
-                self.new_password.clear()
+                self.new_password.clear()  # before the answer: the admin may type again once it shows
+            if error is not None:
+                self._say(error, False)
+                return
             self.new_name.value = ""
             self._refresh()
             self._say(f"account {row.username!r} ({row.role}) created.", True)
@@ -121,10 +125,14 @@ class AccountsPage:
                 p = self._as_admin(f"account:{name}")
                 admin.reset_password(self.engine, name, self.reset_to.secret, p.username, self._client(p))
             except DressingError as e:
-                self._say(str(e), False)
-                return
+                error: str | None = str(e)
+            else:
+                error = None
             finally:
-                self.reset_to.clear()
+                self.reset_to.clear()  # before the answer: the admin may type again once it shows
+            if error is not None:
+                self._say(error, False)
+                return
             self._refresh()
             self._say(f"new password set for {name!r} (a lock-out is lifted).", True)
 
