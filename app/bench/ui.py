@@ -12,7 +12,7 @@ episode whenever one ends, and prints one JSON object:
   other machines, not on the robot's.
 - ``bytes_per_s_per_client``: what each of the 5 clients received per second.
 - ``page_to_robot_s``: Debian's Chromium loads the page until Baxter's red is
-  on screen (screenshots polled; their own cost bounds the resolution).
+  on screen (the 3D view's pixels read in the page every 0.1 s).
   None without Chromium and Playwright.
 - ``rss_growth``: resident memory of this process after ``--episodes`` more
   episodes (the clock runs ``FAST`` times faster for them, one client
@@ -104,15 +104,43 @@ class _Client:
         self._thread.join(2.0)
 
 
+RED_PIXELS_JS = """() => {
+  // Baxter's red in the 3D view as shown: the WebGL canvas's pixels (viser keeps its drawing
+  // buffer), left of the panel, counted only while the canvas is fully opaque and visible.
+  let best = 0;
+  for (const c of document.querySelectorAll("canvas")) {
+    if (!c.width || !c.height || !c.getContext || c.offsetParent === null) continue;
+    if (getComputedStyle(c).opacity !== "1" || getComputedStyle(c).visibility !== "visible") continue;
+    const w = Math.floor(c.width * 0.6), h = c.height;
+    const o = document.createElement("canvas");
+    o.width = w; o.height = h;
+    const x = o.getContext("2d");
+    x.drawImage(c, 0, 0);
+    const d = x.getImageData(0, 0, w, h).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (d[i] > 150 && d[i + 1] < 80 && d[i + 2] < 80 && d[i + 3] > 200) n++;
+    }
+    best = Math.max(best, n);
+  }
+  return best;
+}"""
+RED_MIN_PIXELS = 400  # Baxter's red arms and head at 1000 x 700
+
+
 def _page_to_robot_s(url: str, timeout_s: float = 120.0) -> float | None:
-    """Seconds from page load until Baxter's red shows in a Chromium screenshot."""
+    """Seconds from page load until Baxter's red shows in Chromium's 3D view.
+
+    Polled by reading the view's canvas in the page (:data:`RED_PIXELS_JS`), every 0.1 s: a
+    full screenshot took 0.5-10 s each in software GL, which bounded the figure's resolution
+    and slowed the page it measured.
+    """
     if not chromium.available():
         return None
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
         return None
-    import cv2
 
     with chromium.Chromium() as process, sync_playwright() as p:
         browser = chromium.connect(p, process.cdp_url)
@@ -122,11 +150,9 @@ def _page_to_robot_s(url: str, timeout_s: float = 120.0) -> float | None:
             t0 = time.monotonic()
             page.goto(url, timeout=int(timeout_s * 1000))
             while time.monotonic() - t0 < timeout_s:
-                img = cv2.imdecode(np.frombuffer(page.screenshot(), np.uint8), cv2.IMREAD_COLOR)
-                scene = img[:, : int(img.shape[1] * 0.6)].astype(int)
-                red = (scene[..., 2] > 150) & (scene[..., 1] < 80) & (scene[..., 0] < 80)
-                if red.sum() > 400:  # Baxter's red arms and head
+                if page.evaluate(RED_PIXELS_JS) > RED_MIN_PIXELS:
                     return round(time.monotonic() - t0, 2)
+                time.sleep(0.1)
             return None
         finally:
             browser.close()

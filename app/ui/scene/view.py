@@ -63,6 +63,7 @@ LEGEND = (
 )
 PART_JOINT = {"head": "head", "torso": "torso", "left_arm": "left_elbow", "right_arm": "right_elbow"}
 DEFAULT_ANCHOR = np.array([0.9, 0.0, 1.0])  # [m] where constraint planes centre with no person drawn
+SKY_LIGHT, GROUND_LIGHT, SKY_INTENSITY = (255, 255, 255), (110, 110, 110), 2.5  # in place of viser's map
 
 
 DISPLAY_FACE_SHARES = (0.15,)  # Baxter's visual meshes keep this share of their faces
@@ -163,6 +164,23 @@ class CapsuleFigure:
         self._shape, self._colour, self._nodes = None, None, []
 
 
+def light_for_software_gl(scene) -> None:
+    """Lights a browser without a GPU draws at once: no shadows, no environment map.
+
+    viser's defaults cost a clinic's PC without a GPU (software GL, as the browser tests
+    and ``bench ui`` measure) most of the page load: three shadow-casting cascade lights
+    draw the scene three more times every frame, and the default environment map's
+    prefiltering took ~6 s during which viser shows the canvas at 5 % opacity (Baxter was
+    drawn but not visible until ~15 s). Two plain directional lights and a sky/ground
+    light instead: Baxter's red, black and grey stay apart (the grey a little darker).
+    """
+    scene.configure_default_lights(enabled=True, cast_shadow=False)
+    scene.configure_environment_map(hdri=None)
+    scene.add_light_hemisphere(
+        "/lights/sky", sky_color=SKY_LIGHT, ground_color=GROUND_LIGHT, intensity=SKY_INTENSITY
+    )
+
+
 def wxyz(quat_xyzw: np.ndarray) -> np.ndarray:
     """viser's (w, x, y, z) from the project's (qx, qy, qz, qw)."""
     q = np.asarray(quat_xyzw, dtype=float)
@@ -214,6 +232,7 @@ class SceneView:
         self._ghost = CapsuleFigure(server.scene, "/ghost", opacity=0.3)
         scene = server.scene
         scene.set_up_direction("+z")
+        light_for_software_gl(scene)
         scene.add_grid("/floor", width=4.0, height=4.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
         T = self.config.T_world_base
         scene.add_frame(ROBOT_ROOT, show_axes=False, position=T.position, wxyz=wxyz(T.quat))
