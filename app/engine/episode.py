@@ -187,16 +187,22 @@ class Episode:
     def done(self) -> bool:
         return self.phase is Phase.DONE
 
-    def command(self, mode: Mode) -> None:
-        """Operator command, one of ``MODES`` (handed over by the UI)."""
+    def command(self, mode: Mode, t: float | None = None) -> None:
+        """Operator command, one of ``MODES`` (handed over by the UI).
+
+        ``t``: when the arm was held for it on the engine's clock [s], if not at the last tick
+        (the runner's Stop robot holds the arm in the pressing thread, between or during ticks):
+        the halt is recorded at that time and pose. Default: the last tick's time.
+        """
         if mode not in MODES:
             raise UnknownNameError("mode", mode, MODES)
         if self.done or mode == self.mode:
             return
         self.mode = mode
         self.emit(ev.ModeChanged(self._rel(), self._line(), mode=mode))
-        if mode in ("paused", "aborted") and self.robot.is_moving(self.t):
-            self._halt("operator_pause" if mode == "paused" else "operator_stop")
+        at = self.t if t is None else float(t)
+        if mode in ("paused", "aborted") and self.robot.is_moving(at):
+            self._halt("operator_pause" if mode == "paused" else "operator_stop", at)
         if mode == "aborted":
             self._finish("aborted", "stopped by the operator")
 
@@ -392,13 +398,13 @@ class Episode:
             )
         )
 
-    def _halt(self, why: HaltReason | str) -> None:  # str: the robot's fault kind
-        self.robot.halt_all(self.t)
+    def _halt(self, why: HaltReason | str, t: float | None = None) -> None:  # str: the robot's fault kind
+        t = self.t if t is None else t
+        self.robot.halt_all(t)
         current = self.goals[self.goal_index] if self.goal_index < len(self.goals) else None
         goal, arm = (current.name, current.arm) if current else ("", "right")
-        self.emit(
-            ev.ExecutionHalted(self._rel(), "A2.8", goal=goal, why=why, q=self.robot.q(arm, self.t).tolist())
-        )
+        rel = t - (self.t_start if self.t_start is not None else t)
+        self.emit(ev.ExecutionHalted(rel, "A2.8", goal=goal, why=why, q=self.robot.q(arm, t).tolist()))
         if self.phase is Phase.EXECUTE:
             self.phase = Phase.HALTED
 

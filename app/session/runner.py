@@ -238,7 +238,9 @@ class SessionRunner:
         elif e is None or e.done:
             return
         elif isinstance(c, cmd.SetMode):
-            e.command(c.mode)
+            guard = self._guard
+            held_at = guard.stopped_at if guard is not None and c.mode == "aborted" else None
+            e.command(c.mode, held_at)  # the halt is recorded at the press, not at this tick
         elif isinstance(c, cmd.StepOnce):
             e.command("step")
             e.step_once()

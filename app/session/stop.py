@@ -31,10 +31,13 @@ class RobotGuard:
         """Set by :meth:`stop` (from any thread); nothing moves the arm after it."""
         self.refused = 0
         """Trajectories refused after the Stop (raised as :class:`StopPressed`, never executed)."""
+        self.stopped_at: float | None = None
+        """The engine clock's time [s] at which :meth:`stop` held the arm (the halt's time)."""
 
     def stop(self, t: float) -> None:
         """Hold both arms now (any thread); later trajectories of this episode are refused."""
         with self._lock:
+            self.stopped_at = t
             self.stopped.set()
             self._robot.halt_all(t)
 
