@@ -51,6 +51,7 @@ from app.engine.ports import (
     VisionPort,
 )
 from app.engine.response import ResponseWatch
+from app.engine.steady import steady_body
 from app.engine.stillness_text import stillness_text
 from app.engine.variants import PlanWait, Variants
 from app.engine.vocabulary import LINES, MODES, HaltReason, Mode, Outcome, Phase
@@ -531,8 +532,9 @@ class Episode:
 
     def _instantiate(self, line: str) -> None:
         assert self.body is not None and self.frame is not None
-        self.goals = instantiate(self.template, self.body)
-        self.grid = self.user.occupancy_grid(self.frame)
+        frame, body = steady_body(tuple(self._recent_frames), self.stopped_since)  # app/engine/steady.py
+        self.goals = instantiate(self.template, body)
+        self.grid = self.user.occupancy_grid(frame)
         self.emit(
             ev.GoalsInstantiated(
                 self._rel(),
