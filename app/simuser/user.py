@@ -36,6 +36,7 @@ from __future__ import annotations
 import functools
 import math
 import threading
+from collections.abc import Callable
 
 import numpy as np
 
@@ -94,6 +95,12 @@ def camera_pose(camera) -> Pose:
     if not isinstance(pose, Pose):
         raise InvalidInputError(f"camera must be a CameraModel or a Pose T_world_camera; got {camera!r}")
     return pose
+
+
+def _joined(stops: list[Stop]) -> Stop:
+    """One Stop for a request on several parts: the least fraction made, every part's reason."""
+    why = "; ".join(dict.fromkeys(s.blocked_by for s in stops if s.blocked_by is not None))
+    return Stop(min(s.fraction for s in stops), why or None)
 
 
 class SimulatedUser:
@@ -164,12 +171,16 @@ class SimulatedUser:
         if followed:
             start = self._base.at(t_start)
             factor = float(np.clip(1.0 + self.profile.accuracy_sd * self._rng.standard_normal(), 0.5, 1.5))
-            wanted = self._requested_state(request, start, request.signed_delta * factor)
-            target = self.kin.clamp(wanted)
-            stop = furthest_allowed(self.kin, start, target, self.profile.limits)
-            if stop.blocked_by is None and not np.allclose(target, wanted):
-                stop = Stop(1.0, "range of motion")
-            end = start + stop.fraction * (target - start)
+            end, stops = start.copy(), []
+            for part in request.parts:  # each its own move: an arm held at its limit holds the other not
+                wanted = self._requested_state(request, start, request.signed_delta * factor, part)
+                target = self.kin.clamp(wanted)
+                one = furthest_allowed(self.kin, start, target, self.profile.limits)
+                if one.blocked_by is None and not np.allclose(target, wanted):
+                    one = Stop(1.0, "range of motion")
+                end += one.fraction * (target - start)
+                stops.append(one)
+            stop = stops[0] if len(stops) == 1 else _joined(stops)
             duration = self._duration(start, end)
             self._schedule(t_start, duration, end)
         self._responding = (request, t_start + duration)
@@ -181,11 +192,15 @@ class SimulatedUser:
         """The episode engine's UserSide port: same as :meth:`show_request`."""
         self.show_request(request, text)
 
-    def _requested_state(self, request: RepositioningRequest, start: np.ndarray, delta: float) -> np.ndarray:
-        """The posture the person aims for: ``delta`` [m or rad] along the request's axis."""
-        if request.axis == "z" and request.part.endswith("_arm"):
-            return arm_state_for_height(self.kin, start, request.part.removesuffix("_arm"), delta)
-        if request.axis == "z" and request.part == "head":  # knees or slump, then a lean
+    def _requested_state(
+        self, request: RepositioningRequest, start: np.ndarray, delta: float, part: str | None = None
+    ) -> np.ndarray:
+        """The posture the person aims for: ``part`` (default the request's) ``delta`` [m or rad]
+        along the request's axis."""
+        part = request.part if part is None else part
+        if request.axis == "z" and part.endswith("_arm"):
+            return arm_state_for_height(self.kin, start, part.removesuffix("_arm"), delta)
+        if request.axis == "z" and part == "head":  # knees or slump, then a lean
             return head_state_for_height(self.kin, start, delta)
         s = start.copy()
         s[{"x": X, "y": Y, "z": DZ, "yaw": YAW}[request.axis]] += delta
@@ -234,6 +249,13 @@ class SimulatedUser:
             self._los_blocked = occludes(self._camera_xyz, head_torso, points, cal.OCCLUSION_RADIUS_M)
         self._dropouts.update(self._now(), self._los_blocked)
 
+    @_locked
+    def see_robot_arms(self, spheres_at: Callable[[float], tuple[np.ndarray, np.ndarray]]) -> None:
+        """How the person sees the robot's whole arms: ``spheres_at(t)`` gives the centres (K, 3)
+        [m] in world and radii (K,) [m] of spheres covering every link at time t. The person's own
+        moves (fidgets and their returns) keep clear of them, not only of the grippers."""
+        self._fidgets.arm_body = lambda: spheres_at(self._now())
+
     def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
         """The episode engine's UserSide port: both of the above."""
         self.set_robot_moving(moving)
@@ -260,6 +282,9 @@ class SimulatedUser:
         t_last = self._frames.time(self._frames.index_at(t))
         if self._fidgets.next_t is not None and self._fidgets.realise(t_last, self._base):
             self._frames.invalidate(self._fidgets.changed_from)
+        held_from = self._fidgets.hold_back(t_last, t, self._base.at(t))
+        if held_from < math.inf:
+            self._frames.invalidate(held_from)
         out = self._frames.emit(t, camera, self._dropouts.lost)
         if self._frames.next_k - self._pruned_k >= 64:  # forget finished segments now and then
             self._pruned_k = self._frames.next_k
