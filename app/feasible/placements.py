@@ -557,10 +557,14 @@ class _Workers:
             self._pool = mp.get_context("fork").Pool(self.n)
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        if self._pool is not None:
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if self._pool is None:
+            return
+        if exc_type is None:  # every job answered: let the workers finish (a terminate() can race
+            self._pool.close()  # the pool's own upkeep, which then forks a worker that never ends)
+        else:
             self._pool.terminate()
-            self._pool.join()
+        self._pool.join()
 
     def imap(self, fn: Callable[[Any], Any], jobs: list[Any], inline: bool = False) -> Any:
         if self._pool is None or len(jobs) < 2 or inline:
