@@ -37,6 +37,8 @@ class _PrefixedScene:
 
     def __getattr__(self, attr: str):
         fn = getattr(self._scene, attr)
+        if attr.startswith("add_light_"):  # lights light the whole scene: the console's, not a second one
+            return fn
         if not (attr.startswith("add_") or attr in ("remove_by_name", "get_handle_by_name")):
             return fn
 
