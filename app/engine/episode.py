@@ -529,7 +529,7 @@ class Episode:
         """The head height to ask for when no placement serves the task, a lower head would."""
         assert self.body is not None
         c = self.constraints.constraints
-        return head_target(self.template, self.feasible_sets, tuple(self._recent_frames), self.body, c)
+        return head_target(self.template, self.feasible_sets, self._still_frames(), self.body, c)
 
     def _instantiate(self, line: str) -> None:
         assert self.body is not None and self.frame is not None
@@ -689,7 +689,13 @@ class Episode:
 
     def _body_size(self) -> BodySize:
         """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""
-        return body_size_of(self._recent_frames)
+        return body_size_of(self._still_frames())
+
+    def _still_frames(self) -> tuple[SkeletonFrame, ...]:
+        """The recent frames since the user stopped (all of them if none): a posture before a move
+        (a head lowered on request) must not size the person after it."""
+        recent = tuple(self._recent_frames)
+        return tuple(f for f in recent if f.t >= self.stopped_since - 1e-9) or recent
 
     def _placement_now(self) -> tuple[float, float, float]:
         assert self.body is not None
