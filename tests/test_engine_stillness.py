@@ -98,3 +98,28 @@ def test_the_console_shows_the_message_in_large_type():
     assert status_markdown(state).startswith(f"## ⚠ {text}")
     assert describe_event(e).endswith(f"operator: {text}")
     assert ev.event_from_payload(e.kind, e.to_payload()) == e  # stored and replayed alike
+
+
+def test_the_sessions_first_episode_behind_a_12_mm_tracker_starts_the_arm_within_3_s():
+    world = sim_world()
+    profile = noisy(12)
+    clock = SimulatedClock()
+    user = SimulatedUser(
+        profile, world.camera, seed=4, clock=clock, start=pr.feasible_start(world, profile, "hat")
+    )
+    vision = VisionPipeline(world.camera)  # a fresh stream: no floor carried from an earlier episode
+    episode = Episode(
+        load_template("hat"),
+        user,
+        SimulatedBaxter(world.baxter),
+        world.planner,
+        vision,
+        world.feasible_sets,
+        ConstraintModel(),
+        EpisodeSettings(),
+    )
+    while not any(e.kind == "execution_started" for e in episode.events):
+        clock.advance(1 / 30)
+        episode.tick(clock.now())
+        assert clock.now() < 3.0, [e.kind for e in episode.events]  # the last session's: ~8 s
+    assert not vision.stillness.measured  # before the floor is measured (8 s): the prior, scaled

@@ -18,6 +18,7 @@ from app.skeleton import SkeletonFrame
 from app.vision.camera import load_camera
 from app.vision.pipeline import VisionPipeline, VisionSettings
 from app.vision.smoothing import JointFilter, onset_lag_frames
+from app.vision.stillness import StillnessSettings
 
 CAMERA = load_camera()
 BUDGET_FRAMES = 12  # [frames at 30 Hz] today's halt latency on a move of a few cm (module docstring)
@@ -44,12 +45,12 @@ def latency_frames(transitions) -> float:
     return round((after[0] - MOVE_AT_S) * 30) if after else np.inf
 
 
-@pytest.mark.parametrize("noise_mm, first_stop_s", [(6, 1.0), (12, 10.0)])
+@pytest.mark.parametrize("noise_mm, first_stop_s", [(6, 1.0), (12, 2.0)])
 def test_a_still_person_under_tracker_noise_is_judged_still(noise_mm, first_stop_s):
     frames = _frames(seated(noise_mm), seed=7, duration_s=60.0, move=None)
     transitions, vp = judge(frames)
-    # at the shipped noise, stopped after gamma (the floor assumed until it is measured, in 8 s);
-    # at twice that, once the floor is measured at the latest
+    # stopped after gamma at the shipped noise; at twice that once the frame-to-frame jitter has
+    # scaled the prior floor (from 0.5 s on; the floor itself is measured in 8 s)
     assert transitions[0][1] == "stopped" and transitions[0][0] < first_stop_s
     assert [s for t, s in transitions if t > 10.0] == []  # no "moving" in 50 s of stillness
     assert vp.noise_m * 1000 == pytest.approx(noise_mm, rel=0.35)  # measured from the frames
@@ -71,9 +72,15 @@ def test_a_3_cm_head_move_is_judged_moving_within_the_budget():
     assert np.median(lat) < np.median(today)  # the onset test sees it sooner than epsilon does
 
 
-def test_under_12_mm_noise_a_3_cm_head_move_is_mostly_seen_within_the_budget():
-    lat = [latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "head_3cm"))[0]) for s in range(6)]
-    assert sum(x <= BUDGET_FRAMES for x in lat) >= 3, lat  # 3 cm is ~3 noise sd over the lag
+def test_under_12_mm_noise_a_3_cm_head_move_is_seen_within_the_budget_19_times_in_20():
+    lat = [latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "head_3cm"))[0]) for s in range(20)]
+    assert sum(x <= BUDGET_FRAMES for x in lat) >= 19, lat  # the matched test (the onset test alone: 14)
+    no_match = VisionSettings(stillness=StillnessSettings(match_parts=()))
+    old = [
+        latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "head_3cm"), no_match)[0])
+        for s in range(6)
+    ]
+    assert sum(x <= BUDGET_FRAMES for x in old) <= 4, old  # 3 cm is ~4.5 noise sd over the onset lag
 
 
 @pytest.mark.parametrize("move", ["arm_12cm", "shift_6cm", "shift_12cm"])
@@ -135,5 +142,5 @@ def test_a_second_episode_on_the_same_tracker_starts_from_its_measured_noise_flo
             if f["t"] > 1.0:
                 still[name].append(vp.is_stopped() and vp.pre_motion(0.4, 0.025).still)
     assert carried.noise_m * 1000 == pytest.approx(12, rel=0.35)  # known from the first second
+    assert carried.stillness.measured and not fresh.stillness.measured  # measured, not scaled from the prior
     assert np.mean(still["carried"]) > 0.9  # the arm may start after a second or two, not after 8 s
-    assert np.mean(still["fresh"]) < 0.6  # (a fresh stream's person looks moving at times)

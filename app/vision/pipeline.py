@@ -157,7 +157,7 @@ class VisionPipeline:
             smooth, still_body = world, body
         moving = None
         if self.stillness is not None:
-            moving = self.stillness.update(smooth, still_body, body)
+            moving = self.stillness.update(smooth, still_body, body, world)
             if self.stillness.version != self._floor_version:  # the floor changed: new thresholds
                 self._floor_version = self.stillness.version
                 self.stop.set_thresholds(self.stillness.epsilon_m, self.stillness.epsilon_rad)

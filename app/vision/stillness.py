@@ -34,6 +34,23 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   trunk reference did: a real tracker's trunk joints slide as the arms move
   (the shoulders and hips of data/kinect2's chicken-wing gesture move 2-3 cm
   in 0.3 s while the head stays), which is no move of the head.
+- **matched test** (a few centimetres under a noisy tracker): per part,
+  the relative position of the unfiltered joints through a matched filter,
+  the linear detector of most signal to noise for a displacement of a
+  known shape in noise of a known correlation: a minimum-jerk move of
+  ``match_move_s`` that started ``match_lead_s`` ago (the halt budget),
+  seen against ``match_history_s`` of settled position before it, in
+  first-order autoregressive noise of correlation time ``match_tau_s``
+  (what a skeleton tracker's smoothed noise is, app.simuser.noise). Its
+  weights sum to 0 (the settled position cancels) and it has unit gain on
+  that move, so its output is the displacement [m]; the part moves when the
+  output's norm exceeds ``k_match`` of its own noise floor, measured per
+  part and axis like the others (its false-alarm rate is that of a chi with
+  3 degrees of freedom, whatever the noise's real spectrum: only the
+  detector's power depends on the match). On the simulated 12 mm tracker a
+  3 cm lean of the head is ~5.5 of that floor by 12 frames after its start,
+  where the onset test's 0.2 s change sees ~4.5; the same guard against a
+  sliding trunk reference as the onset test.
 - **pre-motion test**: the spread (peak to peak per axis) of each part over
   the engine's window, less what noise alone spreads in that window
   (``k_spread sigma``, in quadrature: independent sources add variances),
@@ -94,6 +111,29 @@ class StillnessSettings:
     """Onset threshold in units of the relative noise floor."""
     onset_min_m: float = 0.012
     """Least onset threshold [m]."""
+    match_history_s: float = 1.0
+    """Settled history [s] the matched test compares with."""
+    match_lead_s: float = 0.4
+    """The matched test is tuned to a move that started this long ago [s] (the halt budget)."""
+    match_move_s: float = 0.3
+    """... and lasts this long [s] (minimum jerk: a lean of the head)."""
+    match_tau_s: float = 0.4
+    """Correlation time [s] of the tracker noise the matched test is tuned to."""
+    k_match: float = 4.25
+    """Matched test threshold [its noise floor]: chi (3 dof) above it with probability 4e-4 a frame."""
+    match_min_m: float = 0.01
+    """Least threshold of the matched test [m] (a quieter tracker than the shipped one)."""
+    match_parts: tuple[str, ...] = ("head",)
+    """Parts the matched test judges: the head, whose small lean nothing else sees under a noisy
+    tracker (the torso is itself in the trunk reference and shifts with the body, which the paper's
+    test sees; an arm's moves that matter are raises the onset test sees). Each part adds its
+    false alarms (0.3-0.5 a minute on the simulated 12 mm tracker)."""
+    prior_sigma_match_m: tuple[float, ...] = (0.0026, 0.0023, 0.0040, 0.0036)
+    """The matched test's floor [m] per part before it is measured (the shipped 6 mm tracker's)."""
+    early_s: float = 0.5
+    """From this much stream [s] the prior is scaled by the measured frame-to-frame jitter."""
+    prior_jitter_m: float = 0.0017
+    """Frame-to-frame jitter [m] of the trunk joints (per axis scale) of the shipped 6 mm tracker."""
     k_spread: float = 1.4
     """Noise allowance of the pre-motion test [sigma]: noise alone spreads a part's widest axis
     over 0.4 s by 1.2-1.4 sigma (median), 2.2-2.5 sigma (95th percentile)."""
@@ -136,7 +176,8 @@ class Stillness:
         self.fps = fps
         self._cap = int(math.ceil(max(self.s.gamma_s, 1.0) * fps * 2)) + 4
         n_hist = int(math.ceil(self.s.history_s * fps / self.s.sample_every))
-        self._hist = np.zeros((n_hist, 4, _NP, 3))  # |change| over gamma (abs, raw), onset lag (rel), angle
+        # |change| over gamma (filtered), onset lag (relative), angle, gamma (raw); |matched output|
+        self._hist = np.zeros((n_hist, 5, _NP, 3))
         self._n_hist = 0
         self._min_hist = int(self.s.min_history_s * fps / self.s.sample_every)
         self.sigma = np.full(_NP, self.s.prior_sigma_m)
@@ -147,8 +188,19 @@ class Stillness:
         """Noise floor [m] per part of the unfiltered positions."""
         self.sigma_rad = np.full(_NP, self.s.prior_sigma_rad)
         """Orientation noise floor [rad] per part: per-axis scale of the rotation over gamma."""
+        self.sigma_match = np.array(self.s.prior_sigma_match_m, dtype=float)
+        """Noise floor [m] per part of the matched test's output."""
         self.version = 0
         """Counts the floor's updates: the thresholds change only when it does."""
+        self._h = matched_filter(self.s, fps)
+        self._match_mask = np.array([p in self.s.match_parts for p in BODY_PARTS])
+        n_h = len(self._h)
+        ring = np.arange(n_h)
+        # _w[i]: the weights by ring slot when the newest sample is in slot i (its age (i - slot) mod n)
+        self._w = self._h[n_h - 1 - ((ring[:, None] - ring[None, :]) % n_h)]
+        n_jit = int(self.s.min_history_s * fps)
+        self._jitter = np.zeros((n_jit, len(_TRUNK) * 3))  # |frame-to-frame change| of the trunk joints
+        self._n_jitter = 0
         self.reset()
 
     def reset(self) -> None:
@@ -162,21 +214,40 @@ class Stillness:
         self._n = 0
         self._frames = 0
         self._onset_until = np.full(_NP, -np.inf)
+        n_h = len(self._h)
+        self._m_rel = np.zeros((n_h, _NP, 3))  # ring of the unfiltered parts, relative and in the world
+        self._m_abs = np.zeros((n_h, _NP, 3))
+        self._m_i, self._m_n = -1, 0
+        self._last_raw: np.ndarray | None = None  # the previous frame's unfiltered trunk joints
+        self._y_match: np.ndarray | None = None  # |matched output| at this frame, per part and axis
 
     # ------------------------------------------------------------------ feeding
-    def update(self, frame: SkeletonFrame, body: BodyState, raw: BodyState | None = None) -> np.ndarray:
-        """Add one filtered frame and its body parts (and the unfiltered parts);
-        (4,) bool: parts the onset test sees moving."""
+    def update(
+        self,
+        frame: SkeletonFrame,
+        body: BodyState,
+        raw: BodyState | None = None,
+        raw_frame: SkeletonFrame | None = None,
+    ) -> np.ndarray:
+        """Add one filtered frame and its body parts (and the unfiltered parts and joints);
+        (4,) bool: parts the onset or the matched test sees moving."""
         t = float(body.t)
         if self._n and t - self._t[self._i] > self.s.max_gap_s:
             self.reset()
+        raw_joints = frame.joints if raw_frame is None else raw_frame.joints
+        raw_pos = None if raw is None else np.array([raw.parts[p].position for p in BODY_PARTS])
+        matched = self._matched(
+            raw_pos if raw_pos is not None else np.array([body.parts[p].position for p in BODY_PARTS]),
+            _TRUNK_W @ raw_joints,
+        )
+        self._feed_jitter(raw_joints[_TRUNK])
         pos = np.array([body.parts[p].position for p in BODY_PARTS])
         quat = np.array([body.parts[p].quat for p in BODY_PARTS])
         ref = _TRUNK_W @ frame.joints
         self._i = (self._i + 1) % self._cap
         self._t[self._i], self._pos[self._i], self._rel[self._i] = t, pos, pos - ref
         self._quat[self._i] = quat
-        self._raw[self._i] = pos if raw is None else [raw.parts[p].position for p in BODY_PARTS]
+        self._raw[self._i] = pos if raw_pos is None else raw_pos
         self._n = min(self._n + 1, self._cap)
         self._frames += 1
         onset = np.zeros(_NP, dtype=bool)
@@ -191,17 +262,63 @@ class Stillness:
             d = np.stack((d_rel, d_abs, d_ref))
             sq = np.einsum("kij,kij->ki", d, d)
             fired = (sq[0] > thr * thr) & (sq[1] > sq[2])
+            if matched is not None:
+                fired |= matched
             self._onset_until[fired] = t + self.s.gamma_s
             onset = self._onset_until >= t
             if self._frames % self.s.sample_every == 0:
                 j_g = self._at(t - self.s.gamma_s)
-                if j_g is not None:
+                if j_g is not None and self._y_match is not None:
                     dots = np.abs(np.einsum("ij,ij->i", quat, self._quat[j_g]))
                     angle = 2.0 * np.arccos(np.minimum(dots, 1.0))  # (4,) rotation over gamma [rad]
                     # a rotation's angle is the norm of its 3 small per-axis angles: spread it alike
                     d_raw = np.abs(self._raw[self._i] - self._raw[j_g])
-                    self._sample(np.abs(pos - self._pos[j_g]), np.abs(d_rel), angle / math.sqrt(3.0), d_raw)
+                    d_abs = np.abs(pos - self._pos[j_g])
+                    self._sample(d_abs, np.abs(d_rel), angle / math.sqrt(3.0), d_raw, self._y_match)
+        elif matched is not None:
+            self._onset_until[matched] = t + self.s.gamma_s
+            onset = self._onset_until >= t
         return onset
+
+    def _matched(self, pos: np.ndarray, ref: np.ndarray) -> np.ndarray | None:
+        """Feed the matched test one frame's unfiltered parts and trunk reference;
+        (4,) bool: parts it sees moving (None until its window is full)."""
+        n_h = len(self._h)
+        self._m_i = (self._m_i + 1) % n_h
+        self._m_rel[self._m_i], self._m_abs[self._m_i] = pos - ref, pos
+        self._m_n = min(self._m_n + 1, n_h)
+        self._y_match = None
+        if self._m_n < n_h:
+            return None
+        w = self._w[self._m_i]
+        y_rel = np.tensordot(w, self._m_rel, axes=1)  # (4, 3) the displacement seen [m]
+        y_abs = np.tensordot(w, self._m_abs, axes=1)
+        y_ref = y_abs - y_rel  # the trunk reference's own
+        self._y_match = np.abs(y_rel)
+        thr = np.maximum(self.s.k_match * self.sigma_match, self.s.match_min_m)
+        moved: np.ndarray = (np.einsum("ij,ij->i", y_rel, y_rel) > thr * thr) & self._match_mask
+        if moved.any():  # the part moved more in the world than the trunk reference did
+            moved &= np.einsum("ij,ij->i", y_abs, y_abs) > np.einsum("ij,ij->i", y_ref, y_ref)
+        return moved
+
+    def _feed_jitter(self, trunk: np.ndarray) -> None:
+        """Until the floor is measured: scale the prior by the trunk joints' frame-to-frame jitter."""
+        last, self._last_raw = self._last_raw, trunk.copy()
+        if self.measured or last is None:
+            return
+        self._jitter[self._n_jitter % len(self._jitter)] = np.abs(trunk - last).ravel()
+        self._n_jitter += 1
+        n_early = int(self.s.early_s * self.fps)
+        if self._n_jitter >= n_early and self._n_jitter % 5 == 0:
+            h = self._jitter[: min(self._n_jitter, len(self._jitter))]
+            scale = float(np.quantile(h, _Q)) / _ZQ / self.s.prior_jitter_m
+            s = self.s
+            self.sigma = np.full(_NP, s.prior_sigma_m * scale)
+            self.sigma_raw = self.sigma.copy()
+            self.sigma_rel = np.array(s.prior_sigma_rel_m) * scale
+            self.sigma_rad = np.full(_NP, s.prior_sigma_rad * scale)
+            self.sigma_match = np.array(s.prior_sigma_match_m) * scale
+            self.version += 1
 
     def _at(self, t_lag: float) -> int | None:
         """Ring index of the newest sample at or before ``t_lag``, if it is within a frame of it."""
@@ -212,14 +329,17 @@ class Stillness:
         j = int(np.argmax(np.where(older, ts, -np.inf)))
         return j if t_lag - ts[j] <= 1.0 / self.fps + 1e-6 else None
 
-    def _sample(self, d_abs: np.ndarray, d_rel: np.ndarray, angle: np.ndarray, d_raw: np.ndarray) -> None:
+    def _sample(
+        self, d_abs: np.ndarray, d_rel: np.ndarray, angle: np.ndarray, d_raw: np.ndarray, y: np.ndarray
+    ) -> None:
         k = self._n_hist % len(self._hist)
-        self._hist[k] = (d_abs, d_rel, np.repeat(angle[:, None], 3, axis=1), d_raw)
+        self._hist[k] = (d_abs, d_rel, np.repeat(angle[:, None], 3, axis=1), d_raw, y)
         self._n_hist += 1
         if self._n_hist >= self._min_hist and self._n_hist % 5 == 0:
             h = self._hist[: min(self._n_hist, len(self._hist))]
-            q = np.quantile(h.transpose(1, 2, 0, 3).reshape(4, _NP, -1), _Q, axis=2)  # (kind, part)
+            q = np.quantile(h.transpose(1, 2, 0, 3).reshape(5, _NP, -1), _Q, axis=2)  # (kind, part)
             self.sigma, self.sigma_rel, self.sigma_raw = q[0] / _ZQ, q[1] / _ZQ, q[3] / _ZQ
+            self.sigma_match = q[4] / _ZQ
             self.sigma_rad = q[2] / _Q_CHI3
             self.version += 1
 
@@ -232,6 +352,7 @@ class Stillness:
         self._n_hist = other._n_hist
         self.sigma, self.sigma_rel = other.sigma.copy(), other.sigma_rel.copy()
         self.sigma_raw, self.sigma_rad = other.sigma_raw.copy(), other.sigma_rad.copy()
+        self.sigma_match = other.sigma_match.copy()
         self.version += 1
 
     # ------------------------------------------------------------------ verdicts
@@ -273,3 +394,19 @@ class Stillness:
         too_noisy = bool(noise[_TRUNK_PARTS].mean() > tolerance_m)
         still = bool(len(p) >= 2 and (excess <= tolerance_m).all() and not too_noisy)
         return PreMotion(still, too_noisy, float(spread.max()), float(noise[_TRUNK_PARTS].mean()))
+
+
+def matched_filter(s: StillnessSettings, fps: float) -> np.ndarray:
+    """The matched test's weights, oldest sample first (module docstring): h = S^-1 (m - lambda 1) for
+    the move's shape m and the noise's correlation S, lambda so that sum(h) = 0, scaled so h . m = 1."""
+    n_move = max(1, round(s.match_move_s * fps))
+    n_lead = max(n_move, round(s.match_lead_s * fps))
+    n = round(s.match_history_s * fps) + n_lead
+    k = np.arange(n)
+    a = math.exp(-1.0 / (fps * s.match_tau_s))
+    cov = a ** np.abs(k[:, None] - k[None, :])
+    u = np.clip((k - (n - n_lead)) / n_move, 0.0, 1.0)
+    m = u**3 * (10 - 15 * u + 6 * u * u)  # minimum jerk, 0 before the move, 1 after
+    ci_m, ci_1 = np.linalg.solve(cov, m), np.linalg.solve(cov, np.ones(n))
+    h: np.ndarray = ci_m - (ci_m.sum() / ci_1.sum()) * ci_1
+    return h / float(h @ m)
