@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from app.body.parts import BodyState
+from app.body.parts import BODY_PARTS, BodyState
 from app.skeleton import SkeletonFrame
 from app.vision.body_parts import MIN_CONFIDENCE, body_state
 from app.vision.camera import CameraModel, load_camera
@@ -157,7 +157,8 @@ class VisionPipeline:
             smooth, still_body = world, body
         moving = None
         if self.stillness is not None:
-            moving = self.stillness.update(smooth, still_body, body, world)
+            stopped = np.array([self.stop.is_stopped(p) for p in BODY_PARTS])
+            moving = self.stillness.update(smooth, still_body, body, world, stopped)
             if self.stillness.version != self._floor_version:  # the floor changed: new thresholds
                 self._floor_version = self.stillness.version
                 self.stop.set_thresholds(self.stillness.epsilon_m, self.stillness.epsilon_rad)

@@ -16,9 +16,15 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   of samples (8 s: the noise is correlated over seconds, and fewer samples
   misjudge it; a dropout keeps the floor) the floor is the prior, what the
   shipped 6 mm tracker measures: the thresholds are then the paper's, the
-  least they can be, so a still person at the shipped noise is judged still
-  after gamma, and a noisier tracker's person looks moving now and then
-  until the floor is measured.
+  least they can be. Before that, from ``early_s`` (0.5 s) on, the prior is
+  scaled by the tracker's frame-to-frame jitter (the innovation of its
+  noise, nearly independent from frame to frame, so 0.5-1 s of 18 trunk
+  coordinates measures its scale) against the shipped tracker's
+  (``prior_jitter_m``): a noisier tracker's noise is taken to be the shipped
+  one's, larger, until the floor itself is measured and replaces it; never
+  below the prior (a quieter tracker keeps the shipped thresholds until
+  then). A still person behind a 12 mm tracker is judged still ~1 s into
+  the stream, not after the 8 s the floor takes.
   The same for the *relative* position of each part (part minus the mean of
   the trunk joints) over the short lag ``onset_lag_s``.
 - **paper's test**: epsilon per part = clip(k_eps sigma, epsilon, epsilon_max):
@@ -121,8 +127,14 @@ class StillnessSettings:
     """Correlation time [s] of the tracker noise the matched test is tuned to."""
     k_match: float = 4.25
     """Matched test threshold [its noise floor]: chi (3 dof) above it with probability 4e-4 a frame."""
-    match_min_m: float = 0.01
-    """Least threshold of the matched test [m] (a quieter tracker than the shipped one)."""
+    match_settled_s: float = 1.0
+    """The matched test watches a part the stop test has judged stopped this long [s]: right after a
+    move its window holds the move (the steps back of data/kinect2's joints.csv held the head moving
+    0.6 s longer)."""
+    match_min_m: float = 0.02
+    """Least threshold of the matched test [m]: k_match sigma is 11 mm on the shipped 6 mm tracker,
+    23 mm on a 12 mm one; on the quieter Kinect v2 recordings (data/kinect2) 1 cm read the trunk's
+    slide in the chicken-wing gesture as a move of the head, 2 cm does not."""
     match_parts: tuple[str, ...] = ("head",)
     """Parts the matched test judges: the head, whose small lean nothing else sees under a noisy
     tracker (the torso is itself in the trunk reference and shifts with the body, which the paper's
@@ -220,6 +232,7 @@ class Stillness:
         self._m_i, self._m_n = -1, 0
         self._last_raw: np.ndarray | None = None  # the previous frame's unfiltered trunk joints
         self._y_match: np.ndarray | None = None  # |matched output| at this frame, per part and axis
+        self._stopped_since = np.full(_NP, np.inf)  # since when the stop test has judged each part stopped
 
     # ------------------------------------------------------------------ feeding
     def update(
@@ -228,18 +241,27 @@ class Stillness:
         body: BodyState,
         raw: BodyState | None = None,
         raw_frame: SkeletonFrame | None = None,
+        stopped: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Add one filtered frame and its body parts (and the unfiltered parts and joints);
-        (4,) bool: parts the onset or the matched test sees moving."""
+        """Add one filtered frame and its body parts (and the unfiltered parts and joints, and which
+        parts the stop test judged stopped at the previous frame: the matched test watches a part
+        that has been stopped for its whole window); (4,) bool: parts the onset or the matched test
+        sees moving."""
         t = float(body.t)
         if self._n and t - self._t[self._i] > self.s.max_gap_s:
             self.reset()
         raw_joints = frame.joints if raw_frame is None else raw_frame.joints
         raw_pos = None if raw is None else np.array([raw.parts[p].position for p in BODY_PARTS])
+        if stopped is not None:
+            st = np.asarray(stopped, dtype=bool)
+            self._stopped_since = np.where(st, np.minimum(self._stopped_since, t), np.inf)
         matched = self._matched(
             raw_pos if raw_pos is not None else np.array([body.parts[p].position for p in BODY_PARTS]),
             _TRUNK_W @ raw_joints,
         )
+        if matched is not None and stopped is not None:
+            # settled over the whole window: after a move the filter would read the move itself
+            matched &= self._stopped_since <= t - self.s.match_settled_s
         self._feed_jitter(raw_joints[_TRUNK])
         pos = np.array([body.parts[p].position for p in BODY_PARTS])
         quat = np.array([body.parts[p].quat for p in BODY_PARTS])
@@ -311,7 +333,8 @@ class Stillness:
         n_early = int(self.s.early_s * self.fps)
         if self._n_jitter >= n_early and self._n_jitter % 5 == 0:
             h = self._jitter[: min(self._n_jitter, len(self._jitter))]
-            scale = float(np.quantile(h, _Q)) / _ZQ / self.s.prior_jitter_m
+            # never below the prior: a quieter tracker keeps the shipped thresholds until measured
+            scale = max(1.0, float(np.quantile(h, _Q)) / _ZQ / self.s.prior_jitter_m)
             s = self.s
             self.sigma = np.full(_NP, s.prior_sigma_m * scale)
             self.sigma_raw = self.sigma.copy()

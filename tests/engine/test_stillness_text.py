@@ -103,8 +103,8 @@ def test_the_console_shows_the_message_in_large_type():
     assert ev.event_from_payload(e.kind, e.to_payload()) == e  # stored and replayed alike
 
 
-def test_the_sessions_first_episode_behind_a_12_mm_tracker_starts_the_arm_within_3_s():
-    world = sim_world()
+def test_the_sessions_first_episode_behind_a_12_mm_tracker_starts_the_arm_within_3_s(sim_world):
+    world = sim_world
     profile = noisy(12)
     clock = SimulatedClock()
     user = SimulatedUser(
