@@ -23,6 +23,7 @@ from app.clock import SimulatedClock
 from app.requests import RepositioningRequest
 from app.simuser.profile import load_profile
 from app.simuser.user import SimulatedUser
+from app.vision.camera import CameraModel
 
 _REQUESTS = (
     RepositioningRequest("forwards", 0.3, "torso", (), "Please come 0.3 m closer"),
@@ -32,7 +33,9 @@ _REQUESTS = (
 )
 
 
-def run(scenario: str, seconds: float, profile: str = "tall_wheelchair_left", camera=None) -> float:
+def run(
+    scenario: str, seconds: float, profile: str = "tall_wheelchair_left", camera: CameraModel | None = None
+) -> float:
     """CPU microseconds per frame of one scenario."""
     if camera is None:
         from app.vision.camera import load_camera

@@ -33,7 +33,8 @@ def part_positions(joints: np.ndarray, part: str) -> np.ndarray:
     side = part.removesuffix("_arm")
     s, e, h = (joints[:, JOINT_INDEX[f"{side}_{j}"]] for j in ("shoulder", "elbow", "hand"))
     upper = s + (e - s) * UPPER_ARM_COM
-    return upper * _W_UPPER + 0.5 * (e + h) * (1.0 - _W_UPPER)
+    value: np.ndarray = upper * _W_UPPER + 0.5 * (e + h) * (1.0 - _W_UPPER)
+    return value
 
 
 def part_values(joints_world: np.ndarray, keys: tuple[tuple[str, str], ...]) -> np.ndarray:

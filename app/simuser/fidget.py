@@ -19,6 +19,7 @@ import numpy as np
 
 from app.simuser import calibration as cal
 from app.simuser.motion import STATE_SIZE, Timeline, X, Y
+from app.simuser.profile import UserProfile
 from app.simuser.reach import BodyKinematics, arm_state_for_height, furthest_allowed
 
 _LOOKAHEAD_S = 4.0  # [s] a fidget needs the held posture to stay still this long
@@ -29,7 +30,7 @@ _PATH_SAMPLES = 9  # poses along a fidget checked against the grippers (every ~1
 class Fidgets:
     """The fidget offsets of one person, drawn from the behaviour random stream."""
 
-    def __init__(self, rng: np.random.Generator, kin: BodyKinematics, profile) -> None:
+    def __init__(self, rng: np.random.Generator, kin: BodyKinematics, profile: UserProfile) -> None:
         self.rng, self.kin, self.profile = rng, kin, profile
         self.timeline = Timeline(np.zeros(STATE_SIZE))
         self.robot_moving = False

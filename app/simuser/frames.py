@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ class FrameCache:
         """The last frame index with time <= t."""
         return math.floor((t - self.t0) * cal.FPS + 1e-6)
 
-    def emit(self, t: float, camera: bool, lost: Callable[[float], bool]) -> list:
+    def emit(self, t: float, camera: bool, lost: Callable[[float], bool]) -> list[Any]:
         """Frames with times in (last, t], without those ``lost`` says are dropped."""
         k0, k_end = self.next_k, self.index_at(t)
         if k_end < k0:
@@ -71,7 +72,7 @@ class FrameCache:
             rows = self._cam[i0 : i0 + n].tolist()
         else:
             noisy = self._world[i0 : i0 + n] + self._noise.frames(k0, n)
-        out: list = []
+        out: list[Any] = []
         for j in range(n):
             tj = self.t0 + (k0 + j) / cal.FPS
             if lost(tj):

@@ -54,7 +54,8 @@ def arm_of(state: np.ndarray, side: str) -> ArmPose:
 def min_jerk(tau: np.ndarray) -> np.ndarray:
     """Minimum-jerk progress s in [0, 1] for normalised time tau (clipped to [0, 1])."""
     t = np.clip(tau, 0.0, 1.0)
-    return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+    value: np.ndarray = t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+    return value
 
 
 class Timeline:
@@ -103,7 +104,7 @@ class Timeline:
         i = np.maximum(i, 0)
         t0, t1 = np.array(self._t0)[i], np.array(self._t1)[i]
         start, end = np.array(self._from)[i], np.array(self._to)[i]
-        out = start + (end - start) * min_jerk((ts - t0) / (t1 - t0))[:, None]
+        out: np.ndarray = start + (end - start) * min_jerk((ts - t0) / (t1 - t0))[:, None]
         if before.any():
             out[before] = self._initial
         return out
@@ -117,7 +118,8 @@ class Timeline:
             return self._to[i].copy()
         tau = (t - self._t0[i]) / (self._t1[i] - self._t0[i])
         s = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
-        return self._from[i] + (self._to[i] - self._from[i]) * s
+        value: np.ndarray = self._from[i] + (self._to[i] - self._from[i]) * s
+        return value
 
     def rate(self, t: float) -> np.ndarray:
         """(STATE_SIZE,) time derivative of the state at t [unit/s]."""
@@ -127,7 +129,8 @@ class Timeline:
         T = self._t1[i] - self._t0[i]
         tau = (t - self._t0[i]) / T
         ds = 30.0 * tau * tau * (1.0 - tau) ** 2 / T  # d/dt of the min-jerk progress
-        return (self._to[i] - self._from[i]) * ds
+        value: np.ndarray = (self._to[i] - self._from[i]) * ds
+        return value
 
     def end_state(self) -> np.ndarray:
         """Where the timeline rests once every segment is done."""

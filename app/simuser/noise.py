@@ -67,7 +67,8 @@ class _AR1:
             x[c : c + L] = self._pow * (self.a * prev + np.cumsum(w[c : c + L] * self._inv, axis=0))
             prev = x[c + L - 1]
         self.last = prev.copy()
-        return x * self.sd
+        value: np.ndarray = x * self.sd
+        return value
 
 
 class NoiseStream:
@@ -103,7 +104,7 @@ class NoiseStream:
 
     def _block(self) -> np.ndarray:
         x = self._ar.draw(BLOCK)
-        out = x[:, self._J].reshape(BLOCK, N_JOINTS, 3) + x[:, None, self._C]
+        out: np.ndarray = x[:, self._J].reshape(BLOCK, N_JOINTS, 3) + x[:, None, self._C]
         out[:, :, :2] += x[:, None, self._S] * _SWAY_SHARE[None, :, None]
         out[:, _HANDS] += x[:, self._T].reshape(BLOCK, 2, 3)
         return out

@@ -15,7 +15,9 @@ import numpy as np
 from app.simuser import calibration as cal
 
 
-def occludes(camera, targets: np.ndarray, points: np.ndarray, radius: float) -> bool:
+def occludes(
+    camera: tuple[float, float, float], targets: np.ndarray, points: np.ndarray, radius: float
+) -> bool:
     """True when a point (N, 3) lies within ``radius`` [m] of a segment camera -> target (T, 3).
 
     The ends of each segment are left out (the camera's housing, the person's

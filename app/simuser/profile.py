@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from app.body.person import MAX_HEIGHT, MIN_HEIGHT, Placement
 from app.errors import ConfigError, InvalidInputError
@@ -194,7 +195,7 @@ def _read_flat(path: Path, seen: tuple[Path, ...]) -> dict[str, object]:
     return base
 
 
-def _flatten(f: str, raw: dict) -> dict[str, object]:
+def _flatten(f: str, raw: dict[str, Any]) -> dict[str, object]:
     out: dict[str, object] = {}
     for key, value in raw.items():
         if key in _TABLES:
@@ -245,7 +246,7 @@ def _check(f: str, key: str, value: object) -> object:
     return value
 
 
-def _check_limits(f: str, items: list) -> tuple[Limit, ...]:
+def _check_limits(f: str, items: list[Any]) -> tuple[Limit, ...]:
     out = []
     for i, text in enumerate(items):
         try:

@@ -74,7 +74,8 @@ class BodyKinematics:
 
     def clamp(self, state: np.ndarray) -> np.ndarray:
         """The state within the body's range of motion."""
-        return np.clip(state, self.lo, self.hi)
+        value: np.ndarray = np.clip(state, self.lo, self.hi)
+        return value
 
     def joints(self, states: np.ndarray) -> np.ndarray:
         """(N, 15, 3) world joints [m] of (N, STATE_SIZE) states."""
@@ -93,7 +94,8 @@ class BodyKinematics:
                 np.broadcast_to(self._chair, (len(s), *self._chair.shape)), *s[:, :3].T
             )
             pts = np.concatenate([pts, chair], axis=1)
-        return np.min(np.hypot(pts[:, :, 0], pts[:, :, 1]), axis=1)
+        value: np.ndarray = np.min(np.hypot(pts[:, :, 0], pts[:, :, 1]), axis=1)
+        return value
 
 
 STOP_MARGIN = 1e-3  # [m] or [rad]: a person stops this much before a limit, not on it
@@ -103,7 +105,8 @@ def _excess(limits: tuple[Limit, ...], values: np.ndarray) -> np.ndarray:
     """(N, L) how far past each limit moved in by STOP_MARGIN, 0 when clear of it."""
     above = np.array([lim.op == ">" for lim in limits])
     bounds = np.array([lim.bound for lim in limits]) + np.where(above, STOP_MARGIN, -STOP_MARGIN)
-    return np.where(above, np.maximum(0.0, bounds - values), np.maximum(0.0, values - bounds))
+    value: np.ndarray = np.where(above, np.maximum(0.0, bounds - values), np.maximum(0.0, values - bounds))
+    return value
 
 
 def furthest_allowed(
@@ -119,7 +122,7 @@ def furthest_allowed(
         bad = kin.robot_distance(states, joints) < min(cal.ROBOT_CLEARANCE_M, base_clear) - 1e-9
         for k in np.flatnonzero(bad):
             why[k] = "robot"
-        if limits:
+        if base_excess is not None:  # limits given
             ex = _excess(limits, part_values(joints, keys))
             over = ex > base_excess + 1e-6
             for k in np.flatnonzero(over.any(axis=1) & ~bad):

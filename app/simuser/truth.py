@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -11,6 +12,7 @@ from app.body.person import ArmPose, Placement
 from app.simuser.bodyview import body_state_of
 from app.simuser.limits import Limit
 from app.simuser.motion import DZ, arm_of, placement_of
+from app.simuser.profile import UserProfile
 from app.simuser.reach import BodyKinematics, Stop
 
 
@@ -79,7 +81,12 @@ class GroundTruth:
 
 
 def ground_truth_of(
-    t: float, state: np.ndarray, kin: BodyKinematics, profile, joints: np.ndarray | None = None, **kw
+    t: float,
+    state: np.ndarray,
+    kin: BodyKinematics,
+    profile: UserProfile,
+    joints: np.ndarray | None = None,
+    **kw: Any,
 ) -> GroundTruth:
     joints = kin.joints(state)[0] if joints is None else joints
     joints.setflags(write=False)

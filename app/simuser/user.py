@@ -36,9 +36,12 @@ from __future__ import annotations
 import functools
 import math
 import threading
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Any, Concatenate, ParamSpec, TypeVar
 
 import numpy as np
 
+from app.body.occupancy import OccupancyGrid
 from app.body.person import (
     FOREARM_TO_PALM,
     HANGING,
@@ -62,6 +65,7 @@ from app.simuser.frames import FrameCache
 from app.simuser.motion import ARM_SLICE, ARMS, DZ, LEAN, YAW, Timeline, X, Y, make_state
 from app.simuser.noise import NoiseStream, joint_noise_sd
 from app.simuser.occlusion import Dropouts, occludes
+from app.simuser.profile import UserProfile
 from app.simuser.reach import (
     BodyKinematics,
     Stop,
@@ -72,21 +76,27 @@ from app.simuser.reach import (
 from app.simuser.truth import GroundTruth, Response, ground_truth_of
 from app.skeleton import JOINT_INDEX, SkeletonFrame
 
+if TYPE_CHECKING:
+    from app.vision.camera import CameraModel
+
 _LOS_TARGETS = np.array([JOINT_INDEX["head"], JOINT_INDEX["torso"]])
+U = TypeVar("U", bound="SimulatedUser")
+P = ParamSpec("P")
+R = TypeVar("R")
 
 
-def _locked(method):
+def _locked(method: Callable[Concatenate[U, P], R]) -> Callable[Concatenate[U, P], R]:
     """Run a method under the user's lock: the UI's worker threads may drive the person by hand."""
 
     @functools.wraps(method)
-    def wrapper(self, *args, **kwargs):
+    def wrapper(self: U, /, *args: P.args, **kwargs: P.kwargs) -> R:
         with self._lock:
             return method(self, *args, **kwargs)
 
     return wrapper
 
 
-def camera_pose(camera) -> Pose:
+def camera_pose(camera: object) -> Pose:
     """T_world_camera of a CameraModel (``.T_world_camera``) or a Pose."""
     if isinstance(camera, Pose):
         return camera
@@ -105,7 +115,14 @@ def _joined(stops: list[Stop]) -> Stop:
 class SimulatedUser:
     """A person in front of Baxter, driven by screen requests, the operator and time."""
 
-    def __init__(self, profile, camera=None, seed: int = 0, clock: Clock | None = None, start=None) -> None:
+    def __init__(
+        self,
+        profile: UserProfile,
+        camera: CameraModel | Pose | None = None,
+        seed: int = 0,
+        clock: Clock | None = None,
+        start: Placement | None = None,
+    ) -> None:
         if camera is None:
             from app.vision.camera import load_camera
 
@@ -254,7 +271,7 @@ class SimulatedUser:
         self.set_robot_gripper_positions(gripper_positions)
 
     # ------------------------------------------------------------------ frames
-    def frames_until(self, t: float) -> list[dict]:
+    def frames_until(self, t: float) -> list[dict[str, Any]]:
         """Tracker frames (DESIGN section 4 dicts, camera frame, metres) with times in (last, t]."""
         return self._emit(t, camera=True)
 
@@ -262,7 +279,7 @@ class SimulatedUser:
         """Fast path for batch runs: the same noisy frames as SkeletonFrames in world."""
         return self._emit(t, camera=False)
 
-    def stream(self):
+    def stream(self) -> Iterator[dict[str, Any]]:
         """Frames one by one in real (WallClock) or simulated time, sleeping on the clock between them."""
         while True:
             t = self._frames.time(self._frames.next_k)
@@ -270,7 +287,7 @@ class SimulatedUser:
             yield from self.frames_until(t)
 
     @_locked
-    def _emit(self, t: float, camera: bool) -> list:
+    def _emit(self, t: float, camera: bool) -> list[Any]:
         t_last = self._frames.time(self._frames.index_at(t))
         if self._fidgets.next_t is not None and self._fidgets.realise(t_last, self._base):
             self._frames.invalidate(self._fidgets.changed_from)
@@ -303,12 +320,13 @@ class SimulatedUser:
         walk = math.hypot(end[X] - start[X], end[Y] - start[Y]) / p.walking_mps
         turn = math.degrees(abs(end[YAW] - start[YAW])) / p.turning_dps
         limbs = max(abs(end[DZ] - start[DZ]), 0.0 if walk or turn else arm_d) / p.arm_mps
-        return max(p.min_move_s, walk, turn, limbs)
+        return float(max(p.min_move_s, walk, turn, limbs))
 
     # ------------------------------------------------------------------ truth
     def state_at(self, t: float) -> np.ndarray:
         """(STATE_SIZE,) true posture at t (requests, operator and fidgets)."""
-        return self._base.at(t) + self._fidgets.timeline.at(t)
+        value: np.ndarray = self._base.at(t) + self._fidgets.timeline.at(t)
+        return value
 
     def moving_at(self, t: float) -> bool:
         """The truth at any time t: some joint faster than the moving threshold (for audits)."""
@@ -330,7 +348,7 @@ class SimulatedUser:
         arms = float(np.max(np.abs(r[ARMS])))
         trunk = (SHOULDER - HIP) * self.model.height_m + reach  # a lean swings the hands furthest
         sway = abs(r[YAW]) * radius + abs(r[LEAN]) * trunk
-        return math.hypot(r[X], r[Y]) + sway + abs(r[DZ]) + arms * reach
+        return float(math.hypot(r[X], r[Y]) + sway + abs(r[DZ]) + arms * reach)
 
     @_locked
     def ground_truth(self) -> GroundTruth:
@@ -350,7 +368,7 @@ class SimulatedUser:
             responses=tuple(self.responses),
         )
 
-    def occupancy_grid(self, frame: SkeletonFrame | None = None, resolution: float = 0.02):
+    def occupancy_grid(self, frame: SkeletonFrame | None = None, resolution: float = 0.02) -> OccupancyGrid:
         """Voxels of the person (a world ``frame`` as tracked, or the truth) plus the wheelchair."""
         from app.body.capsules import skeleton_grid
 
