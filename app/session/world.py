@@ -14,6 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
+from app.arms import ARMS
 from app.body.person import Placement
 from app.clock import Clock
 from app.engine import events as ev
@@ -33,6 +36,7 @@ from app.vision.pipeline import VisionPipeline
 
 if TYPE_CHECKING:
     from app.engine.safety import ArmClearance, SafetyMonitor
+    from app.robot.arm_body import ArmBody
     from app.robot.collision import CollisionChecker
 
 EventSinks = tuple[Callable[[ev.EpisodeEvent], None], ...]
@@ -66,6 +70,7 @@ class World:
         self.last_set: FeasibleSet | None = None
         """The feasible set asked for last (the console draws its placements)."""
         self._audit: dict[str, CollisionChecker] = {}
+        self._arm_body: ArmBody | None = None  # made when an episode first needs it
         self._files: dict[str, str] = {}  # template name -> the file it was loaded from
         self.safety = True
         """Run the safety monitor (app.engine.safety: speed and separation) in every episode."""
@@ -111,6 +116,15 @@ class World:
                 a: ArmClearance(self.baxter, a, self.audit_checker(a)) for a in ("left", "right")
             }
         return SafetyMonitor(self.baxter, arms=self._clearance)
+
+    def arm_spheres_of(self, robot: RobotSide) -> Callable[[float], tuple[np.ndarray, np.ndarray]]:
+        """``spheres(t)``: spheres covering every link of both of ``robot``'s arms at time t (world)."""
+        from app.robot.arm_body import ArmBody
+
+        if self._arm_body is None:
+            self._arm_body = ArmBody({arm: self.audit_checker(arm) for arm in ARMS})
+        body = self._arm_body
+        return lambda t: body.spheres({arm: robot.q(arm, t) for arm in ARMS})
 
     def audit_checker(self, arm: str) -> CollisionChecker:
         """A collision checker of the true scene (for the trials' audit), one per arm."""
@@ -166,6 +180,8 @@ def simulated_episode(
         robot=robot,
         screens=screens,
     )
+    if hasattr(robot, "q"):  # the person keeps clear of the whole arm, not only of its grippers
+        user.see_robot_arms(world.arm_spheres_of(robot))
     return SimulatedEpisode(episode, user, robot)
 
 
