@@ -20,6 +20,7 @@ import numpy as np
 
 from app.simuser import calibration as cal
 from app.simuser.motion import STATE_SIZE, Timeline, X, Y
+from app.simuser.profile import UserProfile
 from app.simuser.reach import BodyKinematics, arm_state_for_height, furthest_allowed
 
 _LOOKAHEAD_S = 4.0  # [s] a fidget needs the held posture to stay still this long
@@ -34,7 +35,7 @@ ArmSpheres = Callable[[], tuple[np.ndarray, np.ndarray]]
 class Fidgets:
     """The fidget offsets of one person, drawn from the behaviour random stream."""
 
-    def __init__(self, rng: np.random.Generator, kin: BodyKinematics, profile) -> None:
+    def __init__(self, rng: np.random.Generator, kin: BodyKinematics, profile: UserProfile) -> None:
         self.rng, self.kin, self.profile = rng, kin, profile
         self.timeline = Timeline(np.zeros(STATE_SIZE))
         self.robot_moving = False
