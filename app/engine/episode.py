@@ -52,6 +52,7 @@ from app.engine.ports import (
     VisionPort,
 )
 from app.engine.response import ResponseWatch
+from app.engine.steady import steady_body
 from app.engine.stillness_text import stillness_text
 from app.engine.variants import PlanWait, Variants
 from app.engine.vocabulary import LINES, MODES, HaltReason, Mode, Outcome, Phase
@@ -187,16 +188,22 @@ class Episode:
     def done(self) -> bool:
         return self.phase is Phase.DONE
 
-    def command(self, mode: Mode) -> None:
-        """Operator command, one of ``MODES`` (handed over by the UI)."""
+    def command(self, mode: Mode, t: float | None = None) -> None:
+        """Operator command, one of ``MODES`` (handed over by the UI).
+
+        ``t``: when the arm was held for it on the engine's clock [s], if not at the last tick
+        (the runner's Stop robot holds the arm in the pressing thread, between or during ticks):
+        the halt is recorded at that time and pose. Default: the last tick's time.
+        """
         if mode not in MODES:
             raise UnknownNameError("mode", mode, MODES)
         if self.done or mode == self.mode:
             return
         self.mode = mode
         self.emit(ev.ModeChanged(self._rel(), self._line(), mode=mode))
-        if mode in ("paused", "aborted") and self.robot.is_moving(self.t):
-            self._halt("operator_pause" if mode == "paused" else "operator_stop")
+        at = self.t if t is None else float(t)
+        if mode in ("paused", "aborted") and self.robot.is_moving(at):
+            self._halt("operator_pause" if mode == "paused" else "operator_stop", at)
         if mode == "aborted":
             self._finish("aborted", "stopped by the operator")
 
@@ -392,13 +399,13 @@ class Episode:
             )
         )
 
-    def _halt(self, why: HaltReason | str) -> None:  # str: the robot's fault kind
-        self.robot.halt_all(self.t)
+    def _halt(self, why: HaltReason | str, t: float | None = None) -> None:  # str: the robot's fault kind
+        t = self.t if t is None else t
+        self.robot.halt_all(t)
         current = self.goals[self.goal_index] if self.goal_index < len(self.goals) else None
         goal, arm = (current.name, current.arm) if current else ("", "right")
-        self.emit(
-            ev.ExecutionHalted(self._rel(), "A2.8", goal=goal, why=why, q=self.robot.q(arm, self.t).tolist())
-        )
+        rel = t - (self.t_start if self.t_start is not None else t)
+        self.emit(ev.ExecutionHalted(rel, "A2.8", goal=goal, why=why, q=self.robot.q(arm, t).tolist()))
         if self.phase is Phase.EXECUTE:
             self.phase = Phase.HALTED
 
@@ -528,12 +535,13 @@ class Episode:
         """The head height to ask for when no placement serves the task, a lower head would."""
         assert self.body is not None
         c = self.constraints.constraints
-        return head_target(self.template, self.feasible_sets, tuple(self._recent_frames), self.body, c)
+        return head_target(self.template, self.feasible_sets, self._still_frames(), self.body, c)
 
     def _instantiate(self, line: str) -> None:
         assert self.body is not None and self.frame is not None
-        self.goals = instantiate(self.template, self.body)
-        self.grid = self.user.occupancy_grid(self.frame)
+        frame, body = steady_body(tuple(self._recent_frames), self.stopped_since)  # app/engine/steady.py
+        self.goals = instantiate(self.template, body)
+        self.grid = self.user.occupancy_grid(frame)
         self.emit(
             ev.GoalsInstantiated(
                 self._rel(),
@@ -687,7 +695,13 @@ class Episode:
 
     def _body_size(self) -> BodySize:
         """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""
-        return body_size_of(self._recent_frames)
+        return body_size_of(self._still_frames())
+
+    def _still_frames(self) -> tuple[SkeletonFrame, ...]:
+        """The recent frames since the user stopped (all of them if none): a posture before a move
+        (a head lowered on request) must not size the person after it."""
+        recent = tuple(self._recent_frames)
+        return tuple(f for f in recent if f.t >= self.stopped_since - 1e-9) or recent
 
     def _placement_now(self) -> tuple[float, float, float]:
         assert self.body is not None
