@@ -41,7 +41,7 @@ from app.body.parts import AXES, BODY_PARTS
 from app.body.person import ArmPose, PersonModel, Placement, wheelchair
 from app.errors import InvalidInputError
 from app.geometry import Pose, quat_from_yaw
-from app.paths import PROJECT_ROOT
+from app.paths import atomic_write, cache_dir
 from app.planning.padding import pad_grid
 from app.planning.planner import PlannerSettings
 from app.robot.assets import baxter_assets
@@ -58,10 +58,6 @@ from app.vision.camera import load_camera
 from app.vision.frames import TrackerRange
 
 FORMAT_VERSION = 4  # bump when the meaning of a cached set changes
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("DRESSING_CACHE_DIR", PROJECT_ROOT / ".cache"))
 
 
 @dataclass(frozen=True)
@@ -136,8 +132,6 @@ class FeasibleSet:
         return self.part_values[:, BODY_PARTS.index(part), AXES.index(axis)]
 
     def save(self, path: Path) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # one per process: the test run shares its cache
         meta = json.dumps(
             {
                 "template": self.template,
@@ -146,15 +140,15 @@ class FeasibleSet:
                 "key": self.key,
             }
         )
-        np.savez_compressed(
-            tmp,
-            placements=self.placements,
-            feasible=self.feasible,
-            robust=self.robust,
-            part_values=self.part_values,
-            meta=np.array(meta),
-        )
-        os.replace(tmp, path)  # atomic: a killed build never leaves half a file
+        with atomic_write(path) as tmp:  # a killed build never leaves half a file
+            np.savez_compressed(
+                tmp,
+                placements=self.placements,
+                feasible=self.feasible,
+                robust=self.robust,
+                part_values=self.part_values,
+                meta=np.array(meta),
+            )
 
     @staticmethod
     def load(path: Path) -> FeasibleSet:
@@ -367,7 +361,8 @@ class _PlacementChecker:
                 baxter.arm(arm), c, IKSettings(max_restarts=2, time_budget_s=params.ik_budget_s)
             )
             ik = IKSettings(max_restarts=params.ik_restarts, time_budget_s=params.ik_budget_s)
-            self.thorough[arm] = IKSolver(baxter.arm(arm), c, ik)
+            # the same seed table (read once from the disk cache, not twice)
+            self.thorough[arm] = IKSolver(baxter.arm(arm), c, ik, seed_table=self.quick[arm].table)
         self.solutions: dict[int, list[np.ndarray]] = {}
         state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(0.0, 0.0, 0.0), *self.arms)))
         self.local_goals = instantiate(template, state)  # in the person frame (world at the origin)
@@ -557,10 +552,14 @@ class _Workers:
             self._pool = mp.get_context("fork").Pool(self.n)
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        if self._pool is not None:
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if self._pool is None:
+            return
+        if exc_type is None:  # every job answered: let the workers finish (a terminate() can race
+            self._pool.close()  # the pool's own upkeep, which then forks a worker that never ends)
+        else:
             self._pool.terminate()
-            self._pool.join()
+        self._pool.join()
 
     def imap(self, fn: Callable[[Any], Any], jobs: list[Any], inline: bool = False) -> Any:
         if self._pool is None or len(jobs) < 2 or inline:
