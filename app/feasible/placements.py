@@ -367,7 +367,8 @@ class _PlacementChecker:
                 baxter.arm(arm), c, IKSettings(max_restarts=2, time_budget_s=params.ik_budget_s)
             )
             ik = IKSettings(max_restarts=params.ik_restarts, time_budget_s=params.ik_budget_s)
-            self.thorough[arm] = IKSolver(baxter.arm(arm), c, ik)
+            # the same seed table (read once from the disk cache, not twice)
+            self.thorough[arm] = IKSolver(baxter.arm(arm), c, ik, seed_table=self.quick[arm].table)
         self.solutions: dict[int, list[np.ndarray]] = {}
         state = body_state(SkeletonFrame(0.0, person.skeleton(Placement(0.0, 0.0, 0.0), *self.arms)))
         self.local_goals = instantiate(template, state)  # in the person frame (world at the origin)
