@@ -86,7 +86,10 @@ class CtrlC:
 
     A process forked from the app (the feasible-set build's worker pool) inherits the handler:
     there it ignores Ctrl-C, which reaches the whole process group (the app ends its workers),
-    and dies of SIGTERM as the default does (the pool ends its workers so).
+    and dies of SIGTERM as the default does (the pool ends its workers so). Both are set in the
+    child as it is forked (:func:`_forked_child_signals`), not when a signal comes: a worker
+    blocked in C on a lock some other thread of the app held at the fork never runs a Python
+    handler, so it would outlive SIGTERM and its pool's terminate() would wait for it forever.
     """
 
     def __init__(self) -> None:
@@ -113,6 +116,16 @@ class CtrlC:
                 previous(unraisable)
 
         return hook
+
+
+def _forked_child_signals() -> None:
+    """In a process just forked from the app: Ctrl-C ignored, SIGTERM the default (see CtrlC)."""
+    for signum, then in ((signal.SIGINT, signal.SIG_IGN), (signal.SIGTERM, signal.SIG_DFL)):
+        if isinstance(signal.getsignal(signum), CtrlC):
+            signal.signal(signum, then)
+
+
+os.register_at_fork(after_in_child=_forked_child_signals)
 
 
 @dataclass

@@ -116,3 +116,26 @@ def test_forked_workers_ignore_ctrl_c_and_end_when_their_pool_ends_them(capfd):
         signal.signal(signal.SIGTERM, previous[1])
     out, err = capfd.readouterr()
     assert "Traceback" not in out + err and "KeyboardInterrupt" not in out + err, out + err
+
+
+def test_a_forked_worker_has_the_default_sigterm_and_ignores_ctrl_c_from_the_start():
+    """Set at the fork, not in a Python handler: a worker blocked in C (on a lock another thread
+    held at the fork) runs no handler, and would outlive its pool's SIGTERM (terminate() hangs)."""
+    ctrl_c = CtrlC()
+    previous = signal.signal(signal.SIGINT, ctrl_c), signal.signal(signal.SIGTERM, ctrl_c)
+    try:
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: report its handlers, then exit without running pytest's teardown
+            ok = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+            ok = ok and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+            os.write(write, b"1" if ok else b"0")
+            os._exit(0)
+        os.close(write)
+        assert os.read(read, 1) == b"1", "the forked worker kept the app's Python handlers"
+        os.waitpid(pid, 0)
+        os.close(read)
+        assert signal.getsignal(signal.SIGTERM) is ctrl_c, "the app itself keeps its handler"
+    finally:
+        signal.signal(signal.SIGINT, previous[0])
+        signal.signal(signal.SIGTERM, previous[1])
