@@ -46,34 +46,39 @@ def _pick(page, label: str, option: str) -> None:
     page.get_by_role("option", name=option, exact=True).click(force=True)
 
 
-def _current_line(page) -> str | None:
-    return page.evaluate(
-        "(() => { const e = document.querySelector('.current-line'); return e && e.dataset.line; })()"
-    )
-
-
 _WHERE_JS = (
     "const t = document.body.innerText; const i = t.indexOf('phase ');"
     " const where = i < 0 ? '' : t.slice(i, t.indexOf('\\n', i));"
 )
 
 
-def _where(page) -> str:
-    """The status line "phase select (step) · line A1.6" (no clock in it)."""
-    return page.evaluate(f"(() => {{ {_WHERE_JS} return where; }})()")
+_STATE_JS = (
+    " const e = document.querySelector('.current-line');"
+    " return {where, line: e ? e.dataset.line || '' : '', done: t.includes('outcome:'),"
+    " learned: t.includes('head.x >')};"
+)
 
 
-def _wait_moved(page, before: str, timeout_s: float) -> bool:
-    """Wait in the page (one round trip) until the phase or line differs from ``before``."""
+def _state(page) -> dict:
+    """The status line ("phase select (step) · line A1.6"), the highlighted line, whether the
+    episode ended and whether a learned limit is listed: one round trip to the page."""
+    return page.evaluate(f"(() => {{ {_WHERE_JS} {_STATE_JS} }})()")
+
+
+def _wait_moved(page, before: str, timeout_s: float) -> dict | None:
+    """Wait in the page until the phase or line differs from ``before``: the new state (None:
+    it did not move). Software GL keeps the page's main thread busy, so each round trip costs
+    up to a second: the wait returns the state itself instead of asking again."""
     try:
-        page.wait_for_function(
-            f"(prev) => {{ {_WHERE_JS} return where !== prev || t.includes('outcome:'); }}",
+        moved = page.wait_for_function(
+            f"(prev) => {{ {_WHERE_JS} if (where === prev && !t.includes('outcome:')) return null;"
+            f" {_STATE_JS} }}",
             arg=before,
             timeout=timeout_s * 1000,
         )
-        return True
     except Exception:  # noqa: BLE001 - Playwright's TimeoutError: the person is still moving
-        return False
+        return None
+    return moved.json_value()
 
 
 def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(
@@ -117,19 +122,21 @@ def test_an_operator_creates_a_seated_user_and_steps_through_algorithm_1(
             a.wait_for_function("document.body.innerText.includes('recorded as episode 2')")
             a.wait_for_function("document.body.innerText.includes('(step)')")
             learned_shot = None
+            step = a.get_by_role("button", name="Step")
+            state = _state(a)
             for _ in range(40):
-                text = a.evaluate("document.body.innerText")
-                if "outcome:" in text:
+                if state["done"]:
                     break
-                if learned_shot is None and "head.x >" in text:
+                if learned_shot is None and state["learned"]:
                     learned_shot = tmp_path / "2-limit-learned.png"
                     a.screenshot(path=str(learned_shot))
-                before = _where(a)
-                lines_seen.append(_current_line(a) or "")
-                a.get_by_role("button", name="Step").click(force=True)
-                if not _wait_moved(a, before, 45):  # waiting for the person: ask once more
-                    a.get_by_role("button", name="Step").click(force=True)
-                    _wait_moved(a, before, 45)
+                lines_seen.append(state["line"])
+                step.click(force=True)
+                moved = _wait_moved(a, state["where"], 45)
+                if moved is None:  # waiting for the person: ask once more
+                    step.click(force=True)
+                    moved = _wait_moved(a, state["where"], 45)
+                state = moved or _state(a)
             text_a = a.evaluate("document.body.innerText")
             # A second browser: the same session, no control until it takes it.
             b = ctx.new_page()
