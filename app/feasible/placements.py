@@ -535,6 +535,13 @@ def _thorough_chunk(job: HintedJob) -> list[tuple[int, list[np.ndarray] | None]]
 
 
 INLINE_CELLS = 8  # fewer thorough checks than this are done in the parent: a round trip costs more
+WORKER_TIMEOUT_S = 120.0  # [s] a worker that answers no job in this long is taken as stuck
+
+
+def mp_timeout() -> type[Exception]:
+    import multiprocessing as mp
+
+    return mp.TimeoutError
 
 
 class _Workers:
@@ -546,7 +553,12 @@ class _Workers:
         self._pool: Any = None
 
     def __enter__(self) -> _Workers:
-        if self.n > 1:
+        import threading
+
+        # Forking a process whose other threads run (the live app: viser, the session runner)
+        # copies the locks they hold, and a worker can wait on one for ever: build in this
+        # process then, which gives the same answers.
+        if self.n > 1 and threading.active_count() == 1:
             import multiprocessing as mp
 
             self._pool = mp.get_context("fork").Pool(self.n)
@@ -564,7 +576,22 @@ class _Workers:
     def imap(self, fn: Callable[[Any], Any], jobs: list[Any], inline: bool = False) -> Any:
         if self._pool is None or len(jobs) < 2 or inline:
             return map(fn, jobs)
-        return self._pool.imap(fn, jobs)
+        return self._answers(fn, jobs)
+
+    def _answers(self, fn: Callable[[Any], Any], jobs: list[Any]) -> Any:
+        """The workers' answers in order; a worker silent for ``WORKER_TIMEOUT_S`` is killed and
+        the jobs left are done here (the same answers: a job's answer does not depend on where)."""
+        results = self._pool.imap(fn, jobs)
+        for k, job in enumerate(jobs):
+            try:
+                yield results.next(timeout=WORKER_TIMEOUT_S)
+            except mp_timeout():
+                for p in list(getattr(self._pool, "_pool", ())):
+                    p.kill()  # no terminate(): its join can wait on the stuck worker
+                self._pool = None
+                yield fn(job)
+                yield from map(fn, jobs[k + 1 :])
+                return
 
 
 def _quick_pass(

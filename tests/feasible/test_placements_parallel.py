@@ -101,3 +101,30 @@ def test_parallel_build_gives_the_serial_builds_set(template, body, monkeypatch)
     monkeypatch.setattr(placements._PlacementChecker, "check", _CHECK)  # the workers' calls are theirs
     built = placements._check_placements(template, body, LATTICE, None, 2)
     np.testing.assert_array_equal(built, serial, err_msg=f"{template} {body} in two processes")
+
+
+def test_a_process_with_other_threads_builds_without_forking(monkeypatch):
+    """The live app builds P beside its threads: a forked worker could wait for ever on a lock
+    one of them held; the build stays in the process, with the same set."""
+    import multiprocessing.context as ctx
+    import threading
+
+    small = FeasibleSetParams(x_range=(0.6, 1.0), y_range=(-0.3, 0.3), yaw_range_deg=(-20, 20),
+                              n_x=5, n_y=5, n_yaw=2, ik_budget_s=5.0)  # fmt: skip
+    body = BodySize(1.7, False)
+    alone = placements._check_placements("hat", body, small, None, 1)
+
+    def no_fork(*args, **kwargs):
+        raise AssertionError("forked a pool beside running threads")
+
+    monkeypatch.setattr(ctx.ForkContext, "Pool", no_fork)
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, daemon=True)
+    other.start()
+    try:
+        beside = placements._check_placements("hat", body, small, None, 2)
+    finally:
+        stop.set()
+        other.join()
+    np.testing.assert_array_equal(beside, alone)
+    assert alone.any()
