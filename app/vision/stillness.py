@@ -144,8 +144,9 @@ class StillnessSettings:
     """The matched test's floor [m] per part before it is measured (the shipped 6 mm tracker's)."""
     early_s: float = 0.5
     """From this much stream [s] the prior is scaled by the measured frame-to-frame jitter."""
-    prior_jitter_m: float = 0.0017
-    """Frame-to-frame jitter [m] of the trunk joints (per axis scale) of the shipped 6 mm tracker."""
+    prior_jitter_m: float = 0.0024
+    """Frame-to-frame jitter [m] of the trunk joints of the shipped 6 mm tracker: the per-axis scale
+    of their second difference."""
     k_spread: float = 1.4
     """Noise allowance of the pre-motion test [sigma]: noise alone spreads a part's widest axis
     over 0.4 s by 1.2-1.4 sigma (median), 2.2-2.5 sigma (95th percentile)."""
@@ -230,7 +231,7 @@ class Stillness:
         self._m_rel = np.zeros((n_h, _NP, 3))  # ring of the unfiltered parts, relative and in the world
         self._m_abs = np.zeros((n_h, _NP, 3))
         self._m_i, self._m_n = -1, 0
-        self._last_raw: np.ndarray | None = None  # the previous frame's unfiltered trunk joints
+        self._last_raw: list[np.ndarray] = []  # the two previous frames' unfiltered trunk joints
         self._y_match: np.ndarray | None = None  # |matched output| at this frame, per part and axis
         self._stopped_since = np.full(_NP, np.inf)  # since when the stop test has judged each part stopped
 
@@ -290,13 +291,14 @@ class Stillness:
             onset = self._onset_until >= t
             if self._frames % self.s.sample_every == 0:
                 j_g = self._at(t - self.s.gamma_s)
-                if j_g is not None and self._y_match is not None:
+                if j_g is not None:
                     dots = np.abs(np.einsum("ij,ij->i", quat, self._quat[j_g]))
                     angle = 2.0 * np.arccos(np.minimum(dots, 1.0))  # (4,) rotation over gamma [rad]
                     # a rotation's angle is the norm of its 3 small per-axis angles: spread it alike
                     d_raw = np.abs(self._raw[self._i] - self._raw[j_g])
                     d_abs = np.abs(pos - self._pos[j_g])
-                    self._sample(d_abs, np.abs(d_rel), angle / math.sqrt(3.0), d_raw, self._y_match)
+                    y = self._y_match if self._y_match is not None else np.full((_NP, 3), np.nan)  # not yet
+                    self._sample(d_abs, np.abs(d_rel), angle / math.sqrt(3.0), d_raw, y)
         elif matched is not None:
             self._onset_until[matched] = t + self.s.gamma_s
             onset = self._onset_until >= t
@@ -324,11 +326,13 @@ class Stillness:
         return moved
 
     def _feed_jitter(self, trunk: np.ndarray) -> None:
-        """Until the floor is measured: scale the prior by the trunk joints' frame-to-frame jitter."""
-        last, self._last_raw = self._last_raw, trunk.copy()
-        if self.measured or last is None:
+        """Until the floor is measured: scale the prior by the trunk joints' frame-to-frame jitter,
+        their second difference (a move at a steady speed cancels in it: a slow turn is no jitter)."""
+        last = self._last_raw
+        self._last_raw = [*last[-1:], trunk.copy()]
+        if self.measured or len(last) < 2:
             return
-        self._jitter[self._n_jitter % len(self._jitter)] = np.abs(trunk - last).ravel()
+        self._jitter[self._n_jitter % len(self._jitter)] = np.abs(trunk - 2.0 * last[1] + last[0]).ravel()
         self._n_jitter += 1
         n_early = int(self.s.early_s * self.fps)
         if self._n_jitter >= n_early and self._n_jitter % 5 == 0:
@@ -360,9 +364,11 @@ class Stillness:
         self._n_hist += 1
         if self._n_hist >= self._min_hist and self._n_hist % 5 == 0:
             h = self._hist[: min(self._n_hist, len(self._hist))]
-            q = np.quantile(h.transpose(1, 2, 0, 3).reshape(5, _NP, -1), _Q, axis=2)  # (kind, part)
+            q = np.quantile(h[:, :4].transpose(1, 2, 0, 3).reshape(4, _NP, -1), _Q, axis=2)  # (kind, part)
             self.sigma, self.sigma_rel, self.sigma_raw = q[0] / _ZQ, q[1] / _ZQ, q[3] / _ZQ
-            self.sigma_match = q[4] / _ZQ
+            ym = h[:, 4].transpose(1, 0, 2).reshape(_NP, -1)  # NaN where the matched window was not full
+            if np.isfinite(ym).any():
+                self.sigma_match = np.nanquantile(ym, _Q, axis=1) / _ZQ
             self.sigma_rad = q[2] / _Q_CHI3
             self.version += 1
 
