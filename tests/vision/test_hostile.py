@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from app.body.person import PersonModel, Placement
@@ -172,9 +172,10 @@ _messages = st.one_of(
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(_messages, min_size=1, max_size=8))
+@example([_good(-5.0)])  # accepted at a negative time: the good frame after it comes 1/30 s later
 def test_fuzz_the_pipeline_keeps_running_and_counts_every_message(messages):
     p = VisionPipeline(CAMERA)
-    t = 0.0
+    t: float | None = None  # the latest time the validator accepted (negative times too)
     for i, m in enumerate(messages):
         upd = p.process(m)
         assert (upd.frame is None) == (upd.rejected is not None)
@@ -183,9 +184,10 @@ def test_fuzz_the_pipeline_keeps_running_and_counts_every_message(messages):
         else:
             assert np.all(np.isfinite(upd.frame.joints)) and np.isfinite(upd.frame.t)
         assert _counted(p) == i + 1
-        t = max(t, p.validator.last_t or 0.0)
-    t_next = t + 1 / 30
-    if t < 1e9:  # (beyond, 1/30 s is below a float's resolution)
+        if p.validator.last_t is not None:
+            t = p.validator.last_t if t is None else max(t, p.validator.last_t)
+    t_next = (0.0 if t is None else t) + 1 / 30
+    if abs(t_next) < 1e9:  # (beyond, 1/30 s is below a float's resolution)
         good = p.process(_good(t_next))  # a good frame after all that is still accepted
         assert good.frame is not None, good.detail
 
