@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from app.errors import ConfigError
+from app.errors import ConfigError, WrongTypeError
 
 S = TypeVar("S")
 
@@ -61,7 +61,7 @@ def _kind(default: object) -> tuple[str, Callable[[object], bool]]:
         return "a number", lambda v: isinstance(v, int | float) and not isinstance(v, bool)
     if isinstance(default, str):
         return "a string", lambda v: isinstance(v, str)
-    raise TypeError(f"a settings field needs a bool, number or string default; got {default!r}")
+    raise WrongTypeError(f"a settings field needs a bool, number or string default; got {default!r}")
 
 
 def load_settings(

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from app.clock import SimulatedClock
+from app.errors import UnknownNameError
 from app.simuser import calibration as cal
 from app.simuser.profile import UserProfile, load_profile, profile_path
 from app.simuser.user import SimulatedUser
@@ -77,7 +78,7 @@ def _offsets(kind: str) -> tuple[np.ndarray, float]:
     if kind == "shift_12cm":
         d[:, 1] = 0.12
         return d, 1.0
-    raise ValueError(kind)
+    raise UnknownNameError("move", kind, ("head_3cm", "arm_12cm", "shift_6cm", "shift_12cm"))
 
 
 MOVES = ("head_3cm", "arm_12cm", "shift_6cm", "shift_12cm")

@@ -24,6 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from app.errors import InfeasibleTaskError
 from app.expectation import axis_tolerance
 from app.experiments.trial import TrialResult, TrialSpec, run_trial
 from app.feasible.placements import BodySize
@@ -59,7 +60,7 @@ def run_case(world: World, spec: TrialSpec, max_duration_s: float = 400.0) -> Tr
         if not wrong.stopped:
             return replace(r, discarded_draws=discarded)
         seed = int(rng.integers(2**31))
-    raise RuntimeError(
+    raise InfeasibleTaskError(
         f"{spec.profile.name}: no first pose crossed a limit in {MAX_DRAWS} draws (case {spec.case})"
     )
 

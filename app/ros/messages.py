@@ -17,6 +17,7 @@ from pathlib import Path
 from types import ModuleType
 
 from app import paths
+from app.errors import ModelError
 from app.ros.install import require_ros
 
 PACKAGE = "baxter_core_msgs"
@@ -52,7 +53,7 @@ def generate(out_root: Path | None = None) -> Path:
     search = {PACKAGE: [str(MSG_DIR)]}
     rc = genpy.generator.MsgGenerator().generate_messages(PACKAGE, [str(f) for f in files], str(out), search)
     if rc:
-        raise RuntimeError(f"genpy failed ({rc}) on {MSG_DIR}")
+        raise ModelError(f"genpy failed ({rc}) on {MSG_DIR}: the ROS message definitions did not build")
     genpy.generate_initpy.write_modules(str(out))
     (tmp / PACKAGE / "__init__.py").write_text("")
     (out / ".complete").write_text("")

@@ -347,7 +347,7 @@ class SessionRunner:
         )
         settings = replace(self.episode_settings, policy=as_policy(c.policy), seed=s.seed)
         tolerance = None if rec is None else rec.stillness_tolerance(user_id)
-        if tolerance is not None:  # the therapist's setting for this person (issue 16)
+        if tolerance is not None:  # the therapist's setting for this person
             settings = replace(settings, still_m=tolerance)
         name = user.name if user is not None else profile.name
         self._rate = FrameRate()

@@ -148,7 +148,7 @@ class Fidgets:
         raised by shoulder flexion swings the hand forwards and up: its end can lie further
         from a gripper than its start while its path goes through it, which put a hand
         through a held gripper; a shift or a lean brought the shoulder against a halted arm's
-        upper shoulder link, which no gripper was near, issue 12).
+        upper shoulder link, which no gripper was near).
         """
         obstacles = self._obstacles()
         if obstacles is None:

@@ -150,7 +150,7 @@ def _(e: ev.ExecutionStarted, s: Snapshot) -> Snapshot:
 
 @_event.register
 def _(e: ev.StillnessWait, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, message=e.text)  # the operator's word (issue 16)
+    return replace(s, line=e.line, message=e.text)  # the operator's word (why the engine waits)
 
 
 @_event.register

@@ -1,6 +1,6 @@
 """Per-user settings the engine uses, stored with the user and audited like a limit.
 
-The one setting so far is the **stillness tolerance** (issue 16): how far a
+The one setting so far is the **stillness tolerance**: how far a
 person may move, beyond the tracker's measured noise, and still count as
 still before the arm starts (``EpisodeSettings.still_m``; default 25 mm). A
 therapist raises it for a person with tremor. Every change writes the new
