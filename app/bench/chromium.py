@@ -12,11 +12,12 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import socket
 import subprocess
 import tempfile
 import time
 from pathlib import Path
+
+from app.loopback import free_port
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = (
@@ -35,12 +36,6 @@ ATTEMPT_S = 30.0  # [s] one CDP connection attempt
 
 def available() -> bool:
     return CHROMIUM.exists()
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def end_group(proc: subprocess.Popen, grace_s: float = 0.3) -> None:

@@ -13,7 +13,7 @@ import pytest
 
 from app.bench.chromium import CHROMIUM, MISSING
 from app.bench.chromium import connect as _connect  # noqa: F401 - also used by the other browser tests
-from app.bench.chromium import free_port as _free_port
+from app.loopback import free_port as _free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -14,7 +14,7 @@ import time
 import pytest
 from sqlmodel import Session
 
-from app.bench.chromium import free_port
+from app.loopback import free_port
 from app.storage import create_engine_for, init_db
 from app.storage.accounts import create_account
 from app.storage.episodes import read_events

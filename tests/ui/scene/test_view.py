@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import socket
-
 import numpy as np
 import pytest
 
@@ -14,18 +12,13 @@ from app.geometry import Pose
 from app.tasks.goals import PoseGoal
 
 viser = pytest.importorskip("viser")
+from app.loopback import free_port  # noqa: E402
 from app.ui.scene import SceneView, wxyz  # noqa: E402
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
 def view():
-    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:
         yield SceneView(server)
     finally:

@@ -13,7 +13,8 @@ from sqlmodel import Session
 
 from app.auth.policy import Principal
 from app.auth.service import AuthService
-from app.bench.chromium import connect, free_port
+from app.bench.chromium import connect
+from app.loopback import free_port
 from app.storage import audit, create_engine_for, create_user, init_db
 from app.storage.accounts import create_account
 from app.workspace.limits import PlainLimit
