@@ -12,11 +12,14 @@ from __future__ import annotations
 import html
 import threading
 from collections.abc import Callable
+from typing import TypeVar
 
 from app.auth import admin
 from app.auth.policy import ROLES, Principal
 from app.errors import DressingError
 from app.ui.widgets.login import MaskedText
+
+T = TypeVar("T")
 
 NONE = "(choose an account)"
 
@@ -83,27 +86,34 @@ class AccountsPage:
     def _say(self, text: str, ok: bool) -> None:
         self.message.content = f"**{'Done' if ok else 'Not done'}:** {text}"
 
+    def _with_password(self, field: MaskedText, action: Callable[[str], T]) -> T | None:
+        """``action(password)``; the field is cleared before any answer shows (the admin may type
+        again once it does), and a refusal is said. None when refused."""
+        try:
+            result = action(field.secret)
+        except DressingError as e:
+            error: str | None = str(e)
+        else:
+            error = None
+        finally:
+            field.clear()
+        if error is not None:
+            self._say(error, False)
+            return None
+        return result
+
     def add(self) -> None:
         with self._lock:
             name = self.new_name.value.strip()
-            try:
+
+            def add(password: str) -> admin.AccountRow:
                 p = self._as_admin(f"account:{name}")
-                row = admin.add_account(
-                    self.engine,
-                    name,
-                    self.new_role.value,
-                    self.new_password.secret,
-                    p.username,
-                    self._client(p),
+                return admin.add_account(
+                    self.engine, name, self.new_role.value, password, p.username, self._client(p)
                 )
-            except DressingError as e:
-                error: str | None = str(e)
-            else:
-                error = None
-            finally:
-                self.new_password.clear()  # before the answer: the admin may type again once it shows
-            if error is not None:
-                self._say(error, False)
+
+            row = self._with_password(self.new_password, add)
+            if row is None:
                 return
             self.new_name.value = ""
             self._refresh()
@@ -121,17 +131,13 @@ class AccountsPage:
             name = self._chosen()
             if name is None:
                 return
-            try:
+
+            def reset(password: str) -> bool:
                 p = self._as_admin(f"account:{name}")
-                admin.reset_password(self.engine, name, self.reset_to.secret, p.username, self._client(p))
-            except DressingError as e:
-                error: str | None = str(e)
-            else:
-                error = None
-            finally:
-                self.reset_to.clear()  # before the answer: the admin may type again once it shows
-            if error is not None:
-                self._say(error, False)
+                admin.reset_password(self.engine, name, password, p.username, self._client(p))
+                return True
+
+            if self._with_password(self.reset_to, reset) is None:
                 return
             self._refresh()
             self._say(f"new password set for {name!r} (a lock-out is lifted).", True)
