@@ -84,10 +84,10 @@ class CtrlC:
     and a KeyboardInterrupt that Python would print as ignored is dropped (:meth:`unraisable`):
     the press is not lost, shutdown is already under way or about to be.
 
-    A process forked from the app (the feasible-set build's worker pool) inherits the handler:
-    there it ignores Ctrl-C, which reaches the whole process group (the app ends its workers),
-    and dies of SIGTERM as the default does (the pool ends its workers so). Both are set in the
-    child as it is forked (:func:`_forked_child_signals`), not when a signal comes: a worker
+    A process forked from the app (the feasible-set build's worker pool) does not keep it: there
+    Ctrl-C, which reaches the whole process group, is ignored (the app ends its workers), and
+    SIGTERM is the default (the pool ends its workers so). Both are set in the child as it is
+    forked (:func:`_forked_child_signals`), not by this handler when a signal comes: a worker
     blocked in C on a lock some other thread of the app held at the fork never runs a Python
     handler, so it would outlive SIGTERM and its pool's terminate() would wait for it forever.
     """
@@ -96,14 +96,8 @@ class CtrlC:
         self.pressed = False
         self.raising = True
         """Raise KeyboardInterrupt on a press (while starting); else only set ``pressed``."""
-        self.pid = os.getpid()
 
     def __call__(self, signum: int, frame: object) -> None:
-        if os.getpid() != self.pid:  # a forked worker
-            if signum == signal.SIGTERM:
-                signal.signal(signum, signal.SIG_DFL)
-                os.kill(os.getpid(), signum)
-            return
         self.pressed = True
         if self.raising:
             raise KeyboardInterrupt
