@@ -178,8 +178,10 @@ class Episode:
         for sink in self.sinks:
             sink(event)
 
-    def _rel(self) -> float:
-        return self.t - (self.t_start if self.t_start is not None else self.t)
+    def _rel(self, t: float | None = None) -> float:
+        """Time since the episode started [s] of the last tick, or of engine time ``t``."""
+        t = self.t if t is None else t
+        return t - (self.t_start if self.t_start is not None else t)
 
     def _line(self) -> str:
         return LINES[self.phase]
@@ -193,19 +195,20 @@ class Episode:
 
         ``t``: when the arm was held for it on the engine's clock [s], if not at the last tick
         (the runner's Stop robot holds the arm in the pressing thread, between or during ticks):
-        the halt is recorded at that time and pose. Default: the last tick's time.
+        the halt, the mode change and the episode's end are recorded at that time (and pose).
+        Default: the last tick's time.
         """
         if mode not in MODES:
             raise UnknownNameError("mode", mode, MODES)
         if self.done or mode == self.mode:
             return
         self.mode = mode
-        self.emit(ev.ModeChanged(self._rel(), self._line(), mode=mode))
         at = self.t if t is None else float(t)
+        self.emit(ev.ModeChanged(self._rel(at), self._line(), mode=mode))
         if mode in ("paused", "aborted") and self.robot.is_moving(at):
             self._halt("operator_pause" if mode == "paused" else "operator_stop", at)
         if mode == "aborted":
-            self._finish("aborted", "stopped by the operator")
+            self._finish("aborted", "stopped by the operator", at)
 
     def step_once(self) -> None:
         """In step mode, allow the next phase to run (when it can: a phase may wait for the person).
@@ -381,14 +384,15 @@ class Episode:
         else:
             self._show(None, "Thank you. Please stay still.")
 
-    def _show(self, request: RepositioningRequest | None, text: str) -> None:
-        """Put text on Baxter's screen and say so (the person's screen page and replay follow it)."""
+    def _show(self, request: RepositioningRequest | None, text: str, t: float | None = None) -> None:
+        """Put text on Baxter's screen and say so (the person's screen page and replay follow it);
+        the event at the last tick, or at engine time ``t``."""
         self.user.show(request, text)
         r = request
         of = len(self.requests) if r is not None else 0
         self.emit(
             ev.ScreenShown(
-                self._rel(),
+                self._rel(t),
                 self._line(),
                 text=text,
                 action="" if r is None else r.action,
@@ -404,23 +408,25 @@ class Episode:
         self.robot.halt_all(t)
         current = self.goals[self.goal_index] if self.goal_index < len(self.goals) else None
         goal, arm = (current.name, current.arm) if current else ("", "right")
-        rel = t - (self.t_start if self.t_start is not None else t)
-        self.emit(ev.ExecutionHalted(rel, "A2.8", goal=goal, why=why, q=self.robot.q(arm, t).tolist()))
+        self.emit(
+            ev.ExecutionHalted(self._rel(t), "A2.8", goal=goal, why=why, q=self.robot.q(arm, t).tolist())
+        )
         if self.phase is Phase.EXECUTE:
             self.phase = Phase.HALTED
 
-    def _finish(self, outcome: Outcome, message: str) -> None:
+    def _finish(self, outcome: Outcome, message: str, t: float | None = None) -> None:
+        """End the episode at the last tick, or at engine time ``t`` (an operator's Stop)."""
         self.outcome = outcome
         self.phase = Phase.DONE
-        self._show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.")
+        self._show(None, "All done, thank you!" if outcome == "success" else "Please wait for the staff.", t)
         self.emit(
             ev.EpisodeFinished(
-                self._rel(),
+                self._rel(t),
                 "A1.2",
                 outcome=outcome,
                 message=message,
                 requests=self.n_requests,
-                duration_s=self._rel(),
+                duration_s=self._rel(t),
             )
         )
 

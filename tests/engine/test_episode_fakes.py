@@ -292,6 +292,22 @@ def test_the_operators_stop_halts_the_arm_and_ends_the_episode():
     assert [e.mode for e in r.events(ev.ModeChanged)] == ["aborted"]
 
 
+def test_a_stop_held_between_ticks_dates_the_halt_the_mode_change_and_the_end_at_the_press():
+    r = run(plan_seconds=10.0)
+    r.advance(3.0)
+    t_press = r.t + 0.4 / 30  # the runner's Stop robot held the arm between two ticks
+    r.episode.command("aborted", t_press)
+    at = t_press - r.episode.t_start
+    (halt,) = r.events(ev.ExecutionHalted)
+    (mode,) = r.events(ev.ModeChanged)
+    screen = r.events(ev.ScreenShown)[-1]  # "Please wait for the staff."
+    times = (halt.t, mode.t, screen.t, r.finished.t)
+    assert times == pytest.approx((at,) * 4, abs=1e-9), (
+        f"press at {at:.4f} s; halt, mode change, screen, end at {[round(x, 4) for x in times]}"
+    )
+    assert r.finished.duration_s == pytest.approx(at, abs=1e-9)
+
+
 def test_pause_holds_the_arm_and_auto_goes_on():
     r = run(plan_seconds=10.0)
     r.advance(3.0)

@@ -1,4 +1,4 @@
-"""Stop robot between two ticks: the recorded halt carries the press's time, not a tick's."""
+"""Stop robot between two ticks: the recorded halt, mode change and end carry the press's time."""
 
 from __future__ import annotations
 
@@ -37,3 +37,13 @@ def test_the_halt_after_stop_robot_is_recorded_at_the_press_and_its_pose(sim_wor
         f"halt recorded at {halts[0].t:.4f} s, the press was at {t_press - e.t_start:.4f} s"
     )
     assert np.allclose(halts[0].q, q_press, atol=1e-9), "the halt's pose is the arm's at the press"
+    after = events[events.index(halts[0]) - 1 :]
+    assert [type(x).__name__ for x in after] == [
+        "ModeChanged",
+        "ExecutionHalted",
+        "ScreenShown",
+        "EpisodeFinished",
+    ]
+    assert [x.t for x in after] == pytest.approx([t_press - e.t_start] * 4, abs=1e-9), (
+        "the mode change, the screen and the episode's end follow the press, not the tick after it"
+    )
