@@ -30,6 +30,8 @@ CHROMIUM_ARGS = (
     "--no-first-run",
 )
 MISSING = "Debian's chromium is not installed (apt-get install -y chromium)"
+QUIET_SHARE = 0.10  # of one core: below this over a window, the browser's own start-up is over
+QUIET_WINDOW_S = 0.5  # [s]
 CONNECT_TIMEOUT_S = 120.0  # [s] a loaded 2-core machine starts Chromium slowly
 ATTEMPT_S = 30.0  # [s] one CDP connection attempt
 
@@ -65,6 +67,41 @@ class Chromium:
             stderr=subprocess.DEVNULL,
             start_new_session=True,
         )
+
+    def cpu_seconds(self) -> float:
+        """CPU time [s] used so far by the browser's live processes (its process group)."""
+        tick = os.sysconf("SC_CLK_TCK")
+        total = 0
+        for entry in os.scandir("/proc"):
+            if not entry.name.isdigit():
+                continue
+            try:
+                with open(f"/proc/{entry.name}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:  # ended meanwhile
+                continue
+            if int(fields[2]) == self.proc.pid:  # its process group (field 5 of stat)
+                total += int(fields[11]) + int(fields[12])  # utime + stime
+        return total / tick
+
+    def settle(self, timeout_s: float = 20.0) -> float:
+        """Wait until the browser has finished starting (-> seconds waited).
+
+        Chromium's start-up goes on after its DevTools port answers: its own WebUI (the
+        omnibox popup's renderer, ~400 chrome:// resources) took 3.5 s of CPU in the 5 s after
+        a page was opened at once, on a 2-core machine half of what that page had. A clinic's
+        browser is running before the console is opened, so a page load is timed after this:
+        once the browser uses less than ``QUIET_SHARE`` of a core over ``QUIET_WINDOW_S``.
+        """
+        t0 = time.monotonic()
+        used = self.cpu_seconds()
+        while time.monotonic() - t0 < timeout_s:
+            time.sleep(QUIET_WINDOW_S)
+            now = self.cpu_seconds()
+            if now - used < QUIET_SHARE * QUIET_WINDOW_S:
+                break
+            used = now
+        return time.monotonic() - t0
 
     def close(self) -> None:
         end_group(self.proc)

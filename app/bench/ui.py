@@ -12,7 +12,8 @@ episode whenever one ends, and prints one JSON object:
   other machines, not on the robot's.
 - ``bytes_per_s_per_client``: what each of the 5 clients received per second.
 - ``page_to_robot_s``: Debian's Chromium loads the page until Baxter's red is
-  on screen (the 3D view's pixels read in the page every 0.1 s).
+  on screen (the 3D view's pixels read in the page every 0.1 s), in a browser
+  that has finished starting (:meth:`app.bench.chromium.Chromium.settle`).
   None without Chromium and Playwright.
 - ``rss_growth``: resident memory of this process after ``--episodes`` more
   episodes (the clock runs ``FAST`` times faster for them, one client
@@ -147,6 +148,7 @@ def _page_to_robot_s(url: str, timeout_s: float = 120.0) -> float | None:
         try:
             page = browser.new_context(viewport={"width": 1000, "height": 700}).new_page()
             page.set_default_timeout(timeout_s * 1000)
+            process.settle()  # the browser's own start-up is not the page's load (Chromium.settle)
             t0 = time.monotonic()
             page.goto(url, timeout=int(timeout_s * 1000))
             while time.monotonic() - t0 < timeout_s:
@@ -163,6 +165,7 @@ def main(args) -> int:
 
     from app.experiments.cli import COARSE
     from app.ui.operator.page import CAMERA_LOOK_AT, CAMERA_POSITION, DRAW_HZ, console
+    from app.ui.operator.view import LOADING_S
     from app.ui.run import session
 
     seconds = float(args.seconds)
@@ -183,7 +186,7 @@ def main(args) -> int:
                     episodes[0] += 1
                     runner.put(StartEpisode(profile=settings.profile))
                 view.draw(runner.state)
-                stop.wait(1.0 / DRAW_HZ)
+                stop.wait(view.period(DRAW_HZ))
 
         runner.put(StartEpisode(profile=settings.profile))
         runner.start()
@@ -202,7 +205,7 @@ def main(args) -> int:
         for n in (0, 1, 5):
             while len(clients) < n:
                 clients.append(_Client(port))
-            time.sleep(2.0)  # the new clients' first scene (meshes) is sent
+            time.sleep(LOADING_S + 1.0)  # the new clients' first scene is sent, the full draw rate is back
             k0, b0, t0 = runner.ticks, [c.bytes for c in clients], time.monotonic()
             time.sleep(seconds)
             dt = time.monotonic() - t0

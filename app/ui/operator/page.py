@@ -50,7 +50,7 @@ def _draw_loop(view: OperatorView, runner: SessionRunner, seconds: float | None,
                 failed = repr(e)
                 print(f"warning: drawing failed: {type(e).__name__}: {e}", flush=True)
                 runner.put_notice(f"Drawing failed: {type(e).__name__}: {e}")
-        due = max(due + 1.0 / DRAW_HZ, clock.now())
+        due = max(due + view.period(DRAW_HZ), clock.now())
         clock.sleep_until(due if end is None else min(due, end))
 
 

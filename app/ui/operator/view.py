@@ -8,6 +8,7 @@ constraints when the snapshot holds new ones.
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 
@@ -32,6 +33,8 @@ GRID_COLOUR = (255, 150, 70)
 GRID_POINT_SCALE = 0.18  # small points: the tracked person stays visible inside the grid
 PERSON_REDRAW_M = 0.015  # [m] a joint moved this far since the person was drawn: draw again
 NOTICE_COLOURS = {"error": "red", "warning": "yellow", "info": "blue"}
+LOADING_S = 3.0  # [s] after a browser connects it is still loading Baxter's meshes ...
+LOADING_HZ = 2.0  # [1/s] ... and the scene is drawn this often meanwhile (see OperatorView.period)
 
 
 def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
@@ -53,10 +56,12 @@ class OperatorView:
         self._image = None
         self._clearance = ClearanceFigure(server.scene)
         self._arm_spheres: dict[str, object] = {}  # arm -> ArmClearance, made at the first draw
+        self._loading_until = 0.0  # time.monotonic() until which a browser that connected loads
 
     # --- browsers --------------------------------------------------------------------------
 
     def add_client(self, client, panel: OperatorPanel, seen: int) -> None:
+        self._loading_until = time.monotonic() + LOADING_S
         with self._lock:
             self._panels[client.client_id] = (client, panel)
             self._notice_seen[client.client_id] = seen  # old notices are not shown again
@@ -70,6 +75,18 @@ class OperatorView:
     def panels(self) -> list[OperatorPanel]:
         with self._lock:
             return [p for _, p in self._panels.values()]
+
+    def period(self, draw_hz: float) -> float:
+        """Seconds to the next draw: ``1 / draw_hz``, or ``1 / LOADING_HZ`` while a browser loads.
+
+        A browser without a GPU that opens the console while the scene is drawn 15 times a
+        second showed Baxter after 4.3-5.0 s; with nothing drawn meanwhile after 2.4-2.7 s:
+        every update sent while its meshes load costs that browser a frame in software GL and
+        the app's drawing thread CPU on the same cores. So for ``LOADING_S`` after a browser
+        connects the scene and panels are drawn at ``LOADING_HZ`` (every browser then sees the
+        live scene at that rate; Stop robot and every command act at once, as always).
+        """
+        return 1.0 / (LOADING_HZ if time.monotonic() < self._loading_until else draw_hz)
 
     # --- drawing ---------------------------------------------------------------------------
 
