@@ -29,7 +29,7 @@ def _seed(text: str) -> int:
     return seed
 
 
-def _add_run(sub: argparse._SubParsersAction) -> None:
+def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("run", help="start the app (simulated user and Baxter by default)")
     p.add_argument("--host", default="127.0.0.1", help="address the web UI listens on")
     p.add_argument("--port", type=int, default=8080, help="port of the web UI")
@@ -70,7 +70,7 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", default=None, help="camera TOML (default: models/camera/kinect_head.toml)")
 
 
-def _add_bench(sub: argparse._SubParsersAction) -> None:
+def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("bench", help="fixed, seeded benchmarks")
     bsub = p.add_subparsers(dest="suite", required=True)
     b = bsub.add_parser("planning", help="IK, RRT-Connect, simplification and end-to-end times")
@@ -119,7 +119,7 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     f.set_defaults(_impl="app.bench.feasible:main")
 
 
-def _add_vision(sub: argparse._SubParsersAction) -> None:
+def _add_vision(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("vision", help="skeleton analysis")
     vsub = p.add_subparsers(dest="vision_cmd", required=True)
     a = vsub.add_parser("analyze", help="stopped/moving segments of a recorded skeleton file")
@@ -148,7 +148,7 @@ def _add_vision(sub: argparse._SubParsersAction) -> None:
     a.set_defaults(_impl="app.vision.analyze:main")
 
 
-def _add_simulate(sub: argparse._SubParsersAction) -> None:
+def _add_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("simulate", help="re-run the paper's experiments with the simulated user")
     p.add_argument("protocol", choices=["table1", "learning", "tasks"])
     p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5 / 3)")
@@ -174,7 +174,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(_impl="app.experiments.cli:main")
 
 
-def _add_episodes(sub: argparse._SubParsersAction) -> None:
+def _add_episodes(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from app.replay.cli import add_parser
 
     add_parser(sub)  # episodes list|show|export|import, and replay (the browser's own server)

@@ -16,8 +16,12 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from app.loopback import free_port
+
+if TYPE_CHECKING:
+    from playwright.sync_api import Browser, Playwright
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = (
@@ -38,7 +42,7 @@ def available() -> bool:
     return CHROMIUM.exists()
 
 
-def end_group(proc: subprocess.Popen, grace_s: float = 0.3) -> None:
+def end_group(proc: subprocess.Popen[bytes], grace_s: float = 0.3) -> None:
     """End a process started with ``start_new_session`` and everything it started (TERM, then KILL)."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
         try:
@@ -55,8 +59,12 @@ class Chromium:
     def __init__(self, profile_dir: str | Path | None = None) -> None:
         if not available():
             raise FileNotFoundError(MISSING)
-        self._tmp = None if profile_dir else tempfile.TemporaryDirectory(prefix="chromium-profile-")
-        profile = Path(profile_dir) if profile_dir else Path(self._tmp.name)  # type: ignore[union-attr]
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        if profile_dir:
+            profile = Path(profile_dir)
+        else:
+            self._tmp = tempfile.TemporaryDirectory(prefix="chromium-profile-")
+            profile = Path(self._tmp.name)
         port = free_port()
         self.cdp_url = f"http://127.0.0.1:{port}"
         self.proc = subprocess.Popen(
@@ -78,8 +86,8 @@ class Chromium:
         self.close()
 
 
-def connect(playwright, cdp_url: str, timeout_s: float = CONNECT_TIMEOUT_S):
-    """Playwright's Browser attached over CDP, retried until Chromium listens (-> Browser).
+def connect(playwright: Playwright, cdp_url: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Browser:
+    """Playwright's Browser attached over CDP, retried until Chromium listens.
 
     Each attempt has at most ``ATTEMPT_S``: an attempt that hangs (seen once at low load) is
     retried instead of spending the whole ``timeout_s``.

@@ -18,11 +18,13 @@ machine's 1-minute load average before and after.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import resource
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +44,7 @@ def _cpu() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def measure(cases=CASES) -> dict:
+def measure(cases: tuple[tuple[str, float, bool], ...] = CASES) -> dict[str, Any]:
     from app.feasible.placements import BodySize, FeasibleSetParams, build_feasible_set
     from app.robot.model import default_baxter
 
@@ -51,7 +53,7 @@ def measure(cases=CASES) -> dict:
     default_baxter()
     build_feasible_set("hat", BodySize(1.7, False), FeasibleSetParams(n_x=3, n_y=3, n_yaw=3), workers=1)
     warmup = time.perf_counter() - t0
-    rows = []
+    rows: list[dict[str, Any]] = []
     for template, height, seated in cases:
         t, c = time.perf_counter(), _cpu()
         fs = build_feasible_set(template, BodySize(height, seated))
@@ -79,7 +81,7 @@ def measure(cases=CASES) -> dict:
     }
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     result = measure(CASES[:1] if args.quick else CASES)
     if args.json:
         print(json.dumps(result))

@@ -35,10 +35,12 @@ Phases, all seeded:
 
 from __future__ import annotations
 
+import argparse
 import resource
 import time
 from dataclasses import dataclass, field
 from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -72,9 +74,9 @@ class _Samples:
         self.count[key] = self.count.get(key, 0) + n
 
 
-def _stats(values: list[float]) -> dict[str, float | int]:
+def _stats(values: list[float]) -> dict[str, float | int | None]:
     if not values:
-        return {"median_ms": None, "p95_ms": None, "n": 0}  # type: ignore[dict-item]
+        return {"median_ms": None, "p95_ms": None, "n": 0}
     a = np.asarray(values)
     return {
         "median_ms": round(float(np.median(a)), 3),
@@ -103,7 +105,7 @@ def _in_process(planner: Planner, problems: list[Problem], seed: int, s: _Sample
         ik = planner.ik_solver(p.arm).solve(p.goal, seed=seed + p.index, q_hint=start)
         s.add("ik", (time.perf_counter() - t) * 1e3)
         s.inc("ik_ok", ik.status == "ok")
-        if ik.status != "ok":
+        if ik.status != "ok" or ik.q is None:
             continue
         s.inc("plan_n")
         seg = SegmentChecker(checker.is_valid, fk, settings.recheck, checker.first_invalid)  # as the planner
@@ -152,7 +154,7 @@ def _request(p: Problem, planner: Planner, seed: int, grid: OccupancyGrid | None
 
 def _through_worker(
     w: PlannerWorker, planner: Planner, reach: list[Problem], unreach: list[Problem], seed: int, s: _Samples
-) -> dict:
+) -> dict[str, Any]:
     exact = {a: CollisionChecker(planner.baxter, a) for a in ("left", "right")}  # the grid as it is
     with w:
         w.warm_up()
@@ -191,7 +193,7 @@ def _through_worker(
 
 def run(
     quick: bool = False, seed: int = 1, padding_voxels: int | None = None, problem_set: str = "standard"
-) -> dict:
+) -> dict[str, Any]:
     """Run the suite (``problem_set`` "standard" or "hard"); returns the report (module docstring)."""
     if problem_set not in SETS:
         raise InvalidInputError(f"--set must be one of {SETS}; got {problem_set!r}")
@@ -268,7 +270,7 @@ def run(
     }  # fmt: skip
 
 
-def _table(r: dict) -> str:
+def _table(r: dict[str, Any]) -> str:
     rows = [("phase", "median ms", "p95 ms", "n", "success")]
     for key in (
         "ik",
@@ -306,7 +308,7 @@ def _table(r: dict) -> str:
     return "\n".join(lines)
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     report = run(
         quick=bool(getattr(args, "quick", False)),
         seed=int(getattr(args, "seed", 1)),

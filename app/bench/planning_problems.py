@@ -29,6 +29,7 @@ import json
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
@@ -41,6 +42,9 @@ from app.skeleton import JOINT_INDEX
 from app.tasks.goals import PoseGoal
 from app.tasks.loader import load_template
 from app.tasks.template import TemplateGoal
+
+if TYPE_CHECKING:
+    from app.planning.planner import Planner
 
 HAT_TEMPLATE = "hat"
 
@@ -55,8 +59,17 @@ QUICK = (  # two reachable, two not (with the models of this commit)
     (1.75, True, 1.15, 0.2, 0.0),
 )
 
-GENEROUS_IK = {"max_restarts": 400, "time_budget_s": 3.0, "table_seeds": 40}
-QUICK_IK = {"max_restarts": 150, "time_budget_s": 1.0, "table_seeds": 40}  # --quick: a smoke test
+
+class IKBudget(TypedDict):
+    """The IK settings the offline reachability answer uses (the cache key holds them)."""
+
+    max_restarts: int
+    time_budget_s: float  # [s]
+    table_seeds: int
+
+
+GENEROUS_IK: IKBudget = {"max_restarts": 400, "time_budget_s": 3.0, "table_seeds": 40}
+QUICK_IK: IKBudget = {"max_restarts": 150, "time_budget_s": 1.0, "table_seeds": 40}  # --quick: a smoke test
 SOURCES = ("app/robot/ik.py", "app/robot/collision.py", "app/body/capsules.py", "app/body/person.py")
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -132,7 +145,7 @@ def suite(quick: bool = False) -> list[Problem]:
     return [make_problem(i, *s) for i, s in enumerate(specs)]
 
 
-def _cache_key(problems: list[Problem], settings: dict) -> str:
+def _cache_key(problems: list[Problem], settings: dict[str, Any]) -> str:
     h = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
     for rel in (*SOURCES, "models/robot/baxter.toml", "models/tasks/hat.toml"):
         h.update((ROOT / rel).read_bytes())
@@ -141,10 +154,12 @@ def _cache_key(problems: list[Problem], settings: dict) -> str:
     return h.hexdigest()[:16]
 
 
-def reachability(problems: list[Problem], planner: object, quick: bool = False) -> tuple[dict[int, str], str]:
+def reachability(
+    problems: list[Problem], planner: Planner, quick: bool = False
+) -> tuple[dict[int, str], str]:
     """IK status per problem index from the generous offline IK, and how it was obtained."""
     settings = QUICK_IK if quick else GENEROUS_IK
-    padding = {"padding_voxels": planner.settings.padding_voxels}  # type: ignore[attr-defined]
+    padding = {"padding_voxels": planner.settings.padding_voxels}
     path = cache_dir() / f"planning_bench_reach_{_cache_key(problems, {**settings, **padding})}.json"
     if path.is_file():
         try:
@@ -154,11 +169,11 @@ def reachability(problems: list[Problem], planner: object, quick: bool = False) 
             pass
     from app.robot.ik import IKSettings, IKSolver
 
-    checker = planner.checker("right")  # type: ignore[attr-defined]
+    checker = planner.checker("right")
     solver = IKSolver(checker.arm, checker, IKSettings(**settings))
     out: dict[int, str] = {}
     for p in problems:
-        planner.set_environment("right", p.grid, None)  # type: ignore[attr-defined]
+        planner.set_environment("right", p.grid, None)
         out[p.index] = solver.solve(p.goal, seed=12345, q_hint=checker.arm.home).status
     with contextlib.suppress(OSError):  # a read-only cache: the answers are not kept
         write_text_atomic(path, json.dumps(out))

@@ -21,12 +21,14 @@ seeks to 200 random times:
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +41,7 @@ SEEKS = 200
 
 def make_long_episode(
     url: str, minutes: float = 10.0, seed: int = 0, event_batch: int = 500
-) -> tuple[int, dict]:
+) -> tuple[int, dict[str, Any]]:
     """Run and store one ``minutes``-long simulated episode; (episode id, what it holds)."""
     from app.body.person import Placement
     from app.clock import SimulatedClock
@@ -57,6 +59,7 @@ def make_long_episode(
     recorder = Recorder(create_engine_for(url), strict=True)
     uid = recorder.user_for_profile(profile, "bench-replay")
     rec = recorder.start(uid, "hat", "paper", seed, {"bench": "replay"}, event_batch=event_batch)
+    assert rec.episode_id is not None  # a strict recorder raises where it cannot start the record
     clock = SimulatedClock()
     settings = EpisodeSettings(policy="paper", seed=seed, max_duration_s=minutes * 60.0, max_rounds=10**6)
     sim = simulated_episode(
@@ -88,7 +91,7 @@ def make_long_episode(
             sim.user.set_placement(Placement(x, y, yaw))
     n_events = len(episode.events)
     rec.finish(episode.outcome or "", episode.n_requests, episode.events[-1].t, episode.changes)
-    return int(rec.episode_id), {  # type: ignore[arg-type]
+    return rec.episode_id, {
         "outcome": episode.outcome,
         "events": n_events,
         "requests": episode.n_requests,
@@ -96,7 +99,7 @@ def make_long_episode(
     }
 
 
-def measure(url: str, episode_id: int, seed: int = 0) -> dict:
+def measure(url: str, episode_id: int, seed: int = 0) -> dict[str, Any]:
     """Open and seek in this process (run it in a fresh one: ``rss_mb`` is this process's peak)."""
     from sqlmodel import Session
 
@@ -137,7 +140,7 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     from app.errors import InvalidInputError
 
     if not 0 < args.minutes <= 60:

@@ -21,12 +21,14 @@ Commands and ticks are spaced at random phases for the same reason.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,7 +38,7 @@ RECORDING = Path("/work/shared/data/kinect2/joints.csv")
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _stats(xs_s: list[float]) -> dict:
+def _stats(xs_s: list[float]) -> dict[str, Any]:
     a = np.array(xs_s) * 1e3
     if len(a) == 0:
         return {"n": 0}
@@ -44,12 +46,12 @@ def _stats(xs_s: list[float]) -> dict:
     return {"n": len(a), "median": median, "p95": p95, "max": float(a.max())}
 
 
-def _spawn(*args: str) -> subprocess.Popen:
+def _spawn(*args: str) -> subprocess.Popen[bytes]:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ROS_IP": "127.0.0.1"}
     return subprocess.Popen([sys.executable, *args], cwd=ROOT, env=env, start_new_session=True)
 
 
-def stop_process(p: subprocess.Popen) -> None:
+def stop_process(p: subprocess.Popen[bytes]) -> None:
     """End a started helper process: TERM, then KILL after 5 s."""
     if p.poll() is None:
         p.terminate()
@@ -108,13 +110,14 @@ def tf_latency(n: int) -> tuple[list[float], list[float]]:
         clock.sleep_until(due)
         now = clock.now()
         for item in src.poll():
+            assert isinstance(item.raw, dict) and item.t_received is not None  # the tracker's own frames
             arrival.append(item.t_received - item.raw["t"])
             engine.append(now - item.raw["t"])
     src.close()
     return arrival, engine
 
 
-def run(quick: bool = False) -> dict:
+def run(quick: bool = False) -> dict[str, Any]:
     from app.ros.install import require_ros
     from app.ros.master import LocalMaster
     from app.ros.settings import RosSettings, init_node
@@ -141,7 +144,7 @@ def run(quick: bool = False) -> dict:
     }
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     r = run(getattr(args, "quick", False))
     if getattr(args, "json", False):
         print(json.dumps(r))

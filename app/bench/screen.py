@@ -10,8 +10,10 @@ the same machine clock as the publisher's). Prints
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
+from typing import Any
 
 import numpy as np
 
@@ -21,16 +23,16 @@ from app.requests import ACTIONS
 from app.screen import ScreenServer, ScreenState
 
 
-def measure(prompts: int = 40) -> dict:
+def measure(prompts: int = 40) -> dict[str, Any]:
     if not chromium.available():
         raise DressingError(f"bench screen: {chromium.MISSING}")
+    with chromium.Chromium() as browser:
+        return _run(browser.cdp_url, prompts)
+
+
+def _run(cdp_url: str, prompts: int) -> dict[str, Any]:
     from playwright.sync_api import sync_playwright
 
-    with chromium.Chromium() as browser:
-        return _run(sync_playwright, browser.cdp_url, prompts)
-
-
-def _run(sync_playwright, cdp_url: str, prompts: int) -> dict:
     latencies = []
     with ScreenServer(port=0) as srv, sync_playwright() as p:
         browser = chromium.connect(p, cdp_url)
@@ -57,7 +59,7 @@ def _run(sync_playwright, cdp_url: str, prompts: int) -> dict:
     }
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     if args.prompts < 1:
         raise InvalidInputError(f"--prompts must be >= 1; got {args.prompts}")
     result = measure(args.prompts)

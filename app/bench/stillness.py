@@ -34,10 +34,12 @@ and standing, each noise level) as TOML files extending the shipped ones.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -114,7 +116,7 @@ def write_profiles(folder: str | Path) -> list[Path]:
     return paths
 
 
-def _frames(profile: UserProfile, seed: int, duration_s: float, move: str | None) -> list[dict]:
+def _frames(profile: UserProfile, seed: int, duration_s: float, move: str | None) -> list[dict[str, Any]]:
     """Camera-frame tracker dicts of a still person, with ``move`` added from MOVE_AT_S."""
     camera = load_camera()
     user = SimulatedUser(profile, camera, seed=seed, clock=SimulatedClock())
@@ -133,15 +135,19 @@ def _frames(profile: UserProfile, seed: int, duration_s: float, move: str | None
     return frames
 
 
-def _run(frames: list[dict], settings: VisionSettings) -> tuple[VisionPipeline, list, list]:
+def _run(
+    frames: list[dict[str, Any]], settings: VisionSettings
+) -> tuple[VisionPipeline, list[tuple[float, str]], list[bool]]:
     vp = VisionPipeline(load_camera(), settings)
-    transitions, pre = [], []
+    transitions: list[tuple[float, str]] = []
+    pre: list[bool] = []  # the pre-motion test's answers (only the noise-aware detectors have it)
     for f in frames:
         upd = vp.process(f)
         transitions += [(tr.t, tr.state) for tr in upd.transitions if tr.part == "user"]
         if f["t"] > WARMUP_S:
             pm = vp.pre_motion(0.4, 0.025)
-            pre.append(pm.still if pm is not None else None)
+            if pm is not None:
+                pre.append(pm.still)
     return vp, transitions, pre
 
 
@@ -156,16 +162,17 @@ def _latency(transitions: list[tuple[float, str]]) -> float | None:
     return round((after[0] - MOVE_AT_S) * cal.FPS)
 
 
-def bench_level(base: str, mm: int, seeds: int, still_s: float) -> dict:
+def bench_level(base: str, mm: int, seeds: int, still_s: float) -> dict[str, Any]:
     profile = noisy_profile(load_profile(base), mm / 1000)
-    out: dict = {}
+    out: dict[str, Any] = {}
     still = _frames(profile, 1000, still_s, None)
     for name, settings in DETECTORS.items():
         vp, tr, pre = _run(still, settings)
         moves_false = sum(1 for t, s in tr if s == "moving" and t > WARMUP_S)
-        row: dict = {"false_moving_per_min": round(moves_false / ((still_s - WARMUP_S) / 60), 2)}
+        row: dict[str, Any] = {"false_moving_per_min": round(moves_false / ((still_s - WARMUP_S) / 60), 2)}
         if vp.noise_m is not None:
             row["noise_mm"] = round(vp.noise_m * 1000, 1)
+        if pre:
             row["pre_motion_still"] = round(float(np.mean(pre)), 2)
         for move in MOVES:
             lat = []
@@ -190,7 +197,7 @@ def bench_level(base: str, mm: int, seeds: int, still_s: float) -> dict:
     return out
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     if getattr(args, "write_profiles", None):
         for p in write_profiles(args.write_profiles):
             print(p)
@@ -209,7 +216,7 @@ def main(args) -> int:
     return 0
 
 
-def table(result: dict) -> str:
+def table(result: dict[str, Any]) -> str:
     lines = [
         "halt latency [frames at 30 Hz] from a move's start to 'user moving': median / p95 / max (missed)",
         f"{'posture':<9} {'noise':>5} {'detector':<12} {'false/min':>9} {'noise':>6} "

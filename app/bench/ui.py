@@ -21,10 +21,12 @@ episode whenever one ends, and prints one JSON object:
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import threading
 import time
+from typing import Any
 
 import numpy as np
 
@@ -65,12 +67,13 @@ class _Client:
         import viser
         from viser._messages import ViewerCameraMessage
         from websockets.sync.client import connect
+        from websockets.typing import Subprotocol
 
         self.bytes = 0
         self._ws = connect(
             f"ws://127.0.0.1:{port}",
-            subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None,  # type: ignore[list-item]
+            subprotocols=[Subprotocol(f"viser-v{viser.__version__}")],
+            max_size=None,
         )
         camera = ViewerCameraMessage(
             wxyz=(1.0, 0.0, 0.0, 0.0),
@@ -158,7 +161,7 @@ def _page_to_robot_s(url: str, timeout_s: float = 120.0) -> float | None:
             browser.close()
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     import tempfile
 
     from app.experiments.cli import COARSE
@@ -166,7 +169,7 @@ def main(args) -> int:
     from app.ui.run import session
 
     seconds = float(args.seconds)
-    out: dict = {"seconds_per_phase": seconds}
+    out: dict[str, Any] = {"seconds_per_phase": seconds}
     clock = ScaledClock()
     with (
         tempfile.TemporaryDirectory(prefix="bench-ui-") as tmp,
@@ -191,7 +194,10 @@ def main(args) -> int:
             time.sleep(0.2)
         drawer = threading.Thread(target=draw, daemon=True)
         drawer.start()
-        port = run.server.get_port()  # type: ignore[attr-defined]
+        import viser
+
+        assert isinstance(run.server, viser.ViserServer)  # session() started it
+        port = run.server.get_port()
         url = f"http://127.0.0.1:{port}"
         try:
             out["page_to_robot_s"] = _page_to_robot_s(url)

@@ -19,8 +19,11 @@ would count other people's work.
 
 from __future__ import annotations
 
+import argparse
 import math
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +44,7 @@ def _clock() -> float:
     return time.process_time()
 
 
-def bench_frames(camera: CameraModel, n: int, repeats: int = 3) -> dict:
+def bench_frames(camera: CameraModel, n: int, repeats: int = 3) -> dict[str, Any]:
     frames = _frames(camera, n)
     expected = [Expectation(BodyPartPose("torso", Pose(np.array([1.8, 0.0, 1.17]))), np.full(7, 0.05))]
     times, exact = [], 0
@@ -50,6 +53,7 @@ def bench_frames(camera: CameraModel, n: int, repeats: int = 3) -> dict:
         start = _clock()
         for f in frames:
             upd = pipeline.process(f)
+            assert upd.body is not None  # every frame is accepted (checked below)
             verify_expectation(expected, upd.body)
         times.append(_clock() - start)
         assert pipeline.accepted == n, pipeline.rejected
@@ -62,7 +66,7 @@ def bench_frames(camera: CameraModel, n: int, repeats: int = 3) -> dict:
     }
 
 
-def _frames(camera: CameraModel, n: int) -> list[dict]:
+def _frames(camera: CameraModel, n: int) -> list[dict[str, Any]]:
     """Wire-format frames: stand 2 s, step back 0.3 m over 1 s, raise the right arm, repeat."""
     person = PersonModel(1.75)
     rng = np.random.default_rng(7)
@@ -79,7 +83,7 @@ def _frames(camera: CameraModel, n: int) -> list[dict]:
     return out
 
 
-def _median_ms(fn, repeats: int) -> float:
+def _median_ms(fn: Callable[[], object], repeats: int) -> float:
     fn()  # warm-up
     times = []
     for _ in range(repeats):
@@ -89,7 +93,7 @@ def _median_ms(fn, repeats: int) -> float:
     return round(float(np.median(times)) * 1000.0, 3)
 
 
-def bench_grids(camera: CameraModel, repeats: int) -> dict:
+def bench_grids(camera: CameraModel, repeats: int) -> dict[str, Any]:
     standing = PersonModel(1.75).skeleton(Placement(1.5, 0.0, 0.0))
     place = Placement(1.2, 0.0, 0.0)
     seated = PersonModel(1.75, seated=True).skeleton(place)
@@ -106,14 +110,14 @@ def bench_grids(camera: CameraModel, repeats: int) -> dict:
     }
 
 
-def run(quick: bool = False) -> dict:
+def run(quick: bool = False) -> dict[str, Any]:
     camera = load_camera()
     result = {**bench_frames(camera, 600 if quick else 3000), **bench_grids(camera, 20 if quick else 200)}
     result["quick"] = quick
     return result
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     result = run(bool(getattr(args, "quick", False)))
     if getattr(args, "json", False):
         print(jsonout.dumps(result))

@@ -20,10 +20,12 @@ expectation, as in the paper's verify_expectation).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
 
+from app.engine.events import EpisodeEvent, PlacementChosen
 from app.errors import InfeasibleTaskError
 from app.expectation import axis_tolerance
 from app.experiments.trial import TrialResult, TrialSpec, run_trial
@@ -35,7 +37,7 @@ FIRST_POSES: tuple[str, ...] = ("any", "user-infeasible")
 MAX_DRAWS = 1000  # C keeps about 1 draw in 14 (each stopped about 2 s into the episode)
 
 
-def user_infeasible(world: World, spec: TrialSpec, placement) -> bool:
+def user_infeasible(world: World, spec: TrialSpec, placement: Sequence[float]) -> bool:
     """The person, placed at ``placement`` (x, y, yaw), would have a part beyond a limit (and tolerance)."""
     P = world.feasible_sets(spec.template, BodySize.binned(spec.profile.height_m, spec.profile.seated))
     d = P.placements - np.asarray(placement, dtype=float)
@@ -73,10 +75,10 @@ class _FirstPose:
         self.judged = False
         self.stopped = False
 
-    def __call__(self, events) -> bool:
+    def __call__(self, events: Sequence[EpisodeEvent]) -> bool:
         if self.judged:
             return False
-        chosen = next((e for e in events if e.kind == "placement_chosen"), None)
+        chosen = next((e for e in events if isinstance(e, PlacementChosen)), None)
         if chosen is None:
             return False
         self.judged = True

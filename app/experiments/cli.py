@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
+from collections.abc import Iterable
 from dataclasses import asdict, replace
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -16,12 +19,12 @@ from app.errors import InvalidInputError
 from app.experiments import protocols as pr
 from app.experiments.options import resolve
 from app.experiments.report import learning_table, plot_learning, table1_table
-from app.experiments.trial import TrialResult
+from app.experiments.trial import TrialResult, TrialSpec
 from app.feasible.placements import BodySize, FeasibleSetParams
 from app.learning.constraints import ConstraintModel
 from app.session.recorder import Recorder
 from app.session.world import World
-from app.simuser.profile import load_profile
+from app.simuser.profile import UserProfile, load_profile
 from app.storage.db import create_engine_for, init_db
 
 COARSE = FeasibleSetParams(
@@ -29,7 +32,15 @@ COARSE = FeasibleSetParams(
 )
 
 
-def _progress(total: int, desc: str):
+class _Bar(Protocol):
+    """What the runs use of tqdm's progress bar."""
+
+    def update(self, n: int = 1) -> object: ...
+
+    def close(self) -> None: ...
+
+
+def _progress(total: int, desc: str) -> _Bar:
     from tqdm import tqdm
 
     return tqdm(
@@ -37,7 +48,7 @@ def _progress(total: int, desc: str):
     )
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     if args.protocol == "tasks":
         from app.experiments.tasks import main as tasks_main
 
@@ -110,20 +121,22 @@ def _check_plot(plot: str, protocol: str) -> None:
         )
 
 
-def _prepare_sets(world: World, profiles, template: str) -> None:
+def _prepare_sets(world: World, profiles: Iterable[UserProfile], template: str) -> None:
     for p in profiles:
         world.feasible_sets(template, BodySize.binned(p.height_m, p.seated))
 
 
-def _table1(world: World, s: pr.ProtocolSettings, user, store: Recorder, workers: int) -> dict:
+def _table1(
+    world: World, s: pr.ProtocolSettings, user: UserProfile | None, store: Recorder, workers: int
+) -> dict[str, Any]:
     specs = pr.table1_specs(world, s, user)
     # the users first: a name stored for another body stops the run before any trial
-    users = {sp.profile.name: store.user_for_profile(sp.profile, f"sim-{sp.profile.name}") for sp in specs}
+    users = {sp.profile.name: pr.stored_user(store, sp.profile, f"sim-{sp.profile.name}") for sp in specs}
     _prepare_sets(world, {sp.profile.name: sp.profile for sp in specs}.values(), s.template)
     bar = _progress(len(specs), "table1")
 
     def save(r: TrialResult) -> None:
-        store.save(users[r.user], r, s.policy, s.template, learn=False)  # type: ignore[arg-type]
+        store.save(users[r.user], r, s.policy, s.template, learn=False)
         bar.update(1)
 
     results = pr.run_specs(world, specs, workers=workers, on_result=save)
@@ -134,11 +147,13 @@ def _table1(world: World, s: pr.ProtocolSettings, user, store: Recorder, workers
     return {"protocol": "table1", "cases": cases, "safety": pr.safety(results), "paper": pr.PAPER_TABLE1}
 
 
-def _learning(world: World, s: pr.ProtocolSettings, user, store: Recorder, plot: str | None) -> dict:
+def _learning(
+    world: World, s: pr.ProtocolSettings, user: UserProfile | None, store: Recorder, plot: str | None
+) -> dict[str, Any]:
     profiles = [user] if user is not None else [load_profile(n) for n in pr.LEARNING_PROFILES]
     # the users first: a name stored for another body stops the run before any trial
     kind = "taught" if s.taught else "learning"
-    uids = {p.name: store.user_for_profile(p, f"sim-{kind}-{p.name}") for p in profiles}
+    uids = {p.name: pr.stored_user(store, p, f"sim-{kind}-{p.name}") for p in profiles}
     _prepare_sets(world, profiles, s.template)
     rng = np.random.default_rng(s.seed)
     curves: dict[str, list[int]] = {}
@@ -168,7 +183,7 @@ def _learning(world: World, s: pr.ProtocolSettings, user, store: Recorder, plot:
             seed = int(rng.integers(2**31))
             start = pr.jitter(pr.FAR_START, np.random.default_rng(seed), 0.05)
             r = pr.run_specs(
-                world, [pr.TrialSpec(phase, profile, start, seed, s.policy, s.template, model, s.variants)]
+                world, [TrialSpec(phase, profile, start, seed, s.policy, s.template, model, s.variants)]
             )[0]
             store.save(uid, r, s.policy, s.template, learn=True)
             curve.append(r.requests)

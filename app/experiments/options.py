@@ -12,8 +12,12 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from app.errors import InvalidInputError, UnknownNameError
+
+if TYPE_CHECKING:
+    from app.learning.selection import Policy
 
 FAILURE_HANDLINGS = ("replan", "reselect")  # app.engine.variants checks them
 INFERENCE_RULES = ("shortfall", "every-part")  # app.learning.constraints checks them
@@ -89,13 +93,13 @@ class Choices:
     """What the options ask for, resolved: the policy, the Variants fields, taught or not."""
 
     preset: str | None
-    policy: str
-    variant_fields: dict
+    policy: Policy
+    variant_fields: dict[str, Any]
     taught: bool
     first_pose: str
 
 
-def plan_time_fields(text: str) -> dict:
+def plan_time_fields(text: str) -> dict[str, Any]:
     """``--plan-time`` as Variants fields: "none", "measured" or seconds (modelled)."""
     if text in ("none", "measured"):
         return {"plan_time": text}
@@ -113,10 +117,12 @@ def plan_time_fields(text: str) -> dict:
 def resolve(args: argparse.Namespace) -> Choices:
     """The choices the options ask for: the preset's (or ours) where an option is not given."""
     as_paper = bool(getattr(args, "as_paper", False))
-    policy = getattr(args, "policy", None) or ("paper" if as_paper else "fewest-requests")
     from app.experiments.presets import AS_PAPER  # the engine's Variants: imported only here
+    from app.learning.selection import as_policy
 
-    fields: dict = {}
+    policy = as_policy(getattr(args, "policy", None) or ("paper" if as_paper else "fewest-requests"))
+
+    fields: dict[str, Any] = {}
     if as_paper:
         fields = {
             "failure_handling": AS_PAPER.variants.failure_handling,
@@ -141,6 +147,6 @@ def resolve(args: argparse.Namespace) -> Choices:
     return Choices("as-paper" if as_paper else None, policy, fields, bool(taught), first_pose)
 
 
-def variant_fields(args: argparse.Namespace) -> dict:
+def variant_fields(args: argparse.Namespace) -> dict[str, Any]:
     """The engine's Variants fields the options ask for."""
     return resolve(args).variant_fields

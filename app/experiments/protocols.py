@@ -29,16 +29,19 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from app.body.person import Placement
 from app.engine.variants import Variants
-from app.errors import InfeasibleTaskError
+from app.errors import InfeasibleTaskError, StorageError
 from app.experiments.case_definition import run_case
 from app.experiments.trial import TrialResult, TrialSpec
 from app.feasible.placements import BodySize
 from app.learning.constraints import Constraint, ConstraintModel
+from app.learning.selection import Policy
+from app.session.recorder import Recorder
 from app.session.world import World
 from app.simuser.profile import UserProfile, load_profile
 
@@ -70,7 +73,7 @@ COMFORT = (0.65, -0.25, 0.0)  # where case A looks for its feasible start
 class ProtocolSettings:
     trials: int = 40
     seed: int = 0
-    policy: str = "fewest-requests"
+    policy: Policy = "fewest-requests"
     template: str = "hat"
     learning_trials: int = 5
     max_learning_episodes: int = 12
@@ -79,6 +82,14 @@ class ProtocolSettings:
     """learning: the robot is first taught a perfect model (section 4.2) instead of learning it."""
     first_pose: str = "any"
     """table1 C and D: "user-infeasible" keeps only trials whose first pose crosses a limit (4.1)."""
+
+
+def stored_user(store: Recorder, profile: UserProfile, name: str) -> int:
+    """The id of the user row ``name`` of a simulated person (found or created) in ``store``."""
+    uid = store.user_for_profile(profile, name)
+    if uid is None:  # a strict recorder raises on a failed write: only a missing database gets here
+        raise StorageError(f"cannot store user {name!r}: the recorder has no database")
+    return uid
 
 
 def jitter(p: Placement, rng: np.random.Generator, d_m: float = 0.03, d_deg: float = 4.0) -> Placement:
@@ -186,7 +197,7 @@ def taught_model(profile: UserProfile) -> ConstraintModel:
     )
 
 
-def summarize(results: Iterable[TrialResult]) -> dict:
+def summarize(results: Iterable[TrialResult]) -> dict[str, Any]:
     rs = list(results)
     ok = [r for r in rs if r.success]
     times = np.array([r.duration_s for r in ok])
@@ -203,7 +214,7 @@ def summarize(results: Iterable[TrialResult]) -> dict:
     }
 
 
-def safety(results: Iterable[TrialResult]) -> dict:
+def safety(results: Iterable[TrialResult]) -> dict[str, Any]:
     rs = list(results)
     clearances = [r.safety["min_clearance_m"] for r in rs if r.safety.get("min_clearance_m") is not None]
     return {

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from app.experiments.protocols import PAPER_LEARNED, PAPER_TABLE1
 
@@ -13,7 +14,7 @@ def _pm(mean: float | None, sd: float | None, unit: str = "") -> str:
     return f"{mean:.1f}{unit}" + (f" ± {sd:.1f}{unit}" if sd is not None else "")
 
 
-def _rows(cases: dict, paper: dict) -> list[str]:
+def _rows(cases: dict[str, Any], paper: dict[str, Any]) -> list[str]:
     head = (
         f"{'case':<8} {'trials':>6} {'success':>8}  {'time (sim s)':<16} {'paper time':<14} "
         f"{'requests':<12} {'paper req.':<10}"
@@ -35,7 +36,7 @@ def _cm(v: float | None) -> str:
     return "-" if v is None else f"{v * 100:.1f} cm"
 
 
-def _safety(out: dict) -> list[str]:
+def _safety(out: dict[str, Any]) -> list[str]:
     s = out["safety"]
     return [
         "",
@@ -49,17 +50,17 @@ def _safety(out: dict) -> list[str]:
     ]
 
 
-def _preset(out: dict) -> str:
+def _preset(out: dict[str, Any]) -> str:
     parts = [f"preset {out['preset']}"] if out.get("preset") else []
     parts += ["taught a perfect model first"] if out.get("taught") else []
     return "".join(f"{p}; " for p in parts)
 
 
-def _variants(v: dict) -> str:
+def _variants(v: dict[str, Any]) -> str:
     return ", ".join(f"{k.replace('_', ' ')} {val}" for k, val in v.items()) or "engine defaults"
 
 
-def table1_table(out: dict) -> str:
+def table1_table(out: dict[str, Any]) -> str:
     discarded = {c: v.get("discarded_draws", 0) for c, v in out["cases"].items()}
     note = []
     if out.get("first_pose") == "user-infeasible":
@@ -78,7 +79,7 @@ def table1_table(out: dict) -> str:
     )
 
 
-def learning_table(out: dict) -> str:
+def learning_table(out: dict[str, Any]) -> str:
     lines = ["Section 4.2: trials with the learned model", *_rows(out["cases"], {"learned": PAPER_LEARNED})]
     lines.append("")
     for user, n in out["learning_episodes"].items():

@@ -10,9 +10,12 @@ count per outcome and the safety audit of ``simulate table1``.
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
+from collections.abc import Sequence
 from dataclasses import asdict
+from typing import Any
 
 import numpy as np
 
@@ -22,9 +25,10 @@ from app.experiments import protocols as pr
 from app.experiments.options import resolve, selected_tasks
 from app.experiments.trial import TrialResult, TrialSpec
 from app.feasible.placements import BodySize
+from app.learning.selection import Policy
 from app.session.recorder import Recorder
 from app.session.world import World
-from app.simuser.profile import available_profiles, load_profile
+from app.simuser.profile import UserProfile, available_profiles, load_profile
 from app.storage.db import create_engine_for, init_db
 from app.tasks.loader import list_templates
 
@@ -32,7 +36,12 @@ DEFAULT_TRIALS = 3
 
 
 def task_specs(
-    templates, profiles, trials: int, seed: int, policy: str, variants: Variants | None = None
+    templates: Sequence[str],
+    profiles: Sequence[UserProfile],
+    trials: int,
+    seed: int,
+    policy: Policy,
+    variants: Variants | None = None,
 ) -> list[TrialSpec]:
     """``trials`` specs per (template, profile), seeds drawn from ``seed`` in that order."""
     rng = np.random.default_rng(seed)
@@ -47,7 +56,7 @@ def task_specs(
     return specs
 
 
-def pair_summary(results: list[TrialResult]) -> dict:
+def pair_summary(results: list[TrialResult]) -> dict[str, Any]:
     """Summary of one pair's trials: the table1 figures and its safety audit."""
     out = pr.summarize(results)
     out.update(pr.safety(results))
@@ -56,7 +65,7 @@ def pair_summary(results: list[TrialResult]) -> dict:
     return out
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     trials = args.trials if args.trials is not None else DEFAULT_TRIALS
     if trials < 1:
         raise InvalidInputError(f"--trials must be at least 1; got {trials}")
@@ -82,7 +91,7 @@ def main(args) -> int:
     def save(r: TrialResult, template: str) -> None:
         if r.user not in users:
             profile = next(p for p in profiles if p.name == r.user)
-            users[r.user] = store.user_for_profile(profile, f"sim-tasks-{r.user}")
+            users[r.user] = pr.stored_user(store, profile, f"sim-tasks-{r.user}")
         store.save(users[r.user], r, choices.policy, template, learn=False)
 
     results: list[tuple[str, TrialResult]] = []
@@ -112,7 +121,7 @@ def _m(v: float | None) -> str:
     return "-" if v is None else f"{v * 100:.1f} cm"
 
 
-def tasks_table(out: dict) -> str:
+def tasks_table(out: dict[str, Any]) -> str:
     head = (
         f"{'task':<14} {'user':<22} {'trials':>6} {'success':>8} {'requests':>9} {'time (sim s)':>12}"
         "  outcomes"

@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -28,12 +29,16 @@ from app.body.capsules import skeleton_grid
 from app.body.person import Placement, wheelchair
 from app.clock import SimulatedClock
 from app.engine.episode import Episode, EpisodeSettings
+from app.engine.events import EpisodeEvent
 from app.engine.simulated_robot import SimulatedBaxter
 from app.engine.variants import Variants
-from app.learning.constraints import ConstraintModel
+from app.learning.constraints import ConstraintChange, ConstraintModel
+from app.learning.selection import Policy
 from app.session.world import World, simulated_episode
 from app.simuser.profile import UserProfile
+from app.simuser.truth import GroundTruth
 from app.simuser.user import SimulatedUser
+from app.skeleton import SkeletonFrame
 
 FPS = 30.0  # [Hz] the tracker's rate: the engine ticks once per frame
 ONSET_ALLOWANCE_S = 0.2  # [s] a person who began moving less than this before the arm started
@@ -46,7 +51,7 @@ class TrialSpec:
     profile: UserProfile
     start: Placement
     seed: int
-    policy: str = "fewest-requests"
+    policy: Policy = "fewest-requests"
     template: str = "hat"
     constraints: ConstraintModel = field(default_factory=ConstraintModel)
     variants: Variants = field(default_factory=Variants)
@@ -68,23 +73,23 @@ class TrialResult:
     requests: int
     arm_moved_while_user_moving: int
     collisions: int
-    events: tuple[tuple[str, float, dict], ...]
+    events: tuple[tuple[str, float, dict[str, Any]], ...]
     """(kind, t, payload) of every event, for storage."""
     constraints: ConstraintModel
     """The user's constraints after the episode."""
-    changes: tuple = ()
+    changes: tuple[ConstraintChange, ...] = ()
     """ConstraintChange records the episode made, in order."""
-    frames: tuple = ()
+    frames: tuple[SkeletonFrame, ...] = ()
     """Accepted skeleton frames (world), as the live app records them."""
     coincident_starts: int = 0
-    collided_at: tuple = ()
+    collided_at: tuple[tuple[float, str, tuple[tuple[str, str], ...]], ...] = ()
     """(t, arm, pairs) of the first collisions, for diagnosis."""
-    unsafe_at: tuple = ()
+    unsafe_at: tuple[tuple[float, str], ...] = ()
     """(t, why) of the first turn-taking violations, for diagnosis."""
     wall_s: float = 0.0
     discarded_draws: int = 0
     """Draws stopped at their first pose because it did not fit the case (case_definition.py)."""
-    safety: dict = field(default_factory=dict)
+    safety: dict[str, Any] = field(default_factory=dict)
     """The safety monitor's figures: min_clearance_m, slowed_s, protective_stops."""
 
     @property
@@ -99,7 +104,7 @@ class _Audit:
         self.world, self.user, self.robot, self.seated = world, user, robot, seated
         self.unsafe = 0
         self.coincident_starts = 0
-        self.collided_at: list[tuple] = []
+        self.collided_at: list[tuple[float, str, tuple[tuple[str, str], ...]]] = []
         self.unsafe_at: list[tuple[float, str]] = []
         self.collisions = 0
         self._grid_joints: np.ndarray | None = None
@@ -136,7 +141,7 @@ class _Audit:
                 self.collisions += 1
                 if len(self.collided_at) < 5:
                     self.collided_at.append(
-                        (round(t, 3), arm, self.world.audit_checker(arm).collisions(q)[:3])
+                        (round(t, 3), arm, tuple(self.world.audit_checker(arm).collisions(q)[:3]))
                     )
 
     def _flag(self, t: float, why: str) -> None:
@@ -144,7 +149,7 @@ class _Audit:
         if len(self.unsafe_at) < 5:
             self.unsafe_at.append((round(t, 3), why))
 
-    def _refresh_grid(self, truth) -> None:
+    def _refresh_grid(self, truth: GroundTruth) -> None:
         j = truth.joints_world
         if self._grid_joints is not None and np.max(np.abs(j - self._grid_joints)) < 0.01:
             return
@@ -162,11 +167,17 @@ def _settings(spec: TrialSpec, max_duration_s: float) -> EpisodeSettings:
     return s if spec.still_m is None else replace(s, still_m=spec.still_m)
 
 
+def _model(episode: Episode) -> ConstraintModel:
+    """The episode's constraints: the model it was given, as learned (every update is one)."""
+    assert isinstance(episode.constraints, ConstraintModel)
+    return episode.constraints
+
+
 def run_trial(
     world: World,
     spec: TrialSpec,
     max_duration_s: float = 400.0,
-    stop_if: Callable[[list], bool] | None = None,
+    stop_if: Callable[[list[EpisodeEvent]], bool] | None = None,
 ) -> TrialResult:
     """Run one episode to its outcome on a simulated clock.
 
@@ -175,8 +186,8 @@ def run_trial(
     """
     wall0 = time.perf_counter()
     clock = SimulatedClock()
-    events: list[tuple[str, float, dict]] = []
-    frames: list = []
+    events: list[tuple[str, float, dict[str, Any]]] = []
+    frames: list[SkeletonFrame] = []
     sim = simulated_episode(
         world,
         spec.profile,
@@ -190,6 +201,7 @@ def run_trial(
         frame_sinks=(frames.append,),
     )
     episode, user, robot = sim.episode, sim.user, sim.robot
+    assert isinstance(robot, SimulatedBaxter)  # no real robot was given
     audit = _Audit(world, user, robot, spec.profile.seated)
     dt = 1.0 / FPS
     k = 0
@@ -210,7 +222,7 @@ def run_trial(
         arm_moved_while_user_moving=audit.unsafe,
         collisions=audit.collisions,
         events=tuple(events),
-        constraints=episode.constraints,
+        constraints=_model(episode),
         changes=tuple(episode.changes),
         frames=tuple(frames),
         unsafe_at=tuple(audit.unsafe_at),

@@ -141,7 +141,7 @@ class SimulatedEpisode:
 
     episode: Episode
     user: SimulatedUser
-    robot: object
+    robot: RobotSide
     """A SimulatedBaxter, or the real robot given."""
 
 
