@@ -21,7 +21,9 @@ from app.errors import InvalidInputError
 if TYPE_CHECKING:
     from app.engine.ports import RobotSide
     from app.engine.screens import Screen
+    from app.robot.model import BaxterModel
     from app.ros.robot_side import RosBaxter
+    from app.ros.settings import RosSettings
     from app.ros.tracker import OpenNiTfSource
 
 ROBOTS = ("sim", "ros")
@@ -51,7 +53,7 @@ class Hardware:
         robot: str = "sim",
         *,
         ros_tracker: bool = False,
-        baxter: Callable[[], object] | None = None,
+        baxter: Callable[[], BaxterModel] | None = None,
         clock: Clock,
         ros_master_uri: str | None = None,
         ros_ip: str | None = None,
@@ -62,7 +64,7 @@ class Hardware:
         self.robot: RosBaxter | None = None
         self.tracker_source: OpenNiTfSource | None = None
         """The OpenNiTfSource of --tracker ros (a live source with ``poll``), else None."""
-        self.ros = None
+        self.ros: RosSettings | None = None
         if robot == "sim" and not ros_tracker:
             return
         from app.ros.install import require_ros
@@ -81,7 +83,7 @@ class Hardware:
                 from app.ros.robot_side import RosBaxter
 
                 assert baxter is not None, "a real robot needs its model"
-                self.robot = RosBaxter(baxter(), clock, self.ros)  # type: ignore[arg-type]
+                self.robot = RosBaxter(baxter(), clock, self.ros)
         except BaseException:
             self.close()
             raise

@@ -8,7 +8,7 @@ wire format (JSON) and its validation live in ``app.vision``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -53,6 +53,7 @@ BONES: tuple[tuple[str, str], ...] = (
 """Connected joint pairs: bone-length checks, capsule bodies and drawing."""
 
 FrameName = Literal["camera", "world"]
+FRAME_NAMES: tuple[FrameName, ...] = get_args(FrameName)
 
 
 def joint_index(name: str) -> int:

@@ -12,11 +12,14 @@ import dataclasses
 import tomllib
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from app.errors import ConfigError, WrongTypeError
 
-S = TypeVar("S")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+S = TypeVar("S", bound="DataclassInstance")
 
 
 def read_toml(path: Path | str, what: str, valid: str | None = None) -> dict[str, Any]:
@@ -82,7 +85,7 @@ def load_settings(
     table = read_toml(path, what).get(section, {})
     if not isinstance(table, dict):
         raise ConfigError(file, section, f"must be a table [{section}]; got {table!r}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]  # a dataclass type
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     check_keys(file, section, table, fields)
     values: dict[str, Any] = {}
     for key, value in table.items():

@@ -138,7 +138,8 @@ class AuthService:
             .values(failed_logins=Account.failed_logins + 1)
         )
         s.commit()
-        n = find_account(s, username).failed_logins  # type: ignore[union-attr]
+        s.refresh(account)  # the count as the UPDATE left it (other logins may have counted too)
+        n = account.failed_logins
         audit.record(
             s, "login_failed", username, client, f"account:{username}", f"wrong password ({n} of {n_max})"
         )

@@ -58,7 +58,7 @@ from app.requests import ACTION_AXIS, ACTION_SIGN, RepositioningRequest
 Op = Literal[">", "<"]
 OPS: tuple[Op, ...] = get_args(Op)
 Source = Literal["learned", "therapist"]
-SOURCES: tuple[str, ...] = ("learned", "therapist")
+SOURCES: tuple[Source, ...] = get_args(Source)
 ChangeKind = Literal["inferred", "updated", "relaxed", "confidence_changed"]
 InferenceRule = Literal["shortfall", "every-part"]
 INFERENCE_RULES: tuple[InferenceRule, ...] = get_args(InferenceRule)

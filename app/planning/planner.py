@@ -203,7 +203,7 @@ class Planner:
             result = self._plan_from_shell(request, clock, direct)
         else:
             result = self._plan(request, clock, direct)
-        return _with(result, timings_ms=clock.done(), collision_checks=checker.checks - checks0)
+        return replace(result, timings_ms=clock.done(), collision_checks=checker.checks - checks0)
 
     def _plan_from_shell(self, req: PlanRequest, clock: _Clock, try_direct: bool) -> PlanResult:
         """The start touches the padded grid. If it is clear of the grid itself (the person's safety
@@ -255,12 +255,12 @@ class Planner:
             if result.ok:
                 q_goal = result.path[-1].copy()
         if not result.ok:
-            return _with(result, q_goal=q_goal, ik_status=ik.status)
+            return replace(result, q_goal=q_goal, ik_status=ik.status)
         t = time.perf_counter()
         ratio = req.speed_ratio if req.speed_ratio is not None else self.baxter.config.speed_ratio
         traj = time_arm_path(self.baxter.arm(req.arm), result.path, ratio)
         clock.add("timing", t)
-        return _with(result, q_goal=q_goal, ik_status=ik.status, trajectory=traj)
+        return replace(result, q_goal=q_goal, ik_status=ik.status, trajectory=traj)
 
     def _segments(self, arm: str) -> SegmentChecker:
         fk = gripper_position_fn(self.baxter.arm(arm))
@@ -355,7 +355,3 @@ def _check_limits(arm: ArmModel, q: np.ndarray, what: str) -> None:
     ]
     if bad:
         raise InvalidInputError(f"{what} is outside the {arm.arm} arm's joint limits: {'; '.join(bad)}")
-
-
-def _with(result: PlanResult, **changes: object) -> PlanResult:
-    return replace(result, **changes)  # type: ignore[arg-type]  # fields by name, checked by replace

@@ -9,7 +9,7 @@ limits" is checked by the planner itself (it raises the same error type).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal, get_args
+from typing import TYPE_CHECKING, Literal, SupportsFloat, get_args
 
 import numpy as np
 
@@ -45,7 +45,9 @@ def joint_vector(name: str, q: object) -> np.ndarray:
 
 def _positive(name: str, v: object, allow_zero: bool = False) -> float:
     try:
-        f = float(v)  # type: ignore[arg-type]  # any object: float() is the check
+        if not isinstance(v, SupportsFloat | str):
+            raise TypeError(v)
+        f = float(v)
     except (TypeError, ValueError):
         raise InvalidInputError(f"{name} must be a number [s]; got {v!r}") from None
     if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
@@ -169,6 +171,15 @@ class PlanResult:
         return self.status == "ok"
 
     @staticmethod
-    def failure(status: PlanStatus, reason: str, **kw: object) -> PlanResult:
+    def failure(
+        status: PlanStatus,
+        reason: str,
+        *,
+        ik_status: str = "",
+        plan_method: PlanMethod = "none",
+        recheck_failures: int = 0,
+    ) -> PlanResult:
         assert status != "ok" and status in PLAN_STATUSES
-        return PlanResult(status=status, reason=reason, **kw)  # type: ignore[arg-type]  # fields by name
+        return PlanResult(
+            status, reason, ik_status=ik_status, plan_method=plan_method, recheck_failures=recheck_failures
+        )

@@ -111,8 +111,10 @@ class EpisodeReplay:
         self._event_key = key[order]
         # Grids decode only when a snapshot is asked for (~10 ms each; a snapshot shows the last one):
         # the fold sees the instantiations without them, at() puts the right one back.
-        self._grid_at = [i for i, e in enumerate(self.events) if isinstance(e, ev.GoalsInstantiated)]
-        self._grid_payload = {i: self.events[i].grid for i in self._grid_at}  # type: ignore[attr-defined]
+        self._grid_payload = {
+            i: e.grid for i, e in enumerate(self.events) if isinstance(e, ev.GoalsInstantiated)
+        }
+        self._grid_at = list(self._grid_payload)
         self._fold_events = [
             replace(e, grid=None) if isinstance(e, ev.GoalsInstantiated) else e for e in self.events
         ]

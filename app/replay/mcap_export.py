@@ -380,11 +380,12 @@ def _plane(stamp: Timestamp, c: dict[str, Any]) -> SceneEntity:
     from foxglove.messages import CubePrimitive, SceneEntity, TextPrimitive, Vector3
 
     axis, b = c.get("axis"), float(c.get("bound", 0.0))
-    centre, size = {
+    planes: dict[object, tuple[list[float], list[float] | None]] = {
         "x": ([b, 0.0, 1.0], [0.004, _PLANE_SIZE, _PLANE_SIZE]),
         "y": ([0.9, b, 1.0], [_PLANE_SIZE, 0.004, _PLANE_SIZE]),
         "z": ([0.9, 0.0, b], [_PLANE_SIZE, _PLANE_SIZE, 0.004]),
-    }.get(axis, ([0.9, 0.0, 2.0], None))  # type: ignore[arg-type]
+    }
+    centre, size = planes.get(axis, ([0.9, 0.0, 2.0], None))  # an angle's bound: a label, no plane
     therapist = c.get("source") == "therapist"
     rgb = (0.2, 0.45, 1.0) if therapist else (0.9, 0.2, 0.2)
     color = _color(*rgb, 0.25)

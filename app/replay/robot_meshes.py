@@ -67,7 +67,7 @@ def _plain(vertices: np.ndarray, faces: np.ndarray, colour: tuple[int, ...]) -> 
     material = PBRMaterial(  # type: ignore[no-untyped-call]  # trimesh: __init__ without types
         baseColorFactor=colour, metallicFactor=0.1, roughnessFactor=0.6
     )
-    mesh.visual = TextureVisuals(material=material)  # type: ignore[no-untyped-call]  # (likewise)
+    mesh.visual = TextureVisuals(material=material)  # type: ignore[no-untyped-call]  # trimesh: without types
     return mesh
 
 

@@ -28,7 +28,7 @@ from app.errors import ModelError
 from app.robot.batch_fk import chain_arrays, chain_step, is_z_chain
 from app.robot.model import ArmModel
 from app.robot.seed_tree import _query
-from app.robot.seeds import ORIENTATION_WEIGHT, pose_features
+from app.robot.seeds import ORIENTATION_WEIGHT, SeedTable, pose_features
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -91,7 +91,7 @@ class NewtonKernel:
         return q, ok, it
 
     def first_from_table(
-        self, table: object, k: int, t: Target, hint: tuple[np.ndarray, np.ndarray] | None
+        self, table: SeedTable, k: int, t: Target, hint: tuple[np.ndarray, np.ndarray] | None
     ) -> tuple[np.ndarray, bool, int]:
         """One attempt from the hint or the table's nearest seed, whichever is nearer the goal.
 
@@ -100,12 +100,13 @@ class NewtonKernel:
         lookup (:mod:`app.robot.seed_tree`) and :meth:`run` in one compiled call: a solve that
         ends with its first attempt pays one call instead of a dozen numpy ones.
         """
-        tree = table.tree  # type: ignore[attr-defined]
+        tree = table.tree
+        assert tree is not None  # a table in use has its tree (built or loaded with it)
         hint_q, hint_f = hint if hint is not None else (self._no_hint, self._no_hint_features)
         q = np.empty(7)
         seeds_d, seeds_i = np.full(k, np.inf), np.full(k, -1, dtype=np.int64)
         ok, it, residual = _first_from_table(
-            tree._data, tree._dim, tree._value, tree._start, tree.depth, table.q, tree.order,  # type: ignore[attr-defined]
+            *tree.kernel_arrays(), table.q, tree.order,
             hint_q, hint_f, hint is not None, seeds_d, seeds_i, q,
             self._Rj, self._tj, self._R_tip, self._t_tip, self.lower, self.upper,
             t.p, t.R, t.quat_world, t.tol_p, t.tol_q, t.box, self.R_wb, self.p_wb, self.lam, self.max_step,

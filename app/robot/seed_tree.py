@@ -65,6 +65,10 @@ class SeedTree:
         """The tree's own arrays, to store beside the features in the tree's order."""
         return {"tree_dim": self._dim, "tree_value": self._value, "tree_start": self._start}
 
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """(data, dims, values, start, depth): the search's arguments, for a compiled caller."""
+        return self._data, self._dim, self._value, self._start, self.depth
+
     def _split(self, f: np.ndarray, order: np.ndarray, node: int, lo: int, hi: int, level: int) -> None:
         if level == self.depth:
             self._start[node - ((1 << self.depth) - 1)] = lo
@@ -86,7 +90,7 @@ class SeedTree:
         dist = np.full(k, np.inf)
         idx = np.full(k, -1, dtype=np.int64)
         x = np.array(x, dtype=float)  # a writable float copy: one compiled signature
-        _query(self._data, self._dim, self._value, self._start, self.depth, x, dist, idx)
+        _query(*self.kernel_arrays(), x, dist, idx)
         return np.sqrt(dist), self.order[idx]
 
 

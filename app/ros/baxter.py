@@ -224,8 +224,9 @@ class RobotEnable:
             raise InvalidInputError(
                 f"no robot state on {ROBOT_STATE} within {timeout_s:.0f} s: is the SDK running?"
             )
-        if self.status is not None and self.status.stopped:
-            raise InvalidInputError(f"cannot enable the robot: {self.status.fault()[1]}")  # type: ignore[index]
+        fault = self.status.fault() if self.status is not None and self.status.stopped else None
+        if fault is not None:  # a stopped state always says why
+            raise InvalidInputError(f"cannot enable the robot: {fault[1]}")
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             self._pub.publish(self._bool(True))

@@ -38,6 +38,7 @@ from app.storage import repository as repo
 from app.storage import user_settings
 from app.storage.db import create_engine_for, init_db, safe_url
 from app.storage.frames import FrameRecorder
+from app.storage.models import row_id
 
 EVENT_BATCH = 50  # events per transaction at most (the finish event flushes at once)
 EVENT_MAX_AGE_S = 0.5  # [s] a live event is committed at most this long after it happened
@@ -134,7 +135,7 @@ class Recorder:
                     u = repo.find_user(s, name) or repo.create_user(s, name, None, seated, notes=notes)
                 else:
                     u = repo.user_for_body(s, name, height_m, seated, notes)
-                return int(u.id)  # type: ignore[arg-type]
+                return row_id(u)
 
         return self.guard("cannot read the user", find_or_create)
 
@@ -144,7 +145,7 @@ class Recorder:
             raise StorageError(f"the database is not available: {self.warning or self.where}")
         with self.session() as s:
             u = repo.create_user(s, name.strip(), height_m, seated, notes=notes)
-            return int(u.id)  # type: ignore[arg-type]
+            return row_id(u)
 
     def users(self) -> tuple[UserInfo, ...]:
         """Every user in the database, by name ("" on failure: the warning says why)."""
@@ -152,7 +153,7 @@ class Recorder:
         def read() -> tuple[UserInfo, ...]:
             with self.session() as s:
                 rows = sorted(repo.list_users(s), key=lambda u: u.name.lower())
-                return tuple(UserInfo(int(u.id), u.name, u.height_m, u.seated, u.notes) for u in rows)  # type: ignore[arg-type]
+                return tuple(UserInfo(row_id(u), u.name, u.height_m, u.seated, u.notes) for u in rows)
 
         return self.guard("cannot read the users", read, default=())
 
@@ -232,7 +233,7 @@ class Recorder:
                 row = ep_store.start_episode(
                     s, user_id, task, policy, seed, simulated=simulated, info=info, source=source
                 )
-                return int(row.id)  # type: ignore[arg-type]
+                return row_id(row)
 
         eid = self.guard("cannot start an episode record", begin)
         return EpisodeRecording(self, eid, user_id if eid is not None else None, event_batch, live)
@@ -310,10 +311,10 @@ class EpisodeRecording:
             self.recorder.guard("cannot write an event", self._log.append, kind, t, payload)
 
     def frame(self, frame: SkeletonFrame) -> None:
-        if self._frames is not None:
+        if self._frames is not None and self._log is not None:  # both, or neither (no record)
             self.recorder.guard("cannot write a frame", self._frames.add, frame)
             # the frames' steady beat also commits events that wait (none may follow for a while)
-            self.recorder.guard("cannot write an event", self._log.flush_due)  # type: ignore[union-attr]
+            self.recorder.guard("cannot write an event", self._log.flush_due)
 
     def finish(
         self,
@@ -321,7 +322,7 @@ class EpisodeRecording:
         n_requests: int,
         duration_s: float,
         changes: Iterable[ConstraintChange] = (),
-        on_conflict: str = "keep_theirs",
+        on_conflict: repo.OnConflict = "keep_theirs",
     ) -> ConstraintModel | None:
         """Flush, store the constraint changes, then the outcome; the model as stored (None on failure).
 
@@ -335,7 +336,7 @@ class EpisodeRecording:
         self.finished = True
         eid, uid, changes = self.episode_id, self.user_id, list(changes)
         log, frames = self._log, self._frames
-        assert log is not None and frames is not None
+        assert log is not None and frames is not None and uid is not None  # a record has all three
         self.recorder.guard("cannot write the events", log.flush)
         self.recorder.guard("cannot write the frames", frames.flush)
         if log.pending or frames.pending:
@@ -349,8 +350,8 @@ class EpisodeRecording:
         def close() -> ConstraintModel:
             with self.recorder.session() as s:
                 if changes:
-                    repo.save_constraint_changes(s, uid, changes, episode_id=eid, on_conflict=on_conflict)  # type: ignore[arg-type]
+                    repo.save_constraint_changes(s, uid, changes, episode_id=eid, on_conflict=on_conflict)
                 ep_store.finish_episode(s, eid, outcome, n_requests, duration_s, recorded)
-                return repo.load_constraint_model(s, uid)  # type: ignore[arg-type]
+                return repo.load_constraint_model(s, uid)
 
         return self.recorder.guard("cannot close the episode record", close)

@@ -76,4 +76,4 @@ def parse_limit(text: str) -> Limit:
     m = _LIMIT_RE.match(text)
     if not m:
         raise InvalidInputError(f"malformed limit {text!r}: write {LIMIT_SYNTAX}")
-    return Limit(m["part"], m["axis"], m["op"], float(m["bound"]))  # type: ignore[arg-type]
+    return Limit(m["part"], m["axis"], ">" if m["op"] == ">" else "<", float(m["bound"]))  # [<>] matched

@@ -38,6 +38,11 @@ class _Field:
     hi: float | None = None
     doc: str = ""
 
+    def in_range(self, v: float) -> bool:
+        """``v`` finite and in [lo, hi] (a number field's range)."""
+        assert self.lo is not None and self.hi is not None, "a number field has a range"
+        return math.isfinite(v) and self.lo <= v <= self.hi
+
 
 # Dotted TOML key -> type, default, range [lo, hi]. The single source of the schema.
 SCHEMA: dict[str, _Field] = {
@@ -127,7 +132,7 @@ class UserProfile:
             attr = _ATTR.get(key, key)
             if spec.kind is float and hasattr(self, attr):
                 v = getattr(self, attr)
-                if not (isinstance(v, int | float) and math.isfinite(v) and spec.lo <= v <= spec.hi):  # type: ignore[operator]
+                if not (isinstance(v, int | float) and spec.in_range(v)):
                     raise InvalidInputError(
                         f"profile {attr} must be in [{spec.lo:g}, {spec.hi:g}]; got {v!r}"
                     )
@@ -220,14 +225,17 @@ def _valid_keys(table: str | None) -> str:
 
 
 def _build(f: str, flat: dict[str, object]) -> UserProfile:
-    values = {key: _check(f, key, flat.get(key, spec.default)) for key, spec in SCHEMA.items()}
-    limits = _check_limits(f, values["limits"])  # type: ignore[arg-type]
-    start = Placement(values["start.x"], values["start.y"], math.radians(values["start.yaw_deg"]))  # type: ignore[arg-type]
+    # each value of the kind its SCHEMA field says (checked by _check): Any from here on
+    values: dict[str, Any] = {
+        key: _check(f, key, flat.get(key, spec.default)) for key, spec in SCHEMA.items()
+    }
+    limits = _check_limits(f, values["limits"])
+    start = Placement(values["start.x"], values["start.y"], math.radians(values["start.yaw_deg"]))
     kwargs = {_ATTR[k]: v for k, v in values.items() if k in _ATTR}
     kwargs.update(
         {k: values[k] for k in ("name", "height_m", "seated", "compliance", "tremor_m", "accuracy_sd")}
     )
-    return UserProfile(start=start, limits=limits, **kwargs)  # type: ignore[arg-type]
+    return UserProfile(start=start, limits=limits, **kwargs)
 
 
 def _check(f: str, key: str, value: object) -> object:
@@ -238,7 +246,7 @@ def _check(f: str, key: str, value: object) -> object:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f, key, f"must be a number, got {value!r}", spec.doc)
         v = float(value)
-        if not (math.isfinite(v) and spec.lo <= v <= spec.hi):  # type: ignore[operator]
+        if not spec.in_range(v):
             raise ConfigError(f, key, f"out of range: {value!r}", f"{spec.lo:g} to {spec.hi:g} {spec.doc}")
         return v
     if not isinstance(value, spec.kind):

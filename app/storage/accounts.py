@@ -15,7 +15,7 @@ from sqlmodel import Session, col, select
 
 from app.errors import InvalidInputError, UnknownNameError
 from app.storage.models import Account
-from app.storage.repository import commit_unique, storage_op
+from app.storage.repository import commit_unique, find_named, get_named, storage_op
 
 ROLES: tuple[str, ...] = ("operator", "therapist", "admin")
 SCRYPT_N, SCRYPT_R, SCRYPT_P = 2**14, 8, 1  # ~16 MB and tens of ms per hash
@@ -58,7 +58,7 @@ def create_account(session: Session, username: str, password: str, role: str = "
 @storage_op("logging in")
 def authenticate(session: Session, username: str, password: str) -> Account | None:
     """The active account if the password matches, else None (same answer for unknown names)."""
-    account = session.exec(select(Account).where(Account.username == username)).first()
+    account = find_named(session, Account, Account.username, username)
     if account is None or not account.active:
         verify_password(password, _DUMMY)  # same work either way: no timing hint of which names exist
         return None
@@ -76,18 +76,13 @@ def set_password(session: Session, username: str, password: str) -> None:
 
 @storage_op("reading accounts")
 def find_account(session: Session, username: str) -> Account | None:
-    return session.exec(
-        select(Account).where(Account.username == username).execution_options(populate_existing=True)
-    ).first()
+    return find_named(session, Account, Account.username, username, fresh=True)
 
 
 @storage_op("reading accounts")
 def get_account(session: Session, username: str) -> Account:
     """The account by username; UnknownNameError lists the existing ones."""
-    account = find_account(session, username)
-    if account is None:
-        raise UnknownNameError("account", username, [a.username for a in list_accounts(session)][:20])
-    return account
+    return get_named(session, Account, Account.username, username, "account", fresh=True)
 
 
 @storage_op("reading accounts")

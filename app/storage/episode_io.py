@@ -29,7 +29,15 @@ from app.errors import ConfigError, InvalidInputError
 from app.skeleton import N_JOINTS, SkeletonFrame
 from app.storage.episodes import SOURCES, _json_ready, get_episode, read_events
 from app.storage.frames import CHUNK_FRAMES, ENCODING, encode_frames, read_frames
-from app.storage.models import ConstraintEdit, ConstraintRow, EpisodeRow, EventRow, FrameChunk, User, row_id
+from app.storage.models import (
+    EVENTS,
+    ConstraintEdit,
+    ConstraintRow,
+    EpisodeRow,
+    FrameChunk,
+    User,
+    row_id,
+)
 from app.storage.repository import find_user, storage_op
 
 FORMAT, VERSION = "dressing-episode", 1
@@ -308,7 +316,7 @@ def import_episode(session: Session, doc: dict[str, Any], file: str = "episode")
         for e in doc["events"]
     ]
     if events:
-        session.connection().execute(EventRow.__table__.insert(), events)  # type: ignore[attr-defined]  # SQLModel sets __table__
+        session.connection().execute(EVENTS.insert(), events)
     for k, chunk in enumerate(_chunks([_frame_value(f, i, file) for i, f in enumerate(doc["frames"])])):
         session.add(
             FrameChunk(

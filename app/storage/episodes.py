@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sqlalchemy import Table, func, update
+from sqlalchemy import func, update
 from sqlmodel import Session, col, select
 
 from app.engine.vocabulary import INTERRUPTED
@@ -34,13 +34,12 @@ from app.errors import InvalidInputError, StorageError, UnknownNameError
 from app.skeleton import SkeletonFrame
 from app.storage.batch import BatchWriter
 from app.storage.frames import read_frames
-from app.storage.models import EpisodeRow, EventRow, User, row_id, utcnow
+from app.storage.models import EVENTS, EpisodeRow, EventRow, User, row_id, utcnow
 from app.storage.repository import _user, storage_op
 
 SOURCES = ("simulated", "live", "recording")
 """Where an episode's person was: the simulated user, a live tracker, or a recorded file."""
 EventTuple = tuple[int, float, str, dict[str, Any]]
-_EVENTS: Table = EventRow.__table__  # type: ignore[attr-defined]  # SQLModel sets __table__
 
 
 @storage_op("starting an episode")
@@ -84,7 +83,7 @@ def append_events(session: Session, episode_id: int, events: Iterable[EventTuple
             {"episode_id": episode_id, "seq": int(seq), "t": float(t), "kind": kind, "payload": payload}
         )
     if rows:
-        session.connection().execute(_EVENTS.insert(), rows)  # Core executemany: no ORM bookkeeping
+        session.connection().execute(EVENTS.insert(), rows)  # Core executemany: no ORM bookkeeping
     session.commit()
     return len(rows)
 

@@ -20,8 +20,8 @@ import numpy as np
 from sqlalchemy.exc import SQLAlchemyError
 from sqlmodel import Session, col, select
 
-from app.errors import InvalidInputError, StorageError
-from app.skeleton import N_JOINTS, SkeletonFrame
+from app.errors import InvalidInputError, StorageError, check_name
+from app.skeleton import FRAME_NAMES, N_JOINTS, SkeletonFrame
 from app.storage.batch import BatchWriter
 from app.storage.db import error_reason, safe_url
 from app.storage.models import FrameChunk
@@ -59,7 +59,8 @@ def encode_frames(frames: Sequence[SkeletonFrame]) -> bytes:
 def decode_frames(data: bytes, frame: str = "world") -> list[SkeletonFrame]:
     """The frames of one chunk (inverse of :func:`encode_frames`)."""
     t, joints, c = decode_arrays(data)
-    return [SkeletonFrame(float(t[i]), joints[i], frame, c[i]) for i in range(len(t))]  # type: ignore[arg-type]  # frame: "world"/"camera", as encoded
+    name = check_name("frame of a chunk", frame, FRAME_NAMES)
+    return [SkeletonFrame(float(t[i]), joints[i], name, c[i]) for i in range(len(t))]
 
 
 def decode_arrays(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

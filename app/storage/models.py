@@ -20,6 +20,7 @@ from sqlalchemy import (
     Index,
     Integer,
     LargeBinary,
+    Table,
     UniqueConstraint,
 )
 from sqlmodel import Field, SQLModel
@@ -163,6 +164,10 @@ class EventRow(SQLModel, table=True):
     t: float  # [s] episode time
     kind: str
     payload: dict[str, Any] = Field(default_factory=dict, sa_column=Column(JSON, nullable=False))
+
+
+EVENTS: Table = SQLModel.metadata.tables[EventRow.__tablename__]
+"""The events' table itself, for Core's executemany inserts (no ORM bookkeeping per row)."""
 
 
 class FrameChunk(SQLModel, table=True):

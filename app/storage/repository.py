@@ -15,12 +15,12 @@ from collections.abc import Callable, Iterable
 from functools import wraps
 from typing import Any, Literal, ParamSpec, TypeVar
 
-from sqlalchemy import update
+from sqlalchemy import CursorResult, Update, update
 from sqlalchemy.exc import IntegrityError, SQLAlchemyError
 from sqlmodel import Session, SQLModel, col, select
 
-from app.errors import InvalidInputError, StorageError, UnknownNameError
-from app.learning.constraints import Constraint, ConstraintChange, ConstraintModel
+from app.errors import InvalidInputError, StorageError, UnknownNameError, check_name
+from app.learning.constraints import OPS, SOURCES, Constraint, ConstraintChange, ConstraintModel
 from app.storage.db import error_reason, safe_url
 from app.storage.models import AuditEvent, ConstraintEdit, ConstraintRow, User, row_id, utcnow
 
@@ -28,6 +28,8 @@ P = ParamSpec("P")
 R = TypeVar("R")
 EDITABLE = ("part", "axis", "op", "bound", "source", "locked", "note", "conf0")
 LEARNER = "learner"
+OnConflict = Literal["raise", "keep_theirs"]
+"""What a learner's save does when a bound changed since it was read (:func:`save_constraint_changes`)."""
 
 
 class ConstraintConflictError(StorageError):
@@ -48,11 +50,12 @@ def storage_op(what: str) -> Callable[[Callable[P, R]], Callable[P, R]]:
         @wraps(fn)
         def run(*args: P.args, **kwargs: P.kwargs) -> R:
             session = args[0]
+            assert isinstance(session, Session), f"{fn.__name__}: the first argument is the Session"
             try:
                 return fn(*args, **kwargs)
             except SQLAlchemyError as e:
-                session.rollback()  # type: ignore[attr-defined]  # args[0] is the Session (the decorated's)
-                url = safe_url(session.get_bind().url)  # type: ignore[attr-defined]  # ... and its bind
+                session.rollback()
+                url = safe_url(session.get_bind().engine.url)
                 raise StorageError(f"{what} failed on {url}: {error_reason(e)}") from None
 
         return run
@@ -76,9 +79,36 @@ def create_user(
     return commit_unique(session, user, f"a user named {name!r} already exists")  # another writer's
 
 
+Row = TypeVar("Row", bound=SQLModel)
+
+
+def find_named(
+    session: Session, table: type[Row], column: str, name: str, *, fresh: bool = False
+) -> Row | None:
+    """The row of ``table`` whose unique ``column`` (``User.name``, say) holds ``name``, or None;
+    ``fresh``: as the database holds it now, even if this session has it loaded."""
+    q = select(table).where(col(column) == name).execution_options(populate_existing=fresh)
+    return session.exec(q).first()
+
+
+def get_named(
+    session: Session, table: type[Row], column: str, name: str | int, kind: str, *, fresh: bool = False
+) -> Row:
+    """The row as :func:`find_named` (an int: by id); UnknownNameError lists up to 20 names stored."""
+    row = (
+        session.get(table, name)
+        if isinstance(name, int)
+        else find_named(session, table, column, name, fresh=fresh)
+    )
+    if row is None:
+        names = col(column)
+        raise UnknownNameError(kind, name, list(session.exec(select(names).order_by(names).limit(20))))
+    return row
+
+
 @storage_op("reading users")
 def find_user(session: Session, name: str) -> User | None:
-    return session.exec(select(User).where(User.name == name)).first()
+    return find_named(session, User, User.name, name)
 
 
 SAME_HEIGHT_M = 0.005  # [m] heights closer than this are one body (profiles give centimetres)
@@ -126,11 +156,7 @@ def _check_same_body(user: User, height_m: float, seated: bool) -> None:
 @storage_op("reading users")
 def get_user(session: Session, name_or_id: str | int) -> User:
     """The user by name or id; UnknownNameError lists some known names."""
-    user = session.get(User, name_or_id) if isinstance(name_or_id, int) else find_user(session, name_or_id)
-    if user is None:
-        names = [u.name for u in session.exec(select(User).order_by(User.name).limit(20))]
-        raise UnknownNameError("user", name_or_id, names)
-    return user
+    return get_named(session, User, User.name, name_or_id, "user")
 
 
 @storage_op("reading users")
@@ -139,9 +165,6 @@ def list_users(session: Session, include_inactive: bool = True) -> list[User]:
     if not include_inactive:
         q = q.where(col(User.active).is_(True))
     return list(session.exec(q))
-
-
-Row = TypeVar("Row", bound=SQLModel)
 
 
 def commit_unique(session: Session, row: Row, taken: str) -> Row:
@@ -232,11 +255,11 @@ def to_constraint(row: ConstraintRow) -> Constraint:
     return Constraint(
         part=row.part,
         axis=row.axis,
-        op=row.op,  # type: ignore[arg-type]  # the table's CHECK holds it to the Literal's values
+        op=check_name("constraint operator", row.op, OPS),  # the table's CHECK holds it to these
         bound=row.bound,
         ns=row.ns,
         nf=row.nf,
-        source=row.source,  # type: ignore[arg-type]  # the table's CHECK holds it to the Literal's values
+        source=check_name("constraint source", row.source, SOURCES),
         locked=row.locked,
         version=row.version,
         note=row.note,
@@ -302,13 +325,20 @@ def increment_counters(session: Session, uid: str, ns: int = 0, nf: int = 0) -> 
     session.commit()
 
 
+def _rows_changed(session: Session, stmt: Update) -> int:
+    """Rows an UPDATE changed (what a version check or a lookup by id reads)."""
+    result = session.execute(stmt)
+    assert isinstance(result, CursorResult)  # an UPDATE's result is a cursor's
+    return result.rowcount
+
+
 def _bump(session: Session, uid: str, ns: int, nf: int) -> None:
     stmt = (
         update(ConstraintRow)
         .where(col(ConstraintRow.uid) == uid)
         .values(ns=ConstraintRow.ns + ns, nf=ConstraintRow.nf + nf, updated=utcnow())
     )
-    if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]  # an UPDATE's CursorResult
+    if _rows_changed(session, stmt) == 0:
         raise UnknownNameError("constraint", uid, [])
 
 
@@ -379,7 +409,7 @@ def _versioned_update(
     )
     if unlocked_only:
         stmt = stmt.where(col(ConstraintRow.locked).is_(False))
-    if session.execute(stmt).rowcount == 0:  # type: ignore[attr-defined]  # an UPDATE's CursorResult
+    if _rows_changed(session, stmt) == 0:
         session.expire(row)
         current = _row(session, row.uid)
         now = None if current.deleted is not None else to_constraint(current)
@@ -409,7 +439,7 @@ def save_constraint_changes(
     changes: Iterable[ConstraintChange],
     who: str = LEARNER,
     episode_id: int | None = None,
-    on_conflict: Literal["raise", "keep_theirs"] = "raise",
+    on_conflict: OnConflict = "raise",
 ) -> ConstraintModel:
     """Store the learner's changes in one transaction and return the model as stored.
 

@@ -24,7 +24,7 @@ from app.errors import InvalidInputError
 from app.learning.constraints import Constraint
 from app.storage import audit, user_settings
 from app.storage import repository as repo
-from app.storage.models import ConstraintEdit, User
+from app.storage.models import ConstraintEdit, User, row_id
 from app.workspace import history as hist
 from app.workspace.limits import PlainLimit, from_display, plain, to_display, unit_of
 
@@ -40,7 +40,7 @@ class UserView:
 
     @staticmethod
     def of(u: User) -> UserView:
-        return UserView(int(u.id), u.name, u.height_m, u.seated, u.notes, u.active)  # type: ignore[arg-type]
+        return UserView(row_id(u), u.name, u.height_m, u.seated, u.notes, u.active)
 
 
 @dataclass(frozen=True)
@@ -89,17 +89,21 @@ class Workspace:
         with self._session() as s:
             model = repo.load_constraint_model(s, user)
             last = self._last_changes(s, [c.id for c in model if c.id is not None])
-        return [
-            ConstraintView(
-                c,
-                c.confidence(self.initial_confidence),
-                to_display(c.axis, c.bound),
-                unit_of(c.axis),
-                plain(c),
-                *last.get(c.id, (None, "")),  # type: ignore[arg-type]
+        views = []
+        for c in model:
+            when, who = last.get(c.id, (None, "")) if c.id is not None else (None, "")
+            views.append(
+                ConstraintView(
+                    c,
+                    c.confidence(self.initial_confidence),
+                    to_display(c.axis, c.bound),
+                    unit_of(c.axis),
+                    plain(c),
+                    when,
+                    who,
+                )  # fmt: skip
             )
-            for c in model
-        ]
+        return views
 
     @staticmethod
     def _last_changes(s: Session, ids: list[int]) -> dict[int, tuple[datetime, str]]:
