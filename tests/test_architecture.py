@@ -1,4 +1,5 @@
-"""The code's structure: no package imports another that imports it back; only the UI imports viser.
+"""The code's structure: no package imports another that imports it back; only the UI imports viser;
+no test module imports another (what tests share lives in a ``conftest.py`` or ``tests/support/``).
 
 A cycle between packages (``app.robot`` <-> ``app.tasks``, say) makes every module of
 both load together and hides which concept rests on which; the core must run without
@@ -12,6 +13,7 @@ import ast
 from pathlib import Path
 
 APP = Path(__file__).resolve().parents[1] / "app"
+TESTS = Path(__file__).resolve().parent
 UI_ONLY = ("viser",)  # imported only under app/ui/ (and by the console's benchmark, which drives it)
 MAY_IMPORT_UI = ("app.ui", "app.bench")
 
@@ -108,3 +110,37 @@ def test_only_the_ui_imports_viser():
         if not mod.startswith(MAY_IMPORT_UI) and any(n.split(".")[0] in UI_ONLY for n in names)
     )
     assert offenders == [], f"these core modules import viser: {offenders}"
+
+
+def _test_module_imports(root: Path) -> list[str]:
+    """``file -> module`` for each ``test_*.py`` below ``root`` that imports a ``test_*`` module."""
+    found = []
+    for path in sorted(root.rglob("test_*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                names = [base] if base else []
+                names += [f"{base}.{a.name}" if base else a.name for a in node.names]  # from x import test_y
+            found += [
+                f"{path.relative_to(root)} -> {n}" for n in names if n.split(".")[-1].startswith("test_")
+            ]
+    return found
+
+
+def test_no_test_module_imports_another():
+    offenders = _test_module_imports(TESTS)
+    assert offenders == [], f"move what these share into a conftest.py fixture: {offenders}"
+
+
+def test_the_test_import_check_finds_one(tmp_path):
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "test_a.py").write_text("from tests.pkg.test_b import helper\n")
+    (tmp_path / "pkg" / "test_c.py").write_text("from tests.pkg import test_b\nimport tests.support.sim\n")
+    (tmp_path / "pkg" / "test_b.py").write_text("from tests.engine.conftest import Person\n")
+    assert _test_module_imports(tmp_path) == [
+        "pkg/test_a.py -> tests.pkg.test_b",
+        "pkg/test_c.py -> tests.pkg.test_b",
+    ]

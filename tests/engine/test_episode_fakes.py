@@ -1,231 +1,31 @@
 """The episode engine alone, on small fakes of its ports: every outcome, every timeout.
 
-The fakes stand where the engine's protocols are (``app.engine.ports``): a
-person who stands at a placement and is tracked or not, still or fidgeting;
-a vision that reports that person; a robot whose arm moves for a trajectory's
-duration; a planner that answers what the test says. The templates, the
-body-part rule, the constraints, the pose selection and the request planning
-are the real ones. Each test drives simulated time and asserts what the
-person (Baxter's screen) and the operator (the outcome and its message, the
-events the console shows) see.
+The fakes (tests/engine/conftest.py, through the ``engine_run`` fixture) stand
+where the engine's protocols are (``app.engine.ports``): a person who stands at
+a placement and is tracked or not, still or fidgeting; a vision that reports
+that person; a robot whose arm moves for a trajectory's duration; a planner
+that answers what the test says. The templates, the body-part rule, the
+constraints, the pose selection and the request planning are the real ones.
+Each test drives simulated time and asserts what the person (Baxter's screen)
+and the operator (the outcome and its message, the events the console shows)
+see.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import numpy as np
 import pytest
 
-from app.body.occupancy import OccupancyGrid
-from app.body.person import PersonModel, Placement
 from app.engine import events as ev
-from app.engine.episode import Episode, EpisodeSettings
 from app.engine.ports import RobotFaultReport
-from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, part_values_at
 from app.learning.constraints import ConstraintModel
-from app.planning.trajectory import time_parameterize
-from app.planning.types import PlanRequest, PlanResult
-from app.skeleton import SkeletonFrame
 from app.tasks.loader import load_template
-from app.vision.body_parts import body_state
-from app.vision.pipeline import VisionUpdate
-from app.vision.stop import StopTransition
 
-HZ = 10  # frames and ticks per second [1/s]
 WAIT_STAFF = "Please wait for the staff."
 LOST_TEXT = "I cannot see you. Please come back in front of me."
 
 
-class Person:
-    """The user side: where the person stands, whether the tracker sees them, what the screen says."""
-
-    def __init__(self, height_m: float = 1.7):
-        self.model = PersonModel(height_m, False)
-        self.placement = Placement(0.65, 0.0, 0.0)
-        self.tracked = True
-        self.fidget_m = 0.0  # [m] a sway the stop detector misses but the pre-motion test sees
-        self.screen: list[str] = []
-        self._next_t = 0.0
-
-    def show(self, request, text: str) -> None:
-        self.screen.append(text)
-
-    def frames_until(self, t: float) -> list[dict]:
-        out = []
-        while self._next_t <= t + 1e-9:
-            if self.tracked:
-                out.append({"t": self._next_t})
-            self._next_t += 1 / HZ
-        return out
-
-    def robot_state(self, moving: bool, gripper_positions: np.ndarray) -> None:
-        pass
-
-    def occupancy_grid(self, frame: SkeletonFrame) -> OccupancyGrid:
-        return OccupancyGrid(frame.joints[:1].copy())  # one voxel: the planner is a fake
-
-    def frame(self, t: float) -> SkeletonFrame:
-        sway = self.fidget_m * (1 if int(round(t * HZ)) % 2 else -1)
-        p = self.placement
-        return SkeletonFrame(t, self.model.skeleton(Placement(p.x + sway, p.y, p.yaw)), "world")
-
-
-class Vision:
-    """The vision port: the person's frames, "user" stopped or moving as the test says, loss after 0.5 s."""
-
-    noise_m = None
-
-    def __init__(self, person: Person):
-        self.person = person
-        self.moving = False
-        self._reported: bool | None = None  # the last "moving" state reported
-        self._last_t: float | None = None
-        self._lost = False
-
-    def process(self, raw: dict) -> VisionUpdate:
-        t = raw["t"]
-        frame = self.person.frame(t)
-        transitions: tuple[StopTransition, ...] = ()
-        if self._reported is not self.moving:
-            self._reported = self.moving
-            transitions = (StopTransition("user", t, "moving" if self.moving else "stopped"),)
-        back = ("tracker_back",) if self._lost else ()
-        self._lost, self._last_t = False, t
-        return VisionUpdate(frame, None, None, body_state(frame), transitions, back)
-
-    def tick(self, now: float) -> list:
-        if self._last_t is not None and not self._lost and now - self._last_t > 0.5:
-            self._lost = True
-            return ["tracker_lost"]
-        return []
-
-    def pre_motion(self, window_s: float, tolerance_m: float):
-        return None  # the engine tests the raw parts' spread
-
-
-class Robot:
-    """The robot port: an arm moves for its trajectory's duration; a halt stops it at once."""
-
-    def __init__(self):
-        self.until = -1.0
-        self.halts = 0
-        self.report: RobotFaultReport | None = None
-
-    def q(self, arm: str, t: float) -> np.ndarray:
-        return np.zeros(7)
-
-    def execute(self, arm, trajectory, t: float) -> None:
-        self.until = t + trajectory.duration
-
-    def halt_all(self, t: float) -> float:
-        self.until, self.halts = min(self.until, t), self.halts + 1
-        return t
-
-    def is_moving(self, t: float, arm: str | None = None) -> bool:
-        return t < self.until
-
-    def settle(self, t: float) -> None:
-        pass
-
-    def gripper_positions(self, t: float) -> np.ndarray:
-        return np.zeros((2, 3))
-
-    def fault(self, t: float) -> RobotFaultReport | None:
-        return self.report
-
-
-def motion(seconds: float):
-    """A trajectory of about ``seconds`` [s]: one joint turns at 1 rad/s."""
-    path = np.zeros((2, 7))
-    path[1, 0] = seconds
-    return path, time_parameterize(path, np.ones(7), np.full(7, 1000.0), 1.0)
-
-
-@dataclass
-class Planner:
-    """The planner port: each request gets the next status of ``answers`` (the last one repeats)."""
-
-    answers: tuple[str, ...] = ("ok",)
-    seconds: float = 2.0
-    requests: int = 0
-
-    def plan(self, request: PlanRequest) -> PlanResult:
-        status = self.answers[min(self.requests, len(self.answers) - 1)]
-        self.requests += 1
-        if status != "ok":
-            return PlanResult.failure(status, f"the fake planner says {status}")
-        path, traj = motion(self.seconds)
-        return PlanResult("ok", "", q_goal=path[-1], path=path, trajectory=traj)
-
-
-def feasible_set(placements: list[tuple[float, float, float]]):
-    """P over the given placements, each of them feasible and robust (none: an empty P)."""
-    pts = np.array(placements, dtype=float).reshape(-1, 3)
-    every = np.ones(len(pts), dtype=bool)
-    values = part_values_at(PersonModel(1.7, False), pts)
-
-    def sets(template: str, body: BodySize) -> FeasibleSet:
-        return FeasibleSet(template, body, FeasibleSetParams(), pts, every, every, values)
-
-    return sets
-
-
-@dataclass
-class Run:
-    episode: Episode
-    person: Person
-    vision: Vision
-    robot: Robot
-    planner: Planner
-    t: float = 0.0
-
-    def advance(self, seconds: float) -> None:
-        for _ in range(int(round(seconds * HZ))):
-            self.t += 1 / HZ
-            self.episode.tick(self.t)
-            if self.episode.done:
-                return
-
-    def until_done(self, limit_s: float = 400.0) -> None:
-        self.advance(limit_s)
-        assert self.episode.done, f"still {self.episode.phase} after {limit_s} s"
-
-    def events(self, cls: type) -> list:
-        return [e for e in self.episode.events if isinstance(e, cls)]
-
-    @property
-    def finished(self) -> ev.EpisodeFinished:
-        (e,) = self.events(ev.EpisodeFinished)
-        return e
-
-
-def run(
-    answers=("ok",),
-    placements=((0.65, 0.0, 0.0), (0.95, 0.0, 0.0)),
-    constraints=None,
-    plan_seconds=2.0,
-    **settings,
-) -> Run:
-    person = Person()
-    vision = Vision(person)
-    robot = Robot()
-    planner = Planner(tuple(answers), plan_seconds)
-    episode = Episode(
-        load_template("hat"),
-        person,
-        robot,
-        planner,
-        vision,
-        feasible_set(list(placements)),
-        constraints or ConstraintModel(),
-        EpisodeSettings(**settings),
-    )
-    return Run(episode, person, vision, robot, planner)
-
-
-def test_success_puts_the_hat_on_and_thanks_the_person():
-    r = run()
+def test_success_puts_the_hat_on_and_thanks_the_person(engine_run):
+    r = engine_run()
     r.until_done()
     assert r.episode.outcome == "success" and r.finished.outcome == "success"
     assert r.person.screen[-1] == "All done, thank you!"
@@ -234,8 +34,8 @@ def test_success_puts_the_hat_on_and_thanks_the_person():
     assert r.finished.requests == 0
 
 
-def test_a_person_moving_mid_motion_halts_the_arm_which_resumes_on_a_new_plan():
-    r = run(plan_seconds=5.0)
+def test_a_person_moving_mid_motion_halts_the_arm_which_resumes_on_a_new_plan(engine_run):
+    r = engine_run(plan_seconds=5.0)
     r.advance(3.0)
     assert r.robot.is_moving(r.t)
     r.vision.moving = True
@@ -247,27 +47,27 @@ def test_a_person_moving_mid_motion_halts_the_arm_which_resumes_on_a_new_plan():
     assert r.events(ev.ExecutionResumed) and r.episode.outcome == "success"
 
 
-def test_an_empty_feasible_set_ends_before_any_request_with_advice_for_a_therapist():
-    r = run(placements=())
+def test_an_empty_feasible_set_ends_before_any_request_with_advice_for_a_therapist(engine_run):
+    r = engine_run(placements=())
     r.until_done()
     assert r.episode.outcome == "no_placement" and r.finished.requests == 0
     assert "therapist" in r.events(ev.NoPlacement)[0].advice
     assert r.person.screen[-1] == WAIT_STAFF
 
 
-def test_limits_that_exclude_every_placement_end_with_no_placement():
+def test_limits_that_exclude_every_placement_end_with_no_placement(engine_run):
     from app.learning.constraints import Constraint
 
     locked = ConstraintModel((Constraint("head", "x", ">", 1.6, source="therapist", locked=True),))
-    r = run(answers=("unreachable",), constraints=locked)
+    r = engine_run(answers=("unreachable",), constraints=locked)
     r.until_done()
     assert r.episode.outcome == "no_placement"
     assert r.events(ev.NoPlacement)[0].active_constraints == ("head.x > 1.600",)
     assert not r.events(ev.RequestShown)
 
 
-def test_no_response_repeats_the_request_then_learns_then_gives_up_after_the_round_limit():
-    r = run(answers=("unreachable",), max_rounds=1, response_timeout_s=15.0)
+def test_no_response_repeats_the_request_then_learns_then_gives_up_after_the_round_limit(engine_run):
+    r = engine_run(answers=("unreachable",), max_rounds=1, response_timeout_s=15.0)
     r.advance(5.0)
     (first,) = r.events(ev.RequestShown)
     assert first.action == "backwards" and r.person.screen[-1] == first.text  # to x = 0.95 m, away
@@ -282,8 +82,8 @@ def test_no_response_repeats_the_request_then_learns_then_gives_up_after_the_rou
     assert r.person.screen[-1] == WAIT_STAFF
 
 
-def test_the_operators_stop_halts_the_arm_and_ends_the_episode():
-    r = run(plan_seconds=10.0)
+def test_the_operators_stop_halts_the_arm_and_ends_the_episode(engine_run):
+    r = engine_run(plan_seconds=10.0)
     r.advance(3.0)
     r.episode.command("aborted")
     (halt,) = r.events(ev.ExecutionHalted)
@@ -292,8 +92,8 @@ def test_the_operators_stop_halts_the_arm_and_ends_the_episode():
     assert [e.mode for e in r.events(ev.ModeChanged)] == ["aborted"]
 
 
-def test_pause_holds_the_arm_and_auto_goes_on():
-    r = run(plan_seconds=10.0)
+def test_pause_holds_the_arm_and_auto_goes_on(engine_run):
+    r = engine_run(plan_seconds=10.0)
     r.advance(3.0)
     r.episode.command("paused")
     assert r.events(ev.ExecutionHalted)[0].why == "operator_pause"
@@ -304,8 +104,8 @@ def test_pause_holds_the_arm_and_auto_goes_on():
     assert r.episode.outcome == "success" and r.events(ev.ExecutionResumed)
 
 
-def test_a_person_who_never_looks_still_is_explained_to_the_operator_then_the_episode_ends():
-    r = run(still_message_s=10.0, still_timeout_s=60.0)
+def test_a_person_who_never_looks_still_is_explained_to_the_operator_then_the_episode_ends(engine_run):
+    r = engine_run(still_message_s=10.0, still_timeout_s=60.0)
     r.person.fidget_m = 0.05  # wider than the 25 mm stillness tolerance, every frame
     r.advance(9.5)
     assert not r.events(ev.StillnessWait)
@@ -318,8 +118,10 @@ def test_a_person_who_never_looks_still_is_explained_to_the_operator_then_the_ep
     assert not r.events(ev.ExecutionStarted)
 
 
-def test_a_lost_person_is_asked_back_after_lost_message_s_and_the_episode_ends_after_lost_timeout_s():
-    r = run(lost_message_s=3.0, lost_timeout_s=60.0)
+def test_a_lost_person_is_asked_back_after_lost_message_s_and_the_episode_ends_after_lost_timeout_s(
+    engine_run,
+):
+    r = engine_run(lost_message_s=3.0, lost_timeout_s=60.0)
     r.advance(0.5)
     r.person.tracked = False
     r.advance(2.5)
@@ -331,8 +133,8 @@ def test_a_lost_person_is_asked_back_after_lost_message_s_and_the_episode_ends_a
     assert r.person.screen[-1] == WAIT_STAFF
 
 
-def test_the_tracker_lost_mid_motion_halts_the_arm_and_it_goes_on_when_the_person_is_back():
-    r = run(plan_seconds=10.0)
+def test_the_tracker_lost_mid_motion_halts_the_arm_and_it_goes_on_when_the_person_is_back(engine_run):
+    r = engine_run(plan_seconds=10.0)
     r.advance(3.0)
     r.person.tracked = False
     r.advance(1.0)
@@ -342,30 +144,30 @@ def test_the_tracker_lost_mid_motion_halts_the_arm_and_it_goes_on_when_the_perso
     assert r.events(ev.TrackerBack) and r.episode.outcome == "success"
 
 
-def test_a_planner_that_keeps_failing_ends_with_planner_error_after_its_retries():
-    r = run(answers=("error",), planner_retries=1)
+def test_a_planner_that_keeps_failing_ends_with_planner_error_after_its_retries(engine_run):
+    r = engine_run(answers=("error",), planner_retries=1)
     r.until_done()
-    assert r.planner.requests == 2 and r.episode.outcome == "planner_error"
+    assert len(r.planner.requests) == 2 and r.episode.outcome == "planner_error"
     assert r.finished.message == "the planner failed: the fake planner says error"
     assert [e.status for e in r.events(ev.PlanAttempted)] == ["error", "error"]
 
 
-def test_one_planner_timeout_is_retried_and_the_episode_goes_on():
-    r = run(answers=("timeout", "ok"), planner_retries=1)
+def test_one_planner_timeout_is_retried_and_the_episode_goes_on(engine_run):
+    r = engine_run(answers=("timeout", "ok"), planner_retries=1)
     r.until_done()
-    assert r.episode.outcome == "success" and r.planner.requests == 2
+    assert r.episode.outcome == "success" and len(r.planner.requests) == 2
 
 
-def test_the_time_limit_halts_the_moving_arm_and_ends_the_episode():
-    r = run(plan_seconds=100.0, max_duration_s=20.0)
+def test_the_time_limit_halts_the_moving_arm_and_ends_the_episode(engine_run):
+    r = engine_run(plan_seconds=100.0, max_duration_s=20.0)
     r.until_done()
     assert r.events(ev.ExecutionHalted)[0].why == "time_limit"
     assert r.episode.outcome == "time_limit" and r.finished.message == "no success within 20 s"
     assert r.finished.t == pytest.approx(20.0, abs=0.25) and not r.robot.is_moving(r.t)
 
 
-def test_an_estop_halts_the_arm_at_once_and_ends_the_episode():
-    r = run(plan_seconds=10.0)
+def test_an_estop_halts_the_arm_at_once_and_ends_the_episode(engine_run):
+    r = engine_run(plan_seconds=10.0)
     r.advance(3.0)
     r.robot.report = RobotFaultReport("estop", "the e-stop is pressed")
     r.advance(0.1)
@@ -377,8 +179,8 @@ def test_an_estop_halts_the_arm_at_once_and_ends_the_episode():
     assert r.person.screen[-1] == WAIT_STAFF
 
 
-def test_a_transient_fault_holds_the_episode_and_it_goes_on_when_the_robot_is_back():
-    r = run(plan_seconds=10.0, robot_lost_timeout_s=10.0)
+def test_a_transient_fault_holds_the_episode_and_it_goes_on_when_the_robot_is_back(engine_run):
+    r = engine_run(plan_seconds=10.0, robot_lost_timeout_s=10.0)
     r.advance(3.0)
     r.robot.report = RobotFaultReport("joint_states_quiet", "no joint states for 0.5 s", transient=True)
     r.advance(5.0)
@@ -388,8 +190,8 @@ def test_a_transient_fault_holds_the_episode_and_it_goes_on_when_the_robot_is_ba
     assert r.events(ev.RobotBack) and r.episode.outcome == "success"
 
 
-def test_a_transient_fault_that_lasts_robot_lost_timeout_s_ends_the_episode():
-    r = run(plan_seconds=10.0, robot_lost_timeout_s=10.0)
+def test_a_transient_fault_that_lasts_robot_lost_timeout_s_ends_the_episode(engine_run):
+    r = engine_run(plan_seconds=10.0, robot_lost_timeout_s=10.0)
     r.advance(3.0)
     r.robot.report = RobotFaultReport("joint_states_quiet", "no joint states for 0.5 s", transient=True)
     r.advance(9.5)

@@ -1,8 +1,8 @@
 """The engine asks for a lower head when no placement serves the hat for this body, and no sooner.
 
-On the engine's fakes (tests/engine/test_episode_fakes.py): a person who
-lowers the head (bends the knees) when Baxter's screen asks, and feasible
-sets that serve only the body the engine sizes from a lower head.
+On the engine's fakes (tests/engine/conftest.py): a person who lowers the head
+(bends the knees) when Baxter's screen asks, down to a floor of their own, and
+feasible sets that serve only the body the engine sizes from a lower head.
 """
 
 from __future__ import annotations
@@ -12,34 +12,11 @@ import pytest
 
 from app.body.person import PersonModel
 from app.engine import events as ev
-from app.engine.episode import Episode, EpisodeSettings
 from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, part_values_at
 from app.learning.constraints import Constraint, ConstraintModel
-from app.skeleton import SkeletonFrame
-from app.tasks.loader import load_template
-from tests.engine.test_episode_fakes import Person, Planner, Robot, Run, Vision
 
 TALL = 1.98  # [m] a person whose head is too high for the hat at every placement (in these fakes)
-
-
-class KneelingPerson(Person):
-    """Lowers the whole body above the knees as asked by down(head); the head joint is what sizes them."""
-
-    def __init__(self, height_m: float = TALL, floor_dz: float = -0.25):
-        super().__init__(height_m)
-        self.dz = 0.0
-        self.floor_dz = floor_dz  # [m] as far down as this person goes (a hidden limit)
-
-    def show(self, request, text: str) -> None:
-        super().show(request, text)
-        if request is not None and request.part == "head" and request.action == "down":
-            self.dz = max(self.floor_dz, self.dz - request.amount)
-
-    def frame(self, t: float) -> SkeletonFrame:
-        f = super().frame(t)
-        j = f.joints.copy()
-        j[:, 2] += self.dz * (j[:, 2] > 0.6)  # knees bent: everything above them lower
-        return SkeletonFrame(t, j, "world")
+FLOOR_DZ = -0.25  # [m] as far down as the kneeling person goes (a hidden limit)
 
 
 def sets_serving(min_height: float, max_height: float):
@@ -54,24 +31,9 @@ def sets_serving(min_height: float, max_height: float):
     return sets
 
 
-def run(person: Person, sets, constraints: ConstraintModel | None = None) -> Run:
-    vision, robot, planner = Vision(person), Robot(), Planner()
-    episode = Episode(
-        load_template("hat"),
-        person,
-        robot,
-        planner,
-        vision,
-        sets,
-        constraints or ConstraintModel(),
-        EpisodeSettings(),
-    )
-    return Run(episode, person, vision, robot, planner)
-
-
-def test_too_tall_for_every_placement_is_asked_to_lower_the_head_then_served():
-    person = KneelingPerson()
-    r = run(person, sets_serving(1.6, 1.9))  # 1.98 m: no placement; 10 cm lower (about 1.88 m): one
+def test_too_tall_for_every_placement_is_asked_to_lower_the_head_then_served(engine_run, fake_person):
+    person = fake_person(TALL, floor_dz=FLOOR_DZ)
+    r = engine_run(person=person, sets=sets_serving(1.6, 1.9))  # 1.98 m: no placement; 10 cm lower: one
     r.until_done()
     shown = r.events(ev.RequestShown)
     assert [(e.action, e.part, e.text) for e in shown] == [("down", "head", "Please lower your head 10 cm")]
@@ -80,18 +42,18 @@ def test_too_tall_for_every_placement_is_asked_to_lower_the_head_then_served():
     assert not r.events(ev.PlacementChosen)  # the person stays where they are: no walk asked
 
 
-def test_a_person_who_fits_is_never_asked_to_lower_the_head():
-    person = KneelingPerson(height_m=1.7)
-    r = run(person, sets_serving(1.6, 1.9))
+def test_a_person_who_fits_is_never_asked_to_lower_the_head(engine_run, fake_person):
+    person = fake_person(1.7, floor_dz=FLOOR_DZ)
+    r = engine_run(person=person, sets=sets_serving(1.6, 1.9))
     r.until_done()
     assert r.episode.outcome == "success" and not r.events(ev.RequestShown)
 
 
-def test_a_known_head_floor_keeps_the_engine_from_asking_and_it_says_no_placement():
-    person = KneelingPerson()
+def test_a_known_head_floor_keeps_the_engine_from_asking_and_it_says_no_placement(engine_run, fake_person):
+    person = fake_person(TALL, floor_dz=FLOOR_DZ)
     head_z = person.frame(0.0).joints[0, 2]
     floor = Constraint("head", "z", ">", float(head_z) - 0.03, ns=1)  # learned: it went only 3 cm lower
-    r = run(person, sets_serving(1.6, 1.9), ConstraintModel((floor,)))
+    r = engine_run(person=person, sets=sets_serving(1.6, 1.9), constraints=ConstraintModel((floor,)))
     r.until_done()
     assert r.episode.outcome == "no_placement" and not r.events(ev.RequestShown)
     assert "therapist" in r.events(ev.NoPlacement)[0].advice

@@ -105,71 +105,32 @@ def test_safe_url_hides_passwords():
     check_connection(engine)
 
 
-ROWS_0001 = {"users": 1, "constraints": 1, "constraint_edits": 1, "episodes": 1, "events": 1,
-             "frame_chunks": 1}  # fmt: skip
-
-
-def fill_at_revision_0001(engine) -> None:
-    """A database at the first schema holding a user with one row in every table that refers to it."""
-    from datetime import UTC, datetime
-
-    from alembic import command
-    from alembic.config import Config
-
-    from app.storage.db import ALEMBIC_INI, MIGRATIONS_DIR, foreign_keys_off
-
-    cfg = Config(str(ALEMBIC_INI))
-    cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
-    now = datetime(2026, 1, 2, tzinfo=UTC)
-    rows = [
-        "INSERT INTO users (id, name, seated, notes, created) VALUES (1, 'ann', :f, '', :now)",
-        "INSERT INTO constraints (id, uid, user_id, part, axis, op, bound, ns, nf, source, locked, version,"
-        " note, created, updated) VALUES (1, 'c1', 1, 'head', 'x', '>', 0.9, 2, 0, 'learned', :f, 1, '',"
-        " :now, :now)",
-        "INSERT INTO episodes (id, user_id, task, policy, seed, simulated, started, n_requests, info)"
-        " VALUES (1, 1, 'hat', 'paper', 0, :t, :now, 1, '{}')",
-        'INSERT INTO constraint_edits (constraint_id, episode_id, who, "when", why)'
-        " VALUES (1, 1, 'learner', :now, 'stopped short')",
-        "INSERT INTO events (episode_id, seq, t, kind, payload) VALUES (1, 0, 0.0, 'EpisodeStarted', '{}')",
-        "INSERT INTO frame_chunks (episode_id, seq, t0, t1, n_frames, frame, encoding, data)"
-        " VALUES (1, 0, 0.0, 1.0, 30, 'world', 'npz', :blob)",
-    ]
-    with engine.connect() as conn, foreign_keys_off(conn), conn.begin():
-        cfg.attributes["connection"] = conn
-        command.upgrade(cfg, "0001")
-        for sql in rows:
-            conn.execute(text(sql), {"f": False, "t": True, "now": now, "blob": b"\x00" * 64})
-
-
-def row_counts(engine) -> dict[str, int]:
-    with engine.connect() as c:
-        return {t: c.execute(text(f"SELECT count(*) FROM {t}")).scalar() for t in ROWS_0001}
-
-
-def test_upgrading_to_head_keeps_every_users_episodes_constraints_and_their_history(tmp_path):
+def test_upgrading_to_head_keeps_every_users_episodes_constraints_and_their_history(tmp_path, revision_0001):
     engine = create_engine_for(f"sqlite:///{tmp_path / 'old.sqlite'}")
-    fill_at_revision_0001(engine)
+    revision_0001.fill(engine)
     init_db(engine)  # batch migrations re-create users and constraints on SQLite
-    assert row_counts(engine) == ROWS_0001
+    assert revision_0001.counts(engine) == revision_0001.rows
     with engine.connect() as c:
         assert c.execute(text("PRAGMA foreign_keys")).scalar() == 1  # on again for the app
         assert c.execute(text("SELECT episode_id FROM constraint_edits")).scalar() == 1
 
 
-def test_a_migration_with_sqlite_foreign_keys_on_is_refused_before_it_deletes_anything(tmp_path):
+def test_a_migration_with_sqlite_foreign_keys_on_is_refused_before_it_deletes_anything(
+    tmp_path, revision_0001
+):
     from alembic import command
     from alembic.config import Config
 
     from app.storage.db import ALEMBIC_INI, MIGRATIONS_DIR
 
     engine = create_engine_for(f"sqlite:///{tmp_path / 'old.sqlite'}")
-    fill_at_revision_0001(engine)
+    revision_0001.fill(engine)
     cfg = Config(str(ALEMBIC_INI))
     cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
     with pytest.raises(RuntimeError, match="foreign keys are on"), engine.begin() as conn:
         cfg.attributes["connection"] = conn
         command.upgrade(cfg, "head")
-    assert row_counts(engine) == ROWS_0001
+    assert revision_0001.counts(engine) == revision_0001.rows
 
 
 def test_every_migration_downgrades_and_the_chain_upgrades_again(tmp_path, downgrade_db):

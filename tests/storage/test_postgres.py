@@ -156,15 +156,13 @@ def test_episode_list_source_and_json_round_trip_on_postgres(engine):
     assert again == doc and len(doc["frames"]) == 40
 
 
-def test_upgrading_an_old_database_keeps_every_row_on_postgres(engine):
-    from tests.storage.test_db import ROWS_0001, fill_at_revision_0001, row_counts
-
+def test_upgrading_an_old_database_keeps_every_row_on_postgres(engine, revision_0001):
     with engine.begin() as c:
         c.execute(text("DROP SCHEMA public CASCADE"))
         c.execute(text("CREATE SCHEMA public"))
-    fill_at_revision_0001(engine)
+    revision_0001.fill(engine)
     init_db(engine)
-    assert row_counts(engine) == ROWS_0001
+    assert revision_0001.counts(engine) == revision_0001.rows
 
 
 def test_every_migration_downgrades_and_the_chain_upgrades_again_on_postgres(engine, downgrade_db):
