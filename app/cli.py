@@ -54,13 +54,17 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="person source: simulated[:PROFILE], ros (OpenNI on /tf), udp:PORT, websocket:PORT (ws:PORT) "
         "or recording:PATH (file:PATH; jsonl or csv)",
     )
+    _add_coarse(p)
+    _add_hardware_options(p)
+    p.set_defaults(_impl="app.ui.run:main")
+
+
+def _add_coarse(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--coarse",
         action="store_true",
         help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
     )
-    _add_hardware_options(p)
-    p.set_defaults(_impl="app.ui.run:main")
 
 
 def _add_hardware_options(p: argparse.ArgumentParser) -> None:
@@ -165,11 +169,7 @@ def _add_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
         help="database URL to store the episodes in (default: an in-memory SQLite database)",
     )
     p.add_argument("--workers", type=int, default=2, help="processes running trials in parallel (table1)")
-    p.add_argument(
-        "--coarse",
-        action="store_true",
-        help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
-    )
+    _add_coarse(p)
     add_protocol_arguments(p)
     p.set_defaults(_impl="app.experiments.cli:main")
 

@@ -204,15 +204,25 @@ class PhaseChanged(EpisodeEvent):
 
 
 @dataclass(frozen=True)
-class UserStopped(EpisodeEvent):
+class TrackingEvent(EpisodeEvent):
+    """What the vision module says of the person from now on (the shape of four events)."""
+
+    tracking: ClassVar[str] = ""
+    """The tracking state the operator sees from now on: "stopped", "moving", "lost" or "tracked"."""
+
+
+@dataclass(frozen=True)
+class UserStopped(TrackingEvent):
     kind: ClassVar[str] = "user_stopped"
+    tracking: ClassVar[str] = "stopped"
     parts: Mapping[str, Sequence[float]] = field(default_factory=dict)
     """part -> [x, y, z, yaw] where the user stopped."""
 
 
 @dataclass(frozen=True)
-class UserMoving(EpisodeEvent):
+class UserMoving(TrackingEvent):
     kind: ClassVar[str] = "user_moving"
+    tracking: ClassVar[str] = "moving"
 
 
 @dataclass(frozen=True)
@@ -236,13 +246,15 @@ class ConstraintChanged(EpisodeEvent):
 
 
 @dataclass(frozen=True)
-class TrackerLost(EpisodeEvent):
+class TrackerLost(TrackingEvent):
     kind: ClassVar[str] = "tracker_lost"
+    tracking: ClassVar[str] = "lost"
 
 
 @dataclass(frozen=True)
-class TrackerBack(EpisodeEvent):
+class TrackerBack(TrackingEvent):
     kind: ClassVar[str] = "tracker_back"
+    tracking: ClassVar[str] = "tracked"
 
 
 @dataclass(frozen=True)

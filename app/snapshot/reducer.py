@@ -214,23 +214,8 @@ def _(e: ev.ScreenShown, s: Snapshot) -> Snapshot:
 
 
 @_event.register
-def _(e: ev.UserStopped, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, tracking="stopped")
-
-
-@_event.register
-def _(e: ev.UserMoving, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, tracking="moving")
-
-
-@_event.register
-def _(e: ev.TrackerLost, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, tracking="lost")
-
-
-@_event.register
-def _(e: ev.TrackerBack, s: Snapshot) -> Snapshot:
-    return replace(s, line=e.line, tracking="tracked")
+def _(e: ev.TrackingEvent, s: Snapshot) -> Snapshot:  # user stopped or moving, tracker lost or back
+    return replace(s, line=e.line, tracking=e.tracking)
 
 
 @_event.register

@@ -121,3 +121,17 @@ def test_payloads_round_trip_and_damage_is_reported(person_grid):
         trajectory_from_payload({"waypoints": [[0] * 7]})
     with pytest.raises(InvalidInputError, match="grid is incomplete or damaged"):
         grid_from_payload({**grid_payload(grid), "bits": "AAAA"})
+
+
+@pytest.mark.parametrize(
+    ("event", "tracking"),
+    [
+        (ev.UserStopped(1.0, "A2.8"), "stopped"),
+        (ev.UserMoving(1.0, "A2.8"), "moving"),
+        (ev.TrackerLost(1.0, "A2.8"), "lost"),
+        (ev.TrackerBack(1.0, "A2.8"), "tracked"),
+    ],
+)
+def test_each_tracking_event_sets_the_tracking_state_the_operator_sees(event, tracking):
+    after = reduce(Snapshot(), event)
+    assert (after.tracking, after.line) == (tracking, "A2.8")
