@@ -13,10 +13,15 @@ see.
 
 from __future__ import annotations
 
+from dataclasses import fields
+from pathlib import Path
+
 import pytest
 
 from app.engine import events as ev
+from app.engine.episode import EpisodeSettings
 from app.engine.ports import RobotFaultReport
+from app.engine.vocabulary import HALT_REASONS, OUTCOMES
 from app.learning.constraints import ConstraintModel
 from app.tasks.loader import load_template
 
@@ -199,3 +204,18 @@ def test_a_transient_fault_that_lasts_robot_lost_timeout_s_ends_the_episode(engi
     r.until_done()
     assert r.episode.outcome == "robot_fault"
     assert r.finished.t == pytest.approx(13.0, abs=0.25)
+
+
+def test_every_outcome_halt_reason_and_timeout_of_the_engine_has_a_test_here():
+    """The vocabulary (app/engine/vocabulary.py) and the settings are the lists: a new outcome,
+    halt reason or timeout fails here until a test above asserts it."""
+    source = Path(__file__).read_text(encoding="utf-8")
+    timeouts = [
+        f.name
+        for f in fields(EpisodeSettings)
+        if f.name.endswith(("_timeout_s", "_message_s", "max_duration_s"))
+    ]
+    missing = [f"outcome {o}" for o in OUTCOMES if f'outcome == "{o}"' not in source]
+    missing += [f"halt {h}" for h in HALT_REASONS if f'why == "{h}"' not in source]
+    missing += [f"timeout {t}" for t in timeouts if f"{t}=" not in source]
+    assert len(timeouts) >= 6 and not missing, missing

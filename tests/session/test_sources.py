@@ -27,6 +27,16 @@ def _runner(sim_world):
     return _runner
 
 
+@pytest.fixture
+def udp_runner(_runner):
+    """A session on a live UDP tracker (any free port) whose episode for "tall" has started."""
+    runner = _runner()
+    runner.choose_source(SourceSpec("udp", port=0))
+    runner.put(StartEpisode(profile="tall"))
+    runner.step_for(1 / 30)
+    return runner
+
+
 def test_source_specs_from_the_command_line_and_their_errors():
     assert SourceSpec.parse("simulated:short_wheelchair").profile == "short_wheelchair"
     assert SourceSpec.parse("udp:9100") == SourceSpec("udp", port=9100)
@@ -59,13 +69,10 @@ def test_a_recording_plays_at_1x_on_the_session_clock(kinect2_recording):
     assert all(100.0 < f["t"] <= 101.0 for f in one_second)
 
 
-def test_a_live_udp_tracker_drives_the_episode_and_its_rejects_and_loss_are_shown(person_joints, _runner):
-    runner = _runner()
-    runner.choose_source(SourceSpec("udp", port=0))
+def test_a_live_udp_tracker_drives_the_episode_and_its_rejects_and_loss_are_shown(person_joints, udp_runner):
+    runner = udp_runner
     port = runner.source.port
     assert port > 0 and "UDP port" in runner.source.label
-    runner.put(StartEpisode(profile="tall"))
-    runner.step_for(1 / 30)
     joints = person_joints(x=1.2)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
         tx.sendto(b"not a frame", ("127.0.0.1", port))
@@ -91,12 +98,8 @@ def test_a_live_udp_tracker_drives_the_episode_and_its_rejects_and_loss_are_show
     runner.stop()
 
 
-def test_a_burst_on_the_live_port_shows_the_dropped_oldest_frames(person_joints, _runner):
-    runner = _runner()
-    runner.choose_source(SourceSpec("udp", port=0))
-    port = runner.source.port
-    runner.put(StartEpisode(profile="tall"))
-    runner.step_for(1 / 30)
+def test_a_burst_on_the_live_port_shows_the_dropped_oldest_frames(person_joints, udp_runner):
+    runner, port = udp_runner, udp_runner.source.port
     joints = person_joints(x=1.2)
     live = runner._live
     n = live._max_queue + 50  # more than the queue holds before the next tick
@@ -119,12 +122,8 @@ def test_a_burst_on_the_live_port_shows_the_dropped_oldest_frames(person_joints,
     runner.stop()
 
 
-def test_hostile_datagrams_on_the_live_port_are_counted_and_the_session_goes_on(person_joints, _runner):
-    runner = _runner()
-    runner.choose_source(SourceSpec("udp", port=0))
-    port = runner.source.port
-    runner.put(StartEpisode(profile="tall"))
-    runner.step_for(1 / 30)
+def test_hostile_datagrams_on_the_live_port_are_counted_and_the_session_goes_on(person_joints, udp_runner):
+    runner, port = udp_runner, udp_runner.source.port
     joints = person_joints(x=1.2)
     hostile = [
         b"[" * 30_000 + b"]" * 30_000,  # nested too deep to parse (one datagram: < 64 kB)
