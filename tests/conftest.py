@@ -41,15 +41,12 @@ def _poll_every(ms: int) -> None:
     except ImportError:
         return
     wait = Page.wait_for_function
-    if getattr(wait, "polls_every_ms", None) is not None:
-        return
 
     @functools.wraps(wait)
     def wait_for_function(self, expression, *, arg=None, timeout=None, polling=ms):
         return wait(self, expression, arg=arg, timeout=timeout, polling=polling)
 
-    wait_for_function.polls_every_ms = ms  # type: ignore[attr-defined]
-    Page.wait_for_function = wait_for_function  # type: ignore[method-assign]
+    pytest.MonkeyPatch().setattr(Page, "wait_for_function", wait_for_function)  # for the whole run
 
 
 _poll_every(POLL_MS)

@@ -58,7 +58,7 @@ def test_rrt_connect_starved_mid_search_finds_the_path_a_quiet_host_finds():
     assert starved.elapsed_ms > 500 and starved.cpu_ms < 500 and starved.budget_hit is None
 
 
-def test_ik_starved_mid_search_goes_on_to_a_solution(goal_at):
+def test_ik_starved_mid_search_goes_on_to_a_solution(goal_at, monkeypatch):
     from app.robot.collision import CollisionChecker
     from app.robot.ik import IKSettings, IKSolver
     from app.robot.model import default_baxter
@@ -77,7 +77,7 @@ def test_ik_starved_mid_search_goes_on_to_a_solution(goal_at):
             return False
         return real(qq)
 
-    checker.is_valid = slow_first  # type: ignore[method-assign]
+    monkeypatch.setattr(checker, "is_valid", slow_first)
     solver = IKSolver(default_baxter().arm("right"), checker, IKSettings(table_seeds=0, time_budget_s=0.05))
     res = solver.solve(goal, seed=1)
     assert res.ok, res.message

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.body.parts import BodyPartPose, BodyState
+from app.body.parts import BodyPartPose, BodyState, check_part
 from app.errors import InvalidInputError, UnknownNameError
 from app.expectation import Expectation, verify_expectation
 from app.geometry import Pose, quat_from_axis_angle, quat_from_yaw, quat_multiply
@@ -30,7 +30,7 @@ def _body(person_joints):
 def _expect(body: BodyState, part: str, dx=0.0, dy=0.0, dz=0.0, yaw=0.0, tol=TOL) -> Expectation:
     p = body[part]
     pose = Pose(p.position + [dx, dy, dz], quat_multiply(quat_from_yaw(yaw), p.quat))
-    return Expectation(BodyPartPose(part, pose), tol)  # type: ignore[arg-type]
+    return Expectation(BodyPartPose(check_part(part), pose), tol)
 
 
 def test_a_user_where_expected_meets_every_expectation(_body):

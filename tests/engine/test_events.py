@@ -1,6 +1,7 @@
 """Events turn into (kind, payload) for storage and back for replay, unchanged."""
 
 import json
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -49,9 +50,9 @@ def test_an_events_values_cannot_be_changed_by_a_consumer_and_survive_pickling()
     q0["left"][0] = 1.0  # the caller's own list: the event kept a copy
     assert e.q0["left"][0] == 0.0 and e.constraints == ("head.x > 0.9",)
     with pytest.raises(TypeError, match="read-only"):
-        e.known[0]["part"] = "torso"  # type: ignore[index]
+        cast(Any, e.known[0])["part"] = "torso"  # typed read-only: tried anyway
     with pytest.raises(AttributeError):
-        e.q0["left"].append(1.0)  # type: ignore[attr-defined]
+        cast(Any, e.q0["left"]).append(1.0)
     stopped = ev.UserStopped(1.0, "A1.3", parts={"head": np.array([0.9, 0.0, 1.6, 0.0])})
     with pytest.raises(ValueError):
         stopped.parts["head"][0] = 0.0

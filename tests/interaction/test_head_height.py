@@ -22,13 +22,17 @@ from app.tasks.loader import load_template
 from app.vision.camera import load_camera
 
 
-def fake_sets(serving: set[BodySize]):
-    """P with one feasible placement for the sizes in ``serving``, none for every other size."""
-    asked: list[BodySize] = []
+class fake_sets:  # noqa: N801 - used as the function it stands for
+    """P with one feasible placement for the sizes in ``serving``, none for every other size;
+    ``asked``: the sizes asked for, in order."""
 
-    def sets(template: str, body: BodySize) -> FeasibleSet:
-        asked.append(body)
-        ok = body in serving
+    def __init__(self, serving: set[BodySize]) -> None:
+        self.serving = serving
+        self.asked: list[BodySize] = []
+
+    def __call__(self, template: str, body: BodySize) -> FeasibleSet:
+        self.asked.append(body)
+        ok = body in self.serving
         return FeasibleSet(
             template,
             body,
@@ -38,9 +42,6 @@ def fake_sets(serving: set[BodySize]):
             np.array([ok]),
             np.zeros((1, 4, 4)),
         )
-
-    sets.asked = asked  # type: ignore[attr-defined]
-    return sets
 
 
 def tall():

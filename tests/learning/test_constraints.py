@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -54,7 +56,7 @@ def test_unknown_part_or_axis_lists_the_valid_ones():
     with pytest.raises(UnknownNameError, match="yaw"):
         Constraint("head", "pitch", ">", 0.1)
     with pytest.raises(InvalidInputError):
-        Constraint("head", "x", ">=", 0.1)  # type: ignore[arg-type]
+        Constraint("head", "x", cast(Any, ">="), 0.1)
     with pytest.raises(InvalidInputError):
         Constraint("head", "x", ">", float("nan"))
 
@@ -154,7 +156,7 @@ def test_the_papers_rule_teaches_every_part_of_the_request_where_it_stopped(
 def test_unknown_inference_rule_lists_the_valid_ones(stopped_short):
     req, stop = stopped_short("forwards", 0.3, 0.0)
     with pytest.raises(InvalidInputError, match="shortfall, every-part"):
-        ConstraintModel().infer(req, None, stop, rule="all")  # type: ignore[arg-type]
+        ConstraintModel().infer(req, None, stop, rule=cast(Any, "all"))
 
 
 def test_parts_the_vision_reports_as_met_are_skipped(stopped_short):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 import pytest
 
@@ -148,9 +150,9 @@ def test_malformed_environments_raise(checker):
     with pytest.raises(InvalidInputError, match="frame"):
         checker.set_environment(OccupancyGrid(np.zeros((3, 3)), frame="camera"))
     with pytest.raises(InvalidInputError):
-        checker.set_environment(np.zeros((3, 3)))  # type: ignore[arg-type]
+        checker.set_environment(cast(Any, np.zeros((3, 3))))  # points, not an OccupancyGrid
     with pytest.raises(InvalidInputError):
-        checker.set_environment_pose(np.eye(4))  # type: ignore[arg-type]
+        checker.set_environment_pose(cast(Any, np.eye(4)))  # a matrix, not a Pose
     with pytest.raises(InvalidInputError):
         OccupancyGrid(np.array([[0.0, np.nan, 1.0]]))
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -174,7 +175,7 @@ def test_bad_input_is_rejected(solver, goal_at):
     with pytest.raises(InvalidInputError, match="left arm"):
         solver.solve(PoseGoal("left", Pose(np.array([0.5, 0.3, 1.0])), HAT_TOL))
     with pytest.raises(InvalidInputError, match="PoseGoal"):
-        solver.solve(Pose(np.array([0.5, 0.3, 1.0])))  # type: ignore[arg-type]
+        solver.solve(cast(Any, Pose(np.array([0.5, 0.3, 1.0]))))  # a Pose where a PoseGoal belongs
     with pytest.raises(InvalidInputError, match="q_hint"):
         solver.solve(goal_at(np.zeros(7)), q_hint=np.zeros(6))
     with pytest.raises(InvalidInputError, match="q_hint"):

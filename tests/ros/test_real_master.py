@@ -211,7 +211,9 @@ def test_the_app_runs_an_episode_on_ros_hardware(master, standin, tmp_path):
             *("--headless-seconds", "120", "--port", "0", "--coarse", "--db", f"sqlite:///{db}"),
         )
         lines: list[str] = []
-        reader = threading.Thread(target=lambda: lines.extend(p.stdout), daemon=True)  # type: ignore[arg-type]
+        stdout = p.stdout
+        assert stdout is not None
+        reader = threading.Thread(target=lambda: lines.extend(stdout), daemon=True)
         reader.start()
         while p.poll() is None and not _acted(_kinds(db)):
             time.sleep(0.5)

@@ -53,7 +53,9 @@ def test_the_persons_screen_shows_the_request_events_text(browser_page, tmp_path
     app = live_app("--port", str(free_port()), "--headless-seconds", str(LONG_S + 60), *args)
     try:
         app.url(timeout_s=120)  # printed after the screen's URL
-        screen_url = re.search(r"Person's screen: (http://\S+)", app.output).group(1)  # type: ignore[union-attr]
+        shown = re.search(r"Person's screen: (http://\S+)", app.output)
+        assert shown is not None, app.output
+        screen_url = shown.group(1)
         page = browser_page
         page.set_viewport_size({"width": 1024, "height": 600})
         page.goto(screen_url, timeout=120_000)

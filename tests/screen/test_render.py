@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 import pytest
 
@@ -85,4 +87,4 @@ def test_bad_sizes_are_refused(bad):
 
 def test_bad_text_type_is_refused():
     with pytest.raises(InvalidInputError, match="string or a ScreenState"):
-        render_prompt(42)  # type: ignore[arg-type]
+        render_prompt(cast(Any, 42))

@@ -19,7 +19,7 @@ from app.replay.loader import EpisodeReplay
 from app.snapshot import ARMS, Snapshot, final_snapshot, record_items, reduce, stored_events
 from app.storage import episodes as ep_store
 from app.storage.db import create_engine_for
-from app.storage.models import EpisodeRow
+from app.storage.models import EpisodeRow, row_id
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN = """
@@ -61,7 +61,7 @@ def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
         episodes = session.exec(select(EpisodeRow)).all()
         assert episodes, "something was committed before the kills"
         for row in episodes:
-            record = ep_store.load_episode(session, int(row.id))  # type: ignore[arg-type]
+            record = ep_store.load_episode(session, row_id(row))
             seqs = [e.seq for e in record.events]
             assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
             if not record.events:
@@ -70,7 +70,7 @@ def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
             s = final_snapshot(record_items(stored_events(record.events), record.frames))
             assert s.started and s.user == "short_wheelchair", "a cut-off record still replays"
             scaled += _speed_record_is_gapless(stored_events(record.events))
-            replay = EpisodeReplay(session, int(row.id))  # type: ignore[arg-type]
+            replay = EpisodeReplay(session, row_id(row))
             end = replay.at(replay.duration)
             if row.outcome is not None:  # finished, or killed and marked interrupted by a later start
                 assert end.outcome == row.outcome, "the replay ends in the stored outcome"

@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from app.body.parts import BodyPartName
 from app.body.person import ArmPose, Placement
 from app.clock import SimulatedClock, WallClock
 from app.errors import InvalidInputError
-from app.requests import RepositioningRequest
+from app.requests import Action, RepositioningRequest
 from app.simuser.profile import load_profile
 from app.simuser.user import SimulatedUser
 from app.vision.camera import load_camera
@@ -61,8 +62,8 @@ class Watch:
         return self.vision.body.value(part, axis)
 
 
-def request(action: str, amount: float, part: str = "torso") -> RepositioningRequest:
-    return RepositioningRequest(action, amount, part, (), f"{action} {amount}")  # type: ignore[arg-type]
+def request(action: Action, amount: float, part: BodyPartName = "torso") -> RepositioningRequest:
+    return RepositioningRequest(action, amount, part, (), f"{action} {amount}")
 
 
 EIGHT = [

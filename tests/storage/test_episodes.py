@@ -139,7 +139,8 @@ def test_a_killed_writer_loses_nothing_committed_and_never_the_file(tmp_path):
     )
     try:
         last = -1
-        for line in proc.stdout:  # type: ignore[union-attr]
+        assert proc.stdout is not None
+        for line in proc.stdout:
             last = int(line)
             if last >= 150:
                 break

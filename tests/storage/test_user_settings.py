@@ -7,6 +7,7 @@ import random
 import signal
 import subprocess
 import sys
+from typing import Any, cast
 
 import pytest
 from sqlalchemy import text
@@ -46,7 +47,7 @@ def test_a_bad_tolerance_is_refused_and_changes_nothing(engine):
         u = create_user(s, "bob")
         for bad in (0.001, 0.5, float("nan"), "25 mm", True):
             with pytest.raises(InvalidInputError, match="stillness tolerance"):
-                set_stillness_tolerance(s, u, bad, who="dr_lee", why="")  # type: ignore[arg-type]
+                set_stillness_tolerance(s, u, cast(Any, bad), who="dr_lee", why="")
         with pytest.raises(InvalidInputError, match="who"):
             set_stillness_tolerance(s, u, 0.03, who=" ", why="")
         with pytest.raises(UnknownNameError, match="bob"):
@@ -86,7 +87,8 @@ def test_killed_writers_lose_no_audit_row_and_never_the_file(tmp_path):
         )
         stop_after = rng.randint(20, 120)
         try:
-            for line in proc.stdout:  # type: ignore[union-attr]
+            assert proc.stdout is not None
+            for line in proc.stdout:
                 done = int(line) + 1
                 if done % 1000 >= stop_after % 1000 and rng.random() < 0.3:
                     break

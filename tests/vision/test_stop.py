@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.body.parts import BODY_PARTS, BodyPartPose, BodyState
+from app.body.parts import BODY_PARTS, BodyPartPose, BodyState, check_part
 from app.errors import InvalidInputError, UnknownNameError
 from app.geometry import Pose, quat_from_axis_angle
 from app.vision.pipeline import VisionPipeline
@@ -21,7 +21,7 @@ EPS_M, EPS_RAD, GAMMA, MAX_GAP = 0.0405, math.radians(10.5), 0.5, 0.2
 
 
 def _state(t: float, poses: dict[str, tuple[np.ndarray, np.ndarray]]) -> BodyState:
-    parts = {p: BodyPartPose(p, Pose(pos, q)) for p, (pos, q) in poses.items()}  # type: ignore[arg-type]
+    parts = {p: BodyPartPose(check_part(p), Pose(pos, q)) for p, (pos, q) in poses.items()}
     return BodyState(t, parts, 0.0)
 
 
