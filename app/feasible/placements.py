@@ -272,9 +272,9 @@ def _no_bar() -> None:
 
 
 def _tqdm_progress(total: int, desc: str) -> tuple[ProgressFn, Callable[[], None]]:
-    from tqdm import tqdm
+    from app.progress import progress_bar
 
-    bar = tqdm(
+    bar = progress_bar(
         total=total,
         desc=desc,
         unit="placement",
@@ -372,6 +372,8 @@ class _PlacementChecker:
         # per pass (quick, thorough) and goal: placements it failed at so far (the goals that fail
         # most are asked first; the two passes fail on different goals)
         self._failures = {False: [0] * len(self.local_goals), True: [0] * len(self.local_goals)}
+        self._last_failed: dict[bool, int | None] = {False: None, True: None}
+        self._failed_at: dict[int, int] = {}  # placement -> the goal it failed at last
         self._poses = self._goal_poses()
 
     def _goal_poses(self) -> tuple[np.ndarray, np.ndarray]:
@@ -457,19 +459,34 @@ class _PlacementChecker:
                 return False
         solvers = self.thorough if thorough else self.quick
         qs: list[np.ndarray] = [np.empty(0)] * len(self.local_goals)
-        failures = self._failures[thorough]
+        pos, quat = self._poses
         # Each goal's solve depends on the goal, the seed and its hint only, so the order they are
         # asked in changes no answer, only how soon a placement that fails is given up on.
-        for k in sorted(range(len(qs)), key=lambda k: -failures[k]):
-            goal = self.goal_at(k, i)
+        for k in self._order(i, thorough):
+            goal = self.local_goals[k]
+            solver = solvers[goal.arm]
+            target = solver.target_of(pos[k, i], quat[k, i], goal.tolerance)
             q_hint = hint[k] if hint is not None and k < len(hint) else None
-            res = solvers[goal.arm].solve(goal, seed=self.params.ik_seed, q_hint=q_hint)
-            if res.status != "ok" or res.q is None:
-                failures[k] += 1
+            q = solver.find(target, self.params.ik_seed, q_hint, slot=k)
+            if q is None:
+                self._failures[thorough][k] += 1
+                self._failed_at[i] = self._last_failed[thorough] = k
                 return False
-            qs[k] = res.q
+            qs[k] = q
         self.solutions[i] = qs
         return True
+
+    def _order(self, i: int, thorough: bool) -> list[int]:
+        """The goals in the order to ask them at placement i: the one that failed there before
+        (in the quick pass), the one that failed last in this pass (at a neighbour: the lattice is
+        visited in order), then those that failed most."""
+        failures = self._failures[thorough]
+        order = sorted(range(len(failures)), key=lambda k: -failures[k])
+        for k in (self._last_failed[thorough], self._failed_at.get(i)):
+            if k is not None:
+                order.remove(k)
+                order.insert(0, k)
+        return order
 
 
 def _neighbours(i: int, shape: tuple[int, int, int]) -> list[int]:
@@ -548,8 +565,10 @@ class _Workers:
     """The build's worker processes (forked once, after the checker is built: they inherit it), or
     none: then every job runs here. Jobs' answers do not depend on where they run."""
 
-    def __init__(self, workers: int):
+    def __init__(self, workers: int, timeout_s: float = WORKER_TIMEOUT_S):
         self.n = workers
+        self.timeout_s = timeout_s
+        """[s] how long a worker may go without answering before it is taken as stuck."""
         self._pool: Any = None
 
     def __enter__(self) -> _Workers:
@@ -579,19 +598,34 @@ class _Workers:
         return self._answers(fn, jobs)
 
     def _answers(self, fn: Callable[[Any], Any], jobs: list[Any]) -> Any:
-        """The workers' answers in order; a worker silent for ``WORKER_TIMEOUT_S`` is killed and
-        the jobs left are done here (the same answers: a job's answer does not depend on where)."""
+        """The workers' answers in order; a worker silent for ``timeout_s`` is killed and the
+        jobs left are done here (the same answers: a job's answer does not depend on where)."""
         results = self._pool.imap(fn, jobs)
         for k, job in enumerate(jobs):
             try:
-                yield results.next(timeout=WORKER_TIMEOUT_S)
+                yield results.next(timeout=self.timeout_s)
             except mp_timeout():
-                for p in list(getattr(self._pool, "_pool", ())):
-                    p.kill()  # no terminate(): its join can wait on the stuck worker
-                self._pool = None
+                self._abandon()
                 yield fn(job)
                 yield from map(fn, jobs[k + 1 :])
                 return
+
+    def _abandon(self) -> None:
+        """Kill the workers and leave the pool: no terminate(), whose join can wait for ever (a
+        killed worker may die holding the task queue's lock, which terminate() takes). Its
+        handler threads are told to end first: the worker handler would fork new workers in place
+        of the killed ones, the result handler wait for ever for the answers they owed."""
+        import multiprocessing.pool as mpp
+
+        pool, self._pool = self._pool, None
+        for handler in (pool._worker_handler, pool._result_handler):
+            handler._state = mpp.TERMINATE
+        pool._change_notifier.put(None)  # wakes the worker handler to see it (it then ends the rest)
+        for p in list(pool._pool):
+            p.kill()
+        pool._cache.clear()  # the answers the killed workers owed will not come
+        pool._state = mpp.TERMINATE
+        pool._terminate.cancel()  # the terminate() it would run at exit
 
 
 def _quick_pass(
@@ -668,6 +702,7 @@ def _check_placements(
     progress: ProgressFn | None,
     workers: int,
     candidates: np.ndarray | None = None,
+    worker_timeout_s: float = WORKER_TIMEOUT_S,
 ) -> np.ndarray:
     """Coarse to fine, then the frontier, over ``candidates`` (a mask; default all).
 
@@ -677,7 +712,8 @@ def _check_placements(
        are not checked); 3. thorough retries (more restarts, hinted by a feasible
        neighbour's solution) on failed cells next to feasible ones, until the
        set stops growing. Every step runs in ``workers`` processes, with the
-       answers of running it in one (:func:`_frontier_round`).
+       answers of running it in one (:func:`_frontier_round`). A worker silent for
+       ``worker_timeout_s`` is killed and the jobs left run here (:class:`_Workers`).
     """
     n, shape = params.n_candidates, (params.n_x, params.n_y, params.n_yaw)
     ix, iy, _ = np.unravel_index(np.arange(n), shape)
@@ -693,7 +729,7 @@ def _check_placements(
 
     checker = _checker_for(template_name, body, params)  # before the pool forks: its workers inherit it
     try:
-        with _Workers(workers) as pool:
+        with _Workers(workers, worker_timeout_s) as pool:
             solutions = _quick_pass(jobs(coarse), pool, progress, 0, n)
             ok_coarse = np.zeros(shape, dtype=bool)
             ok_coarse.ravel()[list(solutions)] = True

@@ -147,7 +147,7 @@ class IKSolver:
         self.R_wb = arm_model.T_world_base.rotation
         self.p_wb = np.asarray(arm_model.T_world_base.position)
         self._base_turned = not np.allclose(self.R_wb, np.eye(3), atol=1e-12)  # Baxter's is not: skip R
-        self._last_hint: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._hints: dict[int | None, tuple[bytes, np.ndarray, np.ndarray]] = {}  # see _hint
         self.shoulder, self.reach = _reach(arm_model)
         if seed_table is None and settings.table_seeds > 0:
             baxter = checker.baxter if checker is not None else default_baxter()
@@ -156,25 +156,79 @@ class IKSolver:
         if self.table is not None and settings.table_seeds > 0:  # load the compiled first attempt now,
             p, R, _ = self.kernel.placement(arm_model.home)  # not inside a timed solve (0.2 s to seconds)
             quat = np.array([0.0, 0.0, 0.0, 1.0])
-            self._first_attempt(Target(p, R, quat, np.ones(3), np.full(4, 2.0), np.zeros(3)), arm_model.home)
+            hint = (arm_model.home.copy(), self.kernel.features(arm_model.home))
+            self._first_attempt(Target(p, R, quat, np.ones(3), np.full(4, 2.0), np.zeros(3)), hint)
 
     def solve(self, goal: PoseGoal, seed: int = 0, q_hint: np.ndarray | None = None) -> IKResult:
         """A collision-free configuration whose gripper pose satisfies ``goal``, or why there is none."""
         t0 = time.perf_counter()
         budget = Budget(self.settings.time_budget_s)  # CPU time of this thread, capped in wall time
         self._check(goal, q_hint)
-        s = self.settings
         target = self._target(goal)
-        d = target.p - self.shoulder
-        dist, slack = math.sqrt(d @ d), math.sqrt(target.tol_p @ target.tol_p)
-        if dist > self.reach + slack:
-            msg = f"goal is {dist:.2f} m from the {self.arm.arm} shoulder; the arm reaches {self.reach:.2f} m"
+        if not self._within_reach(target):
+            d = target.p - self.shoulder
+            reach = f"the arm reaches {self.reach:.2f} m"
+            msg = f"goal is {math.sqrt(d @ d):.2f} m from the {self.arm.arm} shoulder; {reach}"
             return self._fail("out_of_reach", goal, None, 0, 0, t0, msg)
+        q, best_q, iterations, attempts, collided = self._search(target, seed, q_hint, budget, None)
+        if q is not None:
+            k = self.kernel
+            pose = Pose.computed(k.position_world, k.quat_world)
+            return IKResult("ok", q, k.errors.copy(), iterations, attempts - 1, _ms(t0), "solved", pose)
+        if collided:
+            msg = f"all {collided} solutions found collide (with the robot or the person)"
+            return self._fail("in_collision", goal, best_q, iterations, attempts - 1, t0, msg)
+        if best_q is not None:
+            q_free, ok, _ = self.kernel.run(best_q, target, clamp=False)
+            if ok and not self.arm.within_limits(q_free):
+                msg = "the pose is reachable only outside the joint limits"
+                return self._fail("joint_limits", goal, best_q, iterations, attempts - 1, t0, msg)
+        msg = f"no solution within tolerance in {attempts} attempts (out of reach or too twisted)"
+        return self._fail("out_of_reach", goal, best_q, iterations, attempts - 1, t0, msg)
+
+    def find(
+        self, target: Target, seed: int = 0, q_hint: np.ndarray | None = None, slot: int | None = None
+    ) -> np.ndarray | None:
+        """The ``q`` :meth:`solve` returns for the goal of ``target`` (:meth:`target_of`), or None
+        where it fails: the same search, without checking the input again, the result's report
+        or the diagnosis of a failure. For a caller that asks thousands of times and needs only
+        the answer (the feasible set). ``slot``: which of the caller's goals this is; the hint's
+        features are remembered per slot (a caller that alternates between goals, each with its
+        own hint, would otherwise compute them for every call).
+        """
+        budget = Budget(self.settings.time_budget_s)
+        if not self._within_reach(target):
+            return None
+        return self._search(target, seed, q_hint, budget, slot)[0]
+
+    def target_of(self, position: np.ndarray, quat: np.ndarray, tolerance: np.ndarray) -> Target:
+        """The kernel's target of a goal at ``position`` (3,), ``quat`` (4,) in world, ``tolerance`` (7,)."""
+        tol = tolerance
+        quat = np.array(quat, dtype=float)  # a writable copy: one compiled signature
+        R_world = pin.Quaternion(quat).matrix()  # 20x faster than Pose.rotation
+        p = position - self.p_wb
+        if self._base_turned:
+            p, R_world = self.R_wb.T @ p, self.R_wb.T @ R_world
+        return Target(p=p, R=R_world, quat_world=quat, tol_p=tol[:3].copy(), tol_q=tol[3:].copy(),
+                      box=self.settings.position_margin * tol[:3])  # fmt: skip
+
+    def _within_reach(self, target: Target) -> bool:
+        """The geometric precheck: the goal no farther from the shoulder than the arm reaches."""
+        d = target.p - self.shoulder
+        return math.sqrt(d @ d) <= self.reach + math.sqrt(target.tol_p @ target.tol_p)
+
+    def _search(
+        self, target: Target, seed: int, q_hint: np.ndarray | None, budget: Budget, slot: int | None
+    ) -> tuple[np.ndarray | None, np.ndarray | None, int, int, int]:
+        """The attempts (see the module): (collision-free solution or None, best attempt's q,
+        Newton steps, attempts, colliding solutions found)."""
+        s = self.settings
         iterations = attempts = collided = 0
         best_q, best_err = None, np.inf
         pending: list[np.ndarray] = []  # swivelled variants of a colliding solution, tried first
-        first = self._first_attempt(target, q_hint)
-        seeds = self._seeds(target, seed, q_hint)
+        hint = self._hint(q_hint, slot) if q_hint is not None else None
+        first = self._first_attempt(target, hint)
+        seeds = self._seeds(target, seed, hint)
         if first is not None:  # (lazily) past the seed the first attempt started from
             seeds = itertools.islice(seeds, 1, None)
         while True:
@@ -188,10 +242,7 @@ class IKSolver:
             attempts += 1
             if ok:
                 if self.checker is None or self.checker.is_valid(q):
-                    k = self.kernel
-                    pose = Pose.computed(k.position_world, k.quat_world)
-                    errors = k.errors.copy()
-                    return IKResult("ok", q, errors, iterations, attempts - 1, _ms(t0), "solved", pose)
+                    return q, best_q, iterations, attempts, collided
                 collided += 1
                 if not from_swivel:
                     pending = self._swivelled(q)
@@ -199,17 +250,7 @@ class IKSolver:
             if err < best_err:
                 best_q, best_err = q, err
             if attempts > s.max_restarts or budget.spent():
-                break
-        if collided:
-            msg = f"all {collided} solutions found collide (with the robot or the person)"
-            return self._fail("in_collision", goal, best_q, iterations, attempts - 1, t0, msg)
-        if best_q is not None:
-            q_free, ok, _ = self.kernel.run(best_q, target, clamp=False)
-            if ok and not self.arm.within_limits(q_free):
-                msg = "the pose is reachable only outside the joint limits"
-                return self._fail("joint_limits", goal, best_q, iterations, attempts - 1, t0, msg)
-        msg = f"no solution within tolerance in {attempts} attempts (out of reach or too twisted)"
-        return self._fail("out_of_reach", goal, best_q, iterations, attempts - 1, t0, msg)
+                return None, best_q, iterations, attempts, collided
 
     def alternatives(
         self, goal: PoseGoal, n: int, near: np.ndarray | None = None, skip: tuple[np.ndarray, ...] = ()
@@ -269,7 +310,7 @@ class IKSolver:
         return out
 
     def _first_attempt(
-        self, target: Target, q_hint: np.ndarray | None
+        self, target: Target, hint: tuple[np.ndarray, np.ndarray] | None
     ) -> tuple[np.ndarray, bool, int] | None:
         """The first attempt as :meth:`_seeds` would start it (hint or nearest table seed), in one
         compiled call (:meth:`NewtonKernel.first_from_table`): (q, satisfied, steps), or None
@@ -277,20 +318,21 @@ class IKSolver:
         """
         if self.table is None or self.settings.table_seeds <= 0:
             return None
-        hint = self._hint(q_hint) if q_hint is not None else None
         k = min(self.settings.table_seeds, FIRST_TABLE_QUERY)
         return self.kernel.first_from_table(self.table, k, target, hint)
 
-    def _hint(self, q_hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The hint within the limits and its gripper's seed features, remembered for the last hint.
+    def _hint(self, q_hint: np.ndarray, slot: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The hint within the limits and its gripper's seed features, remembered per slot.
 
-        A planner passes its start as the hint, often the same (home) request after request.
+        A planner passes its start as the hint, often the same (home) request after request;
+        the feasible set a neighbouring placement's solution per goal (:meth:`find`'s slot).
         """
         key = np.asarray(q_hint, dtype=float).tobytes()
-        if self._last_hint is None or self._last_hint[0] != key:
+        known = self._hints.get(slot)
+        if known is None or known[0] != key:
             hint = np.clip(np.asarray(q_hint, dtype=float), self.arm.lower, self.arm.upper)
-            self._last_hint = (key, hint, self.kernel.features(hint))
-        return self._last_hint[1].copy(), self._last_hint[2]
+            self._hints[slot] = known = (key, hint, self.kernel.features(hint))
+        return known[1].copy(), known[2]
 
     def _check(self, goal: PoseGoal, q_hint: np.ndarray | None) -> None:
         if not isinstance(goal, PoseGoal):
@@ -303,16 +345,11 @@ class IKSolver:
                 raise InvalidInputError(f"q_hint must be 7 finite joint values; got {q_hint!r}")
 
     def _target(self, goal: PoseGoal) -> Target:
-        tol = goal.tolerance
-        quat = np.array(goal.pose.quat, dtype=float)  # a writable copy: one compiled signature
-        R_world = pin.Quaternion(quat).matrix()  # 20x faster than Pose.rotation
-        p = goal.pose.position - self.p_wb
-        if self._base_turned:
-            p, R_world = self.R_wb.T @ p, self.R_wb.T @ R_world
-        return Target(p=p, R=R_world, quat_world=quat, tol_p=tol[:3].copy(), tol_q=tol[3:].copy(),
-                      box=self.settings.position_margin * tol[:3])  # fmt: skip
+        return self.target_of(goal.pose.position, goal.pose.quat, goal.tolerance)
 
-    def _seeds(self, target: Target, seed: int, q_hint: np.ndarray | None) -> Iterator[np.ndarray]:
+    def _seeds(
+        self, target: Target, seed: int, prepared: tuple[np.ndarray, np.ndarray] | None
+    ) -> Iterator[np.ndarray]:
         """The caller's hint and the table's seeds, nearest gripper pose to the goal first; then random.
 
         A hint whose gripper is far from the goal (e.g. the planner's start, the home pose, for a
@@ -323,8 +360,8 @@ class IKSolver:
         tried: list[np.ndarray] = []
         features = pose_features(target.p, target.R)
         hint, hint_d = None, np.inf
-        if q_hint is not None:
-            hint, hint_features = self._hint(q_hint)
+        if prepared is not None:
+            hint, hint_features = prepared[0].copy(), prepared[1]
             e = hint_features - features
             hint_d = math.sqrt(float(e @ e))
         n = self.settings.table_seeds

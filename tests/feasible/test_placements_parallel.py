@@ -10,6 +10,10 @@ lattices of three bodies whose frontiers grow over several rounds.
 
 from __future__ import annotations
 
+import os
+import threading
+import time
+
 import numpy as np
 import pytest
 
@@ -128,3 +132,47 @@ def test_a_process_with_other_threads_builds_without_forking(monkeypatch):
         other.join()
     np.testing.assert_array_equal(beside, alone)
     assert alone.any()
+
+
+_PARENT = os.getpid()
+_THOROUGH_CHUNK = placements._thorough_chunk
+
+
+def _hangs_in_a_worker(job):
+    """The frontier's job, except that in a worker process it never answers (as a worker blocked
+    on a lock held at the fork: no CPU, no end)."""
+    if os.getpid() != _PARENT:
+        threading.Event().wait()
+    return _THOROUGH_CHUNK(job)
+
+
+def _no_alarm(signum, frame):
+    raise AssertionError("the build waited for a stuck worker (no fallback)")
+
+
+def test_a_stuck_worker_is_killed_and_its_jobs_are_done_in_the_process(monkeypatch):
+    """A worker silent for the timeout is killed and the build goes on in the process, with the
+    set of building it there from the start; no worker is left behind."""
+    import multiprocessing as mp
+    import signal
+
+    small = FeasibleSetParams(x_range=(0.6, 1.0), y_range=(-0.3, 0.3), yaw_range_deg=(-20, 20),
+                              n_x=5, n_y=5, n_yaw=2, ik_budget_s=5.0)  # fmt: skip
+    body = BodySize(1.7, False)
+    alone = placements._check_placements("hat", body, small, None, 1)
+    monkeypatch.setattr(placements, "_thorough_chunk", _hangs_in_a_worker)
+    monkeypatch.setattr(placements, "INLINE_CELLS", 1)  # every frontier round in the workers
+    previous = signal.signal(signal.SIGALRM, _no_alarm)
+    signal.alarm(120)  # without the fallback the build would wait for ever: fail instead
+    try:
+        built = placements._check_placements("hat", body, small, None, 2, worker_timeout_s=0.5)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    np.testing.assert_array_equal(built, alone)
+    assert alone.any()
+    deadline = time.monotonic() + 30
+    while (mp.active_children() or threading.active_count() > 1) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not mp.active_children(), "a killed worker's place was taken by a new one"
+    assert threading.active_count() == 1, [t.name for t in threading.enumerate()]

@@ -296,10 +296,33 @@ def test_the_compiled_first_attempt_is_the_generators_first_seed_run(solver, hin
     goal = goal_at(q_goal, tol=HAT_TOL)
     hint = q_goal + 0.01 if hint_at_goal else solver.arm.home
     target = solver._target(goal)
-    q, ok, it = solver._first_attempt(target, hint)
+    prepared = solver._hint(hint)
+    q, ok, it = solver._first_attempt(target, prepared)
     residual = solver.kernel.residual
-    first_seed = next(solver._seeds(target, 0, hint))
+    first_seed = next(solver._seeds(target, 0, prepared))
     assert np.array_equal(first_seed, np.clip(hint, solver.arm.lower, solver.arm.upper)) == hint_at_goal
     q_ref, ok_ref, it_ref = solver.kernel.run(first_seed, target)
     assert ok == ok_ref and it == it_ref and np.array_equal(q, q_ref)
     assert residual == solver.kernel.residual
+
+
+def test_find_answers_as_solve_does_with_hints_per_slot(solver, checker, goal_at):
+    """The feasible set's lean call: solve's q where it succeeds, None where it fails (out of reach,
+    every solution colliding, no convergence), whatever hints came before in other slots."""
+    qs = _reachable_configurations(12, seed=11)
+    goals = [goal_at(q, tol=HAT_TOL) for q in qs]
+    goals.append(PoseGoal("right", Pose(np.array([3.0, -0.3, 1.2])), HAT_TOL, "far"))
+    hints = [None, *qs[:6], *(q + 0.3 for q in qs[6:])]
+    answered = {"ok": 0, "failed": 0}
+    for scene in (False, True):
+        if scene:  # something where the first goals' grippers must go
+            checker.set_primitives(spheres=[(g.pose.position, 0.08) for g in goals[:4]])
+        for k, (goal, hint) in enumerate(zip(goals, hints, strict=True)):
+            ref = solver.solve(goal, seed=3, q_hint=hint)
+            target = solver.target_of(goal.pose.position, goal.pose.quat, goal.tolerance)
+            q = solver.find(target, 3, hint, slot=k % 3)
+            assert (q is None) == (not ref.ok), (k, ref.status)
+            if ref.ok:
+                assert np.array_equal(q, ref.q)
+            answered["ok" if ref.ok else "failed"] += 1
+    assert answered["ok"] >= 12 and answered["failed"] >= 4
