@@ -30,9 +30,9 @@ COARSE = FeasibleSetParams(
 
 
 def _progress(total: int, desc: str):
-    from tqdm import tqdm
+    from app.progress import progress_bar
 
-    return tqdm(
+    return progress_bar(
         total=total, desc=desc, unit="episode", file=sys.stderr, leave=False, disable=not sys.stderr.isatty()
     )
 

@@ -27,6 +27,7 @@ centimetres and degrees with its own seed.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
@@ -136,9 +137,18 @@ def run_specs(
     workers: int = 1,
     on_result: Callable[[TrialResult], None] | None = None,
 ) -> list[TrialResult]:
-    """Run independent trials, in ``workers`` forked processes when more than one."""
+    """Run independent trials, in ``workers`` forked processes when more than one.
+
+    Not forked beside other running threads: a fork copies the locks they hold, and a worker
+    could wait on one for ever (the trials then run here, with the same results: each is seeded).
+    """
+    import threading
+
     results: list[TrialResult] = []
-    if workers <= 1 or len(specs) < 4:
+    beside = [t.name for t in threading.enumerate() if t is not threading.current_thread()]
+    if workers > 1 and beside:
+        print(f"trials run in this process, not in {workers} workers: threads {beside} run", file=sys.stderr)
+    if workers <= 1 or len(specs) < 4 or beside:
         for spec in specs:
             results.append(run_case(world, spec))
             if on_result:

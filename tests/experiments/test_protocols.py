@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 from sqlmodel import Session, select
@@ -38,3 +39,38 @@ def test_taught_is_refused_for_table1_and_a_bad_plan_time_names_the_valid_ones(c
     assert "learning" in capsys.readouterr().err
     assert main(["simulate", "table1", "--plan-time", "later"]) == 2
     assert "none, measured or a number" in capsys.readouterr().err
+
+
+def _fake_trial(world, spec):
+    """A trial's result without running it (which process ran it, and its seed)."""
+    return (os.getpid(), spec)
+
+
+def test_trials_are_not_forked_beside_running_threads(monkeypatch, capsys):
+    """A worker forked beside a running thread can start with a lock that thread held, and wait
+    on it for ever: the trials run in the process then, in order, and it says so."""
+    import multiprocessing.context as ctx
+    import threading
+
+    from app.experiments import protocols as pr
+
+    monkeypatch.setattr(pr, "run_case", _fake_trial)
+    specs = list(range(6))
+    forked = pr.run_specs(object(), specs, workers=2)  # type: ignore[arg-type]
+    assert [s for _, s in forked] == specs
+    assert {pid for pid, _ in forked} != {os.getpid()}, "no thread runs: the trials go to workers"
+
+    def no_fork(*args, **kwargs):
+        raise AssertionError("forked a pool beside a running thread")
+
+    monkeypatch.setattr(ctx.ForkContext, "Pool", no_fork)
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, name="beside", daemon=True)
+    other.start()
+    try:
+        here = pr.run_specs(object(), specs, workers=2)  # type: ignore[arg-type]
+    finally:
+        stop.set()
+        other.join()
+    assert here == [(os.getpid(), s) for s in specs]
+    assert "beside" in capsys.readouterr().err
