@@ -41,11 +41,12 @@ class _Bar(Protocol):
 
 
 def _progress(total: int, desc: str) -> _Bar:
-    from tqdm import tqdm
+    from app.progress import progress_bar
 
-    return tqdm(
+    bar: _Bar = progress_bar(
         total=total, desc=desc, unit="episode", file=sys.stderr, leave=False, disable=not sys.stderr.isatty()
     )
+    return bar
 
 
 def main(args: argparse.Namespace) -> int:
