@@ -42,7 +42,7 @@ from app.snapshot import Snapshot, Tick, reduce
 from app.tasks.loader import load_template
 
 if TYPE_CHECKING:
-    from app.hardware import Hardware
+    from app.hardware import Hardware, HardwareStatus
     from app.vision.camera import CameraModel
 
 FPS = 30.0  # [Hz] the tracker's rate: one engine tick per frame
@@ -106,8 +106,8 @@ class SessionState:
     source_kind: str = "simulated"
     screen_url: str = ""
     """Where the person's screen page is served ("" when it is not)."""
-    hardware: object = None
-    """app.hardware.HardwareStatus of a real robot or ROS tracker, None when all is simulated."""
+    hardware: HardwareStatus | None = None
+    """The real robot's and ROS tracker's status, None when all is simulated."""
 
 
 class SessionRunner:

@@ -10,6 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import viser
+
+from app.ui.widgets.inputs import set_value
+
 BULLET = "\u2022"
 
 
@@ -27,29 +31,29 @@ def fold_password(hidden: str, shown: str) -> str:
 class MaskedText:
     """A text field that shows bullets; :attr:`secret` is what was typed (kept on the server)."""
 
-    def __init__(self, gui, label: str, hint: str = "shown as bullets") -> None:
+    def __init__(self, gui: viser.GuiApi, label: str, hint: str = "shown as bullets") -> None:
         self.secret = ""
         self.field = gui.add_text(label, "", hint=hint)
         self.field.on_update(self._typed)
 
-    def _typed(self, event) -> None:
+    def _typed(self, event: viser.GuiEvent[viser.GuiTextHandle]) -> None:
         if event.client is None:  # our own bullets echoing back
             return
         shown = self.field.value
         self.secret = fold_password(self.secret, shown)
         masked = BULLET * len(self.secret)
         if shown != masked:
-            self.field.value = masked
+            set_value(self.field, masked)
 
     def clear(self) -> None:
         self.secret = ""
-        self.field.value = ""
+        set_value(self.field, "")
 
 
 class LoginForm:
     """Username, password (masked), "Log in"; ``on_login(username, password)`` returns an error or None."""
 
-    def __init__(self, gui, on_login: Callable[[str, str], str | None], note: str = "") -> None:
+    def __init__(self, gui: viser.GuiApi, on_login: Callable[[str, str], str | None], note: str = "") -> None:
         self._gui, self._on_login = gui, on_login
         self.title = gui.add_markdown("## Dressing assistant: log in")
         self.username = gui.add_text("Username", "")
@@ -58,7 +62,13 @@ class LoginForm:
         self.button = gui.add_button("Log in", color="green")
         self.button.on_click(lambda _: self.submit())
         self.message = gui.add_markdown(note)
-        self.handles = [self.title, self.username, self.password, self.button, self.message]
+        self.handles: list[viser.GuiMarkdownHandle | viser.GuiTextHandle | viser.GuiButtonHandle] = [
+            self.title,
+            self.username,
+            self.password,
+            self.button,
+            self.message,
+        ]
 
     def submit(self) -> None:
         self.message.content = "Checking ..."

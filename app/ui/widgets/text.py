@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from app.engine import events as ev
+
+if TYPE_CHECKING:
+    from app.hardware import HardwareStatus
+    from app.session.runner import SessionState
+    from app.snapshot import Snapshot
 
 
 def _event_words(e: ev.EpisodeEvent) -> str:
@@ -46,7 +54,7 @@ def describe_event(e: ev.EpisodeEvent) -> str:
     return f"{e.t:5.1f} s · {e.line} · {_event_words(e)}"
 
 
-def status_markdown(state) -> str:
+def status_markdown(state: SessionState) -> str:
     """Phase, algorithm line, mode, user, requests, time and outcome of a SessionState."""
     s = state.snapshot
     lines = []
@@ -68,12 +76,12 @@ def status_markdown(state) -> str:
     return "  \n".join(lines) or "Starting ..."
 
 
-def events_markdown(events) -> str:
+def events_markdown(events: Sequence[ev.EpisodeEvent]) -> str:
     """The recent events of a snapshot, described, newest last."""
     return "  \n".join(describe_event(e) for e in events) if events else "-"
 
 
-def constraints_markdown(snapshot) -> str:
+def constraints_markdown(snapshot: Snapshot) -> str:
     """Each constraint with its confidence, evidence and whether it is active this round."""
     if not snapshot.constraints:
         return "none learned yet"
@@ -86,7 +94,7 @@ def constraints_markdown(snapshot) -> str:
     return "  \n".join(rows)
 
 
-def hardware_markdown(status) -> str:
+def hardware_markdown(status: HardwareStatus | None) -> str:
     """The real robot and tracker (an app.hardware.HardwareStatus): ok, or what is wrong."""
     if status is None:
         return ""
@@ -107,7 +115,7 @@ def hardware_markdown(status) -> str:
     return robot
 
 
-def source_markdown(state) -> str:
+def source_markdown(state: SessionState) -> str:
     """The person source: what it is, frames/s, rejects with reasons, the last frame's age."""
     src = state.source
     lines = [f"**{src.label or '-'}**"]
