@@ -17,6 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+import viser
 
 from app.body.capsules import capsule_body
 
@@ -82,11 +83,11 @@ def label_text(c: Clearance, what: str) -> str:
 class ClearanceFigure:
     """The clearance line and label under ``root`` of a viser scene."""
 
-    def __init__(self, scene, root: str = "/clearance") -> None:
+    def __init__(self, scene: viser.SceneApi, root: str = "/clearance") -> None:
         self.scene, self.root = scene, root
         self.shown: str | None = None
         """The label drawn last (None: nothing drawn)."""
-        self._label = None
+        self._label: viser.LabelHandle | None = None
 
     def draw(self, c: Clearance | None, what: str = "full speed") -> None:
         if c is None:

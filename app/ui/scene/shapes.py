@@ -12,13 +12,14 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import trimesh
 
+from app.arms import ARM_JOINT_SUFFIXES, ARMS
 from app.body.parts import AXES, BODY_PARTS
 from app.errors import InvalidInputError, UnknownNameError
-from app.robot.model import ARM_JOINT_SUFFIXES, ARMS
 
 OPS = (">", ">=", "<", "<=")
 PLANE_HALF_WIDTH = 0.8  # [m] half extent of a constraint plane along its horizontal span
@@ -41,6 +42,20 @@ class ConstraintShape:
     """(3,) end of the yaw ray [m]; None for planes."""
 
 
+@runtime_checkable
+class ConstraintFields(Protocol):
+    """A constraint given as an object with its four fields (a Constraint, a stored row, ...)."""
+
+    @property
+    def part(self) -> object: ...
+    @property
+    def axis(self) -> object: ...
+    @property
+    def op(self) -> object: ...
+    @property
+    def bound(self) -> object: ...
+
+
 _CONSTRAINT_RE = re.compile(r"^\s*(\w+)\.(\w+)\s*(>=|<=|>|<)\s*([-+0-9.eE]+)\s*$")
 
 
@@ -53,8 +68,8 @@ def parse_constraint(c: object) -> tuple[str, str, str, float]:
         part, axis, op, bound = m.group(1), m.group(2), m.group(3), m.group(4)
     elif isinstance(c, tuple | list) and len(c) == 4:
         part, axis, op, bound = c
-    elif all(hasattr(c, k) for k in ("part", "axis", "op", "bound")):
-        part, axis, op, bound = c.part, c.axis, c.op, c.bound  # type: ignore[attr-defined]
+    elif isinstance(c, ConstraintFields):  # has the four fields (what isinstance checks of a protocol)
+        part, axis, op, bound = c.part, c.axis, c.op, c.bound
     else:
         raise InvalidInputError(f"a constraint is (part, axis, op, bound) or 'head.x > 0.9'; got {c!r}")
     if part not in BODY_PARTS:
@@ -100,7 +115,8 @@ def constraint_shape(c: object, anchor: np.ndarray) -> ConstraintShape:
 
 @cache
 def _unit_sphere() -> trimesh.Trimesh:
-    return trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    sphere: trimesh.Trimesh = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    return sphere
 
 
 def _rotation_z_to(u: np.ndarray) -> np.ndarray:
@@ -111,7 +127,7 @@ def _rotation_z_to(u: np.ndarray) -> np.ndarray:
     if np.linalg.norm(v) < 1e-9:
         return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
     vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + vx + vx @ vx / (1.0 + c)
+    return np.asarray(np.eye(3) + vx + vx @ vx / (1.0 + c))
 
 
 def capsules_mesh(p0: np.ndarray, p1: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -214,4 +230,4 @@ def moved_skeleton(joints: np.ndarray, placement: tuple[float, float, float]) ->
     R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     torso = j[JOINT_INDEX["torso"]] * np.array([1.0, 1.0, 0.0])
     target = np.array([placement[0], placement[1], 0.0])
-    return (j - torso) @ R.T + target
+    return np.asarray((j - torso) @ R.T + target)

@@ -29,11 +29,14 @@ from app.skeleton import BONES, JOINT_INDEX, N_JOINTS
 from app.tasks.goals import PoseGoal
 from app.ui.scene import shapes
 
+SceneTarget = viser.ViserServer | viser.ClientHandle
+"""What a scene draws into: the server's scene, shared by every browser, or one browser's."""
 ROBOT_ROOT = "/robot"
 DISPLAY_LINK = "display"
 DISPLAY_WIDTH = 0.205  # [m] drawn width of the screen image (the display box is 0.218 x 0.16)
 DISPLAY_TILT = np.deg2rad(15.0)  # the URDF tilts the display's visual 15 deg about x
 DISPLAY_OFFSET = 0.003  # [m] image in front of the display's surface
+X_AXIS = np.array([1.0, 0.0, 0.0])
 PERSON_COLOUR = (222, 184, 150)
 GRID_COLOUR = (255, 120, 40)
 GOAL_COLOUR = (40, 200, 90)
@@ -101,7 +104,7 @@ def decimated(urdf: yourdfpy.URDF) -> int:
             if isinstance(g.visual, trimesh.visual.ColorVisuals):
                 best.visual = trimesh.visual.ColorVisuals(best, face_colors=g.visual.main_color)
             else:
-                best.visual = trimesh.visual.TextureVisuals(material=g.visual.material)
+                best.visual = trimesh.visual.TextureVisuals(material=g.visual.material)  # type: ignore[no-untyped-call]  # trimesh leaves it untyped
             urdf.scene.geometry[name] = best
         total += len(best.faces)
     return total
@@ -119,11 +122,11 @@ class CapsuleFigure:
     lengths within a few mm), or the colour changes.
     """
 
-    def __init__(self, scene, root: str, opacity: float | None = None) -> None:
+    def __init__(self, scene: viser.SceneApi, root: str, opacity: float | None = None) -> None:
         self.scene, self.root, self.opacity = scene, root, opacity
         self._shape: np.ndarray | None = None  # (M, 2) length, radius of each capsule's mesh
-        self._colour: tuple[int, int, int] | None = None
-        self._nodes: list = []
+        self._colour: tuple[int, ...] | None = None
+        self._nodes: list[viser.MeshHandle | None] = []
         self.meshes_sent = 0
         """Capsule meshes sent so far (the rest were transforms)."""
 
@@ -137,7 +140,8 @@ class CapsuleFigure:
             self.scene.add_frame(self.root, show_axes=False)
             old, self._nodes = None, [None] * len(body.names)
             self._shape, self._colour = shape.copy(), tuple(colour)
-        extra = {} if self.opacity is None else {"opacity": self.opacity}
+        drawn = self._shape
+        assert drawn is not None  # set here or by an earlier draw
         for i, name in enumerate(body.names):
             position, R = shapes.capsule_pose(body.p0[i], body.p1[i])
             q = wxyz(matrix_to_quat(R))
@@ -145,7 +149,8 @@ class CapsuleFigure:
             if old is not None and node is not None and np.all(np.abs(old[i] - shape[i]) <= REMESH_M):
                 node.position, node.wxyz = position, q
                 continue
-            v, f = shapes.capsules_mesh(np.zeros((1, 3)), [[0.0, 0.0, lengths[i]]], [body.radius[i]])
+            tip, radius = np.array([[0.0, 0.0, lengths[i]]]), body.radius[i : i + 1]
+            v, f = shapes.capsules_mesh(np.zeros((1, 3)), tip, radius)
             self._nodes[i] = self.scene.add_mesh_simple(
                 f"{self.root}/{name}",
                 v,
@@ -154,9 +159,9 @@ class CapsuleFigure:
                 flat_shading=False,
                 position=position,
                 wxyz=q,
-                **extra,
+                opacity=self.opacity,  # None: opaque, viser's default
             )
-            self._shape[i] = shape[i]  # type: ignore[index]
+            drawn[i] = shape[i]
             self.meshes_sent += 1
 
     def remove(self) -> None:
@@ -164,7 +169,7 @@ class CapsuleFigure:
         self._shape, self._colour, self._nodes = None, None, []
 
 
-def light_for_software_gl(scene) -> None:
+def light_for_software_gl(scene: viser.SceneApi) -> None:
     """Lights a browser without a GPU draws at once: no shadows, no environment map.
 
     viser's defaults cost a clinic's PC without a GPU (software GL, as the browser tests
@@ -208,13 +213,13 @@ def _joint_motion(joint: yourdfpy.Joint, q: float) -> np.ndarray:
         M[:3, 3] = q * axis
     else:
         M[:3, :3] = Pose(np.zeros(3), quat_from_axis_angle(axis, q)).rotation
-    return origin @ M
+    return np.asarray(origin @ M)
 
 
 class SceneView:
     """Draws the dressing scene into a viser server (or one client's scene)."""
 
-    def __init__(self, server: viser.ViserServer, config: RobotConfig | None = None, load_robot: bool = True):
+    def __init__(self, server: SceneTarget, config: RobotConfig | None = None, load_robot: bool = True):
         self.server = server
         self.config = config or RobotConfig.load()
         self._joints: dict[str, float] = {}
@@ -254,13 +259,16 @@ class SceneView:
         self._display = self.link_node(DISPLAY_LINK)
         # Moving only the actuated joints' frames is ~10x cheaper than ViserUrdf.update_cfg,
         # which recomputes every link of the tree.
-        self._moving = {
-            j.name: (j, self.server.scene.get_handle_by_name(self.link_node(j.child)))
-            for j in urdf.actuated_joints
-            if j.mimic is None
-        }
+        self._moving = {j.name: (j, self._frame_of(j.child)) for j in urdf.actuated_joints if j.mimic is None}
         self._urdf.update_cfg(np.zeros(len(self._names)))  # every frame once, fingers and mimics included
         self.set_robot({a: q for a, q in self.config.home.items()})
+
+    def _frame_of(self, link: str) -> viser.SceneNodeHandle:
+        """The frame ViserUrdf drew for a link (named as :meth:`link_node` names it)."""
+        node = self.link_node(link)
+        frame = self.server.scene.get_handle_by_name(node)
+        assert frame is not None, f"ViserUrdf drew no frame {node!r} for the link {link!r}"
+        return frame
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -458,7 +466,7 @@ class SceneView:
         if anchors and part in anchors:
             return np.asarray(anchors[part], dtype=float)
         if self._person_joints is not None:
-            return self._person_joints[JOINT_INDEX[PART_JOINT[part]]]
+            return np.asarray(self._person_joints[JOINT_INDEX[PART_JOINT[part]]])
         return DEFAULT_ANCHOR
 
     # --- Baxter's screen -------------------------------------------------------------------
@@ -474,10 +482,8 @@ class SceneView:
             return image
         # The display's front is its +z; viser images face -z with rows going down +y:
         # turn pi about x, then the URDF's 15 deg tilt.
-        q = quat_multiply(
-            quat_from_axis_angle([1, 0, 0], DISPLAY_TILT), quat_from_axis_angle([1, 0, 0], np.pi)
-        )
-        offset = Pose(np.zeros(3), quat_from_axis_angle([1, 0, 0], DISPLAY_TILT)).rotation @ [
+        q = quat_multiply(quat_from_axis_angle(X_AXIS, DISPLAY_TILT), quat_from_axis_angle(X_AXIS, np.pi))
+        offset = Pose(np.zeros(3), quat_from_axis_angle(X_AXIS, DISPLAY_TILT)).rotation @ [
             0,
             0,
             DISPLAY_OFFSET,
