@@ -13,15 +13,25 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
+
+import viser
 
 from app.auth.policy import OPEN, Principal
 from app.auth.service import LOCAL, AuthService
 from app.errors import LoginError
 from app.ui.widgets.login import LoginForm
 
-PageFactory = Callable[[object, Callable[[], Principal | None], Callable[[], None]], object]
-"""(client, current principal, log out) -> a page with ``close()`` (its own cleanup; the gate
-clears the browser's GUI) and optionally ``poll()`` (about once a second)."""
+
+class Page(Protocol):
+    """A page the gate opened in a browser; it may also have ``poll()``, called about once a second."""
+
+    def close(self) -> None:
+        """Its own cleanup (its 3D nodes, its threads); the gate clears the browser's GUI."""
+
+
+PageFactory = Callable[[viser.ClientHandle, Callable[[], Principal | None], Callable[[], None]], Page]
+"""(client, current principal, log out) -> the page in that browser."""
 
 
 @dataclass(frozen=True)

@@ -12,12 +12,20 @@ this replay nor its timeline.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
+import viser
 
 from app.replay.catalog import EpisodeCatalog
 from app.ui.replay.page import CAMERA_LOOK_AT, CAMERA_POSITION
 from app.ui.replay.player import ReplayPlayer
+
+if TYPE_CHECKING:
+    from sqlalchemy import Engine
+
+    from app.auth.policy import Principal
+    from app.ui.gate import PageFactory
 
 ACTION = "replay_episodes"
 TITLE = "Episodes and replay"
@@ -27,7 +35,7 @@ REPLAY_ORIGIN = (0.0, -8.0, 0.0)  # [m] in world: beside the live scene (the the
 class _PrefixedScene:
     """One client's scene with every node under ``root`` (what SceneView and ViserUrdf draw into)."""
 
-    def __init__(self, scene, root: str) -> None:
+    def __init__(self, scene: viser.SceneApi, root: str) -> None:
         self._scene, self.root = scene, root
 
     def _name(self, name: str) -> str:
@@ -35,14 +43,14 @@ class _PrefixedScene:
             return name
         return self.root + (name if name.startswith("/") else "/" + name)
 
-    def __getattr__(self, attr: str):
+    def __getattr__(self, attr: str) -> object:
         fn = getattr(self._scene, attr)
         if attr.startswith("add_light_"):  # lights light the whole scene: the console's, not a second one
             return fn
         if not (attr.startswith("add_") or attr in ("remove_by_name", "get_handle_by_name")):
             return fn
 
-        def named(name, *args, **kw):
+        def named(name: str, *args: object, **kw: object) -> object:
             return fn(self._name(name), *args, **kw)
 
         return named
@@ -51,34 +59,39 @@ class _PrefixedScene:
 class _Offstage:
     """A client whose scene is prefixed (``scene``); everything else is the client's."""
 
-    def __init__(self, client, root: str) -> None:
+    def __init__(self, client: viser.ClientHandle, root: str) -> None:
         self._client = client
         self.scene = _PrefixedScene(client.scene, root)
 
-    def __getattr__(self, attr: str):
+    def __getattr__(self, attr: str) -> object:
         return getattr(self._client, attr)
 
 
 class ReplayPage:
     """One browser's episode browser and replay, inside the app (``close`` when the gate leaves it)."""
 
-    def __init__(self, client, catalog: EpisodeCatalog, principal: Callable[[], object] | None = None):
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        catalog: EpisodeCatalog,
+        principal: Callable[[], Principal | None] | None = None,
+    ) -> None:
         self.client = client
         self.root = f"/replay_{client.client_id}"
         client.scene.add_frame(self.root, show_axes=False, position=REPLAY_ORIGIN)
         origin = np.array(REPLAY_ORIGIN)
         client.camera.position = tuple(np.array(CAMERA_POSITION) + origin)
         client.camera.look_at = tuple(np.array(CAMERA_LOOK_AT) + origin)
-        self.player = ReplayPlayer(
-            client, catalog, scene_target=_Offstage(client, self.root), allowed=principal
-        )
+        # The client in all but its scene, whose every node is under the root: as a ClientHandle
+        offstage = cast(viser.ClientHandle, _Offstage(client, self.root))
+        self.player = ReplayPlayer(client, catalog, scene_target=offstage, allowed=principal)
 
     def close(self) -> None:
         self.player.close()
         self.client.scene.remove_by_name(self.root)
 
 
-def page_factory(engine) -> Callable:
+def page_factory(engine: Engine) -> PageFactory:
     """The gate's factory (client, principal, logout) -> ReplayPage over the app's database."""
     catalog = EpisodeCatalog(engine)
     return lambda client, principal, logout: ReplayPage(client, catalog, principal)

@@ -15,12 +15,16 @@ import signal
 import sys
 import time
 import traceback
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.replay.catalog import EpisodeCatalog
 from app.storage.db import create_engine_for, init_db
 from app.ui.run import CtrlC, start_server
+
+if TYPE_CHECKING:
+    import viser
 
 CAMERA_POSITION = (2.9, -2.3, 2.1)  # [m] as the console's first view
 CAMERA_LOOK_AT = (0.75, 0.35, 0.95)
@@ -44,14 +48,14 @@ def main(args: argparse.Namespace) -> int:
         server = start_server(args.host, args.port, CAMERA_POSITION, CAMERA_LOOK_AT)
         server.gui.set_panel_label("Dressing assistant: episodes")
 
-        def connect(client) -> None:
+        def connect(client: viser.ClientHandle) -> None:
             try:
                 players[client.client_id] = ReplayPlayer(client, catalog)
             except Exception:  # viser would drop it silently: say it, and tell the browser
                 traceback.print_exc()
                 client.add_notification("Replay failed", "The replay page could not start: see the log.")
 
-        def disconnect(client) -> None:
+        def disconnect(client: viser.ClientHandle) -> None:
             p = players.pop(client.client_id, None)
             if p is not None:
                 p.close()

@@ -16,17 +16,29 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Literal, TypeVar, cast
 
 import numpy as np
+import viser
 
 from app.errors import DressingError
 from app.replay.catalog import EpisodeCatalog, Filters
-from app.replay.loader import EpisodeReplay
-from app.snapshot import ARMS
+from app.replay.loader import EpisodeReplay, Marker
+from app.snapshot import ARMS, Snapshot
+from app.storage.episode_list import EpisodeSummary
 from app.ui.scene import SceneView
 from app.ui.scene.paths import gripper_path
+from app.ui.scene.view import SceneTarget
 from app.ui.widgets.algorithms import algorithms_html
+from app.ui.widgets.inputs import set_value
 from app.ui.widgets.text import constraints_markdown, describe_event, events_markdown
+
+if TYPE_CHECKING:
+    from app.auth.policy import Principal
+    from app.robot.model import BaxterModel
+
+T = TypeVar("T")
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x", "8x")
 PLAY_HZ = 10.0  # [1/s] timeline steps while playing
@@ -37,14 +49,14 @@ GRID_COLOUR = (255, 150, 70)
 PERSON_REDRAW_M = 0.015  # [m]
 
 
-def episode_label(e) -> str:
+def episode_label(e: EpisodeSummary) -> str:
     return (
         f"#{e.id} · {e.started:%Y-%m-%d %H:%M} · {e.user} · {e.task} · {e.outcome} · "
         f"{e.n_requests} req · {e.duration_s:.0f} s · {e.source}"
     )
 
 
-def episodes_markdown(rows) -> str:
+def episodes_markdown(rows: Sequence[EpisodeSummary]) -> str:
     if not rows:
         return "no episodes match"
     head = "| # | date (UTC) | user | task | outcome | req. | s | source |\n" + "|---" * 8 + "|"
@@ -62,8 +74,13 @@ class ReplayPlayer:
     """The browser and replay page of one client (``client.gui``, ``client.scene``)."""
 
     def __init__(
-        self, client, catalog: EpisodeCatalog, load_robot: bool = True, scene_target=None, allowed=None
-    ):
+        self,
+        client: viser.ClientHandle,
+        catalog: EpisodeCatalog,
+        load_robot: bool = True,
+        scene_target: SceneTarget | None = None,
+        allowed: Callable[[], Principal | None] | None = None,
+    ) -> None:
         """``scene_target``: what the scene draws into (default the client; the app's page gives one
         placed beside the live scene); ``allowed``: the gate's current principal (None: logged out)."""
         self.client, self.catalog = client, catalog
@@ -91,10 +108,9 @@ class ReplayPlayer:
             self.pick = gui.add_dropdown("Episode", ("-",))
             self.open_button = gui.add_button("Open episode", color="green")
             self.open_button.on_click(lambda _: self.open_picked())
-        with gui.add_folder("Replay"):
+        with gui.add_folder("Replay") as self.replay_folder:
             self.status = gui.add_markdown("No episode open.")
-            self.timeline = gui.add_slider("Time [s]", 0.0, 1.0, 0.05, 0.0, disabled=True)
-            self.timeline.on_update(lambda _: self._scrubbed())
+            self.timeline = self._timeline(1.0, (), disabled=True)
             self.buttons = gui.add_button_group("Controls", ("◀ event", "Play", "Pause", "event ▶"))
             self.buttons.on_click(lambda e: self._button(e.target.value))
             self.speed_pick = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
@@ -120,11 +136,11 @@ class ReplayPlayer:
 
     # --- the browser -----------------------------------------------------------------------
 
-    def notify(self, title: str, text: str, colour: str = "red") -> None:
+    def notify(self, title: str, text: str, colour: Literal["red", "yellow"] = "red") -> None:
         self.client.add_notification(title, text, auto_close_seconds=10.0, color=colour)
 
     def filters(self) -> Filters:
-        def val(d):
+        def val(d: viser.GuiDropdownHandle[str]) -> str | None:
             return None if d.value == ANY else d.value
 
         return Filters(
@@ -138,7 +154,7 @@ class ReplayPlayer:
             for d, key in ((self.f_user, "user"), (self.f_task, "task"), (self.f_outcome, "outcome")):
                 keep = d.value
                 d.options = (ANY, *ch[key])
-                d.value = keep if keep in d.options else ANY
+                set_value(d, keep if keep in d.options else ANY)
             rows = self.catalog.episodes(self.filters())
         except DressingError as e:
             self.notify("Cannot list episodes", str(e))
@@ -171,20 +187,34 @@ class ReplayPlayer:
                 f"{m.t:6.1f} s · {m.line} · {m.mark}: {m.label}"[:110]: m.t for m in replay.markers
             }
             self.jump.options = tuple(self._jumps) or ("-",)
-            self._setting_slider = True
-            try:
-                self.timeline.max = max(math.ceil(replay.duration * 10.0) / 10.0, 0.1)
-                self.timeline.marks = tuple(m.t for m in replay.markers)  # the events on the timeline
-                self.timeline.disabled = False
-                self.timeline.value = 0.0
-            finally:
-                self._setting_slider = False
+            self.timeline.remove()  # a new one: viser sets a slider's marks only as it adds it
+            with self.replay_folder:
+                end_s = max(math.ceil(replay.duration * 10.0) / 10.0, 0.1)
+                self.timeline = self._timeline(end_s, replay.markers)
             self.seek(0.0)
         self.browser_folder.expand_by_default = (
             False  # make room for the replay (the list stays a click away)
         )
 
     # --- time ------------------------------------------------------------------------------
+
+    def _timeline(
+        self, end_s: float, markers: Sequence[Marker], disabled: bool = False
+    ) -> viser.GuiSliderHandle[float]:
+        """The time slider from 0 to ``end_s`` [s], the events marked on it, under the status
+        (call it inside the Replay folder)."""
+        timeline = self.client.gui.add_slider(
+            "Time [s]",
+            0.0,
+            end_s,
+            0.05,
+            0.0,
+            disabled=disabled,
+            marks=tuple(m.t for m in markers),
+            order=self.status.order + 0.5,
+        )
+        timeline.on_update(lambda _: self._scrubbed())
+        return timeline
 
     def seek(self, t: float) -> None:
         """Show the episode at time t [s] (clamped), and put the timeline there."""
@@ -195,7 +225,7 @@ class ReplayPlayer:
             if abs(self.timeline.value - self.t) > 1e-6:
                 self._setting_slider = True
                 try:
-                    self.timeline.value = round(self.t, 3)
+                    set_value(self.timeline, round(self.t, 3))
                 finally:
                     self._setting_slider = False
             self._draw()
@@ -246,9 +276,9 @@ class ReplayPlayer:
 
     # --- drawing ---------------------------------------------------------------------------
 
-    def _changed(self, key: str, value: object, same=None) -> bool:
+    def _changed(self, key: str, value: T, same: Callable[[T, T], bool] | None = None) -> bool:
         old = self._shown.get(key, self)
-        if old is not self and (old is value if same is None else same(old, value)):
+        if old is not self and (old is value if same is None else same(cast(T, old), value)):
             return False
         self._shown[key] = value
         return True
@@ -264,7 +294,7 @@ class ReplayPlayer:
             if self._changed("person", s.skeleton, _same_pose):
                 sc.set_person(s.skeleton)
             if self._changed("grid", s.grid):
-                sc.set_grid(s.grid, GRID_COLOUR, 0.18)  # type: ignore[arg-type]
+                sc.set_grid(s.grid, GRID_COLOUR, 0.18)
             if self._changed("goals", s.goals):
                 sc.set_goals(s.goals)
             if self._changed("path", s.path):
@@ -291,7 +321,7 @@ class ReplayPlayer:
         self.recent.content = events_markdown(s.recent)
 
 
-def _safety_words(s) -> str:
+def _safety_words(s: Snapshot) -> str:
     """The safety monitor's hold on a moving arm then ("right arm at 40 % speed"), or ""."""
     words = [
         f"{arm} arm held (protective stop)" if m.scale < 0.02 else f"{arm} arm at {m.scale:.0%} speed"
@@ -301,13 +331,13 @@ def _safety_words(s) -> str:
     return "  \n**safety: " + ", ".join(words) + "**" if words else ""
 
 
-def _same_pose(a, b) -> bool:
+def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     if a is None or b is None:
         return a is b
     return bool(np.max(np.abs(a - b)) < PERSON_REDRAW_M)
 
 
-def sc_baxter():
+def sc_baxter() -> BaxterModel:
     from app.robot.model import default_baxter
 
     return default_baxter()
