@@ -1,8 +1,8 @@
 """What a therapist (or anyone) does in the workspace, permission-checked and audited.
 
-Every method takes the :class:`~app.auth.policy.Principal` asking; a role that
-may not do it gets PermissionDeniedError, and the refusal is audited
-(:meth:`AuthService.authorize`). Every change needs a reason, stored with it
+Every method takes the :class:`~app.auth.policy.Principal` asking (None when nobody is
+logged in: a browser whose session ended); one that may not do it gets PermissionDeniedError,
+and the refusal is audited (:meth:`AuthService.authorize`). Every change needs a reason, stored with it
 (who, when, before -> after, why). Constraint changes carry the version the
 person saw: a stale one is refused with the current value
 (:class:`~app.storage.repository.ConstraintConflictError` ``.current``), so
@@ -74,17 +74,17 @@ class Workspace:
         return Session(self.engine, expire_on_commit=False)
 
     # ------------------------------------------------------------------- reading
-    def users(self, p: Principal, include_inactive: bool = True) -> list[UserView]:
+    def users(self, p: Principal | None, include_inactive: bool = True) -> list[UserView]:
         self.auth.authorize(p, "view_limits")
         with self._session() as s:
             return [UserView.of(u) for u in repo.list_users(s, include_inactive)]
 
-    def user(self, p: Principal, user: int | str) -> UserView:
+    def user(self, p: Principal | None, user: int | str) -> UserView:
         self.auth.authorize(p, "view_limits")
         with self._session() as s:
             return UserView.of(repo.get_user(s, user))
 
-    def constraints(self, p: Principal, user: int | str) -> list[ConstraintView]:
+    def constraints(self, p: Principal | None, user: int | str) -> list[ConstraintView]:
         self.auth.authorize(p, "view_limits", f"user:{user}")
         with self._session() as s:
             model = repo.load_constraint_model(s, user)
@@ -112,26 +112,28 @@ class Workspace:
         )
         return {e.constraint_id: (aware(e.when), e.who) for e in s.exec(q)}
 
-    def history(self, p: Principal, user: int | str, people_only: bool = False) -> list[hist.HistoryRow]:
+    def history(
+        self, p: Principal | None, user: int | str, people_only: bool = False
+    ) -> list[hist.HistoryRow]:
         self.auth.authorize(p, "view_history", f"user:{user}")
         with self._session() as s:
             return hist.user_history(s, user, people_only)
 
-    def history_csv(self, p: Principal, user: int | str) -> str:
+    def history_csv(self, p: Principal | None, user: int | str) -> str:
         self.auth.authorize(p, "export_history", f"user:{user}")
         with self._session() as s:
             return hist.history_csv(hist.user_history(s, user))
 
-    def plots(self, p: Principal, user: int | str) -> tuple[list[hist.Series], hist.Series]:
+    def plots(self, p: Principal | None, user: int | str) -> tuple[list[hist.Series], hist.Series]:
         """(confidence of each constraint over the episodes, requests per episode)."""
         self.auth.authorize(p, "view_history", f"user:{user}")
         with self._session() as s:
             return hist.confidence_series(s, user, self.initial_confidence), hist.requests_series(s, user)
 
     # --------------------------------------------------------------- constraints
-    def set_bound(self, p: Principal, uid: str, version: int, value: float, why: str) -> Constraint:
+    def set_bound(self, p: Principal | None, uid: str, version: int, value: float, why: str) -> Constraint:
         """A new bound in the display unit (cm or deg); the constraint becomes a therapist's."""
-        self.auth.authorize(p, "edit_limits", f"constraint:{uid}")
+        p = self.auth.authorize(p, "edit_limits", f"constraint:{uid}")
         why = _reason(why)
         with self._session() as s:
             axis = repo.get_constraint(s, uid).axis
@@ -139,23 +141,23 @@ class Workspace:
                 s, uid, version, p.username, why, bound=from_display(axis, value), source="therapist"
             )
 
-    def set_locked(self, p: Principal, uid: str, version: int, locked: bool, why: str) -> Constraint:
-        self.auth.authorize(p, "edit_limits", f"constraint:{uid}")
+    def set_locked(self, p: Principal | None, uid: str, version: int, locked: bool, why: str) -> Constraint:
+        p = self.auth.authorize(p, "edit_limits", f"constraint:{uid}")
         why = _reason(why)
         with self._session() as s:
             return repo.edit_constraint(s, uid, version, p.username, why, locked=locked)
 
     def set_confidence(
-        self, p: Principal, uid: str, version: int, conf0: float | None, why: str
+        self, p: Principal | None, uid: str, version: int, conf0: float | None, why: str
     ) -> Constraint:
-        self.auth.authorize(p, "edit_limits", f"constraint:{uid}")
+        p = self.auth.authorize(p, "edit_limits", f"constraint:{uid}")
         why = _reason(why)
         with self._session() as s:
             return repo.edit_constraint(s, uid, version, p.username, why, conf0=conf0)
 
     def add_limit(
         self,
-        p: Principal,
+        p: Principal | None,
         user: int | str,
         limit: PlainLimit,
         why: str,
@@ -163,23 +165,23 @@ class Workspace:
         locked: bool = False,
     ) -> Constraint:
         """A therapist's limit in plain terms, starting at the confidence ``conf0`` they give."""
-        self.auth.authorize(p, "edit_limits", f"user:{user}")
+        p = self.auth.authorize(p, "edit_limits", f"user:{user}")
         why = _reason(why)
         c = limit.constraint(conf0=conf0, locked=locked)
         with self._session() as s:
             return repo.add_constraint(s, user, c, p.username, why)
 
-    def delete(self, p: Principal, uid: str, version: int, why: str) -> None:
-        self.auth.authorize(p, "edit_limits", f"constraint:{uid}")
+    def delete(self, p: Principal | None, uid: str, version: int, why: str) -> None:
+        p = self.auth.authorize(p, "edit_limits", f"constraint:{uid}")
         why = _reason(why)
         with self._session() as s:
             repo.delete_constraint(s, uid, version, p.username, why)
 
     # --------------------------------------------------------------------- users
     def add_user(
-        self, p: Principal, name: str, height_m: float | None, seated: bool, notes: str, why: str
+        self, p: Principal | None, name: str, height_m: float | None, seated: bool, notes: str, why: str
     ) -> UserView:
-        self.auth.authorize(p, "edit_users")
+        p = self.auth.authorize(p, "edit_users")
         why = _reason(why)
         with self._session() as s:
             u = repo.create_user(s, name, height_m, seated, notes)
@@ -187,14 +189,14 @@ class Workspace:
             audit.record(s, "user_add", p.username, p.client, f"user:{u.id}", why, None, after)
             return UserView.of(u)
 
-    def edit_user(self, p: Principal, user: int | str, why: str, **fields: Any) -> UserView:
-        self.auth.authorize(p, "edit_users", f"user:{user}")
+    def edit_user(self, p: Principal | None, user: int | str, why: str, **fields: Any) -> UserView:
+        p = self.auth.authorize(p, "edit_users", f"user:{user}")
         why = _reason(why)
         with self._session() as s:
             return UserView.of(repo.edit_user(s, user, p.username, why, p.client, **fields))
 
     # ------------------------------------------------------------ user settings
-    def stillness_tolerance_mm(self, p: Principal, user: int | str) -> float | None:
+    def stillness_tolerance_mm(self, p: Principal | None, user: int | str) -> float | None:
         """The user's stillness tolerance [mm] (app.storage.user_settings), None for the default."""
         self.auth.authorize(p, "view_limits", f"user:{user}")
         with self._session() as s:
@@ -202,11 +204,11 @@ class Workspace:
         return None if value is None else round(value * 1000, 1)
 
     def set_stillness_tolerance_mm(
-        self, p: Principal, user: int | str, value_mm: float | None, why: str
+        self, p: Principal | None, user: int | str, value_mm: float | None, why: str
     ) -> float | None:
         """Set (None: back to the default) how far [mm] the person may move beyond the tracker's
         noise and count as still before the arm starts: a limit of the person, audited like one."""
-        self.auth.authorize(p, "edit_limits", f"user:{user}")
+        p = self.auth.authorize(p, "edit_limits", f"user:{user}")
         why = _reason(why)
         value_m = None if value_mm is None else float(value_mm) / 1000
         with self._session() as s:
@@ -214,6 +216,6 @@ class Workspace:
             value = u.stillness_tolerance_m
         return None if value is None else round(value * 1000, 1)
 
-    def deactivate_user(self, p: Principal, user: int | str, why: str) -> UserView:
+    def deactivate_user(self, p: Principal | None, user: int | str, why: str) -> UserView:
         """The user is kept with their history; the operator console no longer offers them."""
         return self.edit_user(p, user, why, active=False)

@@ -115,6 +115,25 @@ def test_operators_cannot_edit_and_the_refusal_is_audited(ws):
     assert ws.constraints(LEE, "ann")[0].constraint.version == 1
 
 
+def test_a_browser_whose_session_ended_is_refused_and_the_refusal_audited(ws):
+    """The page passes its principal now: None once the session ended. Nothing is changed."""
+    c = ws.add_limit(LEE, "ann", PlainLimit("head", "forwards", 90), "chair")
+    for attempt in (
+        lambda: ws.set_bound(None, c.uid, 1, 80, "try"),
+        lambda: ws.delete(None, c.uid, 1, "try"),
+        lambda: ws.add_user(None, "bob", None, False, "", "try"),
+        lambda: ws.set_stillness_tolerance_mm(None, "ann", 40.0, "try"),
+        lambda: ws.constraints(None, "ann"),
+    ):
+        with pytest.raises(PermissionDeniedError, match="log in first"):
+            attempt()
+    with Session(ws.engine) as s:
+        refused = audit.events(s, actions=["refused"])
+    assert [e.who for e in refused] == ["(not logged in)"] * 5
+    assert [v.constraint.version for v in ws.constraints(LEE, "ann")] == [1]
+    assert [u.name for u in ws.users(LEE)] == ["ann"]
+
+
 def test_user_records_are_edited_and_deactivated_never_deleted(ws):
     u = ws.edit_user(LEE, "ann", "new chair", height_m=1.60, notes="power chair")
     assert (u.height_m, u.notes, u.active) == (1.60, "power chair", True)

@@ -15,22 +15,28 @@ import threading
 from collections.abc import Callable
 
 import numpy as np
+import viser
+import viser.uplot
 
 from app.auth.policy import Principal
 from app.body.parts import BODY_PARTS
 from app.engine.episode import EpisodeSettings
 from app.errors import DressingError, PermissionDeniedError
+from app.learning.constraints import Constraint
 from app.requests import ACTIONS
 from app.storage.repository import ConstraintConflictError
 from app.storage.user_settings import TOLERANCE_RANGE_M
 from app.ui.therapist.stand import Stand
 from app.ui.therapist.tables import constraint_label, constraints_html, history_html
+from app.ui.widgets.inputs import set_value
 from app.workspace.limits import PHRASES, PlainLimit, from_display, to_display, unit_of
 from app.workspace.service import ConstraintView, UserView, Workspace
 
 NONE = "(none)"
 DIRECTION_WORDS = {f"{a}: {PHRASES[a].replace('cannot ', '')}": a for a in ACTIONS}
 DEFAULT_STILL_MM = round(EpisodeSettings().still_m * 1000, 1)  # the engine's default tolerance
+Signature = tuple[tuple[str, int, int, int], ...]
+"""Each limit's (uid, version, Ns, Nf): what a redraw follows."""
 COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
 
 
@@ -39,7 +45,7 @@ class TherapistPage:
 
     def __init__(
         self,
-        client,
+        client: viser.ClientHandle,
         workspace: Workspace,
         principal: Callable[[], Principal | None],
         on_logout: Callable[[], None] | None = None,
@@ -49,8 +55,9 @@ class TherapistPage:
         self.user_id: int | None = None
         self.views: list[ConstraintView] = []
         self.selected: str | None = None
-        self._plots: list = []
-        self._seen: tuple = ()
+        self._users: dict[str, UserView] = {}
+        self._plots: list[viser.GuiUplotHandle | viser.GuiMarkdownHandle] = []
+        self._seen: Signature = ()
         self.closed = False
         gui = client.gui
         gui.configure_theme(control_width="large")
@@ -59,14 +66,14 @@ class TherapistPage:
         if p is not None and not p.may("edit_limits"):
             gui.add_markdown(f"**Read only:** {p.role} accounts may not change limits.")
         self.user = gui.add_dropdown("User", (NONE,), initial_value=NONE)
-        self.user.on_update(lambda e: e.client is not None and self._guard(self._pick_user))
+        self.user.on_update(self._picked(self._pick_user))
         self.message = gui.add_markdown("")
         tabs = gui.add_tab_group()
         with tabs.add_tab("Limits"):
             self.table = gui.add_html("")
             with gui.add_folder("Change a limit"):
                 self.which = gui.add_dropdown("Limit", (NONE,), initial_value=NONE)
-                self.which.on_update(lambda e: e.client is not None and self._guard(self._pick_limit))
+                self.which.on_update(self._picked(self._pick_limit))
                 self.bound = gui.add_number("New bound", 0.0, step=0.5)
                 self.bound.on_update(self._bound_typed)
                 self.reason = gui.add_text("Reason", "", hint="why: stored with the change")
@@ -132,10 +139,22 @@ class TherapistPage:
             except PermissionDeniedError as e:
                 self._say(f"**Refused:** {e}")
                 self.client.add_notification("Refused", str(e), color="red", auto_close_seconds=8.0)
-                if self._viewer is not None and self._viewer.may("view_limits"):
+                me = self._me()  # None once the session ended: the gate shows the login within a second
+                if me is not None and me.may("view_limits"):
                     self._reload(keep_selection=True)  # the planes back where the stored limits are
             except DressingError as e:
                 self._say(f"**Not saved:** {e}")
+
+    def _picked(
+        self, fn: Callable[[], None]
+    ) -> Callable[[viser.GuiEvent[viser.GuiDropdownHandle[str]]], None]:
+        """A dropdown's callback: ``fn``, guarded, when the browser picked (not when the page set it)."""
+
+        def picked(event: viser.GuiEvent[viser.GuiDropdownHandle[str]]) -> None:
+            if event.client is not None:
+                self._guard(fn)
+
+        return picked
 
     def _say(self, text: str) -> None:
         self.message.content = text
@@ -145,12 +164,12 @@ class TherapistPage:
 
     # -------------------------------------------------------------------------- users
     def _load_users(self, prefer: str | None = None) -> None:
-        users = self.ws.users(self._me())  # type: ignore[arg-type]
+        users = self.ws.users(self._me())
         names = tuple(f"{u.name}{'' if u.active else ' (inactive)'}" for u in users) or (NONE,)
         self._users = {n: u for n, u in zip(names, users, strict=False)}
         current = next((n for n in (prefer, self.user.value) if n in names), names[0])
         self.user.options = names
-        self.user.value = current
+        set_value(self.user, current)
         self._pick_user()
 
     def _pick_user(self) -> None:
@@ -158,8 +177,10 @@ class TherapistPage:
         self.user_id = None if u is None else u.id
         self.selected = None
         if u is not None:
-            self.rec_name.value, self.rec_seated.value, self.rec_notes.value = u.name, u.seated, u.notes
-            self.rec_height.value = u.height_m or 1.7
+            set_value(self.rec_name, u.name)
+            set_value(self.rec_seated, u.seated)
+            set_value(self.rec_notes, u.notes)
+            set_value(self.rec_height, u.height_m or 1.7)
             self.rec_state.content = "Active" if u.active else "**Inactive** (kept with the history)"
             self.stand.set_body(u.height_m, u.seated)
         self._show_stillness()
@@ -169,19 +190,19 @@ class TherapistPage:
         if self.user_id is None:
             self.views = []
         else:
-            self.views = self.ws.constraints(self._me(), self.user_id)  # type: ignore[arg-type]
+            self.views = self.ws.constraints(self._me(), self.user_id)
         self._seen = self._signature()
         labels = tuple(constraint_label(i, v) for i, v in enumerate(self.views)) or (NONE,)
         uids = [v.constraint.uid for v in self.views]
         if not (keep_selection and self.selected in uids):
             self.selected = uids[0] if uids else None
         self.which.options = labels
-        self.which.value = labels[uids.index(self.selected)] if self.selected in uids else NONE
+        set_value(self.which, labels[uids.index(self.selected)] if self.selected in uids else NONE)
         self._show_selected()
         self.stand.set_limits(self.views, self.selected)
         self._draw_history()
 
-    def _signature(self) -> tuple:
+    def _signature(self) -> Signature:
         return tuple(
             (v.constraint.uid, v.constraint.version, v.constraint.ns, v.constraint.nf) for v in self.views
         )
@@ -216,10 +237,10 @@ class TherapistPage:
         v = self._selected_view()
         self.table.content = constraints_html(self.views, self.selected)
         if v is not None:
-            self.bound.value = round(v.value, 1)
+            set_value(self.bound, round(v.value, 1))
             self.lock.label = "Unlock" if v.constraint.locked else "Lock"
 
-    def _bound_typed(self, event) -> None:
+    def _bound_typed(self, event: viser.GuiEvent[viser.GuiNumberHandle[float]]) -> None:
         if event.client is None:
             return
         v = self._selected_view()
@@ -231,15 +252,15 @@ class TherapistPage:
         v = next((v for v in self.views if v.constraint.uid == uid), None)
         if v is not None:
             shown = round(to_display(v.constraint.axis, bound), 1)
-            self.bound.value = shown
+            set_value(self.bound, shown)
             self._say(f"Dragged to **{shown:.1f} {v.unit}**: give a reason and press Save bound.")
 
     def _save_bound(self) -> None:
         v = self._need_selected()
         c = self.ws.set_bound(
             self._me(), v.constraint.uid, v.constraint.version, float(self.bound.value), self.reason.value
-        )  # type: ignore[arg-type]
-        self.reason.value = ""
+        )
+        set_value(self.reason, "")
         self._say(f"Saved: **{_text(c, c.bound)}**.")
         self._reload(keep_selection=True)
 
@@ -247,15 +268,15 @@ class TherapistPage:
         v = self._need_selected()
         c = self.ws.set_locked(
             self._me(), v.constraint.uid, v.constraint.version, not v.constraint.locked, self.reason.value
-        )  # type: ignore[arg-type]
-        self.reason.value = ""
+        )
+        set_value(self.reason, "")
         self._say(f"{'Locked' if c.locked else 'Unlocked'}: {c.text}.")
         self._reload(keep_selection=True)
 
     def _delete(self) -> None:
         v = self._need_selected()
-        self.ws.delete(self._me(), v.constraint.uid, v.constraint.version, self.reason.value)  # type: ignore[arg-type]
-        self.reason.value = ""
+        self.ws.delete(self._me(), v.constraint.uid, v.constraint.version, self.reason.value)
+        set_value(self.reason, "")
         self._say(f"Deleted: {v.plain} (kept in the history).")
         self._reload()
 
@@ -272,27 +293,29 @@ class TherapistPage:
             self.add_part.value, DIRECTION_WORDS[self.add_dir.value], float(self.add_value.value)
         )
         c = self.ws.add_limit(
-            self._me(),  # type: ignore[arg-type]
+            self._me(),
             self.user_id,
             limit,
             self.add_reason.value,
             conf0=float(self.add_conf.value),
             locked=bool(self.add_locked.value),
         )
-        self.add_reason.value = ""
+        set_value(self.add_reason, "")
         self.selected = c.uid
         self._say(f"Added: **{limit.text}** ({c.text}).")
         self._reload(keep_selection=True)
 
     # ---------------------------------------------------------------- stillness tolerance
-    def _show_stillness(self, value_mm: float | None | str = "read") -> None:
+    def _show_stillness(self) -> None:
         if self.user_id is None:
             self.still_state.content = ""
             return
-        if value_mm == "read":
-            value_mm = self.ws.stillness_tolerance_mm(self._me(), self.user_id)  # type: ignore[arg-type]
-        shown = DEFAULT_STILL_MM if value_mm is None else float(value_mm)  # type: ignore[arg-type]
-        self.still_mm.value = shown
+        self._show_tolerance(self.ws.stillness_tolerance_mm(self._me(), self.user_id))
+
+    def _show_tolerance(self, value_mm: float | None) -> None:
+        """The user's stillness tolerance [mm] (None: the default)."""
+        shown = DEFAULT_STILL_MM if value_mm is None else float(value_mm)
+        set_value(self.still_mm, shown)
         self.still_state.content = (
             f"Now **{shown:.0f} mm**{' (the default)' if value_mm is None else ''}: how far this person "
             "may move, beyond the tracker's noise, and still count as still before the arm starts. "
@@ -304,17 +327,17 @@ class TherapistPage:
             raise _nothing("choose a user first")
         value = self.ws.set_stillness_tolerance_mm(
             self._me(), self.user_id, float(self.still_mm.value), self.still_reason.value
-        )  # type: ignore[arg-type]
-        self.still_reason.value = ""
+        )
+        set_value(self.still_reason, "")
         self._say(f"Stillness tolerance saved: **{value:.0f} mm** (used from the next episode).")
-        self._show_stillness(value)
+        self._show_tolerance(value)
 
     # ------------------------------------------------------------------------- record
     def _save_record(self) -> None:
         if self.user_id is None:
             raise _nothing("choose a user first")
         u = self.ws.edit_user(
-            self._me(),  # type: ignore[arg-type]
+            self._me(),
             self.user_id,
             self.rec_reason.value,
             name=self.rec_name.value.strip(),
@@ -322,21 +345,22 @@ class TherapistPage:
             seated=bool(self.rec_seated.value),
             notes=self.rec_notes.value,
         )
-        self.rec_reason.value = ""
+        set_value(self.rec_reason, "")
         self._say(f"Record of **{u.name}** saved.")
         self._load_users_keep(u)
 
     def _deactivate(self) -> None:
         if self.user_id is None:
             raise _nothing("choose a user first")
-        u = self.ws.deactivate_user(self._me(), self.user_id, self.rec_reason.value)  # type: ignore[arg-type]
-        self.rec_reason.value = ""
+        u = self.ws.deactivate_user(self._me(), self.user_id, self.rec_reason.value)
+        set_value(self.rec_reason, "")
         self._say(f"**{u.name}** deactivated: kept with their history, never deleted.")
         self._load_users_keep(u)
 
     def _add_user(self) -> None:
-        u = self.ws.add_user(self._me(), self.new_name.value.strip(), None, False, "", self.rec_reason.value)  # type: ignore[arg-type]
-        self.new_name.value = self.rec_reason.value = ""
+        u = self.ws.add_user(self._me(), self.new_name.value.strip(), None, False, "", self.rec_reason.value)
+        set_value(self.new_name, "")
+        set_value(self.rec_reason, "")
         self._say(f"User **{u.name}** added: fill in the record and save it.")
         self._load_users_keep(u)
 
@@ -352,9 +376,9 @@ class TherapistPage:
             self.history.content = ""
             return
         me = self._me()
-        rows = self.ws.history(me, self.user_id)  # type: ignore[arg-type]
+        rows = self.ws.history(me, self.user_id)
         self.history.content = history_html(rows)
-        conf, requests = self.ws.plots(me, self.user_id)  # type: ignore[arg-type]
+        conf, requests = self.ws.plots(me, self.user_id)
         gui = self.client.gui
         with self.history_tab:
             if not requests.episodes:
@@ -363,7 +387,7 @@ class TherapistPage:
                 )
                 return
             x = np.asarray(requests.episodes, dtype=float)
-            series = [{"label": "episode"}]
+            series: list[viser.uplot.Series] = [{"label": "episode"}]
             data = [x]
             for i, s in enumerate(conf[: len(COLOURS)]):
                 data.append(np.array([math.nan if v is None else v for v in s.values], dtype=float))
@@ -393,7 +417,7 @@ class TherapistPage:
     def _export(self) -> None:
         if self.user_id is None:
             raise _nothing("choose a user first")
-        text = self.ws.history_csv(self._me(), self.user_id)  # type: ignore[arg-type]
+        text = self.ws.history_csv(self._me(), self.user_id)
         name = self.user.value.split(" ")[0]
         self.client.send_file_download(f"history_{name}.csv", text.encode())
         self._say(f"History of {name} exported ({text.count(chr(10)) - 1} changes).")
@@ -405,7 +429,7 @@ class TherapistPage:
             self.client.scene.remove_by_name(self.stand.root)
 
 
-def _text(c, bound: float) -> str:
+def _text(c: Constraint, bound: float) -> str:
     return f"{c.part}.{c.axis} {c.op} {to_display(c.axis, bound):.1f} {unit_of(c.axis)}"
 
 

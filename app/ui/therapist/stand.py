@@ -13,9 +13,11 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
+import viser
 
 from app.body.capsules import capsule_body
 from app.body.person import PersonModel, Placement
+from app.learning.constraints import Constraint
 from app.skeleton import SkeletonFrame
 from app.ui.scene import shapes
 from app.vision.body_parts import body_state
@@ -32,14 +34,16 @@ AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
 
 class Stand:
-    def __init__(self, scene, on_drag: Callable[[str, float], None], root: str = "/therapist") -> None:
+    def __init__(
+        self, scene: viser.SceneApi, on_drag: Callable[[str, float], None], root: str = "/therapist"
+    ) -> None:
         self.scene, self.on_drag, self.root = scene, on_drag, root
         self._anchors: dict[str, np.ndarray] = {}
         self._views: list[ConstraintView] = []
         self._selected: str | None = None
-        self._handle = None
-        self._planes: dict[str, object] = {}
-        self._labels: dict[str, object] = {}
+        self._handle: viser.TransformControlsHandle | None = None
+        self._planes: dict[str, viser.BoxHandle | viser.LineSegmentsHandle] = {}
+        self._labels: dict[str, viser.LabelHandle] = {}
         scene.add_frame(root, show_axes=False, position=STAND_ORIGIN)
         scene.add_box(f"{root}/baxter", (60, 60, 60), (0.5, 0.5, 0.92), position=(0.0, 0.0, 0.46))
         scene.add_label(f"{root}/baxter/label", "Baxter (x = 0)", position=(0.0, 0.0, 0.6))
@@ -47,11 +51,11 @@ class Stand:
 
     @property
     def look_at(self) -> np.ndarray:
-        return np.asarray(STAND_ORIGIN) + np.array([0.9, 0.0, 0.9])
+        return np.asarray(np.asarray(STAND_ORIGIN) + np.array([0.9, 0.0, 0.9]))
 
     @property
     def camera(self) -> np.ndarray:
-        return np.asarray(STAND_ORIGIN) + np.array([2.9, -2.4, 2.0])
+        return np.asarray(np.asarray(STAND_ORIGIN) + np.array([2.9, -2.4, 2.0]))
 
     def set_body(self, height_m: float | None, seated: bool) -> None:
         joints = PersonModel(height_m or 1.7, seated).skeleton(NEUTRAL)
@@ -71,7 +75,7 @@ class Stand:
             self._draw(v.constraint.uid, v.constraint, v.constraint.bound)
         self.select(selected_uid)
 
-    def _draw(self, uid: str, c, bound: float) -> None:
+    def _draw(self, uid: str, c: Constraint, bound: float) -> None:
         shape = shapes.constraint_shape((c.part, c.axis, c.op, bound), self._anchors.get(c.part, np.zeros(3)))
         node = f"{self.root}/limits/{uid}"
         colour = SELECTED_COLOUR if uid == self._selected else LOCKED_COLOUR if c.locked else PLANE_COLOUR
@@ -102,23 +106,23 @@ class Stand:
         if self._handle is not None:
             self._handle.remove()
             self._handle = None
-        v = next((v for v in self._views if v.constraint.uid == uid), None)
-        if v is None or v.constraint.axis == "yaw":
+        chosen = next((v for v in self._views if v.constraint.uid == uid), None)
+        if chosen is None or chosen.constraint.axis == "yaw":
             return
-        c = v.constraint
+        c = chosen.constraint
         i = AXIS_INDEX[c.axis]
         shape = shapes.constraint_shape(c, self._anchors.get(c.part, np.zeros(3)))
-        axes = tuple(k == i for k in range(3))
+        axes = (i == 0, i == 1, i == 2)  # only along the limit's axis
         self._handle = h = self.scene.add_transform_controls(
             f"{self.root}/handle",
             scale=0.6,
-            active_axes=axes,  # type: ignore[arg-type]
+            active_axes=axes,
             disable_rotations=True,
             disable_sliders=True,
             position=shape.centre,
         )
 
-        def moved(_) -> None:
+        def moved(_: viser.TransformControlsEvent) -> None:
             bound = float(h.position[i])
             self.preview(c.uid, bound)
             self.on_drag(c.uid, bound)
