@@ -14,9 +14,14 @@ import threading
 from collections.abc import Callable
 from typing import TypeVar
 
+import viser
+from sqlalchemy import Engine
+
 from app.auth import admin
 from app.auth.policy import ROLES, Principal
+from app.auth.service import AuthService
 from app.errors import DressingError
+from app.ui.widgets.inputs import set_value
 from app.ui.widgets.login import MaskedText
 
 T = TypeVar("T")
@@ -47,7 +52,13 @@ def accounts_html(rows: list[admin.AccountRow]) -> str:
 class AccountsPage:
     """One admin's Accounts page; ``principal()`` is who is logged in at this browser now."""
 
-    def __init__(self, client, engine, auth, principal: Callable[[], Principal | None]) -> None:
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        engine: Engine,
+        auth: AuthService,
+        principal: Callable[[], Principal | None],
+    ) -> None:
         self.client, self.engine, self.auth, self.principal = client, engine, auth, principal
         self._lock = threading.Lock()
         gui = client.gui
@@ -81,7 +92,7 @@ class AccountsPage:
         self.table.content = accounts_html(admin.list_rows(self.engine))
         chosen = self.account.value
         self.account.options = self._names()
-        self.account.value = chosen if chosen in self.account.options else NONE
+        set_value(self.account, chosen if chosen in self.account.options else NONE)
 
     def _say(self, text: str, ok: bool) -> None:
         self.message.content = f"**{'Done' if ok else 'Not done'}:** {text}"
@@ -115,7 +126,7 @@ class AccountsPage:
             row = self._with_password(self.new_password, add)
             if row is None:
                 return
-            self.new_name.value = ""
+            set_value(self.new_name, "")
             self._refresh()
             self._say(f"account {row.username!r} ({row.role}) created.", True)
 
