@@ -136,7 +136,7 @@ class SessionRunner:
         self.commands: queue.Queue[object] = queue.Queue()
         self.episode: Episode | None = None
         self.episode_id: int | None = None
-        self.on_screen: Callable[[ScreenState], None] | None = None
+        self.on_screen: Callable[[ScreenState], object] | None = None
         """Called with Baxter's screen each time it changes (the person's screen page publishes it)."""
         self.on_snapshot: Callable[[Snapshot], None] | None = None
         """Tests: called with every snapshot the reducer makes after a Tick."""

@@ -12,15 +12,19 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Protocol
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import viser
 
 from app.auth.policy import OPEN, Principal
-from app.auth.service import LOCAL, AuthService
+from app.auth.service import LOCAL, AuthService, AuthSession, AuthSettings
 from app.errors import LoginError
 from app.ui.widgets.login import LoginForm
+
+if TYPE_CHECKING:
+    from app.session.recorder import Recorder
+    from app.ui.run import Session
 
 
 class Page(Protocol):
@@ -28,6 +32,25 @@ class Page(Protocol):
 
     def close(self) -> None:
         """Its own cleanup (its 3D nodes, its threads); the gate clears the browser's GUI."""
+
+
+@runtime_checkable
+class Polled(Page, Protocol):
+    """A page that refreshes itself (someone else's changes): :meth:`Gate.tick` calls ``poll()``."""
+
+    def poll(self) -> None: ...
+
+
+class GateAuth(Protocol):
+    """What the gate asks of the auth service (:class:`AuthService`; without a database, ``_OpenAuth``)."""
+
+    @property
+    def settings(self) -> AuthSettings: ...
+    def open_principal(self, client: str) -> Principal | None: ...
+    def login(self, username: str, password: str, client: str) -> AuthSession: ...
+    def check(self, token: str | None, touch: bool = True) -> AuthSession | None: ...
+    def logout(self, token: str, why: str = "") -> None: ...
+    def ended_why(self, token: str) -> str: ...
 
 
 PageFactory = Callable[[viser.ClientHandle, Callable[[], Principal | None], Callable[[], None]], Page]
@@ -42,7 +65,7 @@ class PageSpec:
     factory: PageFactory
 
 
-def client_address(server, client) -> str:
+def client_address(server: viser.ViserServer, client: viser.ClientHandle) -> str:
     """The browser's address and port as viser's websocket saw it ("127.0.0.1:53122").
 
     viser 1.1 has no public way to read it: this is the one place that reaches into its
@@ -62,19 +85,18 @@ def client_address(server, client) -> str:
 
 @dataclass
 class _Browser:
-    client: object
+    client: viser.ClientHandle
     address: str
     token: str | None = None
     principal: Principal | None = None
-    page: object | None = None
+    page: Page | None = None
     page_name: str = ""
     login: LoginForm | None = None
-    chooser: object | None = None
-    extra: list = field(default_factory=list)
+    chooser: viser.GuiDropdownHandle[str] | None = None
 
 
 class Gate:
-    def __init__(self, server, auth: AuthService, pages: list[PageSpec]) -> None:
+    def __init__(self, server: viser.ViserServer, auth: GateAuth, pages: list[PageSpec]) -> None:
         self.server, self.auth, self.pages = server, auth, pages
         self.warning = ""
         self._browsers: dict[int, _Browser] = {}
@@ -83,7 +105,7 @@ class Gate:
         server.on_client_disconnect(self._disconnected)
 
     # ------------------------------------------------------------------ connections
-    def _connected(self, client) -> None:
+    def _connected(self, client: viser.ClientHandle) -> None:
         b = _Browser(client, client_address(self.server, client))
         with self._lock:
             self._browsers[client.client_id] = b
@@ -94,13 +116,13 @@ class Gate:
         else:
             self._show_login(b)
 
-    def _disconnected(self, client) -> None:
+    def _disconnected(self, client: viser.ClientHandle) -> None:
         with self._lock:
             b = self._browsers.pop(client.client_id, None)
         if b is None:
             return
         if b.page is not None:
-            b.page.close()  # type: ignore[attr-defined]
+            b.page.close()
         if b.token is not None:
             self.auth.logout(b.token, "browser closed")
 
@@ -169,7 +191,7 @@ class Gate:
 
     def _close_page(self, b: _Browser) -> None:
         if b.page is not None:
-            b.page.close()  # type: ignore[attr-defined]
+            b.page.close()
         b.page, b.page_name = None, ""
 
     def logout(self, b: _Browser, note: str = "Logged out.") -> None:
@@ -190,16 +212,15 @@ class Gate:
             browsers = list(self._browsers.values())
         for b in browsers:
             if b.token is not None and self.auth.check(b.token, touch=False) is None:
-                why = getattr(self.auth, "ended_why", lambda t: "")(b.token)
+                why = self.auth.ended_why(b.token)
                 b.token = None
                 minutes = self.auth.settings.idle_timeout_s / 60
                 self.logout(
                     b, why or f"Your session ended after {minutes:.0f} min without use: log in again."
                 )
                 continue
-            poll = getattr(b.page, "poll", None)
-            if poll is not None:
-                poll()
+            if isinstance(b.page, Polled):
+                b.page.poll()
 
 
 TICK_S = 1.0  # [s] idle sessions are ended and pages refreshed this often
@@ -226,7 +247,7 @@ class GateTicker:
         self._thread.join(5.0)
 
 
-def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -> Gate:
+def start_gate(run: Session, host: str, db: str | None, recorder: Recorder, console: PageFactory) -> Gate:
     """The gate of ``python -m app run``: accounts and audit in the app's database (``--db``),
     the console for roles that run episodes, the therapist workspace for every role (read-only
     for operators). Ticks until the run's session closes."""
@@ -236,7 +257,7 @@ def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -
     from app.ui.therapist.page import TherapistPage
     from app.workspace.service import Workspace
 
-    engine = getattr(recorder, "engine", None)
+    engine = recorder.engine
     warning = ""
     if engine is None:
         try:
@@ -246,9 +267,10 @@ def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -
             engine = None
             warning = f"warning: no database for logins ({e}); the app runs open on loopback"
     pages = [PageSpec("Operator console", "run_episodes", console)]
+    auth: GateAuth
     if engine is not None:
-        auth = AuthService(engine, loopback=is_loopback(host))
-        workspace = Workspace(engine, auth)
+        auth = service = AuthService(engine, loopback=is_loopback(host))
+        workspace = Workspace(engine, service)
         pages.append(
             PageSpec(
                 "Therapist workspace", "view_limits", lambda c, p, out: TherapistPage(c, workspace, p, out)
@@ -258,11 +280,12 @@ def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -
 
         pages.append(PageSpec(replay.TITLE, replay.ACTION, replay.page_factory(engine)))
         pages.append(
-            PageSpec("Accounts", "manage_accounts", lambda c, p, out: AccountsPage(c, engine, auth, p))
+            PageSpec("Accounts", "manage_accounts", lambda c, p, out: AccountsPage(c, engine, service, p))
         )
     else:
         auth = _OpenAuth()
-    gate = Gate(run.server, auth, pages)  # type: ignore[arg-type]
+    assert run.server is not None  # started by the run's session
+    gate = Gate(run.server, auth, pages)
     gate.warning = warning
     ticker = GateTicker(gate)
     run.closers.append(ticker.close)
@@ -272,14 +295,19 @@ def start_gate(run, host: str, db: str | None, recorder, console: PageFactory) -
 class _OpenAuth:
     """Without a database on loopback: everyone is ``local`` (as before accounts existed)."""
 
-    class settings:  # noqa: N801
-        idle_timeout_s = 30 * 60.0
+    settings = AuthSettings()
 
     def open_principal(self, client: str) -> Principal:
         return Principal(LOCAL, OPEN, client)
 
-    def check(self, token, touch: bool = True):
+    def login(self, username: str, password: str, client: str) -> AuthSession:
+        raise LoginError("no database for logins: the app is open on loopback")  # never asked: all are open
+
+    def check(self, token: str | None, touch: bool = True) -> AuthSession | None:
         return None
 
-    def logout(self, token, why: str = "") -> None:
+    def logout(self, token: str, why: str = "") -> None:
         pass
+
+    def ended_why(self, token: str) -> str:
+        return ""

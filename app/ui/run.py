@@ -18,6 +18,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,11 +26,19 @@ from app.errors import InvalidInputError
 from app.planning.worker import PlannerWorker
 from app.tasks import load_template
 
+if TYPE_CHECKING:
+    import viser
+
+Point = tuple[float, float, float]
+"""A point [m] in the world (the camera's position, where it looks)."""
+UnraisableHook = Callable[["sys.UnraisableHookArgs"], object]
 CAMERA_POSITION = (2.4, -2.0, 1.9)  # [m] the operator's first view: from the person's front left
 CAMERA_LOOK_AT = (0.35, 0.0, 1.1)
 
 
-def start_server(host: str, port: int, camera_position=CAMERA_POSITION, look_at=CAMERA_LOOK_AT):
+def start_server(
+    host: str, port: int, camera_position: Point = CAMERA_POSITION, look_at: Point = CAMERA_LOOK_AT
+) -> viser.ViserServer:
     """A viser server (-> viser.ViserServer) with the panel's label and the first camera view."""
     import viser
 
@@ -102,10 +111,10 @@ class CtrlC:
         if self.raising:
             raise KeyboardInterrupt
 
-    def unraisable(self, previous: Callable) -> Callable:
+    def unraisable(self, previous: UnraisableHook) -> UnraisableHook:
         """A ``sys.unraisablehook`` that drops the KeyboardInterrupt of a press, passing on the rest."""
 
-        def hook(unraisable) -> None:
+        def hook(unraisable: sys.UnraisableHookArgs) -> None:
             if not (self.pressed and isinstance(unraisable.exc_value, KeyboardInterrupt)):
                 previous(unraisable)
 
@@ -128,14 +137,14 @@ class Session:
 
     ctrl_c: CtrlC
     planner: PlannerWorker | None = None
-    server: object | None = None
+    server: viser.ViserServer | None = None
     closers: list[Callable[[], None]] = field(default_factory=list)
     """Closed in reverse order before the planner and viser stop (episode runner, demo)."""
 
 
 @contextlib.contextmanager
 def session(
-    host: str, port: int, camera_position=CAMERA_POSITION, look_at=CAMERA_LOOK_AT
+    host: str, port: int, camera_position: Point = CAMERA_POSITION, look_at: Point = CAMERA_LOOK_AT
 ) -> Iterator[Session]:
     """Ctrl-C handling, the planner worker and viser for one app run; everything stopped in order after.
 
@@ -165,7 +174,7 @@ def session(
         if run.planner is not None:
             closers.append(run.planner.close)
         if run.server is not None:
-            closers.append(run.server.stop)  # type: ignore[attr-defined]
+            closers.append(run.server.stop)
         for close in closers:
             with contextlib.suppress(KeyboardInterrupt):  # raised by another handler, if any
                 close()

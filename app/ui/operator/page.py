@@ -12,8 +12,13 @@ from __future__ import annotations
 import argparse
 import signal
 import threading
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-from app.clock import WallClock
+import viser
+
+from app.auth.policy import Principal
+from app.clock import Clock, WallClock
 from app.errors import DressingError
 from app.screen import ScreenServer
 from app.screen.server import DEFAULT_PORT as DEFAULT_SCREEN_PORT
@@ -26,8 +31,13 @@ from app.tasks.loader import list_templates
 from app.ui.gate import start_gate
 from app.ui.operator.panel import OperatorPanel
 from app.ui.operator.view import OperatorView
-from app.ui.run import CtrlC, session
+from app.ui.run import CtrlC, Session, session
 from app.ui.scene import SceneView
+
+if TYPE_CHECKING:
+    from app.feasible.placements import FeasibleSetParams
+    from app.hardware import Hardware
+    from app.vision.camera import CameraModel
 
 DRAW_HZ = 15.0  # [1/s] scene and panel updates sent to the browsers
 # The first view: from the person's front left, aimed right of the scene so that the panel
@@ -54,7 +64,7 @@ def _draw_loop(view: OperatorView, runner: SessionRunner, seconds: float | None,
         clock.sleep_until(due if end is None else min(due, end))
 
 
-def _feasible_params(args: argparse.Namespace):
+def _feasible_params(args: argparse.Namespace) -> FeasibleSetParams | None:
     if not getattr(args, "coarse", False):
         return None
     from app.experiments.cli import COARSE
@@ -62,7 +72,7 @@ def _feasible_params(args: argparse.Namespace):
     return COARSE
 
 
-def _hardware(args: argparse.Namespace, source: SourceSpec, clock):
+def _hardware(args: argparse.Namespace, source: SourceSpec, clock: Clock) -> Hardware | None:
     """The real robot and ROS tracker of --robot ros / --tracker ros (None: none)."""
     robot = getattr(args, "robot", "sim")
     if robot == "sim" and source.kind != "ros":
@@ -82,7 +92,7 @@ def _hardware(args: argparse.Namespace, source: SourceSpec, clock):
     return hw
 
 
-def _camera(args: argparse.Namespace):
+def _camera(args: argparse.Namespace) -> CameraModel | None:
     """The tracker's camera model of --camera (T_world_camera); None: the default Kinect on the head."""
     path = getattr(args, "camera", None)
     if path is None:
@@ -138,15 +148,15 @@ def main(args: argparse.Namespace, seconds: float | None) -> int:
 
 
 def console(
-    run,
+    run: Session,
     settings: LiveSettings,
     db: str | None,
-    feasible_params=None,
-    clock=None,
-    hardware=None,
-    camera=None,
+    feasible_params: FeasibleSetParams | None = None,
+    clock: Clock | None = None,
+    hardware: Hardware | None = None,
+    camera: CameraModel | None = None,
     host: str = "127.0.0.1",
-):
+) -> tuple[SessionRunner, OperatorView]:
     """The runner, the view and one panel per browser in a run session (-> (runner, view))."""
     recorder = Recorder(db)
     if recorder.warning:
@@ -164,11 +174,11 @@ def console(
         runner.notify(recorder.warning, "warning")
     run.closers.append(lambda: _stop(runner))
     profiles, tasks = available_profiles(), list_templates()
-    panels: dict[int, tuple[object, OperatorPanel]] = {}  # browsers that came before the view
+    panels: dict[int, tuple[viser.ClientHandle, OperatorPanel]] = {}  # browsers that came before the view
     view: OperatorView | None = None
     lock = threading.Lock()
 
-    def connect(client) -> None:
+    def connect(client: viser.ClientHandle) -> None:
         state = runner.state
         panel = OperatorPanel(
             client.gui,
@@ -183,18 +193,22 @@ def console(
             None if hardware is None else (hardware.robot_kind, "ros" if hardware.tracker_source else ""),
         )
         with lock:
-            if view is None:
+            drawn = view
+            if drawn is None:
                 panels[client.client_id] = (client, panel)
                 return
-        view.add_client(client, panel, max((n.seq for n in state.notices), default=0))
+        drawn.add_client(client, panel, max((n.seq for n in state.notices), default=0))
 
-    def disconnect(client) -> None:
+    def disconnect(client: viser.ClientHandle) -> None:
         with lock:
             panels.pop(client.client_id, None)
-        if view is not None:
-            view.remove_client(client.client_id)
+            drawn = view
+        if drawn is not None:
+            drawn.remove_client(client.client_id)
 
-    def page(client, principal, logout) -> ConsolePage:
+    def page(
+        client: viser.ClientHandle, principal: Callable[[], Principal | None], logout: Callable[[], None]
+    ) -> ConsolePage:
         connect(client)
         return ConsolePage(client, disconnect)
 
@@ -203,6 +217,7 @@ def console(
     gate = start_gate(run, host, db, recorder, page)
     if gate.warning:
         print(gate.warning, flush=True)
+    assert run.server is not None  # started by session()
     scene = SceneView(run.server)
     with lock:
         view = OperatorView(run.server, scene, runner.world.baxter)
@@ -215,7 +230,7 @@ def console(
 class ConsolePage:
     """The console as one of the gate's pages (app.ui.gate): closing it stops drawing its panel."""
 
-    def __init__(self, client, disconnect) -> None:
+    def __init__(self, client: viser.ClientHandle, disconnect: Callable[[viser.ClientHandle], None]) -> None:
         self.client, self._disconnect = client, disconnect
         client.camera.position, client.camera.look_at = CAMERA_POSITION, CAMERA_LOOK_AT  # back from a page
 

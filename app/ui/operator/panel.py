@@ -10,11 +10,15 @@ works from every browser, always.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Literal
 
 import numpy as np
+import viser
 
 from app.body.person import Placement
 from app.session import commands as cmd
+from app.session.recorder import UserInfo
+from app.ui.widgets.inputs import set_value
 
 PROMPT_PREVIEW_WIDTH = 512  # [px] width of the screen preview in the panel
 POLICIES = ("fewest-requests", "paper")
@@ -51,9 +55,9 @@ class OperatorPanel:
 
     def __init__(
         self,
-        gui,
+        gui: viser.GuiApi,
         client: str,
-        put: Callable[[object], None],
+        put: Callable[[cmd.Command], None],
         profiles: Sequence[str],
         tasks: Sequence[str],
         profile: str,
@@ -72,7 +76,7 @@ class OperatorPanel:
         self._control = gui.add_markdown("")
         self.take_control = gui.add_button("Take control", color="orange")
         self.take_control.on_click(lambda _: self.send(cmd.TakeControl()))
-        self._hardware = None
+        self._hardware: viser.GuiMarkdownHandle | None = None
         if hardware is not None:  # (robot, tracker) kinds of a run with real parts
             with gui.add_folder("Hardware"):
                 self._hardware = gui.add_markdown("")
@@ -177,8 +181,10 @@ class OperatorPanel:
             )
         )
 
-    def _button(self, gui, label: str, command: cmd.Command, colour: str | None):
-        button = gui.add_button(label, color=colour)  # type: ignore[arg-type]
+    def _button(
+        self, gui: viser.GuiApi, label: str, command: cmd.Command, colour: Literal["blue"] | None
+    ) -> viser.GuiButtonHandle:
+        button = gui.add_button(label, color=colour)
         button.on_click(lambda _: self.send(command))
         return button
 
@@ -214,7 +220,7 @@ class OperatorPanel:
             "" if mine else "**Another console has control.** Press *Take control* to run episodes here."
         )
 
-    def set_users(self, users) -> None:
+    def set_users(self, users: Sequence[UserInfo]) -> None:
         """The user dropdown lists the database's users; a user this browser created gets selected."""
         if not self._changed("users", users):
             return
@@ -223,7 +229,7 @@ class OperatorPanel:
         self.user.options = tuple(ids)
         wanted = next((u.label for u in users if u.name == self._wanted_user), None)
         if wanted is not None:
-            self.user.value = wanted
+            set_value(self.user, wanted)
             self._wanted_user = ""
 
     def set_tracker_lost(self, lost: bool) -> None:

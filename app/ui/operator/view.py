@@ -8,10 +8,14 @@ constraints when the snapshot holds new ones.
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Literal, TypeVar, cast
 
 import numpy as np
+import viser
 
 from app.session.runner import SessionState
+from app.snapshot import Snapshot
 from app.snapshot.state import ARMS
 from app.ui.operator.panel import OperatorPanel
 from app.ui.scene import SceneView, shapes
@@ -27,11 +31,20 @@ from app.ui.widgets.text import (
     status_markdown,
 )
 
+if TYPE_CHECKING:
+    from app.engine.safety import ArmClearance
+    from app.robot.model import BaxterModel
+
+T = TypeVar("T")
 _UNSET = object()
 GRID_COLOUR = (255, 150, 70)
 GRID_POINT_SCALE = 0.18  # small points: the tracked person stays visible inside the grid
 PERSON_REDRAW_M = 0.015  # [m] a joint moved this far since the person was drawn: draw again
-NOTICE_COLOURS = {"error": "red", "warning": "yellow", "info": "blue"}
+NOTICE_COLOURS: dict[str, Literal["red", "yellow", "blue"]] = {
+    "error": "red",
+    "warning": "yellow",
+    "info": "blue",
+}
 
 
 def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
@@ -44,19 +57,19 @@ def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
 class OperatorView:
     """Turns :class:`SessionState` values into viser updates (call :meth:`draw` from one thread)."""
 
-    def __init__(self, server, scene: SceneView, baxter) -> None:
+    def __init__(self, server: viser.ViserServer, scene: SceneView, baxter: BaxterModel) -> None:
         self.server, self.scene, self.baxter = server, scene, baxter
         self._shown: dict[str, object] = {}
-        self._panels: dict[int, tuple[object, OperatorPanel]] = {}
+        self._panels: dict[int, tuple[viser.ClientHandle, OperatorPanel]] = {}
         self._notice_seen: dict[int, int] = {}
         self._lock = threading.Lock()
-        self._image = None
+        self._image: np.ndarray | None = None
         self._clearance = ClearanceFigure(server.scene)
-        self._arm_spheres: dict[str, object] = {}  # arm -> ArmClearance, made at the first draw
+        self._arm_spheres: dict[str, ArmClearance] = {}  # made at the first draw
 
     # --- browsers --------------------------------------------------------------------------
 
-    def add_client(self, client, panel: OperatorPanel, seen: int) -> None:
+    def add_client(self, client: viser.ClientHandle, panel: OperatorPanel, seen: int) -> None:
         with self._lock:
             self._panels[client.client_id] = (client, panel)
             self._notice_seen[client.client_id] = seen  # old notices are not shown again
@@ -73,9 +86,9 @@ class OperatorView:
 
     # --- drawing ---------------------------------------------------------------------------
 
-    def _changed(self, key: str, value: object, same=None) -> bool:
+    def _changed(self, key: str, value: T, same: Callable[[T, T], bool] | None = None) -> bool:
         old = self._shown.get(key, _UNSET)
-        if old is not _UNSET and (old is value if same is None else same(old, value)):
+        if old is not _UNSET and (old is value if same is None else same(cast(T, old), value)):
             return False
         self._shown[key] = value
         return True
@@ -101,7 +114,10 @@ class OperatorView:
         if s.placement is not None and s.skeleton is not None and not s.done:
             ghost = (s.placement, np.round(s.skeleton, 2).tobytes())
         if self._changed("ghost", ghost, lambda a, b: a == b):
-            sc.set_ghost(None if ghost is None else shapes.moved_skeleton(s.skeleton, s.placement))
+            moved = (
+                None if ghost is None or s.skeleton is None else shapes.moved_skeleton(s.skeleton, ghost[0])
+            )
+            sc.set_ghost(moved)
         panels = self.panels
         show_p = bool(panels[0].show_placements.value) if panels else False
         p = s.feasible  # P as the episode's record has it (replay draws the same)
@@ -110,12 +126,12 @@ class OperatorView:
         if panels:
             sc.grid_visible = bool(panels[0].show_grid.value)
         if self._changed("grid", s.grid):
-            sc.set_grid(s.grid, GRID_COLOUR, GRID_POINT_SCALE)  # type: ignore[arg-type]
+            sc.set_grid(s.grid, GRID_COLOUR, GRID_POINT_SCALE)
         if self._changed("goals", s.goals):
             sc.set_goals(s.goals)
         if self._changed("path", s.path):
-            p = s.path
-            sc.set_path(None if p is None else gripper_path(self.baxter, p.arm, p.trajectory))
+            path = s.path
+            sc.set_path(None if path is None else gripper_path(self.baxter, path.arm, path.trajectory))
         active = tuple(s.is_active(c) for c in s.constraints)
         texts = tuple(f"{c.text} {c.confidence():.2f}" for c in s.constraints)
         anchors_at = None if s.skeleton is None else np.round(s.skeleton[0], 1).tobytes()
@@ -124,19 +140,19 @@ class OperatorView:
         self._draw_clearance(s)
         self._image = sc.set_screen(s.screen)
 
-    def _draw_clearance(self, s) -> None:
+    def _draw_clearance(self, s: Snapshot) -> None:
         """The safety monitor's clearance: arm to the nearest point of the tracked person."""
         if s.skeleton is None or not s.q or s.done:
             self._clearance.draw(None)
             return
         from app.engine.safety import ArmClearance
 
-        centres = {}
+        centres: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for arm, q in s.q.items():
             if arm not in self._arm_spheres:
                 self._arm_spheres[arm] = ArmClearance(self.baxter, arm)
             a = self._arm_spheres[arm]
-            centres[arm] = (a.centres(q), a.radii)  # type: ignore[attr-defined]
+            centres[arm] = (a.centres(q), a.radii)
         c = nearest_clearance(centres, s.skeleton)
         motion = s.motions[ARMS.index(c.arm)] if c is not None and len(s.motions) == len(ARMS) else None
         what = "full speed" if motion is None else zone(motion.scale, motion.moving(s.t))
@@ -155,7 +171,9 @@ class OperatorView:
             "constraints": constraints_markdown(s),
         }
 
-    def _draw_panel(self, state: SessionState, client, panel: OperatorPanel, texts: dict[str, str]) -> None:
+    def _draw_panel(
+        self, state: SessionState, client: viser.ClientHandle, panel: OperatorPanel, texts: dict[str, str]
+    ) -> None:
         s = state.snapshot
         panel.set_control(state.controller)
         panel.set_users(state.users)
