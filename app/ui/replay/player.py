@@ -129,10 +129,19 @@ class ReplayPlayer:
             self.recent = gui.add_markdown("-")
         self._ids: dict[str, int] = {}
         self._jumps: dict[str, float] = {}
+        self.scene: SceneView | None = None
+        """None while Baxter's meshes load: an episode opened meanwhile shows its texts first."""
         self.refresh()  # the list first: the robot's meshes take a few seconds to load
-        self.scene = SceneView(scene_target or client, load_robot=load_robot)
+        self._scene_ready(SceneView(scene_target or client, load_robot=load_robot))
         self._thread = threading.Thread(target=self._play_loop, daemon=True, name="replay-player")
         self._thread.start()
+
+    def _scene_ready(self, scene: SceneView) -> None:
+        with self._lock:
+            self.scene = scene
+            if self.replay is not None:  # opened while the meshes loaded: its scene now
+                self._shown.clear()
+                self._draw()
 
     # --- the browser -----------------------------------------------------------------------
 
@@ -287,7 +296,26 @@ class ReplayPlayer:
         r = self.replay
         assert r is not None
         s = r.at(self.t)
-        sc = self.scene
+        image = None if self.scene is None else self._draw_scene(s, self.scene)
+        e = r.summary
+        self.status.content = (
+            f"**episode {e.id}** · {e.user} · {e.task} · {e.outcome} · {e.source}  \n"
+            f"**{self.t:.1f} s** of {r.duration:.1f} s · phase {s.phase.replace('_', ' ') or '-'} · "
+            f"line {s.line or '-'} · requests {s.requests} · tracking {s.tracking}{_safety_words(s)}"
+        )
+        if image is not None and self._changed("screen", s.screen.text):
+            step = max(1, image.shape[1] // PREVIEW_WIDTH)
+            self.screen_image.image = np.ascontiguousarray(image[::step, ::step])
+            self.screen_text.content = f'Screen: "{s.screen.text}"' if s.screen.text else "Screen: (blank)"
+        last = "" if s.last_event is None else describe_event(s.last_event)
+        html = algorithms_html(s.line, last)
+        if self._changed("algorithms", html, lambda a, b: a == b):
+            self.algorithms.content = html
+        self.constraints.content = constraints_markdown(s)
+        self.recent.content = events_markdown(s.recent)
+
+    def _draw_scene(self, s: Snapshot, sc: SceneView) -> np.ndarray:
+        """The scene at the snapshot (only what changed is sent); Baxter's screen image."""
         with self.client.atomic():
             if s.q:
                 sc.set_robot(s.q)
@@ -302,23 +330,7 @@ class ReplayPlayer:
                 sc.set_path(None if p is None else gripper_path(sc_baxter(), p.arm, p.trajectory))
             if self._changed("constraints", tuple(c.text for c in s.constraints), lambda a, b: a == b):
                 sc.set_constraints(s.constraints)
-            image = sc.set_screen(s.screen.text)
-        e = r.summary
-        self.status.content = (
-            f"**episode {e.id}** · {e.user} · {e.task} · {e.outcome} · {e.source}  \n"
-            f"**{self.t:.1f} s** of {r.duration:.1f} s · phase {s.phase.replace('_', ' ') or '-'} · "
-            f"line {s.line or '-'} · requests {s.requests} · tracking {s.tracking}{_safety_words(s)}"
-        )
-        if self._changed("screen", s.screen.text):
-            step = max(1, image.shape[1] // PREVIEW_WIDTH)
-            self.screen_image.image = np.ascontiguousarray(image[::step, ::step])
-            self.screen_text.content = f'Screen: "{s.screen.text}"' if s.screen.text else "Screen: (blank)"
-        last = "" if s.last_event is None else describe_event(s.last_event)
-        html = algorithms_html(s.line, last)
-        if self._changed("algorithms", html, lambda a, b: a == b):
-            self.algorithms.content = html
-        self.constraints.content = constraints_markdown(s)
-        self.recent.content = events_markdown(s.recent)
+            return sc.set_screen(s.screen.text)
 
 
 def _safety_words(s: Snapshot) -> str:
