@@ -8,7 +8,8 @@ knees, hands and feet scaled alike: 8/6 and 15/6 of it), judged by
 - ``paper``: today's detector before this change, the paper's rule on raw
   joints with the fixed epsilon (4 cm, 10 degrees);
 - ``noise-aware``: the default pipeline (filtered joints, thresholds scaled
-  by the measured noise floor, the onset test).
+  by the measured noise floor, the onset test, the matched test on the head,
+  the arms and the trunk).
 
 Per level and detector:
 

@@ -41,22 +41,30 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   (the shoulders and hips of data/kinect2's chicken-wing gesture move 2-3 cm
   in 0.3 s while the head stays), which is no move of the head.
 - **matched test** (a few centimetres under a noisy tracker): per part,
-  the relative position of the unfiltered joints through a matched filter,
-  the linear detector of most signal to noise for a displacement of a
-  known shape in noise of a known correlation: a minimum-jerk move of
-  ``match_move_s`` that started ``match_lead_s`` ago (the halt budget),
-  seen against ``match_history_s`` of settled position before it, in
-  first-order autoregressive noise of correlation time ``match_tau_s``
-  (what a skeleton tracker's smoothed noise is, app.simuser.noise). Its
-  weights sum to 0 (the settled position cancels) and it has unit gain on
-  that move, so its output is the displacement [m]; the part moves when the
-  output's norm exceeds ``k_match`` of its own noise floor, measured per
-  part and axis like the others (its false-alarm rate is that of a chi with
-  3 degrees of freedom, whatever the noise's real spectrum: only the
-  detector's power depends on the match). On the simulated 12 mm tracker a
-  3 cm lean of the head is ~5.5 of that floor by 12 frames after its start,
-  where the onset test's 0.2 s change sees ~4.5; the same guard against a
-  sliding trunk reference as the onset test.
+  the position of the unfiltered joints through a matched filter, the
+  linear detector of most signal to noise for a displacement of a known
+  shape in noise of a known correlation: a minimum-jerk move of
+  ``move_s`` that started ``lead_s`` ago (the halt budget), seen against
+  ``match_history_s`` of settled position before it, in first-order
+  autoregressive noise of correlation time ``tau_s`` (what a skeleton
+  tracker's smoothed noise is, app.simuser.noise). Each part has its move
+  (:class:`MatchedMove`): the head a 0.3 s lean and each arm a 0.6 s raise,
+  both relative to the trunk reference (the noise common to the skeleton
+  cancels), and the torso the trunk reference itself in the world, a 0.6 s
+  shift of the whole body in the common noise (1.5 s). Its weights sum to 0
+  (the settled position cancels) and it has unit gain on that move, so its
+  output is the move's size [m]; the part moves when the output's norm
+  exceeds ``k`` of its own noise floor, measured per part like the others
+  (both arms pooled, never below the shipped tracker's: a quantile of 30 s
+  of an output correlated over ~0.5 s is off by ~20 %, which put the arms'
+  4.6 at 3.7 and made a false move a minute), and ``min_m``. Its false-alarm
+  rate is that of a chi with 3 degrees of freedom, whatever the noise's
+  real spectrum: only the detector's power depends on the match. On the
+  simulated 12 mm tracker a 3 cm lean of the head is ~5.5 of that floor by
+  12 frames after its start, where the onset test's 0.2 s change sees ~4.5;
+  a 12 cm hand raise moves the arm part ~5.4 cm, ~4.7 of its floor by then.
+  The relative parts have the same guard against a sliding trunk reference
+  as the onset test.
 - **pre-motion test**: the spread (peak to peak per axis) of each part over
   the engine's window, less what noise alone spreads in that window
   (``k_spread sigma``, in quadrature: independent sources add variances),
@@ -76,7 +84,7 @@ its relative 0.2 s change ~4.5 sigma_rel, and one axis's 0.4 s spread
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -91,6 +99,36 @@ _TRUNK_W[_TRUNK] = 1.0 / len(_TRUNK)
 _Q, _ZQ = 0.25, 0.3186  # quantile of |change| used, and its value for a unit normal
 _Q_CHI3 = 1.1081 / math.sqrt(3.0)  # ... of the norm of 3 unit normals (chi, 3 dof), spread over 3 axes
 _TRUNK_PARTS = np.array([BODY_PARTS.index("head"), BODY_PARTS.index("torso")])
+_ARMS = np.array([BODY_PARTS.index("left_arm"), BODY_PARTS.index("right_arm")])
+
+
+@dataclass(frozen=True)
+class MatchedMove:
+    """A move the matched test is tuned to (module docstring), for one part."""
+
+    move_s: float
+    """Its duration [s] (minimum jerk)."""
+    lead_s: float
+    """It started this long ago [s]: the halt budget."""
+    tau_s: float
+    """Correlation time [s] of the tracker noise it is seen in."""
+    k: float
+    """Threshold [the output's noise floor]: chi (3 dof) above 4.25 with probability 4e-4 a frame,
+    above 4.8 with 4e-5."""
+    min_m: float
+    """Least threshold [m]."""
+    relative: bool = True
+    """The part's position relative to the trunk reference; False: the trunk reference in the world."""
+
+
+HEAD_LEAN = MatchedMove(move_s=0.3, lead_s=0.4, tau_s=0.4, k=4.25, min_m=0.02)
+"""A lean of the head: k_match sigma is 11 mm on the shipped 6 mm tracker, 23 mm on a 12 mm one; on
+the quieter Kinect v2 recordings (data/kinect2) a least threshold of 1 cm read the trunk's slide in
+the chicken-wing gesture as a move of the head, 2 cm does not."""
+ARM_RAISE = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=0.4, k=4.8, min_m=0.02)
+"""An arm part's raise (the fidget's: 0.6 s), in the arm joints' own noise (0.4 s)."""
+TRUNK_SHIFT = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=1.5, k=4.6, min_m=0.02, relative=False)
+"""A shift of the whole body (the fidget's: 0.6 s), in the noise common to the skeleton (1.5 s)."""
 
 
 @dataclass(frozen=True)
@@ -119,29 +157,26 @@ class StillnessSettings:
     """Least onset threshold [m]."""
     match_history_s: float = 1.0
     """Settled history [s] the matched test compares with."""
-    match_lead_s: float = 0.4
-    """The matched test is tuned to a move that started this long ago [s] (the halt budget)."""
-    match_move_s: float = 0.3
-    """... and lasts this long [s] (minimum jerk: a lean of the head)."""
-    match_tau_s: float = 0.4
-    """Correlation time [s] of the tracker noise the matched test is tuned to."""
-    k_match: float = 4.25
-    """Matched test threshold [its noise floor]: chi (3 dof) above it with probability 4e-4 a frame."""
+    match_head: MatchedMove = field(default_factory=lambda: HEAD_LEAN)
+    """The head's move the matched test is tuned to (a lean)."""
+    match_arm: MatchedMove = field(default_factory=lambda: ARM_RAISE)
+    """Each arm's (a raise)."""
+    match_trunk: MatchedMove = field(default_factory=lambda: TRUNK_SHIFT)
+    """The torso's: the trunk reference itself in the world (a shift of the whole body)."""
     match_settled_s: float = 1.0
     """The matched test watches a part the stop test has judged stopped this long [s]: right after a
     move its window holds the move (the steps back of data/kinect2's joints.csv held the head moving
     0.6 s longer)."""
-    match_min_m: float = 0.02
-    """Least threshold of the matched test [m]: k_match sigma is 11 mm on the shipped 6 mm tracker,
-    23 mm on a 12 mm one; on the quieter Kinect v2 recordings (data/kinect2) 1 cm read the trunk's
-    slide in the chicken-wing gesture as a move of the head, 2 cm does not."""
-    match_parts: tuple[str, ...] = ("head",)
-    """Parts the matched test judges: the head, whose small lean nothing else sees under a noisy
-    tracker (the torso is itself in the trunk reference and shifts with the body, which the paper's
-    test sees; an arm's moves that matter are raises the onset test sees). Each part adds its
-    false alarms (0.3-0.5 a minute on the simulated 12 mm tracker)."""
-    prior_sigma_match_m: tuple[float, ...] = (0.0026, 0.0023, 0.0040, 0.0036)
+    match_parts: tuple[str, ...] = BODY_PARTS
+    """Parts the matched test judges. Each adds its false alarms (module docstring)."""
+    prior_sigma_match_m: tuple[float, ...] = (0.0026, 0.005, 0.006, 0.006)
     """The matched test's floor [m] per part before it is measured (the shipped 6 mm tracker's)."""
+
+    def matched_moves(self) -> tuple[MatchedMove, ...]:
+        """The matched test's move per part, BODY_PARTS order."""
+        by_part = {"head": self.match_head, "torso": self.match_trunk}
+        return tuple(by_part.get(p, self.match_arm) for p in BODY_PARTS)
+
     early_s: float = 0.5
     """From this much stream [s] the prior is scaled by the measured frame-to-frame jitter."""
     prior_jitter_m: float = 0.0024
@@ -201,16 +236,25 @@ class Stillness:
         """Noise floor [m] per part of the unfiltered positions."""
         self.sigma_rad = np.full(_NP, self.s.prior_sigma_rad)
         """Orientation noise floor [rad] per part: per-axis scale of the rotation over gamma."""
-        self.sigma_match = np.array(self.s.prior_sigma_match_m, dtype=float)
-        """Noise floor [m] per part of the matched test's output."""
+        self._prior_match = np.array(self.s.prior_sigma_match_m, dtype=float)
+        self.sigma_match = self._prior_match.copy()
+        """(4,) noise floor [m] per part of the matched test's output (per axis; both arms alike)."""
         self.version = 0
         """Counts the floor's updates: the thresholds change only when it does."""
-        self._h = matched_filter(self.s, fps)
+        moves = self.s.matched_moves()
+        hs = [matched_filter(m, self.s.match_history_s, fps) for m in moves]
+        n_h = max(len(h) for h in hs)
+        self._h = np.zeros((_NP, n_h))  # per part, oldest sample first; a shorter one padded with 0
+        for i, h in enumerate(hs):
+            self._h[i, n_h - len(h) :] = h
         self._match_mask = np.array([p in self.s.match_parts for p in BODY_PARTS])
-        n_h = len(self._h)
+        self._match_rel = np.array([m.relative for m in moves])
+        self._match_k = np.array([m.k for m in moves])
+        self._match_min = np.array([m.min_m for m in moves])
         ring = np.arange(n_h)
-        # _w[i]: the weights by ring slot when the newest sample is in slot i (its age (i - slot) mod n)
-        self._w = self._h[n_h - 1 - ((ring[:, None] - ring[None, :]) % n_h)]
+        # _w[i]: (slot, part) the weights by ring slot when the newest sample is in slot i (its age
+        # (i - slot) mod n)
+        self._w = self._h[:, n_h - 1 - ((ring[:, None] - ring[None, :]) % n_h)].transpose(1, 2, 0)
         n_jit = int(self.s.min_history_s * fps)
         self._jitter = np.zeros((n_jit, len(_TRUNK) * 3))  # |frame-to-frame change| of the trunk joints
         self._n_jitter = 0
@@ -227,7 +271,7 @@ class Stillness:
         self._n = 0
         self._frames = 0
         self._onset_until = np.full(_NP, -np.inf)
-        n_h = len(self._h)
+        n_h = self._h.shape[1]
         self._m_rel = np.zeros((n_h, _NP, 3))  # ring of the unfiltered parts, relative and in the world
         self._m_abs = np.zeros((n_h, _NP, 3))
         self._m_i, self._m_n = -1, 0
@@ -307,7 +351,7 @@ class Stillness:
     def _matched(self, pos: np.ndarray, ref: np.ndarray) -> np.ndarray | None:
         """Feed the matched test one frame's unfiltered parts and trunk reference;
         (4,) bool: parts it sees moving (None until its window is full)."""
-        n_h = len(self._h)
+        n_h = self._h.shape[1]
         self._m_i = (self._m_i + 1) % n_h
         self._m_rel[self._m_i], self._m_abs[self._m_i] = pos - ref, pos
         self._m_n = min(self._m_n + 1, n_h)
@@ -315,14 +359,17 @@ class Stillness:
         if self._m_n < n_h:
             return None
         w = self._w[self._m_i]
-        y_rel = np.tensordot(w, self._m_rel, axes=1)  # (4, 3) the displacement seen [m]
-        y_abs = np.tensordot(w, self._m_abs, axes=1)
-        y_ref = y_abs - y_rel  # the trunk reference's own
-        self._y_match = np.abs(y_rel)
-        thr = np.maximum(self.s.k_match * self.sigma_match, self.s.match_min_m)
-        moved: np.ndarray = (np.einsum("ij,ij->i", y_rel, y_rel) > thr * thr) & self._match_mask
-        if moved.any():  # the part moved more in the world than the trunk reference did
-            moved &= np.einsum("ij,ij->i", y_abs, y_abs) > np.einsum("ij,ij->i", y_ref, y_ref)
+        y_rel = np.einsum("kp,kpj->pj", w, self._m_rel)  # (4, 3) the displacement seen [m]
+        y_abs = np.einsum("kp,kpj->pj", w, self._m_abs)
+        y_ref = y_abs - y_rel  # the trunk reference's own (through each part's weights)
+        rel = self._match_rel
+        y = np.where(rel[:, None], y_rel, y_ref)
+        self._y_match = np.abs(y)
+        thr = np.maximum(self._match_k * self.sigma_match, self._match_min)
+        moved: np.ndarray = (np.einsum("ij,ij->i", y, y) > thr * thr) & self._match_mask
+        if (moved & rel).any():  # a part moved more in the world than the trunk reference did
+            own = np.einsum("ij,ij->i", y_abs, y_abs) > np.einsum("ij,ij->i", y_ref, y_ref)
+            moved &= own | ~rel
         return moved
 
     def _feed_jitter(self, trunk: np.ndarray) -> None:
@@ -368,7 +415,12 @@ class Stillness:
             self.sigma, self.sigma_rel, self.sigma_raw = q[0] / _ZQ, q[1] / _ZQ, q[3] / _ZQ
             ym = h[:, 4].transpose(1, 0, 2).reshape(_NP, -1)  # NaN where the matched window was not full
             if np.isfinite(ym).any():
-                self.sigma_match = np.nanquantile(ym, _Q, axis=1) / _ZQ
+                # both arms' samples together: a quantile of ~60 independent samples (30 s of an output
+                # correlated over ~0.5 s) is off by ~20 %, enough to put a 4.6 floor threshold at 3.7
+                # (so are its three axes); never below the shipped tracker's, as the prior's scaling
+                qm = np.nanquantile(ym, _Q, axis=1)
+                qm[_ARMS] = np.nanquantile(ym[_ARMS], _Q)
+                self.sigma_match = np.maximum(qm / _ZQ, self._prior_match)
             self.sigma_rad = q[2] / _Q_CHI3
             self.version += 1
 
@@ -425,14 +477,16 @@ class Stillness:
         return PreMotion(still, too_noisy, float(spread.max()), float(noise[_TRUNK_PARTS].mean()))
 
 
-def matched_filter(s: StillnessSettings, fps: float) -> np.ndarray:
-    """The matched test's weights, oldest sample first (module docstring): h = S^-1 (m - lambda 1) for
-    the move's shape m and the noise's correlation S, lambda so that sum(h) = 0, scaled so h . m = 1."""
-    n_move = max(1, round(s.match_move_s * fps))
-    n_lead = max(n_move, round(s.match_lead_s * fps))
-    n = round(s.match_history_s * fps) + n_lead
+def matched_filter(move: MatchedMove, history_s: float, fps: float) -> np.ndarray:
+    """The matched test's weights for ``move`` after ``history_s`` of settled position, oldest sample
+    first (module docstring): h = S^-1 (m - lambda 1) for the move's shape m so far and the noise's
+    correlation S, lambda so that sum(h) = 0, scaled so h . m = 1 (it reads the whole move's size
+    when it is as far as the shape; a move longer than its lead is seen part of the way)."""
+    n_move = max(1, round(move.move_s * fps))
+    n_lead = max(1, round(move.lead_s * fps))
+    n = round(history_s * fps) + n_lead
     k = np.arange(n)
-    a = math.exp(-1.0 / (fps * s.match_tau_s))
+    a = math.exp(-1.0 / (fps * move.tau_s))
     cov = a ** np.abs(k[:, None] - k[None, :])
     u = np.clip((k - (n - n_lead)) / n_move, 0.0, 1.0)
     m = u**3 * (10 - 15 * u + 6 * u * u)  # minimum jerk, 0 before the move, 1 after

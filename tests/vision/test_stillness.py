@@ -45,7 +45,7 @@ def latency_frames(transitions) -> float:
     return round((after[0] - MOVE_AT_S) * 30) if after else np.inf
 
 
-@pytest.mark.parametrize("noise_mm, first_stop_s", [(6, 1.0), (12, 2.0)])
+@pytest.mark.parametrize("noise_mm, first_stop_s", [(6, 1.0), (12, 2.0), (15, 2.0)])
 def test_a_still_person_under_tracker_noise_is_judged_still(noise_mm, first_stop_s):
     frames = _frames(seated(noise_mm), seed=7, duration_s=60.0, move=None)
     transitions, vp = judge(frames)
@@ -81,6 +81,30 @@ def test_under_12_mm_noise_a_3_cm_head_move_is_seen_within_the_budget_19_times_i
         for s in range(6)
     ]
     assert sum(x <= BUDGET_FRAMES for x in old) <= 4, old  # 3 cm is ~4.5 noise sd over the onset lag
+
+
+def test_under_12_mm_noise_a_12_cm_hand_raise_is_seen_within_the_budget():
+    # the hand 12 cm up and the elbow 6 cm: the arm part moves ~5.4 cm, under an epsilon of ~7 cm
+    lat = [latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "arm_12cm"))[0]) for s in range(20)]
+    assert sum(x <= BUDGET_FRAMES for x in lat) >= 16, lat  # the arms' matched test (measured: 17)
+    assert sum(x == np.inf for x in lat) <= 2, lat  # missed for 2 s (measured: 2; before: 4)
+    head_only = VisionSettings(stillness=StillnessSettings(match_parts=("head",)))
+    old = [
+        latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "arm_12cm"), head_only)[0])
+        for s in range(8)
+    ]
+    assert sum(x <= BUDGET_FRAMES for x in old) <= 5, old  # the head's matched test alone (measured: 4)
+
+
+def test_under_12_mm_noise_a_6_cm_shift_of_the_body_is_seen_within_the_budget():
+    lat = [latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "shift_6cm"))[0]) for s in range(8)]
+    assert max(lat) <= BUDGET_FRAMES, lat  # the torso's matched test on the trunk in the world
+    no_trunk = VisionSettings(stillness=StillnessSettings(match_parts=("head", "left_arm", "right_arm")))
+    old = [
+        latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "shift_6cm"), no_trunk)[0])
+        for s in range(8)
+    ]
+    assert max(old) > BUDGET_FRAMES, old  # epsilon raised to ~7 cm sees it late
 
 
 @pytest.mark.parametrize("move", ["arm_12cm", "shift_6cm", "shift_12cm"])

@@ -9,7 +9,7 @@ from app.bench.stillness import _frames, noisy_profile
 from app.simuser.profile import load_profile
 from app.vision.camera import load_camera
 from app.vision.pipeline import VisionPipeline, VisionSettings
-from app.vision.stillness import StillnessSettings, matched_filter
+from app.vision.stillness import HEAD_LEAN, StillnessSettings, matched_filter
 
 CAMERA = load_camera()
 SETTLE_S = 1.0  # the engine's settle time (EpisodeSettings.settle_s): stopped this long, then the arm starts
@@ -63,8 +63,7 @@ def test_the_jitter_scaling_keeps_the_shipped_trackers_thresholds():
 
 
 def test_the_matched_filter_cancels_the_settled_position_and_reads_the_move_in_metres():
-    s = StillnessSettings()
-    h = matched_filter(s, 30.0)
+    h = matched_filter(HEAD_LEAN, StillnessSettings().match_history_s, 30.0)
     assert len(h) == 42  # 1 s of settled history + the 0.4 s budget
     assert abs(h.sum()) < 1e-9  # a constant offset (where the person sits) gives 0
     k = np.arange(len(h))
