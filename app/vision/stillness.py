@@ -114,7 +114,7 @@ class MatchedMove:
     """Correlation time [s] of the tracker noise it is seen in."""
     k: float
     """Threshold [the output's noise floor]: chi (3 dof) above 4.25 with probability 4e-4 a frame,
-    above 4.8 with 4e-5."""
+    above 5.0 with 1.5e-5."""
     min_m: float
     """Least threshold [m]."""
     relative: bool = True
@@ -125,8 +125,12 @@ HEAD_LEAN = MatchedMove(move_s=0.3, lead_s=0.4, tau_s=0.4, k=4.25, min_m=0.02)
 """A lean of the head: k_match sigma is 11 mm on the shipped 6 mm tracker, 23 mm on a 12 mm one; on
 the quieter Kinect v2 recordings (data/kinect2) a least threshold of 1 cm read the trunk's slide in
 the chicken-wing gesture as a move of the head, 2 cm does not."""
-ARM_RAISE = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=0.4, k=4.8, min_m=0.02)
-"""An arm part's raise (the fidget's: 0.6 s), in the arm joints' own noise (0.4 s)."""
+ARM_RAISE = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=0.4, k=5.0, min_m=0.02)
+"""An arm part's raise (the fidget's: 0.6 s), in the arm joints' own noise (0.4 s). A threshold of
+5.0: at 12 mm the still arms' outputs pass 4.8 floors ~3 times as often as a chi would (the floor is
+re-measured from a 30 s window, so it dips now and then), and at 4.8 a still arm 3 s into a stream
+read 4.9 (tests/simuser/test_user.py's fidget test); the 12 cm hand raise at 12 mm reads ~4.7-5.5 by
+12 frames: 16 of 20 within them at 5.0, 17 at 4.8."""
 TRUNK_SHIFT = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=1.5, k=4.6, min_m=0.02, relative=False)
 """A shift of the whole body (the fidget's: 0.6 s), in the noise common to the skeleton (1.5 s)."""
 
