@@ -40,6 +40,7 @@ from app.arms import other_arm
 from app.body.occupancy import OccupancyGrid
 from app.body.parts import BodyState
 from app.engine import events as ev
+from app.engine.body_size import KeptSize, kept_size
 from app.engine.payloads import grid_payload, trajectory_payload
 from app.engine.ports import (
     ConstraintsPort,
@@ -59,7 +60,7 @@ from app.engine.vocabulary import LINES, MODES, HaltReason, Mode, Outcome, Phase
 from app.errors import UnknownNameError
 from app.expectation import verify_expectation
 from app.feasible.placements import BodySize
-from app.interaction.head_height import body_size_of, head_target
+from app.interaction.head_height import head_target
 from app.interaction.planner import POSTURE_LAST, plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
 from app.learning.constraints import ConstraintChange
@@ -171,6 +172,7 @@ class Episode:
         self._wait_told = False
         self.pre_motion: PreMotion | None = None  # the vision's last pre-motion verdict
         self._response: ResponseWatch | None = None  # the asked part's track (app/engine/response.py)
+        self._size: KeptSize | None = None  # the person's size for P, kept while the tracker agrees
 
     # ------------------------------------------------------------------ plumbing
     def emit(self, event: ev.EpisodeEvent) -> None:
@@ -535,7 +537,9 @@ class Episode:
         """The head height to ask for when no placement serves the task, a lower head would."""
         assert self.body is not None
         c = self.constraints.constraints
-        return head_target(self.template, self.feasible_sets, self._still_frames(), self.body, c)
+        frames = self._still_frames()
+        size = self._body_size()
+        return head_target(self.template, self.feasible_sets, frames, self.body, c, size=size)
 
     def _instantiate(self, line: str) -> None:
         assert self.body is not None and self.frame is not None
@@ -695,7 +699,8 @@ class Episode:
 
     def _body_size(self) -> BodySize:
         """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""
-        return body_size_of(self._still_frames())
+        self._size = kept_size(self._size, self._still_frames())  # app/engine/body_size.py
+        return self._size.size
 
     def _still_frames(self) -> tuple[SkeletonFrame, ...]:
         """The recent frames since the user stopped (all of them if none): a posture before a move

@@ -758,7 +758,14 @@ def feasible_set(
 
 
 def estimate_body_size(frame_world: SkeletonFrame) -> BodySize:
-    """Height and posture of a tracked person from one world-frame skeleton frame.
+    """Height (binned) and posture of a tracked person from one world-frame skeleton frame
+    (:func:`estimate_height`)."""
+    height, seated = estimate_height(frame_world)
+    return BodySize.binned(height, seated)
+
+
+def estimate_height(frame_world: SkeletonFrame) -> tuple[float, bool]:
+    """Height [m] (not binned) and whether seated, of a tracked person from one world frame.
 
     Seated when the thighs are closer to horizontal than vertical; height from
     the head joint's height (standing) or from the trunk's length (seated),
@@ -774,4 +781,4 @@ def estimate_body_size(frame_world: SkeletonFrame) -> BodySize:
         height = (j["head"][2] - hip[2]) / (person_ratios.HEAD_CENTRE - person_ratios.HIP)
     else:
         height = j["head"][2] / person_ratios.HEAD_CENTRE
-    return BodySize.binned(float(np.clip(height, 1.0, 2.3)), seated)
+    return float(np.clip(height, 1.0, 2.3)), seated

@@ -66,17 +66,19 @@ def head_target(
     body: BodyState,
     constraints: Iterable[Constraint] = (),
     steps_m: tuple[float, ...] = STEPS_M,
+    size: BodySize | None = None,
 ) -> float | None:
     """Head height [m] to ask for, or None (see the module docstring).
 
     ``frames``: the recent world frames the engine sizes the person from.
     Every known ``head.z >`` constraint (learned or a therapist's) bounds the
     lowering: no step below it is asked, whatever its confidence (a person is
-    not asked twice to lower the head beyond where it stopped).
+    not asked twice to lower the head beyond where it stopped). ``size``: the engine's size
+    of the person now (``app.engine.body_size``), if not the frames' own.
     """
     if not any(g.part == "head" for g in template.goals):
         return None
-    if len(feasible_sets(template.name, body_size_of(frames))):
+    if len(feasible_sets(template.name, size or body_size_of(frames))):
         return None
     z = body.value("head", "z")
     floor = max((c.bound for c in constraints if _head_floor(c)), default=float("-inf"))

@@ -1,0 +1,85 @@
+"""The engine keeps one body size (one P) while the tracker's estimate wanders near a bin's edge.
+
+A 1.62 m person lies 0.5 cm from the edge of the 1.60 m and 1.65 m bins of P; the tracker's
+noise, correlated over a second, moved the estimate 1.5 cm from one stop to the next, and the
+engine then mixed the two sets (a placement of one, the arm height of the other).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.body.person import PersonModel, Placement
+from app.engine import events as ev
+from app.engine.body_size import kept_size, measured_height
+from app.errors import InvalidInputError
+from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, part_values_at
+from app.requests import ACTION_SIGN
+from app.skeleton import JOINT_INDEX, SkeletonFrame
+from tests.engine.test_episode_fakes import Person, run
+
+HEAD = JOINT_INDEX["head"]
+
+
+def frames(height_m: float, head_dz: float = 0.0, seated: bool = False, n: int = 10) -> list[SkeletonFrame]:
+    j = PersonModel(height_m, seated).skeleton(Placement(0.9, 0.0, 0.0))
+    j[HEAD, 2] += head_dz
+    return [SkeletonFrame(0.1 * k, j.copy(), "world") for k in range(n)]
+
+
+def test_a_wander_across_a_bins_edge_keeps_the_size_a_real_change_does_not():
+    first = kept_size(None, frames(1.62))
+    assert first.size == BodySize(1.6, False)
+    wandered = kept_size(first, frames(1.62, head_dz=+0.013))  # measured 1.634 m: bin 1.65 alone
+    assert wandered.size == first.size and wandered.height_m == pytest.approx(1.627, abs=1e-3)
+    assert BodySize.binned(measured_height(frames(1.62, head_dz=+0.013))[0], False) == BodySize(1.65, False)
+    for kept in (first, wandered):  # a head lowered 5 cm on request (5.3 cm of height): a new size
+        assert kept_size(kept, frames(1.62, head_dz=-0.05)).size == BodySize(1.55, False)
+    assert kept_size(first, frames(1.62, seated=True)).size.seated  # sat down: a new size at once
+
+
+def test_kept_size_needs_frames_and_a_positive_change():
+    with pytest.raises(InvalidInputError, match="at least one tracked frame"):
+        kept_size(None, [])
+    with pytest.raises(InvalidInputError, match="change of height"):
+        kept_size(None, frames(1.7), change_m=0.0)
+
+
+class WanderingPerson(Person):
+    """1.62 m, steps as asked, tracked 1.3 cm taller after 1.5 s (the tracker's slow noise on the head)."""
+
+    def __init__(self):
+        super().__init__(1.62)
+
+    def show(self, request, text: str) -> None:
+        super().show(request, text)
+        if request is not None and request.action in ("forwards", "backwards"):
+            p = self.placement
+            self.placement = Placement(p.x + ACTION_SIGN[request.action] * request.amount, p.y, p.yaw)
+
+    def frame(self, t: float) -> SkeletonFrame:
+        f = super().frame(t)
+        if t > 1.5:
+            j = f.joints.copy()
+            j[HEAD, 2] += 0.013
+            return SkeletonFrame(t, j, "world")
+        return f
+
+
+def test_the_engine_asks_one_feasible_set_for_the_whole_episode_of_a_person_near_a_bins_edge():
+    asked: list[BodySize] = []
+    pts = np.array([[0.65, 0.0, 0.0], [0.95, 0.0, 0.0], [1.25, 0.0, 0.0]])
+    every = np.ones(3, dtype=bool)
+    values = part_values_at(PersonModel(1.62, False), pts)
+
+    def sets(template: str, body: BodySize) -> FeasibleSet:
+        asked.append(body)
+        return FeasibleSet(template, body, FeasibleSetParams(), pts, every, every, values)
+
+    r = run(answers=("unreachable", "unreachable", "ok"))
+    r.person = r.episode.user = r.vision.person = WanderingPerson()
+    r.episode.feasible_sets = sets
+    r.until_done()
+    assert len(r.events(ev.PlacementChosen)) >= 2 and r.t > 5.0  # sized before and after the wander
+    assert set(asked) == {BodySize(1.6, False)}
