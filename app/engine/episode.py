@@ -59,12 +59,13 @@ from app.engine.variants import PlanWait, Variants
 from app.engine.vocabulary import LINES, MODES, HaltReason, Mode, Outcome, Phase
 from app.errors import UnknownNameError
 from app.expectation import verify_expectation
-from app.feasible.placements import BodySize
+from app.feasible.placements import BodySize, FeasibleSet
+from app.interaction.choice import Choice, choose_placement, task_options
 from app.interaction.head_height import head_target
 from app.interaction.planner import POSTURE_LAST, plan_interactions, rebase_request
 from app.interaction.posture import posture_targets
-from app.learning.constraints import ConstraintChange
-from app.learning.selection import Policy, SelectionSettings, select_placement
+from app.learning.constraints import Constraint, ConstraintChange
+from app.learning.selection import Policy, Selection, SelectionSettings, select_placement
 from app.planning.types import PlanRequest
 from app.requests import RepositioningRequest
 from app.skeleton import SkeletonFrame
@@ -173,6 +174,7 @@ class Episode:
         self.pre_motion: PreMotion | None = None  # the vision's last pre-motion verdict
         self._response: ResponseWatch | None = None  # the asked part's track (app/engine/response.py)
         self._size: KeptSize | None = None  # the person's size for P, kept while the tracker agrees
+        self._head_z: float | None = None  # a head height the last placement choice asks for
 
     # ------------------------------------------------------------------ plumbing
     def emit(self, event: ev.EpisodeEvent) -> None:
@@ -531,6 +533,7 @@ class Episode:
         P = self.feasible_sets(self.template.name, size)
         out = posture_targets(self.template, P, self.body, size.seated)
         head = self._head_target()
+        head = self._head_z if head is None else head  # a lowering the choice weighed and took
         return out if head is None else {**out, "head": head}
 
     def _head_target(self) -> float | None:
@@ -665,7 +668,7 @@ class Episode:
         ignored = [c for c in self.constraints.constraints if c not in active]
         P = self.feasible_sets(self.template.name, self._body_size())
         current = self._placement_now()
-        sel = select_placement(P, current, active, self.selection, self.rng, self.excluded)
+        sel = self._select(P, current, active)
         if sel.placement is None:
             self.emit(
                 ev.NoPlacement(
@@ -696,6 +699,22 @@ class Episode:
         )
         self.phase = Phase.PLAN_INTERACTIONS
         return True
+
+    def _select(
+        self, P: FeasibleSet, current: tuple[float, float, float], active: list[Constraint]
+    ) -> Selection | Choice:
+        """The paper's uniform draw, or the placement whose plan asks least (app/interaction/choice.py)."""
+        self._head_z = None
+        if self.settings.policy != "fewest-requests":
+            return select_placement(P, current, active, self.selection, self.rng, self.excluded)
+        assert self.body is not None
+        c = self.constraints.constraints
+        opts = task_options(
+            self.template, self.feasible_sets, self._body_size(), self._still_frames(), self.body, c
+        )
+        choice = choose_placement(opts, current, active, self.selection, self.excluded, POSTURE_LAST)
+        self._head_z = None if choice.option is None else choice.option.head_z
+        return choice
 
     def _body_size(self) -> BodySize:
         """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""

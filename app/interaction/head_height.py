@@ -81,7 +81,7 @@ def head_target(
     if len(feasible_sets(template.name, size or body_size_of(frames))):
         return None
     z = body.value("head", "z")
-    floor = max((c.bound for c in constraints if _head_floor(c)), default=float("-inf"))
+    floor = max((c.bound for c in constraints if head_floor(c)), default=float("-inf"))
     for d in steps_m:
         if not d > 0:
             raise InvalidInputError(f"a head lowering must be a positive distance [m]; got {d!r}")
@@ -92,5 +92,6 @@ def head_target(
     return None
 
 
-def _head_floor(c: Constraint) -> bool:
+def head_floor(c: Constraint) -> bool:
+    """A known lower bound on the head's height (``head.z >``): no lowering is asked below it."""
     return c.part == "head" and c.axis == "z" and c.op == ">"

@@ -17,6 +17,7 @@ from app.errors import InvalidInputError
 from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, part_values_at
 from app.requests import ACTION_SIGN
 from app.skeleton import JOINT_INDEX, SkeletonFrame
+from app.tasks.loader import load_template
 from tests.engine.test_episode_fakes import Person, run
 
 HEAD = JOINT_INDEX["head"]
@@ -80,6 +81,7 @@ def test_the_engine_asks_one_feasible_set_for_the_whole_episode_of_a_person_near
     r = run(answers=("unreachable", "unreachable", "ok"))
     r.person = r.episode.user = r.vision.person = WanderingPerson()
     r.episode.feasible_sets = sets
+    r.episode.template = load_template("jacket_sleeve")  # no goal on the head: no lowered sizes asked
     r.until_done()
     assert len(r.events(ev.PlacementChosen)) >= 2 and r.t > 5.0  # sized before and after the wander
     assert set(asked) == {BodySize(1.6, False)}
