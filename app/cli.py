@@ -29,7 +29,7 @@ def _seed(text: str) -> int:
     return seed
 
 
-def _add_run(sub: argparse._SubParsersAction) -> None:
+def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("run", help="start the app (simulated user and Baxter by default)")
     p.add_argument("--host", default="127.0.0.1", help="address the web UI listens on")
     p.add_argument("--port", type=int, default=8080, help="port of the web UI")
@@ -54,13 +54,17 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         help="person source: simulated[:PROFILE], ros (OpenNI on /tf), udp:PORT, websocket:PORT (ws:PORT) "
         "or recording:PATH (file:PATH; jsonl or csv)",
     )
+    _add_coarse(p)
+    _add_hardware_options(p)
+    p.set_defaults(_impl="app.ui.run:main")
+
+
+def _add_coarse(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--coarse",
         action="store_true",
         help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
     )
-    _add_hardware_options(p)
-    p.set_defaults(_impl="app.ui.run:main")
 
 
 def _add_hardware_options(p: argparse.ArgumentParser) -> None:
@@ -70,7 +74,7 @@ def _add_hardware_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", default=None, help="camera TOML (default: models/camera/kinect_head.toml)")
 
 
-def _add_bench(sub: argparse._SubParsersAction) -> None:
+def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("bench", help="fixed, seeded benchmarks")
     bsub = p.add_subparsers(dest="suite", required=True)
     b = bsub.add_parser("planning", help="IK, RRT-Connect, simplification and end-to-end times")
@@ -119,7 +123,7 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     f.set_defaults(_impl="app.bench.feasible:main")
 
 
-def _add_vision(sub: argparse._SubParsersAction) -> None:
+def _add_vision(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("vision", help="skeleton analysis")
     vsub = p.add_subparsers(dest="vision_cmd", required=True)
     a = vsub.add_parser("analyze", help="stopped/moving segments of a recorded skeleton file")
@@ -148,7 +152,7 @@ def _add_vision(sub: argparse._SubParsersAction) -> None:
     a.set_defaults(_impl="app.vision.analyze:main")
 
 
-def _add_simulate(sub: argparse._SubParsersAction) -> None:
+def _add_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("simulate", help="re-run the paper's experiments with the simulated user")
     p.add_argument("protocol", choices=["table1", "learning", "tasks"])
     p.add_argument("--trials", type=int, default=None, help="trials per case (default 40 / 5 / 3)")
@@ -165,16 +169,12 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
         help="database URL to store the episodes in (default: an in-memory SQLite database)",
     )
     p.add_argument("--workers", type=int, default=2, help="processes running trials in parallel (table1)")
-    p.add_argument(
-        "--coarse",
-        action="store_true",
-        help="a coarse lattice of candidate placements (10 cm, 15 deg) for quick runs",
-    )
+    _add_coarse(p)
     add_protocol_arguments(p)
     p.set_defaults(_impl="app.experiments.cli:main")
 
 
-def _add_episodes(sub: argparse._SubParsersAction) -> None:
+def _add_episodes(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from app.replay.cli import add_parser
 
     add_parser(sub)  # episodes list|show|export|import, and replay (the browser's own server)
