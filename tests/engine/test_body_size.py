@@ -17,8 +17,7 @@ from app.errors import InvalidInputError
 from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, part_values_at
 from app.requests import ACTION_SIGN
 from app.skeleton import JOINT_INDEX, SkeletonFrame
-from app.tasks.loader import load_template
-from tests.engine.test_episode_fakes import Person, run
+from tests.engine.conftest import Person
 
 HEAD = JOINT_INDEX["head"]
 
@@ -47,28 +46,30 @@ def test_kept_size_needs_frames_and_a_positive_change():
         kept_size(None, frames(1.7), change_m=0.0)
 
 
-class WanderingPerson(Person):
+def wandering_person(base: type[Person]) -> Person:
     """1.62 m, steps as asked, tracked 1.3 cm taller after 1.5 s (the tracker's slow noise on the head)."""
 
-    def __init__(self):
-        super().__init__(1.62)
+    class Wandering(base):  # type: ignore[misc,valid-type]
+        def show(self, request, text: str) -> None:
+            super().show(request, text)
+            if request is not None and request.action in ("forwards", "backwards"):
+                p = self.placement
+                self.placement = Placement(p.x + ACTION_SIGN[request.action] * request.amount, p.y, p.yaw)
 
-    def show(self, request, text: str) -> None:
-        super().show(request, text)
-        if request is not None and request.action in ("forwards", "backwards"):
-            p = self.placement
-            self.placement = Placement(p.x + ACTION_SIGN[request.action] * request.amount, p.y, p.yaw)
+        def frame(self, t: float) -> SkeletonFrame:
+            f = super().frame(t)
+            if t > 1.5:
+                j = f.joints.copy()
+                j[HEAD, 2] += 0.013
+                return SkeletonFrame(t, j, "world")
+            return f
 
-    def frame(self, t: float) -> SkeletonFrame:
-        f = super().frame(t)
-        if t > 1.5:
-            j = f.joints.copy()
-            j[HEAD, 2] += 0.013
-            return SkeletonFrame(t, j, "world")
-        return f
+    return Wandering(1.62)
 
 
-def test_the_engine_asks_one_feasible_set_for_the_whole_episode_of_a_person_near_a_bins_edge():
+def test_the_engine_asks_one_feasible_set_for_the_whole_episode_of_a_person_near_a_bins_edge(
+    engine_run, fake_person
+):
     asked: list[BodySize] = []
     pts = np.array([[0.65, 0.0, 0.0], [0.95, 0.0, 0.0], [1.25, 0.0, 0.0]])
     every = np.ones(3, dtype=bool)
@@ -78,10 +79,13 @@ def test_the_engine_asks_one_feasible_set_for_the_whole_episode_of_a_person_near
         asked.append(body)
         return FeasibleSet(template, body, FeasibleSetParams(), pts, every, every, values)
 
-    r = run(answers=("unreachable", "unreachable", "ok"))
-    r.person = r.episode.user = r.vision.person = WanderingPerson()
-    r.episode.feasible_sets = sets
-    r.episode.template = load_template("jacket_sleeve")  # no goal on the head: no lowered sizes asked
+    # the sleeve: no goal on the head, so no lowered sizes are asked
+    r = engine_run(
+        "jacket_sleeve",
+        answers=("unreachable", "unreachable", "ok"),
+        sets=sets,
+        person=wandering_person(fake_person),
+    )
     r.until_done()
     assert len(r.events(ev.PlacementChosen)) >= 2 and r.t > 5.0  # sized before and after the wander
     assert set(asked) == {BodySize(1.6, False)}
