@@ -88,13 +88,21 @@ class ClearanceFigure:
         self.shown: str | None = None
         """The label drawn last (None: nothing drawn)."""
         self._label: viser.LabelHandle | None = None
+        self._line: viser.LineSegmentsHandle | None = None
+        self._line_colour: str | None = None  # the zone the line is coloured for
 
     def draw(self, c: Clearance | None, what: str = "full speed") -> None:
         if c is None:
             self.remove()
             return
         seg = np.stack([c.arm_point, c.body_point])[None].astype(np.float32)
-        self.scene.add_line_segments(f"{self.root}/line", seg, ZONE_COLOURS[what], thickness=0.02)
+        if self._line is not None and self._line_colour == what:
+            self._line.points = seg  # moved in place: only its two ends are sent
+        else:
+            self._line = self.scene.add_line_segments(
+                f"{self.root}/line", seg, ZONE_COLOURS[what], thickness=0.02
+            )
+            self._line_colour = what
         text = label_text(c, what)
         at = 0.5 * (c.arm_point + c.body_point) + np.array([0.0, 0.0, 0.08])
         if text != self.shown or self._label is None:
@@ -108,4 +116,4 @@ class ClearanceFigure:
     def remove(self) -> None:
         if self.shown is not None:
             self.scene.remove_by_name(self.root)
-        self.shown, self._label = None, None
+        self.shown, self._label, self._line, self._line_colour = None, None, None, None

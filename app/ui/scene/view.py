@@ -29,6 +29,7 @@ from app.skeleton import BONES, JOINT_INDEX, N_JOINTS
 from app.tasks.goals import PoseGoal
 from app.ui.scene import shapes
 
+_Skeleton = tuple[tuple[int, int, int], viser.LineSegmentsHandle, viser.PointCloudHandle]
 SceneTarget = viser.ViserServer | viser.ClientHandle
 """What a scene draws into: the server's scene, shared by every browser, or one browser's."""
 ROBOT_ROOT = "/robot"
@@ -111,6 +112,7 @@ def decimated(urdf: yourdfpy.URDF) -> int:
 
 
 REMESH_M = 0.02  # [m] a capsule's length changed this much (a new person, a bad frame): new mesh
+STILL_M = 0.003  # [m] a capsule whose two ends each moved less than this since it was sent stays
 
 
 class CapsuleFigure:
@@ -119,7 +121,9 @@ class CapsuleFigure:
     A moving person costs a position and an orientation per capsule (tens of bytes)
     instead of a new mesh (~100 kB): a capsule's mesh is sent again only when its
     length or radius changes by more than ``REMESH_M`` (a tracker's bones keep their
-    lengths within a few mm), or the colour changes.
+    lengths within a few mm), or the colour changes. A capsule whose ends each moved
+    less than ``STILL_M`` since its pose was sent is not sent at all (a person who moves
+    an arm moves two or three of the ~30 capsules; the drawn body stays within STILL_M).
     """
 
     def __init__(self, scene: viser.SceneApi, root: str, opacity: float | None = None) -> None:
@@ -127,6 +131,7 @@ class CapsuleFigure:
         self._shape: np.ndarray | None = None  # (M, 2) length, radius of each capsule's mesh
         self._colour: tuple[int, ...] | None = None
         self._nodes: list[viser.MeshHandle | None] = []
+        self._ends: np.ndarray | None = None  # (M, 2, 3) each capsule's ends as last sent
         self.meshes_sent = 0
         """Capsule meshes sent so far (the rest were transforms)."""
 
@@ -140,13 +145,20 @@ class CapsuleFigure:
             self.scene.add_frame(self.root, show_axes=False)
             old, self._nodes = None, [None] * len(body.names)
             self._shape, self._colour = shape.copy(), tuple(colour)
-        drawn = self._shape
-        assert drawn is not None  # set here or by an earlier draw
+            self._ends = np.stack([body.p0, body.p1], axis=1)
+        drawn, sent = self._shape, self._ends
+        assert drawn is not None and sent is not None  # set here or by an earlier draw
+        ends = np.stack([body.p0, body.p1], axis=1)
+        still = np.all(np.linalg.norm(ends - sent, axis=2) < STILL_M, axis=1)
         for i, name in enumerate(body.names):
+            node = self._nodes[i]
+            kept = old is not None and node is not None and np.all(np.abs(old[i] - shape[i]) <= REMESH_M)
+            if kept and still[i]:
+                continue  # nothing to send: the drawn capsule is where this one is
             position, R = shapes.capsule_pose(body.p0[i], body.p1[i])
             q = wxyz(matrix_to_quat(R))
-            node = self._nodes[i]
-            if old is not None and node is not None and np.all(np.abs(old[i] - shape[i]) <= REMESH_M):
+            sent[i] = ends[i]
+            if kept and node is not None:
                 node.position, node.wxyz = position, q
                 continue
             tip, radius = np.array([[0.0, 0.0, lengths[i]]]), body.radius[i : i + 1]
@@ -166,7 +178,7 @@ class CapsuleFigure:
 
     def remove(self) -> None:
         self.scene.remove_by_name(self.root)
-        self._shape, self._colour, self._nodes = None, None, []
+        self._shape, self._colour, self._nodes, self._ends = None, None, [], None
 
 
 def light_for_software_gl(scene: viser.SceneApi) -> None:
@@ -228,6 +240,7 @@ class SceneView:
         self._person_joints: np.ndarray | None = None
         self._grid_visible = True
         self._grid: viser.PointCloudHandle | None = None
+        self._skeleton: _Skeleton | None = None  # its colour and the handles of its bones and joints
         self._urdf: ViserUrdf | None = None
         self._moving: dict[str, tuple[yourdfpy.Joint, viser.SceneNodeHandle]] = {}
         self._names: tuple[str, ...] = ()
@@ -360,17 +373,25 @@ class SceneView:
             self._grid.visible = self._grid_visible
 
     def set_skeleton(self, joints: np.ndarray | None, tracking: str = "tracked") -> None:
-        """The tracked joints and bones, coloured by tracking state ("stopped", "moving", "lost", ...)."""
+        """The tracked joints and bones, coloured by tracking state ("stopped", "moving", "lost", ...).
+
+        A new colour draws them anew; a move sends their positions only."""
         if joints is None:
             self.server.scene.remove_by_name("/skeleton")
+            self._skeleton = None
             return
         j = np.asarray(joints, dtype=float)
         colour = TRACKING_COLOURS.get(tracking, TRACKING_COLOURS["none"])
         segs = np.array([[j[JOINT_INDEX[a]], j[JOINT_INDEX[b]]] for a, b in BONES], dtype=np.float32)
-        self.server.scene.add_line_segments("/skeleton/bones", segs, colour, thickness=0.012)
-        self.server.scene.add_point_cloud(
+        if self._skeleton is not None and self._skeleton[0] == colour:
+            _, bones, points = self._skeleton  # moved in place: only the positions are sent
+            bones.points, points.points = segs, j.astype(np.float32)
+            return
+        bones = self.server.scene.add_line_segments("/skeleton/bones", segs, colour, thickness=0.012)
+        points = self.server.scene.add_point_cloud(
             "/skeleton/joints", j.astype(np.float32), colors=colour, point_size=0.035, point_shape="circle"
         )
+        self._skeleton = (colour, bones, points)
 
     def set_ghost(self, joints: np.ndarray | None) -> None:
         """A translucent person at the requested placement ((15, 3) world joints); None removes it."""

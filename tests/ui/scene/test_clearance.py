@@ -54,3 +54,29 @@ def test_label_says_the_distance_the_arm_and_what_the_monitor_does():
     assert text.startswith(f"clearance {100 * c.distance_m:.0f} cm") and "slowed" in text
     assert zone(0.0, moving=True) == "stopped"
     assert zone(0.0, moving=False) == zone(1.0, moving=True) == "full speed"
+
+
+def test_a_moving_clearance_line_is_moved_in_place_and_an_unchanged_one_sends_nothing(sent_messages):
+    import viser
+
+    from app.loopback import free_port
+    from app.ui.scene.clearance import Clearance, ClearanceFigure
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        figure, sent = ClearanceFigure(server.scene), sent_messages(server.scene)
+        c = Clearance("right", 0.2, np.array([0.5, -0.3, 1.0]), np.array([0.7, -0.3, 1.0]))
+        figure.draw(c, "full speed")
+        assert {k for k, _ in sent.take()} >= {"LineSegmentsMessage", "LabelMessage"}
+        figure.draw(c, "full speed")
+        assert sent.take() == [], "the same clearance sends nothing"
+        closer = Clearance("right", 0.15, c.arm_point + [0.05, 0.0, 0.0], c.body_point)
+        figure.draw(closer, "full speed")
+        kinds = [k for k, _ in sent.take()]
+        assert "LineSegmentsMessage" not in kinds and "SceneNodeUpdateMessage" in kinds, "moved in place"
+        line = server.scene.get_handle_by_name("/clearance/line")
+        assert np.allclose(line.points[0, 0], closer.arm_point)
+        figure.draw(closer, "slowed")  # another colour: drawn anew
+        assert "LineSegmentsMessage" in [k for k, _ in sent.take()]
+    finally:
+        server.stop()

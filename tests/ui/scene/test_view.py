@@ -131,3 +131,49 @@ def test_baxters_meshes_are_simplified_for_the_browsers_without_losing_their_sur
     assert faces < 0.3 * sum(len(g.faces) for g in full.scene.geometry.values())
     for name, g in full.scene.geometry.items():  # no part shredded (the DAE's loose vertices once did)
         assert simple.scene.geometry[name].area >= 0.7 * g.area, name
+
+
+@pytest.fixture
+def bare_view():
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        yield SceneView(server, load_robot=False)
+    finally:
+        server.stop()
+
+
+def test_only_what_moved_is_sent_again(bare_view, sent_messages):
+    from app.skeleton import JOINT_INDEX
+
+    view, sent = bare_view, sent_messages(bare_view.server.scene)
+    joints = PersonModel(1.7).skeleton(Placement(0.9, 0.0, 0.0))
+    view.set_person(joints)
+    view.set_skeleton(joints, "stopped")
+    assert sent.take(), "the first draw sends the person and the skeleton"
+
+    view.set_person(joints.copy())
+    view.set_skeleton(joints.copy(), "stopped")
+    assert sent.take() == [], "an unchanged person or skeleton sends nothing"
+
+    noise = np.random.default_rng(0).uniform(-0.001, 0.001, joints.shape)  # a tracker's jitter
+    moved = joints + noise
+    moved[JOINT_INDEX["right_hand"]] += [0.0, 0.0, 0.05]  # the right hand lifted 5 cm
+    view.set_person(moved)
+    names = {name.rsplit("/", 1)[-1] for _, name in sent.take()}
+    body, hand = capsule_body(joints, margin=0.0), joints[JOINT_INDEX["right_hand"]]
+    at_hand = {
+        n
+        for n, a, b in zip(body.names, body.p0, body.p1, strict=True)
+        if np.allclose(a, hand) or np.allclose(b, hand)
+    }
+    assert at_hand and names == at_hand, "only the capsules at the hand are sent, not all ~30 jittered"
+    i = body.names.index(sorted(at_hand)[0])
+    assert _node(view, f"/person/{body.names[i]}").position == pytest.approx(
+        capsule_body(moved, margin=0.0).p0[i], abs=1e-6
+    ), "... and they are where the hand is"
+
+    view.set_skeleton(moved, "stopped")
+    kinds = sent.take()
+    assert kinds and {k for k, _ in kinds} == {"SceneNodeUpdateMessage"}, "the skeleton moves in place"
+    view.set_skeleton(moved, "moving")  # a new colour: drawn anew
+    assert {k for k, _ in sent.take()} >= {"LineSegmentsMessage", "PointCloudMessage"}
