@@ -5,12 +5,19 @@ cache has not seen (:func:`app.feasible.placements.feasible_set` without its
 cache). The process first loads the robot model and the compiled kernels by
 building one small set, as a running app has (reported as ``warmup_s``, not
 counted); then each case (template x body size) is built from scratch with
-the app's own settings (the full lattice, the app's worker count):
+the app's own settings (the full lattice), twice:
 
-- ``wall_s``: wall time of the build;
-- ``cpu_s``: CPU time of this process and its worker processes (the machine
-  may be shared: wall time counts other people's work);
-- ``feasible`` / ``robust``: the set's size, to compare runs.
+- ``wall_s`` / ``cpu_s``: as the live app builds it, which is what the operator
+  waits for: in its own process, beside the app's other threads (a thread runs
+  beside the build here too), so without worker processes: a fork beside
+  running threads can deadlock (:class:`app.feasible.placements._Workers`).
+  CPU time of this process (the machine may be shared: wall time counts other
+  people's work);
+- ``wall_workers_s`` / ``cpu_workers_s``: as ``simulate`` and this process alone
+  build it, in the build's worker processes (CPU time of this process and its
+  workers);
+- ``feasible`` / ``robust``: the set's size; ``same_set``: both builds gave the
+  same set, cell for cell.
 
 The target is ``wall_s`` <= 3 s for every case (``target_s``); ``load`` is the
 machine's 1-minute load average before and after.
@@ -18,11 +25,14 @@ machine's 1-minute load average before and after.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
 import sys
+import threading
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -42,6 +52,19 @@ def _cpu() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
+@contextlib.contextmanager
+def _beside_a_thread() -> Iterator[None]:
+    """Another thread running, as in the live app (viser, the session runner)."""
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, name="beside-the-build", daemon=True)
+    other.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        other.join()
+
+
 def measure(cases=CASES) -> dict:
     from app.feasible.placements import BodySize, FeasibleSetParams, build_feasible_set
     from app.robot.model import default_baxter
@@ -53,17 +76,25 @@ def measure(cases=CASES) -> dict:
     warmup = time.perf_counter() - t0
     rows = []
     for template, height, seated in cases:
+        body = BodySize(height, seated)
+        with _beside_a_thread():  # the live app's build
+            t, c = time.perf_counter(), _cpu()
+            fs = build_feasible_set(template, body)
+            wall, cpu = time.perf_counter() - t, _cpu() - c
         t, c = time.perf_counter(), _cpu()
-        fs = build_feasible_set(template, BodySize(height, seated))
+        forked = build_feasible_set(template, body)
         rows.append(
             {
                 "template": template,
                 "height_m": height,
                 "seated": seated,
-                "wall_s": round(time.perf_counter() - t, 3),
-                "cpu_s": round(_cpu() - c, 3),
+                "wall_s": round(wall, 3),
+                "cpu_s": round(cpu, 3),
+                "wall_workers_s": round(time.perf_counter() - t, 3),
+                "cpu_workers_s": round(_cpu() - c, 3),
                 "feasible": len(fs),
                 "robust": int(fs.robust.sum()),
+                "same_set": bool(np.array_equal(fs.feasible, forked.feasible)),
             }
         )
     walls = np.array([r["wall_s"] for r in rows])
@@ -72,6 +103,7 @@ def measure(cases=CASES) -> dict:
         "wall_s_median": round(float(np.median(walls)), 3),
         "wall_s_max": round(float(walls.max()), 3),
         "cpu_s_max": round(max(r["cpu_s"] for r in rows), 3),
+        "wall_workers_s_max": round(max(r["wall_workers_s"] for r in rows), 3),
         "target_s": TARGET_S,
         "within_target": bool(walls.max() <= TARGET_S),
         "warmup_s": round(warmup, 3),
@@ -88,7 +120,8 @@ def main(args) -> int:
         posture = "seated" if r["seated"] else "standing"
         print(
             f"{r['template']:14s} {r['height_m']:.2f} m {posture:8s} wall {r['wall_s']:6.2f} s"
-            f"  cpu {r['cpu_s']:6.2f} s  |P| {r['feasible']:5d}  robust {r['robust']:5d}"
+            f"  cpu {r['cpu_s']:6.2f} s  in workers {r['wall_workers_s']:6.2f} s"
+            f"  |P| {r['feasible']:5d}  robust {r['robust']:5d}{'' if r['same_set'] else '  SETS DIFFER'}"
         )
     print(
         f"wall median {result['wall_s_median']:.2f} s, max {result['wall_s_max']:.2f} s "

@@ -228,15 +228,20 @@ class IKSolver:
         pending: list[np.ndarray] = []  # swivelled variants of a colliding solution, tried first
         hint = self._hint(q_hint, slot) if q_hint is not None else None
         first = self._first_attempt(target, hint)
-        seeds = self._seeds(target, seed, hint)
-        if first is not None:  # (lazily) past the seed the first attempt started from
-            seeds = itertools.islice(seeds, 1, None)
+        seeds: Iterator[np.ndarray] | None = None  # made when the first attempt is not enough
         while True:
             from_swivel = bool(pending)
             if first is not None:
                 (q, ok, it), first = first, None
             else:
-                q0 = pending.pop() if pending else next(seeds)
+                if pending:
+                    q0 = pending.pop()
+                else:
+                    if seeds is None:
+                        seeds = self._seeds(target, seed, hint)
+                        if self.table is not None and self.settings.table_seeds > 0:
+                            seeds = itertools.islice(seeds, 1, None)  # the first attempt's seed
+                    q0 = next(seeds)
                 q, ok, it = self.kernel.run(q0, target)
             iterations += it + 1
             attempts += 1
