@@ -25,6 +25,7 @@ machine's 1-minute load average before and after.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import json
 import os
@@ -33,6 +34,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +67,7 @@ def _beside_a_thread() -> Iterator[None]:
         other.join()
 
 
-def measure(cases=CASES) -> dict:
+def measure(cases: tuple[tuple[str, float, bool], ...] = CASES) -> dict[str, Any]:
     from app.feasible.placements import BodySize, FeasibleSetParams, build_feasible_set
     from app.robot.model import default_baxter
 
@@ -74,7 +76,7 @@ def measure(cases=CASES) -> dict:
     default_baxter()
     build_feasible_set("hat", BodySize(1.7, False), FeasibleSetParams(n_x=3, n_y=3, n_yaw=3), workers=1)
     warmup = time.perf_counter() - t0
-    rows = []
+    rows: list[dict[str, Any]] = []
     for template, height, seated in cases:
         body = BodySize(height, seated)
         with _beside_a_thread():  # the live app's build
@@ -111,7 +113,7 @@ def measure(cases=CASES) -> dict:
     }
 
 
-def main(args) -> int:
+def main(args: argparse.Namespace) -> int:
     result = measure(CASES[:1] if args.quick else CASES)
     if args.json:
         print(json.dumps(result))
