@@ -42,7 +42,7 @@ from app.snapshot import Snapshot, Tick, reduce
 from app.tasks.loader import load_template
 
 if TYPE_CHECKING:
-    from app.hardware import Hardware
+    from app.hardware import Hardware, HardwareStatus
     from app.vision.camera import CameraModel
 
 FPS = 30.0  # [Hz] the tracker's rate: one engine tick per frame
@@ -106,8 +106,8 @@ class SessionState:
     source_kind: str = "simulated"
     screen_url: str = ""
     """Where the person's screen page is served ("" when it is not)."""
-    hardware: object = None
-    """app.hardware.HardwareStatus of a real robot or ROS tracker, None when all is simulated."""
+    hardware: HardwareStatus | None = None
+    """The real robot's and ROS tracker's status, None when all is simulated."""
 
 
 class SessionRunner:
@@ -136,7 +136,7 @@ class SessionRunner:
         self.commands: queue.Queue[object] = queue.Queue()
         self.episode: Episode | None = None
         self.episode_id: int | None = None
-        self.on_screen: Callable[[ScreenState], None] | None = None
+        self.on_screen: Callable[[ScreenState], object] | None = None
         """Called with Baxter's screen each time it changes (the person's screen page publishes it)."""
         self.on_snapshot: Callable[[Snapshot], None] | None = None
         """Tests: called with every snapshot the reducer makes after a Tick."""
