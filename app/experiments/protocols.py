@@ -169,11 +169,22 @@ def run_specs(
 
     global _WORLD
     _WORLD = world
-    with mp.get_context("fork").Pool(workers) as pool:
+    pool = mp.get_context("fork").Pool(workers)
+    try:
         for r in pool.imap(_run_in_worker, specs, chunksize=2):
             results.append(r)
             if on_result:
                 on_result(r)
+    except BaseException:
+        pool.terminate()
+        raise
+    else:
+        # Every trial answered: the workers end on the pool's own sentinels. Not terminate() (what
+        # `with Pool` runs), which SIGTERMs idle workers while holding their task queue's lock and
+        # then waits for them: in the CI a worker survived it and the run waited for ever.
+        pool.close()
+    finally:
+        pool.join()
     return results
 
 
