@@ -19,7 +19,7 @@ from app.session.runner import SessionState
 from app.snapshot import Snapshot
 from app.snapshot.state import ARMS
 from app.ui.operator.panel import OperatorPanel
-from app.ui.scene import SceneView, shapes
+from app.ui.scene import SceneView
 from app.ui.scene.clearance import ClearanceFigure, nearest_clearance, zone
 from app.ui.scene.paths import gripper_path
 from app.ui.widgets.algorithms import algorithms_html
@@ -131,10 +131,7 @@ class OperatorView:
         if s.placement is not None and s.skeleton is not None and not s.done:
             ghost = (s.placement, np.round(s.skeleton, 2).tobytes())
         if self._changed("ghost", ghost, lambda a, b: a == b):
-            moved = (
-                None if ghost is None or s.skeleton is None else shapes.moved_skeleton(s.skeleton, ghost[0])
-            )
-            sc.set_ghost(moved)
+            sc.set_ghost(None if ghost is None else s.skeleton, None if ghost is None else ghost[0])
         panels = self.panels
         show_p = bool(panels[0].show_placements.value) if panels else False
         p = s.feasible  # P as the episode's record has it (replay draws the same)

@@ -218,8 +218,11 @@ def constraint_label(c: object, active: bool | None = None) -> str:
     return text
 
 
-def moved_skeleton(joints: np.ndarray, placement: tuple[float, float, float]) -> np.ndarray:
-    """(15, 3) joints moved rigidly so that the torso stands at placement (x, y) facing its yaw."""
+def placement_move(
+    joints: np.ndarray, placement: tuple[float, float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """(R (3, 3), t (3,)) of the rigid move ``j @ R.T + t`` that stands the torso at placement (x, y)
+    facing its yaw."""
     from app.skeleton import JOINT_INDEX, SkeletonFrame
     from app.vision.body_parts import body_state
 
@@ -230,4 +233,10 @@ def moved_skeleton(joints: np.ndarray, placement: tuple[float, float, float]) ->
     R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     torso = j[JOINT_INDEX["torso"]] * np.array([1.0, 1.0, 0.0])
     target = np.array([placement[0], placement[1], 0.0])
-    return np.asarray((j - torso) @ R.T + target)
+    return R, target - R @ torso
+
+
+def moved_skeleton(joints: np.ndarray, placement: tuple[float, float, float]) -> np.ndarray:
+    """(15, 3) joints moved rigidly so that the torso stands at placement (x, y) facing its yaw."""
+    R, t = placement_move(joints, placement)
+    return np.asarray(np.asarray(joints, dtype=float) @ R.T + t)

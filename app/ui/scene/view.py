@@ -132,22 +132,32 @@ class CapsuleFigure:
         self._colour: tuple[int, ...] | None = None
         self._nodes: list[viser.MeshHandle | None] = []
         self._ends: np.ndarray | None = None  # (M, 2, 3) each capsule's ends as last sent
+        self._frame: viser.FrameHandle | None = None
         self.meshes_sent = 0
         """Capsule meshes sent so far (the rest were transforms)."""
 
-    def draw(self, joints: np.ndarray, colour: tuple[int, int, int]) -> None:
+    def draw(
+        self,
+        joints: np.ndarray,
+        colour: tuple[int, int, int],
+        frame: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """Capsules of ``joints`` (15, 3) [m] in the figure's frame, placed at ``frame`` (position,
+        wxyz) in the scene (None: where the joints are)."""
         body = capsule_body(joints, margin=0.0)
         lengths = np.linalg.norm(body.p1 - body.p0, axis=1)
         shape = np.column_stack([lengths, body.radius])
         old = self._shape
         if old is None or old.shape != shape.shape or self._colour != tuple(colour):
             self.remove()
-            self.scene.add_frame(self.root, show_axes=False)
+            self._frame = self.scene.add_frame(self.root, show_axes=False)
             old, self._nodes = None, [None] * len(body.names)
             self._shape, self._colour = shape.copy(), tuple(colour)
             self._ends = np.stack([body.p0, body.p1], axis=1)
-        drawn, sent = self._shape, self._ends
-        assert drawn is not None and sent is not None  # set here or by an earlier draw
+        drawn, sent, root = self._shape, self._ends, self._frame
+        assert drawn is not None and sent is not None and root is not None  # set here or by an earlier draw
+        position, q = (np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])) if frame is None else frame
+        root.position, root.wxyz = position, q  # sent only when it moved
         ends = np.stack([body.p0, body.p1], axis=1)
         still = np.all(np.linalg.norm(ends - sent, axis=2) < STILL_M, axis=1)
         for i, name in enumerate(body.names):
@@ -178,7 +188,7 @@ class CapsuleFigure:
 
     def remove(self) -> None:
         self.scene.remove_by_name(self.root)
-        self._shape, self._colour, self._nodes, self._ends = None, None, [], None
+        self._shape, self._colour, self._nodes, self._ends, self._frame = None, None, [], None, None
 
 
 def light_for_software_gl(scene: viser.SceneApi) -> None:
@@ -393,12 +403,24 @@ class SceneView:
         )
         self._skeleton = (colour, bones, points)
 
-    def set_ghost(self, joints: np.ndarray | None) -> None:
-        """A translucent person at the requested placement ((15, 3) world joints); None removes it."""
+    def set_ghost(
+        self, joints: np.ndarray | None, placement: tuple[float, float, float] | None = None
+    ) -> None:
+        """A translucent person at the requested placement; None removes it.
+
+        ``joints`` (15, 3) [m] are world joints, or with ``placement`` (x, y, yaw) the tracked
+        skeleton, drawn moved rigidly to stand there (:func:`shapes.moved_skeleton`): the move is
+        the ghost's frame, so the tracker's sway turning the body sends that frame, not every capsule.
+        """
         if joints is None:
             self._ghost.remove()
             return
-        self._ghost.draw(np.asarray(joints, dtype=float), GHOST_COLOUR)
+        j = np.asarray(joints, dtype=float)
+        if placement is None:
+            self._ghost.draw(j, GHOST_COLOUR)
+            return
+        R, t = shapes.placement_move(j, placement)
+        self._ghost.draw(j, GHOST_COLOUR, frame=(t, wxyz(matrix_to_quat(R))))
 
     def set_placements(self, placements: np.ndarray | None, visible: bool = True) -> None:
         """The feasible placements P ((N, 3) x, y, yaw) as points on the floor; None removes them."""

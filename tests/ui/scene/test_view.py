@@ -177,3 +177,23 @@ def test_only_what_moved_is_sent_again(bare_view, sent_messages):
     assert kinds and {k for k, _ in kinds} == {"SceneNodeUpdateMessage"}, "the skeleton moves in place"
     view.set_skeleton(moved, "moving")  # a new colour: drawn anew
     assert {k for k, _ in sent.take()} >= {"LineSegmentsMessage", "PointCloudMessage"}
+
+
+def test_the_ghost_stands_at_the_placement_and_a_turning_skeleton_moves_only_its_frame(
+    bare_view, sent_messages
+):
+    from app.geometry import Pose
+    from app.ui.scene import shapes
+
+    view, sent = bare_view, sent_messages(bare_view.server.scene)
+    model, placement = PersonModel(1.7), (1.0, 0.2, 0.4)
+    view.set_ghost(model.skeleton(Placement(1.4, -0.3, 0.0)), placement)
+    sent.take()
+    turned = model.skeleton(Placement(1.4, -0.3, 0.0003))  # the tracker's sway turns the body
+    view.set_ghost(turned, placement)
+    assert {name for _, name in sent.take()} <= {"/ghost"}, "the frame moves, no capsule is sent"
+    frame, head = _node(view, "/ghost"), _node(view, "/ghost/head")
+    R = Pose(np.zeros(3), np.roll(frame.wxyz, -1)).rotation  # viser's wxyz to the project's xyzw
+    at = R @ head.position + frame.position
+    expected = capsule_body(shapes.moved_skeleton(turned, placement), margin=0.0).p0[0]
+    assert at == pytest.approx(expected, abs=0.004), "the head stands where the moved skeleton's is"
