@@ -762,7 +762,8 @@ class Episode:
         self.n_requests += 1
         self.request_t = self.t
         self.moved_since_request = False
-        self._response = ResponseWatch(r, self.body) if self.body is not None else None
+        noise = self.vision.noise_m
+        self._response = ResponseWatch(r, self.body, noise_m=noise) if self.body is not None else None
         self.emit(
             ev.RequestShown(
                 self._rel(),
@@ -783,7 +784,8 @@ class Episode:
             self._response.feed(self.t, self.body)
             if self.t - self.request_t >= self.settings.response_min_s and self._response.answered(self.t):
                 self.moved_since_request = True
-        if self.moved_since_request and self._ready():
+        begun = self._response is None or self._response.begun(self.stopped_since, self.t)  # not noise
+        if self.moved_since_request and begun and self._ready():
             self.phase = Phase.CHECK
             return True
         if self.t - self.request_t < self.settings.response_timeout_s:

@@ -24,6 +24,23 @@ since. The request counts as answered once
 
 A move smaller than that (a person held at a limit from the start) is left
 to the timeout, the repeat and the check, as before.
+
+It is also the witness that the answer has *begun* (:meth:`ResponseWatch.begun`),
+which the stop test's "moving, then stopped" needs before the engine judges a
+stop short: the stop test sees the tracker's noise too. On the jacket sleeve
+(``short_wheelchair_left``, seed 1910160579) a noise excursion of the torso
+read as "moving" 4 s after "Please move 45 cm towards me", the stop 0.8 s
+later was judged before the person (5.5 s reaction) had moved, and the paper's
+rule learned ``torso.x > 1.443`` where the person sat: a limit they do not
+have, and no placement left. The answer has begun when an asked part is
+displaced, in the direction asked, by ``k_start`` of the tracker's measured
+noise floor (``app.vision.stillness``: a still trunk's displacement from
+where it was reaches ~1.5 of it; the prior's 6.5 mm when not measured), or
+``start_rad`` on a turn, never more than :attr:`ResponseWatch.need`; and it
+has stayed so since before the stop (:meth:`ResponseWatch.displaced_since`).
+A person who stops short of the expected pose after that is judged at once,
+and the paper's rule learns at where they stopped; one who has not moved is
+left to the timeout, the repeat and the check.
 """
 
 from __future__ import annotations
@@ -40,6 +57,9 @@ from app.requests import RepositioningRequest
 STEADY_S = 1.0  # [s] steady this long (the engine's settle time before the arm starts)
 STEADY_M = 0.02  # [m] within this of the latest value (the filtered tracker wanders by a few mm)
 STEADY_RAD = math.radians(3.0)  # [rad] (a filtered torso's yaw wanders by about a degree)
+K_START = 3.0  # [noise floors] displaced this far in the direction asked: the answer has begun
+PRIOR_NOISE_M = 0.0065  # [m] the noise floor before it is measured (app.vision.stillness's prior)
+START_RAD = math.radians(3.0)  # [rad] turned this far: the answer has begun (3 of the yaw's 1 degree prior)
 
 
 @dataclass(frozen=True)
@@ -47,6 +67,8 @@ class ResponseSettings:
     steady_s: float = STEADY_S
     steady_m: float = STEADY_M
     steady_rad: float = STEADY_RAD
+    k_start: float = K_START
+    start_rad: float = START_RAD
 
 
 class ResponseWatch:
@@ -57,6 +79,7 @@ class ResponseWatch:
         request: RepositioningRequest,
         before: BodyState,
         settings: ResponseSettings = ResponseSettings(),
+        noise_m: float | None = None,
     ) -> None:
         self.request = request
         self.settings = settings
@@ -65,6 +88,12 @@ class ResponseWatch:
         need = 0.5 * request.amount
         self.need = min(axis_tolerance(e[0].tolerance, request.axis), need) if e else need
         """Least move [m or rad] along the direction asked that counts as an answer."""
+        noise = PRIOR_NOISE_M if noise_m is None or not math.isfinite(noise_m) else noise_m
+        start = settings.start_rad if request.axis == "yaw" else settings.k_start * noise
+        self.start_need = min(start, self.need)
+        """Least move [m or rad] of an asked part along the direction asked: the answer has begun."""
+        self._starts = {p: before.value(p, request.axis) for p in request.parts}
+        self._displaced_since: float | None = None
         self._samples: deque[tuple[float, float]] = deque()
 
     def _delta(self, v: float, ref: float) -> float:
@@ -75,10 +104,32 @@ class ResponseWatch:
         """How far [m or rad] the part has moved along the direction asked since the request."""
         return self.request.sign * self._delta(body.value(self.request.part, self.request.axis), self.start)
 
+    def begun_by(self, body: BodyState) -> bool:
+        """Is an asked part displaced, in the direction asked, by ``start_need`` in ``body``?"""
+        a, sign = self.request.axis, self.request.sign
+        moved = (sign * self._delta(body.value(p, a), v) for p, v in self._starts.items())
+        return any(m >= self.start_need for m in moved)
+
+    def displaced_since(self) -> float | None:
+        """Since when [s] the answer has begun without a break (None: not now): a part the noise
+        pushed past ``start_need`` and back is no beginning."""
+        return self._displaced_since
+
+    def begun(self, stopped_since: float, t: float) -> bool:
+        """At t [s]: the answer has begun, and the stop the stop test reports at ``stopped_since``
+        [s] came after it (a stop judged before the move began, a noise excursion's, is no stop
+        short); or the part is :meth:`answered` (a move the stop test did not see: no stop of its)."""
+        since = self._displaced_since
+        return (since is not None and stopped_since >= since - 1e-9) or self.answered(t)
+
     def feed(self, t: float, body: BodyState) -> None:
         """One tracked body at time t [s] (every tick while the engine awaits the answer)."""
         if self._samples and t <= self._samples[-1][0]:
             return
+        if not self.begun_by(body):
+            self._displaced_since = None
+        elif self._displaced_since is None:
+            self._displaced_since = t
         self._samples.append((t, body.value(self.request.part, self.request.axis)))
         while len(self._samples) > 2 and self._samples[1][0] <= t - self.settings.steady_s:
             self._samples.popleft()  # keep one sample at or before the window's start

@@ -1,11 +1,11 @@
 """Small fakes of the episode engine's ports (``app.engine.ports``), shared by the engine's tests.
 
 A person who stands at a placement and is tracked or not, still or fidgeting (and, if asked,
-lowers the head as far as they can); a vision that reports that person, "user" stopped or
-moving as the test says, and the tracker lost after 0.5 s without frames; a robot whose arms
-move along a trajectory for its duration and rest where it stopped; a planner that answers
-what the test says. The templates, the body-part rule, the constraints, the pose selection
-and the request planning stay the real ones.
+lowers the head as far as they can); a vision that reports that person, "user" (and the parts
+``parts_moving``) stopped or moving as the test says, and the tracker lost after 0.5 s without
+frames; a robot whose arms move along a trajectory for its duration and rest where it
+stopped; a planner that answers what the test says. The templates, the body-part rule, the
+constraints, the pose selection and the request planning stay the real ones.
 
 Tests get them through the ``engine_run`` fixture: ``engine_run(...)`` builds an
 :class:`~app.engine.episode.Episode` on fresh fakes and returns a :class:`Run` that drives
@@ -35,7 +35,7 @@ from app.skeleton import SkeletonFrame
 from app.tasks.loader import load_template
 from app.vision.body_parts import body_state
 from app.vision.pipeline import VisionUpdate
-from app.vision.stop import StopTransition
+from app.vision.stop import StopState, StopTransition
 
 HZ = 10  # frames and ticks per second [1/s]
 PLACEMENT = (0.65, 0.0, 0.0)  # [m, m, rad] where the person stands
@@ -100,6 +100,7 @@ class Vision:
     def __init__(self, person: Person) -> None:
         self.person = person
         self.moving = False
+        self.parts_moving: tuple[str, ...] = ()  # parts reported moving with the user (then stopped)
         self._reported: bool | None = None  # the last "moving" state reported
         self._last_t: float | None = None
         self._lost = False
@@ -110,7 +111,9 @@ class Vision:
         transitions: tuple[StopTransition, ...] = ()
         if self._reported is not self.moving:
             self._reported = self.moving
-            transitions = (StopTransition("user", t, "moving" if self.moving else "stopped"),)
+            state: StopState = "moving" if self.moving else "stopped"
+            parts = tuple(StopTransition(p, t, state) for p in self.parts_moving)
+            transitions = (*parts, StopTransition("user", t, state))
         back = ("tracker_back",) if self._lost else ()
         self._lost, self._last_t = False, t
         return VisionUpdate(frame, None, None, body_state(frame), transitions, back)

@@ -71,3 +71,36 @@ def test_a_small_move_is_left_to_the_timeout_and_the_check():
 def _body():
     user = SimulatedUser(load_profile("short"), load_camera(), seed=0, clock=SimulatedClock())
     return user.ground_truth().body_state()
+
+
+def test_the_answer_has_begun_once_displaced_beyond_the_noise_and_only_a_later_stop_counts():
+    b = _body()
+    r = make_request("forwards", 0.45, "torso", b)
+    w = ResponseWatch(r, b, noise_m=0.006)
+    assert w.start_need == pytest.approx(0.018)  # 3 noise floors, under the 6 cm need
+    w.feed(0.0, expected_body(b, "forwards", 0.01))  # within the noise
+    w.feed(0.1, expected_body(b, "forwards", 0.03))  # an excursion past it ...
+    w.feed(0.2, expected_body(b, "forwards", 0.005))  # ... and back: no beginning
+    assert w.displaced_since() is None and not w.begun(0.2, 0.2)
+    w.feed(0.3, expected_body(b, "backwards", 0.05))  # the other way: no beginning either
+    assert not w.begun(0.3, 0.3)
+    for k in range(4, 12):  # the person comes closer
+        w.feed(k / 10, expected_body(b, "forwards", 0.02 * (k - 3)))
+    assert w.displaced_since() == pytest.approx(0.4)
+    assert not w.begun(0.35, 1.1)  # a stop reported before the move began: not this move's
+    assert w.begun(1.1, 1.1)
+
+
+def test_a_move_the_stop_test_did_not_see_has_begun_once_answered():
+    b = _body()
+    r = make_request("turn_right", math.radians(15), "torso", b)
+    w = ResponseWatch(r, b)
+    t = feed_turn(w, b, list(np.linspace(0.0, 15.0, 57)) + [15.0] * (int(STEADY_S * 30) + 2))
+    assert w.answered(t) and w.begun(stopped_since=-1.0, t=t)  # the stop test's stop: before the request
+
+
+def test_the_noise_floor_scales_where_the_answer_begins_never_past_the_need():
+    b = _body()
+    r = make_request("forwards", 0.45, "torso", b)
+    assert ResponseWatch(r, b).start_need == pytest.approx(3 * 0.0065)  # the prior when not measured
+    assert ResponseWatch(r, b, noise_m=0.05).start_need == pytest.approx(0.06)  # capped at the need
