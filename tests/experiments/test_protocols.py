@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from typing import Any, cast
 
 import pytest
 from sqlmodel import Session, select
@@ -56,7 +57,7 @@ def test_trials_are_not_forked_beside_running_threads(monkeypatch, capsys):
 
     monkeypatch.setattr(pr, "run_case", _fake_trial)
     specs = list(range(6))
-    forked = pr.run_specs(object(), specs, workers=2)  # type: ignore[arg-type]
+    forked = pr.run_specs(cast(Any, object()), cast(Any, specs), workers=2)
     assert [s for _, s in forked] == specs
     assert {pid for pid, _ in forked} != {os.getpid()}, "no thread runs: the trials go to workers"
 
@@ -68,7 +69,7 @@ def test_trials_are_not_forked_beside_running_threads(monkeypatch, capsys):
     other = threading.Thread(target=stop.wait, name="beside", daemon=True)
     other.start()
     try:
-        here = pr.run_specs(object(), specs, workers=2)  # type: ignore[arg-type]
+        here = pr.run_specs(cast(Any, object()), cast(Any, specs), workers=2)
     finally:
         stop.set()
         other.join()
