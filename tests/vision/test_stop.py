@@ -210,6 +210,15 @@ def _moved_m(path: Path, part: str, start: float, end: float) -> float:
     return float(np.ptp(p[(t >= start) & (t <= end)][:, :2], axis=0).max())
 
 
+def _moved_against_trunk_m(path: Path, part: str, start: float, end: float) -> float:
+    """Distance [m] a part moved against the torso between the mean of its first and last 0.2 s."""
+    t, p = _positions(path, part)
+    rel = p - _positions(path, "torso")[1]
+    first = rel[(t >= start) & (t <= start + 0.2)].mean(axis=0)
+    last = rel[(t >= end - 0.2) & (t <= end)].mean(axis=0)
+    return float(np.linalg.norm(last - first))
+
+
 def test_real_recording_steps_back_stands_raises_the_right_hand_twice_and_steps_forward(kinect2_recording):
     segs = _segments(kinect2_recording("joints"))
     # steps back in the first 2 s (the head still 14 mm back from 1.9 to 2.3 s, so it is stopped
@@ -221,7 +230,12 @@ def test_real_recording_steps_back_stands_raises_the_right_hand_twice_and_steps_
             _moved_m(kinect2_recording("joints"), part, segs[part][-1][1], segs[part][-1][1] + 0.6) > 0.03
         )  # a real move
     assert _stopped_over(segs["torso"], 2.7, 9.3), segs["torso"]
-    assert _stopped_over(segs["left_arm"], 2.7, 8.9), segs["left_arm"]
+    # the left arm sinks ~3.5 cm against the trunk from 7.0 to 7.8 s (the elbow bends): a real move,
+    # which the arms' matched test sees; still before it, and moving only around it
+    assert _stopped_over(segs["left_arm"], 2.7, 7.0), segs["left_arm"]
+    for a, b in _moving_spans(segs["left_arm"], 2.7, 8.9):
+        assert a >= 7.0 and b <= 8.9, segs["left_arm"]
+        assert _moved_against_trunk_m(kinect2_recording("joints"), "left_arm", a - 1.0, a + 0.2) > 0.03
     # the head leans ~3 cm with the second hand raise (4.8-5.5 s): a move of the head the
     # robot must halt for (issue 16); stopped before and after it, moving once, within the raise
     head = _moving_spans(segs["head"], 2.7, 8.9)
