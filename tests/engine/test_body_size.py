@@ -49,7 +49,7 @@ def test_kept_size_needs_frames_and_a_positive_change():
 def wandering_person(base: type[Person]) -> Person:
     """1.62 m, steps as asked, tracked 1.3 cm taller after 1.5 s (the tracker's slow noise on the head)."""
 
-    class Wandering(base):  # type: ignore[misc,valid-type]
+    class Wandering(base):
         def show(self, request, text: str) -> None:
             super().show(request, text)
             if request is not None and request.action in ("forwards", "backwards"):

@@ -49,7 +49,7 @@ def test_ctrl_c_held_down_through_shutdown_runs_every_closer_and_prints_no_trace
 
     try:
         with session("127.0.0.1", 0) as run:
-            port = run.server.get_port()  # type: ignore[attr-defined]
+            port = run.server.get_port()
             run.closers += [closer("screen"), closer("runner")]
             held.set()
             while not run.ctrl_c.pressed:  # the app runs until Ctrl-C
@@ -106,7 +106,7 @@ def test_forked_workers_ignore_ctrl_c_and_end_when_their_pool_ends_them(capfd):
             with pool:
                 # a worker killed by its KeyboardInterrupt loses its job: a timeout, not a hang
                 pids = set(pool.map_async(_pool_job, range(4)).get(timeout=60))
-                workers = list(pool._pool)  # type: ignore[attr-defined]
+                workers = list(pool._pool)
             for w in workers:
                 w.join(timeout=10)
                 assert w.exitcode is not None, "a worker outlived its pool"

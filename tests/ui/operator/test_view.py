@@ -17,7 +17,7 @@ def test_the_scene_is_drawn_at_the_loading_rate_for_loading_s_after_a_browser_co
     monkeypatch.setattr(view_module.time, "monotonic", lambda: now[0])
     v = OperatorView(SimpleNamespace(scene=None), scene=None, baxter=None)
     assert v.period(DRAW_HZ) == pytest.approx(1 / DRAW_HZ), "no browser loading: the full rate"
-    v.add_client(SimpleNamespace(client_id=7), panel=None, seen=0)  # type: ignore[arg-type]
+    v.add_client(SimpleNamespace(client_id=7), panel=None, seen=0)
     assert v.period(DRAW_HZ) == pytest.approx(1 / LOADING_HZ)
     now[0] += LOADING_S - 0.1
     assert v.period(DRAW_HZ) == pytest.approx(1 / LOADING_HZ), "still loading"
