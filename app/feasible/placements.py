@@ -169,18 +169,24 @@ class FeasibleSet:
             )
 
 
-def robust_mask(feasible: np.ndarray, params: FeasibleSetParams) -> np.ndarray:
-    """Feasible cells whose 6 lattice neighbours (x, y, yaw; edges excluded) are feasible too."""
+def neighbour_counts(feasible: np.ndarray, params: FeasibleSetParams) -> np.ndarray:
+    """(N,) how many of each cell's 6 lattice neighbours (x, y, yaw) are feasible."""
     f = feasible.reshape(params.n_x, params.n_y, params.n_yaw)
-    r = f.copy()
+    out = np.zeros(f.shape, dtype=int)
     for axis in range(3):
         for shift in (1, -1):
             nb = np.roll(f, shift, axis=axis)
             edge: list[slice | int] = [slice(None)] * 3
             edge[axis] = 0 if shift == 1 else -1
             nb[tuple(edge)] = False  # off the lattice counts as infeasible
-            r &= nb
-    return r.ravel()
+            out += nb
+    return out.ravel()
+
+
+def robust_mask(feasible: np.ndarray, params: FeasibleSetParams) -> np.ndarray:
+    """Feasible cells whose 6 lattice neighbours (x, y, yaw; edges excluded) are feasible too."""
+    robust: np.ndarray = np.asarray(feasible, dtype=bool).ravel() & (neighbour_counts(feasible, params) == 6)
+    return robust
 
 
 def posture_arms(template: Template, seated: bool) -> tuple[ArmPose | None, ArmPose | None]:

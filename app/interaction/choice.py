@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.body.parts import BodyState
-from app.feasible.placements import BodySize, FeasibleSet
+from app.feasible.placements import BodySize, FeasibleSet, neighbour_counts
 from app.interaction.head_height import STEPS_M, body_size_of, head_floor
 from app.interaction.planner import InteractionSettings, current_placement, plan_interactions
 from app.interaction.posture import posture_targets
@@ -93,16 +93,7 @@ def feasible_neighbours(P: FeasibleSet) -> np.ndarray:
     p = P.params
     if len(P.placements) != p.n_candidates:
         return np.where(P.robust, 6, 0)
-    f = P.feasible.reshape(p.n_x, p.n_y, p.n_yaw)
-    out = np.zeros(f.shape, dtype=int)
-    for axis in range(3):
-        for shift in (1, -1):
-            nb = np.roll(f, shift, axis=axis)
-            edge: list[slice | int] = [slice(None)] * 3
-            edge[axis] = 0 if shift == 1 else -1
-            nb[tuple(edge)] = False  # off the lattice counts as infeasible
-            out += nb
-    return out.ravel()
+    return neighbour_counts(P.feasible, p)
 
 
 def plan_counts(
