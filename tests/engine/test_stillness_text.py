@@ -57,23 +57,29 @@ def test_the_users_tolerance_is_the_one_the_engine_uses(run):
     assert r.arm_moved_while_user_moving == 0 and r.collisions == 0
 
 
-def test_the_operator_can_end_the_episode_after_the_message(sim_world):
-    world = sim_world
+def _hat_behind_a_12_mm_tracker(world, settings: EpisodeSettings):
+    """(episode, clock, vision): the hat for a person behind a 12 mm tracker, on a fresh vision stream."""
     profile = noisy(12)
     clock = SimulatedClock()
     user = SimulatedUser(
         profile, world.camera, seed=4, clock=clock, start=pr.feasible_start(world, profile, "hat")
     )
+    vision = VisionPipeline(world.camera)
     episode = Episode(
         load_template("hat"),
         user,
         SimulatedBaxter(world.baxter),
         world.planner,
-        VisionPipeline(world.camera),
+        vision,
         world.feasible_sets,
         ConstraintModel(),
-        EpisodeSettings(still_m=0.012),
+        settings,
     )
+    return episode, clock, vision
+
+
+def test_the_operator_can_end_the_episode_after_the_message(sim_world):
+    episode, clock, _ = _hat_behind_a_12_mm_tracker(sim_world, EpisodeSettings(still_m=0.012))
     while not any(e.kind == "stillness_wait" for e in episode.events):
         clock.advance(1 / 30)
         episode.tick(clock.now())
@@ -104,23 +110,8 @@ def test_the_console_shows_the_message_in_large_type():
 
 
 def test_the_sessions_first_episode_behind_a_12_mm_tracker_starts_the_arm_within_3_s(sim_world):
-    world = sim_world
-    profile = noisy(12)
-    clock = SimulatedClock()
-    user = SimulatedUser(
-        profile, world.camera, seed=4, clock=clock, start=pr.feasible_start(world, profile, "hat")
-    )
-    vision = VisionPipeline(world.camera)  # a fresh stream: no floor carried from an earlier episode
-    episode = Episode(
-        load_template("hat"),
-        user,
-        SimulatedBaxter(world.baxter),
-        world.planner,
-        vision,
-        world.feasible_sets,
-        ConstraintModel(),
-        EpisodeSettings(),
-    )
+    # a fresh vision stream: no floor carried from an earlier episode
+    episode, clock, vision = _hat_behind_a_12_mm_tracker(sim_world, EpisodeSettings())
     while not any(e.kind == "execution_started" for e in episode.events):
         clock.advance(1 / 30)
         episode.tick(clock.now())
