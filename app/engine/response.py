@@ -53,12 +53,13 @@ from app.body.parts import BodyState
 from app.expectation import axis_tolerance
 from app.geometry import wrap_angle
 from app.requests import RepositioningRequest
+from app.vision.stillness import StillnessSettings
 
 STEADY_S = 1.0  # [s] steady this long (the engine's settle time before the arm starts)
 STEADY_M = 0.02  # [m] within this of the latest value (the filtered tracker wanders by a few mm)
 STEADY_RAD = math.radians(3.0)  # [rad] (a filtered torso's yaw wanders by about a degree)
 K_START = 3.0  # [noise floors] displaced this far in the direction asked: the answer has begun
-PRIOR_NOISE_M = 0.0065  # [m] the noise floor before it is measured (app.vision.stillness's prior)
+PRIOR_NOISE_M = StillnessSettings().prior_sigma_m  # [m] the noise floor before it is measured
 START_RAD = math.radians(3.0)  # [rad] turned this far: the answer has begun (3 of the yaw's 1 degree prior)
 
 
