@@ -96,7 +96,8 @@ class NewtonKernel:
         """One attempt from the hint or the table's nearest seed, whichever is nearer the goal.
 
         The rule of ``IKSolver._seeds`` for its first seed (the hint when its features are no
-        farther from the goal's than the nearest of the ``k`` nearest table entries), the seed
+        farther from the goal's than the nearest table entry; ``k``, the generator's first query,
+        does not change which: only the nearest is looked for, within the hint's distance), the seed
         lookup (:mod:`app.robot.seed_tree`) and :meth:`run` in one compiled call: a solve that
         ends with its first attempt pays one call instead of a dozen numpy ones.
         """
@@ -104,7 +105,7 @@ class NewtonKernel:
         assert tree is not None  # a table in use has its tree (built or loaded with it)
         hint_q, hint_f = hint if hint is not None else (self._no_hint, self._no_hint_features)
         q = np.empty(7)
-        seeds_d, seeds_i = np.full(k, np.inf), np.full(k, -1, dtype=np.int64)
+        seeds_d, seeds_i = np.full(1, np.inf), np.full(1, -1, dtype=np.int64)  # the nearest only
         ok, it, residual = _first_from_table(
             *tree.kernel_arrays(), table.q, tree.order,
             hint_q, hint_f, hint is not None, seeds_d, seeds_i, q,
@@ -292,15 +293,19 @@ def _first_from_table(  # type: ignore[no-untyped-def]  # numba types it
         x[r] = p_t[r]
         x[3 + r] = ORIENTATION_WEIGHT * R_t[r, 0]
         x[6 + r] = ORIENTATION_WEIGHT * R_t[r, 2]
-    _query(data, dims, values, start, depth, x, seeds_d, seeds_i)
-    from_hint = False
+    # Only the nearest seed matters, and only when it is strictly nearer than the hint (the
+    # generator's test, in squared distances): with a hint the search is bounded by the hint's
+    # distance, so that a hint near the goal (a neighbouring placement's solution) prunes
+    # nearly all of the tree. The same seed as an unbounded search's nearest, or none: the hint.
+    seeds_d[0], seeds_i[0] = np.inf, -1
     if use_hint:
         s = 0.0
         for j in range(9):
             e = hint_features[j] - x[j]
             s += e * e
-        from_hint = s <= seeds_d[0]  # squared distances: the same order as the generator's test
-    if from_hint:
+        seeds_d[0] = s
+    _query(data, dims, values, start, depth, x, seeds_d, seeds_i)
+    if use_hint and seeds_i[0] < 0:
         q[:] = hint
     else:
         q[:] = table_q[order[seeds_i[0]]]

@@ -307,6 +307,25 @@ def test_the_compiled_first_attempt_is_the_generators_first_seed_run(solver, hin
     assert residual == solver.kernel.residual
 
 
+def test_the_first_attempts_seed_search_bounded_by_the_hint_picks_the_generators_seed(solver, goal_at):
+    """The nearest table seed is looked for only within the hint's distance (a hint near the goal
+    prunes the tree): over hints from at the goal to far from it, the first attempt still starts
+    from the generator's first seed, the hint or the table's nearest, as often one as the other."""
+    rng = np.random.default_rng(11)
+    starts = {"hint": 0, "table": 0}
+    for q_goal in _reachable_configurations(12, seed=21):
+        goal = goal_at(q_goal, tol=HAT_TOL)
+        target = solver._target(goal)
+        for scale in (0.0, 0.02, 0.05, 0.1, 0.2, 0.4, 0.8):
+            prepared = solver._hint(q_goal + scale * rng.standard_normal(7))
+            q, ok, it = solver._first_attempt(target, prepared)
+            first_seed = next(solver._seeds(target, 0, prepared))
+            starts["hint" if np.array_equal(first_seed, prepared[0]) else "table"] += 1
+            q_ref, ok_ref, it_ref = solver.kernel.run(first_seed, target)
+            assert ok == ok_ref and it == it_ref and np.array_equal(q, q_ref), (scale, q_goal)
+    assert min(starts.values()) >= 10, starts
+
+
 def test_find_answers_as_solve_does_with_hints_per_slot(solver, checker, goal_at):
     """The feasible set's lean call: solve's q where it succeeds, None where it fails (out of reach,
     every solution colliding, no convergence), whatever hints came before in other slots."""
