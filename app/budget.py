@@ -44,12 +44,19 @@ class Budget:
         return time.perf_counter() - self.wall0
 
     def spent(self) -> bool:
-        """Whether the budget is used up (CPU time) or the wall-clock cap is reached; sticky."""
+        """Whether the budget is used up (CPU time) or the wall-clock cap is reached; sticky.
+
+        A thread's CPU time grows no faster than wall-clock time, so while less than the budget
+        has passed on the wall clock (a cheap read) the CPU clock (a system call: an IK solve
+        asks after every attempt, the feasible set ~10^5 times) is not read: the same answers.
+        """
         if self.hit is None:
-            if self.cpu_s() >= self.budget_s:
-                self.hit = "cpu"
-            elif self.wall_s() >= self.wall_cap_s:
-                self.hit = "wall"
+            wall = time.perf_counter() - self.wall0
+            if wall >= self.budget_s:
+                if self.cpu_s() >= self.budget_s:
+                    self.hit = "cpu"
+                elif wall >= self.wall_cap_s:
+                    self.hit = "wall"
         return self.hit is not None
 
     def left(self) -> bool:

@@ -30,6 +30,25 @@ def test_work_spends_the_cpu_budget():
     assert b.hit == "cpu" and b.cpu_s() >= 0.02 and "CPU time" in b.describe()
 
 
+def test_the_cpu_clock_is_read_only_once_the_wall_clock_has_passed_the_budget(monkeypatch):
+    reads = [0]
+    real = time.thread_time
+
+    def counted() -> float:
+        reads[0] += 1
+        return real()
+
+    monkeypatch.setattr(time, "thread_time", counted)
+    b = Budget(60.0)  # a minute: not reached by the loop below
+    for _ in range(1000):
+        assert b.left()
+    assert reads[0] == 1  # the start's
+    b = Budget(0.01, wall_factor=1000.0)
+    while b.left():  # CPU work: ends on the CPU budget, as without the shortcut
+        pass
+    assert b.hit == "cpu" and b.cpu_s() >= 0.01
+
+
 def _slit(q: np.ndarray) -> bool:
     """A 2-D wall at x = 0 with a narrow slit at y in [0.3, 0.34]: RRT-Connect needs many samples."""
     return bool(abs(q[0]) > 0.02 or 0.3 < q[1] < 0.34)

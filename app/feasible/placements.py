@@ -439,10 +439,19 @@ class _PlacementChecker:
         dx, dy = world[:, 0] - x, world[:, 1] - y  # (M, K): into the person frame
         person = np.stack([cy * dx + sy * dy, -sy * dx + cy * dy, np.broadcast_to(world[:, 2], dx.shape)], -1)
         need = spheres.radii + grid.resolution * (0.5 * np.sqrt(3.0) + 1.0)
-        tree = cKDTree(surface_voxels(grid.points, grid.resolution))  # the octree's own voxels
-        dist, _ = tree.query(person.reshape(-1, 3), distance_upper_bound=float(need.max()) + 1e-6)
+        voxels = surface_voxels(grid.points, grid.resolution)  # the octree's own voxels
+        # A centre farther than ``need`` from the voxels' bounding box is farther from every voxel:
+        # only the others are asked of the tree (the same answers, a fraction of the queries).
+        lo, hi = voxels.min(axis=0), voxels.max(axis=0)
+        gap = np.maximum(np.maximum(lo - person, person - hi), 0.0)
+        near = np.flatnonzero(((gap * gap).sum(axis=-1) <= need * need).ravel())
+        dist = np.full(person.shape[:2], np.inf)
+        if len(near):
+            tree = cKDTree(voxels)
+            bound = float(need.max()) + 1e-6
+            dist.ravel()[near], _ = tree.query(person.reshape(-1, 3)[near], distance_upper_bound=bound)
         out = np.zeros(len(self.placements), dtype=bool)
-        out[which] = (dist.reshape(dx.shape) > need).all(axis=1)
+        out[which] = (dist > need).all(axis=1)
         return out
 
     def _home_valid(self, arm: str, i: int) -> bool:
@@ -459,8 +468,13 @@ class _PlacementChecker:
             return False
         x, y, yaw = self.placements[i]
         T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
+        first: CollisionChecker | None = None
         for arm, c in self.checkers.items():
-            c.set_environment_pose(T)
+            if first is None:
+                c.set_environment_pose(T)
+                first = c
+            else:  # the same grid in both arms' checkers: its placement copied
+                c.set_environment_pose_from(first)
             if not self._home_valid(arm, i):  # the arm could not even start: the person is in it
                 return False
         solvers = self.thorough if thorough else self.quick

@@ -99,6 +99,8 @@ class CollisionChecker:
         self._R_oct_base, self._t_oct_base = np.eye(3), np.zeros(3)  # base frame -> octree frame
         self._placeholder = make_octree(np.zeros((1, 3)), 0.02)
         self._grid_offset = np.zeros(3)  # [m] octree frame in the grid frame
+        self._M_grid_octree = pin.SE3(np.eye(3), self._grid_offset)
+        self._same_frame_as: tuple[coal.OcTree, coal.OcTree] | None = None  # see set_environment_pose_from
         self._T_world_grid = Pose()
         self._touch: frozenset[str] = frozenset()
         self._boxes: list[tuple[pin.SE3, np.ndarray]] = []
@@ -135,11 +137,13 @@ class CollisionChecker:
         if grid is not None and grid.frame == "person" and T_world_grid is None:
             raise InvalidInputError("a grid in the 'person' frame needs T_world_grid (its world placement)")
         self._T_world_grid = T_world_grid or Pose()
+        self._same_frame_as = None
         if grid is None or grid.is_empty:
             self._octree = self._heightmap = None
         else:
             pts = grid.points if keep_interior else surface_voxels(grid.points, grid.resolution)
             self._grid_offset = lattice_offset(pts, grid.resolution)
+            self._M_grid_octree = pin.SE3(np.eye(3), self._grid_offset)
             self._octree = make_octree(pts - self._grid_offset, grid.resolution)
             self._heightmap = Heightmap(pts - self._grid_offset, grid.resolution, self._max_sphere)
         person = self.geom.geometryObjects[self._person]
@@ -157,6 +161,27 @@ class CollisionChecker:
             raise InvalidInputError(f"T_world_grid must be a Pose; got {type(T_world_grid).__name__}")
         self._T_world_grid = T_world_grid
         self._place_person()
+
+    def set_environment_pose_from(self, other: CollisionChecker) -> None:
+        """Move the grid to where ``other`` (the other arm's checker, say) has its own: the same
+        as ``set_environment_pose(other's pose)``, copied instead of computed again when both
+        checkers hold the same grid (octrees of equal offset) on the same robot base."""
+        known = self._same_frame_as
+        if known is None or known[0] is not other._octree or known[1] is not self._octree:
+            same = (
+                self._octree is not None
+                and other._octree is not None
+                and np.array_equal(self._grid_offset, other._grid_offset)
+                and self._M_base_world.isApprox(other._M_base_world, 0.0)
+            )
+            if not same:
+                self.set_environment_pose(other._T_world_grid)
+                return
+            self._same_frame_as = (other._octree, self._octree)
+        self._T_world_grid = other._T_world_grid
+        placement = other.geom.geometryObjects[other._person].placement
+        self.geom.geometryObjects[self._person].placement = placement
+        self._R_oct_base, self._t_oct_base = other._R_oct_base, other._t_oct_base
 
     def set_primitives(
         self,
@@ -212,7 +237,7 @@ class CollisionChecker:
     def _person_placement(self) -> pin.SE3:
         if self._octree is None:
             return _FAR
-        return self._M_base_world * _se3(self._T_world_grid) * pin.SE3(np.eye(3), self._grid_offset)
+        return self._M_base_world * _se3(self._T_world_grid) * self._M_grid_octree
 
     def _place_person(self) -> None:
         M = self._person_placement()

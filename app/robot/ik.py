@@ -148,6 +148,9 @@ class IKSolver:
         self.p_wb = np.asarray(arm_model.T_world_base.position)
         self._base_turned = not np.allclose(self.R_wb, np.eye(3), atol=1e-12)  # Baxter's is not: skip R
         self._hints: dict[int | None, tuple[bytes, np.ndarray, np.ndarray]] = {}  # see _hint
+        # the swivelled starts' steps along the self-motion, popped from the end: smallest move first
+        steps = [sign * k * s.swivel_step for k in range(s.swivel_retries, 0, -1) for sign in (-1.0, 1.0)]
+        self._swivel_steps = np.array(steps, dtype=float)
         self.shoulder, self.reach = _reach(arm_model)
         if seed_table is None and settings.table_seeds > 0:
             baxter = checker.baxter if checker is not None else default_baxter()
@@ -303,16 +306,12 @@ class IKSolver:
         ``swivel_step`` x 1..``swivel_retries`` either way, nearest first; Newton
         brings each back onto the pose.
         """
-        s = self.settings
         N = self.kernel.nullspace(q)
         w, v = np.linalg.eigh(N)
         t = v[:, -1]  # the self-motion's direction (eigenvalue 1 of the projector)
         t = t / max(float(np.abs(t).max()), 1e-9)
-        out = []
-        for k in range(s.swivel_retries, 0, -1):  # popped from the end: smallest move first
-            for sign in (-1.0, 1.0):
-                out.append(np.clip(q + sign * k * s.swivel_step * t, self.arm.lower, self.arm.upper))
-        return out
+        moved = np.clip(q + self._swivel_steps[:, None] * t, self.arm.lower, self.arm.upper)
+        return list(moved)
 
     def _first_attempt(
         self, target: Target, hint: tuple[np.ndarray, np.ndarray] | None

@@ -74,6 +74,8 @@ class NewtonKernel:
         self.residual = np.inf
         """Squared error (clipped position [m^2] + rotation [rad^2]) at the last step of :meth:`run`."""
         self._no_hint, self._no_hint_features = np.zeros(7), np.zeros(9)
+        self._eye7, self._lam_eye6 = np.eye(7), self.lam * np.eye(6)  # nullspace's constants
+        self._seed_d, self._seed_i = np.full(1, np.inf), np.full(1, -1, dtype=np.int64)
         # Load (or, the first time on a machine, compile) the kernel now, not inside a timed solve:
         # that takes 0.2 s to seconds, and a solve's time budget is milliseconds.
         home = np.clip(np.zeros(7), self.lower, self.upper)
@@ -105,7 +107,7 @@ class NewtonKernel:
         assert tree is not None  # a table in use has its tree (built or loaded with it)
         hint_q, hint_f = hint if hint is not None else (self._no_hint, self._no_hint_features)
         q = np.empty(7)
-        seeds_d, seeds_i = np.full(1, np.inf), np.full(1, -1, dtype=np.int64)  # the nearest only
+        seeds_d, seeds_i = self._seed_d, self._seed_i  # the nearest only (reset by the kernel)
         ok, it, residual = _first_from_table(
             *tree.kernel_arrays(), table.q, tree.order,
             hint_q, hint_f, hint is not None, seeds_d, seeds_i, q,
@@ -130,7 +132,7 @@ class NewtonKernel:
     def nullspace(self, q: np.ndarray) -> np.ndarray:
         """(7, 7) projector on the joint motions that leave the gripper pose unchanged at q (self-motion)."""
         J = self.placement(q)[2]
-        N: np.ndarray = np.eye(7) - J.T @ np.linalg.solve(J @ J.T + self.lam * np.eye(6), J)
+        N: np.ndarray = self._eye7 - J.T @ np.linalg.solve(J @ J.T + self._lam_eye6, J)
         return N
 
 

@@ -103,15 +103,32 @@ def build_seed_table(baxter: BaxterModel, arm: ArmModel, n: int, seed: int = 123
     return SeedTable(np.array(qs), np.array(feats))
 
 
+_LOADED: dict[tuple[str, int, int], SeedTable] = {}
+"""Tables read from disk in this process, by (file, its mtime [ns], its size): read once."""
+
+
 def load_seed_table(baxter: BaxterModel, arm: ArmModel, n: int = 20000) -> SeedTable:
-    """The cached table, built and saved on first use."""
+    """The cached table, built and saved on first use.
+
+    A table read from disk is kept in memory, as long as its file is unchanged: each new
+    feasible set's IK solvers read both arms' tables (0.15 s a build), the planner's its own.
+    Nobody changes a table once loaded.
+    """
     prefix = f"ik_seeds_{arm.arm}_{n}_"
     path = cache_dir() / f"{prefix}{_key(baxter, arm, n, 12345)}.npz"
     if path.is_file():
         try:
+            st = path.stat()
+            key = (str(path), st.st_mtime_ns, st.st_size)
+            if key in _LOADED:
+                return _LOADED[key]
             with np.load(path) as z:
                 features = z["features"]
-                return SeedTable(z["q"], features, SeedTree.from_arrays(features, dict(z)))
+                table = SeedTable(z["q"], features, SeedTree.from_arrays(features, dict(z)))
+            for old in [k for k in _LOADED if k[0] == key[0]]:  # the same file, since changed
+                del _LOADED[old]
+            _LOADED[key] = table
+            return table
         except (OSError, ValueError, KeyError):
             pass  # corrupt cache: rebuild
     table = build_seed_table(baxter, arm, n)

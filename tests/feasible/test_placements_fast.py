@@ -11,11 +11,16 @@ hat and a seated sleeve.
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
+from scipy.spatial import cKDTree
 
-from app.body.person import PersonModel, Placement
+from app.body.capsules import skeleton_grid
+from app.body.person import PersonModel, Placement, wheelchair
 from app.feasible.placements import BodySize, FeasibleSetParams, _PlacementChecker
 from app.geometry import Pose, quat_from_yaw
+from app.planning.padding import pad_grid
+from app.robot.octree import surface_voxels
 from app.skeleton import SkeletonFrame
 from app.tasks.loader import load_template
 from app.tasks.template import instantiate
@@ -76,3 +81,33 @@ def test_goals_out_of_the_arms_reach_are_refused_without_ik():
     far = checker.placements[:, 0] >= 1.3
     assert not checker.reachable[far].any()
     assert checker.reachable[checker.placements[:, 0] <= 0.8].any()
+
+
+@pytest.mark.parametrize("name, body", CASES)
+def test_home_proof_asks_the_tree_only_near_the_person_with_the_same_answers(name, body):
+    """The home proof's bounding-box shortcut gives the mask of asking the tree about every sphere."""
+    checker = _checker(name, body)
+    boxes = wheelchair().boxes if body.seated else ()
+    person_frame = checker.person.skeleton_person_frame(*checker.arms)
+    raw = skeleton_grid(person_frame, LATTICE.grid_resolution, LATTICE.grid_margin, boxes)
+    padded = pad_grid(raw, LATTICE.padding_voxels)
+    tree = cKDTree(surface_voxels(padded.points, padded.resolution))
+    for arm, c in checker.checkers.items():
+        data = c.model.createData()
+        pin.forwardKinematics(c.model, data, checker.home[arm])
+        s = c.arm_spheres
+        centres = np.array(
+            [data.oMi[int(j) + 1].act(np.asarray(p)) for j, p in zip(s.joint, s.local, strict=True)]
+        )
+        world = (c.baxter.T_world_base.rotation @ centres.T).T + c.baxter.T_world_base.position
+        need = s.radii + padded.resolution * (0.5 * np.sqrt(3.0) + 1.0)
+        expected = np.zeros(LATTICE.n_candidates, dtype=bool)
+        for i in np.flatnonzero(checker.reachable):
+            x, y, yaw = checker.placements[i]
+            dx, dy = world[:, 0] - x, world[:, 1] - y
+            local = np.stack(
+                [np.cos(yaw) * dx + np.sin(yaw) * dy, -np.sin(yaw) * dx + np.cos(yaw) * dy, world[:, 2]], -1
+            )
+            expected[i] = bool((tree.query(local)[0] > need).all())
+        assert expected.any() and not expected[checker.reachable].all(), "proven and unproven placements"
+        np.testing.assert_array_equal(checker._home_proven[arm], expected)

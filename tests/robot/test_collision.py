@@ -114,6 +114,29 @@ def test_set_environment_pose_moves_the_person(checker):
     assert not checker.is_valid(REACH_FORWARD)
 
 
+def test_the_other_arms_placement_of_the_person_is_copied_as_if_computed(checker):
+    """Both arms' checkers of a feasible set hold one grid: the second copies the first's placement."""
+    local = skeleton_grid(PersonModel(1.75).skeleton_person_frame())
+    grid = OccupancyGrid(local.points, local.resolution, frame="person")
+    left, right = CollisionChecker(default_baxter(), "left"), checker
+    other_grid = OccupancyGrid(local.points + local.resolution / 2, local.resolution, frame="person")
+    for source_grid in (grid, other_grid):  # the same grid: copied; another: computed (its own offset)
+        right.set_environment(source_grid, Pose())
+        left.set_environment(grid, Pose())
+        for x, y, yaw in [(0.6, 0.0, 0.0), (0.75, -0.2, 0.4), (0.9, 0.3, -0.7)]:
+            T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
+            left.set_environment_pose(T)
+            computed = (left.geom.geometryObjects[left._person].placement, left._R_oct_base, left._t_oct_base)
+            right.set_environment_pose(T)
+            left.set_environment_pose(Pose(np.array([0.0, 5.0, 0.0])))  # elsewhere first
+            left.set_environment_pose_from(right)
+            copied = (left.geom.geometryObjects[left._person].placement, left._R_oct_base, left._t_oct_base)
+            assert computed[0] == copied[0]
+            np.testing.assert_array_equal(computed[1], copied[1])
+            np.testing.assert_array_equal(computed[2], copied[2])
+    right.set_environment(None)
+
+
 def test_clearance_grows_with_distance_and_is_infinite_without_a_person(checker, person_grid):
     assert checker.clearance(REACH_FORWARD) == float("inf")
     g = _gripper(REACH_FORWARD)
