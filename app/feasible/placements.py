@@ -219,6 +219,7 @@ def part_values_at(
 
 
 VISIBILITY_MARGIN = 0.1  # [m] inside the tracker's range, for noise and small moves
+BLAS_ROWS = 20_000  # points moved into the camera frame at a time (see visible_mask)
 
 
 def visible_mask(
@@ -246,7 +247,11 @@ def visible_mask(
         ],
         axis=-1,
     )
-    cam_pts = cam.to_camera_points(world.reshape(-1, 3)).reshape(world.shape)
+    flat = world.reshape(-1, 3)
+    # In pieces: OpenBLAS runs a product of more than ~260k multiply-adds in threads that then
+    # spin for a while, 5x the CPU of the work on two shared cores; the same values either way.
+    pieces = [cam.to_camera_points(flat[k : k + BLAS_ROWS]) for k in range(0, len(flat), BLAS_ROWS)]
+    cam_pts = np.concatenate(pieces).reshape(world.shape)
     z = cam_pts[..., 2]
     lateral = np.abs(cam_pts[..., :2]).max(axis=-1)
     lo, hi = rng.camera_depth
@@ -437,19 +442,23 @@ class _PlacementChecker:
         x, y, yaw = (self.placements[which, k : k + 1] for k in range(3))
         cy, sy = np.cos(yaw), np.sin(yaw)
         dx, dy = world[:, 0] - x, world[:, 1] - y  # (M, K): into the person frame
-        person = np.stack([cy * dx + sy * dy, -sy * dx + cy * dy, np.broadcast_to(world[:, 2], dx.shape)], -1)
+        px, py, pz = cy * dx + sy * dy, -sy * dx + cy * dy, np.broadcast_to(world[:, 2], dx.shape)
         need = spheres.radii + grid.resolution * (0.5 * np.sqrt(3.0) + 1.0)
         voxels = surface_voxels(grid.points, grid.resolution)  # the octree's own voxels
         # A centre farther than ``need`` from the voxels' bounding box is farther from every voxel:
         # only the others are asked of the tree (the same answers, a fraction of the queries).
         lo, hi = voxels.min(axis=0), voxels.max(axis=0)
-        gap = np.maximum(np.maximum(lo - person, person - hi), 0.0)
-        near = np.flatnonzero(((gap * gap).sum(axis=-1) <= need * need).ravel())
-        dist = np.full(person.shape[:2], np.inf)
+        gap2 = np.zeros(dx.shape)
+        for k, p in enumerate((px, py, pz)):
+            g = np.maximum(np.maximum(lo[k] - p, p - hi[k]), 0.0)
+            gap2 += g * g
+        near = np.flatnonzero((gap2 <= need * need).ravel())
+        dist = np.full(dx.shape, np.inf)
         if len(near):
             tree = cKDTree(voxels)
             bound = float(need.max()) + 1e-6
-            dist.ravel()[near], _ = tree.query(person.reshape(-1, 3)[near], distance_upper_bound=bound)
+            person = np.stack([a.ravel()[near] for a in (px, py, pz)], -1)
+            dist.ravel()[near], _ = tree.query(person, distance_upper_bound=bound)
         out = np.zeros(len(self.placements), dtype=bool)
         out[which] = (dist > need).all(axis=1)
         return out

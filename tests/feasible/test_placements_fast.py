@@ -111,3 +111,22 @@ def test_home_proof_asks_the_tree_only_near_the_person_with_the_same_answers(nam
             expected[i] = bool((tree.query(local)[0] > need).all())
         assert expected.any() and not expected[checker.reachable].all(), "proven and unproven placements"
         np.testing.assert_array_equal(checker._home_proven[arm], expected)
+
+
+@pytest.mark.parametrize("height, seated", [(1.7, False), (1.6, True)])
+def test_visibility_moved_into_the_camera_frame_in_pieces_is_that_of_one_product(height, seated):
+    from app.feasible.placements import visible_mask
+    from app.vision.camera import load_camera
+    from app.vision.frames import TrackerRange
+
+    person, placements = PersonModel(height, seated), FeasibleSetParams().candidates()
+    mask = visible_mask(person, placements)
+    local = person.skeleton(Placement(0.0, 0.0, 0.0))
+    world = np.concatenate([person.skeleton(Placement(*p)) for p in placements[::7]])
+    cam, rng = load_camera().to_camera_points(world).reshape(-1, len(local), 3), TrackerRange()
+    lo, hi = rng.camera_depth
+    m = 0.1
+    z, lateral = cam[..., 2], np.abs(cam[..., :2]).max(axis=-1)
+    expected = ((z >= lo + m) & (z <= hi - m) & (lateral <= rng.camera_lateral - m)).all(axis=1)
+    assert expected.any() and not expected.all()
+    np.testing.assert_array_equal(mask[::7], expected)
