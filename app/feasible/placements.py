@@ -366,6 +366,7 @@ class _PlacementChecker:
         self.home = {arm: baxter.arm(arm).home for arm in ("left", "right")}
         for arm in sorted({g.arm for g in template.goals}):
             c = CollisionChecker(baxter, arm)
+            c.contact_first = True  # the IK's swivelled retries: the gripper stays where it hit the person
             c.set_environment(grid, Pose())
             self.checkers[arm] = c
             self.quick[arm] = IKSolver(

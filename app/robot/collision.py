@@ -93,6 +93,12 @@ class CollisionChecker:
         self._half = 0.5 * (self.upper - self.lower)
         self.checks = 0
         """Number of :meth:`is_valid` calls so far."""
+        self.contact_first = False
+        """:meth:`is_valid` asks first about the pair that collided in its last refusal (-1: none):
+        for a caller whose next configurations are near it, as the IK's retries along the elbow's
+        swivel, where the gripper (often in the person) barely moves. The same answers: a pair
+        in contact makes the configuration invalid whatever else does."""
+        self._contact = -1
         self._M_base_world = _se3(baxter.T_world_base).inverse()
         self._octree: coal.OcTree | None = None
         self._heightmap: Heightmap | None = None
@@ -292,6 +298,7 @@ class CollisionChecker:
         self.scenes_for(np.zeros((1, 7)))  # loads the compiled kernel now, not inside a timed request
 
     def _apply_active_pairs(self) -> None:
+        self._contact = -1  # it may be inactive now
         gd, objs, pairs = self.geom_data, self.geom.geometryObjects, self.geom.collisionPairs
         for k in self._person_pairs:
             active = self._octree is not None and objs[pairs[k].first].name not in self._touch
@@ -331,9 +338,16 @@ class CollisionChecker:
                 self._check_q(q)
             return False
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data, q)
+        if self._contact >= 0 and pin.computeCollision(self.geom, self.geom_data, self._contact):
+            return False
         self._manager.update(False)
         self._manager.collide(self._callback)
-        return not self._callback.collision
+        if self._callback.collision:
+            if self.contact_first:
+                self._contact = self._callback.collisionPairIndex
+            return False
+        self._contact = -1
+        return True
 
     def first_invalid(self, Q: np.ndarray) -> int:
         """Index of the first row of Q (N, 7) [rad] that :meth:`is_valid` would refuse, -1 if none.

@@ -137,6 +137,23 @@ def test_the_other_arms_placement_of_the_person_is_copied_as_if_computed(checker
     right.set_environment(None)
 
 
+def test_asking_first_about_the_last_contact_changes_no_answer(checker, person_grid):
+    """Configurations around one that reaches into the person, valid and not, in a random order."""
+    g = _gripper(REACH_FORWARD)
+    grid = person_grid(x=g[0] + 0.12, y=g[1])
+    fast = CollisionChecker(default_baxter(), "right")
+    fast.contact_first = True
+    rng = np.random.default_rng(4)
+    qs = [REACH_FORWARD + rng.normal(scale=0.25, size=7) for _ in range(300)]
+    answers = []
+    for c in (checker, fast):
+        c.set_environment(grid)
+        answers.append([c.is_valid(q) for q in qs])
+    assert 30 < sum(answers[0]) < 270, "both answers, often"
+    assert answers[1] == answers[0]
+    assert fast._contact >= 0 or answers[1][-1]
+
+
 def test_clearance_grows_with_distance_and_is_infinite_without_a_person(checker, person_grid):
     assert checker.clearance(REACH_FORWARD) == float("inf")
     g = _gripper(REACH_FORWARD)
