@@ -520,14 +520,14 @@ class _PlacementChecker:
 
 
 def _neighbours(i: int, shape: tuple[int, int, int]) -> list[int]:
-    idx = np.unravel_index(i, shape)
+    """Cell i's lattice neighbours: along x, y, yaw in turn, the lower one first (no wrap)."""
+    nx, ny, nyaw = shape
     out = []
-    for axis in range(3):
-        for d in (-1, 1):
-            j = list(idx)
-            j[axis] += d
-            if 0 <= j[axis] < shape[axis]:
-                out.append(int(np.ravel_multi_index(j, shape)))
+    for k, n, stride in ((i // (ny * nyaw), nx, ny * nyaw), (i // nyaw % ny, ny, nyaw), (i % nyaw, nyaw, 1)):
+        if k > 0:
+            out.append(i - stride)
+        if k < n - 1:
+            out.append(i + stride)
     return out
 
 

@@ -130,3 +130,18 @@ def test_visibility_moved_into_the_camera_frame_in_pieces_is_that_of_one_product
     expected = ((z >= lo + m) & (z <= hi - m) & (lateral <= rng.camera_lateral - m)).all(axis=1)
     assert expected.any() and not expected.all()
     np.testing.assert_array_equal(mask[::7], expected)
+
+
+@pytest.mark.parametrize("shape", [(23, 29, 15), (3, 3, 3), (1, 4, 2), (7, 5, 1)])
+def test_lattice_neighbours_by_index_arithmetic_are_those_of_unravelled_indices(shape):
+    from app.feasible.placements import _neighbours
+
+    for i in range(shape[0] * shape[1] * shape[2]):
+        idx, expected = np.unravel_index(i, shape), []
+        for axis in range(3):
+            for d in (-1, 1):
+                j = list(idx)
+                j[axis] += d
+                if 0 <= j[axis] < shape[axis]:
+                    expected.append(int(np.ravel_multi_index(j, shape)))
+        assert _neighbours(i, shape) == expected  # the order too: a frontier cell's hint is its first
