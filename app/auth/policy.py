@@ -2,7 +2,8 @@
 
 Operators run episodes and read limits; therapists edit limits and user
 records; admins do both and manage accounts. Anyone logged in may stop the
-robot. With no account in the database and a loopback bind the app runs open
+robot and see the live session (a browser not logged in is sent nothing of
+it). With no account in the database and a loopback bind the app runs open
 (:data:`OPEN`): one person at the machine, who may do everything, audited as
 ``local``.
 """
@@ -21,6 +22,8 @@ POLICY: dict[str, tuple[str, frozenset[str]]] = {
     # action: (what it is, in words, for messages; roles allowed)
     "stop_robot": ("stop the robot", frozenset({"operator", "therapist", "admin"})),
     "run_episodes": ("run dressing episodes", frozenset({"operator", "admin"})),
+    # the live scene (the person's skeleton and body); every clinical role watches the session
+    "view_live_session": ("see the live session", frozenset({"operator", "therapist", "admin"})),
     "view_limits": ("see a user's limits", frozenset({"operator", "therapist", "admin"})),
     "view_history": ("see a user's history", frozenset({"operator", "therapist", "admin"})),
     "replay_episodes": ("replay past episodes", frozenset({"operator", "therapist", "admin"})),

@@ -6,6 +6,11 @@ login form (:class:`~app.ui.widgets.login.LoginForm`) until it logs in; then a p
 chooser with the pages its role may open. A session idle longer than the auth service's
 timeout is ended by :meth:`Gate.tick` (the browser is back at the login, told why); a
 closed browser logs out. Everything is audited by :class:`~app.auth.service.AuthService`.
+
+The live scene (the person's skeleton and body are health data) is sent only to browsers
+whose role may see the live session (``view_live_session``, app.auth.policy): the gate makes
+a browser a member of the live scene (:class:`~app.ui.scene.shared.SharedScene`) as it logs
+in, and takes it out as it logs out, times out or closes.
 """
 
 from __future__ import annotations
@@ -39,6 +44,17 @@ class Polled(Page, Protocol):
     """A page that refreshes itself (someone else's changes): :meth:`Gate.tick` calls ``poll()``."""
 
     def poll(self) -> None: ...
+
+
+class LiveViewers(Protocol):
+    """The live scene's members (:class:`~app.ui.scene.shared.SharedScene`)."""
+
+    def join(self, client: viser.ClientHandle) -> None: ...
+    def leave(self, client_id: int) -> None: ...
+
+
+LIVE_ACTION = "view_live_session"
+"""The policy action a browser needs to be sent the live scene."""
 
 
 class GateAuth(Protocol):
@@ -96,8 +112,16 @@ class _Browser:
 
 
 class Gate:
-    def __init__(self, server: viser.ViserServer, auth: GateAuth, pages: list[PageSpec]) -> None:
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        auth: GateAuth,
+        pages: list[PageSpec],
+        live: LiveViewers | None = None,
+        live_action: str = LIVE_ACTION,
+    ) -> None:
         self.server, self.auth, self.pages = server, auth, pages
+        self.live, self.live_action = live, live_action
         self.warning = ""
         self._browsers: dict[int, _Browser] = {}
         self._lock = threading.RLock()
@@ -121,6 +145,8 @@ class Gate:
             b = self._browsers.pop(client.client_id, None)
         if b is None:
             return
+        if self.live is not None:
+            self.live.leave(client.client_id)
         if b.page is not None:
             b.page.close()
         if b.token is not None:
@@ -137,7 +163,8 @@ class Gate:
 
     # ------------------------------------------------------------------------ login
     def _show_login(self, b: _Browser, note: str = "") -> None:
-        # viser's scene is one for every browser: hide all of it in this one until it logs in
+        # The live scene is not sent to it (Gate.live); anything else in viser's scene, which is
+        # one for every browser, is hidden in this one until it logs in.
         b.client.scene.set_global_visibility(False)
 
         def attempt(username: str, password: str) -> str | None:
@@ -155,6 +182,8 @@ class Gate:
         p = b.principal
         assert p is not None
         b.client.scene.set_global_visibility(True)
+        if self.live is not None and p.may(self.live_action):
+            self.live.join(b.client)  # the whole live scene now, and every change from now on
         allowed = [s for s in self.pages if p.may(s.action)]
         if not allowed:
             b.client.gui.reset()
@@ -199,6 +228,8 @@ class Gate:
             if b.token is not None:
                 self.auth.logout(b.token)
             b.token = b.principal = None
+            if self.live is not None:
+                self.live.leave(b.client.client_id)  # no more of it, and its scene cleared
             self._close_page(b)
             b.client.gui.reset()
             cam = self.server.initial_camera  # a page may have turned the view to its own corner
@@ -247,10 +278,18 @@ class GateTicker:
         self._thread.join(5.0)
 
 
-def start_gate(run: Session, host: str, db: str | None, recorder: Recorder, console: PageFactory) -> Gate:
+def start_gate(
+    run: Session,
+    host: str,
+    db: str | None,
+    recorder: Recorder,
+    console: PageFactory,
+    live: LiveViewers | None = None,
+) -> Gate:
     """The gate of ``python -m app run``: accounts and audit in the app's database (``--db``),
     the console for roles that run episodes, the therapist workspace for every role (read-only
-    for operators). Ticks until the run's session closes."""
+    for operators), the live scene (``live``) for roles that may see the live session. Ticks
+    until the run's session closes."""
     from app.auth.binding import is_loopback
     from app.storage.db import create_engine_for, init_db
     from app.ui.accounts.page import AccountsPage
@@ -285,7 +324,7 @@ def start_gate(run: Session, host: str, db: str | None, recorder: Recorder, cons
     else:
         auth = _OpenAuth()
     assert run.server is not None  # started by the run's session
-    gate = Gate(run.server, auth, pages)
+    gate = Gate(run.server, auth, pages, live)
     gate.warning = warning
     ticker = GateTicker(gate)
     run.closers.append(ticker.close)

@@ -1,5 +1,6 @@
 """The gate through viser's real protocol (no browser): the browser's address, the scene hidden
-until login, idle expiry on an injected clock, and the admin's Accounts page."""
+until login, idle expiry on an injected clock, the admin's Accounts page, and the live person
+sent only to browsers logged in with a role that may see it."""
 
 from __future__ import annotations
 
@@ -198,3 +199,114 @@ def test_the_password_field_is_cleared_before_the_answer_shows(app):
     page.account.value = "tess"
     page.reset()
     assert "at least 8 characters" in page.message.content and secrets_when_answered[-1] == ""
+
+
+@pytest.fixture
+def live_gate(tmp_path, wire_browser):
+    """``live_gate(live_action) -> (gate, SceneView of the live scene, browse)``: accounts ada
+    (admin) and olly (operator), the person drawn before any browser came."""
+    from app.body.person import PersonModel, Placement
+    from app.ui.gate import LIVE_ACTION
+    from app.ui.scene import SceneView
+    from app.ui.scene.shared import SharedScene
+
+    engine = create_engine_for(f"sqlite:///{tmp_path / 'live.sqlite'}")
+    init_db(engine)
+    with Session(engine) as s:
+        create_account(s, "ada", "correct horse", "admin")
+        create_account(s, "olly", "operator pw 1", "operator")
+    servers = []
+
+    def make(live_action: str = LIVE_ACTION):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        servers.append(server)
+        live = SharedScene()
+        view = SceneView(live.target(), load_robot=False)
+        joints = PersonModel(1.62, seated=True).skeleton(Placement(1.0, 0.0, 0.0))
+        view.set_person(joints)
+        view.set_skeleton(joints, "stopped")
+        pages = [PageSpec("Operator console", "run_episodes", lambda c, p, out: _Page("console", []))]
+        gate = Gate(server, AuthService(engine), pages, live, live_action)
+
+        def browse():
+            before = set(gate._browsers)
+            w = wire_browser(server.get_port())
+            wait_for(lambda: set(gate._browsers) - before, "the gate to see the browser")
+            (cid,) = set(gate._browsers) - before
+            return w, gate._browsers[cid]
+
+        return gate, view, browse
+
+    yield make
+    for server in servers:
+        server.stop()
+
+
+def _person_sent(w, since: int = 0) -> list[tuple[str, str]]:
+    """(type, name) of every message about the person's body (/person) or skeleton a browser got."""
+    with w._lock:
+        got = w.messages[since:]
+    person = ("/person", "/skeleton")
+    return [(m["type"], m["name"]) for m in got if str(m.get("name", "")).startswith(person)]
+
+
+def _created(w) -> set[str]:
+    return {n for t, n in _person_sent(w) if t not in ("SceneNodeUpdateMessage", "RemoveSceneNodeMessage")}
+
+
+def _move(view, x: float) -> None:
+    from app.body.person import PersonModel, Placement
+
+    joints = PersonModel(1.62, seated=True).skeleton(Placement(x, 0.1, 0.0))
+    view.set_person(joints)
+    view.set_skeleton(joints, "stopped")
+
+
+def test_the_live_person_goes_only_to_logged_in_browsers_and_stops_at_logout(live_gate):
+    """A raw websocket client (anyone who can reach the port) is sent nothing of the person."""
+    gate, view, browse = live_gate()
+    w_anon, anon = browse()
+    wait_for(lambda: anon.login is not None, "the login form")
+    _move(view, 0.9)  # the person moves while this browser is at the login
+    w_ada, ada = browse()
+    _log_in(w_ada, ada, "ada", "correct horse")
+    wait_for(lambda: {"/person/head", "/skeleton/joints"} <= _created(w_ada), "the person, after login")
+    assert _person_sent(w_anon) == [], "before login: no /person, no /skeleton, not even the backlog"
+
+    _log_in(w_anon, anon, "olly", "operator pw 1")  # logs in later: the whole scene at once
+    wait_for(lambda: _created(w_anon) == _created(w_ada), "the same nodes as the other browser")
+    _move(view, 0.8)
+    at = len(w_anon.messages)
+    wait_for(lambda: _person_sent(w_anon, at), "the move, to both")
+
+    gate.logout(ada)
+    wait_for(lambda: ("RemoveSceneNodeMessage", "/person") in _person_sent(w_ada), "ada's scene cleared")
+    wait_for(lambda: ("RemoveSceneNodeMessage", "/skeleton") in _person_sent(w_ada), "... skeleton too")
+    out_at, at = len(w_ada.messages), len(w_anon.messages)
+    _move(view, 0.7)
+    wait_for(lambda: _person_sent(w_anon, at), "the move, to the browser still logged in")
+    assert _person_sent(w_ada, out_at) == [], "logged out: sent nothing more"
+
+
+def test_a_role_that_may_not_see_the_live_session_is_sent_none_of_it(live_gate):
+    gate, view, browse = live_gate("manage_accounts")  # here only admins may see the live session
+    w_olly, olly = browse()
+    _log_in(w_olly, olly, "olly", "operator pw 1")
+    assert olly.page is not None, "logged in, on the console"
+    w_ada, ada = browse()
+    _log_in(w_ada, ada, "ada", "correct horse")
+    wait_for(lambda: "/person/head" in _created(w_ada), "the admin's person")
+    _move(view, 0.8)
+    at = len(w_ada.messages)
+    wait_for(lambda: _person_sent(w_ada, at), "the move, to the admin")
+    assert _person_sent(w_olly) == [], "the operator is sent nothing of the person"
+
+
+def test_in_the_open_app_every_browser_sees_the_live_person_at_once(live_gate):
+    from app.ui.gate import _OpenAuth
+
+    gate, view, browse = live_gate()
+    gate.auth = _OpenAuth()  # no database: loopback, everyone is local (``make run``)
+    (w1, b1), (w2, _) = browse(), browse()
+    assert b1.login is None and b1.principal.username == "local"
+    wait_for(lambda: "/person/head" in _created(w1) and _created(w1) == _created(w2), "both, no login")

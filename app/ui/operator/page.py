@@ -33,6 +33,7 @@ from app.ui.operator.panel import OperatorPanel
 from app.ui.operator.view import OperatorView
 from app.ui.run import CtrlC, Session, session
 from app.ui.scene import SceneView
+from app.ui.scene.shared import SharedScene
 
 if TYPE_CHECKING:
     from app.feasible.placements import FeasibleSetParams
@@ -213,14 +214,16 @@ def console(
         return ConsolePage(client, disconnect)
 
     # Panels first: a browser that connects while Baxter's meshes load gets its panel at once
-    # (after the login, when accounts exist: app.ui.gate).
-    gate = start_gate(run, host, db, recorder, page)
+    # (after the login, when accounts exist: app.ui.gate). The live scene goes only to the
+    # browsers the gate lets see it (app.ui.scene.shared), not to viser's shared scene.
+    live = SharedScene()
+    gate = start_gate(run, host, db, recorder, page, live)
     if gate.warning:
         print(gate.warning, flush=True)
     assert run.server is not None  # started by session()
-    scene = SceneView(run.server)
+    scene = SceneView(live.target())
     with lock:
-        view = OperatorView(run.server, scene, runner.world.baxter)
+        view = OperatorView(live.target(), scene, runner.world.baxter)
         for client, panel in panels.values():
             view.add_client(client, panel, 0)
         panels.clear()
