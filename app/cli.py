@@ -12,6 +12,8 @@ import importlib
 import os
 import signal
 import sys
+from collections.abc import Callable
+from types import FrameType
 
 from app.auth.cli import add_parser as _add_accounts
 from app.errors import DressingError
@@ -191,8 +193,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _sigterm_like_ctrl_c() -> None:
-    """SIGTERM (``kill``, systemd, ``docker stop``) ends a command as Ctrl-C does: records closed."""
+def _sigterm_like_ctrl_c() -> signal.Handlers | Callable[[int, FrameType | None], object] | int | None:
+    """SIGTERM (``kill``, systemd, ``docker stop``) ends a command as Ctrl-C does: records closed.
+
+    Returns the handler it replaced (``main`` puts it back when the command ends)."""
     main_pid = os.getpid()
 
     def handler(signum: int, frame: object) -> None:
@@ -201,12 +205,24 @@ def _sigterm_like_ctrl_c() -> None:
             os.kill(os.getpid(), signum)
         raise KeyboardInterrupt
 
-    signal.signal(signal.SIGTERM, handler)
+    return signal.signal(signal.SIGTERM, handler)
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command: its exit code (2 for bad input, 130 for Ctrl-C or SIGTERM).
+
+    SIGTERM acts as Ctrl-C only while the command runs: the caller's handler is back after it
+    (a test or a program that calls ``main`` keeps its own)."""
     args = build_parser().parse_args(argv)
-    _sigterm_like_ctrl_c()
+    previous = _sigterm_like_ctrl_c()
+    try:
+        return _run(args)
+    finally:
+        if previous is not None:  # None: set outside Python, which cannot be put back
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
     module_name, func_name = args._impl.split(":")
     try:
         func = getattr(importlib.import_module(module_name), func_name)

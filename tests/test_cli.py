@@ -181,3 +181,32 @@ def test_an_episode_import_nested_too_deep_or_with_a_huge_number_is_a_clear_erro
     f.write_text(text)
     with pytest.raises(ConfigError, match="not readable JSON"):
         read_json(f)
+
+
+def test_sigterm_ends_a_command_as_ctrl_c_does_and_the_callers_handler_is_back_after(monkeypatch):
+    """A test (or a program) that calls main keeps its own SIGTERM handler, whatever the command did."""
+    import signal
+
+    import app.bench.ui
+
+    def callers(signum, frame) -> None:
+        raise AssertionError("the caller's handler ran while the command ran")
+
+    def killed(args) -> int:
+        os.kill(os.getpid(), signal.SIGTERM)  # as `kill` or systemd would
+        return 0
+
+    def broken(args) -> int:
+        raise RuntimeError("a bug in the command")
+
+    previous = signal.signal(signal.SIGTERM, callers)
+    try:
+        monkeypatch.setattr(app.bench.ui, "main", killed)
+        assert main(["bench", "ui"]) == 130, "SIGTERM ends the command as Ctrl-C does"
+        assert signal.getsignal(signal.SIGTERM) is callers, "and the caller's handler is back"
+        monkeypatch.setattr(app.bench.ui, "main", broken)
+        with pytest.raises(RuntimeError, match="a bug"):
+            main(["bench", "ui"])
+        assert signal.getsignal(signal.SIGTERM) is callers, "back after a command that raised, too"
+    finally:
+        signal.signal(signal.SIGTERM, previous)
