@@ -210,3 +210,35 @@ def test_sigterm_ends_a_command_as_ctrl_c_does_and_the_callers_handler_is_back_a
         assert signal.getsignal(signal.SIGTERM) is callers, "back after a command that raised, too"
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["replay", "--port", "99999"], ("--port", "[0, 65535]")),  # viser's thread once hung on it
+        (["run", "--port", "0", "--screen-port", "70000"], ("--screen-port", "[0, 65535]")),
+    ],
+)
+def test_a_port_out_of_range_is_a_clear_error_before_anything_listens(capsys, argv, says):
+    _exit2(capsys, [*argv, "--headless-seconds", "1"], *says)
+
+
+def test_a_database_url_that_cannot_work_stops_run_before_it_starts_and_names_the_valid_forms(
+    capsys, tmp_path
+):
+    """Else every episode of the run would go unrecorded for a typo in --db."""
+    valid = "postgresql+psycopg2://user:password@host/dbname"
+    in_the_way = tmp_path / "a file"
+    in_the_way.write_text("not a folder")
+    for url in ("db/dressing.sqlite", "mysql://me:secret@host/db", f"sqlite:///{in_the_way}/x.sqlite"):
+        err = _exit2(capsys, ["run", "--db", url, "--headless-seconds", "1"])
+        assert "secret" not in err, "the password is not printed"
+        assert valid in err or "cannot create the folder" in err, err
+    _exit2(capsys, ["episodes", "list", "--db", "mysql://me@host/db"], "driver is not installed", valid)
+
+
+def test_a_postgresql_url_without_a_driver_uses_the_installed_one():
+    from app.storage.db import create_engine_for
+
+    engine = create_engine_for("postgresql://me@127.0.0.1:1/db")
+    assert engine.url.drivername == "postgresql+psycopg2", "not psycopg 3, which is not installed"

@@ -51,6 +51,8 @@ class ScreenServer:
         self._state = ScreenState()
         self._changed = threading.Condition()
         self._closing = False
+        if not 0 <= port <= 65535:
+            raise ScreenPageError(f"--screen-port must be in [0, 65535] (0: any free port); got {port}")
         try:
             self._httpd = _Server((host, port), _handler_for(self))
         except OSError as e:

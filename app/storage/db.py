@@ -34,6 +34,9 @@ ALEMBIC_INI = DB_DIR / "alembic.ini"
 MIGRATIONS_DIR = DB_DIR / "migrations"
 SQLITE_BUSY_TIMEOUT_S = 30.0  # writers wait this long for each other's locks
 CONNECT_TIMEOUT_S = 5  # [s] a PostgreSQL server that does not answer in time is unreachable
+VALID_URLS = (
+    "sqlite:///path/file.sqlite, sqlite:// for memory, postgresql+psycopg2://user:password@host/dbname"
+)
 
 
 def default_url() -> str:
@@ -59,16 +62,21 @@ def create_engine_for(url: str | None = None, *, echo: bool = False) -> Engine:
     try:
         u = make_url(raw)
     except ArgumentError:
-        raise StorageError(
-            "invalid database URL (valid: sqlite:///path/file.sqlite, sqlite:// for memory, "
-            "postgresql+psycopg2://user:password@host/dbname)"
-        ) from None
+        raise StorageError(f"invalid database URL (valid: {VALID_URLS})") from None
+    if u.drivername == "postgresql":  # SQLAlchemy 2.1 would take psycopg 3; the driver here is psycopg2
+        u = u.set(drivername="postgresql+psycopg2")
     try:
         if u.get_backend_name() == "sqlite":
             return _sqlite_engine(u, echo)
         connect_args = {"connect_timeout": CONNECT_TIMEOUT_S} if u.get_backend_name() == "postgresql" else {}
         return create_engine(u, echo=echo, pool_pre_ping=True, connect_args=connect_args)
-    except (SQLAlchemyError, ImportError, OSError) as e:
+    except ImportError as e:  # a dialect whose driver is not installed (mysql://, postgresql+asyncpg://)
+        raise StorageError(
+            f"cannot use database {safe_url(u)}: its driver is not installed ({e}); valid: {VALID_URLS}"
+        ) from None
+    except SQLAlchemyError as e:
+        raise StorageError(f"cannot use database {safe_url(u)}: {e} (valid: {VALID_URLS})") from None
+    except OSError as e:
         raise StorageError(f"cannot use database {safe_url(u)}: {e}") from None
 
 

@@ -190,11 +190,24 @@ def main(args: argparse.Namespace) -> int:
         print(f"error: --headless-seconds must be > 0; got {seconds}", file=sys.stderr)
         return 2
     load_template(args.task)  # a bad task name fails here, before anything starts
+    check_database_url(getattr(args, "db", None))
     check_binding_of(args)  # before anything binds: no admin account, no network address
     check_port(args.host, args.port)
     from app.ui.operator import page
 
     return page.main(args, seconds)
+
+
+def check_database_url(url: str | None) -> None:
+    """StorageError (the CLI prints it, exit 2) for a ``--db`` that can never work: not a URL, a
+    driver not installed, a SQLite folder that cannot be made. Such a typo would otherwise run
+    every episode unrecorded. A server that does not answer is not refused here: the console
+    starts, says so (and in the browser) and runs unrecorded, as for an outage later."""
+    if url is None:
+        return
+    from app.storage.db import create_engine_for
+
+    create_engine_for(url).dispose()  # makes no connection
 
 
 def check_binding_of(args: argparse.Namespace) -> None:

@@ -242,12 +242,13 @@ def live_gate(tmp_path, wire_browser):
         server.stop()
 
 
-def _person_sent(w, since: int = 0) -> list[tuple[str, str]]:
+def _person_sent(
+    w, since: int = 0, nodes: tuple[str, ...] = ("/person", "/skeleton")
+) -> list[tuple[str, str]]:
     """(type, name) of every message about the person's body (/person) or skeleton a browser got."""
     with w._lock:
         got = w.messages[since:]
-    person = ("/person", "/skeleton")
-    return [(m["type"], m["name"]) for m in got if str(m.get("name", "")).startswith(person)]
+    return [(m["type"], m["name"]) for m in got if str(m.get("name", "")).startswith(nodes)]
 
 
 def _created(w) -> set[str]:
@@ -272,6 +273,7 @@ def test_the_live_person_goes_only_to_logged_in_browsers_and_stops_at_logout(liv
     _log_in(w_ada, ada, "ada", "correct horse")
     wait_for(lambda: {"/person/head", "/skeleton/joints"} <= _created(w_ada), "the person, after login")
     assert _person_sent(w_anon) == [], "before login: no /person, no /skeleton, not even the backlog"
+    assert _person_sent(w_anon, nodes=("/robot", "/floor", "/lights")) == [], "nor the rest of the scene"
 
     _log_in(w_anon, anon, "olly", "operator pw 1")  # logs in later: the whole scene at once
     wait_for(lambda: _created(w_anon) == _created(w_ada), "the same nodes as the other browser")

@@ -21,7 +21,7 @@ import numpy as np
 
 from app.replay.catalog import EpisodeCatalog
 from app.storage.db import create_engine_for, init_db
-from app.ui.run import CtrlC, start_server
+from app.ui.run import CtrlC, check_port, start_server
 
 if TYPE_CHECKING:
     import viser
@@ -35,6 +35,7 @@ def main(args: argparse.Namespace) -> int:
     if seconds is not None and not (np.isfinite(seconds) and seconds > 0):
         print(f"error: --headless-seconds must be > 0; got {seconds}", file=sys.stderr)
         return 2
+    check_port(args.host, args.port)  # out of range or taken: an error before anything starts
     engine = create_engine_for(args.db)
     init_db(engine)
     catalog = EpisodeCatalog(engine)
