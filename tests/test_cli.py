@@ -242,3 +242,15 @@ def test_a_postgresql_url_without_a_driver_uses_the_installed_one():
 
     engine = create_engine_for("postgresql://me@127.0.0.1:1/db")
     assert engine.url.drivername == "postgresql+psycopg2", "not psycopg 3, which is not installed"
+
+
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["bench", "ui", "--seconds", "-1"], "--seconds must be > 0"),  # it ran, then raised ValueError
+        (["bench", "ui", "--episodes", "-2"], "--episodes must be >= 1"),  # it waited for ever
+        (["bench", "stillness", "--seeds", "0"], "--seeds must be >= 1"),  # a table of dashes
+    ],
+)
+def test_a_benchmark_with_a_count_or_time_it_cannot_use_stops_before_it_starts(capsys, argv, says):
+    _exit2(capsys, argv, says)

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from app.clock import SimulatedClock
-from app.errors import UnknownNameError
+from app.errors import InvalidInputError, UnknownNameError
 from app.simuser import calibration as cal
 from app.simuser.profile import UserProfile, load_profile, profile_path
 from app.simuser.user import SimulatedUser
@@ -203,6 +203,8 @@ def main(args: argparse.Namespace) -> int:
         for p in write_profiles(args.write_profiles):
             print(p)
         return 0
+    if args.seeds < 1:  # else a table of dashes, as if measured
+        raise InvalidInputError(f"--seeds must be >= 1; got {args.seeds}")
     seeds, still_s = (4, 30.0) if args.quick else (args.seeds, 120.0)
     levels = (6, 12) if args.quick else LEVELS_MM
     postures = {"seated": POSTURES["seated"]} if args.quick else POSTURES

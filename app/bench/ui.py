@@ -33,6 +33,7 @@ import numpy as np
 
 from app.bench import chromium
 from app.clock import WallClock
+from app.errors import InvalidInputError
 from app.session.commands import StartEpisode
 from app.session.runner import LiveSettings
 
@@ -172,6 +173,10 @@ def main(args: argparse.Namespace) -> int:
     from app.ui.run import session
 
     seconds = float(args.seconds)
+    if not (np.isfinite(seconds) and seconds > 0):  # before anything starts (it ran, then raised)
+        raise InvalidInputError(f"--seconds must be > 0; got {args.seconds}")
+    if args.episodes < 1:  # it waited for ever for a negative count of episodes
+        raise InvalidInputError(f"--episodes must be >= 1; got {args.episodes}")
     out: dict[str, Any] = {"seconds_per_phase": seconds}
     clock = ScaledClock()
     with (
