@@ -145,3 +145,58 @@ def test_lattice_neighbours_by_index_arithmetic_are_those_of_unravelled_indices(
                 if 0 <= j[axis] < shape[axis]:
                     expected.append(int(np.ravel_multi_index(j, shape)))
         assert _neighbours(i, shape) == expected  # the order too: a frontier cell's hint is its first
+
+
+def _reference_first_attempt(kernel, table, k, target, hint):
+    """The IK's first attempt as before its seed search was bounded: the k nearest table seeds,
+    the hint when it is no farther than the nearest, one Newton run from it."""
+    from app.robot.seeds import pose_features
+
+    x = pose_features(target.p, target.R)
+    d, idx = table.tree.query(x, k)
+    start = table.q[idx[0]]
+    if hint is not None and float((hint[1] - x) @ (hint[1] - x)) <= d[0] ** 2:
+        start = hint[0]
+    return kernel.run(start, target)
+
+
+@pytest.mark.parametrize(
+    "name, body", [("backpack", BodySize(1.7, False)), ("jacket_sleeve", BodySize(1.85, False))]
+)
+def test_a_build_gives_the_set_of_a_build_without_this_speed_ups_shortcuts(name, body, monkeypatch):
+    """A small lattice built as today and as a reference build with the IK's first seed found by an
+    unbounded search, every collision check from the whole scene, each arm's person placed by its
+    own checker and the CPU clock read at every budget check: the same set, cell for cell."""
+    from app.budget import Budget
+    from app.feasible.placements import build_feasible_set
+    from app.robot.collision import CollisionChecker
+    from app.robot.ik_newton import NewtonKernel
+
+    params = FeasibleSetParams(
+        x_range=(0.5, 1.0), y_range=(-0.3, 0.3), yaw_range_deg=(-30, 30), n_x=6, n_y=5, n_yaw=3
+    )
+    fast = build_feasible_set(name, body, params, workers=1)
+    monkeypatch.setattr(NewtonKernel, "first_from_table", _reference_first_attempt)
+    monkeypatch.setattr(
+        CollisionChecker, "set_environment_pose_from", lambda c, o: c.set_environment_pose(o._T_world_grid)
+    )
+    real_valid = CollisionChecker.is_valid
+
+    def whole_scene(c, q):
+        c.contact_first, c._contact = False, -1
+        return real_valid(c, q)
+
+    def spent(b):
+        if b.hit is None:
+            if b.cpu_s() >= b.budget_s:
+                b.hit = "cpu"
+            elif b.wall_s() >= b.wall_cap_s:
+                b.hit = "wall"
+        return b.hit is not None
+
+    monkeypatch.setattr(CollisionChecker, "is_valid", whole_scene)
+    monkeypatch.setattr(Budget, "spent", spent)
+    reference = build_feasible_set(name, body, params, workers=1)
+    assert 0 < len(reference) < params.n_candidates, "a lattice with feasible and infeasible cells"
+    np.testing.assert_array_equal(fast.feasible, reference.feasible)
+    np.testing.assert_array_equal(fast.robust, reference.robust)
