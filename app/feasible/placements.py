@@ -344,7 +344,10 @@ class _PlacementChecker:
     shoulder than the arm reaches fail as the IK's own precheck would (:meth:`IKSolver.solve`);
     and the home configuration is proven clear of the person at most placements from the
     spheres covering the arm (:mod:`app.robot.arm_spheres`) and the distance to the nearest
-    voxel of the grid, coal being asked only where the proof fails.
+    voxel of the grid, coal being asked only where the proof fails. The second arm's checker
+    copies the first's placement of the person, and each checker asks first about the pair that
+    collided last (``contact_first``: the IK's swivelled retries keep the gripper where it hit
+    the person). Each of these gives the answers of the plain check (tests).
     """
 
     def __init__(
