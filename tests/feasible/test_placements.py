@@ -135,3 +135,42 @@ def test_placements_of_p_are_served_by_the_planner_for_a_seated_sleeve(cache):
             res = planner.plan(PlanRequest(goal.arm, q, goal, grid, seed=1, time_budget_s=0.5))
             assert res.ok, f"placement {P.placements[i]}: {goal.name}: {res.reason}"
             q = res.path[-1]
+
+
+@pytest.mark.slow
+def test_the_tall_seated_person_can_be_served_the_sleeve_facing_the_robot():
+    """P of the 1.83 m seated person (sized 1.85 m) has placements facing the robot in front of it.
+
+    They needed a turn of 20-40 degrees besides coming closer and raising the arm (3 requests
+    where 2 do): P's IK gave up after 12 attempts at the hand goal, whose collision-free
+    solutions there lie on an elbow branch away from Baxter's head, and P's frontier stopped
+    growing after 4 rounds. Where P now says yes facing the robot, the planner serves every goal.
+    """
+    from app.body.capsules import skeleton_grid
+    from app.body.person import wheelchair
+    from app.feasible.placements import neighbour_counts, posture_arms
+    from app.planning.planner import Planner
+    from app.planning.types import PlanRequest
+    from app.robot.model import default_baxter
+    from app.tasks.loader import load_template
+    from app.tasks.template import instantiate
+
+    body = BodySize(1.85, True)
+    P = feasible_set("jacket_sleeve", body, show_progress=False)  # the default lattice, as the engine's
+    nb = neighbour_counts(P.feasible, P.params)
+    x_axis = np.abs(P.placements[:, 1]) < 0.06  # in front of the robot, facing it
+    facing = P.feasible & (nb >= 5) & (np.abs(P.placements[:, 2]) < 1e-9) & x_axis
+    assert facing.any(), "no placement facing the robot in front of it: the person must turn as well"
+    template = load_template("jacket_sleeve")
+    person = PersonModel(body.height_m, True)
+    baxter = default_baxter()
+    planner = Planner(baxter)
+    for i in np.flatnonzero(facing):
+        pl = Placement(*P.placements[i])
+        joints = person.skeleton(pl, *posture_arms(template, True))
+        grid = skeleton_grid(joints, 0.02, boxes=wheelchair().boxes, box_frame=pl)
+        q = baxter.arm("right").home
+        for goal in instantiate(template, body_state(SkeletonFrame(0.0, joints))):
+            res = planner.plan(PlanRequest(goal.arm, q, goal, grid, seed=1, time_budget_s=0.5))
+            assert res.ok, f"placement {P.placements[i]}: {goal.name}: {res.reason}"
+            q = res.path[-1]
