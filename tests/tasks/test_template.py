@@ -182,3 +182,39 @@ def test_shipped_goals_are_reachable_by_baxter_for_a_1_7m_user(task, x, y, perso
         result = next((r for r in results if r.ok), results[0])
         assert result.ok, f"{task}: {goal.name}: {result.status} {result.message}"
         assert goal.is_satisfied_by(baxter.arm(goal.arm).gripper_pose(result.q))
+
+
+@pytest.mark.parametrize("height_m", [1.55, 1.62, 1.83, 1.95])
+@pytest.mark.parametrize("seated", [False, True])
+def test_the_sleeve_is_held_as_far_from_the_hand_as_from_the_arm(height_m, seated):
+    """The gripper holding the sleeve is 13-16 cm from the limb under it at every goal.
+
+    The offsets are written from the upper arm's line; the forearm, bent about 9 degrees
+    towards the gripper, is nearer to it: at 14 cm from the line the hand goal was 11 cm from
+    the forearm, on the planner's padded hand, and the tracker's noise made it collide.
+    """
+    from app.body.person import PersonModel, Placement
+    from app.feasible.placements import posture_arms
+    from app.skeleton import JOINT_NAMES, SkeletonFrame
+    from app.vision.body_parts import body_state
+
+    template = load_template("jacket_sleeve")
+    person = PersonModel(height_m, seated)
+    joints = person.skeleton(Placement(1.0, 0.0, 0.0), *posture_arms(template, seated))
+    j = dict(zip(JOINT_NAMES, joints, strict=True))
+
+    def from_segment(p: np.ndarray, a: str, b: str) -> float:
+        ab = j[b] - j[a]
+        u = np.clip((p - j[a]) @ ab / (ab @ ab), 0.0, 1.0)
+        return float(np.linalg.norm(p - (j[a] + u * ab)))
+
+    hand, elbow, shoulder = instantiate(template, body_state(SkeletonFrame(0.0, joints)))
+    clear = {
+        "hand": min(
+            from_segment(hand.pose.position, "left_elbow", "left_hand"),
+            float(np.linalg.norm(hand.pose.position - j["left_hand"])),
+        ),  # fmt: skip
+        "elbow": from_segment(elbow.pose.position, "left_shoulder", "left_elbow"),
+        "shoulder": from_segment(shoulder.pose.position, "left_shoulder", "left_elbow"),
+    }
+    assert all(0.13 <= d <= 0.16 for d in clear.values()), clear
