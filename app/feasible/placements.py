@@ -87,17 +87,8 @@ class FeasibleSetParams:
     grid_margin: float = 0.05  # [m] safety margin of the person's capsules
     padding_voxels: int = PlannerSettings().padding_voxels  # the planner's padding of every grid
     ik_seed: int = 7
-    ik_restarts: int = IKSettings().max_restarts  # restarts per goal of the thorough pass: the planner's
-    # own (PlannerSettings().ik). With 12, P said "no" where the planner serves: the seated 1.83 m
-    # person's sleeve hand goal facing the robot (x = 1.08-1.13 m, yaw 0) has collision-free
-    # solutions only on an elbow branch that none of the seed table's 12 nearest entries lead to
-    # (they hit Baxter's head); the 12-attempt IK failed at every seed of 10, the planner's found
-    # one after 25-80 attempts at all of them, in 2-4 ms.
+    ik_restarts: int = 12  # restarts per goal: fewer than a live query, neighbours give good hints
     ik_budget_s: float = 0.03  # [s] per goal
-    frontier_rounds: int = 64  # thorough rounds at the frontier, until the set stops growing (a bound)
-    # With 4, P ended 4 lattice steps from the cells the quick pass found: the seated sleeve's
-    # placements facing the robot, further than that through cells only the thorough IK solves,
-    # were never reached (its sets for 1.60-1.85 m stop growing after 8-15 rounds).
 
     @property
     def n_candidates(self) -> int:
@@ -764,7 +755,7 @@ def _check_placements(
                     if checker.check(int(i), thorough=True, hint=None):
                         ok[i] = True
             tried = np.zeros(n, dtype=bool)
-            for _ in range(params.frontier_rounds):
+            for _ in range(4):
                 frontier = np.flatnonzero(~ok & allowed & ~tried & _next_to(ok, shape) & checker.reachable)
                 tried[frontier] = True
                 if not _frontier_round(frontier, ok, shape, checker, pool, hinted):

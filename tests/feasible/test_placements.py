@@ -142,9 +142,10 @@ def test_the_tall_seated_person_can_be_served_the_sleeve_facing_the_robot():
     """P of the 1.83 m seated person (sized 1.85 m) has placements facing the robot in front of it.
 
     They needed a turn of 20-40 degrees besides coming closer and raising the arm (3 requests
-    where 2 do): P's IK gave up after 12 attempts at the hand goal, whose collision-free
-    solutions there lie on an elbow branch away from Baxter's head, and P's frontier stopped
-    growing after 4 rounds. Where P now says yes facing the robot, the planner serves every goal.
+    where 2 do): the sleeve's hand goal lay on the planner's padded hand, and facing the robot
+    only a narrow elbow branch clear of Baxter's head reached it, which P's 12-attempt IK never
+    found (models/tasks/jacket_sleeve.toml). Where P says yes facing the robot, the planner
+    serves every goal.
     """
     from app.body.capsules import skeleton_grid
     from app.body.person import wheelchair

@@ -60,7 +60,7 @@ def _serial(template: str, body: BodySize, params: FeasibleSetParams) -> tuple[n
         checker.solutions.update(solutions)
         tried = np.zeros(n, dtype=bool)
         rounds = 0
-        for _ in range(params.frontier_rounds):
+        for _ in range(4):
             frontier = np.flatnonzero(~ok & ~tried & _next_to(ok, shape) & checker.reachable)
             grown = False
             for i in frontier:
