@@ -107,3 +107,43 @@ def test_removed_nodes_are_not_replayed_and_what_the_live_scene_does_not_draw_is
         path.visible = False
     with pytest.raises(AttributeError, match="add_gaussian_splats"):
         shared.add_gaussian_splats  # noqa: B018 - the attribute access is what is refused
+
+
+def test_a_joining_browser_is_sent_no_change_while_it_loads_then_what_changed_at_once(live):
+    """The hold (SharedScene.hold_s): the scene at join, no live update for hold_s, then the
+    new nodes and each changed attribute's last value; a member that joined before is sent every change."""
+    _, shared, view, browse = live
+    shared.hold_s = 60.0  # released by hand below
+    model = PersonModel(1.7)
+    view.set_person(model.skeleton(Placement(1.2, 0.0, 0.0)))
+    w_old, old = browse()
+    shared.join(old)
+    shared.release_due(now=time.monotonic() + 120.0)  # the first browser has loaded
+    w_new, new = browse()
+    shared.join(new)
+    assert shared.held(new.client_id) and not shared.held(old.client_id)
+    head = new.scene.get_handle_by_name("/person/head")
+    at_join = np.array(head.position)
+    wait_for(lambda: ("MeshMessage", "/person/head") in person_messages(w_new), "the scene at join")
+    since = len(w_new.messages)
+
+    later = model.skeleton(Placement(0.8, 0.1, 0.2))
+    with shared.atomic():  # a draw: the hold is not over
+        view.set_person(later)
+        view.set_skeleton(later, "stopped")  # a node made during the hold
+    moved = capsule_body(later, margin=0.0).p0[0]
+    assert old.scene.get_handle_by_name("/person/head").position == pytest.approx(moved, abs=1e-6)
+    assert np.allclose(head.position, at_join), "no live change while it loads"
+    assert new.scene.get_handle_by_name("/skeleton/joints") is None
+    time.sleep(0.3)
+    assert person_messages(w_new, since) == [], "nothing of the person sent to it meanwhile"
+
+    shared.release_due(now=time.monotonic() + 120.0)  # its hold is over (a draw's atomic() does this)
+    assert not shared.held(new.client_id)
+    assert new.scene.get_handle_by_name("/person/head").position == pytest.approx(moved, abs=1e-6)
+    assert new.scene.get_handle_by_name("/skeleton/joints") is not None
+    wait_for(lambda: "/person/head" in {n for _, n in person_messages(w_new, since)}, "the catch-up")
+    view.set_person(model.skeleton(Placement(0.7, 0.1, 0.2)))  # and live from now on
+    assert new.scene.get_handle_by_name("/person/head").position == pytest.approx(
+        old.scene.get_handle_by_name("/person/head").position
+    )
