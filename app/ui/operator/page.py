@@ -30,7 +30,7 @@ from app.simuser.profile import available_profiles, load_profile
 from app.tasks.loader import list_templates
 from app.ui.gate import start_gate
 from app.ui.operator.panel import OperatorPanel
-from app.ui.operator.view import LOADING_S, OperatorView
+from app.ui.operator.view import OperatorView
 from app.ui.run import CtrlC, Session, session
 from app.ui.scene import SceneView
 from app.ui.scene.shared import SharedScene
@@ -216,7 +216,7 @@ def console(
     # Panels first: a browser that connects while Baxter's meshes load gets its panel at once
     # (after the login, when accounts exist: app.ui.gate). The live scene goes only to the
     # browsers the gate lets see it (app.ui.scene.shared), not to viser's shared scene.
-    live = SharedScene(hold_s=LOADING_S)  # a joining browser loads before it is sent changes
+    live = SharedScene()
     gate = start_gate(run, host, db, recorder, page, live)
     if gate.warning:
         print(gate.warning, flush=True)

@@ -12,12 +12,6 @@ member browser's own ``client.scene``:
   moved skeleton points, a toggle) to every member's handle, and records the new value;
 - a browser that joins (:meth:`SharedScene.join`, once logged in) gets the record replayed:
   the whole current scene at once, as it is now;
-- a browser that joins is still loading what it was sent (Baxter's meshes: seconds, without
-  a GPU) and is sent none of the changes for ``hold_s`` after it joined; then it gets at once
-  what changed meanwhile (:meth:`SharedScene.release_due`, at the next draw): the new nodes
-  and the last value of each attribute set. A live update that came in the meantime would
-  only cost it a frame drawn in software before the first one that shows Baxter; the other
-  members are sent every change as always;
 - a browser that leaves (:meth:`SharedScene.leave`: logged out, timed out, closed) gets no
   more of it, and what it was sent is removed from its scene.
 
@@ -31,7 +25,6 @@ import contextlib
 import inspect
 import io
 import threading
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, cast
@@ -125,14 +118,9 @@ class SharedScene:
     are those of :data:`NODE_METHODS` (``add_mesh_trimesh`` too, encoded once for all).
     """
 
-    def __init__(self, hold_s: float = 0.0) -> None:
+    def __init__(self) -> None:
         self._lock = threading.RLock()
-        self.hold_s = hold_s
-        """Seconds after a browser joins during which it is sent no change (see the module)."""
         self._members: dict[int, viser.ClientHandle] = {}
-        self._held: dict[int, tuple[float, dict[str, set[str]]]] = {}
-        """Members still loading: client id -> (when the hold ends, node name -> attributes set
-        since it joined; an empty set: the node was made since, it has none of it)."""
         self._nodes: dict[str, _Node] = {}  # in the order they were added: parents first
         self._settings: dict[str, dict[str, Any]] = {}
         self.scene = self
@@ -163,41 +151,11 @@ class SharedScene:
                         setattr(h, attr, value)
                     node.handle._members[client.client_id] = h
             self._members[client.client_id] = client
-            if self.hold_s > 0:
-                self._held[client.client_id] = (time.monotonic() + self.hold_s, {})
-
-    def held(self, client_id: int) -> bool:
-        """Whether this member is still in its hold after joining (sent no change yet)."""
-        with self._lock:
-            return client_id in self._held
-
-    def release_due(self, now: float | None = None) -> None:
-        """Send each member whose hold is over what changed since it joined (called by atomic())."""
-        now = time.monotonic() if now is None else now
-        with self._lock:
-            for cid in [c for c, (until, _) in self._held.items() if until <= now]:
-                _, dirty = self._held.pop(cid)
-                client = self._members[cid]
-                with client.atomic():
-                    for name, node in self._nodes.items():  # in their order: parents first
-                        attrs = dirty.get(name)
-                        if attrs is None:
-                            continue
-                        h = node.handle._members.get(cid)
-                        if h is None:  # made (or made anew) since it joined
-                            h = getattr(client.scene, node.method)(name, **node.kwargs)
-                            for attr, value in node.extra.items():
-                                setattr(h, attr, value)
-                            node.handle._members[cid] = h
-                            continue
-                        for attr in attrs:
-                            setattr(h, attr, node.extra[attr] if attr in node.extra else node.kwargs[attr])
 
     def leave(self, client_id: int) -> None:
         """Send this browser no more of the scene, and remove what it was sent from its scene."""
         with self._lock:
             client = self._members.pop(client_id, None)
-            self._held.pop(client_id, None)
             if client is None:
                 return
             for node in self._nodes.values():
@@ -213,8 +171,6 @@ class SharedScene:
     def atomic(self) -> Iterator[None]:
         """What is drawn inside reaches each member at once, and no join or leave comes between."""
         with self._lock, contextlib.ExitStack() as stack:
-            if self._held:
-                self.release_due()
             for client in self._members.values():
                 stack.enter_context(client.atomic())
             yield
@@ -280,9 +236,6 @@ class SharedScene:
             handle = SharedHandle(self, name, method)
             self._nodes[name] = _Node(method, recorded, handle)
             for cid, client in self._members.items():
-                if cid in self._held:
-                    self._held[cid][1][name] = set()  # made for it when its hold ends
-                    continue
                 handle._members[cid] = getattr(client.scene, method)(name, **recorded)
             return handle
 
@@ -296,10 +249,7 @@ class SharedScene:
             if attr in stored and _same(stored[attr], value):
                 return  # unchanged: nothing to send (viser would compare once per member)
             stored[attr] = _kept(value)
-            for cid, h in handle._members.items():
-                if cid in self._held:
-                    self._held[cid][1].setdefault(handle.name, set()).add(attr)  # sent when it ends
-                    continue
+            for h in handle._members.values():
                 setattr(h, attr, value)
 
     def _get(self, handle: SharedHandle, attr: str) -> Any:

@@ -27,14 +27,13 @@ from app.screen import ScreenState, render_prompt
 from app.screen.render import SCREEN_HEIGHT, SCREEN_WIDTH
 from app.skeleton import BONES, JOINT_INDEX, N_JOINTS
 from app.tasks.goals import PoseGoal
-from app.ui.scene import display, shapes
+from app.ui.scene import shapes
 
 _Skeleton = tuple[tuple[int, int, int], viser.LineSegmentsHandle, viser.PointCloudHandle]
 SceneTarget = viser.ViserServer | viser.ClientHandle
 """What a scene draws into: the server's scene, shared by every browser, or one browser's."""
 ROBOT_ROOT = "/robot"
 DISPLAY_LINK = "display"
-DISPLAY_MESH = "mesh"  # each link's display mesh: the node <link node>/mesh
 DISPLAY_WIDTH = 0.205  # [m] drawn width of the screen image (the display box is 0.218 x 0.16)
 DISPLAY_TILT = np.deg2rad(15.0)  # the URDF tilts the display's visual 15 deg about x
 DISPLAY_OFFSET = 0.003  # [m] image in front of the display's surface
@@ -277,12 +276,8 @@ class SceneView:
             filename_handler=lambda fname: yourdfpy.filename_handler_magic(fname, dir=assets.urdf.parent),
         )
         decimated(urdf)
-        links = display.link_meshes(urdf)  # one GLB per link, one material kind (app.ui.scene.display)
-        urdf.scene.geometry.clear()  # ViserUrdf draws the links' frames only
         self._urdf = ViserUrdf(self.server, urdf, root_node_name=ROBOT_ROOT)
         self._yourdf = urdf
-        for link in links:
-            self.server.scene.add_glb(f"{self.link_node(link.link)}/{DISPLAY_MESH}", link.glb)
         self._names = self._urdf.get_actuated_joint_names()
         self._display = self.link_node(DISPLAY_LINK)
         # Moving only the actuated joints' frames is ~10x cheaper than ViserUrdf.update_cfg,

@@ -47,14 +47,6 @@ def test_robot_stands_on_its_pedestal_and_moves_by_joint_name(view):
         view.link_node("no_such_link")
 
 
-def test_each_of_baxters_links_is_one_glb_in_the_links_frame(view):
-    """38 GLB nodes (not the URDF's 59 parts, each a node of its own), under the links' frames."""
-    for link in ("pedestal", "torso", "head", "right_lower_shoulder", "left_gripper_base_link", "display"):
-        node = _node(view, f"{view.link_node(link)}/mesh")
-        assert isinstance(node, viser.GlbHandle), link
-    assert _node(view, f"{view.link_node('right_lower_shoulder')}/S1.DAE") is None  # no part on its own
-
-
 def test_person_grid_goals_path_constraints_and_screen_are_drawn(view):
     joints = PersonModel(1.75).skeleton(Placement(0.65, 0.0, 0.0))
     view.set_person(joints)
