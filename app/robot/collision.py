@@ -93,12 +93,20 @@ class CollisionChecker:
         self._half = 0.5 * (self.upper - self.lower)
         self.checks = 0
         """Number of :meth:`is_valid` calls so far."""
+        self.contact_first = False
+        """:meth:`is_valid` asks first about the pair that collided in its last refusal (-1: none):
+        for a caller whose next configurations are near it, as the IK's retries along the elbow's
+        swivel, where the gripper (often in the person) barely moves. The same answers: a pair
+        in contact makes the configuration invalid whatever else does."""
+        self._contact = -1
         self._M_base_world = _se3(baxter.T_world_base).inverse()
         self._octree: coal.OcTree | None = None
         self._heightmap: Heightmap | None = None
         self._R_oct_base, self._t_oct_base = np.eye(3), np.zeros(3)  # base frame -> octree frame
         self._placeholder = make_octree(np.zeros((1, 3)), 0.02)
         self._grid_offset = np.zeros(3)  # [m] octree frame in the grid frame
+        self._M_grid_octree = pin.SE3(np.eye(3), self._grid_offset)
+        self._same_frame_as: tuple[coal.OcTree, coal.OcTree] | None = None  # see set_environment_pose_from
         self._T_world_grid = Pose()
         self._touch: frozenset[str] = frozenset()
         self._boxes: list[tuple[pin.SE3, np.ndarray]] = []
@@ -135,11 +143,13 @@ class CollisionChecker:
         if grid is not None and grid.frame == "person" and T_world_grid is None:
             raise InvalidInputError("a grid in the 'person' frame needs T_world_grid (its world placement)")
         self._T_world_grid = T_world_grid or Pose()
+        self._same_frame_as = None
         if grid is None or grid.is_empty:
             self._octree = self._heightmap = None
         else:
             pts = grid.points if keep_interior else surface_voxels(grid.points, grid.resolution)
             self._grid_offset = lattice_offset(pts, grid.resolution)
+            self._M_grid_octree = pin.SE3(np.eye(3), self._grid_offset)
             self._octree = make_octree(pts - self._grid_offset, grid.resolution)
             self._heightmap = Heightmap(pts - self._grid_offset, grid.resolution, self._max_sphere)
         person = self.geom.geometryObjects[self._person]
@@ -157,6 +167,27 @@ class CollisionChecker:
             raise InvalidInputError(f"T_world_grid must be a Pose; got {type(T_world_grid).__name__}")
         self._T_world_grid = T_world_grid
         self._place_person()
+
+    def set_environment_pose_from(self, other: CollisionChecker) -> None:
+        """Move the grid to where ``other`` (the other arm's checker, say) has its own: the same
+        as ``set_environment_pose(other's pose)``, copied instead of computed again when both
+        checkers hold the same grid (octrees of equal offset) on the same robot base."""
+        known = self._same_frame_as
+        if known is None or known[0] is not other._octree or known[1] is not self._octree:
+            same = (
+                self._octree is not None
+                and other._octree is not None
+                and np.array_equal(self._grid_offset, other._grid_offset)
+                and self._M_base_world.isApprox(other._M_base_world, 0.0)
+            )
+            if not same:
+                self.set_environment_pose(other._T_world_grid)
+                return
+            self._same_frame_as = (other._octree, self._octree)
+        self._T_world_grid = other._T_world_grid
+        placement = other.geom.geometryObjects[other._person].placement
+        self.geom.geometryObjects[self._person].placement = placement
+        self._R_oct_base, self._t_oct_base = other._R_oct_base, other._t_oct_base
 
     def set_primitives(
         self,
@@ -212,7 +243,7 @@ class CollisionChecker:
     def _person_placement(self) -> pin.SE3:
         if self._octree is None:
             return _FAR
-        return self._M_base_world * _se3(self._T_world_grid) * pin.SE3(np.eye(3), self._grid_offset)
+        return self._M_base_world * _se3(self._T_world_grid) * self._M_grid_octree
 
     def _place_person(self) -> None:
         M = self._person_placement()
@@ -267,6 +298,7 @@ class CollisionChecker:
         self.scenes_for(np.zeros((1, 7)))  # loads the compiled kernel now, not inside a timed request
 
     def _apply_active_pairs(self) -> None:
+        self._contact = -1  # it may be inactive now
         gd, objs, pairs = self.geom_data, self.geom.geometryObjects, self.geom.collisionPairs
         for k in self._person_pairs:
             active = self._octree is not None and objs[pairs[k].first].name not in self._touch
@@ -306,9 +338,16 @@ class CollisionChecker:
                 self._check_q(q)
             return False
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data, q)
+        if self._contact >= 0 and pin.computeCollision(self.geom, self.geom_data, self._contact):
+            return False
         self._manager.update(False)
         self._manager.collide(self._callback)
-        return not self._callback.collision
+        if self._callback.collision:
+            if self.contact_first:
+                self._contact = self._callback.collisionPairIndex
+            return False
+        self._contact = -1
+        return True
 
     def first_invalid(self, Q: np.ndarray) -> int:
         """Index of the first row of Q (N, 7) [rad] that :meth:`is_valid` would refuse, -1 if none.
