@@ -54,15 +54,37 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   shift of the whole body in the common noise (1.5 s). Its weights sum to 0
   (the settled position cancels) and it has unit gain on that move, so its
   output is the move's size [m]; the part moves when the output's norm
-  exceeds ``k`` of its own noise floor, measured per part like the others
-  (both arms pooled, never below the shipped tracker's: a quantile of 30 s
-  of an output correlated over ~0.5 s is off by ~20 %, which put the arms'
-  4.6 at 3.7 and made a false move a minute), and ``min_m``. Its false-alarm
-  rate is that of a chi with 3 degrees of freedom, whatever the noise's
-  real spectrum: only the detector's power depends on the match. On the
-  simulated 12 mm tracker a 3 cm lean of the head is ~5.5 of that floor by
-  12 frames after its start, where the onset test's 0.2 s change sees ~4.5;
-  a 12 cm hand raise moves the arm part ~5.4 cm, ~4.7 of its floor by then.
+  exceeds ``k`` of its own noise floor and ``min_m``. Its false-alarm rate
+  is that of a chi with 3 degrees of freedom when that floor is right, so
+  the floor's own error is what costs: the floor of a relative part (head,
+  arms) is the filter's output sd in the noise model times the part's noise
+  sd, measured from the part's frame-to-frame change (its sd is
+  ``s sqrt(2 (1 - a))`` for AR(1) noise of sd ``s`` and coefficient ``a``,
+  and it is nearly white: the median of 30 s of every frame's change, ~2700
+  values, measures ``s`` to ~3 %, and a move of a second or two barely
+  shifts it). The output's own 25th percentile, the floor before (~60
+  independent values in 30 s of an output correlated over ~0.5 s, ~300 in
+  the 12 s the bench's moves get: off by 10-20 %), stays as a guard (the
+  floor is at least ``match_guard`` of it, in case the tracker's noise is
+  not AR(1)) and is the torso's floor (the trunk in the world is a mixture
+  of the 1.5 s common noise, the 0.4 s per-joint noise and the sway). Both
+  arms are pooled, and the floor is never below the shipped tracker's.
+  Measured on still streams at 12 mm: the head's matched test passed its
+  4.25 floors in 7.8e-4 of the frames with the old floor (10 minutes),
+  3.6e-4 with this one (20 minutes; a chi: 4.3e-4).
+- **late matched test**: the matched test above must see a move within the
+  halt budget, 12 frames after its start, when a 0.6 s raise is only 79 %
+  done, so its output is the move's size extrapolated and the noise with
+  it: on the simulated 12 mm tracker a 12 cm hand raise (the arm part
+  ~5.4 cm: hands' noise 30 mm, the part 0.22 hand + 0.46 elbow + 0.32
+  shoulder) is ~4.8 of its floor by then, at 15 mm ~3.8: below the
+  threshold about as often as above. A move it misses was never seen at all,
+  as epsilon is raised above the part's move by the noise (5 sigma, ~7 cm).
+  A second filter per part (``late_lead_s``: the whole move and 0.6 s of
+  settled position after it, 1.2 s after its start) sees the same raise at
+  ~7.2 floors at 12 mm, ~5.7 at 15 mm: halted late instead of never (arm
+  and trunk; the head's with a least threshold of 2.5 cm, as the
+  chicken-wing trunk slide of data/kinect2 reads 2.0 cm in it).
   The relative parts have the same guard against a sliding trunk reference
   as the onset test.
 - **pre-motion test**: the spread (peak to peak per axis) of each part over
@@ -84,7 +106,7 @@ its relative 0.2 s change ~4.5 sigma_rel, and one axis's 0.4 s spread
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -97,6 +119,7 @@ _TRUNK = np.array([JOINT_INDEX[n] for n in _TRUNK_JOINTS])
 _TRUNK_W = np.zeros(len(JOINT_INDEX))  # the trunk reference as one product: mean of the trunk joints
 _TRUNK_W[_TRUNK] = 1.0 / len(_TRUNK)
 _Q, _ZQ = 0.25, 0.3186  # quantile of |change| used, and its value for a unit normal
+_ZQ50 = 0.6745  # the median of |N(0, 1)|
 _Q_CHI3 = 1.1081 / math.sqrt(3.0)  # ... of the norm of 3 unit normals (chi, 3 dof), spread over 3 axes
 _TRUNK_PARTS = np.array([BODY_PARTS.index("head"), BODY_PARTS.index("torso")])
 _ARMS = np.array([BODY_PARTS.index("left_arm"), BODY_PARTS.index("right_arm")])
@@ -119,19 +142,37 @@ class MatchedMove:
     """Least threshold [m]."""
     relative: bool = True
     """The part's position relative to the trunk reference; False: the trunk reference in the world."""
+    late_lead_s: float | None = None
+    """A second filter for the same move seen whole, this long after its start [s] (None: none): a
+    move that the budget's filter missed is still seen, late, where the raised epsilon never would."""
+    k_late: float = 5.0
+    """The second filter's threshold [its output's noise floor]."""
+    late_min_m: float | None = None
+    """The second filter's least threshold [m] (None: ``min_m``)."""
+
+    def late(self) -> MatchedMove | None:
+        """The move as the second filter sees it (None without one)."""
+        if self.late_lead_s is None:
+            return None
+        least = self.min_m if self.late_min_m is None else self.late_min_m
+        return replace(self, lead_s=self.late_lead_s, k=self.k_late, min_m=least, late_lead_s=None)
 
 
-HEAD_LEAN = MatchedMove(move_s=0.3, lead_s=0.4, tau_s=0.4, k=4.25, min_m=0.02)
+HEAD_LEAN = MatchedMove(
+    move_s=0.3, lead_s=0.4, tau_s=0.4, k=4.25, min_m=0.02, late_lead_s=1.2, k_late=4.6, late_min_m=0.025
+)
 """A lean of the head: k_match sigma is 11 mm on the shipped 6 mm tracker, 23 mm on a 12 mm one; on
 the quieter Kinect v2 recordings (data/kinect2) a least threshold of 1 cm read the trunk's slide in
 the chicken-wing gesture as a move of the head, 2 cm does not."""
-ARM_RAISE = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=0.4, k=5.0, min_m=0.02)
+ARM_RAISE = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=0.4, k=4.7, min_m=0.02, late_lead_s=1.2)
 """An arm part's raise (the fidget's: 0.6 s), in the arm joints' own noise (0.4 s). A threshold of
-5.0: at 12 mm the still arms' outputs pass 4.8 floors ~3 times as often as a chi would (the floor is
-re-measured from a 30 s window, so it dips now and then), and at 4.8 a still arm 3 s into a stream
-read 4.9 (tests/simuser/test_user.py's fidget test); the 12 cm hand raise at 12 mm reads ~4.7-5.5 by
-12 frames: 16 of 20 within them at 5.0, 17 at 4.8."""
-TRUNK_SHIFT = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=1.5, k=4.6, min_m=0.02, relative=False)
+4.7 floors (a chi, 3 dof, above it with probability 6e-5 a frame): with the floor measured from the
+frame-to-frame change the still arms pass it as often as a chi would (5.0 when the floor was the
+output's own quantile, which dipped now and then); the 12 cm hand raise reads ~4.8 floors by 12
+frames at 12 mm, 17 of 20 within them (16 at 5.0 with the old floor), ~3.8 at 15 mm, 9 of 20 (8)."""
+TRUNK_SHIFT = MatchedMove(
+    move_s=0.6, lead_s=0.4, tau_s=1.5, k=4.6, min_m=0.02, relative=False, late_lead_s=1.2
+)
 """A shift of the whole body (the fidget's: 0.6 s), in the noise common to the skeleton (1.5 s)."""
 
 
@@ -173,6 +214,9 @@ class StillnessSettings:
     0.6 s longer)."""
     match_parts: tuple[str, ...] = BODY_PARTS
     """Parts the matched test judges. Each adds its false alarms (module docstring)."""
+    match_guard: float = 0.8
+    """A relative channel's floor is at least this share of its output's own measured scale: the
+    innovations' floor relies on the noise being first-order autoregressive (module docstring)."""
     prior_sigma_match_m: tuple[float, ...] = (0.0026, 0.005, 0.006, 0.006)
     """The matched test's floor [m] per part before it is measured (the shipped 6 mm tracker's)."""
 
@@ -229,7 +273,7 @@ class Stillness:
         self._cap = int(math.ceil(max(self.s.gamma_s, 1.0) * fps * 2)) + 4
         n_hist = int(math.ceil(self.s.history_s * fps / self.s.sample_every))
         # |change| over gamma (filtered), onset lag (relative), angle, gamma (raw); |matched output|
-        self._hist = np.zeros((n_hist, 5, _NP, 3))
+        self._hist = np.zeros((n_hist, 4, _NP, 3))
         self._n_hist = 0
         self._min_hist = int(self.s.min_history_s * fps / self.s.sample_every)
         self.sigma = np.full(_NP, self.s.prior_sigma_m)
@@ -240,28 +284,55 @@ class Stillness:
         """Noise floor [m] per part of the unfiltered positions."""
         self.sigma_rad = np.full(_NP, self.s.prior_sigma_rad)
         """Orientation noise floor [rad] per part: per-axis scale of the rotation over gamma."""
-        self._prior_match = np.array(self.s.prior_sigma_match_m, dtype=float)
-        self.sigma_match = self._prior_match.copy()
-        """(4,) noise floor [m] per part of the matched test's output (per axis; both arms alike)."""
         self.version = 0
         """Counts the floor's updates: the thresholds change only when it does."""
         moves = self.s.matched_moves()
-        hs = [matched_filter(m, self.s.match_history_s, fps) for m in moves]
+        # the matched test's channels: each part's filter for the budget, then the late ones
+        chans = [(i, m) for i, m in enumerate(moves)]
+        chans += [(i, late) for i, m in enumerate(moves) if (late := m.late()) is not None]
+        self._c_part = np.array([i for i, _ in chans])
+        hs = [matched_filter(m, self.s.match_history_s, fps) for _, m in chans]
         n_h = max(len(h) for h in hs)
-        self._h = np.zeros((_NP, n_h))  # per part, oldest sample first; a shorter one padded with 0
-        for i, h in enumerate(hs):
-            self._h[i, n_h - len(h) :] = h
-        self._match_mask = np.array([p in self.s.match_parts for p in BODY_PARTS])
-        self._match_rel = np.array([m.relative for m in moves])
-        self._match_k = np.array([m.k for m in moves])
-        self._match_min = np.array([m.min_m for m in moves])
+        self._h = np.zeros((len(chans), n_h))  # per channel, oldest sample first; a shorter one padded with 0
+        for c, h in enumerate(hs):
+            self._h[c, n_h - len(h) :] = h
+        self._match_mask = np.array([BODY_PARTS[i] in self.s.match_parts for i, _ in chans])
+        self._match_rel = np.array([m.relative for _, m in chans])
+        self._match_k = np.array([m.k for _, m in chans])
+        self._match_min = np.array([m.min_m for _, m in chans])
+        # a late channel's window reaches further back: the part must have been stopped that much longer
+        # the two arms' channels of each filter, whose floor is measured together
+        self._arm_pairs = [
+            np.array([c, c + 1])
+            for c in range(len(chans) - 1)
+            if (self._c_part[c], self._c_part[c + 1]) == tuple(_ARMS)
+        ]
+        self._match_settled = (
+            np.array([m.lead_s - moves[i].lead_s for i, m in chans]) + self.s.match_settled_s
+        )
+        # the prior per channel: the part's, scaled by how much noisier the channel's output is
+        gain = np.array([_output_sd(m, self.s.match_history_s, fps) for _, m in chans])
+        self._prior_match = np.array(self.s.prior_sigma_match_m, dtype=float)[self._c_part] * (
+            gain / gain[self._c_part]
+        )
+        # a relative channel's floor from its part's frame-to-frame change (module docstring): of an
+        # AR(1) noise of coefficient a and sd s its sd is s sqrt(2 (1 - a)), nearly white
+        a = np.array([math.exp(-1.0 / (fps * m.tau_s)) for m in moves])
+        self._innov_gain = gain / np.sqrt(2.0 * (1.0 - a[self._c_part]))
+        self.sigma_match = self._prior_match.copy()
+        """(channels,) noise floor [m] of the matched test's outputs (per axis; both arms alike): each
+        part's filter for the budget (BODY_PARTS order), then the late filters'."""
         ring = np.arange(n_h)
-        # _w[i]: (slot, part) the weights by ring slot when the newest sample is in slot i (its age
+        # _w[i]: (slot, channel) the weights by ring slot when the newest sample is in slot i (its age
         # (i - slot) mod n)
         self._w = self._h[:, n_h - 1 - ((ring[:, None] - ring[None, :]) % n_h)].transpose(1, 2, 0)
         n_jit = int(self.s.min_history_s * fps)
         self._jitter = np.zeros((n_jit, len(_TRUNK) * 3))  # |frame-to-frame change| of the trunk joints
         self._n_jitter = 0
+        self._hist_y = np.zeros((n_hist, len(chans), 3))  # |matched output| per channel and axis
+        # |frame-to-frame change| of each part's relative position, every frame (nearly independent)
+        self._hist_e = np.full((int(self.s.history_s * fps), _NP, 3), np.nan)
+        self._n_e = 0
         self.reset()
 
     def reset(self) -> None:
@@ -280,7 +351,7 @@ class Stillness:
         self._m_abs = np.zeros((n_h, _NP, 3))
         self._m_i, self._m_n = -1, 0
         self._last_raw: list[np.ndarray] = []  # the two previous frames' unfiltered trunk joints
-        self._y_match: np.ndarray | None = None  # |matched output| at this frame, per part and axis
+        self._y_match: np.ndarray | None = None  # |matched output| at this frame, per channel and axis
         self._stopped_since = np.full(_NP, np.inf)  # since when the stop test has judged each part stopped
 
     # ------------------------------------------------------------------ feeding
@@ -308,9 +379,11 @@ class Stillness:
             raw_pos if raw_pos is not None else np.array([body.parts[p].position for p in BODY_PARTS]),
             _TRUNK_W @ raw_joints,
         )
-        if matched is not None and stopped is not None:
-            # settled over the whole window: after a move the filter would read the move itself
-            matched &= self._stopped_since <= t - self.s.match_settled_s
+        if matched is not None:
+            if stopped is not None:
+                # settled over the whole window: after a move the filter would read the move itself
+                matched &= self._stopped_since[self._c_part] <= t - self._match_settled
+            matched = np.bincount(self._c_part, weights=matched, minlength=_NP) > 0  # per part
         self._feed_jitter(raw_joints[_TRUNK])
         pos = np.array([body.parts[p].position for p in BODY_PARTS])
         quat = np.array([body.parts[p].quat for p in BODY_PARTS])
@@ -345,7 +418,11 @@ class Stillness:
                     # a rotation's angle is the norm of its 3 small per-axis angles: spread it alike
                     d_raw = np.abs(self._raw[self._i] - self._raw[j_g])
                     d_abs = np.abs(pos - self._pos[j_g])
-                    y = self._y_match if self._y_match is not None else np.full((_NP, 3), np.nan)  # not yet
+                    y = (
+                        self._y_match
+                        if self._y_match is not None
+                        else np.full(self._hist_y.shape[1:], np.nan)
+                    )
                     self._sample(d_abs, np.abs(d_rel), angle / math.sqrt(3.0), d_raw, y)
         elif matched is not None:
             self._onset_until[matched] = t + self.s.gamma_s
@@ -353,19 +430,23 @@ class Stillness:
         return onset
 
     def _matched(self, pos: np.ndarray, ref: np.ndarray) -> np.ndarray | None:
-        """Feed the matched test one frame's unfiltered parts and trunk reference;
-        (4,) bool: parts it sees moving (None until its window is full)."""
+        """Feed the matched test one frame's unfiltered parts and trunk reference; (channels,) bool:
+        the channels that see their part moving (None until the window is full)."""
         n_h = self._h.shape[1]
         self._m_i = (self._m_i + 1) % n_h
         self._m_rel[self._m_i], self._m_abs[self._m_i] = pos - ref, pos
         self._m_n = min(self._m_n + 1, n_h)
         self._y_match = None
+        prev = self._m_rel[(self._m_i - 1) % n_h]
+        if self._m_n >= 2:
+            self._hist_e[self._n_e % len(self._hist_e)] = np.abs(self._m_rel[self._m_i] - prev)
+            self._n_e += 1
         if self._m_n < n_h:
             return None
-        w = self._w[self._m_i]
-        y_rel = np.einsum("kp,kpj->pj", w, self._m_rel)  # (4, 3) the displacement seen [m]
-        y_abs = np.einsum("kp,kpj->pj", w, self._m_abs)
-        y_ref = y_abs - y_rel  # the trunk reference's own (through each part's weights)
+        w, c = self._w[self._m_i], self._c_part
+        y_rel = np.einsum("kc,kcj->cj", w, self._m_rel[:, c])  # (channels, 3) the displacement seen [m]
+        y_abs = np.einsum("kc,kcj->cj", w, self._m_abs[:, c])
+        y_ref = y_abs - y_rel  # the trunk reference's own (through each channel's weights)
         rel = self._match_rel
         y = np.where(rel[:, None], y_rel, y_ref)
         self._y_match = np.abs(y)
@@ -395,7 +476,7 @@ class Stillness:
             self.sigma_raw = self.sigma.copy()
             self.sigma_rel = np.array(s.prior_sigma_rel_m) * scale
             self.sigma_rad = np.full(_NP, s.prior_sigma_rad * scale)
-            self.sigma_match = np.array(s.prior_sigma_match_m) * scale
+            self.sigma_match = self._prior_match * scale
             self.version += 1
 
     def _at(self, t_lag: float) -> int | None:
@@ -408,32 +489,52 @@ class Stillness:
         return j if t_lag - ts[j] <= 1.0 / self.fps + 1e-6 else None
 
     def _sample(
-        self, d_abs: np.ndarray, d_rel: np.ndarray, angle: np.ndarray, d_raw: np.ndarray, y: np.ndarray
+        self,
+        d_abs: np.ndarray,
+        d_rel: np.ndarray,
+        angle: np.ndarray,
+        d_raw: np.ndarray,
+        y: np.ndarray,
     ) -> None:
         k = self._n_hist % len(self._hist)
-        self._hist[k] = (d_abs, d_rel, np.repeat(angle[:, None], 3, axis=1), d_raw, y)
+        self._hist[k] = (d_abs, d_rel, np.repeat(angle[:, None], 3, axis=1), d_raw)
+        self._hist_y[k] = y
         self._n_hist += 1
         if self._n_hist >= self._min_hist and self._n_hist % 5 == 0:
-            h = self._hist[: min(self._n_hist, len(self._hist))]
-            q = np.quantile(h[:, :4].transpose(1, 2, 0, 3).reshape(4, _NP, -1), _Q, axis=2)  # (kind, part)
+            n = min(self._n_hist, len(self._hist))
+            h = self._hist[:n]
+            q = np.quantile(h.transpose(1, 2, 0, 3).reshape(4, _NP, -1), _Q, axis=2)  # (kind, part)
             self.sigma, self.sigma_rel, self.sigma_raw = q[0] / _ZQ, q[1] / _ZQ, q[3] / _ZQ
-            ym = h[:, 4].transpose(1, 0, 2).reshape(_NP, -1)  # NaN where the matched window was not full
+            ym = self._hist_y[:n].transpose(1, 0, 2).reshape(len(self._c_part), -1)  # NaN: window not full
             if np.isfinite(ym).any():
                 # both arms' samples together: a quantile of ~60 independent samples (30 s of an output
                 # correlated over ~0.5 s) is off by ~20 %, enough to put a 4.6 floor threshold at 3.7
                 # (so are its three axes); never below the shipped tracker's, as the prior's scaling
                 qm = np.nanquantile(ym, _Q, axis=1)
-                qm[_ARMS] = np.nanquantile(ym[_ARMS], _Q)
-                self.sigma_match = np.maximum(qm / _ZQ, self._prior_match)
+                for pair in self._arm_pairs:
+                    qm[pair] = np.nanquantile(ym[pair], _Q)
+                floor = qm / _ZQ
+                em = self._hist_e.transpose(1, 0, 2).reshape(_NP, -1)
+                if np.isfinite(em).any():
+                    # the median: ~1000 samples of 30 s measure it to ~3 % (the 25th percentile of
+                    # the 300 sampled every third frame: ~10 %)
+                    qe = np.nanquantile(em, 0.5, axis=1)
+                    qe[_ARMS] = np.nanquantile(em[_ARMS], 0.5)
+                    innov = qe[self._c_part] / _ZQ50 * self._innov_gain
+                    rel = self._match_rel
+                    floor[rel] = np.maximum(innov[rel], self.s.match_guard * floor[rel])
+                self.sigma_match = np.maximum(floor, self._prior_match)
             self.sigma_rad = q[2] / _Q_CHI3
             self.version += 1
 
     def adopt_floor(self, other: Stillness) -> None:
         """Start from the noise floor another stream of the same tracker measured (and go on
         measuring): an episode after the first need not wait ``min_history_s`` for it."""
-        if other._hist.shape != self._hist.shape:
+        shapes = (self._hist.shape, self._hist_y.shape, self._hist_e.shape)
+        if (other._hist.shape, other._hist_y.shape, other._hist_e.shape) != shapes:
             return  # other settings: that floor does not fit
-        self._hist[:] = other._hist
+        self._hist[:], self._hist_y[:], self._hist_e[:] = other._hist, other._hist_y, other._hist_e
+        self._n_e = other._n_e
         self._n_hist = other._n_hist
         self.sigma, self.sigma_rel = other.sigma.copy(), other.sigma_rel.copy()
         self.sigma_raw, self.sigma_rad = other.sigma_raw.copy(), other.sigma_rad.copy()
@@ -497,3 +598,11 @@ def matched_filter(move: MatchedMove, history_s: float, fps: float) -> np.ndarra
     ci_m, ci_1 = np.linalg.solve(cov, m), np.linalg.solve(cov, np.ones(n))
     h: np.ndarray = ci_m - (ci_m.sum() / ci_1.sum()) * ci_1
     return h / float(h @ m)
+
+
+def _output_sd(move: MatchedMove, history_s: float, fps: float) -> float:
+    """The sd of the matched filter's output in its own noise model, per unit of the noise's sd."""
+    h = matched_filter(move, history_s, fps)
+    k = np.arange(len(h))
+    cov = math.exp(-1.0 / (fps * move.tau_s)) ** np.abs(k[:, None] - k[None, :])
+    return float(np.sqrt(h @ cov @ h))

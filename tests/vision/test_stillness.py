@@ -86,8 +86,8 @@ def test_under_12_mm_noise_a_3_cm_head_move_is_seen_within_the_budget_19_times_i
 def test_under_12_mm_noise_a_12_cm_hand_raise_is_seen_within_the_budget():
     # the hand 12 cm up and the elbow 6 cm: the arm part moves ~5.4 cm, under an epsilon of ~7 cm
     lat = [latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "arm_12cm"))[0]) for s in range(20)]
-    assert sum(x <= BUDGET_FRAMES for x in lat) >= 15, lat  # the arms' matched test (measured: 16)
-    assert sum(x == np.inf for x in lat) <= 2, lat  # missed for 2 s (measured: 2; before: 4)
+    assert sum(x <= BUDGET_FRAMES for x in lat) >= 16, lat  # the arms' matched test (measured: 17)
+    assert sum(x == np.inf for x in lat) <= 1, lat  # missed for 2 s (measured: 1; before: 2, 4)
     head_only = VisionSettings(stillness=StillnessSettings(match_parts=("head",)))
     old = [
         latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "arm_12cm"), head_only)[0])

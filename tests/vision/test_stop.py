@@ -231,11 +231,12 @@ def test_real_recording_steps_back_stands_raises_the_right_hand_twice_and_steps_
         )  # a real move
     assert _stopped_over(segs["torso"], 2.7, 9.3), segs["torso"]
     # the left arm sinks ~3.5 cm against the trunk from 7.0 to 7.8 s (the elbow bends): a real move,
-    # which the arms' matched test sees; still before it, and moving only around it
+    # which the arms' matched test sees (from ~7.6 s, before its end); still before it, and moving
+    # only around it
     assert _stopped_over(segs["left_arm"], 2.7, 7.0), segs["left_arm"]
     for a, b in _moving_spans(segs["left_arm"], 2.7, 8.9):
         assert a >= 7.0 and b <= 8.9, segs["left_arm"]
-        assert _moved_against_trunk_m(kinect2_recording("joints"), "left_arm", a - 1.0, a + 0.2) > 0.03
+        assert _moved_against_trunk_m(kinect2_recording("joints"), "left_arm", a - 1.0, a + 0.4) > 0.03
     # the head leans ~3 cm with the second hand raise (4.8-5.5 s): a move of the head the
     # robot must halt for (issue 16); stopped before and after it, moving once, within the raise
     head = _moving_spans(segs["head"], 2.7, 8.9)
