@@ -768,7 +768,7 @@ class Episode:
         self.n_requests += 1
         self.request_t = self.t
         self.moved_since_request = False
-        noise = self.vision.noise_m
+        noise = {p: self.vision.noise_floor_m(p) for p in r.parts}  # each asked part's own floor
         self._response = ResponseWatch(r, self.body, noise_m=noise) if self.body is not None else None
         self.emit(
             ev.RequestShown(

@@ -111,6 +111,10 @@ class VisionPort(Protocol):
     def noise_m(self) -> float | None:
         """The tracker's measured noise [m], or None when not measured."""
 
+    def noise_floor_m(self, part: str) -> float | None:
+        """One body part's measured noise floor [m] (an arm's is its own: arms are noisier than the
+        trunk), or None when not measured."""
+
     def pre_motion(self, window_s: float, tolerance_m: float) -> PreMotion | None:
         """The pre-motion stillness verdict over the last ``window_s`` [s], or None (then the engine
         tests the raw parts' spread)."""

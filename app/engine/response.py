@@ -33,9 +33,12 @@ read as "moving" 4 s after "Please move 45 cm towards me", the stop 0.8 s
 later was judged before the person (5.5 s reaction) had moved, and the paper's
 rule learned ``torso.x > 1.443`` where the person sat: a limit they do not
 have, and no placement left. The answer has begun when an asked part is
-displaced, in the direction asked, by ``k_start`` of the tracker's measured
+displaced, in the direction asked, by ``k_start`` of that part's measured
 noise floor (``app.vision.stillness``: a still trunk's displacement from
-where it was reaches ~1.5 of it; the prior's 6.5 mm when not measured), or
+where it was reaches ~1.5 of it; the prior's 6.5 mm when not measured; an
+arm's own floor, as an arm is noisier than the trunk, the hands worst: with
+the trunk's, a still arm behind a tracker whose hands err by 4 cm passed 3
+of the trunk's floor in nearly every 10 s), or
 ``start_rad`` on a turn, never more than :attr:`ResponseWatch.need`; and it
 has stayed so since before the stop (:meth:`ResponseWatch.displaced_since`).
 A person who stops short of the expected pose after that is judged at once,
@@ -47,6 +50,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from app.body.parts import BodyState
@@ -80,7 +84,7 @@ class ResponseWatch:
         request: RepositioningRequest,
         before: BodyState,
         settings: ResponseSettings = ResponseSettings(),
-        noise_m: float | None = None,
+        noise_m: float | Mapping[str, float | None] | None = None,
     ) -> None:
         self.request = request
         self.settings = settings
@@ -89,10 +93,18 @@ class ResponseWatch:
         need = 0.5 * request.amount
         self.need = min(axis_tolerance(e[0].tolerance, request.axis), need) if e else need
         """Least move [m or rad] along the direction asked that counts as an answer."""
-        noise = PRIOR_NOISE_M if noise_m is None or not math.isfinite(noise_m) else noise_m
-        start = settings.start_rad if request.axis == "yaw" else settings.k_start * noise
-        self.start_need = min(start, self.need)
-        """Least move [m or rad] of an asked part along the direction asked: the answer has begun."""
+        floors = noise_m if isinstance(noise_m, Mapping) else dict.fromkeys(request.parts, noise_m)
+
+        def start_need(part: str) -> float:
+            noise = floors.get(part)
+            noise = PRIOR_NOISE_M if noise is None or not math.isfinite(noise) else noise
+            start = settings.start_rad if request.axis == "yaw" else settings.k_start * noise
+            return min(start, self.need)
+
+        self._start_need = {p: start_need(p) for p in request.parts}
+        self.start_need = self._start_need[request.part]
+        """Least move [m or rad] of the asked part along the direction asked: the answer has begun
+        (each asked part's own, from its own noise floor: an arm's is larger than the trunk's)."""
         self._starts = {p: before.value(p, request.axis) for p in request.parts}
         self._displaced_since: float | None = None
         self._samples: deque[tuple[float, float]] = deque()
@@ -106,10 +118,10 @@ class ResponseWatch:
         return self.request.sign * self._delta(body.value(self.request.part, self.request.axis), self.start)
 
     def begun_by(self, body: BodyState) -> bool:
-        """Is an asked part displaced, in the direction asked, by ``start_need`` in ``body``?"""
+        """Is an asked part displaced, in the direction asked, by its start need in ``body``?"""
         a, sign = self.request.axis, self.request.sign
-        moved = (sign * self._delta(body.value(p, a), v) for p, v in self._starts.items())
-        return any(m >= self.start_need for m in moved)
+        need = self._start_need
+        return any(sign * self._delta(body.value(p, a), v) >= need[p] for p, v in self._starts.items())
 
     def displaced_since(self) -> float | None:
         """Since when [s] the answer has begun without a break (None: not now): a part the noise

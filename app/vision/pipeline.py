@@ -186,6 +186,11 @@ class VisionPipeline:
         """The tracker's measured noise [m] (head and torso), or None without the noise-aware tests."""
         return self.stillness.noise_m if self.stillness is not None else None
 
+    def noise_floor_m(self, part: str) -> float | None:
+        """One body part's noise floor [m] (per axis, over gamma, as :attr:`noise_m`), or None without
+        the noise-aware tests."""
+        return self.stillness.part_noise_m(part) if self.stillness is not None else None
+
     def pre_motion(self, window_s: float, tolerance_m: float) -> PreMotion | None:
         """The pre-motion stillness test on the filtered parts, or None without the noise-aware tests."""
         return self.stillness.pre_motion(window_s, tolerance_m) if self.stillness is not None else None

@@ -110,7 +110,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from app.body.parts import BODY_PARTS, BodyState
+from app.body.parts import BODY_PARTS, BodyState, check_part
 from app.skeleton import JOINT_INDEX, SkeletonFrame
 
 _NP = len(BODY_PARTS)
@@ -142,6 +142,8 @@ class MatchedMove:
     """Least threshold [m]."""
     relative: bool = True
     """The part's position relative to the trunk reference; False: the trunk reference in the world."""
+    k_prior: float | None = None
+    """The threshold while the floor is the prior (None: ``k``): a guess, not a measure."""
     late_lead_s: float | None = None
     """A second filter for the same move seen whole, this long after its start [s] (None: none): a
     move that the budget's filter missed is still seen, late, where the raised epsilon never would."""
@@ -155,7 +157,9 @@ class MatchedMove:
         if self.late_lead_s is None:
             return None
         least = self.min_m if self.late_min_m is None else self.late_min_m
-        return replace(self, lead_s=self.late_lead_s, k=self.k_late, min_m=least, late_lead_s=None)
+        return replace(
+            self, lead_s=self.late_lead_s, k=self.k_late, k_prior=None, min_m=least, late_lead_s=None
+        )
 
 
 HEAD_LEAN = MatchedMove(
@@ -164,12 +168,15 @@ HEAD_LEAN = MatchedMove(
 """A lean of the head: k_match sigma is 11 mm on the shipped 6 mm tracker, 23 mm on a 12 mm one; on
 the quieter Kinect v2 recordings (data/kinect2) a least threshold of 1 cm read the trunk's slide in
 the chicken-wing gesture as a move of the head, 2 cm does not."""
-ARM_RAISE = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=0.4, k=4.7, min_m=0.02, late_lead_s=1.2)
+ARM_RAISE = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=0.4, k=4.7, k_prior=5.0, min_m=0.02, late_lead_s=1.2)
 """An arm part's raise (the fidget's: 0.6 s), in the arm joints' own noise (0.4 s). A threshold of
 4.7 floors (a chi, 3 dof, above it with probability 6e-5 a frame): with the floor measured from the
 frame-to-frame change the still arms pass it as often as a chi would (5.0 when the floor was the
 output's own quantile, which dipped now and then); the 12 cm hand raise reads ~4.8 floors by 12
-frames at 12 mm, 17 of 20 within them (16 at 5.0 with the old floor), ~3.8 at 15 mm, 9 of 20 (8)."""
+frames at 12 mm, 17 of 20 within them (16 at 5.0 with the old floor), ~3.8 at 15 mm, 9 of 20 (8).
+Until the floor is measured (the prior: the shipped tracker's, scaled by the jitter) 5.0, as before:
+3 s into a stream a still arm behind the shipped tracker read 4.9 of that prior twice (the fidget test
+of tests/simuser/test_user.py, the modelled planning time of tests/engine/test_variants.py)."""
 TRUNK_SHIFT = MatchedMove(
     move_s=0.6, lead_s=0.4, tau_s=1.5, k=4.6, min_m=0.02, relative=False, late_lead_s=1.2
 )
@@ -298,7 +305,8 @@ class Stillness:
             self._h[c, n_h - len(h) :] = h
         self._match_mask = np.array([BODY_PARTS[i] in self.s.match_parts for i, _ in chans])
         self._match_rel = np.array([m.relative for _, m in chans])
-        self._match_k = np.array([m.k for _, m in chans])
+        self._match_k_measured = np.array([m.k for _, m in chans])
+        self._match_k_prior = np.array([m.k if m.k_prior is None else m.k_prior for _, m in chans])
         self._match_min = np.array([m.min_m for _, m in chans])
         # a late channel's window reaches further back: the part must have been stopped that much longer
         # the two arms' channels of each filter, whose floor is measured together
@@ -450,7 +458,8 @@ class Stillness:
         rel = self._match_rel
         y = np.where(rel[:, None], y_rel, y_ref)
         self._y_match = np.abs(y)
-        thr = np.maximum(self._match_k * self.sigma_match, self._match_min)
+        k = self._match_k_measured if self.measured else self._match_k_prior
+        thr = np.maximum(k * self.sigma_match, self._match_min)
         moved: np.ndarray = (np.einsum("ij,ij->i", y, y) > thr * thr) & self._match_mask
         if (moved & rel).any():  # a part moved more in the world than the trunk reference did
             own = np.einsum("ij,ij->i", y_abs, y_abs) > np.einsum("ij,ij->i", y_ref, y_ref)
@@ -566,6 +575,10 @@ class Stillness:
     def noise_m(self) -> float:
         """The tracker's noise [m]: the mean floor of head and torso."""
         return float(self.sigma[_TRUNK_PARTS].mean())
+
+    def part_noise_m(self, part: str) -> float:
+        """One part's noise floor [m]: per axis, of the change of its filtered position over gamma."""
+        return float(self.sigma[BODY_PARTS.index(check_part(part))])
 
     def pre_motion(self, window_s: float, tolerance_m: float) -> PreMotion:
         """Are the parts still within ``tolerance_m`` beyond noise over the last ``window_s``?"""

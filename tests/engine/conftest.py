@@ -124,6 +124,9 @@ class Vision:
             return ["tracker_lost"]
         return []
 
+    def noise_floor_m(self, part: str) -> None:
+        return None
+
     def pre_motion(self, window_s: float, tolerance_m: float) -> None:
         return None  # the engine tests the raw parts' spread
 

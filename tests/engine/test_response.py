@@ -8,6 +8,7 @@ again (one more request) and the person turned a second time.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from app.interaction.planner import expected_body, make_request
 from app.simuser.profile import load_profile
 from app.simuser.user import SimulatedUser
 from app.vision.camera import load_camera
+from app.vision.pipeline import VisionPipeline
 
 
 def feed_turn(watch, body, angles_deg, dt=1 / 30, t0=0.0):
@@ -104,3 +106,38 @@ def test_the_noise_floor_scales_where_the_answer_begins_never_past_the_need():
     r = make_request("forwards", 0.45, "torso", b)
     assert ResponseWatch(r, b).start_need == pytest.approx(3 * 0.0065)  # the prior when not measured
     assert ResponseWatch(r, b, noise_m=0.05).start_need == pytest.approx(0.06)  # capped at the need
+
+
+def _windows_a_still_arm_reads_as_begun(own_floor: bool) -> tuple[int, int]:
+    """(windows in which the answer had begun, windows): a still seated person behind a tracker whose
+    hands err by 4 cm (elbows 1.5 cm, the trunk the shipped 6 mm), through the real vision pipeline,
+    asked to raise the right arm 15 cm every 5 s from 20 s on (the floor measured by then), each
+    request watched for 10 s, with the floors the engine passes (``own_floor``: each asked part's,
+    ``VisionPipeline.noise_floor_m``) or the trunk's (``noise_m``: before)."""
+    profile = replace(load_profile("tall_wheelchair"), hand_noise_sd_m=0.04, limb_noise_sd_m=0.015)
+    user = SimulatedUser(profile, load_camera(), seed=4, clock=SimulatedClock())
+    vision = VisionPipeline(load_camera())
+    bodies = [u.body for f in user.frames_until(20.0) if (u := vision.process(f)).body is not None]
+    r = make_request("up", 0.15, "right_arm", bodies[-1])
+    noise = {p: vision.noise_floor_m(p) for p in r.parts} if own_floor else vision.noise_m
+    bodies += [u.body for f in user.frames_until(60.0) if (u := vision.process(f)).body is not None]
+    begun = n = 0
+    for t0 in np.arange(20.0, 50.1, 5.0):
+        window = [b for b in bodies if t0 - 1e-6 <= b.t <= t0 + 10.0]
+        w = ResponseWatch(make_request("up", 0.15, "right_arm", window[0]), window[0], noise_m=noise)
+        seen = False
+        for b in window[1:]:
+            w.feed(b.t, b)
+            seen |= w.displaced_since() is not None
+        begun, n = begun + seen, n + 1
+    return begun, n
+
+
+def test_a_still_arm_behind_a_tracker_with_noisy_hands_has_not_begun_to_answer_an_arm_request():
+    # judged against the trunk's floor (3 x ~7 mm) the arm's own noise (its floor ~14 mm here) reads as
+    # an answer begun in nearly every window, so a noise "moving, then stopped" would be judged a stop
+    # short and teach a limit; against its own, now and then, as a still trunk does against its own
+    begun, n = _windows_a_still_arm_reads_as_begun(own_floor=True)
+    assert begun <= n // 3, (begun, n)  # measured: 2 of 7
+    before, n = _windows_a_still_arm_reads_as_begun(own_floor=False)
+    assert before >= n - 1, (before, n)  # measured: 6 of 7

@@ -174,8 +174,8 @@ def test_a_still_user_is_seen_stopped_without_spurious_moves():
 
 
 def test_fidgeting_while_the_robot_moves_exercises_turn_taking():
-    # seed 3: seed 2's still arm reads 4.9 noise floors in the arms' matched test 3 s in (a chi with
-    # 3 degrees of freedom there once in ~30000 frames), which this test of fidgets is not about
+    # seed 3: seed 2's still arm reads 4.9 noise floors in the arms' matched test 3 s in, over the
+    # 4.7 of a floor measured (Watch: in 1.5 s), which this test of fidgets is not about
     w = Watch(quiet(fidget_rate_per_min=20.0), seed=3)
     w.run(2.0)
     assert w.vision.is_stopped()
