@@ -181,3 +181,76 @@ def test_an_episode_import_nested_too_deep_or_with_a_huge_number_is_a_clear_erro
     f.write_text(text)
     with pytest.raises(ConfigError, match="not readable JSON"):
         read_json(f)
+
+
+def test_sigterm_ends_a_command_as_ctrl_c_does_and_the_callers_handler_is_back_after(monkeypatch):
+    """A test (or a program) that calls main keeps its own SIGTERM handler, whatever the command did."""
+    import signal
+
+    import app.bench.ui
+
+    def callers(signum, frame) -> None:
+        raise AssertionError("the caller's handler ran while the command ran")
+
+    def killed(args) -> int:
+        os.kill(os.getpid(), signal.SIGTERM)  # as `kill` or systemd would
+        return 0
+
+    def broken(args) -> int:
+        raise RuntimeError("a bug in the command")
+
+    previous = signal.signal(signal.SIGTERM, callers)
+    try:
+        monkeypatch.setattr(app.bench.ui, "main", killed)
+        assert main(["bench", "ui"]) == 130, "SIGTERM ends the command as Ctrl-C does"
+        assert signal.getsignal(signal.SIGTERM) is callers, "and the caller's handler is back"
+        monkeypatch.setattr(app.bench.ui, "main", broken)
+        with pytest.raises(RuntimeError, match="a bug"):
+            main(["bench", "ui"])
+        assert signal.getsignal(signal.SIGTERM) is callers, "back after a command that raised, too"
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["replay", "--port", "99999"], ("--port", "[0, 65535]")),  # viser's thread once hung on it
+        (["run", "--port", "0", "--screen-port", "70000"], ("--screen-port", "[0, 65535]")),
+    ],
+)
+def test_a_port_out_of_range_is_a_clear_error_before_anything_listens(capsys, argv, says):
+    _exit2(capsys, [*argv, "--headless-seconds", "1"], *says)
+
+
+def test_a_database_url_that_cannot_work_stops_run_before_it_starts_and_names_the_valid_forms(
+    capsys, tmp_path
+):
+    """Else every episode of the run would go unrecorded for a typo in --db."""
+    valid = "postgresql+psycopg2://user:password@host/dbname"
+    in_the_way = tmp_path / "a file"
+    in_the_way.write_text("not a folder")
+    for url in ("db/dressing.sqlite", "mysql://me:secret@host/db", f"sqlite:///{in_the_way}/x.sqlite"):
+        err = _exit2(capsys, ["run", "--db", url, "--headless-seconds", "1"])
+        assert "secret" not in err, "the password is not printed"
+        assert valid in err or "cannot create the folder" in err, err
+    _exit2(capsys, ["episodes", "list", "--db", "mysql://me@host/db"], "driver is not installed", valid)
+
+
+def test_a_postgresql_url_without_a_driver_uses_the_installed_one():
+    from app.storage.db import create_engine_for
+
+    engine = create_engine_for("postgresql://me@127.0.0.1:1/db")
+    assert engine.url.drivername == "postgresql+psycopg2", "not psycopg 3, which is not installed"
+
+
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["bench", "ui", "--seconds", "-1"], "--seconds must be > 0"),  # it ran, then raised ValueError
+        (["bench", "ui", "--episodes", "-2"], "--episodes must be >= 1"),  # it waited for ever
+        (["bench", "stillness", "--seeds", "0"], "--seeds must be >= 1"),  # a table of dashes
+    ],
+)
+def test_a_benchmark_with_a_count_or_time_it_cannot_use_stops_before_it_starts(capsys, argv, says):
+    _exit2(capsys, argv, says)
