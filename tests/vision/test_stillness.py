@@ -8,6 +8,8 @@ today's: the paper's rule on raw joints at the shipped 6 mm noise halts on a
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -18,7 +20,7 @@ from app.skeleton import SkeletonFrame
 from app.vision.camera import load_camera
 from app.vision.pipeline import VisionPipeline, VisionSettings
 from app.vision.smoothing import JointFilter, onset_lag_frames
-from app.vision.stillness import StillnessSettings
+from app.vision.stillness import ARM_RAISE, StillnessSettings
 
 CAMERA = load_camera()
 BUDGET_FRAMES = 12  # [frames at 30 Hz] today's halt latency on a move of a few cm (module docstring)
@@ -94,6 +96,36 @@ def test_under_12_mm_noise_a_12_cm_hand_raise_is_seen_within_the_budget():
         for s in range(8)
     ]
     assert sum(x <= BUDGET_FRAMES for x in old) <= 5, old  # the head's matched test alone (measured: 4)
+
+
+def test_under_15_mm_noise_a_12_cm_hand_raise_missed_within_the_budget_is_halted_late_not_never():
+    # 12 frames in, the arm part's ~5.4 cm (hands' noise 37 mm) reads ~3.8 noise floors, under the
+    # threshold as often as not; epsilon, raised to ~8 cm, never sees it: the late filter (the whole
+    # move and 0.6 s after it) reads ~5.7
+    lat = [latency_frames(judge(_frames(seated(15), s, MOVE_AT_S + 2.5, "arm_12cm"))[0]) for s in range(20)]
+    assert sum(x <= BUDGET_FRAMES for x in lat) >= 8, lat  # measured: 9 (before: 8)
+    assert sum(x == np.inf for x in lat) <= 1, lat  # not seen in 2 s (measured: 1; before: 5)
+    late = [s for s, x in enumerate(lat) if 2 * BUDGET_FRAMES < x < np.inf]
+    assert late, lat
+    no_late = VisionSettings(stillness=StillnessSettings(match_arm=replace(ARM_RAISE, late_lead_s=None)))
+    for s in late:  # seen only by the late filter: without it, never
+        assert (
+            latency_frames(judge(_frames(seated(15), s, MOVE_AT_S + 2.5, "arm_12cm"), no_late)[0]) == np.inf
+        )
+
+
+def test_the_matched_tests_noise_floor_is_measured_alike_in_every_stream():
+    # from the parts' frame-to-frame change (~3 % in 30 s); the filter's own output quantile, before,
+    # put the head's at 5.7-7.8 mm over these six 12 s streams, so a 3 cm lean at 15 mm was over the
+    # threshold (4.25 floors) in some and under it, even without noise, in others
+    floors = []
+    for seed in range(6):
+        _, vp = judge(_frames(seated(15), seed, 12.0, None))
+        floors.append(vp.stillness.sigma_match[:4])
+    f = np.array(floors)
+    head, arm = f[:, 0], f[:, 2]
+    assert head.max() / head.min() < 1.12 and arm.max() / arm.min() < 1.12, f
+    assert 4.25 * head.max() < 0.030  # a 3 cm lean passes the head's threshold in every stream
 
 
 def test_under_12_mm_noise_a_6_cm_shift_of_the_body_is_seen_within_the_budget():
