@@ -151,8 +151,6 @@ class IKSolver:
         # the swivelled starts' steps along the self-motion, popped from the end: smallest move first
         steps = [sign * k * s.swivel_step for k in range(s.swivel_retries, 0, -1) for sign in (-1.0, 1.0)]
         self._swivel_steps = np.array(steps, dtype=float)
-        self._lower = np.asarray(arm_model.lower, dtype=float)
-        self._upper = np.asarray(arm_model.upper, dtype=float)
         self.shoulder, self.reach = _reach(arm_model)
         if seed_table is None and settings.table_seeds > 0:
             baxter = checker.baxter if checker is not None else default_baxter()
@@ -308,9 +306,11 @@ class IKSolver:
         ``swivel_step`` x 1..``swivel_retries`` either way, nearest first; Newton
         brings each back onto the pose.
         """
-        t = self.kernel.self_motion(q)  # the eigenvector of eigenvalue 1 of the projector
-        # np.clip's numbers from its two ufuncs, without its wrapper (~4 us of ~5)
-        moved = np.minimum(np.maximum(q + self._swivel_steps[:, None] * t, self._lower), self._upper)
+        N = self.kernel.nullspace(q)
+        w, v = np.linalg.eigh(N)
+        t = v[:, -1]  # the self-motion's direction (eigenvalue 1 of the projector)
+        t = t / max(float(np.abs(t).max()), 1e-9)
+        moved = np.clip(q + self._swivel_steps[:, None] * t, self.arm.lower, self.arm.upper)
         return list(moved)
 
     def _first_attempt(

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numba import njit
-from numpy.linalg import _umath_linalg  # the compiled routines behind np.linalg (see self_motion)
 
 from app.errors import ModelError
 from app.robot.batch_fk import chain_arrays, chain_step, is_z_chain
@@ -135,28 +134,6 @@ class NewtonKernel:
         J = self.placement(q)[2]
         N: np.ndarray = self._eye7 - J.T @ np.linalg.solve(J @ J.T + self._lam_eye6, J)
         return N
-
-    def self_motion(self, q: np.ndarray) -> np.ndarray:
-        """(7,) the self-motion's direction at q: the eigenvector of :meth:`nullspace`'s largest
-        eigenvalue (sign as LAPACK's), scaled to a largest component of 1.
-
-        The same numbers as ``np.linalg.eigh(self.nullspace(q))`` (the same LAPACK routines),
-        from numpy's compiled routines without their wrappers (argument checks, type dispatch,
-        an error-state context: ~12 us of the ~25 us, and a colliding solution, which asks for
-        this, comes thousands of times in a feasible set's build). The matrix is positive
-        definite (damping > 0), so the solve cannot be singular; a result that is not finite
-        (eigh not converging) is computed again through numpy's wrappers, which raise.
-        """
-        J = self.placement(q)[2]
-        A = J @ J.T + self._lam_eye6
-        N = self._eye7 - J.T @ _umath_linalg.solve(A, J, signature="dd->d")
-        t = _umath_linalg.eigh_lo(N, signature="d->dd")[1][:, -1]
-        m = float(np.abs(t).max())
-        if not math.isfinite(m):
-            t = np.linalg.eigh(self.nullspace(q))[1][:, -1]
-            m = float(np.abs(t).max())
-        out: np.ndarray = t / max(m, 1e-9)
-        return out
 
 
 # --- the compiled kernel --------------------------------------------------------------------------

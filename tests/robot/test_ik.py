@@ -230,22 +230,6 @@ def test_swivel_retries_hold_the_pose_and_move_the_elbow(goal_at, small_table):
     assert max(abs(arm.gripper_pose(s).position - goal.pose.position).max() for s in starts[-2:]) < 0.1
 
 
-def test_swivelled_starts_are_numpys_eigh_and_clip_ones_exactly(small_table):
-    """The swivelled starts from numpy's compiled routines without their wrappers are the numbers
-    np.linalg.eigh of the nullspace projector and np.clip give, bit for bit (the search, and so a
-    feasible set, stays the same), at random configurations, some outside the limits."""
-    arm = default_baxter().arm("left")
-    solver = IKSolver(arm, None, seed_table=small_table())
-    rng = np.random.default_rng(3)
-    for n in range(500):
-        q = rng.uniform(arm.lower - 0.3, arm.upper + 0.3)
-        q = np.clip(q, arm.lower, arm.upper) if n % 2 else q
-        t = np.linalg.eigh(solver.kernel.nullspace(q))[1][:, -1]
-        t = t / max(float(np.abs(t).max()), 1e-9)
-        expected = np.clip(q + solver._swivel_steps[:, None] * t, arm.lower, arm.upper)
-        assert np.array_equal(np.array(solver._swivelled(q)), expected)
-
-
 def test_alternatives_are_distinct_collision_free_solutions_of_the_goal(
     solver, checker, goal_at, small_table
 ):
