@@ -25,6 +25,7 @@ import contextlib
 import inspect
 import io
 import threading
+import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, cast
@@ -32,6 +33,11 @@ from typing import Any, cast
 import numpy as np
 import trimesh
 import viser
+
+# A member browser that closes is left (SharedScene.leave) by the gate's disconnect callback, which
+# viser calls after the connection closed: what was drawn in between is for a closed connection,
+# and viser warns of each such message. Expected and harmless: not printed in the operator's terminal.
+warnings.filterwarnings("ignore", r"Queued a \w+ on a closed connection", UserWarning)
 
 NODE_METHODS = frozenset(
     {
