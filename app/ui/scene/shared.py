@@ -39,24 +39,21 @@ import viser
 # and viser warns of each such message. Expected and harmless: not printed in the operator's terminal.
 warnings.filterwarnings("ignore", r"Queued a \w+ on a closed connection", UserWarning)
 
+INTERACTIVE = frozenset({"add_transform_controls", "add_3d_gui_container", "add_mesh_skinned"})
+"""Not drawn through the live scene: their callbacks, GUI or bones belong to one browser."""
 NODE_METHODS = frozenset(
-    {
-        "add_frame",
-        "add_grid",
-        "add_glb",
-        "add_mesh_simple",
-        "add_point_cloud",
-        "add_line_segments",
-        "add_box",
-        "add_label",
-        "add_image",
-        "add_light_hemisphere",
-        "add_light_directional",
-        "add_light_ambient",
-    }
+    name
+    for name, _ in inspect.getmembers(viser.SceneApi, inspect.isfunction)
+    if name.startswith("add_") and name not in INTERACTIVE and name != "add_mesh_trimesh"
 )
-"""The ``SceneApi.add_*`` methods the live drawing uses (each makes one named node)."""
-SCENE_METHODS = ("set_up_direction", "configure_default_lights", "configure_environment_map")
+"""The ``SceneApi.add_*`` methods that make one named node with what the add call gives it."""
+SCENE_METHODS = (
+    "set_up_direction",
+    "configure_default_lights",
+    "configure_environment_map",
+    "configure_fog",
+    "set_background_image",
+)
 """Scene-wide settings the live drawing makes (the last call of each is what a joiner gets)."""
 _SIGNATURES = {m: inspect.signature(getattr(viser.SceneApi, m)) for m in (*NODE_METHODS, *SCENE_METHODS)}
 
@@ -121,7 +118,8 @@ class SharedScene:
     """The live scene over its member browsers (see the module's docstring).
 
     Used as SceneView's target (it has ``scene``, itself, and ``atomic()``); the node methods
-    are those of :data:`NODE_METHODS` (``add_mesh_trimesh`` too, encoded once for all).
+    are those of :data:`NODE_METHODS` (``add_mesh_trimesh`` too, encoded once for all); the
+    interactive ones (:data:`INTERACTIVE`) are an AttributeError.
     """
 
     def __init__(self) -> None:
@@ -181,25 +179,20 @@ class SharedScene:
                 stack.enter_context(client.atomic())
             yield
 
-    def __getattr__(self, attr: str) -> Callable[..., SharedHandle]:
-        if attr not in NODE_METHODS:
-            raise AttributeError(f"the live scene has no {attr!r} (it draws {sorted(NODE_METHODS)})")
-        return lambda name, *args, **kwargs: self._add(attr, name, args, kwargs)
+    def __getattr__(self, attr: str) -> Callable[..., Any]:
+        if attr in NODE_METHODS:
+            return lambda name, *args, **kwargs: self._add(attr, name, args, kwargs)
+        if attr in SCENE_METHODS:
+            return lambda *args, **kwargs: self._setting(attr, args, kwargs)
+        raise AttributeError(
+            f"the live scene has no {attr!r} (it has {sorted(NODE_METHODS)} and {list(SCENE_METHODS)})"
+        )
 
     def add_mesh_trimesh(self, name: str, mesh: trimesh.Trimesh, **kwargs: Any) -> SharedHandle:
         """As viser's (a GLB of the mesh), with the GLB encoded once for every member."""
         with io.BytesIO() as buffer:
             mesh.export(buffer, file_type="glb")
             return self._add("add_glb", name, (), {"glb_data": buffer.getvalue(), **kwargs})
-
-    def set_up_direction(self, direction: Any) -> None:
-        self._setting("set_up_direction", (direction,), {})
-
-    def configure_default_lights(self, *args: Any, **kwargs: Any) -> None:
-        self._setting("configure_default_lights", args, kwargs)
-
-    def configure_environment_map(self, *args: Any, **kwargs: Any) -> None:
-        self._setting("configure_environment_map", args, kwargs)
 
     def get_handle_by_name(self, name: str) -> SharedHandle | None:
         with self._lock:

@@ -105,5 +105,5 @@ def test_removed_nodes_are_not_replayed_and_what_the_live_scene_does_not_draw_is
     assert c.scene.get_handle_by_name("/path") is None, "a removed node is not replayed"
     with pytest.raises(RuntimeError, match="removed"):
         path.visible = False
-    with pytest.raises(AttributeError, match="add_gaussian_splats"):
-        shared.add_gaussian_splats  # noqa: B018 - the attribute access is what is refused
+    with pytest.raises(AttributeError, match="add_transform_controls"):  # its drags are one browser's
+        shared.add_transform_controls  # noqa: B018 - the attribute access is what is refused
