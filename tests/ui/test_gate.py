@@ -203,8 +203,8 @@ def test_the_password_field_is_cleared_before_the_answer_shows(app):
 
 @pytest.fixture
 def live_gate(tmp_path, wire_browser):
-    """``live_gate(live_action) -> (gate, SceneView of the live scene, browse)``: accounts ada
-    (admin) and olly (operator), the person drawn before any browser came."""
+    """``live_gate(live_action) -> (gate, SceneView of the live scene, browse, clock)``: accounts
+    ada (admin) and olly (operator), the person drawn before any browser came."""
     from app.body.person import PersonModel, Placement
     from app.ui.gate import LIVE_ACTION
     from app.ui.scene import SceneView
@@ -216,6 +216,7 @@ def live_gate(tmp_path, wire_browser):
         create_account(s, "ada", "correct horse", "admin")
         create_account(s, "olly", "operator pw 1", "operator")
     servers = []
+    clock = {"now": datetime(2026, 12, 16, 9, 0, tzinfo=UTC)}
 
     def make(live_action: str = LIVE_ACTION):
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
@@ -226,7 +227,8 @@ def live_gate(tmp_path, wire_browser):
         view.set_person(joints)
         view.set_skeleton(joints, "stopped")
         pages = [PageSpec("Operator console", "run_episodes", lambda c, p, out: _Page("console", []))]
-        gate = Gate(server, AuthService(engine), pages, live, live_action)
+        auth = AuthService(engine, now=lambda: clock["now"])
+        gate = Gate(server, auth, pages, live, live_action)
 
         def browse():
             before = set(gate._browsers)
@@ -235,7 +237,7 @@ def live_gate(tmp_path, wire_browser):
             (cid,) = set(gate._browsers) - before
             return w, gate._browsers[cid]
 
-        return gate, view, browse
+        return gate, view, browse, clock
 
     yield make
     for server in servers:
@@ -263,9 +265,9 @@ def _move(view, x: float) -> None:
     view.set_skeleton(joints, "stopped")
 
 
-def test_the_live_person_goes_only_to_logged_in_browsers_and_stops_at_logout(live_gate):
+def test_the_live_person_goes_only_to_logged_in_browsers_and_stops_at_logout_or_timeout(live_gate):
     """A raw websocket client (anyone who can reach the port) is sent nothing of the person."""
-    gate, view, browse = live_gate()
+    gate, view, browse, clock = live_gate()
     w_anon, anon = browse()
     wait_for(lambda: anon.login is not None, "the login form")
     _move(view, 0.9)  # the person moves while this browser is at the login
@@ -289,9 +291,21 @@ def test_the_live_person_goes_only_to_logged_in_browsers_and_stops_at_logout(liv
     wait_for(lambda: _person_sent(w_anon, at), "the move, to the browser still logged in")
     assert _person_sent(w_ada, out_at) == [], "logged out: sent nothing more"
 
+    clock["now"] += timedelta(minutes=20)
+    _log_in(w_ada, ada, "ada", "correct horse")  # back: the whole scene again
+    wait_for(lambda: _person_sent(w_ada, out_at), "ada's scene again")
+    clock["now"] += timedelta(minutes=11)  # olly's session ends unused (31 min), ada's does not
+    gate.tick()
+    assert anon.principal is None and ada.principal is not None
+    wait_for(lambda: ("RemoveSceneNodeMessage", "/person") in _person_sent(w_anon), "olly's scene cleared")
+    out_at, at = len(w_anon.messages), len(w_ada.messages)
+    _move(view, 0.6)
+    wait_for(lambda: _person_sent(w_ada, at), "the move, to ada")
+    assert _person_sent(w_anon, out_at) == [], "timed out: sent nothing more"
+
 
 def test_a_role_that_may_not_see_the_live_session_is_sent_none_of_it(live_gate):
-    gate, view, browse = live_gate("manage_accounts")  # here only admins may see the live session
+    gate, view, browse, _ = live_gate("manage_accounts")  # here only admins may see the live session
     w_olly, olly = browse()
     _log_in(w_olly, olly, "olly", "operator pw 1")
     assert olly.page is not None, "logged in, on the console"
@@ -307,7 +321,7 @@ def test_a_role_that_may_not_see_the_live_session_is_sent_none_of_it(live_gate):
 def test_in_the_open_app_every_browser_sees_the_live_person_at_once(live_gate):
     from app.ui.gate import _OpenAuth
 
-    gate, view, browse = live_gate()
+    gate, view, browse, _ = live_gate()
     gate.auth = _OpenAuth()  # no database: loopback, everyone is local (``make run``)
     (w1, b1), (w2, _) = browse(), browse()
     assert b1.login is None and b1.principal.username == "local"
