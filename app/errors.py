@@ -41,7 +41,8 @@ class UnknownNameError(InvalidInputError, KeyError):
         self.kind = kind
         self.name = name
         self.valid = tuple(valid)
-        super().__init__(f"unknown {kind} {name!r} (valid: {', '.join(map(str, valid))})")
+        listed = ", ".join(map(str, valid)) or "none yet"  # an empty database: say so, not "(valid: )"
+        super().__init__(f"unknown {kind} {name!r} (valid: {listed})")
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0])

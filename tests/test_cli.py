@@ -254,3 +254,11 @@ def test_a_postgresql_url_without_a_driver_uses_the_installed_one():
 )
 def test_a_benchmark_with_a_count_or_time_it_cannot_use_stops_before_it_starts(capsys, argv, says):
     _exit2(capsys, argv, says)
+
+
+def test_an_unknown_name_in_an_empty_database_says_there_is_none_yet(capsys, tmp_path):
+    db = f"sqlite:///{tmp_path / 'empty.sqlite'}"
+    err = _exit2(capsys, ["episodes", "list", "--user", "nobody", "--db", db], "unknown user 'nobody'")
+    assert "(valid: none yet)" in err, err
+    says = "unknown account 'nobody' (valid: none yet)"
+    _exit2(capsys, ["accounts", "disable", "nobody", "--db", db], says)
