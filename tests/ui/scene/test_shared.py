@@ -71,6 +71,9 @@ def test_a_browser_that_joins_gets_the_scene_as_it_is_now_and_every_change_after
     wait_for(lambda: ("SceneNodeUpdateMessage", "/skeleton/joints") in person_messages(w_in), "a move")
     assert outsider.scene.get_handle_by_name("/person") is None
     assert person_messages(w_out) == [], "a browser not joined is sent nothing of the person"
+    with w_in._lock, w_out._lock:
+        lit = [{m["type"] for m in w.messages} for w in (w_in, w_out)]
+    assert "EnableLightsMessage" in lit[0] and "EnableLightsMessage" not in lit[1], "the lights too"
     assert shared.get_handle_by_name("/person/head").position == pytest.approx(head.position)
 
 
@@ -107,3 +110,16 @@ def test_removed_nodes_are_not_replayed_and_what_the_live_scene_does_not_draw_is
         path.visible = False
     with pytest.raises(AttributeError, match="add_transform_controls"):  # its drags are one browser's
         shared.add_transform_controls  # noqa: B018 - the attribute access is what is refused
+
+
+def test_a_trimesh_is_sent_to_every_member_as_one_glb(live):
+    import trimesh
+
+    _, shared, _, browse = live
+    (_, a), (_, b) = browse(), browse()
+    shared.join(a)
+    shared.add_mesh_trimesh("/robot/part", trimesh.creation.box((0.1, 0.2, 0.3)), position=(0.0, 0.0, 1.0))
+    shared.join(b)  # joins after: the same GLB, where it was put
+    glbs = [c.scene.get_handle_by_name("/robot/part") for c in (a, b)]
+    assert all(isinstance(h, viser.GlbHandle) for h in glbs)
+    assert glbs[0].glb_data == glbs[1].glb_data and tuple(glbs[1].position) == (0.0, 0.0, 1.0)
