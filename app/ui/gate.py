@@ -183,7 +183,9 @@ class Gate:
         assert p is not None
         b.client.scene.set_global_visibility(True)
         if self.live is not None and p.may(self.live_action):
-            self.live.join(b.client)  # the whole live scene now, and every change from now on
+            with self._lock:  # not for a browser that closed meanwhile (its leave came first)
+                if self._browsers.get(b.client.client_id) is b:
+                    self.live.join(b.client)  # the whole live scene now, and every change after
         allowed = [s for s in self.pages if p.may(s.action)]
         if not allowed:
             b.client.gui.reset()

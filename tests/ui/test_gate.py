@@ -326,3 +326,17 @@ def test_in_the_open_app_every_browser_sees_the_live_person_at_once(live_gate):
     (w1, b1), (w2, _) = browse(), browse()
     assert b1.login is None and b1.principal.username == "local"
     wait_for(lambda: "/person/head" in _created(w1) and _created(w1) == _created(w2), "both, no login")
+
+
+def test_a_browser_that_closed_before_its_login_finished_is_not_made_a_member(live_gate):
+    """Else the live scene would be drawn for a closed connection for as long as the app runs."""
+    from app.auth.policy import Principal
+
+    gate, _, browse, _ = live_gate()
+    w, b = browse()
+    wait_for(lambda: b.login is not None, "the login form")
+    w.close()
+    wait_for(lambda: b.client.client_id not in gate._browsers, "the gate to see it close")
+    b.principal = Principal("olly", "operator", b.address)
+    gate._enter(b)  # the login's answer, arriving after the close
+    assert b.client.client_id not in gate.live.member_ids
