@@ -208,6 +208,8 @@ class Gate:
 
     def _open(self, b: _Browser, name: str) -> None:
         with self._lock:
+            if self._browsers.get(b.client.client_id) is not b:
+                return  # closed meanwhile: its disconnect has closed what it had
             if b.page is not None and b.page_name == name:
                 return
             self._close_page(b)

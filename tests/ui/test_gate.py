@@ -328,7 +328,7 @@ def test_in_the_open_app_every_browser_sees_the_live_person_at_once(live_gate):
     wait_for(lambda: "/person/head" in _created(w1) and _created(w1) == _created(w2), "both, no login")
 
 
-def test_a_browser_that_closed_before_its_login_finished_is_not_made_a_member(live_gate):
+def test_a_browser_that_closed_before_its_login_finished_gets_no_live_scene_and_no_page(live_gate):
     """Else the live scene would be drawn for a closed connection for as long as the app runs."""
     from app.auth.policy import Principal
 
@@ -340,3 +340,4 @@ def test_a_browser_that_closed_before_its_login_finished_is_not_made_a_member(li
     b.principal = Principal("olly", "operator", b.address)
     gate._enter(b)  # the login's answer, arriving after the close
     assert b.client.client_id not in gate.live.member_ids
+    assert b.page is None, "nor is a page opened (the console would draw its panel for ever)"
