@@ -92,7 +92,7 @@ def _seed(db: str) -> str:
 
 
 def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(
-    chromium, tmp_path, live_app, live_args
+    chromium, tmp_path, live_app, live_args, wire_browser
 ):
     sync_api = pytest.importorskip("playwright.sync_api")
     args = live_args
@@ -101,6 +101,7 @@ def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(
     app = live_app("--port", str(free_port()), "--headless-seconds", "900", *args)
     try:
         url = app.url(timeout_s=90)
+        raw = wire_browser(int(url.rstrip("/").rsplit(":", 1)[1]))  # reaches the port, never logs in
         with sync_api.sync_playwright() as p:
             browser = connect(p, chromium)
             page = browser.new_context().new_page()
@@ -155,6 +156,9 @@ def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(
             # An operator logs in: the console, and the workspace read-only; an edit is refused.
             _login(page, "op", "operator-pass")
             _wait_text(page, "Start episode")
+            time.sleep(2.0)  # the live scene, drawn for the operator's browser meanwhile
+            with raw._lock:
+                raw_got = list(raw.messages)
             page.locator(
                 "xpath=//label[normalize-space()='Page']/ancestor::div[contains(@class,'mantine-Flex-root')][1]//input"
             ).first.click(timeout=LONG)
@@ -180,6 +184,10 @@ def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(
     assert "head.x > 0.900" in history and "head.x > 1.200" in history and "dr_lee" in history
     assert "op (operator) may not change a user's limits" in refused_text
     assert "Logged in as" not in locked_text
+    live = ("/person", "/skeleton", "/robot", "/grid", "/clearance", "/floor")
+    assert any(m["type"].startswith("Gui") for m in raw_got), "the raw client was connected (its login)"
+    sent = sorted({m["name"] for m in raw_got if str(m.get("name", "")).startswith(live)})
+    assert sent == [], "a client that never logged in was sent the live scene"
     engine = create_engine_for(db)
     with Session(engine) as s:
         events = [(e.action, e.who) for e in audit.events(s)]
