@@ -181,11 +181,12 @@ class Gate:
     def _enter(self, b: _Browser) -> None:
         p = b.principal
         assert p is not None
-        b.client.scene.set_global_visibility(True)
-        if self.live is not None and p.may(self.live_action):
-            with self._lock:  # not for a browser that closed meanwhile (its leave came first)
-                if self._browsers.get(b.client.client_id) is b:
-                    self.live.join(b.client)  # the whole live scene now, and every change after
+        with self._lock:
+            if self._browsers.get(b.client.client_id) is not b:
+                return  # closed meanwhile: its disconnect came first, nothing to show it
+            b.client.scene.set_global_visibility(True)
+            if self.live is not None and p.may(self.live_action):
+                self.live.join(b.client)  # the whole live scene now, and every change after
         allowed = [s for s in self.pages if p.may(s.action)]
         if not allowed:
             b.client.gui.reset()
