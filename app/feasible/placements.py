@@ -219,6 +219,7 @@ def part_values_at(
 
 
 VISIBILITY_MARGIN = 0.1  # [m] inside the tracker's range, for noise and small moves
+BLAS_ROWS = 20_000  # points moved into the camera frame at a time (see visible_mask)
 
 
 def visible_mask(
@@ -246,7 +247,11 @@ def visible_mask(
         ],
         axis=-1,
     )
-    cam_pts = cam.to_camera_points(world.reshape(-1, 3)).reshape(world.shape)
+    flat = world.reshape(-1, 3)
+    # In pieces: OpenBLAS runs a product of more than ~260k multiply-adds in threads that then
+    # spin for a while, 5x the CPU of the work on two shared cores; the same values either way.
+    pieces = [cam.to_camera_points(flat[k : k + BLAS_ROWS]) for k in range(0, len(flat), BLAS_ROWS)]
+    cam_pts = np.concatenate(pieces).reshape(world.shape)
     z = cam_pts[..., 2]
     lateral = np.abs(cam_pts[..., :2]).max(axis=-1)
     lo, hi = rng.camera_depth
@@ -339,7 +344,10 @@ class _PlacementChecker:
     shoulder than the arm reaches fail as the IK's own precheck would (:meth:`IKSolver.solve`);
     and the home configuration is proven clear of the person at most placements from the
     spheres covering the arm (:mod:`app.robot.arm_spheres`) and the distance to the nearest
-    voxel of the grid, coal being asked only where the proof fails.
+    voxel of the grid, coal being asked only where the proof fails. The second arm's checker
+    copies the first's placement of the person, and each checker asks first about the pair that
+    collided last (``contact_first``: the IK's swivelled retries keep the gripper where it hit
+    the person). Each of these gives the answers of the plain check (tests).
     """
 
     def __init__(
@@ -361,6 +369,7 @@ class _PlacementChecker:
         self.home = {arm: baxter.arm(arm).home for arm in ("left", "right")}
         for arm in sorted({g.arm for g in template.goals}):
             c = CollisionChecker(baxter, arm)
+            c.contact_first = True  # the IK's swivelled retries: the gripper stays where it hit the person
             c.set_environment(grid, Pose())
             self.checkers[arm] = c
             self.quick[arm] = IKSolver(
@@ -437,12 +446,25 @@ class _PlacementChecker:
         x, y, yaw = (self.placements[which, k : k + 1] for k in range(3))
         cy, sy = np.cos(yaw), np.sin(yaw)
         dx, dy = world[:, 0] - x, world[:, 1] - y  # (M, K): into the person frame
-        person = np.stack([cy * dx + sy * dy, -sy * dx + cy * dy, np.broadcast_to(world[:, 2], dx.shape)], -1)
+        px, py, pz = cy * dx + sy * dy, -sy * dx + cy * dy, np.broadcast_to(world[:, 2], dx.shape)
         need = spheres.radii + grid.resolution * (0.5 * np.sqrt(3.0) + 1.0)
-        tree = cKDTree(surface_voxels(grid.points, grid.resolution))  # the octree's own voxels
-        dist, _ = tree.query(person.reshape(-1, 3), distance_upper_bound=float(need.max()) + 1e-6)
+        voxels = surface_voxels(grid.points, grid.resolution)  # the octree's own voxels
+        # A centre farther than ``need`` from the voxels' bounding box is farther from every voxel:
+        # only the others are asked of the tree (the same answers, a fraction of the queries).
+        lo, hi = voxels.min(axis=0), voxels.max(axis=0)
+        gap2 = np.zeros(dx.shape)
+        for k, p in enumerate((px, py, pz)):
+            g = np.maximum(np.maximum(lo[k] - p, p - hi[k]), 0.0)
+            gap2 += g * g
+        near = np.flatnonzero((gap2 <= need * need).ravel())
+        dist = np.full(dx.shape, np.inf)
+        if len(near):
+            tree = cKDTree(voxels)
+            bound = float(need.max()) + 1e-6
+            person = np.stack([a.ravel()[near] for a in (px, py, pz)], -1)
+            dist.ravel()[near], _ = tree.query(person, distance_upper_bound=bound)
         out = np.zeros(len(self.placements), dtype=bool)
-        out[which] = (dist.reshape(dx.shape) > need).all(axis=1)
+        out[which] = (dist > need).all(axis=1)
         return out
 
     def _home_valid(self, arm: str, i: int) -> bool:
@@ -459,8 +481,13 @@ class _PlacementChecker:
             return False
         x, y, yaw = self.placements[i]
         T = Pose(np.array([x, y, 0.0]), quat_from_yaw(yaw))
+        first: CollisionChecker | None = None
         for arm, c in self.checkers.items():
-            c.set_environment_pose(T)
+            if first is None:
+                c.set_environment_pose(T)
+                first = c
+            else:  # the same grid in both arms' checkers: its placement copied
+                c.set_environment_pose_from(first)
             if not self._home_valid(arm, i):  # the arm could not even start: the person is in it
                 return False
         solvers = self.thorough if thorough else self.quick
@@ -496,14 +523,14 @@ class _PlacementChecker:
 
 
 def _neighbours(i: int, shape: tuple[int, int, int]) -> list[int]:
-    idx = np.unravel_index(i, shape)
+    """Cell i's lattice neighbours: along x, y, yaw in turn, the lower one first (no wrap)."""
+    nx, ny, nyaw = shape
     out = []
-    for axis in range(3):
-        for d in (-1, 1):
-            j = list(idx)
-            j[axis] += d
-            if 0 <= j[axis] < shape[axis]:
-                out.append(int(np.ravel_multi_index(j, shape)))
+    for k, n, stride in ((i // (ny * nyaw), nx, ny * nyaw), (i // nyaw % ny, ny, nyaw), (i % nyaw, nyaw, 1)):
+        if k > 0:
+            out.append(i - stride)
+        if k < n - 1:
+            out.append(i + stride)
     return out
 
 
