@@ -181,9 +181,12 @@ class Gate:
     def _enter(self, b: _Browser) -> None:
         p = b.principal
         assert p is not None
-        b.client.scene.set_global_visibility(True)
-        if self.live is not None and p.may(self.live_action):
-            self.live.join(b.client)  # the whole live scene now, and every change from now on
+        with self._lock:
+            if self._browsers.get(b.client.client_id) is not b:
+                return  # closed meanwhile: its disconnect came first, nothing to show it
+            b.client.scene.set_global_visibility(True)
+            if self.live is not None and p.may(self.live_action):
+                self.live.join(b.client)  # the whole live scene now, and every change after
         allowed = [s for s in self.pages if p.may(s.action)]
         if not allowed:
             b.client.gui.reset()
@@ -206,6 +209,8 @@ class Gate:
 
     def _open(self, b: _Browser, name: str) -> None:
         with self._lock:
+            if self._browsers.get(b.client.client_id) is not b:
+                return  # closed meanwhile: its disconnect has closed what it had
             if b.page is not None and b.page_name == name:
                 return
             self._close_page(b)
