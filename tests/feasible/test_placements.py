@@ -99,15 +99,10 @@ def test_implausible_body_height_is_refused():
         feasible_set("hat", BodySize(0.1, False), SMALL)
 
 
-@pytest.mark.slow
-def test_placements_of_p_are_served_by_the_planner_for_a_seated_sleeve(cache):
-    """P and the planner share one collision model: where P says yes, a plan exists.
-
-    (P once used a thinner person than the planner, whose grid is padded by a
-    voxel: the seated sleeve's P had 2000 placements and the planner served
-    none of them.)
-    """
-    from app.experiments.cli import COARSE
+def _assert_seated_sleeve_served(P, indices, body: BodySize) -> None:
+    """The planner serves every goal of the seated sleeve at each of P's placements ``indices``."""
+    from app.body.capsules import skeleton_grid
+    from app.body.person import wheelchair
     from app.feasible.placements import posture_arms
     from app.planning.planner import Planner
     from app.planning.types import PlanRequest
@@ -115,18 +110,11 @@ def test_placements_of_p_are_served_by_the_planner_for_a_seated_sleeve(cache):
     from app.tasks.loader import load_template
     from app.tasks.template import instantiate
 
-    body = BodySize(1.6, True)
-    P = feasible_set("jacket_sleeve", body, COARSE, show_progress=False)
-    assert P.feasible.sum() >= 3
-    baxter = default_baxter()
-    planner = Planner(baxter)
     template = load_template("jacket_sleeve")
     person = PersonModel(body.height_m, True)
-    from app.body.capsules import skeleton_grid
-    from app.body.person import wheelchair
-
-    rng = np.random.default_rng(0)
-    for i in rng.choice(np.flatnonzero(P.feasible), 3, replace=False):
+    baxter = default_baxter()
+    planner = Planner(baxter)
+    for i in indices:
         pl = Placement(*P.placements[i])
         joints = person.skeleton(pl, *posture_arms(template, True))
         grid = skeleton_grid(joints, 0.02, boxes=wheelchair().boxes, box_frame=pl)
@@ -135,6 +123,21 @@ def test_placements_of_p_are_served_by_the_planner_for_a_seated_sleeve(cache):
             res = planner.plan(PlanRequest(goal.arm, q, goal, grid, seed=1, time_budget_s=0.5))
             assert res.ok, f"placement {P.placements[i]}: {goal.name}: {res.reason}"
             q = res.path[-1]
+
+
+@pytest.mark.slow
+def test_placements_of_p_are_served_by_the_planner_for_a_seated_sleeve(cache):
+    """P and the planner share one collision model: where P says yes, a plan exists.
+
+    (P once used a thinner person than the planner, whose grid is padded by a
+    voxel: the seated sleeve's P had 2000 placements and the planner served
+    none of them.)
+    """
+    body = BodySize(1.6, True)
+    P = feasible_set("jacket_sleeve", body, COARSE, show_progress=False)
+    assert P.feasible.sum() >= 3
+    rng = np.random.default_rng(0)
+    _assert_seated_sleeve_served(P, rng.choice(np.flatnonzero(P.feasible), 3, replace=False), body)
 
 
 @pytest.mark.slow
@@ -147,14 +150,7 @@ def test_the_tall_seated_person_can_be_served_the_sleeve_facing_the_robot():
     found (models/tasks/jacket_sleeve.toml). Where P says yes facing the robot, the planner
     serves every goal.
     """
-    from app.body.capsules import skeleton_grid
-    from app.body.person import wheelchair
-    from app.feasible.placements import neighbour_counts, posture_arms
-    from app.planning.planner import Planner
-    from app.planning.types import PlanRequest
-    from app.robot.model import default_baxter
-    from app.tasks.loader import load_template
-    from app.tasks.template import instantiate
+    from app.feasible.placements import neighbour_counts
 
     body = BodySize(1.85, True)
     P = feasible_set("jacket_sleeve", body, show_progress=False)  # the default lattice, as the engine's
@@ -162,16 +158,4 @@ def test_the_tall_seated_person_can_be_served_the_sleeve_facing_the_robot():
     x_axis = np.abs(P.placements[:, 1]) < 0.06  # in front of the robot, facing it
     facing = P.feasible & (nb >= 5) & (np.abs(P.placements[:, 2]) < 1e-9) & x_axis
     assert facing.any(), "no placement facing the robot in front of it: the person must turn as well"
-    template = load_template("jacket_sleeve")
-    person = PersonModel(body.height_m, True)
-    baxter = default_baxter()
-    planner = Planner(baxter)
-    for i in np.flatnonzero(facing):
-        pl = Placement(*P.placements[i])
-        joints = person.skeleton(pl, *posture_arms(template, True))
-        grid = skeleton_grid(joints, 0.02, boxes=wheelchair().boxes, box_frame=pl)
-        q = baxter.arm("right").home
-        for goal in instantiate(template, body_state(SkeletonFrame(0.0, joints))):
-            res = planner.plan(PlanRequest(goal.arm, q, goal, grid, seed=1, time_budget_s=0.5))
-            assert res.ok, f"placement {P.placements[i]}: {goal.name}: {res.reason}"
-            q = res.path[-1]
+    _assert_seated_sleeve_served(P, np.flatnonzero(facing), body)

@@ -36,6 +36,15 @@ class _Page:
         pass
 
 
+def _browse(gate, server, wire_browser):
+    """A new browser on the gate's server: (its wire, the gate's record of it)."""
+    before = set(gate._browsers)
+    w = wire_browser(server.get_port())
+    wait_for(lambda: set(gate._browsers) - before, "the gate to see the browser")
+    (cid,) = set(gate._browsers) - before
+    return w, gate._browsers[cid]
+
+
 @pytest.fixture
 def app(tmp_path, wire_browser):
     engine = create_engine_for(f"sqlite:///{tmp_path / 'gate.sqlite'}")
@@ -53,14 +62,7 @@ def app(tmp_path, wire_browser):
     ]
     gate = Gate(server, auth, pages)
 
-    def browse():
-        before = set(gate._browsers)
-        w = wire_browser(server.get_port())
-        wait_for(lambda: set(gate._browsers) - before, "the gate to see the browser")
-        (cid,) = set(gate._browsers) - before
-        return w, gate._browsers[cid]
-
-    yield engine, clock, gate, browse, opened
+    yield engine, clock, gate, lambda: _browse(gate, server, wire_browser), opened
     server.stop()
 
 
@@ -230,14 +232,7 @@ def live_gate(tmp_path, wire_browser):
         auth = AuthService(engine, now=lambda: clock["now"])
         gate = Gate(server, auth, pages, live, live_action)
 
-        def browse():
-            before = set(gate._browsers)
-            w = wire_browser(server.get_port())
-            wait_for(lambda: set(gate._browsers) - before, "the gate to see the browser")
-            (cid,) = set(gate._browsers) - before
-            return w, gate._browsers[cid]
-
-        return gate, view, browse, clock
+        return gate, view, lambda: _browse(gate, server, wire_browser), clock
 
     yield make
     for server in servers:
