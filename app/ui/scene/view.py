@@ -147,18 +147,18 @@ class CapsuleFigure:
         body = capsule_body(joints, margin=0.0)
         lengths = np.linalg.norm(body.p1 - body.p0, axis=1)
         shape = np.column_stack([lengths, body.radius])
+        ends = np.stack([body.p0, body.p1], axis=1)  # (M, 2, 3) each capsule's ends now
         old = self._shape
         if old is None or old.shape != shape.shape or self._colour != tuple(colour):
             self.remove()
             self._frame = self.scene.add_frame(self.root, show_axes=False)
             old, self._nodes = None, [None] * len(body.names)
             self._shape, self._colour = shape.copy(), tuple(colour)
-            self._ends = np.stack([body.p0, body.p1], axis=1)
+            self._ends = ends.copy()
         drawn, sent, root = self._shape, self._ends, self._frame
         assert drawn is not None and sent is not None and root is not None  # set here or by an earlier draw
         position, q = (np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])) if frame is None else frame
         root.position, root.wxyz = position, q  # sent only when it moved
-        ends = np.stack([body.p0, body.p1], axis=1)
         still = np.all(np.linalg.norm(ends - sent, axis=2) < STILL_M, axis=1)
         for i, name in enumerate(body.names):
             node = self._nodes[i]
