@@ -1,7 +1,7 @@
 """Draws the session's snapshots: the shared scene once for every browser, then each browser's panel.
 
 Only what changed is sent: the robot's joints every draw, the person when a
-joint moved more than ``PERSON_REDRAW_M``, the grid, goals, path and
+joint moved more than ``PERSON_REDRAW_M`` (:mod:`app.ui.scene.shown`), the grid, goals, path and
 constraints when the snapshot holds new ones.
 """
 
@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Literal, TypeVar, cast
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import viser
@@ -22,6 +21,7 @@ from app.ui.operator.panel import OperatorPanel
 from app.ui.scene import SceneView
 from app.ui.scene.clearance import ClearanceFigure, nearest_clearance, zone
 from app.ui.scene.paths import gripper_path
+from app.ui.scene.shown import Shown, same_pose
 from app.ui.widgets.algorithms import algorithms_html
 from app.ui.widgets.text import (
     constraints_markdown,
@@ -36,11 +36,8 @@ if TYPE_CHECKING:
     from app.engine.safety import ArmClearance
     from app.robot.model import BaxterModel
 
-T = TypeVar("T")
-_UNSET = object()
 GRID_COLOUR = (255, 150, 70)
 GRID_POINT_SCALE = 0.18  # small points: the tracked person stays visible inside the grid
-PERSON_REDRAW_M = 0.015  # [m] a joint moved this far since the person was drawn: draw again
 NOTICE_COLOURS: dict[str, Literal["red", "yellow", "blue"]] = {
     "error": "red",
     "warning": "yellow",
@@ -50,19 +47,12 @@ LOADING_S = 3.0  # [s] after a browser connects it is still loading Baxter's mes
 LOADING_HZ = 2.0  # [1/s] ... and the scene is drawn this often meanwhile (see OperatorView.period)
 
 
-def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
-    """Tracker noise and sway are not worth a new mesh; a move is."""
-    if a is None or b is None:
-        return a is b
-    return bool(np.max(np.abs(a - b)) < PERSON_REDRAW_M)
-
-
 class OperatorView:
     """Turns :class:`SessionState` values into viser updates (call :meth:`draw` from one thread)."""
 
     def __init__(self, server: viser.ViserServer, scene: SceneView, baxter: BaxterModel) -> None:
         self.server, self.scene, self.baxter = server, scene, baxter
-        self._shown: dict[str, object] = {}
+        self._shown = Shown()
         self._panels: dict[int, tuple[viser.ClientHandle, OperatorPanel]] = {}
         self._notice_seen: dict[int, int] = {}
         self._lock = threading.Lock()
@@ -103,13 +93,6 @@ class OperatorView:
 
     # --- drawing ---------------------------------------------------------------------------
 
-    def _changed(self, key: str, value: T, same: Callable[[T, T], bool] | None = None) -> bool:
-        old = self._shown.get(key, _UNSET)
-        if old is not _UNSET and (old is value if same is None else same(cast(T, old), value)):
-            return False
-        self._shown[key] = value
-        return True
-
     def draw(self, state: SessionState) -> None:
         with self.server.atomic():
             self._draw_scene(state)
@@ -123,33 +106,35 @@ class OperatorView:
         sc, s = self.scene, state.snapshot
         if s.q:
             sc.set_robot(s.q)
-        if self._changed("person", s.skeleton, _same_pose):
+        if self._shown.changed("person", s.skeleton, same_pose):
             sc.set_person(s.skeleton)  # a new mesh: costly in the browser, so only for real moves
-        if self._changed("skeleton", (s.skeleton, s.tracking), lambda a, b: a[1] == b[1] and a[0] is b[0]):
+        if self._shown.changed(
+            "skeleton", (s.skeleton, s.tracking), lambda a, b: a[1] == b[1] and a[0] is b[0]
+        ):
             sc.set_skeleton(s.skeleton, s.tracking)
         ghost = None
         if s.placement is not None and s.skeleton is not None and not s.done:
             ghost = (s.placement, np.round(s.skeleton, 2).tobytes())
-        if self._changed("ghost", ghost, lambda a, b: a == b):
+        if self._shown.changed("ghost", ghost, lambda a, b: a == b):
             sc.set_ghost(None if ghost is None else s.skeleton, None if ghost is None else ghost[0])
         panels = self.panels
         show_p = bool(panels[0].show_placements.value) if panels else False
         p = s.feasible  # P as the episode's record has it (replay draws the same)
-        if self._changed("placements", (id(p), show_p), lambda a, b: a == b):
+        if self._shown.changed("placements", (id(p), show_p), lambda a, b: a == b):
             sc.set_placements(None if p is None or not show_p else p)
         if panels:
             sc.grid_visible = bool(panels[0].show_grid.value)
-        if self._changed("grid", s.grid):
+        if self._shown.changed("grid", s.grid):
             sc.set_grid(s.grid, GRID_COLOUR, GRID_POINT_SCALE)
-        if self._changed("goals", s.goals):
+        if self._shown.changed("goals", s.goals):
             sc.set_goals(s.goals)
-        if self._changed("path", s.path):
+        if self._shown.changed("path", s.path):
             path = s.path
             sc.set_path(None if path is None else gripper_path(self.baxter, path.arm, path.trajectory))
         active = tuple(s.is_active(c) for c in s.constraints)
         texts = tuple(f"{c.text} {c.confidence():.2f}" for c in s.constraints)
         anchors_at = None if s.skeleton is None else np.round(s.skeleton[0], 1).tobytes()
-        if self._changed("constraints", (texts, active, anchors_at), lambda a, b: a == b):
+        if self._shown.changed("constraints", (texts, active, anchors_at), lambda a, b: a == b):
             sc.set_constraints(s.constraints, active=active)
         self._draw_clearance(s)
         self._image = sc.set_screen(s.screen)

@@ -17,7 +17,7 @@ import math
 import threading
 import time
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Literal, TypeVar, cast
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import viser
@@ -29,6 +29,7 @@ from app.snapshot import ARMS, Snapshot
 from app.storage.episode_list import EpisodeSummary
 from app.ui.scene import SceneView
 from app.ui.scene.paths import gripper_path
+from app.ui.scene.shown import Shown, same_pose
 from app.ui.scene.view import SceneTarget
 from app.ui.widgets.algorithms import algorithms_html
 from app.ui.widgets.inputs import set_value
@@ -38,7 +39,6 @@ if TYPE_CHECKING:
     from app.auth.policy import Principal
     from app.robot.model import BaxterModel
 
-T = TypeVar("T")
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x", "8x")
 PLAY_HZ = 10.0  # [1/s] timeline steps while playing
@@ -46,7 +46,6 @@ ANY = "(any)"
 LIST_ROWS = 25  # episodes shown in the list
 PREVIEW_WIDTH = 512  # [px] Baxter's screen in the panel
 GRID_COLOUR = (255, 150, 70)
-PERSON_REDRAW_M = 0.015  # [m]
 
 
 def episode_label(e: EpisodeSummary) -> str:
@@ -90,7 +89,7 @@ class ReplayPlayer:
         self.playing = False
         self.speed = 1.0
         self._lock = threading.RLock()
-        self._shown: dict[str, object] = {}
+        self._shown = Shown()
         self._stop = threading.Event()
         self._setting_slider = False
         gui = client.gui
@@ -285,13 +284,6 @@ class ReplayPlayer:
 
     # --- drawing ---------------------------------------------------------------------------
 
-    def _changed(self, key: str, value: T, same: Callable[[T, T], bool] | None = None) -> bool:
-        old = self._shown.get(key, self)
-        if old is not self and (old is value if same is None else same(cast(T, old), value)):
-            return False
-        self._shown[key] = value
-        return True
-
     def _draw(self) -> None:
         r = self.replay
         assert r is not None
@@ -303,13 +295,13 @@ class ReplayPlayer:
             f"**{self.t:.1f} s** of {r.duration:.1f} s · phase {s.phase.replace('_', ' ') or '-'} · "
             f"line {s.line or '-'} · requests {s.requests} · tracking {s.tracking}{_safety_words(s)}"
         )
-        if image is not None and self._changed("screen", s.screen.text):
+        if image is not None and self._shown.changed("screen", s.screen.text):
             step = max(1, image.shape[1] // PREVIEW_WIDTH)
             self.screen_image.image = np.ascontiguousarray(image[::step, ::step])
             self.screen_text.content = f'Screen: "{s.screen.text}"' if s.screen.text else "Screen: (blank)"
         last = "" if s.last_event is None else describe_event(s.last_event)
         html = algorithms_html(s.line, last)
-        if self._changed("algorithms", html, lambda a, b: a == b):
+        if self._shown.changed("algorithms", html, lambda a, b: a == b):
             self.algorithms.content = html
         self.constraints.content = constraints_markdown(s)
         self.recent.content = events_markdown(s.recent)
@@ -319,16 +311,16 @@ class ReplayPlayer:
         with self.client.atomic():
             if s.q:
                 sc.set_robot(s.q)
-            if self._changed("person", s.skeleton, _same_pose):
+            if self._shown.changed("person", s.skeleton, same_pose):
                 sc.set_person(s.skeleton)
-            if self._changed("grid", s.grid):
+            if self._shown.changed("grid", s.grid):
                 sc.set_grid(s.grid, GRID_COLOUR, 0.18)
-            if self._changed("goals", s.goals):
+            if self._shown.changed("goals", s.goals):
                 sc.set_goals(s.goals)
-            if self._changed("path", s.path):
+            if self._shown.changed("path", s.path):
                 p = s.path
                 sc.set_path(None if p is None else gripper_path(sc_baxter(), p.arm, p.trajectory))
-            if self._changed("constraints", tuple(c.text for c in s.constraints), lambda a, b: a == b):
+            if self._shown.changed("constraints", tuple(c.text for c in s.constraints), lambda a, b: a == b):
                 sc.set_constraints(s.constraints)
             return sc.set_screen(s.screen.text)
 
@@ -341,12 +333,6 @@ def _safety_words(s: Snapshot) -> str:
         if m.moving(s.t) and m.scale < 0.995
     ]
     return "  \n**safety: " + ", ".join(words) + "**" if words else ""
-
-
-def _same_pose(a: np.ndarray | None, b: np.ndarray | None) -> bool:
-    if a is None or b is None:
-        return a is b
-    return bool(np.max(np.abs(a - b)) < PERSON_REDRAW_M)
 
 
 def sc_baxter() -> BaxterModel:
