@@ -319,7 +319,7 @@ class Stillness:
             np.array([m.lead_s - moves[i].lead_s for i, m in chans]) + self.s.match_settled_s
         )
         # the prior per channel: the part's, scaled by how much noisier the channel's output is
-        gain = np.array([_output_sd(m, self.s.match_history_s, fps) for _, m in chans])
+        gain = np.array([_output_sd(h, m.tau_s, fps) for h, (_, m) in zip(hs, chans, strict=True)])
         self._prior_match = np.array(self.s.prior_sigma_match_m, dtype=float)[self._c_part] * (
             gain / gain[self._c_part]
         )
@@ -604,8 +604,7 @@ def matched_filter(move: MatchedMove, history_s: float, fps: float) -> np.ndarra
     n_lead = max(1, round(move.lead_s * fps))
     n = round(history_s * fps) + n_lead
     k = np.arange(n)
-    a = math.exp(-1.0 / (fps * move.tau_s))
-    cov = a ** np.abs(k[:, None] - k[None, :])
+    cov = _ar1_cov(n, move.tau_s, fps)
     u = np.clip((k - (n - n_lead)) / n_move, 0.0, 1.0)
     m = u**3 * (10 - 15 * u + 6 * u * u)  # minimum jerk, 0 before the move, 1 after
     ci_m, ci_1 = np.linalg.solve(cov, m), np.linalg.solve(cov, np.ones(n))
@@ -613,9 +612,14 @@ def matched_filter(move: MatchedMove, history_s: float, fps: float) -> np.ndarra
     return h / float(h @ m)
 
 
-def _output_sd(move: MatchedMove, history_s: float, fps: float) -> float:
-    """The sd of the matched filter's output in its own noise model, per unit of the noise's sd."""
-    h = matched_filter(move, history_s, fps)
-    k = np.arange(len(h))
-    cov = math.exp(-1.0 / (fps * move.tau_s)) ** np.abs(k[:, None] - k[None, :])
-    return float(np.sqrt(h @ cov @ h))
+def _ar1_cov(n: int, tau_s: float, fps: float) -> np.ndarray:
+    """The correlation of ``n`` samples of first-order autoregressive noise of correlation time ``tau_s``."""
+    k = np.arange(n)
+    cov: np.ndarray = math.exp(-1.0 / (fps * tau_s)) ** np.abs(k[:, None] - k[None, :])
+    return cov
+
+
+def _output_sd(h: np.ndarray, tau_s: float, fps: float) -> float:
+    """The sd of the output of the matched filter ``h`` in its own noise model (correlation time
+    ``tau_s``), per unit of the noise's sd."""
+    return float(np.sqrt(h @ _ar1_cov(len(h), tau_s, fps) @ h))
