@@ -279,7 +279,7 @@ class Stillness:
         self.fps = fps
         self._cap = int(math.ceil(max(self.s.gamma_s, 1.0) * fps * 2)) + 4
         n_hist = int(math.ceil(self.s.history_s * fps / self.s.sample_every))
-        # |change| over gamma (filtered), onset lag (relative), angle, gamma (raw); |matched output|
+        # |change| over gamma (filtered), onset lag (relative), angle, gamma (raw)
         self._hist = np.zeros((n_hist, 4, _NP, 3))
         self._n_hist = 0
         self._min_hist = int(self.s.min_history_s * fps / self.s.sample_every)
@@ -308,13 +308,13 @@ class Stillness:
         self._match_k_measured = np.array([m.k for _, m in chans])
         self._match_k_prior = np.array([m.k if m.k_prior is None else m.k_prior for _, m in chans])
         self._match_min = np.array([m.min_m for _, m in chans])
-        # a late channel's window reaches further back: the part must have been stopped that much longer
         # the two arms' channels of each filter, whose floor is measured together
         self._arm_pairs = [
             np.array([c, c + 1])
             for c in range(len(chans) - 1)
             if (self._c_part[c], self._c_part[c + 1]) == tuple(_ARMS)
         ]
+        # a late channel's window reaches further back: the part must have been stopped that much longer
         self._match_settled = (
             np.array([m.lead_s - moves[i].lead_s for i, m in chans]) + self.s.match_settled_s
         )
