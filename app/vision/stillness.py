@@ -227,11 +227,6 @@ class StillnessSettings:
     prior_sigma_match_m: tuple[float, ...] = (0.0026, 0.005, 0.006, 0.006)
     """The matched test's floor [m] per part before it is measured (the shipped 6 mm tracker's)."""
 
-    def matched_moves(self) -> tuple[MatchedMove, ...]:
-        """The matched test's move per part, BODY_PARTS order."""
-        by_part = {"head": self.match_head, "torso": self.match_trunk}
-        return tuple(by_part.get(p, self.match_arm) for p in BODY_PARTS)
-
     early_s: float = 0.5
     """From this much stream [s] the prior is scaled by the measured frame-to-frame jitter."""
     prior_jitter_m: float = 0.0024
@@ -255,6 +250,11 @@ class StillnessSettings:
     """Frames between noise-floor samples."""
     max_gap_s: float = 0.2
     """A longer gap between frames restarts the lags (no change is measured across a dropout)."""
+
+    def matched_moves(self) -> tuple[MatchedMove, ...]:
+        """The matched test's move per part, BODY_PARTS order."""
+        by_part = {"head": self.match_head, "torso": self.match_trunk}
+        return tuple(by_part.get(p, self.match_arm) for p in BODY_PARTS)
 
 
 @dataclass(frozen=True)
