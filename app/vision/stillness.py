@@ -227,11 +227,6 @@ class StillnessSettings:
     prior_sigma_match_m: tuple[float, ...] = (0.0026, 0.005, 0.006, 0.006)
     """The matched test's floor [m] per part before it is measured (the shipped 6 mm tracker's)."""
 
-    def matched_moves(self) -> tuple[MatchedMove, ...]:
-        """The matched test's move per part, BODY_PARTS order."""
-        by_part = {"head": self.match_head, "torso": self.match_trunk}
-        return tuple(by_part.get(p, self.match_arm) for p in BODY_PARTS)
-
     early_s: float = 0.5
     """From this much stream [s] the prior is scaled by the measured frame-to-frame jitter."""
     prior_jitter_m: float = 0.0024
@@ -256,6 +251,11 @@ class StillnessSettings:
     max_gap_s: float = 0.2
     """A longer gap between frames restarts the lags (no change is measured across a dropout)."""
 
+    def matched_moves(self) -> tuple[MatchedMove, ...]:
+        """The matched test's move per part, BODY_PARTS order."""
+        by_part = {"head": self.match_head, "torso": self.match_trunk}
+        return tuple(by_part.get(p, self.match_arm) for p in BODY_PARTS)
+
 
 @dataclass(frozen=True)
 class PreMotion:
@@ -279,7 +279,7 @@ class Stillness:
         self.fps = fps
         self._cap = int(math.ceil(max(self.s.gamma_s, 1.0) * fps * 2)) + 4
         n_hist = int(math.ceil(self.s.history_s * fps / self.s.sample_every))
-        # |change| over gamma (filtered), onset lag (relative), angle, gamma (raw); |matched output|
+        # |change| over gamma (filtered), onset lag (relative), angle, gamma (raw)
         self._hist = np.zeros((n_hist, 4, _NP, 3))
         self._n_hist = 0
         self._min_hist = int(self.s.min_history_s * fps / self.s.sample_every)
@@ -308,18 +308,18 @@ class Stillness:
         self._match_k_measured = np.array([m.k for _, m in chans])
         self._match_k_prior = np.array([m.k if m.k_prior is None else m.k_prior for _, m in chans])
         self._match_min = np.array([m.min_m for _, m in chans])
-        # a late channel's window reaches further back: the part must have been stopped that much longer
         # the two arms' channels of each filter, whose floor is measured together
         self._arm_pairs = [
             np.array([c, c + 1])
             for c in range(len(chans) - 1)
             if (self._c_part[c], self._c_part[c + 1]) == tuple(_ARMS)
         ]
+        # a late channel's window reaches further back: the part must have been stopped that much longer
         self._match_settled = (
             np.array([m.lead_s - moves[i].lead_s for i, m in chans]) + self.s.match_settled_s
         )
         # the prior per channel: the part's, scaled by how much noisier the channel's output is
-        gain = np.array([_output_sd(m, self.s.match_history_s, fps) for _, m in chans])
+        gain = np.array([_output_sd(h, m.tau_s, fps) for h, (_, m) in zip(hs, chans, strict=True)])
         self._prior_match = np.array(self.s.prior_sigma_match_m, dtype=float)[self._c_part] * (
             gain / gain[self._c_part]
         )
@@ -604,8 +604,7 @@ def matched_filter(move: MatchedMove, history_s: float, fps: float) -> np.ndarra
     n_lead = max(1, round(move.lead_s * fps))
     n = round(history_s * fps) + n_lead
     k = np.arange(n)
-    a = math.exp(-1.0 / (fps * move.tau_s))
-    cov = a ** np.abs(k[:, None] - k[None, :])
+    cov = _ar1_cov(n, move.tau_s, fps)
     u = np.clip((k - (n - n_lead)) / n_move, 0.0, 1.0)
     m = u**3 * (10 - 15 * u + 6 * u * u)  # minimum jerk, 0 before the move, 1 after
     ci_m, ci_1 = np.linalg.solve(cov, m), np.linalg.solve(cov, np.ones(n))
@@ -613,9 +612,14 @@ def matched_filter(move: MatchedMove, history_s: float, fps: float) -> np.ndarra
     return h / float(h @ m)
 
 
-def _output_sd(move: MatchedMove, history_s: float, fps: float) -> float:
-    """The sd of the matched filter's output in its own noise model, per unit of the noise's sd."""
-    h = matched_filter(move, history_s, fps)
-    k = np.arange(len(h))
-    cov = math.exp(-1.0 / (fps * move.tau_s)) ** np.abs(k[:, None] - k[None, :])
-    return float(np.sqrt(h @ cov @ h))
+def _ar1_cov(n: int, tau_s: float, fps: float) -> np.ndarray:
+    """The correlation of ``n`` samples of first-order autoregressive noise of correlation time ``tau_s``."""
+    k = np.arange(n)
+    cov: np.ndarray = math.exp(-1.0 / (fps * tau_s)) ** np.abs(k[:, None] - k[None, :])
+    return cov
+
+
+def _output_sd(h: np.ndarray, tau_s: float, fps: float) -> float:
+    """The sd of the output of the matched filter ``h`` in its own noise model (correlation time
+    ``tau_s``), per unit of the noise's sd."""
+    return float(np.sqrt(h @ _ar1_cov(len(h), tau_s, fps) @ h))
