@@ -322,8 +322,7 @@ class IKSolver:
         """
         if self.table is None or self.settings.table_seeds <= 0:
             return None
-        k = min(self.settings.table_seeds, FIRST_TABLE_QUERY)
-        return self.kernel.first_from_table(self.table, k, target, hint)
+        return self.kernel.first_from_table(self.table, target, hint)
 
     def _hint(self, q_hint: np.ndarray, slot: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The hint within the limits and its gripper's seed features, remembered per slot.

@@ -93,13 +93,13 @@ class NewtonKernel:
         return q, ok, it
 
     def first_from_table(
-        self, table: SeedTable, k: int, t: Target, hint: tuple[np.ndarray, np.ndarray] | None
+        self, table: SeedTable, t: Target, hint: tuple[np.ndarray, np.ndarray] | None
     ) -> tuple[np.ndarray, bool, int]:
         """One attempt from the hint or the table's nearest seed, whichever is nearer the goal.
 
         The rule of ``IKSolver._seeds`` for its first seed (the hint when its features are no
-        farther from the goal's than the nearest table entry; ``k``, the generator's first query,
-        does not change which: only the nearest is looked for, within the hint's distance), the seed
+        farther from the goal's than the nearest table entry; the generator's first query fetches
+        more, but only the nearest decides: it is looked for within the hint's distance), the seed
         lookup (:mod:`app.robot.seed_tree`) and :meth:`run` in one compiled call: a solve that
         ends with its first attempt pays one call instead of a dozen numpy ones.
         """

@@ -147,13 +147,14 @@ def test_lattice_neighbours_by_index_arithmetic_are_those_of_unravelled_indices(
         assert _neighbours(i, shape) == expected  # the order too: a frontier cell's hint is its first
 
 
-def _reference_first_attempt(kernel, table, k, target, hint):
-    """The IK's first attempt as before its seed search was bounded: the k nearest table seeds,
-    the hint when it is no farther than the nearest, one Newton run from it."""
+def _reference_first_attempt(kernel, table, target, hint):
+    """The IK's first attempt as before its seed search was bounded: the generator's first query's
+    nearest table seeds, the hint when it is no farther than the nearest, one Newton run from it."""
+    from app.robot.ik import FIRST_TABLE_QUERY
     from app.robot.seeds import pose_features
 
     x = pose_features(target.p, target.R)
-    d, idx = table.tree.query(x, k)
+    d, idx = table.tree.query(x, FIRST_TABLE_QUERY)
     start = table.q[idx[0]]
     if hint is not None and float((hint[1] - x) @ (hint[1] - x)) <= d[0] ** 2:
         start = hint[0]
