@@ -44,7 +44,7 @@ from app.interaction.head_height import STEPS_M, body_size_of, head_floor
 from app.interaction.planner import InteractionSettings, current_placement, plan_interactions
 from app.interaction.posture import posture_targets
 from app.learning.constraints import Constraint
-from app.learning.selection import SelectionSettings, constraint_mask, near_any
+from app.learning.selection import SelectionSettings, constraint_mask, near_any, request_count
 from app.skeleton import SkeletonFrame
 from app.tasks.template import Template
 
@@ -132,9 +132,7 @@ def choose_placement(
             continue
         nb = feasible_neighbours(P)
         n = plan_counts(P, current, opt.fixed_requests, interaction)
-        d = P.placements - cur
-        travel = np.abs(d[:, 0]) + np.abs(d[:, 1])
-        travel += settings.yaw_travel_weight * np.abs((d[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+        travel = request_count(P, cur, settings)[1]  # the paper policy's travel
         steady = nb >= min_neighbours
         tiers = (
             (sat & steady & constraint_mask(P, active, True, settings), ()),
