@@ -231,6 +231,7 @@ class IKSolver:
         pending: list[np.ndarray] = []  # swivelled variants of a colliding solution, tried first
         hint = self._hint(q_hint, slot) if q_hint is not None else None
         first = self._first_attempt(target, hint)
+        from_table = first is not None  # the first attempt started from the seeds' first
         seeds: Iterator[np.ndarray] | None = None  # made when the first attempt is not enough
         while True:
             from_swivel = bool(pending)
@@ -242,7 +243,7 @@ class IKSolver:
                 else:
                     if seeds is None:
                         seeds = self._seeds(target, seed, hint)
-                        if self.table is not None and self.settings.table_seeds > 0:
+                        if from_table:
                             seeds = itertools.islice(seeds, 1, None)  # the first attempt's seed
                     q0 = next(seeds)
                 q, ok, it = self.kernel.run(q0, target)
