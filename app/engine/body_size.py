@@ -26,11 +26,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-import numpy as np
-
 from app.errors import InvalidInputError
-from app.feasible.placements import BodySize, estimate_height
-from app.interaction.head_height import body_size_of
+from app.feasible.placements import BodySize
+from app.interaction.head_height import measured_height
 from app.skeleton import SkeletonFrame
 
 CHANGE_M = 0.035  # [m] a measured height this far from the kept mean is a new size
@@ -45,24 +43,16 @@ class KeptSize:
     n: int = 1
 
 
-def measured_height(frames: Iterable[SkeletonFrame]) -> tuple[float, bool]:
-    """(height [m], seated): the median of the frames' estimates, not binned; seated by majority."""
-    est = [estimate_height(f) for f in frames]
-    if not est:
-        raise InvalidInputError("a body size needs at least one tracked frame")
-    seated = sum(s for _, s in est) * 2 > len(est)
-    return float(np.median([h for h, s in est if s == seated])), seated
-
-
 def kept_size(kept: KeptSize | None, frames: Iterable[SkeletonFrame], change_m: float = CHANGE_M) -> KeptSize:
     """The size to use now: ``kept`` (its mean updated) while the frames' height is within
-    ``change_m`` [m] of its mean and the posture is the same; else the frames' own size, by the
-    rule a head lowering was asked by (``body_size_of``: the size it predicted is the one used)."""
+    ``change_m`` [m] of its mean and the posture is the same; else the frames' own size, the bin
+    of the same measured height (``measured_height``: the one rule a head lowering was asked by,
+    so the size it predicted is the one used). The engine calls it once per stop it reads: each
+    call adds one sample to the mean."""
     if not change_m > 0:
         raise InvalidInputError(f"the change of height must be a distance > 0 [m]; got {change_m!r}")
-    frames = tuple(frames)
     height, seated = measured_height(frames)
     if kept is not None and kept.size.seated == seated and abs(height - kept.height_m) <= change_m:
         n = kept.n + 1
         return KeptSize(kept.size, kept.height_m + (height - kept.height_m) / n, n)
-    return KeptSize(body_size_of(frames), height)
+    return KeptSize(BodySize.binned(height, seated), height)

@@ -507,18 +507,19 @@ class Episode:
             self.phase = Phase.WAIT_STILL
             return True
         self._instantiate("A1.3")
-        if self.goal_index == 0 and self._head_target() is not None:  # no placement, a lower head: ask it
+        size = self._body_size()
+        if self.goal_index == 0 and self._head_target(size) is not None:  # no placement, a lower head: ask it
             self.target = self._placement_now()
             self.phase = Phase.PLAN_INTERACTIONS
             return True
-        if self.goal_index == 0 and not self._task_possible():
+        if self.goal_index == 0 and not self._task_possible(size):
             return True
-        self.phase = Phase.SELECT if self.goal_index == 0 and self._posture_targets() else Phase.PLAN
+        self.phase = Phase.SELECT if self.goal_index == 0 and self._posture_targets(size) else Phase.PLAN
         return True
 
-    def _task_possible(self) -> bool:
+    def _task_possible(self, size: BodySize) -> bool:
         """No placement at all serves this task for this body: say so before any request."""
-        if len(self.feasible_sets(self.template.name, self._body_size())):
+        if len(self.feasible_sets(self.template.name, size)):
             return True
         self.emit(
             ev.NoPlacement(
@@ -532,22 +533,20 @@ class Episode:
         self._finish("no_placement", "no placement of the feasible set serves this task")
         return False
 
-    def _posture_targets(self) -> dict[str, float]:
+    def _posture_targets(self, size: BodySize) -> dict[str, float]:
         """Arm heights the task wants and the tracked arms are not at (up/down requests)."""
         assert self.body is not None
-        size = self._body_size()
         P = self.feasible_sets(self.template.name, size)
         out = posture_targets(self.template, P, self.body, size.seated)
-        head = self._head_target()
+        head = self._head_target(size)
         head = self._head_z if head is None else head  # a lowering the choice weighed and took
         return out if head is None else {**out, "head": head}
 
-    def _head_target(self) -> float | None:
+    def _head_target(self, size: BodySize) -> float | None:
         """The head height to ask for when no placement serves the task, a lower head would."""
         assert self.body is not None
         c = self.constraints.constraints
         frames = self._still_frames()
-        size = self._body_size()
         return head_target(self.template, self.feasible_sets, frames, self.body, c, size=size)
 
     def _instantiate(self, line: str) -> None:
@@ -555,6 +554,7 @@ class Episode:
         frame, body = steady_body(tuple(self._recent_frames), self.stopped_since)  # app/engine/steady.py
         self.goals = instantiate(self.template, body)
         self.grid = self.user.occupancy_grid(frame)
+        self._size_stop()
         self.emit(
             ev.GoalsInstantiated(
                 self._rel(),
@@ -672,9 +672,10 @@ class Episode:
             return True
         active = self.constraints.active(self.rng, self.settings.initial_confidence)
         ignored = [c for c in self.constraints.constraints if c not in active]
-        P = self.feasible_sets(self.template.name, self._body_size())
+        size = self._body_size()
+        P = self.feasible_sets(self.template.name, size)
         current = self._placement_now()
-        sel = self._select(P, current, active)
+        sel = self._select(P, size, current, active)
         if sel.placement is None:
             self.emit(
                 ev.NoPlacement(
@@ -707,7 +708,7 @@ class Episode:
         return True
 
     def _select(
-        self, P: FeasibleSet, current: tuple[float, float, float], active: list[Constraint]
+        self, P: FeasibleSet, size: BodySize, current: tuple[float, float, float], active: list[Constraint]
     ) -> Selection | Choice:
         """The paper's uniform draw, or the placement whose plan asks least (app/interaction/choice.py)."""
         self._head_z = None
@@ -715,16 +716,21 @@ class Episode:
             return select_placement(P, current, active, self.selection, self.rng, self.excluded)
         assert self.body is not None
         c = self.constraints.constraints
-        opts = task_options(
-            self.template, self.feasible_sets, self._body_size(), self._still_frames(), self.body, c
-        )
+        opts = task_options(self.template, self.feasible_sets, size, self._still_frames(), self.body, c)
         choice = choose_placement(opts, current, active, self.selection, self.excluded, POSTURE_LAST)
         self._head_z = None if choice.option is None else choice.option.head_z
         return choice
 
+    def _size_stop(self) -> None:
+        """Size the person once per stop the engine reads (A1.3, A2.9, a check that reselects at once):
+        one stop is one sample of the kept mean, however many decisions use it (app/engine/body_size.py)."""
+        self._size = kept_size(self._size, self._still_frames())
+
     def _body_size(self) -> BodySize:
-        """Height and posture from the median of the recent frames' estimates (one frame is noisy)."""
-        self._size = kept_size(self._size, self._still_frames())  # app/engine/body_size.py
+        """The size of the person at the stop the engine decides at (:meth:`_size_stop`)."""
+        if self._size is None:
+            self._size_stop()
+        assert self._size is not None
         return self._size.size
 
     def _still_frames(self) -> tuple[SkeletonFrame, ...]:
@@ -741,7 +747,7 @@ class Episode:
     def _phase_plan_interactions(self) -> bool:  # A1.7
 
         assert self.body is not None
-        z = self._posture_targets()
+        z = self._posture_targets(self._body_size())
         self.requests = plan_interactions(self.body, self.target, settings=POSTURE_LAST, z_targets=z)
         self.request_index = 0
         if not self.requests:  # already there (within tolerance) but infeasible: select again
@@ -824,6 +830,7 @@ class Episode:
                 self.constraints.infer(r, result, self.body, rule=self.settings.variants.inference_rule)
             )
             if self.settings.variants.failure_handling == "reselect":  # the paper's: a new pose at once
+                self._size_stop()  # where the person stopped, with no A1.3 before the selection
                 self.phase = Phase.SELECT
                 return True
         self._show(None, "Thank you. Please stay still.")

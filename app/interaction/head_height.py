@@ -8,7 +8,7 @@ the floor can help, but a lower head can: "Please lower your head 10 cm"
 (the person bends the knees or, seated, slumps and leans forwards;
 ``app.simuser.reach.head_state_for_height``).
 
-The engine sizes a person from the tracked head (``estimate_body_size``:
+The engine sizes a person from the tracked head (:func:`measured_height`:
 head height when standing, head above hips when seated), so a person who has
 lowered the head by d is served by P of the size estimated from the same
 frames with the head d lower (:func:`body_size_of`). This module finds the
@@ -29,7 +29,7 @@ import numpy as np
 
 from app.body.parts import BodyState
 from app.errors import InvalidInputError
-from app.feasible.placements import BodySize, FeasibleSet, estimate_body_size
+from app.feasible.placements import BodySize, FeasibleSet, estimate_height
 from app.learning.constraints import Constraint
 from app.skeleton import JOINT_INDEX, SkeletonFrame
 from app.tasks.template import Template
@@ -38,19 +38,29 @@ STEPS_M = (0.05, 0.10, 0.15)  # [m] head lowerings tried, least first (a person 
 _HEAD = JOINT_INDEX["head"]
 
 
-def body_size_of(frames: Iterable[SkeletonFrame], head_dz: float = 0.0) -> BodySize:
-    """The engine's body size: the median of the recent frames' estimates (one frame is noisy).
+def measured_height(frames: Iterable[SkeletonFrame], head_dz: float = 0.0) -> tuple[float, bool]:
+    """(height [m], seated) of the person in the recent frames: the engine's one sizing rule.
 
-    ``head_dz`` [m]: as it would be with the head that much higher (lower if
-    < 0), which is all a lowering changes in the estimate (the head's height
-    standing, its height above the hips seated).
+    Seated by majority; the height is the median of the frames' estimates of that posture
+    (``estimate_height``: one frame is noisy), *not binned*: the bin is taken of the median
+    (:func:`body_size_of`), never the median of binned frames. Binning is a step, so a median of
+    bins can fall between two bins (an even count straddling an edge: 1.60 and 1.65 give 1.625,
+    rounded half to even to 1.60) where the median height (1.627 m) lies in the 1.65 m bin;
+    and the engine's kept size (``app.engine.body_size``) compares and averages the measured
+    heights themselves, so its bin must be the bin of that same number. ``head_dz`` [m]: as it
+    would be with the head that much higher (lower if < 0), which is all a lowering changes in
+    the estimate (the head's height standing, its height above the hips seated).
     """
-    sizes = [estimate_body_size(_head_moved(f, head_dz) if head_dz else f) for f in frames]
-    if not sizes:
+    est = [estimate_height(_head_moved(f, head_dz) if head_dz else f) for f in frames]
+    if not est:
         raise InvalidInputError("a body size needs at least one tracked frame")
-    seated = sum(s.seated for s in sizes) * 2 > len(sizes)
-    heights = [s.height_m for s in sizes if s.seated == seated]
-    return BodySize.binned(float(np.median(heights)), seated)
+    seated = sum(s for _, s in est) * 2 > len(est)
+    return float(np.median([h for h, s in est if s == seated])), seated
+
+
+def body_size_of(frames: Iterable[SkeletonFrame], head_dz: float = 0.0) -> BodySize:
+    """The engine's body size: the bin of :func:`measured_height` (``head_dz`` as there)."""
+    return BodySize.binned(*measured_height(frames, head_dz))
 
 
 def _head_moved(frame: SkeletonFrame, dz: float) -> SkeletonFrame:

@@ -2,9 +2,10 @@
 
 A person who stands at a placement and is tracked or not, still or fidgeting (and, if asked,
 lowers the head as far as they can); a vision that reports that person, "user" (and the parts
-``parts_moving``) stopped or moving as the test says, and the tracker lost after 0.5 s without
-frames; a robot whose arms move along a trajectory for its duration and rest where it
-stopped; a planner that answers what the test says. The templates, the body-part rule, the
+``parts_moving``) stopped or moving as the test says (and moving for the frame the head went
+lower, stopped at the next), and the tracker lost after 0.5 s without frames; a robot whose
+arms move along a trajectory for its duration and rest where it stopped; a planner that answers
+what the test says. The templates, the body-part rule, the
 constraints, the pose selection and the request planning stay the real ones.
 
 Tests get them through the ``engine_run`` fixture: ``engine_run(...)`` builds an
@@ -104,14 +105,17 @@ class Vision:
         self._reported: bool | None = None  # the last "moving" state reported
         self._last_t: float | None = None
         self._lost = False
+        self._dz = person.dz  # the head's lowering last seen: a change is a move, then a stop
 
     def process(self, raw: dict[str, float]) -> VisionUpdate:
         t = raw["t"]
         frame = self.person.frame(t)
         transitions: tuple[StopTransition, ...] = ()
-        if self._reported is not self.moving:
-            self._reported = self.moving
-            state: StopState = "moving" if self.moving else "stopped"
+        lowered, self._dz = self.person.dz != self._dz, self.person.dz
+        moving = self.moving or lowered
+        if self._reported is not moving:
+            self._reported = moving
+            state: StopState = "moving" if moving else "stopped"
             parts = tuple(StopTransition(p, t, state) for p in self.parts_moving)
             transitions = (*parts, StopTransition("user", t, state))
         back = ("tracker_back",) if self._lost else ()
