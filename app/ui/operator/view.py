@@ -36,8 +36,6 @@ if TYPE_CHECKING:
     from app.engine.safety import ArmClearance
     from app.robot.model import BaxterModel
 
-GRID_COLOUR = (255, 150, 70)
-GRID_POINT_SCALE = 0.18  # small points: the tracked person stays visible inside the grid
 NOTICE_COLOURS: dict[str, Literal["red", "yellow", "blue"]] = {
     "error": "red",
     "warning": "yellow",
@@ -125,7 +123,7 @@ class OperatorView:
         if panels:
             sc.grid_visible = bool(panels[0].show_grid.value)
         if self._shown.changed("grid", s.grid):
-            sc.set_grid(s.grid, GRID_COLOUR, GRID_POINT_SCALE)
+            sc.set_grid(s.grid)
         if self._shown.changed("goals", s.goals):
             sc.set_goals(s.goals)
         if self._shown.changed("path", s.path):

@@ -45,7 +45,6 @@ PLAY_HZ = 10.0  # [1/s] timeline steps while playing
 ANY = "(any)"
 LIST_ROWS = 25  # episodes shown in the list
 PREVIEW_WIDTH = 512  # [px] Baxter's screen in the panel
-GRID_COLOUR = (255, 150, 70)
 
 
 def episode_label(e: EpisodeSummary) -> str:
@@ -314,7 +313,7 @@ class ReplayPlayer:
             if self._shown.changed("person", s.skeleton, same_pose):
                 sc.set_person(s.skeleton)
             if self._shown.changed("grid", s.grid):
-                sc.set_grid(s.grid, GRID_COLOUR, 0.18)
+                sc.set_grid(s.grid)
             if self._shown.changed("goals", s.goals):
                 sc.set_goals(s.goals)
             if self._shown.changed("path", s.path):

@@ -39,7 +39,8 @@ DISPLAY_TILT = np.deg2rad(15.0)  # the URDF tilts the display's visual 15 deg ab
 DISPLAY_OFFSET = 0.003  # [m] image in front of the display's surface
 X_AXIS = np.array([1.0, 0.0, 0.0])
 PERSON_COLOUR = (222, 184, 150)
-GRID_COLOUR = (255, 120, 40)
+GRID_COLOUR = (255, 150, 70)
+GRID_POINT_SCALE = 0.18  # point size over voxel size: small, the tracked person stays visible inside
 GOAL_COLOUR = (40, 200, 90)
 PATH_COLOUR = (250, 210, 0)
 CONSTRAINT_COLOUR = (200, 60, 200)  # active this round (or before any selection)
@@ -350,7 +351,7 @@ class SceneView:
         self,
         grid: OccupancyGrid | None,
         colour: tuple[int, int, int] = GRID_COLOUR,
-        point_scale: float = 0.35,
+        point_scale: float = GRID_POINT_SCALE,
     ) -> None:
         """Draw the occupancy grid's voxel centres (world frame) as points; None removes it.
 

@@ -67,6 +67,16 @@ def test_person_grid_goals_path_constraints_and_screen_are_drawn(view):
     assert image.shape == (600, 1024, 3)
 
 
+def test_the_grid_is_drawn_in_the_legends_colour(view):
+    """The legend's "occupancy grid" swatch is the colour the points are drawn in."""
+    from app.ui.scene.view import LEGEND
+
+    view.set_grid(skeleton_grid(PersonModel(1.75).skeleton(Placement(0.65, 0.0, 0.0))))
+    swatch = dict(LEGEND)["occupancy grid"]
+    colours = np.asarray(_node(view, "/grid").colors).reshape(-1, 3)
+    assert (colours == np.array(swatch)).all()
+
+
 def test_grid_toggles_and_things_can_be_removed(view):
     joints = PersonModel(1.6, seated=True).skeleton(Placement(0.9, 0.1, 0.3))
     view.set_grid(skeleton_grid(joints))
