@@ -41,6 +41,14 @@ from app.body.occupancy import OccupancyGrid
 from app.body.parts import BodyState
 from app.engine import events as ev
 from app.engine.body_size import KeptSize, kept_size
+from app.engine.no_answer import (
+    Unanswered,
+    answered,
+    no_move_reason,
+    no_placement_advice,
+    no_response_message,
+    unanswered,
+)
 from app.engine.payloads import grid_payload, trajectory_payload
 from app.engine.ports import (
     ConstraintsPort,
@@ -86,6 +94,8 @@ class EpisodeSettings:
     max_rounds: int = 6  # pose selections before the episode gives up
     max_duration_s: float = 600.0  # [s] episode time limit
     response_timeout_s: float = 15.0  # [s] no movement after a request: ask again, then judge
+    unanswered_rounds: int = 2  # rounds in a row of a request and its repeat with no move at all:
+    # then the episode ends no_response, explained (variants.no_answer "ask-again": app/engine/no_answer.py)
     response_min_s: float = 0.4  # [s] nobody reacts to a request sooner (reading it, then moving): a
     # move seen before is not the response (the tail of the previous move, a tracker glitch)
     plan_budget_s: float = 0.5  # [s] RRT-Connect budget per goal
@@ -173,6 +183,11 @@ class Episode:
         self._wait_told = False
         self.pre_motion: PreMotion | None = None  # the vision's last pre-motion verdict
         self._response: ResponseWatch | None = None  # the asked part's track (app/engine/response.py)
+        self._asked_from: BodyState | None = None  # the body when the request was first shown
+        self._no_answer = False  # the check to come judges a request the person never began to answer
+        self._unanswered: list[Unanswered] = []  # unanswered moves, avoided this episode (no_answer.py)
+        self._unanswered_rounds = 0  # rounds in a row with no answer at all
+        self._no_answer_learned: dict[str, str] = {}  # uid -> the request's text (variants "infer")
         self._size: KeptSize | None = None  # the person's size for P, kept while the tracker agrees
         self._head_z: float | None = None  # a head height the last placement choice asks for
 
@@ -674,15 +689,17 @@ class Episode:
         ignored = [c for c in self.constraints.constraints if c not in active]
         P = self.feasible_sets(self.template.name, self._body_size())
         current = self._placement_now()
-        sel = self._select(P, current, active)
+        avoid = [u.avoid for u in self._unanswered]  # tried first; asked again when nothing else is left
+        sel = self._select(P, current, active + avoid) if avoid else None
+        if sel is None or sel.placement is None:
+            sel, avoid = self._select(P, current, active), []
         if sel.placement is None:
             self.emit(
                 ev.NoPlacement(
                     self._rel(),
                     "A1.6",
                     active_constraints=[c.text for c in active],
-                    advice="No placement the robot can reach satisfies this user's limits: "
-                    "please ask a therapist to review them.",
+                    advice=no_placement_advice(active, self._no_answer_learned),
                 )
             )
             self._finish("no_placement", "no feasible placement satisfies the active constraints")
@@ -700,6 +717,7 @@ class Episode:
                 ignored_constraints=[c.text for c in ignored],
                 candidates=sel.candidates,
                 active_uids=[c.uid for c in active],
+                avoided=[c.text for c in avoid],
                 feasible=feasible,
             )
         )
@@ -768,8 +786,11 @@ class Episode:
         self.n_requests += 1
         self.request_t = self.t
         self.moved_since_request = False
+        if not self.repeated or self._asked_from is None:  # the repeat's answer counts from the first
+            self._asked_from = self.body
         noise = {p: self.vision.noise_floor_m(p) for p in r.parts}  # each asked part's own floor
-        self._response = ResponseWatch(r, self.body, noise_m=noise) if self.body is not None else None
+        before = self._asked_from
+        self._response = ResponseWatch(r, before, noise_m=noise) if before is not None else None
         self.emit(
             ev.RequestShown(
                 self._rel(),
@@ -800,7 +821,9 @@ class Episode:
             self.repeated = True
             self.phase = Phase.REQUEST
             return True
-        if self._ready():
+        if self._ready():  # asked twice: judged; no asked part displaced since it was first shown: no answer
+            assert self.body is not None
+            self._no_answer = self._response is not None and not self._response.begun_by(self.body)
             self.phase = Phase.CHECK
             return True
         return False
@@ -809,25 +832,52 @@ class Episode:
         assert self.body is not None
         r = self.requests[self.request_index]
         self.repeated = False
+        no_answer, self._no_answer = self._no_answer, False
         result = verify_expectation(r.expectations, self.body)
         shortfall = {p: dict(c.shortfall) for p, c in result.parts.items() if not c.met}
         self.emit(
-            ev.ExpectationChecked(self._rel(), "A1.8", action=r.action, met=result.met, shortfall=shortfall)
+            ev.ExpectationChecked(
+                self._rel(),
+                "A1.8",
+                action=r.action,
+                met=result.met,
+                shortfall=shortfall,
+                answered=not no_answer,
+            )
         )
+        if no_answer and not result.met and self.settings.variants.no_answer == "ask-again":
+            return self._ask_again(r)
+        self._unanswered_rounds = 0
+        self._unanswered = answered(self._unanswered, r)
         if result.met:
             self.request_index += 1
             if self.request_index < len(self.requests):
                 self.phase = Phase.REQUEST
                 return True
         else:
-            self._learn(
-                self.constraints.infer(r, result, self.body, rule=self.settings.variants.inference_rule)
-            )
+            cause = no_move_reason(r, 2) if no_answer else ""
+            rule = self.settings.variants.inference_rule
+            update = self.constraints.infer(r, result, self.body, rule=rule, cause=cause)
+            self._learn(update)
+            if no_answer:  # the paper's rule (variants.no_answer "infer"): a no_placement says so
+                self._no_answer_learned.update((ch.after.uid, r.text) for ch in update[1])
             if self.settings.variants.failure_handling == "reselect":  # the paper's: a new pose at once
                 self.phase = Phase.SELECT
                 return True
         self._show(None, "Thank you. Please stay still.")
         self.phase = Phase.WAIT_STILL  # back to A1.3: re-instantiate where the user is
+        return True
+
+    def _ask_again(self, r: RepositioningRequest) -> bool:
+        """No answer at all (app/engine/no_answer.py): nothing learned; select again, avoiding the move."""
+        assert self._asked_from is not None
+        self._unanswered.append(unanswered(r, self._asked_from, POSTURE_LAST))
+        self._unanswered_rounds += 1
+        if self._unanswered_rounds >= self.settings.unanswered_rounds:
+            n = self._unanswered_rounds
+            self._finish("no_response", no_response_message(r, n, 2 * n))
+            return True
+        self.phase = Phase.SELECT
         return True
 
     # ------------------------------------------------------------------ learning

@@ -154,6 +154,9 @@ class PlacementChosen(EpisodeEvent):
     """Placements of P that satisfied the active constraints."""
     active_uids: Sequence[str] = ()
     """uids of the constraints active in this round (the others were ignored)."""
+    avoided: Sequence[str] = ()
+    """Moves the person did not answer in this episode, not asked for again in this choice
+    (``app.engine.no_answer``; never learned): "torso.x > 1.350"."""
     feasible: Sequence[Sequence[float]] = ()
     """[[x, y, yaw], ...] every placement of the feasible set P this selection drew from (mm,
     mrad); empty when it is the set of the episode's previous selection (the consoles draw it)."""
@@ -232,6 +235,8 @@ class ExpectationChecked(EpisodeEvent):
     met: bool = False
     shortfall: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     """part -> {axis: signed shortfall [m] or [rad]} where the expectation was missed."""
+    answered: bool = True
+    """False: the person never began to move for the request nor its repeat (``app.engine.no_answer``)."""
 
 
 @dataclass(frozen=True)

@@ -153,8 +153,10 @@ class ConstraintsPort(Protocol):
         margin_m: float = ...,
         margin_rad: float = ...,
         rule: InferenceRule = ...,
+        cause: str = ...,
     ) -> Update:
-        """The user stopped short of ``request``: new or tightened bounds on its axis."""
+        """The user stopped short of ``request``: new or tightened bounds on its axis (``cause``: the
+        reason's words when not a stop short)."""
 
 
 class PlannerPort(Protocol):

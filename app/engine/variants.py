@@ -20,6 +20,24 @@ paper's way as a setting, so that its experiments can be run as written:
   the request's axis) or ``"every-part"`` (the paper's, section 3.5: one for
   every body part the request moves, where it stopped).
 
+- ``no_answer`` (see :mod:`app.engine.no_answer`): what a request the person
+  did not answer at all leads to (they never began to move for it nor for its
+  repeat, judged against each asked part's noise floor as the stop-short rule
+  is, ``app/engine/response.py``).
+
+  * ``"ask-again"`` (default): nothing is learned; the engine selects again,
+    avoiding for this episode the placements that need the unanswered move,
+    and asks again when every placement needs it; after
+    ``EpisodeSettings.unanswered_rounds`` such rounds in a row the episode
+    ends ``no_response``, explained. No movement at all is no evidence of a
+    limit where the person stands: a person who did not read the screen is
+    not a person held there, and a limit learned at confidence 1 is never
+    tested again (it is always active, so never asked past, so never relaxed).
+  * ``"infer"`` (the paper's, section 3.5: "the vision module detects that the
+    user has stopped, and is not in the expected position. Then, a constraint
+    is inferred"): a stop short where the person stands, the reason saying
+    that no move was seen; a ``no_placement`` that such a limit causes says so.
+
 - ``plan_time``: the simulated time the robot waits for its plan before it
   acts on it (the arm stays still; a user who moves meanwhile makes the robot
   wait until they stop and plan again, as for any plan).
@@ -41,6 +59,8 @@ from app.planning.types import PlanResult
 
 FailureHandling = Literal["replan", "reselect"]
 FAILURE_HANDLINGS: tuple[FailureHandling, ...] = get_args(FailureHandling)
+NoAnswer = Literal["ask-again", "infer"]
+NO_ANSWERS: tuple[NoAnswer, ...] = get_args(NoAnswer)
 PlanTime = Literal["none", "measured", "modelled"]
 PLAN_TIMES: tuple[PlanTime, ...] = get_args(PlanTime)
 MODELLED_PLAN_S = 1.0
@@ -50,18 +70,22 @@ plans once and moves) minus this simulation's case A without planning time (10.5
 
 @dataclass(frozen=True)
 class Variants:
-    """How the engine handles a failed expectation, learns from it, and counts planning time."""
+    """How the engine handles a failed expectation and an unanswered request, learns from them, and
+    counts planning time."""
 
     failure_handling: FailureHandling = "replan"
     inference_rule: InferenceRule = "shortfall"
     plan_time: PlanTime = "none"
     modelled_plan_s: float = MODELLED_PLAN_S
     """[s] per plan attempt, used when ``plan_time == "modelled"``."""
+    no_answer: NoAnswer = "ask-again"
+    """What a request the person did not answer at all leads to (app/engine/no_answer.py)."""
 
     def __post_init__(self) -> None:
         for name, value, valid in (
             ("failure handling", self.failure_handling, FAILURE_HANDLINGS),
             ("inference rule", self.inference_rule, INFERENCE_RULES),
+            ("no-answer handling", self.no_answer, NO_ANSWERS),
             ("plan time", self.plan_time, PLAN_TIMES),
         ):
             if value not in valid:

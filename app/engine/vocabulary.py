@@ -51,6 +51,7 @@ Outcome = Literal[
     "success",
     "no_placement",
     "round_limit",
+    "no_response",
     "aborted",
     "not_still",
     "tracker_lost",
@@ -65,6 +66,8 @@ OUTCOME_MEANINGS: dict[Outcome, str] = {
     "success": "every goal of the task reached",
     "no_placement": "no placement the robot can reach satisfies the user's limits (or none serves the task)",
     "round_limit": "the robot gave up after `max_rounds` pose selections",
+    "no_response": "the person did not move at all for a request and its repeat, `unanswered_rounds` "
+    "rounds in a row (nothing learned from it; the operator is told)",
     "aborted": "stopped by the operator (Stop robot)",
     "not_still": "the person did not look still for `still_timeout_s` (the operator was told why first)",
     "tracker_lost": "the tracker lost the person for `lost_timeout_s`",

@@ -3,7 +3,8 @@
 Without a preset: ``--policy`` defaults to ours (``fewest-requests``),
 ``--failure-handling`` to the paper's (``reselect``) with ``--policy paper``
 and to ours (``replan``) otherwise, ``--inference-rule`` to ours
-(``shortfall``), ``--plan-time`` to ``none``, and learning starts untaught.
+(``shortfall``), ``--no-answer`` to ours (``ask-again``), ``--plan-time`` to
+``none``, and learning starts untaught.
 With ``--as-paper`` every default is the paper's (app/experiments/presets.py).
 An explicit value always wins.
 """
@@ -21,6 +22,7 @@ if TYPE_CHECKING:
 
 FAILURE_HANDLINGS = ("replan", "reselect")  # app.engine.variants checks them
 INFERENCE_RULES = ("shortfall", "every-part")  # app.learning.constraints checks them
+NO_ANSWERS = ("ask-again", "infer")  # app.engine.variants checks them
 FIRST_POSES = ("any", "user-infeasible")  # app.experiments.case_definition
 
 
@@ -52,6 +54,14 @@ def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="a stop short teaches a constraint to the parts that fell short (shortfall, default) "
         "or to every part of the request (every-part, the paper's section 3.5)",
+    )
+    p.add_argument(
+        "--no-answer",
+        choices=NO_ANSWERS,
+        default=None,
+        help="a request the person did not move for at all, nor for its repeat: ask again, "
+        "learning nothing (ask-again, default) or learn a limit where they stand (infer, the "
+        "paper's stop-short rule, section 3.5)",
     )
     p.add_argument(
         "--plan-time",
@@ -127,6 +137,7 @@ def resolve(args: argparse.Namespace) -> Choices:
         fields = {
             "failure_handling": AS_PAPER.variants.failure_handling,
             "inference_rule": AS_PAPER.variants.inference_rule,
+            "no_answer": AS_PAPER.variants.no_answer,
             "plan_time": AS_PAPER.variants.plan_time,
             "modelled_plan_s": AS_PAPER.variants.modelled_plan_s,
         }
@@ -137,6 +148,8 @@ def resolve(args: argparse.Namespace) -> Choices:
         fields["failure_handling"] = "reselect" if policy == "paper" else "replan"
     if getattr(args, "inference_rule", None) is not None:
         fields["inference_rule"] = args.inference_rule
+    if getattr(args, "no_answer", None) is not None:
+        fields["no_answer"] = args.no_answer
     if getattr(args, "plan_time", None) is not None:
         fields.pop("modelled_plan_s", None)
         fields.update(plan_time_fields(args.plan_time))

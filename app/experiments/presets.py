@@ -8,6 +8,9 @@
   and tries again (``failure_handling = "reselect"``, end of section 3.4);
 - its inference rule: a constraint for every body part of the request
   (``inference_rule = "every-part"``, section 3.5);
+- a request the person did not answer at all is a stop short where they
+  stand, as the paper's "stopped, and is not in the expected position"
+  (``no_answer = "infer"``, section 3.5; app/engine/no_answer.py);
 - the robot waits for its plan: a modelled 1 s per plan attempt
   (:data:`app.engine.variants.MODELLED_PLAN_S`; the paper's own robot planned
   in real time, ours answers in milliseconds);
@@ -46,6 +49,7 @@ AS_PAPER = Preset(
     variants=Variants(
         failure_handling="reselect",
         inference_rule="every-part",
+        no_answer="infer",
         plan_time="modelled",
         modelled_plan_s=MODELLED_PLAN_S,
     ),

@@ -295,13 +295,15 @@ class ConstraintModel:
         margin_m: float = MARGIN_M,
         margin_rad: float = MARGIN_RAD,
         rule: InferenceRule = "shortfall",
+        cause: str = "",
     ) -> Update:
         """After the user stopped short of ``request``: learn on the request's axis for each short part.
 
         ``result`` (the vision's expectation check, optional) only skips parts it
         reports as met; the shortfall on the axis is computed here from the
         expectations and ``body``, where the user stopped. With ``rule =
-        "every-part"`` (the paper's) every part of the request learns, met or short.
+        "every-part"`` (the paper's) every part of the request learns, met or short. ``cause``:
+        the reason's words when not a stop short (default "stopped short of <action>(<amount>)").
         """
         if body is None:
             raise InvalidInputError("infer needs the body state where the user stopped")
@@ -315,7 +317,8 @@ class ConstraintModel:
             if rule == "shortfall" and (_met(result, e.part) or not fell_short(request, e, body)):
                 continue
             v = body.value(e.part, axis)
-            why = f"stopped short of {request.action}({request.amount:.2f}): {e.part}.{axis} = {v:.3f}"
+            how = cause or f"stopped short of {request.action}({request.amount:.2f})"
+            why = f"{how}: {e.part}.{axis} = {v:.3f}"
             model, more = model._stop_short(e.part, axis, op, v, margin, why)
             changes += more
         return model, changes

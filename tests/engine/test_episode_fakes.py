@@ -71,7 +71,7 @@ def test_limits_that_exclude_every_placement_end_with_no_placement(engine_run):
     assert not r.events(ev.RequestShown)
 
 
-def test_no_response_repeats_the_request_then_learns_then_gives_up_after_the_round_limit(engine_run):
+def test_no_response_repeats_the_request_then_learns_nothing_and_gives_up_after_the_round_limit(engine_run):
     r = engine_run(answers=("unreachable",), max_rounds=1, response_timeout_s=15.0)
     r.advance(5.0)
     (first,) = r.events(ev.RequestShown)
@@ -81,9 +81,20 @@ def test_no_response_repeats_the_request_then_learns_then_gives_up_after_the_rou
     assert len(again) == 2 and again[1].text == first.text and not r.events(ev.ExpectationChecked)
     r.until_done()
     (checked,) = r.events(ev.ExpectationChecked)
-    assert not checked.met and "torso" in checked.shortfall
-    assert any(c.change == "inferred" for c in r.events(ev.ConstraintChanged))
+    assert not checked.met and not checked.answered and "torso" in checked.shortfall
+    assert not r.events(ev.ConstraintChanged)  # no move at all: no limit (app/engine/no_answer.py)
     assert r.episode.outcome == "round_limit" and "1 repositioning rounds" in r.finished.message
+    assert r.person.screen[-1] == WAIT_STAFF
+
+
+def test_a_person_who_never_moves_for_two_rounds_ends_no_response_explained_with_nothing_learned(engine_run):
+    r = engine_run(answers=("unreachable",), response_timeout_s=15.0)  # app/engine/no_answer.py
+    r.until_done()
+    assert r.episode.outcome == "no_response" and r.finished.requests == 4
+    assert [c.answered for c in r.events(ev.ExpectationChecked)] == [False, False]
+    text = r.events(ev.RequestShown)[0].text
+    assert f'did not move at all for "{text}"' in r.finished.message
+    assert "nothing was learned" in r.finished.message and not r.episode.constraints.constraints
     assert r.person.screen[-1] == WAIT_STAFF
 
 

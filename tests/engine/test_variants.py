@@ -137,6 +137,11 @@ def test_a_halt_then_a_slow_plan_still_never_moves_the_arm_on_a_moving_user(case
         assert b - max(a for a in halts if a < b) >= 3.0 - 1e-6
 
 
+def test_an_unknown_no_answer_handling_is_refused_naming_the_valid_ones():
+    with pytest.raises(InvalidInputError, match="ask-again, infer"):
+        Variants(no_answer="ignore")
+
+
 def test_planning_time_settings_are_checked():
     with pytest.raises(InvalidInputError, match="none, measured, modelled"):
         Variants(plan_time="guessed")
@@ -158,13 +163,16 @@ def test_as_paper_bundles_the_papers_choices_and_an_explicit_option_wins():
     c = choices("table1", "--as-paper")
     assert (c.preset, c.policy, c.taught) == ("as-paper", "paper", False)  # Table 1 starts untaught
     assert Variants(**c.variant_fields) == AS_PAPER.variants
-    assert AS_PAPER.variants == Variants("reselect", "every-part", "modelled", 1.0)
+    assert AS_PAPER.variants == Variants("reselect", "every-part", "modelled", 1.0, "infer")
     assert choices("learning", "--as-paper").taught is True  # section 4.2
     assert choices("learning", "--as-paper", "--no-taught").taught is False
     one_off = Variants(**choices("table1", "--as-paper", "--failure-handling", "replan").variant_fields)
     assert one_off == replace(AS_PAPER.variants, failure_handling="replan")
     no_wait = Variants(**choices("table1", "--as-paper", "--plan-time", "none").variant_fields)
     assert no_wait.plan_time == "none" and no_wait.inference_rule == "every-part"
+    asked_again = Variants(**choices("table1", "--as-paper", "--no-answer", "ask-again").variant_fields)
+    assert asked_again == replace(AS_PAPER.variants, no_answer="ask-again")
+    assert Variants(**choices("tasks", "--no-answer", "infer").variant_fields).no_answer == "infer"
     ours = choices("table1")
     assert (ours.preset, ours.policy, ours.taught, Variants(**ours.variant_fields)) == (
         None,

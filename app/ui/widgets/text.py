@@ -28,7 +28,8 @@ def _event_words(e: ev.EpisodeEvent) -> str:
         x, y, yaw = e.placement
         return f"new placement x {x:.2f} m, y {y:.2f} m, yaw {np.rad2deg(yaw):.0f} deg ({e.candidates} fit)"
     if isinstance(e, ev.ExpectationChecked):
-        return f"{e.action.replace('_', ' ')}: " + ("done as asked" if e.met else "fell short")
+        said = "done as asked" if e.met else "fell short" if e.answered else "no answer (asked twice)"
+        return f"{e.action.replace('_', ' ')}: {said}"
     if isinstance(e, ev.ConstraintChanged):
         return f"constraint {e.change}: {e.constraint}"
     if isinstance(e, ev.ScreenShown):
