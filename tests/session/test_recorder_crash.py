@@ -22,24 +22,7 @@ from app.storage.db import create_engine_for
 from app.storage.models import EpisodeRow, row_id
 
 ROOT = Path(__file__).resolve().parents[2]
-RUN = """
-import sys
-from tests.support.sim import TEST_PARAMS, sim_world
-from app.clock import SimulatedClock
-from app.session.commands import StartEpisode
-from app.session.recorder import Recorder
-from app.session.runner import SessionRunner
-runner = SessionRunner(sim_world().planner, clock=SimulatedClock(), recorder=Recorder(sys.argv[1]),
-                       feasible_params=TEST_PARAMS)
-said = False
-while True:  # episodes one after another until killed
-    runner.put(StartEpisode(profile="short_wheelchair"))
-    runner.step_for(1 / 30)
-    if not said and runner.episode_id is not None:
-        print("recording", flush=True)  # an episode row exists: its events and frames are being written
-        said = True
-    runner.run_until_done(120)
-"""
+LIVE = [sys.executable, "-m", "tests.support.live_session"]  # URL PROFILE: records until killed
 
 
 @pytest.mark.slow
@@ -48,7 +31,7 @@ def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
     rng = random.Random(9)
     for i in range(2):
         proc = subprocess.Popen(
-            [sys.executable, "-c", RUN, url], cwd=ROOT, stdout=subprocess.PIPE, text=True, env=os.environ
+            [*LIVE, url, "short_wheelchair"], cwd=ROOT, stdout=subprocess.PIPE, text=True, env=os.environ
         )
         assert proc.stdout is not None and proc.stdout.readline().strip() == "recording"
         if i == 0:  # the first kill comes while the safety monitor's speed changes are being written
