@@ -97,3 +97,13 @@ def test_a_short_move_the_stop_test_never_saw_is_an_answer_and_teaches_the_limit
     assert check.answered and not check.met
     torso = next(c for c in r.episode.constraints.constraints if c.part == "torso" and c.axis == "x")
     assert torso.op == "<" and torso.bound == pytest.approx(0.75, abs=0.02)
+
+
+def test_the_console_says_no_answer_and_an_older_record_without_the_field_reads_as_answered():
+    from app.ui.widgets.text import describe_event
+
+    e = ev.ExpectationChecked(35.0, "A1.8", action="backwards", met=False, answered=False)
+    assert describe_event(e).endswith("backwards: no answer (asked twice)")
+    assert ev.event_from_payload(e.kind, e.to_payload()) == e  # stored and replayed alike
+    old = {k: v for k, v in e.to_payload().items() if k != "answered"}  # recorded before the field
+    assert ev.event_from_payload(e.kind, old).answered
