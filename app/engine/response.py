@@ -43,7 +43,8 @@ of the trunk's floor in nearly every 10 s), or
 has stayed so since before the stop (:meth:`ResponseWatch.displaced_since`).
 A person who stops short of the expected pose after that is judged at once,
 and the paper's rule learns at where they stopped; one who has not moved is
-left to the timeout, the repeat and the check.
+left to the timeout and the repeat, and if still not begun (judged from where
+the part was when the request was first shown) to ``app.engine.no_answer``.
 """
 
 from __future__ import annotations
