@@ -832,8 +832,8 @@ class Episode:
         assert self.body is not None
         r = self.requests[self.request_index]
         self.repeated = False
-        no_answer, self._no_answer = self._no_answer, False
         result = verify_expectation(r.expectations, self.body)
+        no_answer, self._no_answer = self._no_answer and not result.met, False  # met: nothing to answer
         shortfall = {p: dict(c.shortfall) for p, c in result.parts.items() if not c.met}
         self.emit(
             ev.ExpectationChecked(
@@ -845,7 +845,7 @@ class Episode:
                 answered=not no_answer,
             )
         )
-        if no_answer and not result.met and self.settings.variants.no_answer == "ask-again":
+        if no_answer and self.settings.variants.no_answer == "ask-again":
             return self._ask_again(r)
         self._unanswered_rounds = 0
         self._unanswered = answered(self._unanswered, r)

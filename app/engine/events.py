@@ -236,7 +236,8 @@ class ExpectationChecked(EpisodeEvent):
     shortfall: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     """part -> {axis: signed shortfall [m] or [rad]} where the expectation was missed."""
     answered: bool = True
-    """False: the person never began to move for the request nor its repeat (``app.engine.no_answer``)."""
+    """False: the person never began to move for the request nor its repeat, and is not where it
+    asked (``app.engine.no_answer``)."""
 
 
 @dataclass(frozen=True)
