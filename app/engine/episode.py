@@ -44,7 +44,9 @@ from app.engine.body_size import KeptSize, kept_size
 from app.engine.no_answer import (
     Unanswered,
     answered,
+    asked_before,
     no_move_reason,
+    no_move_shortfall,
     no_placement_advice,
     no_response_message,
     unanswered,
@@ -94,8 +96,9 @@ class EpisodeSettings:
     max_rounds: int = 6  # pose selections before the episode gives up
     max_duration_s: float = 600.0  # [s] episode time limit
     response_timeout_s: float = 15.0  # [s] no movement after a request: ask again, then judge
-    unanswered_rounds: int = 2  # rounds in a row of a request and its repeat with no move at all:
-    # then the episode ends no_response, explained (variants.no_answer "ask-again": app/engine/no_answer.py)
+    unanswered_rounds: int = 2  # rounds in a row of a request and its repeat with no move at all, for
+    # different moves: then no_response, explained; the same move twice teaches its limit where the
+    # person stands (variants.no_answer "ask-again": app/engine/no_answer.py)
     response_min_s: float = 0.4  # [s] nobody reacts to a request sooner (reading it, then moving): a
     # move seen before is not the response (the tail of the previous move, a tracker glitch)
     plan_budget_s: float = 0.5  # [s] RRT-Connect budget per goal
@@ -839,34 +842,43 @@ class Episode:
         r = self.requests[self.request_index]
         self.repeated = False
         result = verify_expectation(r.expectations, self.body)
-        no_answer, self._no_answer = self._no_answer and not result.met, False  # met: nothing to answer
+        no_answer, self._no_answer = self._no_answer, False
+        met = result.met and not no_answer  # never begun: not met, however near (noise within TOL)
         shortfall = {p: dict(c.shortfall) for p, c in result.parts.items() if not c.met}
         self.emit(
             ev.ExpectationChecked(
                 self._rel(),
                 "A1.8",
                 action=r.action,
-                met=result.met,
-                shortfall=shortfall,
+                met=met,
+                shortfall=no_move_shortfall(r, self.body) if no_answer else shortfall,
                 answered=not no_answer,
             )
         )
-        if no_answer and self.settings.variants.no_answer == "ask-again":
+        ask_again = self.settings.variants.no_answer == "ask-again"
+        twice = no_answer and ask_again and asked_before(self._unanswered, r)  # the paper's evidence
+        if no_answer and ask_again and not twice:
             return self._ask_again(r)
         self._unanswered_rounds = 0
         self._unanswered = answered(self._unanswered, r)
-        if result.met:
+        if met:
             self.request_index += 1
             if self.request_index < len(self.requests):
                 self.phase = Phase.REQUEST
                 return True
         else:
-            cause = no_move_reason(r, 2) if no_answer else ""
             rule = self.settings.variants.inference_rule
-            update = self.constraints.infer(r, result, self.body, rule=rule, cause=cause)
+            if no_answer:  # learned where the person stands, on every asked part (none moved)
+                why = no_move_reason(r, 2 if twice else 1)
+                update = self.constraints.infer(r, None, self.body, rule="every-part", cause=why)
+            else:
+                update = self.constraints.infer(r, result, self.body, rule=rule)
             self._learn(update)
-            if no_answer:  # the paper's rule (variants.no_answer "infer"): a no_placement says so
+            if no_answer:  # a no_placement says so
                 self._no_answer_learned.update((ch.after.uid, r.text) for ch in update[1])
+            if twice and not update[1]:  # nothing new to learn from it: the staff can tell
+                self._finish("no_response", no_response_message(r, 2, 4))
+                return True
             if self.settings.variants.failure_handling == "reselect":  # the paper's: a new pose at once
                 self._size_stop()  # where the person stopped, with no A1.3 before the selection
                 self.phase = Phase.SELECT

@@ -18,19 +18,34 @@ where it was when the request was *first* shown. A person who moved a little
 and stopped (held at a limit near the start) has answered: the paper's rule
 learns at where they stopped, as before.
 
+A request never begun is not met either, however near the person stands:
+the planner asks a move once it is above ``skip_m`` (5 cm), the check allows
+``TOL`` (6 cm), so a 5 cm lift the person cannot make at all was "met" by the
+tracker's noise, and a person held at an arm limit where they stand was asked
+it round after round (``round_limit`` after 12 requests, the jacket sleeve for
+``short_wheelchair`` with ``left_arm.z < 0.92``). The check needs the move.
+
 What follows, ``Variants.no_answer``:
 
-- ``"ask-again"`` (ours): nothing is learned; the check says "no answer";
-  the engine selects again (a new round), avoiding, for this episode only,
-  the placements that need the unanswered move (:attr:`Unanswered.avoid`: a
+- ``"ask-again"`` (ours): one unanswered round is no evidence of a limit (the
+  person may not have seen the screen): nothing is learned; the check says "no
+  answer"; the engine selects again (a new round), avoiding, for this episode
+  only, the placements that need the unanswered move (:attr:`Unanswered.avoid`: a
   bound at where the part was, widened by the request planner's skip
   tolerance), so that a person held where they stand is served by another
   placement if P has one; when every placement needs that move, it asks
-  again. A move of that kind answered later drops the avoidance. After
-  ``unanswered_rounds`` rounds in a row with no answer the episode ends
-  ``no_response`` (:func:`no_response_message`): the robot cannot tell a
-  person who did not see the screen from one who cannot move, the staff can.
-- ``"infer"`` (the paper's): learned as a stop short, with a reason that says
+  again. A move of that kind answered later drops the avoidance. When the
+  *same* move (part, axis, direction: :func:`asked_before`) goes unanswered in a
+  second round, that is the paper's evidence (stopped, and not where asked):
+  the limit is learned where the person stands, on every asked part
+  (:func:`no_move_reason`: "no move seen, asked in two rounds"), and the
+  episode goes on as after any learned limit (a new selection; none left:
+  ``no_placement`` with the therapist advice). ``no_response``
+  (:func:`no_response_message`) is left for what teaches nothing:
+  ``unanswered_rounds`` rounds in a row with no answer to *different* moves (a
+  person who follows no request, not one held at one limit), or a second
+  round that learns nothing new.
+- ``"infer"`` (the paper's): learned at once as a stop short, with a reason that says
   no move was seen (:func:`no_move_reason`); a ``no_placement`` that such a
   limit causes says so in its advice (:func:`no_placement_advice`).
 """
@@ -41,6 +56,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from app.body.parts import BodyState
+from app.expectation import shortfall
 from app.interaction.planner import InteractionSettings
 from app.learning.constraints import Constraint, op_of_action
 from app.requests import RepositioningRequest
@@ -72,13 +88,31 @@ def unanswered(request: RepositioningRequest, asked_from: BodyState, skip: Inter
 
 def answered(pending: Sequence[Unanswered], request: RepositioningRequest) -> list[Unanswered]:
     """``pending`` without the moves of ``request``'s kind: it was answered (met or stopped short)."""
-    key = (request.part, request.axis, op_of_action(request.action))
+    key = move_key(request)
     return [u for u in pending if u.key != key]
 
 
-def no_move_reason(request: RepositioningRequest, asked: int) -> str:
-    """Why a constraint was inferred from no answer (the paper's rule): for the record."""
-    return f"did not move at all for {request.action}({request.amount:.2f}), asked {asked} times"
+def move_key(request: RepositioningRequest) -> tuple[str, str, str]:
+    """The move ``request`` asks: (body part, axis, direction as the constraint's op)."""
+    return request.part, request.axis, op_of_action(request.action)
+
+
+def asked_before(pending: Sequence[Unanswered], request: RepositioningRequest) -> bool:
+    """Was the move of ``request`` already unanswered in an earlier round (and not answered since)?"""
+    return any(u.key == move_key(request) for u in pending)
+
+
+def no_move_reason(request: RepositioningRequest, rounds: int = 1) -> str:
+    """Why a constraint was inferred from no answer at all, asked in ``rounds`` rounds: for the record."""
+    what = f"{request.action}({request.amount:.2f})"
+    if rounds >= 2:
+        return f"no move seen, asked in two rounds: {what}, each time with its repeat"
+    return f"did not move at all for {what}, asked 2 times"
+
+
+def no_move_shortfall(request: RepositioningRequest, body: BodyState) -> dict[str, dict[str, float]]:
+    """part -> {axis: shortfall} of a request never begun: every asked part, within TOL or not."""
+    return {e.part: {request.axis: shortfall(request, e, body)} for e in request.expectations}
 
 
 def no_response_message(request: RepositioningRequest, rounds: int, asked: int) -> str:
@@ -102,6 +136,7 @@ def no_placement_advice(active: Sequence[Constraint], learned: Mapping[str, str]
     asked = next(learned[c.uid] for c in active if c.uid in learned)
     return (
         f"No placement the robot can reach satisfies this user's limits; {', '.join(texts)} "
-        f'came from no movement at all for "{asked}" (asked twice): the person may not have '
-        "seen or understood it. Please check with them, and ask a therapist to review these limits."
+        f'came from no movement at all for "{asked}" (and its repeat): the person may not have '
+        "seen or understood it, or cannot make that move. Please check with them, and ask a "
+        "therapist to review these limits."
     )

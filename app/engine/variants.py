@@ -25,14 +25,17 @@ paper's way as a setting, so that its experiments can be run as written:
   repeat, judged against each asked part's noise floor as the stop-short rule
   is, ``app/engine/response.py``).
 
-  * ``"ask-again"`` (default): nothing is learned; the engine selects again,
-    avoiding for this episode the placements that need the unanswered move,
-    and asks again when every placement needs it; after
-    ``EpisodeSettings.unanswered_rounds`` such rounds in a row the episode
-    ends ``no_response``, explained. No movement at all is no evidence of a
-    limit where the person stands: a person who did not read the screen is
-    not a person held there, and a limit learned at confidence 1 is never
-    tested again (it is always active, so never asked past, so never relaxed).
+  * ``"ask-again"`` (default): one unanswered round teaches nothing; the
+    engine selects again, avoiding for this episode the placements that need
+    the unanswered move, and asks again when every placement needs it. One
+    round of no movement is no evidence of a limit where the person stands: a
+    person who did not read the screen is not a person held there, and a
+    limit learned at confidence 1 is never tested again (it is always
+    active, so never asked past, so never relaxed). The *same* move
+    unanswered in a second round is the paper's evidence: the limit is
+    learned where the person stands, and the episode goes on as after any
+    learned limit. ``EpisodeSettings.unanswered_rounds`` rounds in a row
+    with no answer to different moves end ``no_response``, explained.
   * ``"infer"`` (the paper's, section 3.5: "the vision module detects that the
     user has stopped, and is not in the expected position. Then, a constraint
     is inferred"): a stop short where the person stands, the reason saying

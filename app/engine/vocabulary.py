@@ -67,7 +67,8 @@ OUTCOME_MEANINGS: dict[Outcome, str] = {
     "no_placement": "no placement the robot can reach satisfies the user's limits (or none serves the task)",
     "round_limit": "the robot gave up after `max_rounds` pose selections",
     "no_response": "the person did not move at all for a request and its repeat, `unanswered_rounds` "
-    "rounds in a row (nothing learned from it; the operator is told)",
+    "rounds in a row for different moves, or the same move twice with nothing new to learn (nothing "
+    "learned from it; the operator is told)",
     "aborted": "stopped by the operator (Stop robot)",
     "not_still": "the person did not look still for `still_timeout_s` (the operator was told why first)",
     "tracker_lost": "the tracker lost the person for `lost_timeout_s`",

@@ -142,15 +142,6 @@ def test_a_task_no_placement_can_serve_is_reported_before_any_request(monkeypatc
     assert "therapist" in advice["advice"] and "hat" in advice["advice"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a person held at an arm limit where they stand loops under no_answer='ask-again': "
-    "asked to raise the arm 5 cm more, they do not move (no answer, nothing learned), and every "
-    "other check of that lift is met by the tracker's noise within the 6 cm tolerance, which resets "
-    "the no-answer rounds: round_limit after 12 requests (with no_answer='infer' it learns "
-    "left_arm.z < 0.921 and says no_placement). On main it passes on the coarse lattice by the "
-    "path (the first lift judged short); on the default lattice main loops alike",
-)
 def test_an_arm_that_stops_short_of_the_lift_teaches_its_height_limit(sim_world):
     """up(x) on an arm is a request like any other: stopping short teaches left_arm.z < ...."""
     from app.simuser.limits import parse_limit

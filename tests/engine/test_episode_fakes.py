@@ -87,14 +87,26 @@ def test_no_response_repeats_the_request_then_learns_nothing_and_gives_up_after_
     assert r.person.screen[-1] == WAIT_STAFF
 
 
-def test_a_person_who_never_moves_for_two_rounds_ends_no_response_explained_with_nothing_learned(engine_run):
-    r = engine_run(answers=("unreachable",), response_timeout_s=15.0)  # app/engine/no_answer.py
+def test_no_move_for_two_different_requests_ends_no_response_with_nothing_learned(engine_run):
+    """Not one limit but no request followed (app/engine/no_answer.py): the staff are asked to check."""
+    places = ((0.65, 0.0, 0.0), (0.95, 0.0, 0.0), (0.30, 0.0, 0.0))
+    r = engine_run(answers=("unreachable",), placements=places, response_timeout_s=15.0)
     r.until_done()
+    assert [e.action for e in r.events(ev.RequestShown)] == ["backwards"] * 2 + ["forwards"] * 2
     assert r.episode.outcome == "no_response" and r.finished.requests == 4
-    assert [c.answered for c in r.events(ev.ExpectationChecked)] == [False, False]
-    text = r.events(ev.RequestShown)[0].text
+    text = r.events(ev.RequestShown)[-1].text
     assert f'did not move at all for "{text}"' in r.finished.message
     assert "nothing was learned" in r.finished.message and not r.episode.constraints.constraints
+    assert r.person.screen[-1] == WAIT_STAFF
+
+
+def test_a_person_who_never_makes_the_same_move_in_two_rounds_teaches_its_limit_where_they_stand(engine_run):
+    r = engine_run(answers=("unreachable",), response_timeout_s=15.0)  # app/engine/no_answer.py
+    r.until_done()  # P's other placement needs the same move: asked in a second round, still no move
+    assert [c.answered for c in r.events(ev.ExpectationChecked)] == [False, False]
+    assert r.episode.outcome == "no_placement" and r.finished.requests == 4
+    torso = next(c for c in r.events(ev.ConstraintChanged) if c.constraint.startswith("torso.x <"))
+    assert "no move seen, asked in two rounds" in torso.reason
     assert r.person.screen[-1] == WAIT_STAFF
 
 

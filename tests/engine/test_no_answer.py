@@ -1,4 +1,5 @@
-"""A request the person does not answer at all teaches no limit where they stand (app/engine/no_answer.py).
+"""A request the person does not answer at all teaches no limit in one round, and the limit where they
+stand when the same move goes unanswered in a second round (app/engine/no_answer.py).
 
 Traced on ``tall_stiff_arm`` (90 % compliance, seed 1033071480, the hat and the
 backpack): the person ignored "Please move 50 cm towards me" and its repeat, the
@@ -56,7 +57,7 @@ def test_a_person_who_ignores_a_request_twice_is_asked_again_and_no_limit_is_lea
     _answer(r, 0.95)  # this time the person comes
     r.until_done()
     assert r.episode.outcome == "success" and r.finished.requests == 3
-    assert not r.episode.constraints.constraints  # nothing in the person's record
+    assert not r.episode.constraints.constraints  # one round unanswered: nothing in the person's record
 
 
 def test_the_papers_rule_learns_a_limit_where_the_person_stood_and_says_so_when_no_placement_is_left(
@@ -85,6 +86,33 @@ def test_a_person_held_where_they_stand_is_served_by_a_placement_that_needs_anot
     _answer(r, 0.30)
     r.until_done()
     assert r.episode.outcome == "success" and not r.episode.constraints.constraints
+
+
+def test_the_same_move_unanswered_in_two_rounds_teaches_the_limit_where_the_person_stands(engine_run):
+    """Held where they stand (cannot step back at all): P's other placement needs the same move."""
+    r = _run(engine_run)
+    r.advance(5.0 + 15.0 + 15.0 + 1.0)  # round 1: no move, nothing learned, the same move asked again
+    assert not r.episode.constraints.constraints and not r.episode.done
+    r.until_done()  # round 2: still no move
+    assert [c.answered for c in r.events(ev.ExpectationChecked)] == [False, False]
+    assert [e.action for e in r.events(ev.RequestShown)] == ["backwards"] * 4
+    torso = next(c for c in r.events(ev.ConstraintChanged) if c.constraint.startswith("torso.x <"))
+    assert torso.change == "inferred" and "no move seen, asked in two rounds" in torso.reason
+    assert torso.after["bound"] == pytest.approx(0.65, abs=0.02)  # where the person stands
+    assert r.episode.outcome == "no_placement"  # 0.95 m is past it: the therapist advice says why
+    (none,) = r.events(ev.NoPlacement)
+    assert "came from no movement at all" in none.advice and "torso.x < 0.6" in none.advice
+
+
+def test_a_request_within_its_checks_tolerance_is_not_met_by_standing_still(engine_run):
+    """5.5 cm asked (above the planner's 5 cm skip), checked with a 6 cm TOL: the check needs the move."""
+    r = _run(engine_run, placements=((0.65, 0.0, 0.0), (0.705, 0.0, 0.0)))
+    r.until_done()
+    first, *_ = r.events(ev.RequestShown)
+    assert first.action == "backwards" and first.amount == pytest.approx(0.055, abs=0.003)
+    assert [(c.met, c.answered) for c in r.events(ev.ExpectationChecked)] == [(False, False)] * 2
+    assert r.episode.outcome == "no_placement"  # asked in two rounds: the limit where they stand
+    assert r.episode.constraints.find("torso", "x", "<")
 
 
 def test_a_short_move_the_stop_test_never_saw_is_an_answer_and_teaches_the_limit_where_it_stopped(engine_run):
