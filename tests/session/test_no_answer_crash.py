@@ -1,10 +1,12 @@
 """A person who never answers, recorded live and killed at random moments (app/engine/no_answer.py).
 
-The engine learns nothing from a request the person never began to answer: the
-record must hold no limit for them, whether an episode ended ``no_response``
-(its outcome and explanation stored) or was cut off by the kill (marked
-interrupted by the next start), and every record must load and replay to its
-stored outcome.
+The engine learns nothing from one round the person never began to answer, and
+the limit where they stand when the same move goes unanswered in a second round:
+the record must hold no limit but those, each recorded as learned from "no move
+seen, asked in two rounds" (a kill just after one is learned among the moments),
+whether an episode ended (``no_response`` or ``no_placement``, its outcome and
+explanation stored) or was cut off by the kill (marked interrupted by the next
+start), and every record must load and replay to its stored outcome.
 """
 
 from __future__ import annotations
@@ -33,13 +35,13 @@ LIVE = [sys.executable, "-m", "tests.support.live_session"]  # URL PROFILE: reco
 
 
 @pytest.mark.slow
-def test_a_killed_session_of_a_person_who_never_answers_records_no_limit_and_replays(tmp_path):
+def test_a_killed_session_of_a_person_who_never_answers_records_only_limits_asked_in_two_rounds(tmp_path):
     profile = tmp_path / "never_answers.toml"
     tall = ROOT / "models" / "users" / "tall.toml"
     profile.write_text(f'extends = "{tall}"\nname = "never_answers"\ncompliance = 0.0\n', encoding="utf-8")
     url = f"sqlite:///{tmp_path / 'crash.sqlite'}"
     rng = random.Random(12)
-    for kind in ("expectation_checked", "episode_finished", "request_shown"):  # kills around each
+    for kind in ("expectation_checked", "constraint_changed", "episode_finished"):  # kills around each
         proc = subprocess.Popen(
             [*LIVE, url, str(profile)],
             cwd=ROOT,
@@ -53,24 +55,32 @@ def test_a_killed_session_of_a_person_who_never_answers_records_no_limit_and_rep
         proc.send_signal(signal.SIGKILL)
         proc.wait(30)
     with Session(create_engine_for(url)) as session:
-        assert not session.exec(select(ConstraintRow)).all(), "no limit from a person who never moved"
         rows = session.exec(select(EpisodeRow)).all()
-        assert any(r.outcome == "no_response" for r in rows), "an episode ended before a kill"
+        ended = ("no_response", "no_placement")
+        assert any(r.outcome in ended for r in rows), "an episode ended before a kill"
         assert any(r.outcome == INTERRUPTED for r in rows), "a cut-off episode, marked by the next start"
+        learned: set[str] = set()
         for row in rows:
             record = ep_store.load_episode(session, row_id(row))
-            checks = [e for e in stored_events(record.events) if e.kind == "expectation_checked"]
+            events = stored_events(record.events)
+            checks = [e for e in events if e.kind == "expectation_checked"]
             assert all(not c.answered and not c.met for c in checks)
+            changes = [e for e in events if e.kind == "constraint_changed"]
+            assert all("no move seen, asked in two rounds" in c.reason for c in changes), "one round: nothing"
+            assert not changes or len(checks) >= 2
+            learned |= {(c.after or {}).get("uid", "") for c in changes}
             if row.outcome == "no_response":
-                (end,) = [e for e in stored_events(record.events) if e.kind == "episode_finished"]
+                (end,) = [e for e in events if e.kind == "episode_finished"]
                 assert "did not move at all" in end.message and len(checks) == 2
             if not record.events:
                 continue
-            s = final_snapshot(record_items(stored_events(record.events), record.frames))
+            s = final_snapshot(record_items(events, record.frames))
             assert s.started and s.user == "never_answers"
             if row.outcome is not None:
                 replay = EpisodeReplay(session, row_id(row))
                 assert replay.at(replay.duration).outcome == row.outcome
+        stored = {c.uid for c in session.exec(select(ConstraintRow)).all()}
+        assert stored <= learned, "no limit but those learned from the same move in two rounds"
 
 
 def _wait_for(url: str, kind: str, proc: subprocess.Popen, timeout_s: float = 300.0) -> None:
