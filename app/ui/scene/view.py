@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import trimesh
 import viser
 import yourdfpy
 from viser.extras import ViserUrdf
@@ -70,10 +71,35 @@ DEFAULT_ANCHOR = np.array([0.9, 0.0, 1.0])  # [m] where constraint planes centre
 SKY_LIGHT, GROUND_LIGHT, SKY_INTENSITY = (255, 255, 255), (110, 110, 110), 2.5  # in place of viser's map
 
 
-DISPLAY_FACE_SHARES = (0.15,)  # Baxter's visual meshes keep this share of their faces
-DISPLAY_MIN_FACES = 1500  # ... but no mesh goes below this many (small parts stay as they are)
-DISPLAY_MIN_AREA = 0.7  # ... and a simplified mesh keeps this share of its surface, else it is kept whole
-# (the pedestal's doubled inner faces go first: 0.75 of its area at any share; every other part >= 0.86)
+DISPLAY_FACE_SHARES = (0.05, 0.08, 0.15)  # Baxter's visual meshes keep the first share that passes:
+DISPLAY_MIN_AREA = 0.7  # ... a simplified mesh keeps this share of its surface
+DISPLAY_MAX_BOX_M = 0.01  # [m] ... and its bounding box within this of the original's, else the next
+DISPLAY_MIN_FACES = 400  # no mesh goes below this many faces (small parts stay as they are)
+# (the pedestal's doubled inner faces go first: 0.75 of its area at any share; every other part >= 0.84)
+
+
+def _material(g: trimesh.Trimesh) -> trimesh.visual.material.PBRMaterial:
+    """The mesh's colour as a plain opaque material that draws as its own did.
+
+    A DAE part keeps its material's colour, metalness and roughness; a vertex-coloured one (the
+    torso, the URDF's boxes and cylinders: a GLB without a material) gets glTF's default
+    material (metallic and rough: dark without an environment map) in its colour, opaque as
+    it was drawn (its vertex colours' alpha was not blended).
+    """
+    colour: np.ndarray | None
+    if isinstance(g.visual, trimesh.visual.ColorVisuals):
+        colour, metallic, rough = g.visual.main_color, 1.0, 1.0
+    else:
+        m = getattr(g.visual, "material", None)  # the DAE's, as trimesh converts it: a PBR material
+        colour = getattr(m, "main_color", None)
+        metallic, rough = (
+            getattr(m, "metallicFactor", None) or 0.0,
+            getattr(m, "roughnessFactor", None) or 1.0,
+        )
+    rgb = (128, 128, 128) if colour is None else tuple(int(c) for c in np.asarray(colour).ravel()[:3])
+    return trimesh.visual.material.PBRMaterial(  # type: ignore[no-untyped-call]  # trimesh leaves it untyped
+        baseColorFactor=(*rgb, 255), metallicFactor=metallic, roughnessFactor=rough
+    )
 
 
 def decimated(urdf: yourdfpy.URDF) -> int:
@@ -81,32 +107,31 @@ def decimated(urdf: yourdfpy.URDF) -> int:
 
     Baxter's DAE meshes have 412k faces: ~11 MB to every browser and seconds per frame in
     software GL. Quadric decimation (after merging the DAE's per-face vertices, without which
-    it shreds the torso and pedestal: 7 % of their area left) keeps the shapes; a mesh that
-    loses more than ``1 - DISPLAY_MIN_AREA`` of its surface is kept whole. Each keeps its
-    material's colour (the meshes have no textures). The planner's models are not touched.
-    """
-    import trimesh
+    it shreds the torso and pedestal: 7 % of their area left) keeps the shapes: each mesh keeps
+    the smallest share of :data:`DISPLAY_FACE_SHARES` whose result keeps ``DISPLAY_MIN_AREA`` of
+    its surface and its bounding box within ``DISPLAY_MAX_BOX_M``, else it is kept whole. The
+    planner's models are not touched.
 
+    Every mesh is sent with merged vertices, without normals, in its colour as a plain material
+    (no textures, no vertex colours): all of Baxter then draws with one shader program in the
+    browser (viser's GLB loader flat-shades a mesh without normals), where its DAE parts with
+    normals, its decimated parts and its vertex-coloured boxes had needed three.
+    """
     total = 0
     for name, g in list(urdf.scene.geometry.items()):
-        n = len(getattr(g, "faces", ()))
-        best = g
+        whole = trimesh.Trimesh(np.asarray(g.vertices), np.asarray(g.faces), process=True)
+        best, n = whole, len(whole.faces)
         for share in DISPLAY_FACE_SHARES:
             target = max(DISPLAY_MIN_FACES, int(n * share))
             if n <= target:
                 break
-            merged = g.copy()
-            merged.merge_vertices(merge_tex=True, merge_norm=True)
-            s = merged.simplify_quadric_decimation(face_count=target)
-            if s.area >= DISPLAY_MIN_AREA * g.area:
+            s = whole.simplify_quadric_decimation(face_count=target)
+            box = float(np.abs(np.asarray(s.bounds) - np.asarray(whole.bounds)).max())
+            if s.area >= DISPLAY_MIN_AREA * g.area and box <= DISPLAY_MAX_BOX_M:
                 best = s
                 break
-        if best is not g:
-            if isinstance(g.visual, trimesh.visual.ColorVisuals):
-                best.visual = trimesh.visual.ColorVisuals(best, face_colors=g.visual.main_color)
-            else:
-                best.visual = trimesh.visual.TextureVisuals(material=g.visual.material)  # type: ignore[no-untyped-call]  # trimesh leaves it untyped
-            urdf.scene.geometry[name] = best
+        best.visual = trimesh.visual.TextureVisuals(material=_material(g))  # type: ignore[no-untyped-call]  # trimesh leaves it untyped
+        urdf.scene.geometry[name] = best
         total += len(best.faces)
     return total
 

@@ -111,10 +111,14 @@ def test_a_moving_person_is_sent_as_transforms_not_new_meshes(view):
 
 
 def test_baxters_meshes_are_simplified_for_the_browsers_without_losing_their_surface():
+    import io
+    import json
+
+    import trimesh
     import yourdfpy
 
     from app.robot.assets import baxter_assets
-    from app.ui.scene.view import decimated
+    from app.ui.scene.view import DISPLAY_MAX_BOX_M, decimated
 
     assets = baxter_assets()
 
@@ -128,9 +132,26 @@ def test_baxters_meshes_are_simplified_for_the_browsers_without_losing_their_sur
 
     full, simple = load(), load()
     faces = decimated(simple)
-    assert faces < 0.3 * sum(len(g.faces) for g in full.scene.geometry.values())
+    assert faces < 60_000, "an eighth of the DAE's 412k faces: what a browser without a GPU draws"
+    # Baxter as a whole keeps its size: the box around every part as drawn, within 5 mm (the casters)
+    assert np.asarray(simple.scene.bounds) == pytest.approx(np.asarray(full.scene.bounds), abs=0.005)
     for name, g in full.scene.geometry.items():  # no part shredded (the DAE's loose vertices once did)
-        assert simple.scene.geometry[name].area >= 0.7 * g.area, name
+        part = simple.scene.geometry[name]
+        assert part.area >= 0.7 * g.area, name
+        assert np.asarray(part.bounds) == pytest.approx(np.asarray(g.bounds), abs=DISPLAY_MAX_BOX_M), name
+        # one material kind for every part (one shader program in the browser): its colour, no
+        # vertex colours, and no normals in the GLB (the browser flat-shades it)
+        assert isinstance(part.visual, trimesh.visual.TextureVisuals), name
+        colour = g.visual.main_color if isinstance(g.visual, trimesh.visual.ColorVisuals) else None
+        if colour is None:
+            colour = g.visual.material.main_color
+        assert tuple(part.visual.material.main_color) == (*colour[:3], 255), name
+        buffer = io.BytesIO()
+        part.export(buffer, file_type="glb")
+        glb = buffer.getvalue()
+        gltf = json.loads(glb[20 : 20 + int.from_bytes(glb[12:16], "little")])  # the GLB's JSON chunk
+        attributes = {a for m in gltf["meshes"] for p in m["primitives"] for a in p["attributes"]}
+        assert attributes == {"POSITION"}, name
 
 
 @pytest.fixture
