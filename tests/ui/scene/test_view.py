@@ -142,10 +142,13 @@ def test_baxters_meshes_are_simplified_for_the_browsers_without_losing_their_sur
         # one material kind for every part (one shader program in the browser): its colour, no
         # vertex colours, and no normals in the GLB (the browser flat-shades it)
         assert isinstance(part.visual, trimesh.visual.TextureVisuals), name
-        colour = g.visual.main_color if isinstance(g.visual, trimesh.visual.ColorVisuals) else None
-        if colour is None:
-            colour = g.visual.material.main_color
-        assert tuple(part.visual.material.main_color) == (*colour[:3], 255), name
+        material = part.visual.material
+        if isinstance(g.visual, trimesh.visual.ColorVisuals):  # sent without a material: glTF's default
+            colour, shine = g.visual.main_color, (1.0, 1.0)
+        else:
+            colour, shine = g.visual.material.main_color, (0.0, g.visual.material.roughnessFactor)
+        assert tuple(material.main_color) == (*colour[:3], 255), name  # opaque, as it was drawn
+        assert (material.metallicFactor, material.roughnessFactor) == pytest.approx(shine), name
         buffer = io.BytesIO()
         part.export(buffer, file_type="glb")
         glb = buffer.getvalue()
