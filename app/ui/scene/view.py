@@ -76,7 +76,8 @@ DISPLAY_FACE_SHARES = (0.05, 0.08, 0.15)  # Baxter's visual meshes keep the firs
 DISPLAY_MIN_AREA = 0.7  # ... a simplified mesh keeps this share of its surface
 DISPLAY_MAX_BOX_M = 0.01  # [m] ... and its bounding box within this of the original's, else the next
 DISPLAY_MIN_FACES = 400  # no mesh goes below this many faces (small parts stay as they are)
-# (the pedestal's doubled inner faces go first: 0.75 of its area at any share; every other part >= 0.84)
+# (kept: the pedestal 0.71 of its area, its doubled inner faces going first; the grippers' bases 0.72;
+# every other part >= 0.8; no part's box more than 9 mm off, Baxter's 5 mm)
 
 
 def _material(g: trimesh.Trimesh) -> trimesh.visual.material.PBRMaterial:
