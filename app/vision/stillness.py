@@ -112,6 +112,7 @@ import numpy as np
 
 from app.body.parts import BODY_PARTS, BodyState, check_part
 from app.skeleton import JOINT_INDEX, SkeletonFrame
+from app.vision.body_parts import FOREARM_HAND_MASS, UPPER_ARM_COM, UPPER_ARM_MASS
 
 _NP = len(BODY_PARTS)
 _TRUNK_JOINTS = ("neck", "torso", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
@@ -123,6 +124,12 @@ _ZQ50 = 0.6745  # the median of |N(0, 1)|
 _Q_CHI3 = 1.1081 / math.sqrt(3.0)  # ... of the norm of 3 unit normals (chi, 3 dof), spread over 3 axes
 _TRUNK_PARTS = np.array([BODY_PARTS.index("head"), BODY_PARTS.index("torso")])
 _ARMS = np.array([BODY_PARTS.index("left_arm"), BODY_PARTS.index("right_arm")])
+# the matched test's inputs: the parts, then each arm's elbow and hand (left, right)
+_ARM_JOINTS = np.array([JOINT_INDEX[f"{side}_{j}"] for side in ("left", "right") for j in ("elbow", "hand")])
+_N_IN = _NP + len(_ARM_JOINTS)
+_FORE = FOREARM_HAND_MASS / (UPPER_ARM_MASS + FOREARM_HAND_MASS)
+# the arm part's (centre of mass) share of the elbow's and the hand's displacement
+_COM_EH = np.array([(1.0 - _FORE) * UPPER_ARM_COM + _FORE / 2, _FORE / 2])
 
 
 @dataclass(frozen=True)
@@ -151,6 +158,8 @@ class MatchedMove:
     """The second filter's threshold [its output's noise floor]."""
     late_min_m: float | None = None
     """The second filter's least threshold [m] (None: ``min_m``)."""
+    history_s: float | None = None
+    """Settled history [s] it compares with (None: ``StillnessSettings.match_history_s``)."""
 
     def late(self) -> MatchedMove | None:
         """The move as the second filter sees it (None without one)."""
@@ -168,8 +177,12 @@ HEAD_LEAN = MatchedMove(
 """A lean of the head: k_match sigma is 11 mm on the shipped 6 mm tracker, 23 mm on a 12 mm one; on
 the quieter Kinect v2 recordings (data/kinect2) a least threshold of 1 cm read the trunk's slide in
 the chicken-wing gesture as a move of the head, 2 cm does not."""
-ARM_RAISE = MatchedMove(move_s=0.6, lead_s=0.4, tau_s=0.4, k=4.7, k_prior=5.0, min_m=0.02, late_lead_s=1.2)
-"""An arm part's raise (the fidget's: 0.6 s), in the arm joints' own noise (0.4 s). A threshold of
+ARM_RAISE = MatchedMove(
+    move_s=0.6, lead_s=0.4, tau_s=0.4, k=4.7, k_prior=5.0, min_m=0.02, late_lead_s=1.2, history_s=2.0
+)
+"""An arm part's raise (the fidget's: 0.6 s), in the arm joints' own noise (0.4 s), seen against 2 s
+of settled position (the 1 s of the others read the 12 cm hand raise ~2.5 % lower: the settled
+position is then measured less well; the arm must have been stopped 1 s longer). A threshold of
 4.7 floors (a chi, 3 dof, above it with probability 6e-5 a frame): with the floor measured from the
 frame-to-frame change the still arms pass it as often as a chi would (5.0 when the floor was the
 output's own quantile, which dipped now and then); the 12 cm hand raise reads ~4.8 floors by 12
@@ -226,6 +239,13 @@ class StillnessSettings:
     innovations' floor relies on the noise being first-order autoregressive (module docstring)."""
     prior_sigma_match_m: tuple[float, ...] = (0.0026, 0.005, 0.006, 0.006)
     """The matched test's floor [m] per part before it is measured (the shipped 6 mm tracker's)."""
+    arm_swing: tuple[float, float] | None = (0.5, 1.0)
+    """The arms' matched test sees elbow and hand, each weighted by its share of a swing's
+    displacement (elbow, hand: an arm swung about the shoulder) over its own noise variance, the
+    combination of most signal to noise (module docstring); None: the arm part (centre of mass)."""
+    prior_sigma_arm_m: tuple[float, float] = (0.0062, 0.0142)
+    """Per-axis noise [m] of elbow and hand relative to the trunk reference before it is measured
+    (the shipped 6 mm tracker's: elbows 8 mm, hands 15 mm, less the part common to the skeleton)."""
 
     early_s: float = 0.5
     """From this much stream [s] the prior is scaled by the measured frame-to-frame jitter."""
@@ -298,7 +318,8 @@ class Stillness:
         chans = [(i, m) for i, m in enumerate(moves)]
         chans += [(i, late) for i, m in enumerate(moves) if (late := m.late()) is not None]
         self._c_part = np.array([i for i, _ in chans])
-        hs = [matched_filter(m, self.s.match_history_s, fps) for _, m in chans]
+        hist_s = [self.s.match_history_s if m.history_s is None else m.history_s for _, m in chans]
+        hs = [matched_filter(m, h_s, fps) for (_, m), h_s in zip(chans, hist_s, strict=True)]
         n_h = max(len(h) for h in hs)
         self._h = np.zeros((len(chans), n_h))  # per channel, oldest sample first; a shorter one padded with 0
         for c, h in enumerate(hs):
@@ -316,7 +337,9 @@ class Stillness:
         ]
         # a late channel's window reaches further back: the part must have been stopped that much longer
         self._match_settled = (
-            np.array([m.lead_s - moves[i].lead_s for i, m in chans]) + self.s.match_settled_s
+            np.array([m.lead_s - moves[i].lead_s + h_s for (i, m), h_s in zip(chans, hist_s, strict=True)])
+            - self.s.match_history_s
+            + self.s.match_settled_s
         )
         # the prior per channel: the part's, scaled by how much noisier the channel's output is
         gain = np.array([_output_sd(h, m.tau_s, fps) for h, (_, m) in zip(hs, chans, strict=True)])
@@ -327,6 +350,10 @@ class Stillness:
         # AR(1) noise of coefficient a and sd s its sd is s sqrt(2 (1 - a)), nearly white
         a = np.array([math.exp(-1.0 / (fps * m.tau_s)) for m in moves])
         self._innov_gain = gain / np.sqrt(2.0 * (1.0 - a[self._c_part]))
+        self._arm_chans = np.flatnonzero(np.isin(self._c_part, _ARMS))
+        self._W = np.zeros((len(chans), _N_IN))  # per channel, its inputs' weights
+        self._W[np.arange(len(chans)), self._c_part] = 1.0
+        self._set_arm_weights(np.array(self.s.prior_sigma_arm_m, dtype=float))
         self.sigma_match = self._prior_match.copy()
         """(channels,) noise floor [m] of the matched test's outputs (per axis; both arms alike): each
         part's filter for the budget (BODY_PARTS order), then the late filters'."""
@@ -338,8 +365,8 @@ class Stillness:
         self._jitter = np.zeros((n_jit, len(_TRUNK) * 3))  # |frame-to-frame change| of the trunk joints
         self._n_jitter = 0
         self._hist_y = np.zeros((n_hist, len(chans), 3))  # |matched output| per channel and axis
-        # |frame-to-frame change| of each part's relative position, every frame (nearly independent)
-        self._hist_e = np.full((int(self.s.history_s * fps), _NP, 3), np.nan)
+        # frame-to-frame change of each input's relative position, every frame (nearly independent)
+        self._hist_e = np.full((int(self.s.history_s * fps), _N_IN, 3), np.nan)
         self._n_e = 0
         self.reset()
 
@@ -355,8 +382,8 @@ class Stillness:
         self._frames = 0
         self._onset_until = np.full(_NP, -np.inf)
         n_h = self._h.shape[1]
-        self._m_rel = np.zeros((n_h, _NP, 3))  # ring of the unfiltered parts, relative and in the world
-        self._m_abs = np.zeros((n_h, _NP, 3))
+        self._m_rel = np.zeros((n_h, _N_IN, 3))  # ring of the unfiltered inputs relative to the trunk
+        self._m_ref = np.zeros((n_h, 3))  # ... and of the trunk reference in the world
         self._m_i, self._m_n = -1, 0
         self._last_raw: list[np.ndarray] = []  # the two previous frames' unfiltered trunk joints
         self._y_match: np.ndarray | None = None  # |matched output| at this frame, per channel and axis
@@ -385,7 +412,7 @@ class Stillness:
             self._stopped_since = np.where(st, np.minimum(self._stopped_since, t), np.inf)
         matched = self._matched(
             raw_pos if raw_pos is not None else np.array([body.parts[p].position for p in BODY_PARTS]),
-            _TRUNK_W @ raw_joints,
+            raw_joints,
         )
         if matched is not None:
             if stopped is not None:
@@ -437,24 +464,27 @@ class Stillness:
             onset = self._onset_until >= t
         return onset
 
-    def _matched(self, pos: np.ndarray, ref: np.ndarray) -> np.ndarray | None:
-        """Feed the matched test one frame's unfiltered parts and trunk reference; (channels,) bool:
-        the channels that see their part moving (None until the window is full)."""
+    def _matched(self, pos: np.ndarray, joints: np.ndarray) -> np.ndarray | None:
+        """Feed the matched test one frame's unfiltered parts and joints; (channels,) bool: the
+        channels that see their part moving (None until the window is full)."""
         n_h = self._h.shape[1]
+        ref = _TRUNK_W @ joints
         self._m_i = (self._m_i + 1) % n_h
-        self._m_rel[self._m_i], self._m_abs[self._m_i] = pos - ref, pos
+        self._m_rel[self._m_i, :_NP], self._m_rel[self._m_i, _NP:] = pos - ref, joints[_ARM_JOINTS] - ref
+        self._m_ref[self._m_i] = ref
         self._m_n = min(self._m_n + 1, n_h)
         self._y_match = None
         prev = self._m_rel[(self._m_i - 1) % n_h]
         if self._m_n >= 2:
-            self._hist_e[self._n_e % len(self._hist_e)] = np.abs(self._m_rel[self._m_i] - prev)
+            self._hist_e[self._n_e % len(self._hist_e)] = self._m_rel[self._m_i] - prev
             self._n_e += 1
         if self._m_n < n_h:
             return None
-        w, c = self._w[self._m_i], self._c_part
-        y_rel = np.einsum("kc,kcj->cj", w, self._m_rel[:, c])  # (channels, 3) the displacement seen [m]
-        y_abs = np.einsum("kc,kcj->cj", w, self._m_abs[:, c])
-        y_ref = y_abs - y_rel  # the trunk reference's own (through each channel's weights)
+        w = self._w[self._m_i]
+        y_in = np.einsum("kc,kij->cij", w, self._m_rel)  # (channels, inputs, 3): every input, every filter
+        y_rel = np.einsum("ci,cij->cj", self._W, y_in)  # (channels, 3) the displacement seen [m]
+        y_ref = w.T @ self._m_ref  # the trunk reference's own (through each channel's weights)
+        y_abs = y_rel + y_ref
         rel = self._match_rel
         y = np.where(rel[:, None], y_rel, y_ref)
         self._y_match = np.abs(y)
@@ -523,18 +553,45 @@ class Stillness:
                 for pair in self._arm_pairs:
                     qm[pair] = np.nanquantile(ym[pair], _Q)
                 floor = qm / _ZQ
-                em = self._hist_e.transpose(1, 0, 2).reshape(_NP, -1)
-                if np.isfinite(em).any():
-                    # the median: ~1000 samples of 30 s measure it to ~3 % (the 25th percentile of
-                    # the 300 sampled every third frame: ~10 %)
-                    qe = np.nanquantile(em, 0.5, axis=1)
-                    qe[_ARMS] = np.nanquantile(em[_ARMS], 0.5)
+                if np.isfinite(self._hist_e).any():
+                    qe = self._innovation_floor()
                     innov = qe[self._c_part] / _ZQ50 * self._innov_gain
                     rel = self._match_rel
                     floor[rel] = np.maximum(innov[rel], self.s.match_guard * floor[rel])
                 self.sigma_match = np.maximum(floor, self._prior_match)
             self.sigma_rad = q[2] / _Q_CHI3
             self.version += 1
+
+    def _innovation_floor(self) -> np.ndarray:
+        """(parts,) the per-axis scale of each part's frame-to-frame change relative to the trunk
+        (an arm's: of the combination its matched test sees, both arms together); the median: ~1000
+        samples of 30 s measure it to ~3 % (the 25th percentile of the 300 sampled every third frame:
+        ~10 %). Sets the arms' weights of elbow and hand from their own."""
+        e = np.abs(self._hist_e)
+        qe: np.ndarray = np.nanquantile(e[:, :_NP].transpose(1, 0, 2).reshape(_NP, -1), 0.5, axis=1)
+        if self.s.arm_swing is None:
+            qe[_ARMS] = np.nanquantile(e[:, _ARMS], 0.5)
+            return qe
+        eh = e[:, _NP:].reshape(len(e), 2, 2, 3)  # (frame, side, elbow/hand, axis)
+        sd = np.nanquantile(eh.transpose(2, 0, 1, 3).reshape(2, -1), 0.5, axis=1) / _ZQ50
+        w = self._set_arm_weights(sd)
+        comb = np.einsum("j,ksja->ksa", w, self._hist_e[:, _NP:].reshape(len(e), 2, 2, 3))
+        qe[_ARMS] = np.nanquantile(np.abs(comb), 0.5)
+        return qe
+
+    def _set_arm_weights(self, sd: np.ndarray) -> np.ndarray:
+        """The arms' matched channels' weights of elbow and hand from their noise ``sd`` (per axis):
+        a swing's share over the variance, scaled to read a swing as the arm part does; (2,)."""
+        if self.s.arm_swing is None:
+            return _COM_EH
+        s = np.array(self.s.arm_swing, dtype=float)
+        w: np.ndarray = s / (sd * sd)
+        w *= (_COM_EH @ s) / (w @ s)
+        for c in self._arm_chans:
+            side = int(np.flatnonzero(self._c_part[c] == _ARMS)[0])
+            self._W[c, :] = 0.0
+            self._W[c, _NP + 2 * side : _NP + 2 * side + 2] = w
+        return w
 
     def adopt_floor(self, other: Stillness) -> None:
         """Start from the noise floor another stream of the same tracker measured (and go on
@@ -548,6 +605,7 @@ class Stillness:
         self.sigma, self.sigma_rel = other.sigma.copy(), other.sigma_rel.copy()
         self.sigma_raw, self.sigma_rad = other.sigma_raw.copy(), other.sigma_rad.copy()
         self.sigma_match = other.sigma_match.copy()
+        self._W = other._W.copy()
         self.version += 1
 
     # ------------------------------------------------------------------ verdicts
