@@ -585,6 +585,8 @@ class Stillness:
         if self.s.arm_swing is None:
             return _COM_EH
         s = np.array(self.s.arm_swing, dtype=float)
+        if not (np.isfinite(sd).all() and (sd > 0).all()):  # not measured (a noiseless stream): as they were
+            return self._W[self._arm_chans[0], _NP : _NP + 2].copy() if len(self._arm_chans) else _COM_EH
         w: np.ndarray = s / (sd * sd)
         w *= (_COM_EH @ s) / (w @ s)
         for c in self._arm_chans:
