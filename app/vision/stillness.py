@@ -72,17 +72,35 @@ measured on the stream itself, on the filtered joints (app.vision.smoothing):
   Measured on still streams at 12 mm: the head's matched test passed its
   4.25 floors in 7.8e-4 of the frames with the old floor (10 minutes),
   3.6e-4 with this one (20 minutes; a chi: 4.3e-4).
+- **an arm's channel** is not the arm part (its centre of mass, 0.32
+  shoulder + 0.46 elbow + 0.22 hand) but elbow and hand, each relative to
+  the trunk reference and weighted by its share of a swing's displacement
+  (``arm_swing``: an arm swung about the shoulder moves the elbow half as far
+  as the hand) over its own noise variance, measured like the floor from its
+  frame-to-frame change (both arms together): the whitened combination of
+  most signal to noise for that move when the joints' noise is independent,
+  scaled to read a swing as the arm part would. The shoulder moves little in
+  a swing and brings its noise; a hand 2.5 times as noisy as the trunk gets
+  less weight than the centre of mass gives it (at 12 mm: elbow 0.52, hand
+  0.19, per axis 16 and 30 mm). It is seen against 2 s of settled position
+  (``MatchedMove.history_s``; 1 s for the head and the trunk). On the 12 mm
+  tracker the 12 cm hand raise reads 5.36 of its floor 12 frames in, where
+  the centre of mass against 1 s read 5.06 (15 mm: 4.28 and 4.05; the late
+  filter 7.7 and 7.0, 6.2 and 5.6); the floor is that of the combination,
+  so the threshold keeps its false-alarm rate (still arms at 12 mm, 73
+  minutes: over 4 floors in 1.2-1.4e-3 of the frames, the centre of mass
+  1.1-1.3e-3, a chi 1.1e-3).
 - **late matched test**: the matched test above must see a move within the
   halt budget, 12 frames after its start, when a 0.6 s raise is only 79 %
   done, so its output is the move's size extrapolated and the noise with
   it: on the simulated 12 mm tracker a 12 cm hand raise (the arm part
-  ~5.4 cm: hands' noise 30 mm, the part 0.22 hand + 0.46 elbow + 0.32
-  shoulder) is ~4.8 of its floor by then, at 15 mm ~3.8: below the
-  threshold about as often as above. A move it misses was never seen at all,
+  ~5.4 cm: hands' noise 30 mm) is ~5.4 of its floor by then (the arm's
+  channel above), at 15 mm ~4.3: at 15 mm below the threshold about as
+  often as above. A move it misses was never seen at all,
   as epsilon is raised above the part's move by the noise (5 sigma, ~7 cm).
   A second filter per part (``late_lead_s``: the whole move and 0.6 s of
   settled position after it, 1.2 s after its start) sees the same raise at
-  ~7.2 floors at 12 mm, ~5.7 at 15 mm: halted late instead of never (arm
+  ~7.7 floors at 12 mm, ~6.2 at 15 mm: halted late instead of never (arm
   and trunk; the head's with a least threshold of 2.5 cm, as the
   chicken-wing trunk slide of data/kinect2 reads 2.0 cm in it).
   The relative parts have the same guard against a sliding trunk reference
@@ -185,8 +203,9 @@ of settled position (the 1 s of the others read the 12 cm hand raise ~2.5 % lowe
 position is then measured less well; the arm must have been stopped 1 s longer). A threshold of
 4.7 floors (a chi, 3 dof, above it with probability 6e-5 a frame): with the floor measured from the
 frame-to-frame change the still arms pass it as often as a chi would (5.0 when the floor was the
-output's own quantile, which dipped now and then); the 12 cm hand raise reads ~4.8 floors by 12
-frames at 12 mm, 17 of 20 within them (16 at 5.0 with the old floor), ~3.8 at 15 mm, 9 of 20 (8).
+output's own quantile, which dipped now and then); the 12 cm hand raise reads ~5.4 floors by 12
+frames at 12 mm (elbow and hand, 2 s), 52 of 60 within them (the centre of mass against 1 s: ~5.1,
+48), ~4.3 at 15 mm, 30 of 60 (~4.0, 21).
 Until the floor is measured (the prior: the shipped tracker's, scaled by the jitter) 5.0, as before:
 3 s into a stream a still arm behind the shipped tracker read 4.9 of that prior twice (the fidget test
 of tests/simuser/test_user.py, the modelled planning time of tests/engine/test_variants.py)."""

@@ -59,6 +59,21 @@ def test_a_still_person_under_tracker_noise_is_judged_still(noise_mm, first_stop
     assert vp.pre_motion(0.4, 0.025).still or vp.pre_motion(0.4, 0.025).spread_m < 0.045
 
 
+def test_a_still_person_under_12_mm_noise_is_judged_moving_less_than_twice_a_minute():
+    # four 130 s streams after the first 10 s (the floor is measured by then): 10 false moves in 8
+    # minutes, 5 of them an arm's (the centre of mass against 1 s: 9 and 4; over 40 streams, 73
+    # minutes, 87 and 91); the paper's fixed epsilon: ~63 a minute
+    user = arms = 0
+    for seed in range(1000, 1004):
+        vp = VisionPipeline(CAMERA)
+        for f in _frames(seated(12), seed, 130.0, None):
+            for tr in vp.process(f).transitions:
+                if tr.t > 10.0 and tr.state == "moving":
+                    user += tr.part == "user"
+                    arms += tr.part in ("left_arm", "right_arm")
+    assert user < 2 * 8 and arms < 8, (user, arms)
+
+
 def test_the_papers_fixed_epsilon_sees_a_still_person_moving_under_12_mm_noise():
     transitions, _ = judge(_frames(seated(12), seed=7, duration_s=60.0, move=None), PAPER_RAW)
     assert sum(s == "moving" for t, s in transitions if t > 10.0) > 20  # the bug of issue 16
@@ -85,26 +100,48 @@ def test_under_12_mm_noise_a_3_cm_head_move_is_seen_within_the_budget_19_times_i
     assert sum(x <= BUDGET_FRAMES for x in old) <= 4, old  # 3 cm is ~4.5 noise sd over the onset lag
 
 
+def raise_latencies(noise_mm: float, seeds: int) -> list[float]:
+    return [
+        latency_frames(judge(_frames(seated(noise_mm), s, MOVE_AT_S + 2.5, "arm_12cm"))[0])
+        for s in range(seeds)
+    ]
+
+
 def test_under_12_mm_noise_a_12_cm_hand_raise_is_seen_within_the_budget():
     # the hand 12 cm up and the elbow 6 cm: the arm part moves ~5.4 cm, under an epsilon of ~7 cm
-    lat = [latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "arm_12cm"))[0]) for s in range(20)]
-    assert sum(x <= BUDGET_FRAMES for x in lat) >= 16, lat  # the arms' matched test (measured: 17)
-    assert sum(x == np.inf for x in lat) <= 1, lat  # missed for 2 s (measured: 1; before: 2, 4)
-    head_only = VisionSettings(stillness=StillnessSettings(match_parts=("head",)))
-    old = [
-        latency_frames(judge(_frames(seated(12), s, MOVE_AT_S + 2.5, "arm_12cm"), head_only)[0])
-        for s in range(8)
-    ]
-    assert sum(x <= BUDGET_FRAMES for x in old) <= 5, old  # the head's matched test alone (measured: 4)
+    lat = raise_latencies(12, 40)
+    # the arms' matched test on elbow and hand (measured: 34; the centre of mass with 1 s of settled
+    # position: 32, and on seeds 0-59 52 against 48)
+    assert sum(x <= BUDGET_FRAMES for x in lat) >= 31, lat
+    assert sum(x == np.inf for x in lat) <= 1, lat  # missed for 2 s (measured: 0; the centre of mass: 2)
+
+
+def test_the_arms_matched_test_reads_a_hand_raise_at_more_noise_floors_than_the_centre_of_mass():
+    # per axis at 12 mm: elbow 16 mm, hand 30 mm, the shoulder (0.32 of the centre of mass) no move but
+    # its noise; weighted by the raise's share over each one's own measured noise, against 2 s of settled
+    # position, the same raise (hand 12 cm, elbow 6 cm) 12 frames in reads ~6 % more of its noise floor
+    com = StillnessSettings(arm_swing=None, match_arm=replace(ARM_RAISE, history_s=None))
+    frames = _frames(seated(12), 1000, 40.0, None)
+    read = {}
+    for name, s in (("com", com), ("joints", StillnessSettings())):
+        st = judge(frames, VisionSettings(stillness=s))[1].stillness
+        c = 3  # the right arm's channel within the budget
+        h = st._h[c]
+        u = np.clip((np.arange(len(h)) - (len(h) - 1 - BUDGET_FRAMES)) / 18, 0, 1)  # 0.6 s, 12 frames in
+        moved = 0.464 * 0.06 + 0.22 * 0.12  # the arm part's (centre of mass) share of elbow and hand
+        read[name] = moved * float(h @ (u**3 * (10 - 15 * u + 6 * u * u))) / st.sigma_match[c]
+    assert read["joints"] > 1.04 * read["com"] > 5.0, read  # measured 5.36 and 5.06; the threshold is 4.7
+    w = judge(frames)[1].stillness._W[3]
+    assert w[:4].sum() == 0 and w[4:6].sum() == 0 and w[6] > 2 * w[7] > 0  # right elbow over right hand
 
 
 def test_under_15_mm_noise_a_12_cm_hand_raise_missed_within_the_budget_is_halted_late_not_never():
-    # 12 frames in, the arm part's ~5.4 cm (hands' noise 37 mm) reads ~3.8 noise floors, under the
+    # 12 frames in, the arm's ~5.4 cm (hands' noise 37 mm) reads ~4.3 noise floors, under the
     # threshold as often as not; epsilon, raised to ~8 cm, never sees it: the late filter (the whole
-    # move and 0.6 s after it) reads ~5.7
-    lat = [latency_frames(judge(_frames(seated(15), s, MOVE_AT_S + 2.5, "arm_12cm"))[0]) for s in range(20)]
-    assert sum(x <= BUDGET_FRAMES for x in lat) >= 8, lat  # measured: 9 (before: 8)
-    assert sum(x == np.inf for x in lat) <= 1, lat  # not seen in 2 s (measured: 1; before: 5)
+    # move and 0.6 s after it) reads ~6.2
+    lat = raise_latencies(15, 40)
+    assert sum(x <= BUDGET_FRAMES for x in lat) >= 19, lat  # measured: 22 (the centre of mass: 15)
+    assert sum(x == np.inf for x in lat) <= 4, lat  # not seen in 2 s (measured: 3; the centre of mass: 4)
     late = [s for s, x in enumerate(lat) if 2 * BUDGET_FRAMES < x < np.inf]
     assert late, lat
     no_late = VisionSettings(stillness=StillnessSettings(match_arm=replace(ARM_RAISE, late_lead_s=None)))
