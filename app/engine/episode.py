@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.arms import other_arm
+from app.body.capsules import skeleton_grid
 from app.body.occupancy import OccupancyGrid
 from app.body.parts import BodyState
 from app.engine import events as ev
@@ -159,6 +160,7 @@ class Episode:
         self.goals: tuple[PoseGoal, ...] = ()
         self.goal_index = 0
         self.grid: OccupancyGrid | None = None
+        self.body_grid: OccupancyGrid | None = None  # the true body: a gripper held in the margin backs out
         self.replan = False
         self.rounds = 0
         self.requests: tuple[RepositioningRequest, ...] = ()
@@ -570,6 +572,7 @@ class Episode:
         frame, body = steady_body(tuple(self._recent_frames), self.stopped_since)  # app/engine/steady.py
         self.goals = instantiate(self.template, body)
         self.grid = self.user.occupancy_grid(frame)
+        self.body_grid = skeleton_grid(frame.joints, self.grid.resolution, margin=0.0)  # to back out of
         self.emit(
             ev.GoalsInstantiated(
                 self._rel(),
@@ -602,6 +605,7 @@ class Episode:
                 seed=int(self.rng.integers(2**31)),
                 time_budget_s=self.settings.plan_budget_s,
                 other_arm_q=self.robot.q(other_arm(goal.arm), self.t),  # where it really is, not home
+                body_grid=self.body_grid,
             )
             self._plan_wait = PlanWait.start(self.planner.plan(req), self.t, self.settings.variants)
         if not self._plan_wait.ready(self.t):

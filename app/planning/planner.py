@@ -33,6 +33,7 @@ Order (DESIGN section 3, "Motion"):
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 
@@ -45,6 +46,7 @@ from app.geometry import Pose
 from app.planning.ompl_rrt import rrt_connect
 from app.planning.padding import pad_grid
 from app.planning.recheck import RecheckSettings, SegmentChecker, gripper_position_fn
+from app.planning.retreat import RetreatSettings, retreat
 from app.planning.simplify import shortcut_path
 from app.planning.trajectory import time_arm_path
 from app.planning.types import TIMING_KEYS, PlanRequest, PlanResult
@@ -87,6 +89,9 @@ class PlannerSettings:
     Goals out of reach fail at the IK's geometric precheck and are not retried."""
     ik: IKSettings = field(default_factory=IKSettings)
     """IK restarts and budget."""
+    retreat: RetreatSettings = field(default_factory=RetreatSettings)
+    """How the gripper backs out of the person's padded model when a request's start is in it
+    (``app.planning.retreat``; only for requests that give ``body_grid``)."""
 
 
 class _Clock:
@@ -121,6 +126,7 @@ class Planner:
         self._checkers: dict[str, CollisionChecker] = {}
         self._ik: dict[str, IKSolver] = {}
         self._env: dict[str, _Env] = {}
+        self._retreat_checkers: dict[str, tuple[CollisionChecker, CollisionChecker]] = {}
         self.environment_builds = 0
         """How many times a grid was turned into an octree (cache misses)."""
 
@@ -195,11 +201,7 @@ class Planner:
         clock.add("environment", t)
         checks0 = checker.checks
         direct = self.settings.try_direct if try_direct is None else try_direct
-        if (
-            request.grid is not None
-            and self.settings.padding_voxels > 0
-            and not checker.is_valid(request.q_start)
-        ):
+        if request.grid is not None and not checker.is_valid(request.q_start):
             result = self._plan_from_shell(request, clock, direct)
         else:
             result = self._plan(request, clock, direct)
@@ -208,7 +210,8 @@ class Planner:
     def _plan_from_shell(self, req: PlanRequest, clock: _Clock, try_direct: bool) -> PlanResult:
         """The start touches the padded grid. If it is clear of the grid itself (the person's safety
         margin intact, only the padding's voxel touched: an arm holding a sleeve at an arm that
-        sways by a centimetre), plan this request on the unpadded grid; else fail as always.
+        sways by a centimetre), plan this request on the unpadded grid; else back the gripper out
+        of the margin first where that is safe (:meth:`_plan_backing_out`), or fail as always.
 
         The padding covers what the arm can graze between dense samples (about 1 cm); inside the
         grid's own margin (5 cm) that grazing still keeps the arm clear of the body.
@@ -217,14 +220,61 @@ class Planner:
         checker.set_environment(req.grid, req.T_world_grid)
         self._env[req.arm].grid = None  # the next request sets its padded grid again
         if not checker.is_valid(req.q_start):
+            pairs = checker.collisions(req.q_start)
             self.set_environment(req.arm, req.grid, req.T_world_grid)
-            return self._plan(req, clock, try_direct)  # in collision with the grid itself: no_path
+            return self._plan_backing_out(req, clock, try_direct, pairs)  # inside the grid itself
         result = self._plan(req, clock, try_direct)
         self.set_environment(req.arm, req.grid, req.T_world_grid)
         if result.ok:
             note = "started inside the padding's voxel: planned on the unpadded grid"
             result = replace(result, reason=(result.reason + "; " if result.reason else "") + note)
         return result
+
+    def _plan_backing_out(
+        self, req: PlanRequest, clock: _Clock, try_direct: bool, pairs: list[tuple[str, str]]
+    ) -> PlanResult:
+        """The start is inside the person's model (``pairs``: its contacts with the unpadded grid):
+        with ``req.body_grid``, back the gripper out (``app.planning.retreat``) and plan onwards
+        from there, one path; else no_path."""
+        if req.body_grid is None:
+            return self._plan(req, clock, try_direct)  # no_path: the start is in collision
+        t = time.perf_counter()
+        arm = self.baxter.arm(req.arm)
+        body, near = self._body_checkers(req)
+        seg = SegmentChecker(
+            body.is_valid, gripper_position_fn(arm), self.settings.recheck, body.first_invalid
+        )
+        points = req.body_grid.points
+        if req.T_world_grid is not None and req.body_grid.frame != "world":
+            points = req.T_world_grid.transform_points(points)
+        back = retreat(arm, self.checker(req.arm), body, near, req.q_start, pairs, points, seg.segment_free,
+                       self.settings.retreat)  # fmt: skip
+        clock.add("plan", t)
+        if back.path is None:
+            return PlanResult.failure("no_path", back.reason)
+        onward = self._plan(replace(req, q_start=back.path[-1]), clock, try_direct)
+        note = f"backed the gripper {back.length_m * 100:.0f} cm out of the person's padded model first"
+        if not onward.ok:
+            return replace(onward, reason=f"{onward.reason} ({note})")
+        path = np.vstack([back.path[:-1], onward.path])
+        ratio = req.speed_ratio if req.speed_ratio is not None else self.baxter.config.speed_ratio
+        traj = time_arm_path(arm, path, ratio)
+        return replace(onward, path=path, trajectory=traj, reason=note)
+
+    def _body_checkers(self, req: PlanRequest) -> tuple[CollisionChecker, CollisionChecker]:
+        """Checkers of the request's true body, and of it grown by the margin (built on first use)."""
+        assert req.body_grid is not None
+        if req.arm not in self._retreat_checkers:
+            pair = (CollisionChecker(self.baxter, req.arm), CollisionChecker(self.baxter, req.arm))
+            self._retreat_checkers[req.arm] = pair
+        body, near = self._retreat_checkers[req.arm]
+        res = req.body_grid.resolution
+        grow = math.ceil(self.settings.retreat.margin_m / res - 1e-9) + self.settings.padding_voxels
+        grown = pad_grid(req.body_grid, grow, shell=False)  # covers the padded model's person part
+        for c, g in ((body, req.body_grid), (near, grown)):
+            c.set_other_arm(self.checker(req.arm).other_arm_q)
+            c.set_environment(g, req.T_world_grid, keep_interior=c is near)  # near: a solid zone
+        return body, near
 
     def _plan(self, req: PlanRequest, clock: _Clock, try_direct: bool) -> PlanResult:
         checker = self.checker(req.arm)

@@ -80,6 +80,10 @@ class PlanRequest:
     """Fraction of the velocity and acceleration limits; None: the robot config's (0.3)."""
     other_arm_q: np.ndarray | None = None
     """(7,) where the other arm stands still [rad]; None: where it was last, at first its home."""
+    body_grid: OccupancyGrid | None = None
+    """The person's true body (no safety margin, no wheelchair) in ``grid``'s frame. Given, a start
+    whose gripper alone is inside the person's margin (they came closer to a gripper holding at
+    them) is first backed out (``app.planning.retreat``); None: such a start is refused."""
 
     def __post_init__(self) -> None:
         check_arm(self.arm)
@@ -107,6 +111,12 @@ class PlanRequest:
             object.__setattr__(self, "speed_ratio", r)
 
     def _check_grid(self) -> None:
+        b = self.body_grid
+        if b is not None and (not isinstance(b, OccupancyGrid) or b.is_empty or self.grid is None):
+            raise InvalidInputError(
+                "body_grid must be a non-empty OccupancyGrid beside a grid (or None); "
+                f"got {type(b).__name__}{' with no grid' if self.grid is None else ''}"
+            )
         g = self.grid
         if g is not None:
             if not isinstance(g, OccupancyGrid):

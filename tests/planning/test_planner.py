@@ -250,3 +250,77 @@ def test_a_start_in_the_padding_shell_only_is_planned_on_the_unpadded_grid():
     inside = skeleton_grid(PersonModel(1.7).skeleton(Placement(float(gripper[0]), float(gripper[1]), 0.0)))
     res = planner.plan(PlanRequest("right", q, goal, inside, seed=1, time_budget_s=0.5))
     assert res.status == "no_path" and "start configuration is in collision" in res.reason
+
+
+def _person_into_the_gripper(planner, q):
+    """A standing person walked towards the resting arm until the gripper alone is inside their
+    padded model and clear of their true body (came closer to a gripper that holds at them)."""
+    from app.body.capsules import skeleton_grid
+    from app.body.person import PersonModel, Placement
+
+    arm = planner.baxter.arm(ARM)
+    gripper = arm.gripper_pose(q).position
+    checker = planner.checker(ARM)
+    for x in np.arange(0.45, 0.9, 0.005):
+        joints = PersonModel(1.7).skeleton(Placement(float(x), float(gripper[1]) - 0.3, 0.0))
+        grid, body = skeleton_grid(joints), skeleton_grid(joints, margin=0.0)
+        checker.set_environment(grid, None)
+        pairs = checker.collisions(q)
+        checker.set_environment(body, None)
+        clear = checker.is_valid(q)
+        planner._env[ARM].grid = None  # the planner sets its padded grid again
+        if pairs and all(b == "person" and "gripper" in a for a, b in pairs) and clear:
+            return grid, body
+    pytest.skip("no placement put the resting gripper alone inside the person's margin")
+
+
+def test_a_gripper_the_person_came_close_to_backs_out_then_plans_on(planner, exact_checker):
+    """The sleeve at the elbow, the person one step closer: the arm backs out of their margin
+    (clear of their true body all the way) and reaches the next goal, instead of no_path forever."""
+    arm = planner.baxter.arm(ARM)
+    q = arm.home
+    grid, body = _person_into_the_gripper(planner, q)
+    goal = PoseGoal(ARM, arm.gripper_pose(Q_FAR), np.full(7, 0.05), "next")
+    refused = planner.plan(PlanRequest(ARM, q, goal, grid, seed=1))
+    assert refused.status == "no_path" and "start configuration is in collision" in refused.reason
+    res = planner.plan(PlanRequest(ARM, q, goal, grid, seed=1, body_grid=body))
+    assert res.ok, res.reason
+    assert "backed the gripper" in res.reason and "out of the person's padded model" in res.reason
+    np.testing.assert_allclose(res.path[0], q)
+    exact_checker.set_environment(body)
+    assert dense_recheck(res.path, exact_checker.is_valid, gripper_position_fn(arm), FINE).ok
+    exact_checker.set_environment(grid)
+    leaves = [i for i, x in enumerate(res.path) if exact_checker.is_valid(x)]
+    assert leaves and all(exact_checker.is_valid(x) for x in res.path[leaves[0] :])  # out, then clear
+    t = np.linspace(0.0, res.trajectory.duration, 200)
+    assert all(
+        exact_checker.is_valid(x) for x in res.trajectory.sample_many(t)[0][t > res.trajectory.duration / 2]
+    )
+
+
+def test_a_start_touching_the_wheelchair_or_the_robot_is_still_refused(planner, ball):
+    """Only the gripper, only within the person's margin, is backed out."""
+    from app.body.occupancy import OccupancyGrid
+
+    arm = planner.baxter.arm(ARM)
+    q = arm.home
+    grid, body = _person_into_the_gripper(planner, q)
+    goal = PoseGoal(ARM, arm.gripper_pose(Q_FAR), np.full(7, 0.05), "next")
+    far = OccupancyGrid(body.points + np.array([1.0, 0.0, 0.0]), body.resolution)  # the person away
+    chair = OccupancyGrid(np.vstack([far.points, grid.points]))  # the fingers in another obstacle's model
+    res = planner.plan(PlanRequest(ARM, q, goal, chair, seed=1, body_grid=far))
+    assert res.status == "no_path" and "in collision (with the wheelchair's model)" in res.reason
+    rng = np.random.default_rng(3)
+    checker = planner.checker(ARM)
+    planner.set_environment(ARM, None, None)
+    for _ in range(2000):  # a configuration where the arm hits the robot itself
+        q_self = rng.uniform(arm.lower, arm.upper)
+        if not checker.is_valid(q_self):
+            break
+    else:
+        pytest.skip("no self-colliding configuration drawn")
+    pairs = checker.collisions(q_self)
+    assert pairs and all(b != "person" for _, b in pairs)
+    hand = ball(arm.gripper_pose(q_self).position, 0.06)
+    res = planner.plan(PlanRequest(ARM, q_self, goal, hand, seed=1, body_grid=hand))
+    assert res.status == "no_path" and "start configuration is in collision" in res.reason
