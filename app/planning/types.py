@@ -111,12 +111,9 @@ class PlanRequest:
             object.__setattr__(self, "speed_ratio", r)
 
     def _check_grid(self) -> None:
-        b = self.body_grid
-        if b is not None and (not isinstance(b, OccupancyGrid) or b.is_empty or self.grid is None):
-            raise InvalidInputError(
-                "body_grid must be a non-empty OccupancyGrid beside a grid (or None); "
-                f"got {type(b).__name__}{' with no grid' if self.grid is None else ''}"
-            )
+        b = self.body_grid  # beside grid=None too: the worker sends the grid apart (by its token)
+        if b is not None and (not isinstance(b, OccupancyGrid) or b.is_empty):
+            raise InvalidInputError(f"body_grid must be a non-empty OccupancyGrid or None; got {b!r:.60}")
         g = self.grid
         if g is not None:
             if not isinstance(g, OccupancyGrid):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -46,6 +47,8 @@ def test_a_valid_request_is_frozen_and_read_only():
         ({"time_budget_s": float("nan")}, "time_budget_s"),
         ({"simplify_budget_s": -1.0}, "simplify_budget_s"),
         ({"speed_ratio": 2.0}, "speed_ratio"),
+        ({"body_grid": np.zeros((3, 3))}, "body_grid must be a non-empty OccupancyGrid"),
+        ({"body_grid": OccupancyGrid(np.zeros((0, 3)))}, "body_grid must be a non-empty OccupancyGrid"),
     ],
 )
 def test_bad_request_fields_are_named(kwargs, match):
@@ -75,8 +78,10 @@ def test_malformed_grid_is_rejected_where_the_grid_is_made():
 
 
 def test_request_and_result_pickle():
-    req = PlanRequest("right", Q0, GOAL, GRID, T_world_grid=Pose(), seed=2, speed_ratio=0.5)
+    req = PlanRequest("right", Q0, GOAL, GRID, T_world_grid=Pose(), seed=2, speed_ratio=0.5, body_grid=GRID)
     back = pickle.loads(pickle.dumps(req))
+    np.testing.assert_array_equal(back.body_grid.points, GRID.points)
+    assert replace(back, grid=None).body_grid is not None  # the worker sends the grid apart
     np.testing.assert_array_equal(back.q_start, req.q_start)
     assert back.goal.pose.as_list() == req.goal.pose.as_list() and back.speed_ratio == 0.5
     path = np.vstack([Q0, Q0 + 0.1])
