@@ -29,6 +29,12 @@ Order (DESIGN section 3, "Motion"):
    unsimplified path is tried instead, else "no_path"; each rejection is
    counted in ``recheck_failures``;
 6. time parameterisation within the velocity and acceleration limits.
+
+A start that touches the padded grid is planned on the unpadded grid when it
+is clear of that; a start inside the grid itself whose only contacts are the
+gripper's, within the person's margin of the request's ``body_grid`` (the
+person came closer to a gripper holding at them), is first backed out
+(``app.planning.retreat``) and planned on from there; any other is refused.
 """
 
 from __future__ import annotations
