@@ -11,16 +11,11 @@ start), and every record must load and replay to its stored outcome.
 
 from __future__ import annotations
 
-import os
 import random
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-from sqlalchemy import text
 from sqlmodel import Session, select
 
 from app.engine.vocabulary import INTERRUPTED
@@ -29,9 +24,9 @@ from app.snapshot import final_snapshot, record_items, stored_events
 from app.storage import episodes as ep_store
 from app.storage.db import create_engine_for
 from app.storage.models import ConstraintRow, EpisodeRow, row_id
+from tests.session.conftest import live_session, wait_for_event
 
 ROOT = Path(__file__).resolve().parents[2]
-LIVE = [sys.executable, "-m", "tests.support.live_session"]  # URL PROFILE: records until killed
 
 
 @pytest.mark.slow
@@ -42,18 +37,9 @@ def test_a_killed_session_of_a_person_who_never_answers_records_only_limits_aske
     url = f"sqlite:///{tmp_path / 'crash.sqlite'}"
     rng = random.Random(12)
     for kind in ("constraint_changed", "episode_finished", "episode_finished"):  # kills around each
-        proc = subprocess.Popen(
-            [*LIVE, url, str(profile)],
-            cwd=ROOT,
-            stdout=subprocess.PIPE,
-            text=True,
-            env=os.environ,
-        )
-        assert proc.stdout is not None and proc.stdout.readline().strip() == "recording"
-        _wait_for(url, kind, proc)
-        time.sleep(rng.uniform(0.0, 2.0))
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(30)
+        with live_session(url, str(profile)) as proc:
+            wait_for_event(url, kind, proc)
+            time.sleep(rng.uniform(0.0, 2.0))
     with Session(create_engine_for(url)) as session:
         rows = session.exec(select(EpisodeRow)).all()
         ended = ("no_response", "no_placement")
@@ -84,22 +70,3 @@ def test_a_killed_session_of_a_person_who_never_answers_records_only_limits_aske
                 assert replay.at(replay.duration).outcome == want
         stored = {c.uid for c in session.exec(select(ConstraintRow)).all()}
         assert stored <= learned, "no limit but those learned from the same move in two rounds"
-
-
-def _wait_for(url: str, kind: str, proc: subprocess.Popen, timeout_s: float = 300.0) -> None:
-    """Until the record holds one more event of ``kind`` than when called (commits within 0.5 s)."""
-    engine = create_engine_for(url)
-    deadline = time.monotonic() + timeout_s
-    query = text("SELECT count(*) FROM events WHERE kind = :k")
-    try:
-        with engine.connect() as c:
-            before = c.execute(query, {"k": kind}).scalar() or 0
-        while time.monotonic() < deadline:
-            assert proc.poll() is None, "the session ended before it could be killed"
-            with engine.connect() as c:
-                if (c.execute(query, {"k": kind}).scalar() or 0) > before:
-                    return
-            time.sleep(0.2)
-        raise AssertionError(f"no {kind} event was recorded in {timeout_s:.0f} s")
-    finally:
-        engine.dispose()

@@ -2,16 +2,10 @@
 
 from __future__ import annotations
 
-import os
 import random
-import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
-from sqlalchemy import text
 from sqlmodel import Session, select
 
 from app.engine import events as ev
@@ -20,9 +14,7 @@ from app.snapshot import ARMS, Snapshot, final_snapshot, record_items, reduce, s
 from app.storage import episodes as ep_store
 from app.storage.db import create_engine_for
 from app.storage.models import EpisodeRow, row_id
-
-ROOT = Path(__file__).resolve().parents[2]
-LIVE = [sys.executable, "-m", "tests.support.live_session"]  # URL PROFILE: records until killed
+from tests.session.conftest import live_session, wait_for_event
 
 
 @pytest.mark.slow
@@ -30,15 +22,10 @@ def test_a_killed_live_session_leaves_episodes_that_load_and_replay(tmp_path):
     url = f"sqlite:///{tmp_path / 'crash.sqlite'}"
     rng = random.Random(9)
     for i in range(2):
-        proc = subprocess.Popen(
-            [*LIVE, url, "short_wheelchair"], cwd=ROOT, stdout=subprocess.PIPE, text=True, env=os.environ
-        )
-        assert proc.stdout is not None and proc.stdout.readline().strip() == "recording"
-        if i == 0:  # the first kill comes while the safety monitor's speed changes are being written
-            _wait_for(url, "speed_scaled", proc)
-        time.sleep(rng.uniform(0.5, 5.0))  # mid-episode: events, frames and learning being written
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(30)
+        with live_session(url, "short_wheelchair") as proc:
+            if i == 0:  # the first kill comes while the safety monitor's speed changes are being written
+                wait_for_event(url, "speed_scaled", proc)
+            time.sleep(rng.uniform(0.5, 5.0))  # mid-episode: events, frames and learning being written
     scaled = 0
     with Session(create_engine_for(url)) as session:
         episodes = session.exec(select(EpisodeRow)).all()
@@ -71,19 +58,3 @@ def _speed_record_is_gapless(events) -> int:
             n += 1
         s = reduce(s, e)
     return n
-
-
-def _wait_for(url: str, kind: str, proc: subprocess.Popen, timeout_s: float = 300.0) -> None:
-    """Until the record holds an event of ``kind`` (the recorder commits within 0.5 s)."""
-    engine = create_engine_for(url)
-    deadline = time.monotonic() + timeout_s
-    try:
-        while time.monotonic() < deadline:
-            assert proc.poll() is None, "the session ended before it could be killed"
-            with engine.connect() as c:
-                if c.execute(text("SELECT count(*) FROM events WHERE kind = :k"), {"k": kind}).scalar():
-                    return
-            time.sleep(0.2)
-        raise AssertionError(f"no {kind} event was recorded in {timeout_s:.0f} s")
-    finally:
-        engine.dispose()
