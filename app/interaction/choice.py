@@ -24,10 +24,7 @@ neighbours are feasible (a person who stops a few cm or degrees off the spot
 is still served: the planner fails there otherwise, and every failure asks a
 new placement), then the least travel. Placements with fewer than
 ``min_neighbours`` feasible neighbours, or closer than the margin to an
-active constraint's bound, are used only when nothing else is left. The placement asked for
-is the chosen cell moved a lattice step inside P's run on the axes the person is asked to
-move on, or to the middle of a thinner run (:func:`inside_run`): the request count is the
-same, and a person who stops a little short or long is still inside P. (Until
+active constraint's bound, are used only when nothing else is left. (Until
 now only placements with all six neighbours feasible ranked first: the
 1.83 m seated person's sleeve has none facing the robot and none at y = 0,
 so a person in front of the robot was asked to move sideways too, 4
@@ -148,60 +145,13 @@ def choose_placement(
         i = int(idx[np.lexsort((travel[idx], -nb[idx], n[idx]))[0]])
         lowering = 0.0 if opt.head_z is None else 1.0 + k  # options come least lowering first
         key = (float(tier), float(n[i]), lowering, float(-nb[i]), float(travel[i]))
-        x, y, yaw = inside_run(P, i, sat, cur, interaction)
+        x, y, yaw = map(float, P.placements[i])
         choice = Choice((x, y, yaw), int(sat.sum()), int(n[i]), opt, int(nb[i]), float(travel[i]), notes)
         if best is None or key < best[0]:
             best = (key, choice)
     if best is None:
         return Choice(None, 0, notes=("no placement of P satisfies the active constraints",))
     return best[1]
-
-
-def inside_run(
-    P: FeasibleSet,
-    i: int,
-    pool: np.ndarray,
-    current: np.ndarray,
-    settings: InteractionSettings = PLAN_SETTINGS,
-) -> tuple[float, float, float]:
-    """Where to ask the person to go for lattice placement ``i``: moved, along each axis the plan
-    moves them on anyway, to a lattice step inside the run of ``pool`` placements through ``i``
-    on that axis (to the run's middle when it is thinner than three steps).
-
-    A lattice cell stands for the space half a step around it, so an edge cell of a run lies
-    half a step from where P ends; a person stops a few cm or degrees off what they were asked
-    (5 % of a move, the tracker's noise, a size estimate one bin off), and beyond that edge the
-    planner finds no solution. The request count cannot change: an axis the plan does not move
-    on (within its skip tolerance) stays where the person is, and a moved axis is moved no
-    closer than its skip tolerance to the person's, in the same direction. A set that is not a
-    whole lattice (a hand-made one) has no runs: its placement as it is.
-    """
-    p = P.params
-    out = [float(v) for v in P.placements[i]]
-    if len(P.placements) != p.n_candidates:
-        return out[0], out[1], out[2]
-    shape = (p.n_x, p.n_y, p.n_yaw)
-    ok = pool.reshape(shape)
-    cell = np.unravel_index(i, shape)
-    skip = (settings.skip_m, settings.skip_m, settings.skip_rad)
-    for a, ticks in enumerate(p.axes()):
-        d = out[a] - float(current[a])
-        if a == 2:
-            d = float((d + np.pi) % (2 * np.pi) - np.pi)
-        if abs(d) <= skip[a] or len(ticks) < 2:
-            continue  # no request on this axis: the person stays where they are
-        line = ok[tuple(slice(None) if b == a else cell[b] for b in range(3))]
-        lo = hi = int(cell[a])
-        while lo > 0 and line[lo - 1]:
-            lo -= 1
-        while hi < len(line) - 1 and line[hi + 1]:
-            hi += 1
-        step = float(ticks[1] - ticks[0])
-        margin = min(step, (hi - lo + 1) * step / 2)  # from where the run's cells end
-        t = float(np.clip(out[a], ticks[lo] - step / 2 + margin, ticks[hi] + step / 2 - margin))
-        if abs(t - out[a] + d) > skip[a] and (t - out[a] + d) * d > 0:  # the same request, still needed
-            out[a] = t
-    return out[0], out[1], out[2]
 
 
 def height_requests(body: BodyState, z_targets: Mapping[str, float], settings: InteractionSettings) -> int:

@@ -7,7 +7,7 @@ import pytest
 
 from app.body.person import PersonModel, Placement
 from app.feasible.placements import BodySize, FeasibleSet, FeasibleSetParams, part_values_at, robust_mask
-from app.interaction.choice import Option, choose_placement, feasible_neighbours, inside_run, plan_counts
+from app.interaction.choice import Option, choose_placement, feasible_neighbours, plan_counts
 from app.interaction.planner import POSTURE_LAST, plan_interactions
 from app.learning.constraints import Constraint
 from app.learning.selection import SelectionSettings, select_placement
@@ -44,8 +44,7 @@ def test_the_fewest_requests_win_over_a_placement_whose_six_neighbours_are_all_f
     a, b = cell(2, 3, 2), cell(2, 2, 2)
     assert nb[a] == 6 and nb[b] == 5
     c = choose_placement([Option(P)], (1.2, 0.0, 0.0), [])
-    assert c.requests == 1  # B, asked in the middle of its two-cell run along x (inside_run)
-    assert c.placement == pytest.approx(tuple(P.placements[b] - (0.05, 0.0, 0.0)))
+    assert c.placement == pytest.approx(tuple(P.placements[b])) and c.requests == 1
 
 
 def test_plan_counts_are_the_requests_plan_interactions_makes():
@@ -85,28 +84,3 @@ def test_active_constraints_and_failed_placements_rule_placements_out():
     assert choose_placement([Option(P)], cur, [keep_back]).placement is None
     c = choose_placement([Option(P)], cur, [], excluded=[cur])
     assert c.placement is not None and c.requests == 1 and c.placement != pytest.approx(cur)
-
-
-def test_a_placement_is_asked_a_step_inside_where_p_ends_on_the_axes_the_person_moves_on():
-    """The 1.85 m seated sleeve's facing placements were two lattice cells deep in x, and the
-    robot asked for the edge cell nearest the person: a person who came 1.4 cm short sat
-    where the shoulder goal was out of reach, and was asked to turn (3 requests where 2 do)."""
-    f = np.zeros((5, 5, 5), dtype=bool)
-    f[1:3, 1:4, 1:4] = True  # x 0.9-1.0: two cells deep
-    P = lattice_set(f)
-    cur = np.array([1.2, 0.03, 0.05])  # y, yaw within the skip tolerance of the cell: not asked
-    edge = cell(2, 2, 2)
-    c = choose_placement([Option(P)], cur, [])
-    assert c.placement == pytest.approx((0.95, 0.0, 0.0)) and c.requests == 1  # the run's middle
-    assert plan_counts(P, cur)[edge] == 1  # as many requests as to the edge cell
-    f[0:3, 1:4, 1:4] = True  # x 0.8-1.0: three deep; one step inside the end, not the middle
-    deep = lattice_set(f)
-    assert inside_run(deep, edge, deep.feasible, cur) == pytest.approx((0.95, 0.0, 0.0))
-    assert inside_run(deep, cell(1, 2, 2), deep.feasible, cur) == pytest.approx((0.9, 0.0, 0.0))
-    near = np.array([1.03, 0.0, 0.0])  # 3 cm from the edge cell: no x request, nothing moved
-    assert inside_run(deep, edge, deep.feasible, near) == pytest.approx(tuple(P.placements[edge]))
-    f[:] = False
-    f[1:3, 2, 2] = True
-    lone = lattice_set(f)  # one cell in y and yaw: asked on x only, y and yaw stay the cell's
-    cur2 = np.array([1.2, 0.1, 0.2])
-    assert inside_run(lone, edge, lone.feasible, cur2) == pytest.approx((0.95, 0.0, 0.0))
