@@ -129,14 +129,21 @@ def test_therapist_edits_operator_is_refused_and_wrong_passwords_lock(
             time.sleep(3.0)
             before = _scene(page, tmp_path / "before.png")
             # drags the plane's handle: the number follows (nothing is stored yet)
-            x0, y0 = _handle_tip(page, tmp_path / "handle.png")
-            page.mouse.move(x0, y0)
-            page.mouse.down()
-            for k in range(1, 11):
-                page.mouse.move(x0 + 6 * k, y0 + 2 * k)
-                time.sleep(0.2)
-            page.mouse.up()
-            _wait_text(page, "Dragged to")
+            for attempt in range(3):  # a loaded machine may draw the handle after the screenshot
+                x0, y0 = _handle_tip(page, tmp_path / "handle.png")
+                page.mouse.move(x0, y0)
+                page.mouse.down()
+                for k in range(1, 11):
+                    page.mouse.move(x0 + 6 * k, y0 + 2 * k)
+                    time.sleep(0.2)
+                page.mouse.up()
+                try:
+                    _wait_text(page, "Dragged to", timeout=30_000 if attempt < 2 else LONG)
+                    break
+                except sync_api.TimeoutError:
+                    if attempt == 2:
+                        raise
+                    time.sleep(3.0)
             dragged = re.search(r"Dragged to ([0-9.]+) cm", _text(page))
             # edits the bound with a reason: the plane moves, the table and the history show it
             _field(page, "New bound").fill("120", timeout=LONG)
